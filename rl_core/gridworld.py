@@ -1,0 +1,316 @@
+"""GridWorld: a Gymnasium environment described by a text map, with the book's presets."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from rl_core.mdp import Sampler, TabularMDP, from_model
+
+MAX_CELLS = 100 * 100
+
+UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
+ACTION_LABELS = ("up", "right", "down", "left")  # the order of Gymnasium's CliffWalking
+MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+
+LEGEND = {
+    "S": "start",
+    ".": "empty",
+    "#": "wall",
+    "G": "goal",
+    "H": "hole",
+    "C": "cliff",
+    "X": "penalty",
+}
+TELEPORT_SOURCES = "ABDEF"  # a source letter's destination is the same letter in lower case
+
+
+@dataclass(frozen=True)
+class Preset:
+    rows: tuple[str, ...]
+    options: Mapping[str, object]
+    description: str
+
+
+PRESETS: dict[str, Preset] = {
+    "sb-4x4": Preset(
+        ("G...", "....", "....", "...G"),
+        {"step_reward": -1.0, "uniform_start": True},
+        "Example 4.1: terminal corners, reward -1 on every step (gamma = 1).",
+    ),
+    "sb-5x5": Preset(
+        (".A.B.", ".....", "...b.", ".....", ".a..."),
+        {"step_reward": 0.0, "bump_reward": -1.0, "uniform_start": True,
+         "teleport_rewards": {"A": 10.0, "B": 5.0}},
+        "Example 3.5: from A every action gives +10 and lands on A', from B +5 and B'; "
+        "-1 for trying to leave the grid; a continuing task (gamma = 0.9).",
+    ),
+    "cliff": Preset(
+        ("............", "............", "............", "SCCCCCCCCCCG"),
+        {"step_reward": -1.0, "cliff_reward": -100.0},
+        "Example 6.6: -1 per step; stepping into the cliff gives -100 and sends the agent back "
+        "to the start.",
+    ),
+    "windy": Preset(
+        ("..........", "..........", "..........", "S......G..", "..........",
+         "..........", ".........."),
+        {"step_reward": -1.0, "wind": (0, 0, 0, 1, 1, 1, 2, 2, 1, 0)},
+        "Example 6.5: -1 per step; the wind pushes the agent up by 0 0 0 1 1 1 2 2 1 0 cells.",
+    ),
+    "maze": Preset(
+        ("S...#.....", ".##.#.###.", ".#..#...#.", ".#.###X.#.", ".#.....#..",
+         ".####.##.#", "....#.X..#", "##.##.##..", "X..#...#.#", "..#..#...G"),
+        {"step_reward": -0.04, "goal_reward": 1.0, "penalty_reward": -1.0},
+        "A 10x10 maze: walls, one goal (+1), a few penalty cells (-1), -0.04 per step.",
+    ),
+}
+
+
+def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple[str, ...]:
+    """Validate a text map (a list of rows, or rows joined by '/') and return its rows."""
+    if isinstance(rows, str):
+        rows = rows.split("/")
+    rows = tuple(r.strip() for r in rows)
+    if not rows or not rows[0]:
+        raise ValueError("the map is empty")
+    width = len(rows[0])
+    if len(rows) * width > max_cells:
+        raise ValueError(
+            f"the map has {len(rows)}x{width} = {len(rows) * width} cells, over the limit of "
+            f"{max_cells}"
+        )
+    allowed = set(LEGEND) | set(TELEPORT_SOURCES) | set(TELEPORT_SOURCES.lower())
+    for i, row in enumerate(rows):
+        if len(row) != width:
+            raise ValueError(f"row {i} has {len(row)} cells, row 0 has {width} (ragged map)")
+        for j, ch in enumerate(row):
+            if ch not in allowed:
+                raise ValueError(
+                    f"unknown letter {ch!r} at (row {i}, column {j}); the legend is "
+                    f"{', '.join(sorted(allowed))}"
+                )
+    text = "".join(rows)
+    for src in TELEPORT_SOURCES:
+        if src in text and text.count(src.lower()) != 1:
+            raise ValueError(
+                f"teleport {src!r} needs exactly one destination {src.lower()!r}, "
+                f"found {text.count(src.lower())}"
+            )
+    return rows
+
+
+class GridWorldEnv(gym.Env):
+    """A grid world described by a text map.
+
+    ## Description
+    The agent moves on a grid of cells. The map is a list of equally long strings (or one
+    string with rows joined by ``/``). Legend:
+
+    - ``S`` start (episodes start here; several ``S`` split the start evenly)
+    - ``.`` empty cell
+    - ``#`` wall: cannot be entered
+    - ``G`` terminal goal: entering it gives ``goal_reward`` and ends the episode
+    - ``H`` terminal hole: entering it gives ``hole_reward`` and ends the episode
+    - ``C`` cliff: entering it gives ``cliff_reward`` (instead of the step reward) and sends the
+      agent back to the start; the episode goes on (S&B Example 6.6)
+    - ``X`` penalty cell: entering it gives ``penalty_reward``; the episode goes on
+    - ``A``, ``B``, ``D``, ``E``, ``F`` teleports: every action taken *in* the cell gives
+      ``teleport_rewards[letter]`` and moves the agent to the cell marked with the same letter
+      in lower case (S&B Example 3.5)
+
+    ## Actions
+    ``Discrete(4)``: 0 up, 1 right, 2 down, 3 left (the order of Gymnasium's CliffWalking).
+
+    ## Observations
+    ``Discrete(rows * cols)``: the cell index ``row * cols + col``, row-major. Walls are states
+    too (never entered), so values and policies map onto the grid one to one.
+
+    ## Start
+    The ``S`` cells, evenly; with ``uniform_start`` every cell that is not a wall or terminal.
+
+    ## Rewards
+    ``step_reward`` on every move, plus ``bump_reward`` when a move would leave the grid or enter
+    a wall (the agent stays), plus the reward of the cell entered (goal, hole, penalty). A cliff's
+    reward replaces the step reward, as in the book.
+
+    ## Episode end
+    Terminated on entering a goal or a hole. There is no time limit in the environment itself;
+    wrap it or use the algorithms' step limit (a time-limit cut is truncation, not termination).
+
+    ## Arguments
+    ``preset`` (one of ``PRESETS``) or ``map``; ``slip`` (probability of moving perpendicular
+    to the intended direction, split evenly), ``wind`` (upward push per column, applied from the
+    column the agent leaves), ``step_reward``, ``bump_reward``, ``goal_reward``, ``hole_reward``,
+    ``cliff_reward``, ``penalty_reward``, ``teleport_rewards``, ``uniform_start``.
+
+    ## References
+    Sutton & Barto (2nd ed.): Examples 3.5, 4.1, 6.5, 6.6.
+    """
+
+    metadata = {"render_modes": ["ansi"]}
+    action_labels = ACTION_LABELS
+
+    def __init__(
+        self,
+        preset: str | None = None,
+        map: Sequence[str] | str | None = None,  # noqa: A002 - the env's documented argument
+        *,
+        slip: float = 0.0,
+        wind: Sequence[int] | None = None,
+        step_reward: float | None = None,
+        bump_reward: float | None = None,
+        goal_reward: float | None = None,
+        hole_reward: float | None = None,
+        cliff_reward: float | None = None,
+        penalty_reward: float | None = None,
+        teleport_rewards: Mapping[str, float] | None = None,
+        uniform_start: bool | None = None,
+        max_cells: int = MAX_CELLS,
+        render_mode: str | None = None,
+    ):
+        if (preset is None) == (map is None):
+            raise ValueError("give exactly one of preset or map")
+        opts: dict = {}
+        if preset is not None:
+            if preset not in PRESETS:
+                raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
+            rows = PRESETS[preset].rows
+            opts.update(PRESETS[preset].options)
+        else:
+            rows = parse_map(map, max_cells=max_cells)
+        given = dict(wind=wind, step_reward=step_reward, bump_reward=bump_reward,
+                     goal_reward=goal_reward, hole_reward=hole_reward, cliff_reward=cliff_reward,
+                     penalty_reward=penalty_reward, teleport_rewards=teleport_rewards,
+                     uniform_start=uniform_start)
+        opts.update({k: v for k, v in given.items() if v is not None})
+        if not 0.0 <= slip <= 1.0:
+            raise ValueError(f"slip must be in [0, 1], got {slip}")
+        self.rows = rows
+        self.preset = preset
+        self.nrow, self.ncol = len(rows), len(rows[0])
+        self.slip = float(slip)
+        self.wind = tuple(int(w) for w in opts.get("wind", (0,) * self.ncol))
+        if len(self.wind) != self.ncol:
+            raise ValueError(f"wind has {len(self.wind)} columns, the map has {self.ncol}")
+        self.step_reward = float(opts.get("step_reward", -1.0))
+        self.bump_reward = float(opts.get("bump_reward", 0.0))
+        self.goal_reward = float(opts.get("goal_reward", 0.0))
+        self.hole_reward = float(opts.get("hole_reward", -1.0))
+        self.cliff_reward = float(opts.get("cliff_reward", -100.0))
+        self.penalty_reward = float(opts.get("penalty_reward", -1.0))
+        self.teleport_rewards = {k: float(v) for k, v in
+                                 dict(opts.get("teleport_rewards", {})).items()}
+        self.uniform_start = bool(opts.get("uniform_start", False))
+        self.render_mode = render_mode
+
+        self.cell_kinds = tuple(self._kind(ch) for row in rows for ch in row)
+        n = self.nrow * self.ncol
+        starts = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+        if self.uniform_start:
+            starts = [s for s, k in enumerate(self.cell_kinds)
+                      if k not in ("wall", "goal", "hole", "cliff")]
+        if not starts:
+            raise ValueError("the map has no start cell 'S'")
+        self.initial_state_distrib = np.zeros(n)
+        self.initial_state_distrib[starts] = 1.0 / len(starts)
+        marked = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+        self._cliff_return = marked[0] if marked else None
+        if "cliff" in self.cell_kinds and self._cliff_return is None:
+            raise ValueError("a map with cliff cells 'C' needs a start cell 'S' to return to")
+        self.P = {s: {a: self._transitions(s, a) for a in range(4)} for s in range(n)}
+        self.observation_space = spaces.Discrete(n)
+        self.action_space = spaces.Discrete(4)
+        self._mdp: TabularMDP | None = None
+        self._sampler: Sampler | None = None
+        self.s = starts[0]
+
+    @staticmethod
+    def _kind(ch: str) -> str:
+        if ch in LEGEND:
+            return LEGEND[ch]
+        return "teleport" if ch in TELEPORT_SOURCES else "teleport_target"
+
+    def _cell(self, s: int) -> str:
+        return self.rows[s // self.ncol][s % self.ncol]
+
+    def _move(self, s: int, direction: int) -> tuple[int, bool]:
+        """Where a move in ``direction`` from ``s`` lands, and whether it bumped."""
+        r, c = divmod(s, self.ncol)
+        dr, dc = MOVES[direction]
+        nr, nc = r + dr - self.wind[c], c + dc
+        bumped = not (0 <= r + dr < self.nrow and 0 <= nc < self.ncol)
+        nr, nc = min(max(nr, 0), self.nrow - 1), min(max(nc, 0), self.ncol - 1)
+        if self.rows[nr][nc] == "#":
+            return s, True
+        return nr * self.ncol + nc, bumped
+
+    def _transitions(self, s: int, a: int) -> list[tuple[float, int, float, bool]]:
+        kind = self.cell_kinds[s]
+        if kind in ("wall", "goal", "hole"):
+            return [(1.0, s, 0.0, True)]  # absorbing: the episode has ended (or never starts)
+        ch = self._cell(s)
+        if kind == "teleport":
+            dest = "".join(self.rows).index(ch.lower())
+            return [(1.0, dest, self.teleport_rewards.get(ch, 0.0), False)]
+        if self.slip > 0:
+            branches = [(1.0 - self.slip, a), (self.slip / 2, (a + 1) % 4),
+                        (self.slip / 2, (a - 1) % 4)]
+            branches = [(p, d) for p, d in branches if p > 0]
+        else:
+            branches = [(1.0, a)]
+        out = []
+        for p, d in branches:
+            s_next, bumped = self._move(s, d)
+            nk = self.cell_kinds[s_next]
+            if nk == "cliff":
+                out.append((p, self._cliff_return, self.cliff_reward, False))
+                continue
+            r = self.step_reward + (self.bump_reward if bumped else 0.0)
+            if nk == "goal":
+                r += self.goal_reward
+            elif nk == "hole":
+                r += self.hole_reward
+            elif nk == "penalty":
+                r += self.penalty_reward
+            out.append((p, s_next, r, nk in ("goal", "hole")))
+        return out
+
+    # --- Gymnasium API -------------------------------------------------------------------
+    def to_mdp(self) -> TabularMDP:
+        """This environment's model as a :class:`TabularMDP` (built once)."""
+        if self._mdp is None:
+            self._mdp = from_model(
+                self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
+                name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
+                cell_kinds=self.cell_kinds,
+            )
+        return self._mdp
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._sampler = Sampler(self.to_mdp(), self.np_random)
+        self.s = self._sampler.reset()
+        return self.s, {"prob": 1.0}
+
+    def step(self, a: int):
+        if self._sampler is None:
+            raise RuntimeError("call reset() before step()")
+        s_next, r, terminated = self._sampler.step(self.s, int(a))
+        self.s = s_next
+        return s_next, r, terminated, False, {}
+
+    def render(self) -> str:
+        r, c = divmod(self.s, self.ncol)
+        rows = [list(row) for row in self.rows]
+        rows[r][c] = "@"
+        return "\n".join("".join(row) for row in rows)
+
+
+def make_gridworld(preset: str | None = None, map: Sequence[str] | str | None = None,  # noqa: A002
+                   **options) -> TabularMDP:
+    """The :class:`TabularMDP` of a GridWorld preset or map."""
+    return GridWorldEnv(preset=preset, map=map, **options).to_mdp()

@@ -1,0 +1,273 @@
+"""One representation for every finite environment: padded successor arrays.
+
+A :class:`TabularMDP` holds, for every state ``s`` and action ``a``, up to ``K`` outcomes
+``(next_state, prob, reward, terminated)`` as arrays of shape ``(S, A, K)``. Unused slots have
+probability 0. It is built from Gymnasium's model convention
+``env.unwrapped.P[s][a] = [(p, s', r, terminated), ...]`` so FrozenLake, CliffWalking, Taxi and
+our own GridWorld share one path.
+
+Bootstrapping stops where ``terminated`` is true on the *transition*; terminal states are never
+inferred from self-loops (bumping into a wall is a self-loop too).
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PROB_TOLERANCE = 1e-9
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class TabularMDP:
+    """A finite MDP as padded successor arrays of shape (S, A, K)."""
+
+    next_state: np.ndarray  # (S, A, K) int64
+    prob: np.ndarray  # (S, A, K) float64, each (s, a) row sums to 1
+    reward: np.ndarray  # (S, A, K) float64
+    terminated: np.ndarray  # (S, A, K) bool: the episode ends on this transition
+    start: np.ndarray  # (S,) float64 start distribution
+    action_labels: tuple[str, ...]
+    name: str = "mdp"
+    shape: tuple[int, int] | None = None  # (rows, cols) for grids
+    cell_kinds: tuple[str, ...] | None = None  # per state: start, empty, wall, goal, hole, ...
+    state_labels: tuple[str, ...] | None = None
+    expected_reward: np.ndarray = field(init=False)  # (S, A)
+    terminal: np.ndarray = field(init=False)  # (S,) bool
+    absorbing: np.ndarray = field(init=False)  # (S,) bool
+
+    def __post_init__(self) -> None:
+        ns = np.asarray(self.next_state, dtype=np.int64)
+        p = np.asarray(self.prob, dtype=np.float64)
+        r = np.asarray(self.reward, dtype=np.float64)
+        t = np.asarray(self.terminated, dtype=bool)
+        start = np.asarray(self.start, dtype=np.float64)
+        if ns.ndim != 3 or not (ns.shape == p.shape == r.shape == t.shape):
+            raise ValueError(
+                "next_state, prob, reward and terminated must share one shape (S, A, K); got "
+                f"{ns.shape}, {p.shape}, {r.shape}, {t.shape}"
+            )
+        n_states, n_actions, _ = ns.shape
+        if start.shape != (n_states,):
+            raise ValueError(f"start must have shape ({n_states},), got {start.shape}")
+        if len(self.action_labels) != n_actions:
+            raise ValueError(
+                f"{len(self.action_labels)} action labels for {n_actions} actions"
+            )
+        bad = np.argwhere((ns < 0) | (ns >= n_states))
+        if bad.size:
+            s, a, k = bad[0]
+            raise ValueError(
+                f"next state {ns[s, a, k]} out of range 0..{n_states - 1} at (s={s}, a={a}, k={k})"
+            )
+        bad = np.argwhere(p < 0)
+        if bad.size:
+            s, a, k = bad[0]
+            raise ValueError(f"negative probability {p[s, a, k]} at (s={s}, a={a}, k={k})")
+        if not np.all(np.isfinite(r)):
+            s, a, k = np.argwhere(~np.isfinite(r))[0]
+            raise ValueError(f"non-finite reward at (s={s}, a={a}, k={k})")
+        sums = p.sum(axis=2)
+        bad = np.argwhere(np.abs(sums - 1.0) > PROB_TOLERANCE)
+        if bad.size:
+            s, a = bad[0]
+            raise ValueError(f"probabilities of (s={s}, a={a}) sum to {sums[s, a]!r}, not 1")
+        if np.any(start < 0) or abs(start.sum() - 1.0) > PROB_TOLERANCE:
+            raise ValueError(f"start distribution must be non-negative and sum to 1, got {start}")
+        if self.shape is not None and self.shape[0] * self.shape[1] != n_states:
+            raise ValueError(f"grid shape {self.shape} does not hold {n_states} states")
+        if self.cell_kinds is not None and len(self.cell_kinds) != n_states:
+            raise ValueError(f"{len(self.cell_kinds)} cell kinds for {n_states} states")
+        set_ = object.__setattr__
+        set_(self, "next_state", _readonly(ns))
+        set_(self, "prob", _readonly(p))
+        set_(self, "reward", _readonly(r))
+        set_(self, "terminated", _readonly(t))
+        set_(self, "start", _readonly(start))
+        set_(self, "action_labels", tuple(self.action_labels))
+        set_(self, "expected_reward", _readonly((p * r).sum(axis=2)))
+        # A state is terminal when an episode can end by entering it from another state (walls
+        # and terminal states carry terminated self-loops, which do not count).
+        terminal = np.zeros(n_states, dtype=bool)
+        entered = (p > 0) & t & (ns != np.arange(n_states)[:, None, None])
+        terminal[ns[entered]] = True
+        set_(self, "terminal", _readonly(terminal))
+        # Absorbing: every possible outcome ends the episode with reward 0 (terminal states and
+        # walls in Gymnasium's convention), so the backup there is identically 0.
+        inert = (t & (r == 0)) | (p == 0)
+        set_(self, "absorbing", _readonly(np.all(inert, axis=(1, 2))))
+
+    @property
+    def n_states(self) -> int:
+        return self.next_state.shape[0]
+
+    @property
+    def n_actions(self) -> int:
+        return self.next_state.shape[1]
+
+    @property
+    def n_outcomes(self) -> int:
+        return self.next_state.shape[2]
+
+    def transition_matrix(self, pi: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+        """Dense ``(gamma P_pi, r_pi)`` of policy ``pi`` with terminated transitions zeroed.
+
+        ``v_pi`` solves ``(I - gamma P_pi) v = r_pi``; intended for tests and small MDPs.
+        """
+        n = self.n_states
+        weight = pi[:, :, None] * self.prob * gamma * (~self.terminated)
+        gp = np.zeros((n, n))
+        rows = np.broadcast_to(np.arange(n)[:, None, None], self.next_state.shape)
+        np.add.at(gp, (rows.ravel(), self.next_state.ravel()), weight.ravel())
+        r_pi = (pi * self.expected_reward).sum(axis=1)
+        return gp, r_pi
+
+    def describe(self) -> dict:
+        """JSON-ready description for clients: shape, action labels, cell kinds."""
+        return {
+            "name": self.name,
+            "n_states": self.n_states,
+            "n_actions": self.n_actions,
+            "shape": list(self.shape) if self.shape else None,
+            "action_labels": list(self.action_labels),
+            "cell_kinds": list(self.cell_kinds) if self.cell_kinds else None,
+            "state_labels": list(self.state_labels) if self.state_labels else None,
+            "terminal": [int(s) for s in np.flatnonzero(self.terminal)],
+            "start": [int(s) for s in np.flatnonzero(self.start)],
+        }
+
+
+Transition = tuple[float, int, float, bool]
+
+
+def from_model(
+    model: Mapping[int, Mapping[int, Sequence[Transition]]],
+    *,
+    start: np.ndarray | Sequence[float],
+    action_labels: Sequence[str],
+    **kwargs,
+) -> TabularMDP:
+    """Build a :class:`TabularMDP` from ``P[s][a] = [(p, s', r, terminated), ...]``.
+
+    Outcomes are kept in their order, duplicates included, so ``to_model`` gives ``P`` back.
+    """
+    n_states = len(model)
+    n_actions = len(action_labels)
+    if n_states == 0:
+        raise ValueError("the model has no states")
+    for s in range(n_states):
+        if s not in model:
+            raise ValueError(f"the model has no entry for state {s}")
+        if len(model[s]) != n_actions:
+            raise ValueError(f"state {s} has {len(model[s])} actions, expected {n_actions}")
+        for a in range(n_actions):
+            if len(model[s][a]) == 0:
+                raise ValueError(f"(s={s}, a={a}) has no outcomes")
+    k = max(len(model[s][a]) for s in range(n_states) for a in range(n_actions))
+    ns = np.empty((n_states, n_actions, k), dtype=np.int64)
+    ns[:] = np.arange(n_states)[:, None, None]  # padding: a zero-probability self-loop
+    p = np.zeros((n_states, n_actions, k))
+    r = np.zeros((n_states, n_actions, k))
+    t = np.zeros((n_states, n_actions, k), dtype=bool)
+    for s in range(n_states):
+        for a in range(n_actions):
+            for j, (prob, s_next, reward, term) in enumerate(model[s][a]):
+                p[s, a, j], ns[s, a, j], r[s, a, j], t[s, a, j] = prob, s_next, reward, term
+    return TabularMDP(ns, p, r, t, np.asarray(start, dtype=np.float64), tuple(action_labels),
+                      **kwargs)
+
+
+def to_model(mdp: TabularMDP) -> dict[int, dict[int, list[Transition]]]:
+    """The Gymnasium-style ``P`` of ``mdp``, without the zero-probability padding."""
+    model: dict[int, dict[int, list[Transition]]] = {}
+    for s in range(mdp.n_states):
+        model[s] = {}
+        for a in range(mdp.n_actions):
+            model[s][a] = [
+                (float(mdp.prob[s, a, j]), int(mdp.next_state[s, a, j]),
+                 float(mdp.reward[s, a, j]), bool(mdp.terminated[s, a, j]))
+                for j in range(mdp.n_outcomes)
+                if mdp.prob[s, a, j] > 0
+            ]
+    return model
+
+
+def from_gymnasium(env, *, name: str | None = None, **kwargs) -> TabularMDP:
+    """Convert a Gymnasium environment that exposes its model as ``env.unwrapped.P``."""
+    raw = env.unwrapped
+    if not hasattr(raw, "P"):
+        raise ValueError(f"{type(raw).__name__} has no model P[s][a]")
+    n_actions = int(raw.action_space.n)
+    labels = kwargs.pop("action_labels", None) or getattr(raw, "action_labels", None)
+    if labels is None:
+        labels = tuple(str(a) for a in range(n_actions))
+    start = getattr(raw, "initial_state_distrib", None)
+    if start is None:
+        raise ValueError(f"{type(raw).__name__} has no initial_state_distrib")
+    return from_model(raw.P, start=np.asarray(start, dtype=np.float64), action_labels=labels,
+                      name=name or (raw.spec.id if raw.spec else type(raw).__name__), **kwargs)
+
+
+class Sampler:
+    """Draws ``(s', r, terminated)`` from a :class:`TabularMDP` with a ``numpy`` Generator.
+
+    The model is unpacked once into flat Python tuples and uniforms are drawn in blocks, so a
+    step costs one bisection and no dict look-up or small-array numpy call.
+    """
+
+    BLOCK = 4096
+
+    def __init__(self, mdp: TabularMDP, rng: np.random.Generator):
+        self.mdp = mdp
+        self.rng = rng
+        self._n_actions = mdp.n_actions
+        self._cum: list[tuple[float, ...]] = []
+        self._outcomes: list[tuple[tuple[int, float, bool], ...]] = []
+        cum = np.cumsum(mdp.prob, axis=2)
+        for s in range(mdp.n_states):
+            for a in range(mdp.n_actions):
+                keep = np.flatnonzero(mdp.prob[s, a] > 0)
+                self._cum.append(tuple(float(c) for c in cum[s, a, keep]))
+                self._outcomes.append(tuple(
+                    (int(mdp.next_state[s, a, j]), float(mdp.reward[s, a, j]),
+                     bool(mdp.terminated[s, a, j])) for j in keep))
+        self._start_cum = tuple(float(c) for c in np.cumsum(mdp.start))
+        self._buf: list[float] = []
+        self._i = 0
+
+    def uniform(self) -> float:
+        """One U[0, 1) draw from the run's generator (drawn in blocks)."""
+        if self._i >= len(self._buf):
+            self._buf = self.rng.random(self.BLOCK).tolist()
+            self._i = 0
+        u = self._buf[self._i]
+        self._i += 1
+        return u
+
+    def integers(self, n: int) -> int:
+        """A uniform integer in [0, n)."""
+        return min(int(self.uniform() * n), n - 1)
+
+    def reset(self) -> int:
+        """A start state drawn from the start distribution."""
+        i = bisect.bisect_right(self._start_cum, self.uniform())
+        return min(i, len(self._start_cum) - 1)
+
+    def step(self, s: int, a: int) -> tuple[int, float, bool]:
+        """One transition from (s, a): (next state, reward, terminated)."""
+        row = s * self._n_actions + a
+        cum = self._cum[row]
+        outcomes = self._outcomes[row]
+        if len(outcomes) == 1:
+            return outcomes[0]
+        j = bisect.bisect_right(cum, self.uniform())
+        return outcomes[min(j, len(outcomes) - 1)]

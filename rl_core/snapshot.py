@@ -1,0 +1,50 @@
+"""What an algorithm shows a learner at one moment: immutable snapshots."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+STATUSES = ("converged", "policy_stable", "budget_exhausted", "diverged")
+
+
+def frozen(a: np.ndarray | None) -> np.ndarray | None:
+    """A read-only copy of ``a``."""
+    if a is None:
+        return None
+    a = np.array(a, dtype=np.float64, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One moment of a tabular algorithm.
+
+    ``kind`` is ``backup`` (one state of a DP sweep), ``sweep``, ``improvement`` (policy
+    iteration), ``step`` or ``episode`` (model-free). ``status`` is set on the last snapshot.
+    """
+
+    kind: str
+    iteration: int  # the sweep (DP) or the episode (model-free), from 1
+    note: str
+    v: np.ndarray | None = None
+    q: np.ndarray | None = None
+    pi: np.ndarray | None = None
+    delta: float | None = None
+    updated: tuple[int, ...] = ()
+    status: str | None = None
+    step: int | None = None  # the time step within the run (model-free)
+    transition: Mapping[str, float | int | bool] | None = None
+    metrics: Mapping[str, float] = field(default_factory=dict)
+
+
+def cell_name(mdp, s: int) -> str:
+    """How a learner names state ``s``: (row, col) on a grid, its label, or its index."""
+    if mdp.state_labels is not None:
+        return mdp.state_labels[s]
+    if mdp.shape is not None:
+        return f"({s // mdp.shape[1]}, {s % mdp.shape[1]})"
+    return str(s)

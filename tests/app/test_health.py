@@ -1,0 +1,7 @@
+from fastapi.testclient import TestClient
+
+from app.main import app
+
+
+def test_healthz():
+    assert TestClient(app).get("/healthz").json() == {"status": "ok"}
