@@ -38,7 +38,12 @@ class DPParams:
 
 
 class Backup:
-    """Bellman backups over the padded successor arrays of one MDP and one gamma."""
+    """Bellman backups over the padded successor arrays of one MDP and one gamma.
+
+    The whole-sweep backup works on an (A, K, S) copy of the model, so each action's row is
+    contiguous (K dropped when every action has one outcome): a 300x300 grid sweeps in about
+    1 ms. Plain fancy indexing with a fresh array measured faster than ``take(out=...)``.
+    """
 
     def __init__(self, mdp: TabularMDP, gamma: float):
         self.mdp = mdp
@@ -46,22 +51,31 @@ class Backup:
         # Weight of V(s') in the backup: p(s'|s,a) * gamma, zero where the transition
         # terminates (terminal: no bootstrap).
         w = mdp.prob * gamma * (~mdp.terminated)
-        if mdp.n_outcomes == 1:
-            self._ns, self._w = mdp.next_state[:, :, 0], w[:, :, 0]
-        else:
-            self._ns, self._w = mdp.next_state, w
-        self._r = mdp.expected_reward
-        self._multi = mdp.n_outcomes > 1
+        self._ns, self._w, self._r = mdp.next_state, w, mdp.expected_reward
+        self._ns_t = np.ascontiguousarray(mdp.next_state.transpose(1, 2, 0))
+        self._w_t = np.ascontiguousarray(w.transpose(1, 2, 0))
+        self._single = mdp.n_outcomes == 1
+        if self._single:
+            self._ns_t, self._w_t = self._ns_t[:, 0, :], self._w_t[:, 0, :]
+        self._r_t = np.ascontiguousarray(mdp.expected_reward.T)
+
+    def q_t(self, v: np.ndarray) -> np.ndarray:
+        """q as a new (A, S) array:
+        q(s, a) = sum_{s', r} p(s', r | s, a) [r + gamma v(s')]  (S&B eq. 4.6)."""
+        g = v[self._ns_t]
+        g *= self._w_t
+        if not self._single:
+            g = g.sum(axis=1)
+        g += self._r_t
+        return g
 
     def q(self, v: np.ndarray) -> np.ndarray:
-        """q(s, a) = sum_{s', r} p(s', r | s, a) [r + gamma v(s')]  (S&B eq. 4.6), all states."""
-        future = self._w * v[self._ns]
-        return self._r + (future.sum(axis=2) if self._multi else future)
+        """q(s, a) for all states, as an (S, A) array."""
+        return self.q_t(v).T
 
     def q_state(self, v: np.ndarray, s: int) -> np.ndarray:
         """The same backup for one state: q(s, .)."""
-        future = self._w[s] * v[self._ns[s]]
-        return self._r[s] + (future.sum(axis=1) if self._multi else future)
+        return self._r[s] + (self._w[s] * v[self._ns[s]]).sum(axis=1)
 
 
 def q_from_v(mdp: TabularMDP, v: np.ndarray, gamma: float) -> np.ndarray:
@@ -116,6 +130,7 @@ class _Sweeps:
         self.backup = Backup(mdp, p.gamma)
         self.active = np.flatnonzero(~mdp.absorbing)  # absorbing states keep V = 0
         self.sweeps = 0
+        self.q_before: np.ndarray | None = None
 
     def sweep(self, v: np.ndarray, pi: np.ndarray | None, kind: str) -> Iterator[Snapshot]:
         """Back up every state once; ``pi=None`` means the max (value iteration).
@@ -127,12 +142,14 @@ class _Sweeps:
         n = self.sweeps
         mdp, p = self.mdp, self.p
         if p.granularity == "sweep" and not p.in_place:
-            q = self.backup.q(v)
-            new = q.max(axis=1) if pi is None else (pi * q).sum(axis=1)
-            new[mdp.absorbing] = 0.0
+            # Absorbing states need no special case: their backup is identically 0.
+            q_t = self.backup.q_t(v)
+            self.q_before = q_t.T  # q of the V this sweep started from
+            new = q_t.max(axis=0) if pi is None else np.einsum("as,sa->s", q_t, pi)
             change = np.abs(new - v)
             v[:] = new
         else:
+            self.q_before = None
             old = v.copy()
             source = v if p.in_place else old  # in place: later states see earlier updates
             target = v
@@ -199,9 +216,11 @@ def value_iteration(mdp: TabularMDP, p: DPParams, rng: np.random.Generator
     for _ in range(p.max_sweeps):
         *backups, snap = sweeps.sweep(v, None, "sweep")
         yield from backups
-        q = sweeps.backup.q(v)
-        pi = greedy(q, ties=p.ties, rng=rng)
-        snap = replace(snap, pi=frozen(pi))
+        done = snap.delta < p.theta or sweeps.sweeps == p.max_sweeps or _diverged(v)
+        # While running, the arrows show the policy greedy in the V the sweep started from (the
+        # argmax of the backup just made); the last snapshot's policy is greedy in the final V.
+        q = sweeps.backup.q(v) if done or sweeps.q_before is None else sweeps.q_before
+        snap = replace(snap, pi=frozen(greedy(q, ties=p.ties, rng=rng)))
         if _diverged(v):
             yield _finish(snap, "diverged", "The values diverged.")
             return

@@ -1,0 +1,91 @@
+"""Value iteration speed: rl_core's vectorised sweep against a textbook loop and scipy CSR.
+
+Run: python benchmarks/dp.py   (prints per grid size the time per sweep, totals and ratios)
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from rl_core.dp import Backup, DPParams, value_iteration
+from rl_core.gridworld import GridWorldEnv
+
+GAMMA, TOL = 0.99, 1e-8
+
+
+def random_wall_map(n: int, seed: int = 0) -> list[str]:
+    rng = np.random.default_rng(seed)
+    cells = np.where(rng.random((n, n)) < 0.2, "#", ".")
+    cells[0, 0], cells[-1, -1] = "S", "G"
+    return ["".join(row) for row in cells]
+
+
+def textbook_sweep(P: dict, v: list[float], n_actions: int) -> list[float]:
+    """One synchronous sweep the way the book's pseudocode reads, over Gymnasium's P."""
+    new = list(v)
+    for s in range(len(v)):
+        best = -float("inf")
+        for a in range(n_actions):
+            total = 0.0
+            for p, s_next, r, terminated in P[s][a]:
+                total += p * (r + (0.0 if terminated else GAMMA * v[s_next]))
+            best = max(best, total)
+        new[s] = best
+    return new
+
+
+def csr_operator(mdp):
+    from scipy import sparse
+
+    n, a, k = mdp.next_state.shape
+    w = (mdp.prob * GAMMA * ~mdp.terminated).ravel()
+    rows = np.repeat(np.arange(n * a), k)
+    m = sparse.csr_matrix((w, (rows, mdp.next_state.ravel())), shape=(n * a, n))
+    m.sum_duplicates()
+    r = mdp.expected_reward.ravel()
+    return lambda v: (r + m @ v).reshape(n, a).max(axis=1)
+
+
+def per_sweep(fn, v, repeats: int) -> float:
+    t = time.perf_counter()
+    for _ in range(repeats):
+        v = fn(v)
+    return (time.perf_counter() - t) / repeats
+
+
+def main() -> None:
+    print(f"value iteration, gamma {GAMMA}, tol {TOL:g}; random walls (20%), one goal")
+    for n in (10, 100, 300):
+        env = GridWorldEnv(map=random_wall_map(n), max_cells=n * n, step_reward=-1.0)
+        mdp = env.to_mdp()
+        backup = Backup(mdp, GAMMA)
+
+        def ours(v, backup=backup):
+            return backup.q_t(v).max(axis=0)  # the sweep value_iteration makes
+
+        v0 = np.zeros(mdp.n_states)
+        repeats = max(50, 2_000_000 // mdp.n_states)
+        t_ours = per_sweep(ours, v0, repeats)
+        t = time.perf_counter()
+        snaps = list(value_iteration(mdp, DPParams(gamma=GAMMA, theta=TOL, max_sweeps=100_000),
+                                     np.random.default_rng(0)))
+        total = time.perf_counter() - t
+        t_csr = per_sweep(csr_operator(mdp), v0, repeats)
+        loop_repeats = 3 if n >= 100 else 50
+        t_loop = per_sweep(lambda v, P=env.P: textbook_sweep(P, v, 4), [0.0] * mdp.n_states,
+                           loop_repeats)
+        sweeps = snaps[-1].iteration
+        model_bytes = sum(a.nbytes for a in (mdp.next_state, mdp.prob, mdp.reward,
+                                             mdp.terminated, mdp.expected_reward))
+        print(f"{n:>3}x{n:<3} S={mdp.n_states:>6} K={mdp.n_outcomes}: "
+              f"sweep {t_ours * 1e3:.3f} ms | loop {t_loop * 1e3:.2f} ms/sweep = "
+              f"{t_loop / t_ours:.1f}x | scipy CSR {t_csr * 1e3:.3f} ms = {t_csr / t_ours:.2f}x")
+        print(f"        full run {total:.3f} s over {sweeps} sweeps ({snaps[-1].status}) = "
+              f"{total / sweeps * 1e3:.2f} ms/sweep with snapshots | model "
+              f"{model_bytes / mdp.n_states:.0f} B/state")
+
+
+if __name__ == "__main__":
+    main()
