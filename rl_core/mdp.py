@@ -221,7 +221,9 @@ class Sampler:
     """Draws ``(s', r, terminated)`` from a :class:`TabularMDP` with a ``numpy`` Generator.
 
     The model is unpacked once into flat Python tuples and uniforms are drawn in blocks, so a
-    step costs one bisection and no dict look-up or small-array numpy call.
+    step costs one bisection and no dict look-up or small-array numpy call. ``uniform`` and
+    ``step`` are plain callables (bound once), because in a tabular learner the call overhead
+    is most of the cost of a step.
     """
 
     BLOCK = 4096
@@ -229,45 +231,47 @@ class Sampler:
     def __init__(self, mdp: TabularMDP, rng: np.random.Generator):
         self.mdp = mdp
         self.rng = rng
-        self._n_actions = mdp.n_actions
-        self._cum: list[tuple[float, ...]] = []
-        self._outcomes: list[tuple[tuple[int, float, bool], ...]] = []
+        n_actions = mdp.n_actions
+        cums: list[tuple[float, ...]] = []
+        outcomes: list[tuple[tuple[int, float, bool], ...]] = []
+        single: list[tuple[int, float, bool] | None] = []
         cum = np.cumsum(mdp.prob, axis=2)
         for s in range(mdp.n_states):
-            for a in range(mdp.n_actions):
+            for a in range(n_actions):
                 keep = np.flatnonzero(mdp.prob[s, a] > 0)
-                self._cum.append(tuple(float(c) for c in cum[s, a, keep]))
-                self._outcomes.append(tuple(
-                    (int(mdp.next_state[s, a, j]), float(mdp.reward[s, a, j]),
-                     bool(mdp.terminated[s, a, j])) for j in keep))
-        self._start_cum = tuple(float(c) for c in np.cumsum(mdp.start))
-        self._buf: list[float] = []
-        self._i = 0
+                row = tuple((int(mdp.next_state[s, a, j]), float(mdp.reward[s, a, j]),
+                             bool(mdp.terminated[s, a, j])) for j in keep)
+                # Round-off can leave the last cumulative probability just under 1.
+                cums.append(tuple(float(c) for c in cum[s, a, keep[:-1]]))
+                outcomes.append(row)
+                single.append(row[0] if len(row) == 1 else None)
+        start = np.flatnonzero(mdp.start > 0)
+        start_cum = tuple(float(c) for c in np.cumsum(mdp.start[start])[:-1])
+        start_states = tuple(int(s) for s in start)
 
-    def uniform(self) -> float:
-        """One U[0, 1) draw from the run's generator (drawn in blocks)."""
-        if self._i >= len(self._buf):
-            self._buf = self.rng.random(self.BLOCK).tolist()
-            self._i = 0
-        u = self._buf[self._i]
-        self._i += 1
-        return u
+        def blocks():
+            while True:
+                yield from rng.random(self.BLOCK).tolist()
+
+        uniform = blocks().__next__
+        self.uniform = uniform  # one U[0, 1) draw from the run's generator
+
+        def step(s: int, a: int) -> tuple[int, float, bool]:
+            """One transition from (s, a): (next state, reward, terminated)."""
+            row = s * n_actions + a
+            one = single[row]
+            if one is not None:
+                return one
+            return outcomes[row][bisect.bisect_right(cums[row], uniform())]
+
+        def reset() -> int:
+            """A start state drawn from the start distribution."""
+            if len(start_states) == 1:
+                return start_states[0]
+            return start_states[bisect.bisect_right(start_cum, uniform())]
+
+        self.step, self.reset = step, reset
 
     def integers(self, n: int) -> int:
         """A uniform integer in [0, n)."""
         return min(int(self.uniform() * n), n - 1)
-
-    def reset(self) -> int:
-        """A start state drawn from the start distribution."""
-        i = bisect.bisect_right(self._start_cum, self.uniform())
-        return min(i, len(self._start_cum) - 1)
-
-    def step(self, s: int, a: int) -> tuple[int, float, bool]:
-        """One transition from (s, a): (next state, reward, terminated)."""
-        row = s * self._n_actions + a
-        cum = self._cum[row]
-        outcomes = self._outcomes[row]
-        if len(outcomes) == 1:
-            return outcomes[0]
-        j = bisect.bisect_right(cum, self.uniform())
-        return outcomes[min(j, len(outcomes) - 1)]

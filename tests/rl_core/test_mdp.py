@@ -89,3 +89,23 @@ def test_sampler_is_reproducible():
 def test_random_walk_shape():
     mdp = random_walk(5)
     assert mdp.n_states == 7 and mdp.terminal[[0, 6]].all() and mdp.start[3] == 1.0
+
+
+def test_sampler_and_gymnasium_step_draw_the_same_distribution():
+    """Two-sample chi-square: our sampler against FrozenLake-v1's own step, per (s, a)."""
+    env = gym.make("FrozenLake-v1", map_name="8x8")
+    env.reset(seed=0)
+    mdp = frozenlake("8x8")
+    sampler = Sampler(mdp, np.random.default_rng(0))
+    n = 4000
+    for s, a in [(0, 1), (19, 2), (50, 3)]:
+        ours, theirs = np.zeros(64), np.zeros(64)
+        for _ in range(n):
+            ours[sampler.step(s, a)[0]] += 1
+            env.unwrapped.s = s
+            theirs[env.step(a)[0]] += 1
+        seen = (ours + theirs) > 0
+        expected = (ours + theirs)[seen] / 2
+        chi2 = (((ours[seen] - expected) ** 2 + (theirs[seen] - expected) ** 2) / expected).sum()
+        # at most 3 successors -> at most 2 degrees of freedom; P(chi2 > 13.8) = 0.001
+        assert chi2 < 13.8, (s, a, chi2)
