@@ -1,0 +1,100 @@
+"""Request dependencies, as Annotated aliases: the validated run and a stream slot."""
+
+from __future__ import annotations
+
+import json
+import threading
+from typing import Annotated, Any
+
+import anyio
+from fastapi import Depends, HTTPException, Request
+from fastapi.exceptions import RequestValidationError
+
+from app.runner import Run
+from app.settings import Settings, settings
+from app.spec import RunSpec, SpecError, parse, single_values
+
+
+def get_settings() -> Settings:
+    return settings
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+async def raw_params(request: Request) -> dict[str, Any]:
+    """Run parameters from the query string, or from a JSON object body on POST."""
+    try:
+        if request.method == "POST" and await request.body():
+            try:
+                body = json.loads(await request.body())
+            except ValueError:
+                raise RequestValidationError([{"type": "json_invalid", "loc": ["body"],
+                                               "msg": "the body is not valid JSON"}]) from None
+            if not isinstance(body, dict) or any(isinstance(v, dict | list)
+                                                 for v in body.values()):
+                raise RequestValidationError([{"type": "value_error", "loc": ["body"],
+                                               "msg": "the body must be a JSON object of "
+                                                      "parameter values"}])
+            return body
+        return single_values(request.query_params)
+    except SpecError as e:
+        raise RequestValidationError(e.detail()) from None
+
+
+async def run_spec(raw: Annotated[dict, Depends(raw_params)], s: SettingsDep) -> RunSpec:
+    try:
+        return parse(raw, s)
+    except SpecError as e:
+        raise RequestValidationError(e.detail()) from None
+
+
+SpecDep = Annotated[RunSpec, Depends(run_spec)]
+
+
+class Slots:
+    """Concurrent runs per worker (streams and results), a setting."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.active = 0
+
+    def acquire(self, limit: int) -> bool:
+        with self._lock:
+            if self.active >= limit:
+                return False
+            self.active += 1
+            return True
+
+    def release(self) -> None:
+        with self._lock:
+            self.active -= 1
+
+
+slots = Slots()
+
+
+async def run_slot(s: SettingsDep):
+    """Hold one of the worker's run slots for the whole response, or answer 503."""
+    if not slots.acquire(s.max_streams):
+        raise HTTPException(503, detail=f"this worker is running {s.max_streams} runs already "
+                            "(limit RLC_MAX_STREAMS); retry shortly",
+                            headers={"Retry-After": str(s.retry_after)})
+    try:
+        yield
+    finally:
+        slots.release()
+
+
+SlotDep = Annotated[None, Depends(run_slot)]
+
+
+async def open_run(spec: SpecDep, s: SettingsDep, _slot: SlotDep) -> Run:
+    """Build the run (environment, generator) off the event loop."""
+    try:
+        return await anyio.to_thread.run_sync(Run, spec, s)
+    except SpecError as e:
+        raise RequestValidationError(e.detail()) from None
+
+
+RunDep = Annotated[Run, Depends(open_run)]

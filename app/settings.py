@@ -1,0 +1,30 @@
+"""Limits and knobs, read once from environment variables (documented in the README)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+
+
+@dataclass(frozen=True)
+class Settings:
+    max_cells: int = 10_000  # RLC_MAX_CELLS: grid cells (100 x 100)
+    max_episodes: int = 250_000  # RLC_MAX_EPISODES: runs x episodes of one model-free run
+    max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: bandit runs x steps
+    max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: DP sweep budget
+    max_frames: int = 1_000_000  # RLC_MAX_FRAMES: frames one stream may send
+    max_streams: int = 128  # RLC_MAX_STREAMS: concurrent streams (and result runs) per worker
+    max_seconds: float = 120.0  # RLC_MAX_SECONDS: wall time of one run
+    retry_after: int = 5  # RLC_RETRY_AFTER: seconds a client is told to wait when full
+
+    @classmethod
+    def from_env(cls) -> Settings:
+        values = {}
+        for f in fields(cls):
+            raw = os.environ.get(f"RLC_{f.name.upper()}")
+            if raw is not None:
+                values[f.name] = type(f.default)(raw)
+        return cls(**values)
+
+
+settings = Settings.from_env()
