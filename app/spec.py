@@ -14,6 +14,7 @@ from typing import Any
 from app.catalog import ALGORITHMS, ENVIRONMENTS, TOP, Param, all_param_names, run_params
 from app.settings import Settings
 
+MAX_TEXT = 50_000
 TRUE, FALSE = {"true", "1", "yes", "on"}, {"false", "0", "no", "off"}
 
 
@@ -64,7 +65,8 @@ def coerce(p: Param, raw: Any) -> Any:
         if p.nullable or p.default is None:
             return None
         return p.default
-    bad = SpecError(p.name, f"{p.name} must be {p.allowed()}; got {raw!r}", raw)
+    shown = repr(raw) if len(repr(raw)) <= 60 else repr(raw)[:57] + "..."
+    bad = SpecError(p.name, f"{p.name} must be {p.allowed()}; got {shown}", shown)
     if p.kind == "bool":
         if isinstance(raw, bool):
             return raw
@@ -79,8 +81,11 @@ def coerce(p: Param, raw: Any) -> Any:
             raise bad
         return str(raw)
     if p.kind == "text":
-        if not isinstance(raw, str) or len(raw) > 20_000:
+        if not isinstance(raw, str):
             raise bad
+        if len(raw) > MAX_TEXT:
+            raise SpecError(p.name, f"{p.name} is {len(raw)} characters long, over the limit of "
+                            f"{MAX_TEXT}", shown)
         return raw
     if isinstance(raw, bool):
         raise bad

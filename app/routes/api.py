@@ -8,7 +8,7 @@ from collections.abc import AsyncIterator, Iterator
 from typing import Annotated, Any
 
 import anyio
-from fastapi import APIRouter, Header, Request
+from fastapi import APIRouter, Depends, Header, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
@@ -52,16 +52,19 @@ async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dic
         yield chunk
 
 
-def _last_event_id(value: str | None) -> int:
-    if value is None or not value.strip():
+def last_event_id(last_event_id: Annotated[str | None, Header()] = None) -> int:
+    """The frame a reconnecting client already has (0: none), checked before streaming."""
+    if last_event_id is None or not last_event_id.strip():
         return 0
     try:
-        n = int(value.strip())
+        return max(0, int(last_event_id.strip()))
     except ValueError:
         raise RequestValidationError([{"type": "value_error", "loc": ["header", "last-event-id"],
                                        "msg": "Last-Event-ID must be a frame id (an integer)",
-                                       "input": value}]) from None
-    return max(0, n)
+                                       "input": last_event_id[:60]}]) from None
+
+
+AfterDep = Annotated[int, Depends(last_event_id)]
 
 
 @router.get("/environments")
@@ -123,21 +126,19 @@ async def _events(run: Run, after: int) -> AsyncIterator[ServerSentEvent]:
 
 @router.get("/runs/stream", response_class=EventSourceResponse,
             openapi_extra=_openapi("The run as Server-Sent Events"))
-async def stream(run: RunDep, last_event_id: Annotated[str | None, Header()] = None
-                 ) -> AsyncIterator[ServerSentEvent]:
+async def stream(run: RunDep, after: AfterDep) -> AsyncIterator[ServerSentEvent]:
     """``meta``, then ``frame`` events (ids 1, 2, ...), then ``done`` or ``error``.
 
     ``Last-Event-ID: n`` resumes after frame n (the run is replayed deterministically).
     """
-    async for event in _events(run, _last_event_id(last_event_id)):
+    async for event in _events(run, after):
         yield event
 
 
 @router.post("/runs/stream", response_class=EventSourceResponse,
              openapi_extra=_openapi("The run as Server-Sent Events"))
-async def stream_post(run: RunDep, last_event_id: Annotated[str | None, Header()] = None
-                      ) -> AsyncIterator[ServerSentEvent]:
-    async for event in _events(run, _last_event_id(last_event_id)):
+async def stream_post(run: RunDep, after: AfterDep) -> AsyncIterator[ServerSentEvent]:
+    async for event in _events(run, after):
         yield event
 
 

@@ -4,4 +4,4 @@ from app.main import app
 
 
 def test_healthz():
-    assert TestClient(app).get("/healthz").json() == {"status": "ok"}
+    assert TestClient(app).get("/healthz").json() == {"status": "ok", "active_runs": 0}
