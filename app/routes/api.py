@@ -11,7 +11,7 @@ import anyio
 from fastapi import APIRouter, Depends, Header, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
-from fastapi.sse import EventSourceResponse, ServerSentEvent
+from fastapi.sse import EventSourceResponse, format_sse_event
 
 from app.catalog import describe_algorithms, describe_environments, openapi_parameters
 from app.deps import RunDep
@@ -36,8 +36,11 @@ def _dumps(obj: Any) -> str:
 
 
 async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dict]]:
-    """Frames in chunks computed in a worker thread, so the event loop stays free."""
-    limit = 8 if paced else CHUNK_FRAMES
+    """Frames in chunks computed in a worker thread, so the event loop stays free.
+
+    The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES.
+    """
+    limit = 1
 
     def take() -> list[dict]:
         out: list[dict] = []
@@ -50,6 +53,24 @@ async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dic
 
     while chunk := await anyio.to_thread.run_sync(take):
         yield chunk
+        limit = min(8 if paced else CHUNK_FRAMES, limit * 8)
+
+
+async def _paced(chunks: AsyncIterator[list[dict]], delay: float) -> AsyncIterator[list[dict]]:
+    """Chunks as they come, or one frame per ``delay`` seconds on a fixed schedule (waiting
+    for the schedule, not for a fixed pause, so slow frames do not add up to drift)."""
+    if not delay:
+        async for chunk in chunks:
+            yield chunk
+        return
+    start, n = time.perf_counter(), 0
+    async for chunk in chunks:
+        for frame in chunk:
+            wait = start + n * delay - time.perf_counter()
+            if wait > 0:
+                await anyio.sleep(wait)
+            n += 1
+            yield [frame]
 
 
 def last_event_id(last_event_id: Annotated[str | None, Header()] = None) -> int:
@@ -110,49 +131,57 @@ async def result_post(request: Request, run: RunDep) -> Response:
     return await _result(request, run)
 
 
-async def _events(run: Run, after: int) -> AsyncIterator[ServerSentEvent]:
-    delay = run.spec["delay_ms"] / 1000
-    yield ServerSentEvent(event="meta", raw_data=_dumps(run.meta()), retry=RETRY_MS)
+def _sse(event: str, data: Any, **fields: Any) -> bytes:
+    return format_sse_event(event=event, data_str=_dumps(data), **fields)
+
+
+async def _events(run: Run, after: int) -> AsyncIterator[bytes]:
+    """The SSE wire format, written with FastAPI's own encoder (fastapi.sse).
+
+    Frames of one computed chunk go out in one write: FastAPI's per-item generator path
+    measured about 80 us per event here, which caps a stream near 10,000 events/s.
+    """
+    yield _sse("meta", run.meta(), retry=RETRY_MS)
     try:
-        async for chunk in _chunks(run.frames(after), paced=delay > 0):
-            for frame in chunk:
-                yield ServerSentEvent(event="frame", id=str(frame["id"]), raw_data=_dumps(frame))
-                if delay:
-                    await anyio.sleep(delay)
-        yield ServerSentEvent(event="done", raw_data=_dumps(run.summary()))
+        chunks = _chunks(run.frames(after), paced=run.spec["delay_ms"] > 0)
+        async for chunk in _paced(chunks, run.spec["delay_ms"] / 1000):
+            yield b"".join(_sse("frame", f, id=str(f["id"])) for f in chunk)
+        yield _sse("done", run.summary())
     except RunTimeout as e:
-        yield ServerSentEvent(event="error", raw_data=_dumps({"message": str(e)}))
+        yield _sse("error", {"message": str(e)})
 
 
-@router.get("/runs/stream", response_class=EventSourceResponse,
+def _event_stream(run: Run, after: int) -> EventSourceResponse:
+    return EventSourceResponse(_events(run, after), headers={
+        "Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+SSE_DOC = {200: {"description": "text/event-stream: meta, frame..., done | error",
+                 "content": {"text/event-stream": {"schema": {"type": "string"}}}}}
+
+
+@router.get("/runs/stream", responses=SSE_DOC,
             openapi_extra=_openapi("The run as Server-Sent Events"))
-async def stream(run: RunDep, after: AfterDep) -> AsyncIterator[ServerSentEvent]:
+async def stream(run: RunDep, after: AfterDep) -> EventSourceResponse:
     """``meta``, then ``frame`` events (ids 1, 2, ...), then ``done`` or ``error``.
 
     ``Last-Event-ID: n`` resumes after frame n (the run is replayed deterministically).
     """
-    async for event in _events(run, after):
-        yield event
+    return _event_stream(run, after)
 
 
-@router.post("/runs/stream", response_class=EventSourceResponse,
+@router.post("/runs/stream", responses=SSE_DOC,
              openapi_extra=_openapi("The run as Server-Sent Events"))
-async def stream_post(run: RunDep, after: AfterDep) -> AsyncIterator[ServerSentEvent]:
-    async for event in _events(run, after):
-        yield event
+async def stream_post(run: RunDep, after: AfterDep) -> EventSourceResponse:
+    return _event_stream(run, after)
 
 
 async def _ndjson(run: Run) -> AsyncIterator[bytes]:
-    delay = run.spec["delay_ms"] / 1000
     yield (_dumps({"event": "meta", **run.meta()}) + "\n").encode()
     try:
-        async for chunk in _chunks(run.frames(), paced=delay > 0):
-            if delay:
-                for frame in chunk:
-                    yield (_dumps(frame) + "\n").encode()
-                    await anyio.sleep(delay)
-            else:
-                yield "".join(_dumps(f) + "\n" for f in chunk).encode()
+        chunks = _chunks(run.frames(), paced=run.spec["delay_ms"] > 0)
+        async for chunk in _paced(chunks, run.spec["delay_ms"] / 1000):
+            yield "".join(_dumps(f) + "\n" for f in chunk).encode()
         yield (_dumps({"event": "done", **run.summary()}) + "\n").encode()
     except RunTimeout as e:
         yield (_dumps({"event": "error", "message": str(e)}) + "\n").encode()

@@ -1,0 +1,124 @@
+"""Streaming speed against a real uvicorn on 127.0.0.1 (started and stopped by this script).
+
+Run: python benchmarks/stream.py
+Prints: frames/s for one client (10x10 value iteration, granularity state, no pacing), time to
+first frame, /healthz latency while a large run computes, and 100 concurrent paced clients
+(delay 50 ms) with the p50/p99 lag of frames behind their schedule and the server's CPU.
+Every loop is bounded; the server is killed at the end.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import httpx
+import numpy as np
+
+TEN_BY_TEN = {"env": "gridworld", "preset": "maze", "algorithm": "value_iteration",
+              "gamma": 0.9, "granularity": "state", "max_sweeps": 60}
+
+
+def free_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def one_client(base: str) -> None:
+    async with httpx.AsyncClient(timeout=60) as client:
+        t0 = time.perf_counter()
+        first, frames = None, 0
+        async with client.stream("GET", base + "/api/runs/stream", params=TEN_BY_TEN) as r:
+            async for line in r.aiter_lines():
+                if line.startswith("event: frame"):
+                    frames += 1
+                    if first is None:
+                        first = time.perf_counter() - t0
+        total = time.perf_counter() - t0
+    print(f"one client, 10x10 value iteration per state backup: {frames} frames in "
+          f"{total:.2f} s = {frames / total:,.0f} frames/s; first frame after "
+          f"{first * 1e3:.1f} ms")
+
+
+async def healthz_during_big_run(base: str) -> None:
+    big = {"env": "bandit", "algorithm": "epsilon_greedy", "runs": 2000, "steps": 3000}
+    async with httpx.AsyncClient(timeout=60) as client:
+        task = asyncio.create_task(client.get(base + "/api/runs/result", params=big))
+        await asyncio.sleep(0.2)
+        lat = []
+        while not task.done() and len(lat) < 200:
+            t = time.perf_counter()
+            await client.get(base + "/healthz")
+            lat.append(time.perf_counter() - t)
+            await asyncio.sleep(0.01)
+        await task
+    lat_ms = np.array(lat) * 1e3
+    print(f"/healthz during a 2000x3000 bandit result run: {len(lat)} probes, p50 "
+          f"{np.percentile(lat_ms, 50):.1f} ms, p99 {np.percentile(lat_ms, 99):.1f} ms, "
+          f"max {lat_ms.max():.1f} ms")
+
+
+async def paced_clients(base: str, pid: int, n: int = 100, delay_ms: int = 50,
+                        frames: int = 60) -> None:
+    query = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
+             "gamma": 1.0, "granularity": "state", "max_sweeps": 50, "delay_ms": delay_ms}
+    lags: list[float] = []
+
+    async def client(i: int) -> None:
+        async with httpx.AsyncClient(timeout=60) as c:
+            async with c.stream("GET", base + "/api/runs/stream", params=query) as r:
+                offsets = []  # arrival of frame i minus i * delay: constant when on time
+                async for line in r.aiter_lines():
+                    if not line.startswith("event: frame"):
+                        continue
+                    offsets.append(time.perf_counter() - len(offsets) * delay_ms / 1000)
+                    if len(offsets) >= frames:
+                        break
+                # Lag behind the schedule set by this client's earliest possible start.
+                lags.extend(o - min(offsets) for o in offsets)
+
+    cpu0, t0 = cpu_seconds(pid), time.perf_counter()
+    await asyncio.gather(*(client(i) for i in range(n)))
+    wall, cpu = time.perf_counter() - t0, cpu_seconds(pid) - cpu0
+    lag_ms = np.array(lags) * 1e3
+    print(f"{n} paced clients (delay {delay_ms} ms, {frames} frames each): lag behind schedule "
+          f"p50 {np.percentile(lag_ms, 50):.1f} ms, p99 {np.percentile(lag_ms, 99):.1f} ms; "
+          f"server CPU {cpu:.2f} s over {wall:.1f} s = {100 * cpu / wall:.0f}% of one core")
+
+
+def main() -> None:
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--port",
+                               str(port), "--log-level", "warning"])
+    try:
+        for _ in range(100):
+            try:
+                httpx.get(base + "/healthz", timeout=1)
+                break
+            except httpx.TransportError:
+                time.sleep(0.1)
+        asyncio.run(one_client(base))
+        asyncio.run(one_client(base))
+        asyncio.run(healthz_during_big_run(base))
+        asyncio.run(paced_clients(base, server.pid))
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+if __name__ == "__main__":
+    main()
