@@ -1,10 +1,44 @@
-"""The ASGI app: assembles routers; nothing else lives here."""
+"""The ASGI app: assembles routers and the security headers; nothing else lives here."""
 
 from fastapi import FastAPI
 
-from app.routes import api, health
+from app.routes import api, health, pages, static
+
+# 'unsafe-inline' for styles only: Plotly sets style attributes and injects its own <style>
+# rules at run time. Scripts stay 'self' (no inline scripts or handlers anywhere); images allow
+# data: and blob: for Plotly's "download as PNG" button.
+CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+       "img-src 'self' data: blob:; connect-src 'self'; font-src 'self'; object-src 'none'; "
+       "base-uri 'self'; form-action 'self'; frame-ancestors 'self'")
 
 app = FastAPI(title="RL Classroom", version="0.1.0",
               description="Tabular reinforcement learning, step by step (Sutton & Barto 2-6).")
+
+
+class SecurityHeaders:
+    """Pure ASGI middleware (it leaves streaming and disconnects untouched)."""
+
+    HEADERS = [(b"content-security-policy", CSP.encode()),
+               (b"x-content-type-options", b"nosniff"), (b"referrer-policy", b"same-origin")]
+
+    def __init__(self, app) -> None:
+        self.app = app
+
+    async def __call__(self, scope, receive, send) -> None:
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+
+        async def send_with_headers(message) -> None:
+            if message["type"] == "http.response.start":
+                message = {**message, "headers": [*message.get("headers", []),
+                                                  *self.HEADERS]}
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)
+
+
+app.add_middleware(SecurityHeaders)
 app.include_router(health.router)
 app.include_router(api.router)
+app.include_router(pages.router)
+app.include_router(static.router)

@@ -59,7 +59,7 @@ def _backward(agent: Tabular, p: MCParams, steps, values: list[list[float]], epi
                            transition={"s": s, "a": a, "r": r, "g": g, "target": g,
                                        "error": g - old, "old": old, "alpha": alpha,
                                        "n": agent.n[s][col], "row": values[s][:],
-                                       "update": "monte_carlo"},
+                                       "rule": "monte_carlo"},
                            note=f"Episode {episode}, t = {t}: return G = {g:.3g}; "
                                 f"{kind}({what}) {old:.3g} \u2192 {values[s][col]:.3g}")
 

@@ -1,0 +1,110 @@
+"""The lessons on the front page: the book's examples, each one click from running."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from urllib.parse import urlencode
+
+
+@dataclass(frozen=True)
+class Link:
+    label: str
+    page: str  # lab or compare
+    query: tuple[tuple[str, object], ...]
+
+    @property
+    def url(self) -> str:
+        return f"/{self.page}?" + urlencode([(k, str(v).lower() if isinstance(v, bool) else v)
+                                             for k, v in self.query])
+
+
+@dataclass(frozen=True)
+class Lesson:
+    id: str
+    book: str
+    title: str
+    sentence: str
+    links: tuple[Link, ...]
+
+
+def _q(**kw: object) -> tuple[tuple[str, object], ...]:
+    return tuple(kw.items())
+
+
+GRID_55 = _q(env="gridworld", preset="sb-5x5", gamma=0.9)
+CLIFF = (("env", "gridworld"), ("preset", "cliff"), ("algorithm", "sarsa"),
+         ("algorithm", "q_learning"), ("alpha", 0.5), ("epsilon", 0.1), ("episodes", 500),
+         ("runs", 20))
+TESTBED = (("env", "bandit"), ("runs", 2000), ("steps", 1000), ("every", 5))
+
+LESSONS: tuple[Lesson, ...] = (
+    Lesson("example-3-5", "Example 3.5", "The 5x5 gridworld: v_pi and v*",
+           "Jumps from A and B pay off, so even the random policy values the cells near A; "
+           "the optimal values show where it pays to head.",
+           (Link("v of the random policy", "lab", GRID_55 + _q(algorithm="policy_evaluation")),
+            Link("v* by value iteration", "lab", GRID_55 + _q(algorithm="value_iteration")))),
+    Lesson("example-4-1", "Example 4.1", "Policy evaluation, sweep by sweep",
+           "Watch -1 per step spread out from the two terminal corners until v_pi settles at "
+           "-14, -18, -20, -22; the greedy arrows are optimal long before the values are.",
+           (Link("every state backup", "lab", _q(env="gridworld", preset="sb-4x4",
+                                                  algorithm="policy_evaluation", gamma=1,
+                                                  granularity="state", max_sweeps=10)),
+            Link("sweep by sweep", "lab", _q(env="gridworld", preset="sb-4x4",
+                                             algorithm="policy_evaluation", gamma=1)))),
+    Lesson("frozenlake-4x4", "Gymnasium FrozenLake", "FrozenLake 4x4: planning, then learning",
+           "Value iteration knows the slippery ice exactly; Q-learning has to find the same "
+           "careful route by falling into holes.",
+           (Link("value iteration", "lab", _q(env="frozenlake", preset="4x4",
+                                              algorithm="value_iteration", gamma=0.99)),
+            Link("Q-learning", "lab", _q(env="frozenlake", preset="4x4", algorithm="q_learning",
+                                         gamma=0.99, episodes=3000, every=10)))),
+    Lesson("frozenlake-8x8", "Gymnasium FrozenLake", "FrozenLake 8x8: a longer way round",
+           "On the big lake the safest path hugs the edges; value iteration shows it at once, "
+           "Q-learning needs thousands of episodes.",
+           (Link("value iteration", "lab", _q(env="frozenlake", preset="8x8",
+                                              algorithm="value_iteration", gamma=0.99)),
+            Link("Q-learning", "lab", _q(env="frozenlake", preset="8x8", algorithm="q_learning",
+                                         gamma=0.99, episodes=10000, every=50)))),
+    Lesson("example-6-6", "Example 6.6, Figure 6.4", "Cliff walking: Sarsa against Q-learning",
+           "Q-learning learns the optimal path along the edge but falls while exploring; "
+           "Sarsa takes the safe road and earns more online.",
+           (Link("compare, 20 runs", "compare", CLIFF),)),
+    Lesson("example-6-5", "Example 6.5, Figure 6.3", "Windy gridworld with Sarsa",
+           "The wind pushes up; Sarsa's episodes get shorter until it finds the 15-step path.",
+           (Link("Sarsa", "lab", _q(env="gridworld", preset="windy", algorithm="sarsa",
+                                    alpha=0.5, epsilon=0.1, episodes=170)),)),
+    Lesson("example-6-2", "Example 6.2, Figure 6.2", "The random walk: TD(0) against Monte Carlo",
+           "Both approach the true values 1/6 ... 5/6; TD's RMS error falls faster at these "
+           "step sizes.",
+           (Link("compare, 100 runs", "compare", (
+               ("env", "randomwalk"), ("algorithm", "td0"), ("algorithm", "mc_prediction"),
+               ("alpha", 0.1), ("alpha", 0.02), ("alpha_schedule", "constant"), ("q0", 0.5),
+               ("episodes", 100), ("runs", 100))),
+            Link("TD(0) step by step", "lab", _q(env="randomwalk", algorithm="td0", alpha=0.1,
+                                                 q0=0.5, episodes=100, granularity="step")))),
+    Lesson("figure-2-2", "Figure 2.2", "The 10-armed testbed: greedy against epsilon-greedy",
+           "Greedy locks onto a good-looking arm and finds the best one in about a third of the "
+           "runs; a little exploration wins in the long run.",
+           (Link("compare, 2000 runs", "compare", TESTBED + (
+               ("algorithm", "epsilon_greedy"), ("epsilon", 0), ("epsilon", 0.01),
+               ("epsilon", 0.1))),)),
+    Lesson("figure-2-3", "Figure 2.3", "Optimistic initial values",
+           "Q1 = 5 makes a greedy learner try every arm; it starts badly and ends better than "
+           "realistic epsilon-greedy.",
+           (Link("compare", "compare", TESTBED + (
+               ("algorithm", "epsilon_greedy"), ("q0", 5), ("q0", 0), ("epsilon", 0),
+               ("epsilon", 0.1), ("alpha", 0.1))),)),
+    Lesson("figure-2-4", "Figure 2.4", "Upper-confidence-bound action selection",
+           "UCB spikes at step 11, when every arm has been tried once, and then beats "
+           "epsilon-greedy.",
+           (Link("compare", "compare", TESTBED + (
+               ("algorithm", "ucb"), ("algorithm", "epsilon_greedy"), ("c", 2),
+               ("epsilon", 0.1))),)),
+    Lesson("exercise-2-5", "Exercise 2.5", "Non-stationary bandits",
+           "When the true values drift, sample averages forget too slowly; a constant step "
+           "size keeps up.",
+           (Link("compare, 10,000 steps", "compare", (
+               ("env", "bandit"), ("testbed", "nonstationary"), ("runs", 500),
+               ("steps", 10000), ("every", 50), ("algorithm", "epsilon_greedy"),
+               ("alpha", ""), ("alpha", 0.1), ("epsilon", 0.1))),)),
+)

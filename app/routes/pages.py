@@ -1,0 +1,222 @@
+"""The classroom pages: lessons, the lab, compare, and their htmx partials."""
+
+from __future__ import annotations
+
+import csv
+import io
+from typing import Any
+from urllib.parse import urlencode
+
+import anyio
+from fastapi import APIRouter, Request
+from fastapi.responses import HTMLResponse, Response
+from fastapi.templating import Jinja2Templates
+
+from app.assets import assets
+from app.catalog import ALGORITHMS, ENVIRONMENTS, STREAM, TOP, run_params
+from app.deps import SettingsDep
+from app.explain import explain_state
+from app.lessons import LESSONS
+from app.paths import TEMPLATES_DIR
+from app.runner import Run, RunTimeout
+from app.spec import RunSpec, SpecError, all_param_names, coerce, parse, single_values
+
+router = APIRouter(include_in_schema=False)
+templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
+templates.env.globals["asset"] = assets.url
+MAX_COMPARE = 4
+
+
+def _render(request: Request, name: str, context: dict, *, block: str | None = None,
+            status: int = 200) -> HTMLResponse:
+    if block is None:
+        response = templates.TemplateResponse(request, name, context, status_code=status)
+    else:
+        template = templates.env.get_template(name)
+        html = "".join(template.blocks[block](template.new_context({"request": request,
+                                                                    **context})))
+        response = HTMLResponse(html, status_code=status)
+    response.headers["Vary"] = "HX-Request"
+    return response
+
+
+def _form(env: str, algorithm: str, values: dict[str, Any]) -> dict:
+    """What the parameter form shows: the applicable parameters and their current values."""
+    hidden = {p.name for p in TOP + STREAM}
+    params = [p for p in run_params(env, algorithm) if p.name not in hidden]
+    return {"env": env, "algorithm": algorithm, "params": params, "values": values,
+            "stream_params": STREAM, "environments": ENVIRONMENTS,
+            "algorithms": [a for a in ALGORITHMS.values() if env in a.envs]}
+
+
+def _lenient_values(raw: dict, env: str, algorithm: str) -> dict:
+    """Values for the form from a raw query: good ones kept, others back to their default."""
+    out = {}
+    for p in run_params(env, algorithm):
+        try:
+            out[p.name] = coerce(p, raw.get(p.name, p.default))
+        except SpecError:
+            out[p.name] = p.default
+    return out
+
+
+def _env_and_algorithm(raw: dict) -> tuple[str, str]:
+    env = raw.get("env") if raw.get("env") in ENVIRONMENTS else "gridworld"
+    fits = [a for a, alg in ALGORITHMS.items() if env in alg.envs]
+    algorithm = raw.get("algorithm") if raw.get("algorithm") in fits else fits[0]
+    if raw.get("algorithm") not in fits and env != "bandit" and "value_iteration" in fits:
+        algorithm = "value_iteration"
+    return env, algorithm
+
+
+@router.get("/", response_class=HTMLResponse)
+def index(request: Request) -> HTMLResponse:
+    return _render(request, "index.html", {"lessons": LESSONS})
+
+
+@router.get("/lab", response_class=HTMLResponse)
+def lab(request: Request, s: SettingsDep) -> HTMLResponse:
+    """One live run; the query string is the run."""
+    error, spec = None, None
+    try:
+        raw = single_values(request.query_params)
+        spec = parse(raw, s)
+    except SpecError as e:
+        raw = dict(request.query_params)
+        error = e
+    env, algorithm = (spec.env, spec.algorithm) if spec else _env_and_algorithm(raw)
+    values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm)
+    context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
+               "family": ALGORITHMS[algorithm].family, **_form(env, algorithm, values)}
+    return _render(request, "lab.html", context, status=422 if error else 200)
+
+
+@router.get("/lab/fields", response_class=HTMLResponse)
+def lab_fields(request: Request) -> HTMLResponse:
+    """The form's fields for the chosen environment and algorithm (an htmx partial)."""
+    raw = {k: v for k, v in request.query_params.items()}
+    env, algorithm = _env_and_algorithm(raw)
+    return _render(request, "lab.html", _form(env, algorithm, _lenient_values(raw, env,
+                                                                               algorithm)),
+                   block="run_fields")
+
+
+@router.get("/lab/explain", response_class=HTMLResponse)
+async def lab_explain(request: Request, s: SettingsDep) -> HTMLResponse:
+    """One state's update at one frame, term by term (an htmx partial)."""
+    raw = single_values(request.query_params)
+    try:
+        frame = coerce(_INT("frame"), raw.pop("frame", 1))
+        state = coerce(_INT("state"), raw.pop("state", 0))
+        spec = parse(raw, s)
+        info = await anyio.to_thread.run_sync(lambda: explain_state(Run(spec, s), state, frame))
+    except (SpecError, RunTimeout) as e:
+        return _render(request, "lab.html", {"explain": None, "error": e},
+                       block="explain", status=422)
+    return _render(request, "lab.html", {"explain": info, "error": None}, block="explain")
+
+
+def _INT(name: str):  # noqa: N802 - a tiny Param factory
+    from app.catalog import Param
+
+    return Param(name, "int", 1 if name == "frame" else 0, name, lo=0, hi=10**9)
+
+
+@router.get("/lab/export.csv")
+async def lab_export(request: Request, s: SettingsDep) -> Response:
+    """The finished run as CSV: ``table=values`` (per state) or ``table=curves``."""
+    raw = single_values(request.query_params)
+    table = raw.pop("table", "curves")
+    try:
+        spec = parse(raw, s)
+        run = await anyio.to_thread.run_sync(lambda: _finished(spec, s))
+    except (SpecError, RunTimeout) as e:
+        return Response(str(e), status_code=422, media_type="text/plain")
+    result = run.result()
+    out = io.StringIO()
+    w = csv.writer(out)
+    if table == "values" and "V" in result:
+        labels = result["env"]["action_labels"]
+        w.writerow(["state", "kind", "V"] + [f"pi({a})" for a in labels] +
+                   ([f"Q({a})" for a in labels] if "Q" in result else []))
+        kinds = result["env"].get("cell_kinds") or [""] * len(result["V"])
+        for i, v in enumerate(result["V"]):
+            w.writerow([i, kinds[i], repr(v)] + [repr(x) for x in result["policy"][i]] +
+                       ([repr(x) for x in result["Q"][i]] if "Q" in result else []))
+    else:
+        names = list(result["curves"])
+        w.writerow(["index"] + names)
+        for i in range(max((len(c) for c in result["curves"].values()), default=0)):
+            w.writerow([i + 1] + [repr(c[i]) if i < len(c) else "" for c in
+                                  result["curves"].values()])
+    name = f"{spec.algorithm}-{spec.env}-{table}.csv"
+    return Response(out.getvalue(), media_type="text/csv",
+                    headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+
+def _finished(spec: RunSpec, s) -> Run:
+    run = Run(spec, s)
+    for _ in run:
+        pass
+    return run
+
+
+def compare_specs(multi, s) -> list[RunSpec]:
+    """One run per value of the repeated parameters (zipped), the others shared."""
+    raw = single_values(multi, repeatable=tuple(multi.keys()))
+    repeated = {k: v for k, v in raw.items() if len(v) > 1}
+    shared = {k: v[0] for k, v in raw.items() if len(v) == 1}
+    counts = {len(v) for v in repeated.values()}
+    if len(counts) > 1:
+        k = max(repeated, key=lambda k: len(repeated[k]))
+        raise SpecError(k, "every repeated parameter must be given the same number of times "
+                        f"({', '.join(f'{k} {len(v)}' for k, v in repeated.items())})")
+    n = counts.pop() if counts else 1
+    if n > MAX_COMPARE:
+        raise SpecError(next(iter(repeated)), f"compare takes 2 to {MAX_COMPARE} runs, got {n}")
+    specs = []
+    names = all_param_names()
+    for i in range(n):
+        mine = {k: v[i] for k, v in repeated.items()}
+        env, algorithm = _env_and_algorithm({**shared, **mine})
+        applicable = {p.name for p in run_params(env, algorithm)}
+        run_raw = {**{k: v for k, v in shared.items() if k in applicable or k not in names},
+                   **mine}
+        specs.append(parse(run_raw, s))
+    for key in shared:
+        if key in names and not any(key in spec.values for spec in specs):
+            parse({**shared}, s)  # raises the ordinary error naming the parameter
+    return specs
+
+
+@router.get("/compare", response_class=HTMLResponse)
+def compare(request: Request, s: SettingsDep) -> HTMLResponse:
+    """Two to four runs on the same environment and seeds, curves overlaid."""
+    try:
+        specs = compare_specs(request.query_params, s)
+        error = None
+    except SpecError as e:
+        specs, error = [], e
+    runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs)} for sp in specs]
+    return _render(request, "compare.html", {"runs": runs, "error": error,
+                                             "family": ALGORITHMS[specs[0].algorithm].family
+                                             if specs else None},
+                   status=422 if error else 200)
+
+
+def _title(spec: RunSpec, specs: list[RunSpec]) -> str:
+    """A run's name in a comparison: its algorithm and the parameters that differ."""
+    differ = [k for k in spec.values if k not in ("env", "algorithm") and
+              all(k in sp.values for sp in specs) and
+              len({str(sp.values.get(k)) for sp in specs}) > 1]
+    parts = [ALGORITHMS[spec.algorithm].title]
+    parts += [f"{k} = {spec.values.get(k) if spec.values.get(k) is not None else 'average'}"
+              for k in differ if k in spec.values]
+    return ", ".join(parts)
+
+
+def lab_url(spec: RunSpec) -> str:
+    return "/lab?" + spec.query()
+
+
+templates.env.globals["urlencode"] = urlencode
