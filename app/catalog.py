@@ -106,8 +106,9 @@ MAP_HELP = ("custom map, rows joined by '/' (overrides preset); legend S start, 
 
 ENVIRONMENTS: dict[str, Environment] = {e.name: e for e in (
     Environment("gridworld", "GridWorld", "Our grid world with the book's presets", "mdp", (
-        Param("preset", "choice", "sb-4x4", "a book example: " + "; ".join(
-            f"{k}: {v.description}" for k, v in PRESETS.items()), choices=tuple(PRESETS)),
+        Param("preset", "choice", "sb-4x4", "a book example: sb-4x4 (Ex. 4.1), sb-5x5 "
+              "(Ex. 3.5), cliff (Ex. 6.6), windy (Ex. 6.5), maze (walls, penalties)",
+              choices=tuple(PRESETS)),
         Param("map", "text", None, MAP_HELP, nullable=True),
         Param("slip", "float", 0.0, "probability of moving perpendicular to the intended "
               "direction", lo=0.0, hi=1.0),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -61,7 +62,9 @@ def snapshots(spec: RunSpec, mdp: TabularMDP | None) -> Iterator[Any]:
     if alg.family == "dp":
         return alg.run(mdp, _params(DPParams, spec), np.random.default_rng(seed))
     if alg.family == "bandit":
-        p = _params(bandits.BanditParams, spec)
+        # Every step is a snapshot (the curves need them all); the stream's own `every`
+        # thins the frames, so it must not thin the snapshots as well.
+        p = replace(_params(bandits.BanditParams, spec), every=1)
         agent = _params(bandits.AgentParams, spec)
         return bandits.experiment(p, [bandits.AgentParams(**{**agent.__dict__,
                                                              "method": spec.algorithm})], seed)

@@ -51,7 +51,7 @@ def frozenlake(
     kinds = tuple(FROZENLAKE_KINDS[ch] for row in rows for ch in row)
     return from_gymnasium(env, name=f"frozenlake:{preset if map is None else 'custom'}",
                           action_labels=FROZENLAKE_ACTIONS, shape=(len(rows), len(rows[0])),
-                          cell_kinds=kinds)
+                          cell_kinds=kinds, cell_letters=tuple("".join(rows)))
 
 
 def parse_frozenlake_map(rows: Sequence[str], *, max_cells: int = MAX_CELLS) -> None:

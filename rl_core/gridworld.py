@@ -286,7 +286,9 @@ class GridWorldEnv(gym.Env):
             self._mdp = from_model(
                 self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
                 name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
-                cell_kinds=self.cell_kinds,
+                cell_kinds=self.cell_kinds, cell_letters=tuple("".join(self.rows)),
+                column_labels=tuple(f"wind {w}" if i == 0 else str(w)
+                                    for i, w in enumerate(self.wind)) if any(self.wind) else None,
             )
         return self._mdp
 

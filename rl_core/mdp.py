@@ -41,6 +41,8 @@ class TabularMDP:
     shape: tuple[int, int] | None = None  # (rows, cols) for grids
     cell_kinds: tuple[str, ...] | None = None  # per state: start, empty, wall, goal, hole, ...
     state_labels: tuple[str, ...] | None = None
+    cell_letters: tuple[str, ...] | None = None  # the map's letter per cell, for drawing
+    column_labels: tuple[str, ...] | None = None  # e.g. the wind of each column
     expected_reward: np.ndarray = field(init=False)  # (S, A)
     terminal: np.ndarray = field(init=False)  # (S,) bool
     absorbing: np.ndarray = field(init=False)  # (S,) bool
@@ -141,6 +143,8 @@ class TabularMDP:
             "action_labels": list(self.action_labels),
             "cell_kinds": list(self.cell_kinds) if self.cell_kinds else None,
             "state_labels": list(self.state_labels) if self.state_labels else None,
+            "cell_letters": list(self.cell_letters) if self.cell_letters else None,
+            "column_labels": list(self.column_labels) if self.column_labels else None,
             "terminal": [int(s) for s in np.flatnonzero(self.terminal)],
             "start": [int(s) for s in np.flatnonzero(self.start)],
         }

@@ -8,17 +8,24 @@
   const DIRS = { up: [0, -1], right: [1, 0], down: [0, 1], left: [-1, 0] };
   const TRIANGLES = { up: "triangle-up", right: "triangle-right", down: "triangle-down",
                       left: "triangle-left" };
-  const MARKS = {  // cell kinds told apart by shape and letter, not only by colour
-    wall: { symbol: "square", color: "#444", size: 1.0, text: "" },
-    hole: { symbol: "circle-open", color: "#111", size: 0.6, text: "H" },
-    goal: { symbol: "star-open", color: "#111", size: 0.7, text: "G" },
-    cliff: { symbol: "triangle-down-open", color: "#111", size: 0.6, text: "C" },
-    start: { symbol: "diamond-open", color: "#111", size: 0.45, text: "S" },
-    penalty: { symbol: "x-thin-open", color: "#111", size: 0.5, text: "X" },
+  // Cell kinds are told apart by shape and letter, not only by colour: walls fill the cell,
+  // the others carry a symbol and a letter in the cell's top-left corner.
+  const MARKS = {
+    wall: { symbol: "square", color: "#3a3a3a", text: "" },
+    hole: { symbol: "circle-open", color: "#111", text: "H" },
+    goal: { symbol: "star", color: "#111", text: "G" },
+    cliff: { symbol: "triangle-down", color: "#111", text: "C" },
+    start: { symbol: "diamond-open", color: "#111", text: "S" },
+    penalty: { symbol: "x-thin-open", color: "#111", text: "−" },
+    teleport: { symbol: "circle-dot", color: "#111", text: "" },
+    teleport_target: { symbol: "circle-open-dot", color: "#111", text: "" },
   };
+  // ColorBrewer RdBu (colour-blind safe): negative red, zero white, positive blue.
+  const DIVERGING = [[0, "#b2182b"], [0.25, "#ef8a62"], [0.5, "#f7f7f7"], [0.75, "#67a9cf"],
+                     [1, "#2166ac"]];
   const CHECKPOINT = 64;
   const PLOT_CONFIG = { displaylogo: false, responsive: true,
-                        modeBarButtonsToRemove: ["select2d", "lasso2d", "autoScale2d"],
+                        modeBarButtonsToRemove: ["select2d", "lasso2d"],
                         toImageButtonOptions: { format: "png", scale: 2 } };
 
   // --- frames -> state -------------------------------------------------------------------
@@ -137,11 +144,22 @@
       layout.xaxis = { title: { text: "episode" } };
       for (const r of runs) traces = traces.concat(bandTraces(series(r.points, "rms_error"), r.color, r.name, "y"));
     } else {
-      layout.yaxis = { title: { text: "return per episode" }, domain: [0.42, 1] };
+      const n = Math.max(0, ...runs.map((r) => r.points.length));
+      const w = runs.length > 1 && n > 100 ? Math.round(n / 50) : 1;  // compare: smooth, and say so
+      layout.yaxis = { title: { text: w > 1 ? `return (mean of ${w} episodes)` : "return per episode" },
+                       domain: [0.42, 1] };
       layout.yaxis2 = { title: { text: "steps per episode" }, domain: [0, 0.32] };
       layout.xaxis = { title: { text: "episode" }, anchor: "y2" };
+      // Zoom on what follows the first tenth of the episodes (the book's Figure 6.4 does the
+      // same); the modebar's autoscale button shows everything.
+      const late = runs.flatMap((r) => r.points.slice(Math.floor(r.points.length / 10)).map((p) => p.episode_return));
+      if (late.length > 10) {
+        const lo = Math.min(...late), hi = Math.max(...late), pad = 0.08 * (hi - lo || 1);
+        layout.yaxis.range = [lo - pad, hi + pad];
+      }
       for (const r of runs) {
         const ret = series(r.points, "episode_return");
+        if (w > 1) { ret.y = movingAverage(ret.y, w); ret.se = movingAverage(ret.se.map((v) => v || 0), w); }
         traces = traces.concat(bandTraces(ret, r.color, r.name, "y"));
         if (runs.length === 1 && ret.y.length > 10) {
           const w = Math.max(5, Math.round(ret.y.length / 20));
@@ -160,6 +178,7 @@
   function gridFigure(env, st, opts) {
     const [rows, cols] = env.shape;
     const kinds = env.cell_kinds || [];
+    const letters = env.cell_letters || [];
     const absorbing = new Set(env.absorbing || []);
     const labels = env.action_labels;
     const big = rows * cols > 400;
@@ -173,25 +192,43 @@
       z.push(row);
     }
     const small = opts.small;
-    const fontSize = Math.max(9, Math.min(22, Math.round((small ? 260 : 620) / Math.max(cols, rows) / 3.2)));
+    const box = opts.box || { width: small ? 260 : 600, height: small ? 260 : 520 };
+    const cell = Math.min((box.width - (small ? 10 : 70)) / cols, (box.height - 12) / rows);  // px
+    const fontSize = Math.max(8, Math.min(24, Math.round(cell / 3.6)));
     const data = [{ type: "heatmap", z, coloraxis: "coloraxis", xgap: 1, ygap: 1,
-                    texttemplate: opts.values && !big ? "%{z:.2f}" : "", textfont: { size: fontSize },
                     hovertemplate: "row %{y}, col %{x}<br>V = %{z:.4f}<extra></extra>" }];
-    // arrows: length proportional to pi(a|s); every tied action shows
+    const values = (st.V || []).filter((v, s) => kinds[s] !== "wall" && v !== null);
+    const span = Math.max(1e-9, ...values.map(Math.abs));
+    // numbers in the lower part of the cell, dark on light colours and light on dark ones
+    if (opts.values && !big && cell >= 30 && st.V) {
+      const tx = [], ty = [], tt = [], tc = [];
+      for (let s = 0; s < rows * cols; s++) {
+        if (kinds[s] === "wall" || kinds[s] === "cliff") continue;
+        const v = st.V[s];
+        tx.push(s % cols); ty.push(Math.floor(s / cols) + 0.27);
+        tt.push(Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
+        tc.push(Math.abs(v) / span > 0.6 ? "#fff" : "#111");
+      }
+      data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: tt, hoverinfo: "skip",
+                  textfont: { size: fontSize, color: tc } });
+    }
+    // arrows from just above the centre: length proportional to pi(a|s), ties all visible
     if (st.pi) {
       const ax = [], ay = [], sizes = [];
+      const lift = opts.values && !big && cell >= 30 ? 0.1 : 0;
       for (let s = 0; s < rows * cols; s++) {
         if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff") continue;
-        const r = Math.floor(s / cols), c = s % cols;
+        const r = Math.floor(s / cols) - lift, c = s % cols;
         st.pi[s].forEach((p, a) => {
           const d = DIRS[labels[a]];
           if (!d || p < 1e-6) return;
-          const len = 0.42 * p;
-          ax.push(c, c + d[0] * len, null); ay.push(r, r + d[1] * len, null); sizes.push(0, small ? 7 : 10, 0);
+          const len = 0.4 * p;  // proportional to pi(a|s)
+          ax.push(c, c + d[0] * len, null); ay.push(r, r + d[1] * len, null);
+          sizes.push(0, Math.max(4, Math.min(14, cell / 9) * Math.sqrt(p)), 0);
         });
       }
       data.push({ type: "scatter", mode: "lines+markers", x: ax, y: ay, hoverinfo: "skip",
-                  line: { color: "#111", width: small ? 1.5 : 2.5 },
+                  line: { color: "#111", width: Math.max(1.2, Math.min(3, cell / 40)) },
                   marker: { symbol: "arrow", angleref: "previous", size: sizes, color: "#111" } });
     }
     // Q triangles: one marker per action, coloured on the same scale as V
@@ -212,18 +249,23 @@
     }
     // cell kinds
     const kx = [], ky = [], kt = [], ksym = [], kcol = [], ksize = [];
-    const cell = (small ? 260 : 620) / Math.max(cols, rows);
     for (let s = 0; s < rows * cols; s++) {
       const mark = MARKS[kinds[s]];
-      let text = mark ? mark.text : "";
-      if (kinds[s] === "teleport" || kinds[s] === "teleport_target") text = "";
       if (!mark) continue;
-      kx.push(s % cols); ky.push(Math.floor(s / cols)); kt.push(opts.values && !big && mark.text ? "" : text);
-      ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(cell * mark.size);
+      const r = Math.floor(s / cols), c = s % cols;
+      if (kinds[s] === "wall") {
+        kx.push(c); ky.push(r); kt.push(""); ksym.push("square"); kcol.push(mark.color); ksize.push(cell * 0.9);
+      } else {
+        let text = mark.text;
+        if (kinds[s] === "teleport") text = letters[s];
+        if (kinds[s] === "teleport_target") text = letters[s].toUpperCase() + "\u2032";
+        kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text);
+        ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.max(6, cell * 0.16));
+      }
     }
     data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
-                textfont: { size: fontSize, color: "#111" },
-                marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 2, color: kcol } } });
+                textposition: "middle right", textfont: { size: Math.max(8, fontSize * 0.55), color: "#111" },
+                marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 1.5, color: kcol } } });
     // the agent and its last transition
     if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
       const p = (s) => [s % cols, Math.floor(s / cols)];
@@ -237,13 +279,16 @@
                   x: st.updated.map((s) => s % cols), y: st.updated.map((s) => Math.floor(s / cols)),
                   marker: { symbol: "square-open", size: cell * 0.95, color: "#E69F00", line: { width: 4 } } });
     }
-    const values = (st.V || []).filter((v, s) => kinds[s] !== "wall" && v !== null);
-    const span = Math.max(1e-9, ...values.map(Math.abs));
-    const layout = { margin: { l: 6, r: 6, t: 6, b: 6 }, showlegend: false, dragmode: false,
+    const layout = { width: box.width || undefined, height: box.height || undefined,
+                     margin: { l: 6, r: 6, t: 6, b: env.column_labels ? 30 : 6 }, showlegend: false, dragmode: false,
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
-                     coloraxis: { colorscale: "RdBu", cmin: -span, cmax: span, cmid: 0,
+                     coloraxis: { colorscale: DIVERGING, cmin: -span, cmax: span,
                                   colorbar: { thickness: 12, len: 0.9 }, showscale: !small },
-                     xaxis: { visible: false, range: [-0.5, cols - 0.5], constrain: "domain" },
+                     xaxis: env.column_labels
+                       ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
+                           tickvals: env.column_labels.map((_, i) => i), ticktext: env.column_labels,
+                           ticks: "", side: "bottom", tickfont: { size: Math.max(10, fontSize * 0.8) } }
+                       : { visible: false, range: [-0.5, cols - 0.5], constrain: "domain" },
                      yaxis: { visible: false, range: [rows - 0.5, -0.5], scaleanchor: "x", constrain: "domain" } };
     return { data, layout };
   }
@@ -285,6 +330,7 @@
         const meta = JSON.parse(e.data);
         this.env = meta.env; this.meta = meta;
         if (!this.timeline.frames.length) this.timeline.checkpoints[0] = initialState(meta);
+        this.fitGrid();
         this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
       });
       es.addEventListener("frame", (e) => {
@@ -303,6 +349,16 @@
         else if (es.readyState === EventSource.CLOSED) { this.failure = "the stream could not be opened"; this.changed(); }
       });
     }
+    fitGrid() {  // wide worlds (cliff, windy) get the full width and a height that fits
+      const shape = this.env && this.env.shape;
+      if (!shape || !this.gridEl) return;
+      const [rows, cols] = shape;
+      const plots = this.el.querySelector(".plots");
+      if (plots && cols >= 1.6 * rows) plots.classList.add("wide-env");
+      const w = this.gridEl.clientWidth - (this.opts.small ? 10 : 70);
+      const h = Math.round(Math.min(this.opts.small ? 300 : 560, w * rows / cols + 24));
+      if (cols >= 1.6 * rows || rows > cols) this.gridEl.style.height = Math.max(160, h) + "px";
+    }
     changed() { this.el.dispatchEvent(new CustomEvent("run:changed", { bubbles: true })); }
     stateAt(n) { return this.timeline.stateAt(n); }
     pointsUpTo(n) { return this.timeline.points.filter((p) => p.frame <= n); }
@@ -311,7 +367,8 @@
       const st = this.stateAt(n);
       if (this.gridEl && window.Plotly) {
         const fig = this.family === "bandit" ? banditFigure(st)
-          : gridFigure(this.env, st, { values: view.values, q: view.q, small: this.opts.small });
+          : gridFigure(this.env, st, { values: view.values, q: view.q, small: this.opts.small,
+                                       box: { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight } });
         Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
         if (!this.clickBound && this.family !== "bandit") {
           this.clickBound = true;
@@ -339,6 +396,7 @@
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
     let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true;
+    if (window.location.hash === "#live") speedSel.value = "0";  // jump to the newest frame
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
     const total = () => run.timeline.frames.length;
     function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
@@ -369,6 +427,7 @@
       requestAnimationFrame(tick);
     }
     el.addEventListener("run:changed", () => { dirty = true; });
+    window.addEventListener("resize", () => { dirty = true; });
     el.addEventListener("run:cell", (e) => {
       const q = run.query + `&frame=${Math.max(1, pos)}&state=${e.detail.state}`;
       htmx.ajax("GET", "/lab/explain?" + q, { target: "#explain-panel", swap: "innerHTML" });
