@@ -76,6 +76,7 @@ async def paced_clients(base: str, pid: int, n: int = 100, delay_ms: int = 50,
     query = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
              "gamma": 1.0, "granularity": "state", "max_sweeps": 50, "delay_ms": delay_ms}
     lags: list[float] = []
+    steady: list[float] = []  # frames after the first second, once every client is connected
 
     async def client(i: int) -> None:
         async with httpx.AsyncClient(timeout=60) as c:
@@ -89,14 +90,20 @@ async def paced_clients(base: str, pid: int, n: int = 100, delay_ms: int = 50,
                         break
                 # Lag behind the schedule set by this client's earliest possible start.
                 lags.extend(o - min(offsets) for o in offsets)
+                skip = int(1000 / delay_ms)
+                steady.extend(o - min(offsets) for o in offsets[skip:])
 
-    cpu0, t0 = cpu_seconds(pid), time.perf_counter()
+    cpu0, t0, own0 = cpu_seconds(pid), time.perf_counter(), time.process_time()
     await asyncio.gather(*(client(i) for i in range(n)))
     wall, cpu = time.perf_counter() - t0, cpu_seconds(pid) - cpu0
-    lag_ms = np.array(lags) * 1e3
+    own = time.process_time() - own0
+    lag_ms, steady_ms = np.array(lags) * 1e3, np.array(steady) * 1e3
     print(f"{n} paced clients (delay {delay_ms} ms, {frames} frames each): lag behind schedule "
-          f"p50 {np.percentile(lag_ms, 50):.1f} ms, p99 {np.percentile(lag_ms, 99):.1f} ms; "
-          f"server CPU {cpu:.2f} s over {wall:.1f} s = {100 * cpu / wall:.0f}% of one core")
+          f"p50 {np.percentile(lag_ms, 50):.1f} ms, p99 {np.percentile(lag_ms, 99):.1f} ms "
+          f"(after the first second: p50 {np.percentile(steady_ms, 50):.1f} ms, p99 "
+          f"{np.percentile(steady_ms, 99):.1f} ms); "
+          f"server CPU {cpu:.2f} s over {wall:.1f} s = {100 * cpu / wall:.0f}% of one core "
+          f"(this Python client: {100 * own / wall:.0f}%)")
 
 
 def main() -> None:

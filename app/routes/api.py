@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import time
 from collections.abc import AsyncIterator, Iterator
@@ -22,6 +23,7 @@ router = APIRouter(prefix="/api", tags=["runs"])
 CHUNK_SECONDS = 0.02  # compute at most this long off the loop before handing frames over
 CHUNK_FRAMES = 512
 RETRY_MS = 3000
+KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
 
 
 def _openapi(summary: str) -> dict:
@@ -35,14 +37,16 @@ def _dumps(obj: Any) -> str:
     return json.dumps(obj, separators=(",", ":"), allow_nan=False)
 
 
-async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dict]]:
+async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dict] | None]:
     """Frames in chunks computed in a worker thread, so the event loop stays free.
 
-    The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES.
+    The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES. While
+    a chunk takes longer than KEEPALIVE_SECONDS, ``None`` comes instead, so the caller can keep
+    the connection alive. (No task group spans a ``yield``: a client that leaves closes this
+    generator from another task, and cancel scopes must not cross that.)
     """
-    limit = 1
 
-    def take() -> list[dict]:
+    def take(limit: int) -> list[dict]:
         out: list[dict] = []
         t0 = time.perf_counter()
         for frame in frames:
@@ -51,12 +55,28 @@ async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dic
                 break
         return out
 
-    while chunk := await anyio.to_thread.run_sync(take):
-        yield chunk
-        limit = min(8 if paced else CHUNK_FRAMES, limit * 8)
+    def start(limit: int) -> asyncio.Future:
+        return asyncio.ensure_future(anyio.to_thread.run_sync(take, limit))
+
+    limit = 1
+    task = start(limit)
+    try:
+        while True:
+            while not (await asyncio.wait({task}, timeout=KEEPALIVE_SECONDS))[0]:
+                yield None
+            chunk = task.result()
+            if not chunk:
+                return
+            limit = min(8 if paced else CHUNK_FRAMES, limit * 8)
+            task = start(limit)  # compute the next chunk while this one goes out
+            yield chunk
+    finally:
+        if not task.done():
+            task.cancel()  # the thread finishes its chunk (<= CHUNK_SECONDS) and stops
 
 
-async def _paced(chunks: AsyncIterator[list[dict]], delay: float) -> AsyncIterator[list[dict]]:
+async def _paced(chunks: AsyncIterator[list[dict] | None], delay: float
+                 ) -> AsyncIterator[list[dict] | None]:
     """Chunks as they come, or one frame per ``delay`` seconds on a fixed schedule (waiting
     for the schedule, not for a fixed pause, so slow frames do not add up to drift)."""
     if not delay:
@@ -65,6 +85,9 @@ async def _paced(chunks: AsyncIterator[list[dict]], delay: float) -> AsyncIterat
         return
     start, n = time.perf_counter(), 0
     async for chunk in chunks:
+        if chunk is None:  # a keep-alive passes straight through
+            yield None
+            continue
         for frame in chunk:
             wait = start + n * delay - time.perf_counter()
             if wait > 0:
@@ -145,6 +168,9 @@ async def _events(run: Run, after: int) -> AsyncIterator[bytes]:
     try:
         chunks = _chunks(run.frames(after), paced=run.spec["delay_ms"] > 0)
         async for chunk in _paced(chunks, run.spec["delay_ms"] / 1000):
+            if chunk is None:
+                yield format_sse_event(comment="keep-alive")
+                continue
             yield b"".join(_sse("frame", f, id=str(f["id"])) for f in chunk)
         yield _sse("done", run.summary())
     except RunTimeout as e:
@@ -181,7 +207,8 @@ async def _ndjson(run: Run) -> AsyncIterator[bytes]:
     try:
         chunks = _chunks(run.frames(), paced=run.spec["delay_ms"] > 0)
         async for chunk in _paced(chunks, run.spec["delay_ms"] / 1000):
-            yield "".join(_dumps(f) + "\n" for f in chunk).encode()
+            if chunk is not None:  # NDJSON has no comments: nothing to send while waiting
+                yield "".join(_dumps(f) + "\n" for f in chunk).encode()
         yield (_dumps({"event": "done", **run.summary()}) + "\n").encode()
     except RunTimeout as e:
         yield (_dumps({"event": "error", "message": str(e)}) + "\n").encode()

@@ -256,3 +256,32 @@ def test_generated_requests_never_get_a_500(env, algorithm, extra):
     q.pop("delay_ms", None)
     r = client.get("/api/runs/result", params=q)
     assert r.status_code in (200, 422), (q, r.status_code, r.text[:300])
+
+
+def test_slow_stream_gets_keepalive_comments(monkeypatch):
+    import time
+
+    from app.routes import api
+    from app.runner import Run
+
+    frames = Run.frames
+
+    def slow_frames(self, after=0):  # each frame takes 5x the keep-alive interval
+        for frame in frames(self, after):
+            time.sleep(0.05)
+            yield frame
+
+    monkeypatch.setattr(api, "KEEPALIVE_SECONDS", 0.01)
+    monkeypatch.setattr(Run, "frames", slow_frames)
+    r = client.get("/api/runs/stream", params={"algorithm": "policy_evaluation",
+                                               "max_sweeps": 3})
+    assert r.text.count(": keep-alive") >= 3
+    check_order(parse_sse(r.text))
+
+
+def test_bandit_curves_have_every_step_whatever_every_is():
+    body = client.get("/api/runs/result", params={"env": "bandit", "runs": 20, "steps": 50,
+                                                  "every": 10}).json()
+    assert len(body["curves"]["average_reward"]) == 50
+    frames = check_order(events({"env": "bandit", "runs": 20, "steps": 50, "every": 10}))
+    assert [f["step"] for f in frames] == [10, 20, 30, 40, 50]
