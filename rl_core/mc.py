@@ -64,6 +64,18 @@ def _backward(agent: Tabular, p: MCParams, steps, values: list[list[float]], epi
                                 f"{kind}({what}) {old:.3g} \u2192 {values[s][col]:.3g}")
 
 
+def _control_updates(agent: Tabular, p: MCParams, episode: int, total: int, steps, terminated,
+                     snaps, **metrics: float):
+    """After an episode of control: its step snapshots, the Q updates, its summary."""
+    yield from snaps
+    total += len(steps)
+    yield from _backward(agent, p, steps, agent.q, episode, total, per_state=False)
+    g = sum(r for _, _, r in steps)
+    yield agent.episode_snapshot(episode, total, g, len(steps), terminated,
+                                 finished(episode, p), **metrics)
+    return total
+
+
 def mc_prediction(mdp: TabularMDP, p: MCParams, rng: np.random.Generator,
                   v_true: np.ndarray | None = None) -> Iterator[Snapshot]:
     """First-visit (or every-visit) MC prediction of the equiprobable random policy (5.1)."""
@@ -103,12 +115,7 @@ def mc_control_es(mdp: TabularMDP, p: MCParams, rng: np.random.Generator
         steps, terminated, snaps = _generate(agent, episode, total, s0,
                                              lambda s: agent.argmax(agent.q[s]), a0,
                                              step_snapshots=p.granularity == "step")
-        yield from snaps
-        total += len(steps)
-        yield from _backward(agent, p, steps, agent.q, episode, total, per_state=False)
-        g = sum(r for _, _, r in steps)
-        yield agent.episode_snapshot(episode, total, g, len(steps), terminated,
-                                     finished(episode, p))
+        total = yield from _control_updates(agent, p, episode, total, steps, terminated, snaps)
 
 
 def mc_control(mdp: TabularMDP, p: MCParams, rng: np.random.Generator) -> Iterator[Snapshot]:
@@ -121,9 +128,5 @@ def mc_control(mdp: TabularMDP, p: MCParams, rng: np.random.Generator) -> Iterat
         steps, terminated, snaps = _generate(
             agent, episode, total, s0, lambda s, e=epsilon: agent.epsilon_greedy(agent.q[s], e),
             step_snapshots=p.granularity == "step")
-        yield from snaps
-        total += len(steps)
-        yield from _backward(agent, p, steps, agent.q, episode, total, per_state=False)
-        g = sum(r for _, _, r in steps)
-        yield agent.episode_snapshot(episode, total, g, len(steps), terminated,
-                                     finished(episode, p), epsilon=epsilon)
+        total = yield from _control_updates(agent, p, episode, total, steps, terminated, snaps,
+                                            epsilon=epsilon)

@@ -200,7 +200,8 @@
     const values = (st.V || []).filter((v, s) => kinds[s] !== "wall" && v !== null);
     const span = Math.max(1e-9, ...values.map(Math.abs));
     // numbers in the lower part of the cell, dark on light colours and light on dark ones
-    if (opts.values && !big && cell >= 30 && st.V) {
+    const showQ = opts.q && st.Q && !big;
+    if (opts.values && !showQ && !big && cell >= 30 && st.V) {  // Q triangles replace numbers
       const tx = [], ty = [], tt = [], tc = [];
       for (let s = 0; s < rows * cols; s++) {
         if (kinds[s] === "wall" || kinds[s] === "cliff") continue;
@@ -215,7 +216,7 @@
     // arrows from just above the centre: length proportional to pi(a|s), ties all visible
     if (st.pi) {
       const ax = [], ay = [], sizes = [];
-      const lift = opts.values && !big && cell >= 30 ? 0.1 : 0;
+      const lift = opts.values && !showQ && !big && cell >= 30 ? 0.1 : 0;
       for (let s = 0; s < rows * cols; s++) {
         if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff") continue;
         const r = Math.floor(s / cols) - lift, c = s % cols;
@@ -232,18 +233,18 @@
                   marker: { symbol: "arrow", angleref: "previous", size: sizes, color: "#111" } });
     }
     // Q triangles: one marker per action, coloured on the same scale as V
-    if (opts.q && st.Q && !big) {
+    if (showQ) {
       const qx = [], qy = [], qc = [], qs = [];
       for (let s = 0; s < rows * cols; s++) {
         if (kinds[s] === "wall" || absorbing.has(s)) continue;
         const r = Math.floor(s / cols), c = s % cols;
         st.Q[s].forEach((q, a) => {
           const d = DIRS[labels[a]]; if (!d) return;
-          qx.push(c + d[0] * 0.3); qy.push(r + d[1] * 0.3); qc.push(q); qs.push(TRIANGLES[labels[a]]);
+          qx.push(c + d[0] * 0.36); qy.push(r + d[1] * 0.36); qc.push(q); qs.push(TRIANGLES[labels[a]]);
         });
       }
       data.push({ type: "scatter", mode: "markers", x: qx, y: qy,
-                  marker: { symbol: qs, size: fontSize * 1.3, color: qc, coloraxis: "coloraxis",
+                  marker: { symbol: qs, size: Math.max(5, cell * 0.2), color: qc, coloraxis: "coloraxis",
                             line: { color: "#222", width: 0.5 } },
                   hovertemplate: "Q = %{marker.color:.4f}<extra></extra>" });
     }
@@ -298,9 +299,20 @@
     const k = st.q_star ? st.q_star.length : 0;
     const arms = Array.from({ length: k }, (_, i) => i + 1);
     const data = [];
+    if (a && a.H) {  // gradient bandit: preferences, with the soft-max probabilities
+      data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" },
+                  text: a.pi.map((p) => `\u03c0=${p.toFixed(2)}`), textposition: "outside", cliponaxis: false });
+    } else if (a) {
+      const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" },
+                    text: a.N.map((n) => `N=${n}`), textposition: "outside", cliponaxis: false };
+      if (a.ucb_bonus) {  // UCB: the bonus c sqrt(ln t / N) on top of each estimate
+        bar.error_y = { type: "data", symmetric: false, array: a.ucb_bonus.map((b) => (b === null ? 0 : b)),
+                        arrayminus: a.ucb_bonus.map(() => 0), color: "#0072B2", thickness: 2 };
+        bar.name = "estimate Q + UCB bonus (run 0)";
+      }
+      data.push(bar);
+    }
     if (a) {
-      data.push({ type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" },
-                  text: a.N.map((n) => `N=${n}`), textposition: "outside", cliponaxis: false });
       data.push({ type: "scatter", mode: "markers", x: arms, y: st.q_star, name: "true q* (run 0)",
                   marker: { symbol: "line-ew-open", size: 28, line: { width: 4, color: "#D55E00" } } });
       data.push({ type: "scatter", mode: "markers", x: [a.action + 1], y: [a.reward], name: "last action and reward",
@@ -396,7 +408,10 @@
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
     let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true;
-    if (window.location.hash === "#live") speedSel.value = "0";  // jump to the newest frame
+    // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
+    const flags = new Set(window.location.hash.slice(1).split("+"));
+    if (flags.has("live")) speedSel.value = "0";
+    if (flags.has("q") && qBox) qBox.checked = true;
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
     const total = () => run.timeline.frames.length;
     function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
