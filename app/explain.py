@@ -16,11 +16,8 @@ from rl_core.snapshot import cell_name
 
 
 def explain_state(run: Run, s: int, frame: int | None = None) -> dict[str, Any]:
-    """The update of state ``s`` that the frame shows (``run`` is fresh or replayed here)."""
-    return _explain(run, s, frame)
-
-
-def _explain(run: Run, s: int, frame: int | None) -> dict[str, Any]:
+    """The update of state ``s`` that frame ``frame`` shows; ``run`` must be fresh (it is
+    replayed here up to that frame)."""
     alg = ALGORITHMS[run.spec.algorithm]
     mdp = run.mdp
     if mdp is None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 from typing import Any
-from urllib.parse import urlencode
 
 import anyio
 from fastapi import APIRouter, Request
@@ -13,8 +12,8 @@ from fastapi.responses import HTMLResponse, Response
 from fastapi.templating import Jinja2Templates
 
 from app.assets import assets
-from app.catalog import ALGORITHMS, ENVIRONMENTS, STREAM, TOP, run_params
-from app.deps import SettingsDep
+from app.catalog import ALGORITHMS, ENVIRONMENTS, STREAM, TOP, Param, run_params
+from app.deps import SettingsDep, SlotDep
 from app.explain import explain_state
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
@@ -25,6 +24,8 @@ router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
 templates.env.globals["asset"] = assets.url
 MAX_COMPARE = 4
+FRAME = Param("frame", "int", 1, "the frame whose update to explain", lo=1, hi=10**9)
+STATE = Param("state", "int", 0, "the state (cell index, row-major)", lo=0, hi=10**9)
 
 
 def _render(request: Request, name: str, context: dict, *, block: str | None = None,
@@ -102,12 +103,12 @@ def lab_fields(request: Request) -> HTMLResponse:
 
 
 @router.get("/lab/explain", response_class=HTMLResponse)
-async def lab_explain(request: Request, s: SettingsDep) -> HTMLResponse:
+async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLResponse:
     """One state's update at one frame, term by term (an htmx partial)."""
     raw = single_values(request.query_params)
     try:
-        frame = coerce(_INT("frame"), raw.pop("frame", 1))
-        state = coerce(_INT("state"), raw.pop("state", 0))
+        frame = coerce(FRAME, raw.pop("frame", 1))
+        state = coerce(STATE, raw.pop("state", 0))
         spec = parse(raw, s)
         info = await anyio.to_thread.run_sync(lambda: explain_state(Run(spec, s), state, frame))
     except (SpecError, RunTimeout) as e:
@@ -116,14 +117,8 @@ async def lab_explain(request: Request, s: SettingsDep) -> HTMLResponse:
     return _render(request, "lab.html", {"explain": info, "error": None}, block="explain")
 
 
-def _INT(name: str):  # noqa: N802 - a tiny Param factory
-    from app.catalog import Param
-
-    return Param(name, "int", 1 if name == "frame" else 0, name, lo=0, hi=10**9)
-
-
 @router.get("/lab/export.csv")
-async def lab_export(request: Request, s: SettingsDep) -> Response:
+async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Response:
     """The finished run as CSV: ``table=values`` (per state) or ``table=curves``."""
     raw = single_values(request.query_params)
     table = raw.pop("table", "curves")
@@ -214,9 +209,3 @@ def _title(spec: RunSpec, specs: list[RunSpec]) -> str:
               for k in differ if k in spec.values]
     return ", ".join(parts)
 
-
-def lab_url(spec: RunSpec) -> str:
-    return "/lab?" + spec.query()
-
-
-templates.env.globals["urlencode"] = urlencode
