@@ -119,6 +119,9 @@ ENVIRONMENTS: dict[str, Environment] = {e.name: e for e in (
         Param("preset", "choice", "4x4", "Gymnasium's map", choices=("4x4", "8x8")),
         Param("map", "text", None, "custom map, rows joined by '/': S start, F frozen, H hole, "
               "G goal", nullable=True),
+        Param("random_size", "int", None, "a random valid map of this size, made from seed "
+              "(Gymnasium's generate_random_map; overrides preset)", lo=2, hi=100,
+              nullable=True),
         Param("slippery", "bool", True, "slippery ice: the intended move succeeds with "
               "probability success_rate, else a perpendicular one"),
         Param("success_rate", "float", 1.0 / 3.0, "probability of the intended move when "

@@ -41,8 +41,12 @@ def build_mdp(spec: RunSpec, settings: Settings) -> TabularMDP | None:
                 env = GridWorldEnv(preset=v["preset"], slip=v["slip"], **opts)
             return env.to_mdp()
         if spec.env == "frozenlake":
+            if v["random_size"] and v["random_size"] ** 2 > settings.max_cells:
+                raise SpecError("random_size", f"random_size {v['random_size']} makes more than "
+                                f"{settings.max_cells} cells (limit RLC_MAX_CELLS)")
             return frozenlake(v["preset"], v["map"] or None, slippery=v["slippery"],
-                              success_rate=v["success_rate"], max_cells=settings.max_cells)
+                              success_rate=v["success_rate"], random_size=v["random_size"],
+                              seed=v["seed"], max_cells=settings.max_cells)
         if spec.env == "randomwalk":
             return random_walk(v["n_states"])
     except ValueError as e:

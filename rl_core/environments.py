@@ -49,7 +49,8 @@ def frozenlake(
     env = gym.make("FrozenLake-v1", is_slippery=slippery, success_rate=success_rate,
                    reward_schedule=tuple(reward_schedule), **kwargs)
     kinds = tuple(FROZENLAKE_KINDS[ch] for row in rows for ch in row)
-    return from_gymnasium(env, name=f"frozenlake:{preset if map is None else 'custom'}",
+    kind = "custom" if map is not None else "random" if random_size is not None else preset
+    return from_gymnasium(env, name=f"frozenlake:{kind}",
                           action_labels=FROZENLAKE_ACTIONS, shape=(len(rows), len(rows[0])),
                           cell_kinds=kinds, cell_letters=tuple("".join(rows)))
 

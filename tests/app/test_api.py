@@ -285,3 +285,13 @@ def test_bandit_curves_have_every_step_whatever_every_is():
     assert len(body["curves"]["average_reward"]) == 50
     frames = check_order(events({"env": "bandit", "runs": 20, "steps": 50, "every": 10}))
     assert [f["step"] for f in frames] == [10, 20, 30, 40, 50]
+
+
+def test_frozenlake_random_map_is_made_from_the_seed():
+    q = {"env": "frozenlake", "random_size": 6, "algorithm": "value_iteration", "gamma": 0.9}
+    a, b = (client.get("/api/runs/result", params={**q, "seed": 3}).json() for _ in range(2))
+    c = client.get("/api/runs/result", params={**q, "seed": 4}).json()
+    assert a["env"]["shape"] == [6, 6] and a["env"]["cell_kinds"] == b["env"]["cell_kinds"]
+    assert a["env"]["cell_kinds"] != c["env"]["cell_kinds"]
+    r = client.get("/api/runs/result", params={**q, "random_size": 101})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "random_size"
