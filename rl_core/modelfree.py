@@ -12,7 +12,7 @@ import numpy as np
 
 from rl_core.mdp import Sampler, TabularMDP
 from rl_core.params import check, param
-from rl_core.snapshot import Snapshot, cell_name, frozen
+from rl_core.snapshot import Snapshot, cell_name, sealed
 
 
 @dataclass(frozen=True)
@@ -118,11 +118,7 @@ class Tabular:
 
     # --- what a learner sees --------------------------------------------------------------
     def q_array(self) -> np.ndarray:
-        return frozen(np.array(self.q))
-
-    def greedy_pi(self, q: np.ndarray) -> np.ndarray:
-        best = q >= q.max(axis=1, keepdims=True) - 1e-12
-        return frozen(best / best.sum(axis=1, keepdims=True))
+        return sealed(np.array(self.q))  # a fresh array: no second copy needed
 
     def step_snapshot(self, episode: int, t: int, total: int, s: int, a: int, r: float,
                       s_next: int, terminated: bool, target: float | None = None,
@@ -144,8 +140,10 @@ class Tabular:
                          **metrics: float) -> Snapshot:
         if v is None:
             q = self.q_array()
-            pi = self.greedy_pi(q)
-            v = frozen(q.max(axis=1))  # V derived from Q under the greedy policy
+            best_q = q.max(axis=1, keepdims=True)
+            best = q >= best_q - 1e-12  # every tied action keeps its share of the greedy policy
+            pi = sealed(best / best.sum(axis=1, keepdims=True))
+            v = sealed(best_q[:, 0])  # V derived from Q under the greedy policy
         else:
             q = pi = None  # prediction: the policy is given, only V is learned
         end = "reached a terminal state" if terminated else f"was cut at {length} steps"

@@ -19,6 +19,12 @@ def frozen(a: np.ndarray | None) -> np.ndarray | None:
     return a
 
 
+def sealed(a: np.ndarray) -> np.ndarray:
+    """``a`` itself, made read-only: for arrays just built that nothing else holds."""
+    a.setflags(write=False)
+    return a
+
+
 @dataclass(frozen=True)
 class Snapshot:
     """One moment of a tabular algorithm.
