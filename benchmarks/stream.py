@@ -19,8 +19,9 @@ import time
 import httpx
 import numpy as np
 
-TEN_BY_TEN = {"env": "gridworld", "preset": "maze", "algorithm": "value_iteration",
-              "gamma": 0.9, "granularity": "state", "max_sweeps": 60}
+# The 10x10 maze with slip, so values converge geometrically: ~10,000 state-backup frames.
+TEN_BY_TEN = {"env": "gridworld", "preset": "maze", "slip": 0.2, "algorithm": "value_iteration",
+              "gamma": 0.95, "granularity": "state", "max_sweeps": 200}
 
 
 def free_port() -> int:
