@@ -11,7 +11,9 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline';
        "img-src 'self' data: blob:; connect-src 'self'; font-src 'self'; object-src 'none'; "
        "base-uri 'self'; form-action 'self'; frame-ancestors 'self'")
 
-app = FastAPI(title="RL Classroom", version="0.1.0",
+# No /docs or /redoc: FastAPI's pages load Swagger UI and ReDoc from a CDN, and a classroom must
+# work offline. /reference is our own page from the catalog; /openapi.json stays.
+app = FastAPI(title="RL Classroom", version="0.1.0", docs_url=None, redoc_url=None,
               description="Tabular reinforcement learning, step by step (Sutton & Barto 2-6).")
 
 

@@ -12,7 +12,16 @@ from fastapi.responses import HTMLResponse, Response
 from fastapi.templating import Jinja2Templates
 
 from app.assets import assets
-from app.catalog import ALGORITHMS, ENVIRONMENTS, STREAM, TOP, Param, run_params
+from app.catalog import (
+    ALGORITHMS,
+    ENVIRONMENTS,
+    STREAM,
+    TOP,
+    Param,
+    describe_algorithms,
+    describe_environments,
+    run_params,
+)
 from app.deps import SettingsDep, SlotDep
 from app.explain import explain_state
 from app.lessons import LESSONS
@@ -68,6 +77,14 @@ def _env_and_algorithm(raw: dict) -> tuple[str, str]:
     if raw.get("algorithm") not in fits and env != "bandit" and "value_iteration" in fits:
         algorithm = "value_iteration"
     return env, algorithm
+
+
+@router.get("/reference", response_class=HTMLResponse)
+def reference(request: Request) -> HTMLResponse:
+    """The API and every parameter, from the catalog (served here: no CDN-hosted docs)."""
+    return _render(request, "reference.html", {"environments": describe_environments(),
+                                               "algorithms": describe_algorithms(),
+                                               "stream": STREAM})
 
 
 @router.get("/", response_class=HTMLResponse)

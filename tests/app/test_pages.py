@@ -132,7 +132,18 @@ def test_export_csv():
     assert curves.text.splitlines()[0].startswith("index,average_reward")
 
 
-@pytest.mark.parametrize("path", ["/", "/lab", "/compare?algorithm=sarsa&algorithm=td0"])
+def test_reference_page_lists_every_parameter_and_no_cdn_docs():
+    r = client.get("/reference")
+    assert r.status_code == 200
+    assert {"endpoints", "environments", "algorithms", "env-gridworld", "alg-sarsa"} <= ids(r.text)
+    assert "<code>epsilon</code>" in r.text and "<code>n_states</code>" in r.text
+    # FastAPI's /docs and /redoc load their scripts from a CDN: they are switched off.
+    assert client.get("/docs").status_code == 404 and client.get("/redoc").status_code == 404
+    assert client.get("/openapi.json").status_code == 200
+
+
+@pytest.mark.parametrize("path", ["/", "/lab", "/compare?algorithm=sarsa&algorithm=td0",
+                                  "/reference"])
 def test_pages_load_only_versioned_assets_from_this_app(path):
     html = client.get(path).text
     urls = assets_of(html)
