@@ -357,8 +357,17 @@
         this.done = true; this.summary = JSON.parse(e.data); es.close(); this.changed();
       });
       es.addEventListener("error", (e) => {
-        if (e.data) { this.failure = JSON.parse(e.data).message; es.close(); this.changed(); }
-        else if (es.readyState === EventSource.CLOSED) { this.failure = "the stream could not be opened"; this.changed(); }
+        if (e.data) { this.failure = JSON.parse(e.data).message; es.close(); this.changed(); return; }
+        // Refused (a full worker answers 503): EventSource gives up, so try again a few times.
+        // Frames already here are skipped when the replay repeats them.
+        if (es.readyState === EventSource.CLOSED && !this.done) {
+          this.retries = (this.retries || 0) + 1;
+          if (this.retries <= 6) {
+            this.busy = `The server is busy; trying again in 5 s (${this.retries}/6)…`;
+            setTimeout(() => { this.busy = null; this.connect(); }, 5000);
+          } else { this.busy = null; this.failure = "the stream could not be opened"; }
+          this.changed();
+        }
       });
     }
     fitGrid() {  // wide worlds (cliff, windy) get the full width and a height that fits
@@ -375,7 +384,12 @@
     stateAt(n) { return this.timeline.stateAt(n); }
     pointsUpTo(n) { return this.timeline.points.filter((p) => p.frame <= n); }
     render(n, view) {
-      if (!this.env) return;
+      if (!this.env) {  // nothing to draw yet: say why
+        if (this.noteEl) {
+          this.noteEl.textContent = this.failure ? "Error: " + this.failure : this.busy || "Connecting…";
+        }
+        return;
+      }
       const st = this.stateAt(n);
       if (this.gridEl && window.Plotly) {
         const fig = this.family === "bandit" ? banditFigure(st)
@@ -438,7 +452,7 @@
         }
         if (run.done && pos >= total() && speed !== 0) playing = false, dirty = true;
       }
-      if (dirty && run.env) { dirty = false; draw(); }
+      if (dirty) { dirty = false; if (run.env) draw(); else run.render(0, view()); }
       requestAnimationFrame(tick);
     }
     el.addEventListener("run:changed", () => { dirty = true; });
