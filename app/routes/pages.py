@@ -111,9 +111,20 @@ def lab(request: Request, s: SettingsDep) -> HTMLResponse:
 
 @router.get("/lab/fields", response_class=HTMLResponse)
 def lab_fields(request: Request) -> HTMLResponse:
-    """The form's fields for the chosen environment and algorithm (an htmx partial)."""
+    """The form's fields for the chosen environment and algorithm (an htmx partial).
+
+    ``from_env``/``from_algorithm`` name the fields the values came from: a value the user
+    changed from that form's default carries over; one left at its default takes the new
+    default (sarsa's alpha 0.1 must not turn epsilon-greedy's sample averages off).
+    """
     raw = {k: v for k, v in request.query_params.items()}
     env, algorithm = _env_and_algorithm(raw)
+    old_env, old_alg = raw.pop("from_env", None), raw.pop("from_algorithm", None)
+    if old_env in ENVIRONMENTS and old_alg in ALGORITHMS and old_env in ALGORITHMS[old_alg].envs:
+        old = _lenient_values(raw, old_env, old_alg)
+        defaults = {p.name: p.default for p in run_params(old_env, old_alg)}
+        raw = {k: v for k, v in raw.items() if k in ("env", "algorithm") or
+               (k in old and old[k] != defaults[k])}
     return _render(request, "lab.html", _form(env, algorithm, _lenient_values(raw, env,
                                                                                algorithm)),
                    block="run_fields")

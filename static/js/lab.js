@@ -116,7 +116,8 @@
                     yaxis, type: "scatter", mode: "lines" });
     }
     traces.push({ x: s.x, y: s.y.map((v) => v * k), name, line: { color, width: 2 }, yaxis,
-                  type: "scatter", mode: "lines" });
+                  type: "scatter", mode: s.x.length <= 40 ? "lines+markers" : "lines",
+                  marker: { size: 6, color } });  // a lone first point must show
     return traces;
   }
 

@@ -66,7 +66,7 @@ def test_lab_with_bad_parameter_shows_the_form_and_a_clear_422():
 def test_form_partial_swaps_the_fields_per_algorithm(env, algorithm, present, absent):
     r = client.get("/lab/fields", params={"env": env, "algorithm": algorithm},
                    headers={"HX-Request": "true"})
-    assert r.status_code == 200 and r.text.lstrip().startswith('<div id="run-fields">')
+    assert r.status_code == 200 and r.text.lstrip().startswith('<div id="run-fields"')
     found = ids(r.text)
     assert present <= found and not (absent & found), found
     assert "<html" not in r.text
@@ -76,6 +76,19 @@ def test_form_partial_keeps_values_that_still_apply():
     r = client.get("/lab/fields", params={"env": "gridworld", "algorithm": "q_learning",
                                           "alpha": "0.37", "theta": "0.5"})
     assert 'value="0.37"' in r.text
+
+
+def test_form_partial_carries_changed_values_and_resets_defaults():
+    base = {"from_env": "gridworld", "from_algorithm": "sarsa", "env": "bandit",
+            "algorithm": "epsilon_greedy", "epsilon": "0.1", "seed": "7"}
+    # sarsa's default alpha (0.1) must not switch epsilon-greedy's sample averages off ...
+    r = client.get("/lab/fields", params={**base, "alpha": "0.1"})
+    alpha = re.search(r'<input id="f-alpha"[^>]*>', r.text).group(0)
+    assert 'value=""' in alpha and 'value="7"' in r.text
+    # ... but an alpha the user chose carries over.
+    r = client.get("/lab/fields", params={**base, "alpha": "0.25"})
+    assert 'value="0.25"' in re.search(r'<input id="f-alpha"[^>]*>', r.text).group(0)
+    assert "hx-vals" in r.text and '"from_env": "bandit"' in r.text
 
 
 def explain_value(html: str) -> float:
