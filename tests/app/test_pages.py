@@ -168,7 +168,7 @@ def test_pages_load_only_versioned_assets_from_this_app(path):
         assert "immutable" in plain.headers["cache-control"]
         zipped = client.get(url, headers={"accept-encoding": "gzip"})
         assert zipped.headers.get("content-encoding") == "gzip"
-        assert re.search(r"\.[0-9a-f]{12}\.(js|css)$", url), url
+        assert re.search(r"\.[0-9a-f]{12}\.(js|css|svg)$", url), url
 
 
 def test_plotly_comes_from_the_installed_package_and_gzips_well():
