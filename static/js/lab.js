@@ -147,9 +147,9 @@
     } else {
       const n = Math.max(0, ...runs.map((r) => r.points.length));
       const w = runs.length > 1 && n > 100 ? Math.round(n / 50) : 1;  // compare: smooth, and say so
-      layout.yaxis = { title: { text: w > 1 ? `return (mean of ${w} episodes)` : "return per episode" },
+      layout.yaxis = { title: { text: w > 1 ? `return (mean of ${w})` : "return" },
                        domain: [0.42, 1] };
-      layout.yaxis2 = { title: { text: "steps per episode" }, domain: [0, 0.32] };
+      layout.yaxis2 = { title: { text: "steps" }, domain: [0, 0.32] };
       layout.xaxis = { title: { text: "episode" }, anchor: "y2" };
       // Zoom on what follows the first tenth of the episodes (the book's Figure 6.4 does the
       // same); the modebar's autoscale button shows everything.
