@@ -356,6 +356,9 @@
       });
       es.addEventListener("done", (e) => {
         this.done = true; this.summary = JSON.parse(e.data); es.close(); this.changed();
+        // With every > 1 the frames skip sweeps or episodes; the curves then come whole from
+        // the result of the same run (same query, so the same numbers).
+        if (this.meta && this.meta.spec.every > 1) this.fetchCurves();
       });
       es.addEventListener("error", (e) => {
         if (e.data) { this.failure = JSON.parse(e.data).message; es.close(); this.changed(); return; }
@@ -381,9 +384,29 @@
       const h = Math.round(Math.min(this.opts.small ? 300 : 560, w * rows / cols + 24));
       if (cols >= 1.6 * rows || rows > cols) this.gridEl.style.height = Math.max(160, h) + "px";
     }
+    fetchCurves() {
+      fetch("/api/runs/result?" + this.query).then((r) => (r.ok ? r.json() : null)).then((body) => {
+        if (!body) return;
+        const names = Object.keys(body.curves);
+        const n = Math.max(0, ...names.map((k) => body.curves[k].length));
+        this.fullPoints = Array.from({ length: n }, (_, i) => {
+          const p = { x: i + 1 };
+          for (const k of names) p[k] = body.curves[k][i];
+          return p;
+        });
+        this.changed();
+      }).catch(() => {});
+    }
     changed() { this.el.dispatchEvent(new CustomEvent("run:changed", { bubbles: true })); }
     stateAt(n) { return this.timeline.stateAt(n); }
-    pointsUpTo(n) { return this.timeline.points.filter((p) => p.frame <= n); }
+    pointsUpTo(n) {
+      if (this.fullPoints) {  // whole curves, cut at the sweep, episode or step frame n shows
+        const st = this.stateAt(n);
+        const x = this.family === "bandit" ? st.step : st.kind === "backup" || st.kind === "step" ? st.iteration - 1 : st.iteration;
+        return this.fullPoints.filter((p) => p.x <= (x || 0));
+      }
+      return this.timeline.points.filter((p) => p.frame <= n);
+    }
     render(n, view) {
       if (!this.env) {  // nothing to draw yet: say why
         if (this.noteEl) {
@@ -496,7 +519,7 @@
         if (ready.length) {
           const fig = curveFigure(runs[0].family, ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
-            points: r.timeline.points })), ready[0].meta.algorithm.prediction);
+            points: r.fullPoints || r.timeline.points })), ready[0].meta.algorithm.prediction);
           Plotly.react(curvesEl, fig.data, fig.layout, PLOT_CONFIG);
         }
       }
