@@ -133,8 +133,8 @@ def lab_fields(request: Request) -> HTMLResponse:
 @router.get("/lab/explain", response_class=HTMLResponse)
 async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLResponse:
     """One state's update at one frame, term by term (an htmx partial)."""
-    raw = single_values(request.query_params)
     try:
+        raw = single_values(request.query_params)
         frame = coerce(FRAME, raw.pop("frame", 1))
         state = coerce(STATE, raw.pop("state", 0))
         spec = parse(raw, s)
@@ -148,9 +148,9 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
 @router.get("/lab/export.csv")
 async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Response:
     """The finished run as CSV: ``table=values`` (per state) or ``table=curves``."""
-    raw = single_values(request.query_params)
-    table = raw.pop("table", "curves")
     try:
+        raw = single_values(request.query_params)
+        table = raw.pop("table", "curves")
         spec = parse(raw, s)
         run = await anyio.to_thread.run_sync(lambda: _finished(spec, s))
     except (SpecError, RunTimeout) as e:

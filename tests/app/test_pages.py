@@ -212,3 +212,27 @@ def test_vendored_htmx_has_its_version_and_provenance():
     vendor = STATIC_DIR / "vendor"
     assert list(vendor.glob("htmx-2.*.min.js"))
     assert "npm pack htmx.org@" in (vendor / "README.md").read_text()
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from app.catalog import ALGORITHMS, ENVIRONMENTS  # noqa: E402
+
+JUNK = st.one_of(st.text(max_size=8), st.integers(-10**6, 10**6).map(str),
+                 st.sampled_from(["", "nan", "inf", "-1", "0", "1e9", "true", "S.G", "4x4"]))
+NAMES = st.sampled_from(["env", "algorithm", "preset", "map", "gamma", "alpha", "epsilon",
+                         "episodes", "runs", "steps", "every", "seed", "frame", "state",
+                         "table", "from_env", "from_algorithm", "granularity", "k", "bogus"])
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(path=st.sampled_from(["/lab", "/lab/fields", "/lab/explain", "/compare",
+                             "/lab/export.csv"]),
+       env=st.sampled_from(list(ENVIRONMENTS)), algorithm=st.sampled_from(list(ALGORITHMS)),
+       extra=st.lists(st.tuples(NAMES, JUNK), max_size=5))
+def test_pages_and_partials_never_answer_500(path, env, algorithm, extra):
+    query = [("env", env), ("algorithm", algorithm), ("episodes", "2"), ("steps", "5"),
+             ("runs", "2"), ("max_sweeps", "3")] + extra
+    r = client.get(path, params=query)
+    assert r.status_code in (200, 422), (path, query, r.status_code, r.text[:300])
