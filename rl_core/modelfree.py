@@ -6,7 +6,9 @@ is several times cheaper than numpy scalar indexing, which decides the steps per
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -117,9 +119,6 @@ class Tabular:
         return self.sampler.integers(self.n_actions) if self.n_actions > 1 else 0
 
     # --- what a learner sees --------------------------------------------------------------
-    def q_array(self) -> np.ndarray:
-        return sealed(np.array(self.q))  # a fresh array: no second copy needed
-
     def step_snapshot(self, episode: int, t: int, total: int, s: int, a: int, r: float,
                       s_next: int, terminated: bool, target: float | None = None,
                       old: float | None = None, row: int | None = None, note: str = "",
@@ -139,11 +138,12 @@ class Tabular:
                          terminated: bool, status: str | None, v: np.ndarray | None = None,
                          **metrics: float) -> Snapshot:
         if v is None:
-            q = self.q_array()
-            best_q = q.max(axis=1, keepdims=True)
-            best = q >= best_q - 1e-12  # every tied action keeps its share of the greedy policy
-            pi = sealed(best / best.sum(axis=1, keepdims=True))
-            v = sealed(best_q[:, 0])  # V derived from Q under the greedy policy
+            flat: list[float] = []
+            for row in self.q:
+                flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
+            greedy = functools.cache(partial(greedy_arrays, flat, self.n_actions))
+            # Computed on first read (see snapshot.Derived): most are read only for metrics.
+            q, pi, v = (lambda: greedy()[0]), (lambda: greedy()[1]), (lambda: greedy()[2])
         else:
             q = pi = None  # prediction: the policy is given, only V is learned
         end = "reached a terminal state" if terminated else f"was cut at {length} steps"
@@ -152,6 +152,15 @@ class Tabular:
             metrics={"episode_return": g, "episode_length": length, "total_steps": total,
                      **metrics},
             note=f"Episode {episode}: return {g:.3g} in {length} steps; it {end}")
+
+
+def greedy_arrays(flat: list[float], n_actions: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Q as an array, the greedy policy (ties share it evenly) and V derived from Q under it."""
+    q = sealed(np.array(flat).reshape(-1, n_actions))
+    best_q = q.max(axis=1, keepdims=True)
+    best = q >= best_q - 1e-12
+    return q, sealed(best / best.sum(axis=1, keepdims=True)), sealed(best_q[:, 0])
 
 
 def finished(episode: int, p: ModelFreeParams) -> str | None:

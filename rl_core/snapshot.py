@@ -25,6 +25,31 @@ def sealed(a: np.ndarray) -> np.ndarray:
     return a
 
 
+class Derived:
+    """A snapshot field that may be given as a function of no arguments, called on first read.
+
+    Model-free runs make a snapshot per episode, but most are read only for their metrics
+    (the other runs of an average, frames thinned by ``every``); building Q, pi and V as arrays
+    for those would cost more than the episode's learning steps. The function's value is kept,
+    so a field is computed at most once and reads the same every time.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = f"_{name}"
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return None  # the dataclass field's default
+        value = obj.__dict__[self.slot]
+        if callable(value):
+            value = value()
+            obj.__dict__[self.slot] = value
+        return value
+
+    def __set__(self, obj, value) -> None:
+        obj.__dict__[self.slot] = value  # only the dataclass __init__ gets here: it is frozen
+
+
 @dataclass(frozen=True)
 class Snapshot:
     """One moment of a tabular algorithm.
@@ -36,9 +61,9 @@ class Snapshot:
     kind: str
     iteration: int  # the sweep (DP) or the episode (model-free), from 1
     note: str
-    v: np.ndarray | None = None
-    q: np.ndarray | None = None
-    pi: np.ndarray | None = None
+    v: np.ndarray | None = Derived()
+    q: np.ndarray | None = Derived()
+    pi: np.ndarray | None = Derived()
     delta: float | None = None
     updated: tuple[int, ...] = ()
     status: str | None = None

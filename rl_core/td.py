@@ -62,6 +62,7 @@ def _control(mdp: TabularMDP, p: TDParams, rng: np.random.Generator, method: str
     q, n_actions, gamma, limit = agent.q, mdp.n_actions, p.gamma, agent.limit
     env_step, policy, watch = agent.sampler.step, agent.epsilon_greedy, p.granularity == "step"
     constant_alpha, step_size = agent.constant_alpha, agent.step_size
+    is_q_learning, is_sarsa = method == "q_learning", method == "sarsa"
     total = 0
     for episode in range(1, p.episodes + 1):
         epsilon = p.epsilon_at(episode)
@@ -75,9 +76,9 @@ def _control(mdp: TabularMDP, p: TDParams, rng: np.random.Generator, method: str
             a_next = policy(q[s_next], epsilon)
             if terminated:
                 td_target = r  # terminal: no bootstrap
-            elif method == "q_learning":
+            elif is_q_learning:
                 td_target = r + gamma * max(q[s_next])  # S&B eq. 6.8
-            elif method == "sarsa":
+            elif is_sarsa:
                 td_target = r + gamma * q[s_next][a_next]  # S&B eq. 6.7
             else:  # expected_sarsa, S&B eq. 6.9: the expectation under epsilon-greedy
                 row = q[s_next]

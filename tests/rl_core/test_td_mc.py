@@ -131,6 +131,28 @@ def test_snapshots_show_transition_target_and_episode_summary(alg):
     assert last.q.shape == (16, 4) and np.allclose(last.pi.sum(axis=1), 1.0)
 
 
+@pytest.mark.parametrize("alg", CONTROL)
+def test_episode_arrays_read_late_are_those_of_their_episode(alg):
+    # Episode snapshots build Q, pi and V only when read; read after the run has gone on,
+    # they must still be the episode's own (a copy taken then), read-only and stable.
+    mdp = rl_core.make_gridworld("cliff")
+    p = ModelFreeParams(alpha=0.5, episodes=30)
+
+    def arrays(snap):
+        return snap.q.copy(), snap.pi.copy(), snap.v.copy()
+
+    at_once = [arrays(s) for s in alg(mdp, p, np.random.default_rng(1))]
+    later = list(alg(mdp, p, np.random.default_rng(1)))
+    assert len({a[0].tobytes() for a in at_once}) > 1  # Q does change between episodes
+    for snap, (q, pi, v) in zip(later, at_once, strict=True):
+        assert np.array_equal(snap.q, q) and np.array_equal(snap.pi, pi)
+        assert np.array_equal(snap.v, v) and snap.v is snap.v
+        with pytest.raises(ValueError):
+            snap.q[0, 0] = 1.0
+        with pytest.raises(AttributeError):
+            snap.v = None
+
+
 def test_a_time_limit_cut_is_truncation_and_bootstraps():
     # A corridor S . . G with optimistic Q: cut after one step, the update must still use
     # gamma * max Q(s') (it is not a terminal transition).
