@@ -1,11 +1,13 @@
 """Value iteration speed: rl_core's vectorised sweep against a textbook loop and scipy CSR.
 
 Run: python benchmarks/dp.py   (prints per grid size the time per sweep, totals and ratios)
+The CSR comparison needs scipy (pip install scipy); without it that column is skipped.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 
 import numpy as np
 
@@ -37,7 +39,11 @@ def textbook_sweep(P: dict, v: list[float], n_actions: int) -> list[float]:
 
 
 def csr_operator(mdp):
-    from scipy import sparse
+    """One value-iteration sweep as a sparse matrix-vector product, or None without scipy."""
+    try:
+        from scipy import sparse
+    except ImportError:
+        return None
 
     n, a, k = mdp.next_state.shape
     w = (mdp.prob * GAMMA * ~mdp.terminated).ravel()
@@ -69,20 +75,28 @@ def main() -> None:
         repeats = max(50, 2_000_000 // mdp.n_states)
         t_ours = per_sweep(ours, v0, repeats)
         t = time.perf_counter()
-        snaps = list(value_iteration(mdp, DPParams(gamma=GAMMA, theta=TOL, max_sweeps=100_000),
-                                     np.random.default_rng(0)))
+        # Keep only the last snapshot, as the app does: holding all of a 300x300 run's
+        # snapshots (V and pi per sweep) would measure gigabytes of page faults instead.
+        (last,) = deque(value_iteration(mdp, DPParams(gamma=GAMMA, theta=TOL,
+                                                      max_sweeps=100_000),
+                                        np.random.default_rng(0)), maxlen=1)
         total = time.perf_counter() - t
-        t_csr = per_sweep(csr_operator(mdp), v0, repeats)
+        csr = csr_operator(mdp)
+        if csr is None:
+            csr_note = "scipy CSR not measured (pip install scipy)"
+        else:
+            t_csr = per_sweep(csr, v0, repeats)
+            csr_note = f"scipy CSR {t_csr * 1e3:.3f} ms = {t_csr / t_ours:.2f}x"
         loop_repeats = 3 if n >= 100 else 50
         t_loop = per_sweep(lambda v, P=env.P: textbook_sweep(P, v, 4), [0.0] * mdp.n_states,
                            loop_repeats)
-        sweeps = snaps[-1].iteration
+        sweeps = last.iteration
         model_bytes = sum(a.nbytes for a in (mdp.next_state, mdp.prob, mdp.reward,
                                              mdp.terminated, mdp.expected_reward))
         print(f"{n:>3}x{n:<3} S={mdp.n_states:>6} K={mdp.n_outcomes}: "
               f"sweep {t_ours * 1e3:.3f} ms | loop {t_loop * 1e3:.2f} ms/sweep = "
-              f"{t_loop / t_ours:.1f}x | scipy CSR {t_csr * 1e3:.3f} ms = {t_csr / t_ours:.2f}x")
-        print(f"        full run {total:.3f} s over {sweeps} sweeps ({snaps[-1].status}) = "
+              f"{t_loop / t_ours:.1f}x | {csr_note}")
+        print(f"        full run {total:.3f} s over {sweeps} sweeps ({last.status}) = "
               f"{total / sweeps * 1e3:.2f} ms/sweep with snapshots | model "
               f"{model_bytes / mdp.n_states:.0f} B/state")
 
