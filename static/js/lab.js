@@ -217,16 +217,18 @@
     // arrows from just above the centre: length proportional to pi(a|s), ties all visible
     if (st.pi) {
       const ax = [], ay = [], sizes = [];
-      const lift = opts.values && !showQ && !big && cell >= 30 ? 0.1 : 0;
+      // with numbers in the lower part of the cell, arrows keep to the upper part
+      const numbers = opts.values && !showQ && !big && cell >= 30;
+      const lift = numbers ? 0.18 : 0, reach = numbers ? 0.28 : 0.4;
       for (let s = 0; s < rows * cols; s++) {
         if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff") continue;
         const r = Math.floor(s / cols) - lift, c = s % cols;
         st.pi[s].forEach((p, a) => {
           const d = DIRS[labels[a]];
           if (!d || p < 1e-6) return;
-          const len = 0.4 * p;  // proportional to pi(a|s)
+          const len = reach * p;  // proportional to pi(a|s)
           ax.push(c, c + d[0] * len, null); ay.push(r, r + d[1] * len, null);
-          sizes.push(0, Math.max(4, Math.min(14, cell / 9) * Math.sqrt(p)), 0);
+          sizes.push(0, Math.max(4, Math.min(14, cell / 7) * Math.sqrt(p)), 0);
         });
       }
       data.push({ type: "scatter", mode: "lines+markers", x: ax, y: ay, hoverinfo: "skip",
@@ -295,34 +297,41 @@
     return { data, layout };
   }
 
-  function banditFigure(st) {
+  function banditFigure(st, box) {
     const a = st.agents ? st.agents[0] : null;
     const k = st.q_star ? st.q_star.length : 0;
     const arms = Array.from({ length: k }, (_, i) => i + 1);
     const data = [];
+    let ticktext = arms.map(String);
     if (a && a.H) {  // gradient bandit: preferences, with the soft-max probabilities
-      data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" },
-                  text: a.pi.map((p) => `\u03c0=${p.toFixed(2)}`), textposition: "outside", cliponaxis: false });
+      data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" } });
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:12px">\u03c0 ${a.pi[i - 1].toFixed(2)}</span>`);
     } else if (a) {
-      const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" },
-                    text: a.N.map((n) => `N=${n}`), textposition: "outside", cliponaxis: false };
+      const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" } };
       if (a.ucb_bonus) {  // UCB: the bonus c sqrt(ln t / N) on top of each estimate
         bar.error_y = { type: "data", symmetric: false, array: a.ucb_bonus.map((b) => (b === null ? 0 : b)),
                         arrayminus: a.ucb_bonus.map(() => 0), color: "#0072B2", thickness: 2 };
         bar.name = "estimate Q + UCB bonus (run 0)";
       }
       data.push(bar);
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:12px">N ${a.N[i - 1]}</span>`);
     }
     if (a) {
       data.push({ type: "scatter", mode: "markers", x: arms, y: st.q_star, name: "true q* (run 0)",
-                  marker: { symbol: "line-ew-open", size: 28, line: { width: 4, color: "#D55E00" } } });
+                  marker: { symbol: "line-ew-open", size: Math.min(28, (box.width - 70) / k * 0.6),
+                            line: { width: 4, color: "#D55E00" } } });
       data.push({ type: "scatter", mode: "markers", x: [a.action + 1], y: [a.reward], name: "last action and reward",
                   marker: { symbol: "star", size: 16, color: "#000" } });
     }
-    return { data, layout: { margin: { l: 48, r: 10, t: 30, b: 40 }, font: { size: 14 },
-                             legend: { orientation: "h", y: -0.2 }, barmode: "overlay",
-                             xaxis: { title: { text: "arm" }, dtick: 1 }, yaxis: { title: { text: "value" } },
-                             paper_bgcolor: "rgba(0,0,0,0)" } };
+    // The arm numbers (with N or pi under them) say what the x axis is. The legend sits at the
+    // bottom of the figure, in a margin kept for its rows (three on a phone), under the ticks.
+    const legendRows = box.width >= 720 ? 1 : box.width >= 480 ? 2 : 3;
+    return { data, layout: { width: box.width || undefined, height: box.height || undefined,
+                             margin: { l: 48, r: 10, t: 30, b: 46 + 22 * legendRows }, font: { size: 14 },
+                             legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0 },
+                             barmode: "overlay",
+                             xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true },
+                             yaxis: { title: { text: "value" } }, paper_bgcolor: "rgba(0,0,0,0)" } };
   }
 
   // --- one run: stream, buffer, render --------------------------------------------------
@@ -416,9 +425,9 @@
       }
       const st = this.stateAt(n);
       if (this.gridEl && window.Plotly) {
-        const fig = this.family === "bandit" ? banditFigure(st)
-          : gridFigure(this.env, st, { values: view.values, q: view.q, small: this.opts.small,
-                                       box: { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight } });
+        const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
+        const fig = this.family === "bandit" ? banditFigure(st, box)
+          : gridFigure(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box });
         Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
         if (!this.clickBound && this.family !== "bandit") {
           this.clickBound = true;
@@ -474,7 +483,7 @@
           const steps = Math.floor(carry);
           if (steps > 0) { carry -= steps; if (pos < total()) setPos(pos + steps); }
         }
-        if (run.done && pos >= total() && speed !== 0) playing = false, dirty = true;
+        if (run.done && pos >= total()) playing = false, dirty = true;  // the end: Play replays
       }
       if (dirty) { dirty = false; if (run.env) draw(); else run.render(0, view()); }
       requestAnimationFrame(tick);
@@ -488,7 +497,12 @@
     el.querySelector("[data-action=back]").addEventListener("click", () => { playing = false; setPos(pos - 1); });
     el.querySelector("[data-action=forward]").addEventListener("click", () => { playing = false; setPos(pos + 1); });
     playBtn.addEventListener("click", () => {
-      playing = !playing; if (playing && pos >= total() && run.done) setPos(0); dirty = true;
+      playing = !playing;
+      if (playing && pos >= total() && run.done) {  // replay from the start, at a speed one can follow
+        setPos(0);
+        if (speedSel.value === "0") speedSel.value = "20";
+      }
+      dirty = true;
     });
     scrub.addEventListener("input", () => { playing = false; setPos(Number(scrub.value)); });
     [valuesBox, qBox, speedSel].forEach((x) => x && x.addEventListener("change", () => { dirty = true; }));
