@@ -106,7 +106,7 @@
     return out;
   }
 
-  function bandTraces(s, color, name, yaxis, scale) {
+  function bandTraces(s, color, name, yaxis, scale, faint) {
     const k = scale || 1;
     const traces = [];
     if (s.se.some((v) => v)) {
@@ -115,7 +115,8 @@
                     fillcolor: color + "33", line: { width: 0 }, hoverinfo: "skip", showlegend: false,
                     yaxis, type: "scatter", mode: "lines" });
     }
-    traces.push({ x: s.x, y: s.y.map((v) => v * k), name, line: { color, width: 2 }, yaxis,
+    traces.push({ x: s.x, y: s.y.map((v) => v * k), name, line: { color, width: faint ? 1 : 2 }, yaxis,
+                  opacity: faint ? 0.45 : 1,
                   type: "scatter", mode: s.x.length <= 40 ? "lines+markers" : "lines",
                   marker: { size: 6, color } });  // a lone first point must show
     return traces;
@@ -158,16 +159,18 @@
         const lo = Math.min(...late), hi = Math.max(...late), pad = 0.08 * (hi - lo || 1);
         layout.yaxis.range = [lo - pad, hi + pad];
       }
+      // one run of many episodes: its raw curves faint, so that the moving average reads
+      const faint = runs.length === 1 && n > 300;
       for (const r of runs) {
         const ret = series(r.points, "episode_return");
         if (w > 1) { ret.y = movingAverage(ret.y, w); ret.se = movingAverage(ret.se.map((v) => v || 0), w); }
-        traces = traces.concat(bandTraces(ret, r.color, r.name, "y"));
+        traces = traces.concat(bandTraces(ret, r.color, r.name, "y", 1, faint));
         if (runs.length === 1 && ret.y.length > 10) {
           const w = Math.max(5, Math.round(ret.y.length / 20));
           traces.push({ x: ret.x, y: movingAverage(ret.y, w), name: `moving average (${w})`,
                         line: { color: "#000", width: 2, dash: "dot" }, type: "scatter", mode: "lines", yaxis: "y" });
         }
-        const len = bandTraces(series(r.points, "episode_length"), r.color, r.name, "y2");
+        const len = bandTraces(series(r.points, "episode_length"), r.color, r.name, "y2", 1, faint);
         len.forEach((t) => { t.showlegend = false; });
         traces = traces.concat(len);
       }
@@ -391,7 +394,8 @@
       if (plots && cols >= 1.6 * rows) plots.classList.add("wide-env");
       const w = this.gridEl.clientWidth - (this.opts.small ? 10 : 70);
       const h = Math.round(Math.min(this.opts.small ? 300 : 560, w * rows / cols + 24));
-      if (cols >= 1.6 * rows || rows > cols) this.gridEl.style.height = Math.max(160, h) + "px";
+      const oneColumn = plots && getComputedStyle(plots).gridTemplateColumns.split(" ").length === 1;
+      if (cols >= 1.6 * rows || rows > cols || oneColumn) this.gridEl.style.height = Math.max(160, h) + "px";
     }
     fetchCurves() {
       fetch("/api/runs/result?" + this.query).then((r) => (r.ok ? r.json() : null)).then((body) => {
