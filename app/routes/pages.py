@@ -203,6 +203,14 @@ def compare_specs(multi, s) -> list[RunSpec]:
         mine = {k: v[i] for k, v in repeated.items()}
         env, algorithm = _env_and_algorithm({**shared, **mine})
         applicable = {p.name for p in run_params(env, algorithm)}
+        for k in [k for k in mine if k in names and k not in applicable]:
+            # An empty value means "not for this run": epsilon=0&epsilon=0.1&epsilon= beside
+            # algorithm=...&algorithm=...&algorithm=ucb.
+            if mine[k] != "":
+                raise SpecError(k, f"{k} does not apply to {algorithm} on {env} (run {i + 1} "
+                                f"of the comparison); leave it empty for that run ({k}=)",
+                                mine[k])
+            del mine[k]
         run_raw = {**{k: v for k, v in shared.items() if k in applicable or k not in names},
                    **mine}
         specs.append(parse(run_raw, s))
@@ -229,9 +237,9 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
 
 def _title(spec: RunSpec, specs: list[RunSpec]) -> str:
     """A run's name in a comparison: its algorithm and the parameters that differ."""
+    # a parameter that takes more than one value among the runs that have it
     differ = [k for k in spec.values if k not in ("env", "algorithm") and
-              all(k in sp.values for sp in specs) and
-              len({str(sp.values.get(k)) for sp in specs}) > 1]
+              len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1]
     parts = [ALGORITHMS[spec.algorithm].title]
     parts += [f"{k} = {spec.values.get(k) if spec.values.get(k) is not None else 'average'}"
               for k in differ if k in spec.values]

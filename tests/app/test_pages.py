@@ -131,6 +131,16 @@ def test_compare_page_and_its_errors():
     bad = client.get("/compare?algorithm=sarsa&algorithm=q_learning&alpha=0.1&alpha=0.2"
                      "&alpha=0.3")
     assert bad.status_code == 422 and "same number of times" in bad.text
+    # A repeated value that does not apply to its run is left empty for it, or named.
+    mixed = ("/compare?env=bandit&runs=5&steps=20&algorithm=epsilon_greedy"
+             "&algorithm=epsilon_greedy&algorithm=ucb&epsilon=0&epsilon=0.1&epsilon={}")
+    ok = client.get(mixed.format(""))
+    assert ok.status_code == 200 and "compare-run-2" in ids(ok.text)
+    assert re.findall(r'data-title="([^"]*)"', ok.text) == [
+        "epsilon-greedy, epsilon = 0.0", "epsilon-greedy, epsilon = 0.1", "UCB"]
+    wrong = client.get(mixed.format("0.2"))
+    assert wrong.status_code == 422 and "epsilon does not apply to ucb" in wrong.text
+    assert "run 3" in wrong.text
     five = "&".join(f"epsilon={e}" for e in (0, 0.1, 0.2, 0.3, 0.4))
     assert client.get(f"/compare?env=bandit&{five}").status_code == 422
 
