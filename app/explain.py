@@ -14,6 +14,23 @@ from app.runner import Run
 from rl_core.explain import bellman_terms
 from rl_core.snapshot import cell_name
 
+# The value of s' in each TD target, as the book writes it (HTML; constant text only).
+BOOTSTRAP = {
+    "td0": "V(s')",
+    "sarsa": "Q(s', a')",
+    "q_learning": "max<sub>a</sub> Q(s', a)",
+    "expected_sarsa": "&Sigma;<sub>a</sub> &pi;(a|s') Q(s', a)",
+}
+
+
+def bootstrap_name(algorithm: str, update: dict | None) -> str:
+    """How the target's value of s' was formed; Double Q names which estimate did what."""
+    if algorithm == "double_q_learning":
+        mine = (update or {}).get("updated_estimate", 1)
+        other = 3 - mine
+        return f"Q<sub>{other}</sub>(s', argmax<sub>a</sub> Q<sub>{mine}</sub>(s', a))"
+    return BOOTSTRAP.get(algorithm, "V(s')")
+
 
 def explain_state(run: Run, s: int, frame: int | None = None) -> dict[str, Any]:
     """The update of state ``s`` that frame ``frame`` shows; ``run`` must be fresh (it is
@@ -41,7 +58,7 @@ def explain_state(run: Run, s: int, frame: int | None = None) -> dict[str, Any]:
                 last_update["s_next_name"] = cell_name(mdp, tr["s_next"])
         if target is not None and i >= target:
             break
-        if snap.v is not None:
+        if alg.family == "dp" and snap.v is not None:  # model-free V is built only if read
             prev_v = snap.v
             if snap.kind in ("sweep", "improvement"):
                 last_sweep_v = snap.v
@@ -67,4 +84,6 @@ def explain_state(run: Run, s: int, frame: int | None = None) -> dict[str, Any]:
     v_now = None if current.v is None else float(current.v[s])
     return {**base, "kind": alg.family, "last": last_update, "q_row": q_row, "v_now": v_now,
             "labels": list(mdp.action_labels), "prediction": alg.prediction,
+            "algorithm_name": run.spec.algorithm, "gamma": run.spec["gamma"],
+            "bootstrap_name": bootstrap_name(run.spec.algorithm, last_update),
             "granularity": run.spec["granularity"], "episode": current.iteration}

@@ -34,7 +34,8 @@ def td0(mdp: TabularMDP, p: TDParams, rng: np.random.Generator,
             s_next, r, terminated = agent.sampler.step(s, a)
             t, total = t + 1, total + 1
             g += r
-            td_target = r if terminated else r + p.gamma * v[s_next]  # terminal: no bootstrap
+            boot = 0.0 if terminated else v[s_next]  # terminal: no bootstrap
+            td_target = r + p.gamma * boot
             n[s] += 1
             alpha = 1.0 / n[s] if p.alpha_schedule == "1/n" else p.alpha
             old = v[s]
@@ -42,7 +43,7 @@ def td0(mdp: TabularMDP, p: TDParams, rng: np.random.Generator,
             if p.granularity == "step":
                 snap = agent.step_snapshot(episode, t, total, s, a, r, s_next, terminated)
                 snap.transition.update(target=td_target, error=td_target - old, old=old,
-                                       alpha=alpha, value=v[s])
+                                       alpha=alpha, value=v[s], bootstrap=boot)
                 yield snap
             s = s_next
             if terminated:
@@ -74,23 +75,24 @@ def _control(mdp: TabularMDP, p: TDParams, rng: np.random.Generator, method: str
             t += 1
             g += r
             a_next = policy(q[s_next], epsilon)
+            # The target is r + gamma * boot; the three differ only in the value of s'.
             if terminated:
-                td_target = r  # terminal: no bootstrap
+                boot = 0.0  # terminal: no bootstrap
             elif is_q_learning:
-                td_target = r + gamma * max(q[s_next])  # S&B eq. 6.8
+                boot = max(q[s_next])  # S&B eq. 6.8
             elif is_sarsa:
-                td_target = r + gamma * q[s_next][a_next]  # S&B eq. 6.7
+                boot = q[s_next][a_next]  # S&B eq. 6.7
             else:  # expected_sarsa, S&B eq. 6.9: the expectation under epsilon-greedy
                 row = q[s_next]
-                expected = (1 - epsilon) * max(row) + epsilon * sum(row) / n_actions
-                td_target = r + gamma * expected
+                boot = (1 - epsilon) * max(row) + epsilon * sum(row) / n_actions
+            td_target = r + gamma * boot
             alpha = constant_alpha or step_size(s, a)
             old = q[s][a]
             q[s][a] = old + alpha * (td_target - old)
             if watch:
                 yield agent.step_snapshot(episode, t, total + t, s, a, r, s_next, terminated,
                                           target=td_target, old=old, alpha=alpha,
-                                          epsilon=epsilon)
+                                          epsilon=epsilon, bootstrap=boot, a_next=a_next)
             s, a = s_next, a_next
             if terminated:
                 break
@@ -136,16 +138,18 @@ def double_q_learning(mdp: TabularMDP, p: TDParams, rng: np.random.Generator
             first = agent.sampler.uniform() < 0.5
             qa, qb = (q1, q2) if first else (q2, q1)
             if terminated:
-                td_target = r  # terminal: no bootstrap
+                boot = 0.0  # terminal: no bootstrap
             else:
-                a_star = agent.argmax(qa[s_next])
-                td_target = r + p.gamma * qb[s_next][a_star]
+                a_star = agent.argmax(qa[s_next])  # one estimate picks, the other evaluates
+                boot = qb[s_next][a_star]
+            td_target = r + p.gamma * boot
             alpha = agent.step_size(s, a)
             old = qa[s][a]
             qa[s][a] += alpha * (td_target - qa[s][a])
             if p.granularity == "step":
                 snap = agent.step_snapshot(episode, t, total, s, a, r, s_next, terminated,
-                                           epsilon=epsilon, updated_estimate=1 if first else 2)
+                                           epsilon=epsilon, updated_estimate=1 if first else 2,
+                                           bootstrap=boot)
                 snap.transition.update(target=td_target, error=td_target - old, old=old,
                                        alpha=alpha, row=[(x + y) / 2 for x, y in
                                                          zip(q1[s], q2[s], strict=True)])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+import json
 import pathlib
 import re
 
@@ -115,6 +116,23 @@ def test_explain_td_step_shows_target_error_alpha():
                                            "state": 36})
     assert r.status_code == 200
     assert "TD target" in r.text and "TD error" in r.text and "&alpha; = 0.5" in r.text
+
+
+def test_explain_td_target_is_built_term_by_term():
+    # Optimistic q0 = 2, so the first target bootstraps from a value that is not 0:
+    # target = r + gamma * max_a Q(s', a) = r + 1 * 2, error = target - Q(s, a) = target - 2.
+    run = {"env": "gridworld", "preset": "cliff", "algorithm": "q_learning", "episodes": 1,
+           "granularity": "step", "alpha": 0.5, "q0": 2}
+    lines = client.get("/api/runs/frames", params=run).text.splitlines()
+    tr = json.loads(lines[1])["tr"]
+    r = client.get("/lab/explain", params={**run, "frame": 1, "state": tr["s"]})
+    text = r.text.replace("&times;", "x").replace("&minus;", "-")
+    assert "r + &gamma; x max<sub>a</sub> Q(s', a)" in text
+    assert f"= {tr['r']:.4g} + 1 x 2 = <strong>{tr['r'] + 2:.4g}</strong>" in text
+    assert f"= {tr['r'] + 2:.4g} - (2) = <strong>{tr['r']:.4g}</strong>" in text
+    sarsa = client.get("/lab/explain", params={**run, "algorithm": "sarsa", "frame": 1,
+                                               "state": tr["s"]}).text
+    assert "Q(s', a')" in sarsa and "(a' = " in sarsa
 
 
 def test_explain_bad_input_is_422():
