@@ -7,7 +7,7 @@ asked to watch each backup (granularity ``state``).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -183,17 +183,25 @@ def _no_convergence_note(p: DPParams) -> str:
     return f"Did not converge within {p.max_sweeps} sweeps.{extra}"
 
 
+def _evaluation_sweep(sweeps: _Sweeps, v: np.ndarray, pi: np.ndarray
+                      ) -> Generator[Snapshot, None, Snapshot]:
+    """One sweep evaluating ``pi``: yields its state backups (at granularity ``state``) and
+    returns the sweep's snapshot. All of them share one read-only copy of ``pi``: a copy per
+    backup would copy the whole policy once per state."""
+    pi_f = frozen(pi)
+    *backups, snap = sweeps.sweep(v, pi, "sweep")
+    yield from (replace(b, pi=pi_f) for b in backups)
+    return replace(snap, pi=pi_f)
+
+
 def policy_evaluation(mdp: TabularMDP, p: DPParams, rng: np.random.Generator,
                       pi: np.ndarray | None = None) -> Iterator[Snapshot]:
     """Iterative policy evaluation (S&B 4.1), of the equiprobable random policy unless given."""
     pi = uniform_policy(mdp) if pi is None else np.asarray(pi, dtype=np.float64)
     sweeps = _Sweeps(mdp, p, rng)
     v = np.zeros(mdp.n_states)
-    pi_f = frozen(pi)
     for _ in range(p.max_sweeps):
-        *backups, snap = sweeps.sweep(v, pi, "sweep")
-        yield from (replace(b, pi=pi_f) for b in backups)
-        snap = replace(snap, pi=pi_f)
+        snap = yield from _evaluation_sweep(sweeps, v, pi)
         if _diverged(v):
             yield _finish(snap, "diverged", "The values diverged.")
             return
@@ -260,9 +268,7 @@ def policy_iteration(mdp: TabularMDP, p: DPParams, rng: np.random.Generator,
     while True:
         # Evaluation: sweeps until the change is below theta.
         while True:
-            *backups, snap = sweeps.sweep(v, pi, "sweep")
-            yield from (replace(b, pi=frozen(pi)) for b in backups)
-            snap = replace(snap, pi=frozen(pi))
+            snap = yield from _evaluation_sweep(sweeps, v, pi)
             if _diverged(v):
                 yield _finish(snap, "diverged", "The values diverged.")
                 return
@@ -292,9 +298,7 @@ def modified_policy_iteration(mdp: TabularMDP, p: DPParams, rng: np.random.Gener
     pi = greedy(sweeps.backup.q(v), ties=p.ties, rng=rng)
     while True:
         for i in range(p.k):
-            *backups, snap = sweeps.sweep(v, pi, "sweep")
-            yield from (replace(b, pi=frozen(pi)) for b in backups)
-            snap = replace(snap, pi=frozen(pi))
+            snap = yield from _evaluation_sweep(sweeps, v, pi)
             if _diverged(v):
                 yield _finish(snap, "diverged", "The values diverged.")
                 return
