@@ -236,7 +236,8 @@ RUNS_BANDIT = from_field(bandits.BanditParams, "runs")
 EVERY = Param("every", "int", 1, "keep one frame in N (the last frame always comes)", lo=1,
               hi=1_000_000)
 DELAY = Param("delay_ms", "int", 0, "pause between frames, for watching", lo=0, hi=5000)
-PRECISION = Param("precision", "int", 4, "decimals of floats in streams (17: full precision)",
+PRECISION = Param("precision", "int", 4, "decimals of floats in streams, significant "
+                  "digits for delta (17: full precision)",
                   lo=0, hi=17)
 TOP = (Param("env", "choice", "gridworld", "the environment", choices=tuple(ENVIRONMENTS)),
        Param("algorithm", "choice", "value_iteration", "the algorithm",

@@ -1,4 +1,5 @@
-"""Snapshots into compact frames: arrays only when they changed, floats rounded to ``precision``.
+"""Snapshots into compact frames: arrays only when they changed, floats rounded to ``precision``
+(decimals; significant digits for ``delta``).
 
 A frame is a JSON object. Every kind carries ``id``, ``kind`` and ``note``; ``V`` is the whole
 value array and ``dV`` a list of ``[state, value]`` pairs changed since the previous frame;
@@ -51,6 +52,14 @@ class FrameEncoder:
             return None
         return x if self.precision >= FULL else round(x, self.precision)
 
+    def significant(self, x: float) -> float | None:
+        """``x`` to ``precision`` significant digits: a convergence delta spans many orders of
+        magnitude, and rounding it to decimals would turn 1e-7 into 0 on a log axis."""
+        x = float(x)
+        if not np.isfinite(x):
+            return None
+        return x if self.precision >= FULL else float(f"{x:.{max(1, self.precision)}g}")
+
     def arr(self, a: np.ndarray) -> list:
         a = np.asarray(a, dtype=np.float64)
         if self.precision < FULL:
@@ -95,7 +104,7 @@ class FrameEncoder:
         if snap.step is not None:
             frame["step"] = snap.step
         if snap.delta is not None:
-            frame["delta"] = self.num(snap.delta)
+            frame["delta"] = self.significant(snap.delta)
         if snap.updated:
             frame["updated"] = list(snap.updated)
         if snap.transition is not None:

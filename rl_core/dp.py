@@ -164,9 +164,10 @@ class _Sweeps:
                              f"V {old[s]:.3g} \u2192 {target[s]:.3g}")
             change = np.abs(v - old)
         delta = float(change.max()) if change.size else 0.0
-        where = cell_name(mdp, int(change.argmax())) if change.size else "-"
-        yield Snapshot(kind=kind, iteration=n, v=frozen(v), delta=delta,
-                       note=f"Sweep {n}: largest change {delta:.3g} at {where}")
+        note = (f"Sweep {n}: largest change {delta:.3g} at "
+                f"{cell_name(mdp, int(change.argmax()))}" if delta > 0 else
+                f"Sweep {n}: no value changed")
+        yield Snapshot(kind=kind, iteration=n, v=frozen(v), delta=delta, note=note)
 
 
 def _finish(snap: Snapshot, status: str, note: str, **fields) -> Snapshot:

@@ -115,7 +115,7 @@
                     fillcolor: color + "33", line: { width: 0 }, hoverinfo: "skip", showlegend: false,
                     yaxis, type: "scatter", mode: "lines" });
     }
-    traces.push({ x: s.x, y: s.y.map((v) => v * k), name, line: { color, width: faint ? 1 : 2 }, yaxis,
+    traces.push({ x: s.x, y: s.y.map((v) => (v === null || v === undefined ? null : v * k)), name, line: { color, width: faint ? 1 : 2 }, yaxis,
                   opacity: faint ? 0.45 : 1,
                   type: "scatter", mode: s.x.length <= 40 ? "lines+markers" : "lines",
                   marker: { size: 6, color } });  // a lone first point must show
@@ -140,7 +140,11 @@
     } else if (family === "dp") {
       layout.yaxis = { title: { text: "largest change (delta)" }, type: "log" };
       layout.xaxis = { title: { text: "sweep" } };
-      for (const r of runs) traces = traces.concat(bandTraces(series(r.points, "delta"), r.color, r.name, "y"));
+      for (const r of runs) {
+        const d = series(r.points, "delta");
+        d.y = d.y.map((v) => (v > 0 ? v : null));  // a change of exactly 0 has no place on a log axis
+        traces = traces.concat(bandTraces(d, r.color, r.name, "y"));
+      }
     } else if (prediction && runs.some((r) => r.points.length && r.points[0].rms_error !== undefined)) {
       layout.yaxis = { title: { text: "RMS error (vs exact v_pi)" } };
       layout.xaxis = { title: { text: "episode" } };
@@ -445,7 +449,10 @@
       if (this.noteEl) {
         let note = st.note || (this.failure ? "" : "Waiting for the first frame…");
         if (this.failure) note = "Error: " + this.failure;
-        else if (this.done && n === this.timeline.frames.length) note += ` — ${this.summary.status.replace("_", " ")}`;
+        else if (this.done && n === this.timeline.frames.length) {
+          const status = this.summary.status.replace("_", " ");  // unless the note says it already
+          if (!note.toLowerCase().includes(status)) note += ` — ${status}`;
+        }
         this.noteEl.textContent = note;
       }
     }

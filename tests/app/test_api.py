@@ -104,6 +104,19 @@ def test_result_fields_full_precision():
     assert body["env"]["action_labels"] == ["up", "right", "down", "left"]
 
 
+def test_stream_delta_keeps_its_significant_digits():
+    # precision 4 rounds values to 4 decimals, but a delta of 1e-6 must not become 0 (it is
+    # drawn on a log axis): it keeps 4 significant digits of the exact result's delta.
+    q = {"env": "gridworld", "preset": "sb-5x5", "algorithm": "value_iteration",
+         "gamma": 0.9, "precision": 4}
+    frames = [json.loads(line) for line in client.get("/api/runs/frames", params=q).text
+              .splitlines()][1:-1]
+    deltas = [f["delta"] for f in frames if "delta" in f]
+    exact = client.get("/api/runs/result", params=q).json()["curves"]["delta"]
+    assert len(deltas) == len(exact) and 0 < exact[-1] < 1e-5
+    assert all(d == float(f"{e:.4g}") for d, e in zip(deltas, exact, strict=True))
+
+
 def test_runs_average_curves_with_standard_errors():
     body = client.get("/api/runs/result", params={
         "env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "episodes": 20,
