@@ -122,6 +122,12 @@
     return traces;
   }
 
+  // The box's own size, read at every draw: a layout made before the page settled (or
+  // before a phone turned) must not keep a stale width.
+  function sized(layout, el) {
+    return Object.assign(layout, { width: el.clientWidth || undefined, height: el.clientHeight || undefined });
+  }
+
   function curveFigure(family, runs, prediction) {
     // runs: [{name, points, color}]
     const layout = { margin: { l: 58, r: 12, t: 30, b: 40 }, legend: { orientation: "h", y: -0.18 },
@@ -481,7 +487,7 @@
       if (curvesEl && window.Plotly && run.env) {
         const fig = curveFigure(run.family, [{ name: run.meta.algorithm.title, color: OKABE_ITO[0],
                                                points: run.pointsUpTo(pos) }], run.meta.algorithm.prediction);
-        Plotly.react(curvesEl, fig.data, fig.layout, PLOT_CONFIG);
+        Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
       }
     }
     function tick(now) {
@@ -545,7 +551,7 @@
           const fig = curveFigure(runs[0].family, ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
             points: r.fullPoints || r.timeline.points })), ready[0].meta.algorithm.prediction);
-          Plotly.react(curvesEl, fig.data, fig.layout, PLOT_CONFIG);
+          Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
         }
       }
       setTimeout(() => requestAnimationFrame(tick), 100);
