@@ -405,7 +405,10 @@
       const w = this.gridEl.clientWidth - (this.opts.small ? 10 : 70);
       const h = Math.round(Math.min(this.opts.small ? 300 : 560, w * rows / cols + 24));
       const oneColumn = plots && getComputedStyle(plots).gridTemplateColumns.split(" ").length === 1;
-      if (cols >= 1.6 * rows || rows > cols || oneColumn) this.gridEl.style.height = Math.max(160, h) + "px";
+      if (cols >= 1.6 * rows || rows > cols || oneColumn) {
+        this.gridEl.style.minHeight = "0";  // the box's usual minimum would leave it half empty
+        this.gridEl.style.height = Math.max(160, h) + "px";
+      }
     }
     fetchCurves() {
       fetch("/api/runs/result?" + this.query).then((r) => (r.ok ? r.json() : null)).then((body) => {
