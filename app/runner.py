@@ -25,7 +25,7 @@ TRUE_VALUES_MAX_STATES = 2500  # prediction reports its RMS error against exact 
 
 
 class RunTimeout(RuntimeError):
-    """The run used up its wall time (a setting)."""
+    """The run used up its computing time, or its frames (settings)."""
 
 
 def build_mdp(spec: RunSpec, settings: Settings) -> TabularMDP | None:
@@ -120,12 +120,20 @@ class Run:
                     self.curves.setdefault(key, []).append(value)
 
     def __iter__(self) -> Iterator[Any]:
-        deadline = self.started + self.settings.max_seconds
-        for snap in self._snapshots:
+        """The snapshots, timed: RLC_MAX_SECONDS bounds the time spent computing them, not
+        the time a paced stream or a slow client spends between them."""
+        budget, spent = self.settings.max_seconds, 0.0
+        snapshots = iter(self._snapshots)
+        while True:
+            t0 = time.monotonic()
+            snap = next(snapshots, None)
+            if snap is None:
+                return
             self._track(snap)
+            spent += time.monotonic() - t0
             yield snap
-            if time.monotonic() > deadline:
-                raise RunTimeout(f"the run took longer than {self.settings.max_seconds:g} s "
+            if spent > budget:
+                raise RunTimeout(f"the run computed for longer than {budget:g} s "
                                  "(limit RLC_MAX_SECONDS)")
 
     def frames(self, after: int = 0) -> Iterator[dict]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -230,13 +231,26 @@ def test_worker_full_gives_503_with_retry_after():
         app.dependency_overrides.clear()
 
 
-def test_wall_time_limit_ends_stream_with_error_event():
+def test_time_limit_ends_stream_with_error_event():
     app.dependency_overrides[get_settings] = lambda: Settings(max_seconds=0.0)
     try:
         evs = events({"algorithm": "policy_evaluation", "max_sweeps": 50})
         assert evs[-1]["event"] == "error" and "RLC_MAX_SECONDS" in evs[-1]["data"]["message"]
         r = client.get("/api/runs/result", params={"algorithm": "policy_evaluation"})
         assert r.status_code == 422 and "RLC_MAX_SECONDS" in r.json()["detail"][0]["msg"]
+    finally:
+        app.dependency_overrides.clear()
+
+
+def test_time_limit_counts_computing_not_pacing():
+    # 258 sweeps paced at 5 ms take over a second on the clock but a few ms of computing:
+    # a watched stream must not be cut by the limit meant for runaway work.
+    app.dependency_overrides[get_settings] = lambda: Settings(max_seconds=0.3)
+    try:
+        t0 = time.perf_counter()
+        evs = events({"algorithm": "policy_evaluation", "gamma": 1, "delay_ms": 5})
+        assert time.perf_counter() - t0 > 0.3 * 2
+        assert evs[-1]["event"] == "done", evs[-1]
     finally:
         app.dependency_overrides.clear()
 
