@@ -73,6 +73,10 @@ def explain_state(run: Run, s: int, frame: int | None = None) -> dict[str, Any]:
         else:
             in_place = run.spec["in_place"]
             source_v = source_prev if in_place else source_sync
+            if in_place and current.kind == "sweep" and run.spec["granularity"] == "sweep":
+                # The sweep goes through the states in order: when s was backed up, the states
+                # before it held this sweep's values and the rest the previous sweep's.
+                source_v = np.concatenate([current.v[:s], source_prev[s:]])
             pi = None if run.spec.algorithm == "value_iteration" else current.pi
             terms = bellman_terms(mdp, source_v, pi, s, gamma)
             source = ("V as it was just before this backup (in place: one array)" if in_place

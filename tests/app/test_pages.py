@@ -109,6 +109,20 @@ def test_explain_example_4_1_first_sweeps():
         "terminal state") == 1
 
 
+@pytest.mark.parametrize("algorithm", ["policy_evaluation", "value_iteration"])
+def test_explain_in_place_sweep_rebuilds_the_values_each_backup_read(algorithm):
+    # In place, one frame per sweep: state s was backed up from this sweep's values for the
+    # states before it and the last sweep's for the rest; the terms must give the frame's V(s).
+    base = {"env": "gridworld", "preset": "sb-4x4", "algorithm": algorithm, "gamma": 1,
+            "in_place": "true", "granularity": "sweep"}
+    for frame in (1, 2, 3):
+        for state in range(1, 15):
+            html = client.get("/lab/explain", params={**base, "frame": frame,
+                                                      "state": state}).text
+            shown = re.search(r"the frame shows V = ([^.<]+(?:\.\d+)?)\.", html).group(1)
+            assert explain_value(html) == float(shown), (frame, state)
+
+
 def test_explain_td_step_shows_target_error_alpha():
     r = client.get("/lab/explain", params={"env": "gridworld", "preset": "cliff",
                                            "algorithm": "q_learning", "episodes": 1,
