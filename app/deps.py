@@ -31,11 +31,14 @@ async def raw_params(request: Request) -> dict[str, Any]:
             except ValueError:
                 raise RequestValidationError([{"type": "json_invalid", "loc": ["body"],
                                                "msg": "the body is not valid JSON"}]) from None
-            if not isinstance(body, dict) or any(isinstance(v, dict | list)
-                                                 for v in body.values()):
+            if not isinstance(body, dict):
                 raise RequestValidationError([{"type": "value_error", "loc": ["body"],
                                                "msg": "the body must be a JSON object of "
                                                       "parameter values"}])
+            for key, value in body.items():
+                if isinstance(value, dict | list):
+                    raise SpecError(key, f"{key} takes one value (a number, string or "
+                                    "boolean), not a list or an object", str(value)[:60])
             return body
         return single_values(request.query_params)
     except SpecError as e:

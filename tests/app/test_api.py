@@ -180,6 +180,9 @@ def test_post_json_body_on_all_three():
     bad = client.post("/api/runs/result", json={**body, "gamma": 2})
     assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["query", "gamma"]
     assert client.post("/api/runs/result", json=[1, 2]).status_code == 422
+    listed = client.post("/api/runs/result", json={**body, "gamma": [0.9, 1]})
+    assert listed.status_code == 422 and listed.json()["detail"][0]["loc"] == ["query", "gamma"]
+    assert "one value" in listed.json()["detail"][0]["msg"]
     assert client.post("/api/runs/result", content=b"{nope",
                        headers={"content-type": "application/json"}).status_code == 422
 
