@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 
@@ -141,7 +140,7 @@ class Tabular:
             flat: list[float] = []
             for row in self.q:
                 flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
-            greedy = functools.cache(partial(greedy_arrays, flat, self.n_actions))
+            greedy = functools.cache(functools.partial(greedy_arrays, flat, self.n_actions))
             # Computed on first read (see snapshot.Derived): most are read only for metrics.
             q, pi, v = (lambda: greedy()[0]), (lambda: greedy()[1]), (lambda: greedy()[2])
         else:
