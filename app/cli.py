@@ -18,9 +18,17 @@ def serve(argv: list[str]) -> int:
 
     host = "localhost" if args.host in ("127.0.0.1", "0.0.0.0") else args.host
     print(f"RL Classroom: open http://{host}:{args.port}/ in your browser", flush=True)
+    reload = {}
+    if args.reload:  # watch the code, wherever the command is started from
+        from pathlib import Path
+
+        import rl_core
+        from app.paths import STATIC_DIR, TEMPLATES_DIR
+
+        dirs = [Path(__file__).parent, Path(rl_core.__file__).parent, TEMPLATES_DIR, STATIC_DIR]
+        reload = {"reload": True, "reload_dirs": [str(d) for d in dirs]}
     uvicorn.run("app.main:app", host=args.host, port=args.port,
-                workers=None if args.reload else args.workers, reload=args.reload,
-                log_level="info")
+                workers=None if args.reload else args.workers, log_level="info", **reload)
     return 0
 
 
