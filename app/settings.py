@@ -16,6 +16,7 @@ class Settings:
     max_streams: int = 128  # RLC_MAX_STREAMS: concurrent streams (and result runs) per worker
     max_seconds: float = 120.0  # RLC_MAX_SECONDS: computing time of one run (not pacing)
     retry_after: int = 5  # RLC_RETRY_AFTER: seconds a client is told to wait when full
+    cache_mb: int = 64  # RLC_CACHE_MB: memory for recordings of finished runs (0: none)
 
     @classmethod
     def from_env(cls) -> Settings:

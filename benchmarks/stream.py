@@ -3,8 +3,9 @@
 Run: python benchmarks/stream.py
 Prints: frames/s for one client (10x10 value iteration, granularity state, no pacing), time to
 first frame, /healthz latency while a large run computes, and 100 concurrent paced clients
-(delay 50 ms) with the p50/p99 lag of frames behind their schedule and the server's CPU.
-Every loop is bounded; the server is killed at the end.
+(delay 50 ms) with the p50/p99 lag of frames behind their schedule and the server's CPU, all
+with recordings off (every run computed); then a class of 30 opening the Figure 2.2 lesson
+after the teacher, with recordings off and on. Every loop is bounded; servers are killed.
 """
 
 from __future__ import annotations
@@ -107,25 +108,68 @@ async def paced_clients(base: str, pid: int, n: int = 100, delay_ms: int = 50,
           f"(this Python client: {100 * own / wall:.0f}%)")
 
 
-def main() -> None:
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
-    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--port",
-                               str(port), "--log-level", "warning"])
-    try:
+# The Figure 2.2 lesson's compare page: three runs, each a stream and (every > 1) a result.
+FIGURE_2_2 = [{"env": "bandit", "runs": 2000, "steps": 1000, "every": 5,
+               "algorithm": "epsilon_greedy", "epsilon": eps} for eps in (0, 0.01, 0.1)]
+
+
+async def open_lesson(client: httpx.AsyncClient, base: str) -> None:
+    """What one browser on the lesson's compare page asks for."""
+    async def one_run(query: dict) -> None:
+        async with client.stream("GET", base + "/api/runs/stream", params=query) as r:
+            async for _ in r.aiter_bytes():
+                pass
+        (await client.get(base + "/api/runs/result", params=query)).raise_for_status()
+    await asyncio.gather(*(one_run(q) for q in FIGURE_2_2))
+
+
+async def classroom(base: str, pid: int, label: str, students: int = 30) -> None:
+    async with httpx.AsyncClient(timeout=300, limits=httpx.Limits(max_connections=500)) as c:
+        t0 = time.perf_counter()
+        await open_lesson(c, base)  # the teacher, on the projector
+        teacher = time.perf_counter() - t0
+        cpu0, t0 = cpu_seconds(pid), time.perf_counter()
+        await asyncio.gather(*(open_lesson(c, base) for _ in range(students)))
+        wall, cpu = time.perf_counter() - t0, cpu_seconds(pid) - cpu0
+    print(f"a class, {label}: the teacher opens Figure 2.2's compare page ({teacher:.2f} s), "
+          f"then {students} students at once: all served in {wall:.2f} s, server CPU "
+          f"{cpu:.2f} s")
+
+
+class Server:
+    """uvicorn on a free port, killed on exit; extra environment variables for its settings."""
+
+    def __init__(self, **env: str):
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "uvicorn", "app.main:app", "--port", str(self.port),
+             "--log-level", "warning"], env={**os.environ, **env})
+
+    def __enter__(self) -> Server:
         for _ in range(100):
             try:
-                httpx.get(base + "/healthz", timeout=1)
+                httpx.get(self.base + "/healthz", timeout=1)
                 break
             except httpx.TransportError:
                 time.sleep(0.1)
-        asyncio.run(one_client(base))
-        asyncio.run(one_client(base))
-        asyncio.run(healthz_during_big_run(base))
-        asyncio.run(paced_clients(base, server.pid))
-    finally:
-        server.terminate()
-        server.wait(timeout=10)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.proc.terminate()
+        self.proc.wait(timeout=10)
+
+
+def main() -> None:
+    # Recordings off: every stream below is computed, as a new run's would be.
+    with Server(RLC_CACHE_MB="0") as server:
+        asyncio.run(one_client(server.base))
+        asyncio.run(one_client(server.base))
+        asyncio.run(healthz_during_big_run(server.base))
+        asyncio.run(paced_clients(server.base, server.proc.pid))
+    for label, mb in (("recordings off", "0"), ("recordings on (default)", "64")):
+        with Server(RLC_CACHE_MB=mb) as server:
+            asyncio.run(classroom(server.base, server.proc.pid, label))
 
 
 if __name__ == "__main__":

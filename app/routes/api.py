@@ -16,6 +16,7 @@ from fastapi.sse import EventSourceResponse, format_sse_event
 
 from app.catalog import describe_algorithms, describe_environments, openapi_parameters
 from app.deps import RunDep
+from app.recordings import ENTRY_OVERHEAD, recordings
 from app.runner import Run, RunTimeout
 
 router = APIRouter(prefix="/api", tags=["runs"])
@@ -37,7 +38,10 @@ def _dumps(obj: Any) -> str:
     return json.dumps(obj, separators=(",", ":"), allow_nan=False)
 
 
-async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dict] | None]:
+Frame = tuple[int, str]  # a frame's id and its JSON
+
+
+async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[Frame] | None]:
     """Frames in chunks computed in a worker thread, so the event loop stays free.
 
     The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES. While
@@ -46,11 +50,11 @@ async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dic
     generator from another task, and cancel scopes must not cross that.)
     """
 
-    def take(limit: int) -> list[dict]:
-        out: list[dict] = []
+    def take(limit: int) -> list[Frame]:
+        out: list[Frame] = []
         t0 = time.perf_counter()
         for frame in frames:
-            out.append(frame)
+            out.append((frame["id"], _dumps(frame)))  # encoded here, off the loop too
             if len(out) >= limit or time.perf_counter() - t0 > CHUNK_SECONDS:
                 break
         return out
@@ -75,8 +79,40 @@ async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[dic
             task.cancel()  # the thread finishes its chunk (<= CHUNK_SECONDS) and stops
 
 
-async def _paced(chunks: AsyncIterator[list[dict] | None], delay: float
-                 ) -> AsyncIterator[list[dict] | None]:
+class _Frames:
+    """A run's frames in chunks: replayed from this worker's recording of the same run if it
+    has one, else computed (and recorded once the run is complete, so the next client asking
+    for it gets the recording; a client that leaves early records nothing)."""
+
+    def __init__(self, run: Run, after: int):
+        self.run, self.after = run, after
+        self.key = ("frames", run.spec.query())
+        self.recording = recordings.get(run.settings, self.key)
+
+    async def chunks(self) -> AsyncIterator[list[Frame] | None]:
+        if self.recording is not None:
+            frames = self.recording[0]
+            for i in range(self.after, len(frames), CHUNK_FRAMES):
+                yield frames[i:i + CHUNK_FRAMES]
+            return
+        kept: list[Frame] | None = [] if self.after == 0 else None
+        async for chunk in _chunks(self.run.frames(self.after),
+                                   paced=self.run.spec["delay_ms"] > 0):
+            if chunk is not None and kept is not None:
+                kept.extend(chunk)
+            yield chunk
+        if kept is not None:
+            nbytes = sum(len(js) + ENTRY_OVERHEAD for _, js in kept)
+            recordings.put(self.run.settings, self.key, (kept, self.run.summary()), nbytes)
+
+    def summary(self) -> dict:
+        if self.recording is not None:
+            return {**self.recording[1], "recorded": True}
+        return self.run.summary()
+
+
+async def _paced(chunks: AsyncIterator[list[Frame] | None], delay: float
+                 ) -> AsyncIterator[list[Frame] | None]:
     """Chunks as they come, or one frame per ``delay`` seconds on a fixed schedule (waiting
     for the schedule, not for a fixed pause, so slow frames do not add up to drift)."""
     if not delay:
@@ -124,6 +160,10 @@ def algorithms() -> list[dict]:
 
 
 async def _result(request: Request, run: Run) -> Response:
+    key = ("result", run.spec.query())
+    body = recordings.get(run.settings, key)  # this worker finished the same run before
+    if body is not None:
+        return Response(body, media_type="application/json")
     it = iter(run)
 
     def advance() -> bool:
@@ -140,7 +180,9 @@ async def _result(request: Request, run: Run) -> Response:
     except RunTimeout as e:
         raise RequestValidationError([{"type": "limit", "loc": ["query", "limit"],
                                        "msg": str(e)}]) from None
-    return JSONResponse(run.result())
+    response = JSONResponse(run.result())
+    recordings.put(run.settings, key, response.body, len(response.body) + ENTRY_OVERHEAD)
+    return response
 
 
 @router.get("/runs/result", openapi_extra=_openapi("The finished run as JSON"))
@@ -166,13 +208,14 @@ async def _events(run: Run, after: int) -> AsyncIterator[bytes]:
     """
     yield _sse("meta", run.meta(), retry=RETRY_MS)
     try:
-        chunks = _chunks(run.frames(after), paced=run.spec["delay_ms"] > 0)
-        async for chunk in _paced(chunks, run.spec["delay_ms"] / 1000):
+        frames = _Frames(run, after)
+        async for chunk in _paced(frames.chunks(), run.spec["delay_ms"] / 1000):
             if chunk is None:
                 yield format_sse_event(comment="keep-alive")
                 continue
-            yield b"".join(_sse("frame", f, id=str(f["id"])) for f in chunk)
-        yield _sse("done", run.summary())
+            yield b"".join(format_sse_event(event="frame", data_str=js, id=str(fid))
+                           for fid, js in chunk)
+        yield _sse("done", frames.summary())
     except RunTimeout as e:
         yield _sse("error", {"message": str(e)})
 
@@ -205,11 +248,11 @@ async def stream_post(run: RunDep, after: AfterDep) -> EventSourceResponse:
 async def _ndjson(run: Run) -> AsyncIterator[bytes]:
     yield (_dumps({"event": "meta", **run.meta()}) + "\n").encode()
     try:
-        chunks = _chunks(run.frames(), paced=run.spec["delay_ms"] > 0)
-        async for chunk in _paced(chunks, run.spec["delay_ms"] / 1000):
+        frames = _Frames(run, 0)
+        async for chunk in _paced(frames.chunks(), run.spec["delay_ms"] / 1000):
             if chunk is not None:  # NDJSON has no comments: nothing to send while waiting
-                yield "".join(_dumps(f) + "\n" for f in chunk).encode()
-        yield (_dumps({"event": "done", **run.summary()}) + "\n").encode()
+                yield "".join(js + "\n" for _, js in chunk).encode()
+        yield (_dumps({"event": "done", **frames.summary()}) + "\n").encode()
     except RunTimeout as e:
         yield (_dumps({"event": "error", "message": str(e)}) + "\n").encode()
 

@@ -4,4 +4,5 @@ from app.main import app
 
 
 def test_healthz():
-    assert TestClient(app).get("/healthz").json() == {"status": "ok", "active_runs": 0}
+    assert TestClient(app).get("/healthz").json() == {
+        "status": "ok", "active_runs": 0, "recorded_runs": 0, "recorded_bytes": 0}

@@ -1,0 +1,101 @@
+"""Recordings of finished runs: a class opening one lesson computes it once per worker."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.deps import get_settings
+from app.main import app
+from app.recordings import recordings
+from app.runner import Run
+from app.settings import Settings
+
+from .sse import parse_sse
+
+client = TestClient(app)
+CLIFF = {"env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "alpha": 0.5,
+         "episodes": 30, "runs": 3}
+
+
+def stream(query, headers=None):
+    r = client.get("/api/runs/stream", params=query, headers=headers or {})
+    assert r.status_code == 200, r.text
+    return parse_sse(r.text)
+
+
+@pytest.fixture
+def no_computing(monkeypatch):
+    """After this, a run that is computed fails the test."""
+    def refuse(self, *args, **kwargs):
+        raise AssertionError("the run was computed again")
+    return lambda: (monkeypatch.setattr(Run, "frames", refuse),
+                    monkeypatch.setattr(Run, "__iter__", refuse))
+
+
+def test_the_same_run_again_is_replayed_identically(no_computing):
+    first = stream(CLIFF)
+    assert "recorded" not in first[-1]["data"]
+    no_computing()
+    again = stream(CLIFF)
+    assert [e["data"] for e in again[:-1]] == [e["data"] for e in first[:-1]]
+    assert [e["id"] for e in again[1:-1]] == [e["id"] for e in first[1:-1]]
+    assert again[-1]["data"]["recorded"] is True
+    assert again[-1]["data"]["status"] == first[-1]["data"]["status"]
+    ndjson = client.get("/api/runs/frames", params=CLIFF).text.splitlines()
+    assert len(ndjson) == len(first)
+    with pytest.raises(AssertionError, match="computed again"):  # another run is computed
+        stream({**CLIFF, "seed": 1})
+
+
+def test_resume_from_a_recording_gives_exactly_the_rest(no_computing):
+    full = stream(CLIFF)
+    no_computing()
+    rest = stream(CLIFF, headers={"Last-Event-ID": "12"})
+    assert [e["data"] for e in rest[1:-1]] == [e["data"] for e in full[13:-1]]
+
+
+def test_result_is_recorded_too(no_computing):
+    first = client.get("/api/runs/result", params=CLIFF)
+    no_computing()
+    assert client.get("/api/runs/result", params=CLIFF).json() == first.json()
+
+
+def test_unfinished_or_refused_runs_are_not_recorded():
+    app.dependency_overrides[get_settings] = lambda: Settings(max_frames=3)
+    try:
+        assert stream(CLIFF)[-1]["event"] == "error"  # cut by RLC_MAX_FRAMES
+        assert recordings.nbytes == 0
+        stream(CLIFF, headers={"Last-Event-ID": "1"})  # a resumed stream saw only a part
+        assert recordings.nbytes == 0
+    finally:
+        app.dependency_overrides.clear()
+
+
+def test_limits_are_part_of_the_key_and_the_budget_holds():
+    stream(CLIFF)
+    used = recordings.nbytes
+    assert used > 0
+    app.dependency_overrides[get_settings] = lambda: Settings(max_seconds=0.0)
+    try:  # the same run under a limit it cannot meet is not served from the recording
+        assert stream(CLIFF)[-1]["event"] == "error"
+    finally:
+        app.dependency_overrides.clear()
+    app.dependency_overrides[get_settings] = lambda: Settings(cache_mb=0)
+    try:
+        stream({**CLIFF, "seed": 5})
+        assert recordings.nbytes == used  # RLC_CACHE_MB=0 keeps nothing
+    finally:
+        app.dependency_overrides.clear()
+
+
+def test_least_recently_used_goes_first():
+    s = Settings(cache_mb=1)  # a budget of 1,000,000 bytes; one entry may take a quarter
+    for name in "abcd":
+        recordings.put(s, (name,), name, 240_000)
+    assert recordings.get(s, ("a",)) == "a"  # a is now the most recently used
+    recordings.put(s, ("e",), "e", 240_000)  # over budget: b, the least recent, goes
+    assert recordings.get(s, ("b",)) is None
+    assert [recordings.get(s, (n,)) for n in "acde"] == list("acde")
+    recordings.put(s, ("big",), "big", 300_000)  # over a quarter of the budget: not kept
+    assert recordings.get(s, ("big",)) is None and recordings.nbytes <= 1_000_000
