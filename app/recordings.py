@@ -34,11 +34,16 @@ class Recordings:
         self.hits += 1
         return item[0]
 
+    @staticmethod
+    def largest(settings: Settings) -> int:
+        """The largest entry kept: a quarter of the budget."""
+        return settings.cache_mb * 1_000_000 // 4
+
     def put(self, settings: Settings, key: tuple, value: Any, nbytes: int) -> None:
-        """Keep ``value`` (about ``nbytes`` large) unless it would take over a quarter of the
-        budget; drop the least recently used entries to make room."""
+        """Keep ``value`` (about ``nbytes`` large) unless it is larger than ``largest``; drop
+        the least recently used entries to make room."""
         budget = settings.cache_mb * 1_000_000
-        if nbytes > budget // 4 or (settings, key) in self._items:
+        if nbytes > self.largest(settings) or (settings, key) in self._items:
             return
         self._items[(settings, key)] = (value, nbytes)
         self.nbytes += nbytes

@@ -96,13 +96,16 @@ class _Frames:
                 yield frames[i:i + CHUNK_FRAMES]
             return
         kept: list[Frame] | None = [] if self.after == 0 else None
+        nbytes, most = 0, recordings.largest(self.run.settings)
         async for chunk in _chunks(self.run.frames(self.after),
                                    paced=self.run.spec["delay_ms"] > 0):
             if chunk is not None and kept is not None:
                 kept.extend(chunk)
+                nbytes += sum(len(js) + ENTRY_OVERHEAD for _, js in chunk)
+                if nbytes > most:
+                    kept = None  # too large to keep: do not hold it in memory meanwhile
             yield chunk
         if kept is not None:
-            nbytes = sum(len(js) + ENTRY_OVERHEAD for _, js in kept)
             recordings.put(self.run.settings, self.key, (kept, self.run.summary()), nbytes)
 
     def summary(self) -> dict:

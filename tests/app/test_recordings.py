@@ -99,3 +99,21 @@ def test_least_recently_used_goes_first():
     assert [recordings.get(s, (n,)) for n in "acde"] == list("acde")
     recordings.put(s, ("big",), "big", 300_000)  # over a quarter of the budget: not kept
     assert recordings.get(s, ("big",)) is None and recordings.nbytes <= 1_000_000
+
+
+def test_a_stream_too_large_to_keep_is_not_held_meanwhile(monkeypatch):
+    # With 1 MB of budget an entry may take 250 kB; a 10x10 per-backup stream is larger.
+    app.dependency_overrides[get_settings] = lambda: Settings(cache_mb=1)
+    try:
+        big = {"env": "gridworld", "preset": "maze", "slip": 0.2, "gamma": 0.95,
+               "algorithm": "value_iteration", "granularity": "state", "max_sweeps": 60}
+        offered = []
+        put = recordings.put
+        monkeypatch.setattr(recordings, "put", lambda *a: offered.append(a[1]) or put(*a))
+        r = client.get("/api/runs/frames", params=big)
+        assert len(r.text) > 250_000 and r.text.rstrip().endswith("}")
+        assert recordings.nbytes == 0 and offered == []  # dropped while streaming
+        stream(CLIFF)  # a small one still is kept
+        assert 0 < recordings.nbytes <= 250_000
+    finally:
+        app.dependency_overrides.clear()
