@@ -228,18 +228,22 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
         error = None
     except SpecError as e:
         specs, error = [], e
-    runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs)} for sp in specs]
+    given = set(request.query_params.keys())
+    runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs, given)}
+            for sp in specs]
     return _render(request, "compare.html", {"runs": runs, "error": error,
                                              "family": ALGORITHMS[specs[0].algorithm].family
                                              if specs else None},
                    status=422 if error else 200)
 
 
-def _title(spec: RunSpec, specs: list[RunSpec]) -> str:
-    """A run's name in a comparison: its algorithm and the parameters that differ."""
-    # a parameter that takes more than one value among the runs that have it
-    differ = [k for k in spec.values if k not in ("env", "algorithm") and
-              len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1]
+def _title(spec: RunSpec, specs: list[RunSpec], given: set[str]) -> str:
+    """A run's name in a comparison: its algorithm and the parameters that tell it apart:
+    those that take more than one value among the runs that have them, and those given in
+    the URL that only some of the runs have (UCB's c beside epsilon-greedy's epsilon)."""
+    differ = [k for k in spec.values if k not in ("env", "algorithm") and (
+              len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1 or
+              (k in given and not all(k in sp.values for sp in specs)))]
     parts = [ALGORITHMS[spec.algorithm].title]
     parts += [f"{k} = {spec.values.get(k) if spec.values.get(k) is not None else 'average'}"
               for k in differ if k in spec.values]
