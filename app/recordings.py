@@ -6,17 +6,25 @@ run, and the thirty students who open the same URL get the recording. Nothing el
 it. A worker that has no recording computes the run as before, so any worker can still serve
 any request. Entries are keyed by the limits too (a run that finished under one set of
 settings may not under another). The store is least-recently-used, bounded in bytes by
-RLC_CACHE_MB, and touched only from the event loop's thread.
+RLC_CACHE_MB, and touched only from the event loop's thread. A request for a run that another
+request is computing at that moment waits a little for its recording instead of computing it
+too.
 """
 
 from __future__ import annotations
 
+import asyncio
+import time
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from app.settings import Settings
 
 ENTRY_OVERHEAD = 64  # bytes counted per stored piece beyond its text
+WAIT_SECONDS = 3.0  # how long a request waits for another that is computing the same run
+POLL_SECONDS = 0.05
 
 
 class Recordings:
@@ -24,6 +32,7 @@ class Recordings:
         self._items: OrderedDict[tuple, tuple[Any, int]] = OrderedDict()
         self.nbytes = 0
         self.hits = self.misses = 0
+        self._computing: set[tuple] = set()  # (settings, query) of runs being computed now
 
     def get(self, settings: Settings, key: tuple) -> Any:
         item = self._items.get((settings, key))
@@ -51,11 +60,33 @@ class Recordings:
             _, (_, dropped) = self._items.popitem(last=False)
             self.nbytes -= dropped
 
+    async def wait_for_others(self, settings: Settings, query: str) -> None:
+        """If another request is computing this very run, wait for it (at most WAIT_SECONDS),
+        so that a class opening a lesson at the same moment computes it once, and everyone
+        else gets the recording. A longer run is computed by each request, as before."""
+        deadline = time.monotonic() + WAIT_SECONDS
+        while (settings, query) in self._computing and time.monotonic() < deadline:
+            await asyncio.sleep(POLL_SECONDS)
+
+    @contextmanager
+    def computing(self, settings: Settings, query: str) -> Iterator[None]:
+        """Mark the run as being computed by this request while the block runs."""
+        key = (settings, query)
+        if key in self._computing:  # another request leads: it keeps the mark
+            yield
+            return
+        self._computing.add(key)
+        try:
+            yield
+        finally:
+            self._computing.discard(key)
+
     def __len__(self) -> int:
         return len(self._items)
 
     def clear(self) -> None:
         self._items.clear()
+        self._computing.clear()
         self.nbytes = 0
 
 

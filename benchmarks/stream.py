@@ -136,6 +136,15 @@ async def classroom(base: str, pid: int, label: str, students: int = 30) -> None
           f"{cpu:.2f} s")
 
 
+async def classroom_at_once(base: str, pid: int, label: str, people: int = 31) -> None:
+    async with httpx.AsyncClient(timeout=300, limits=httpx.Limits(max_connections=500)) as c:
+        cpu0, t0 = cpu_seconds(pid), time.perf_counter()
+        await asyncio.gather(*(open_lesson(c, base) for _ in range(people)))
+        wall, cpu = time.perf_counter() - t0, cpu_seconds(pid) - cpu0
+    print(f"a class, {label}: teacher and {people - 1} students open Figure 2.2's compare "
+          f"page at the same moment: all served in {wall:.2f} s, server CPU {cpu:.2f} s")
+
+
 class Server:
     """uvicorn on a free port, killed on exit; extra environment variables for its settings."""
 
@@ -170,6 +179,8 @@ def main() -> None:
     for label, mb in (("recordings off", "0"), ("recordings on (default)", "64")):
         with Server(RLC_CACHE_MB=mb) as server:
             asyncio.run(classroom(server.base, server.proc.pid, label))
+    with Server() as server:
+        asyncio.run(classroom_at_once(server.base, server.proc.pid, "recordings on"))
 
 
 if __name__ == "__main__":

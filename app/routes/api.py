@@ -86,27 +86,33 @@ class _Frames:
 
     def __init__(self, run: Run, after: int):
         self.run, self.after = run, after
-        self.key = ("frames", run.spec.query())
-        self.recording = recordings.get(run.settings, self.key)
+        self.query = run.spec.query()
+        self.recording = recordings.get(run.settings, ("frames", self.query))
 
     async def chunks(self) -> AsyncIterator[list[Frame] | None]:
+        run = self.run
+        if self.recording is None:
+            await recordings.wait_for_others(run.settings, self.query)
+            self.recording = recordings.get(run.settings, ("frames", self.query))
         if self.recording is not None:
             frames = self.recording[0]
             for i in range(self.after, len(frames), CHUNK_FRAMES):
                 yield frames[i:i + CHUNK_FRAMES]
             return
         kept: list[Frame] | None = [] if self.after == 0 else None
-        nbytes, most = 0, recordings.largest(self.run.settings)
-        async for chunk in _chunks(self.run.frames(self.after),
-                                   paced=self.run.spec["delay_ms"] > 0):
-            if chunk is not None and kept is not None:
-                kept.extend(chunk)
-                nbytes += sum(len(js) + ENTRY_OVERHEAD for _, js in chunk)
-                if nbytes > most:
-                    kept = None  # too large to keep: do not hold it in memory meanwhile
-            yield chunk
-        if kept is not None:
-            recordings.put(self.run.settings, self.key, (kept, self.run.summary()), nbytes)
+        nbytes, most = 0, recordings.largest(run.settings)
+        with recordings.computing(run.settings, self.query):
+            async for chunk in _chunks(run.frames(self.after), paced=run.spec["delay_ms"] > 0):
+                if chunk is not None and kept is not None:
+                    kept.extend(chunk)
+                    nbytes += sum(len(js) + ENTRY_OVERHEAD for _, js in chunk)
+                    if nbytes > most:
+                        kept = None  # too large to keep: do not hold it in memory meanwhile
+                yield chunk
+            if kept is not None:
+                recordings.put(run.settings, ("frames", self.query), (kept, run.summary()),
+                               nbytes)
+            _record_result(run, self.query)  # the run is complete: its result is at hand
 
     def summary(self) -> dict:
         if self.recording is not None:
@@ -162,11 +168,26 @@ def algorithms() -> list[dict]:
     return describe_algorithms()
 
 
+def _record_result(run: Run, query: str) -> bytes:
+    """The finished run's result as JSON, kept for the next request for it."""
+    body = JSONResponse(run.result()).body
+    recordings.put(run.settings, ("result", query), body, len(body) + ENTRY_OVERHEAD)
+    return body
+
+
 async def _result(request: Request, run: Run) -> Response:
-    key = ("result", run.spec.query())
-    body = recordings.get(run.settings, key)  # this worker finished the same run before
+    query = run.spec.query()
+    body = recordings.get(run.settings, ("result", query))  # finished here before?
+    if body is None:
+        await recordings.wait_for_others(run.settings, query)
+        body = recordings.get(run.settings, ("result", query))
     if body is not None:
         return Response(body, media_type="application/json")
+    with recordings.computing(run.settings, query):
+        return await _computed_result(request, run, query)
+
+
+async def _computed_result(request: Request, run: Run, query: str) -> Response:
     it = iter(run)
 
     def advance() -> bool:
@@ -183,9 +204,7 @@ async def _result(request: Request, run: Run) -> Response:
     except RunTimeout as e:
         raise RequestValidationError([{"type": "limit", "loc": ["query", "limit"],
                                        "msg": str(e)}]) from None
-    response = JSONResponse(run.result())
-    recordings.put(run.settings, key, response.body, len(response.body) + ENTRY_OVERHEAD)
-    return response
+    return Response(_record_result(run, query), media_type="application/json")
 
 
 @router.get("/runs/result", openapi_extra=_openapi("The finished run as JSON"))

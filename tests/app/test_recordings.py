@@ -112,8 +112,56 @@ def test_a_stream_too_large_to_keep_is_not_held_meanwhile(monkeypatch):
         monkeypatch.setattr(recordings, "put", lambda *a: offered.append(a[1]) or put(*a))
         r = client.get("/api/runs/frames", params=big)
         assert len(r.text) > 250_000 and r.text.rstrip().endswith("}")
-        assert recordings.nbytes == 0 and offered == []  # dropped while streaming
+        assert [k for k in offered if k[0] == "frames"] == []  # dropped while streaming
+        recordings.clear()
         stream(CLIFF)  # a small one still is kept
         assert 0 < recordings.nbytes <= 250_000
     finally:
         app.dependency_overrides.clear()
+
+
+def concurrently(*requests):
+    """Send requests to the app at the same moment, in one event loop (as uvicorn would)."""
+    import asyncio
+
+    import httpx
+
+    async def go():
+        transport = httpx.ASGITransport(app=app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://test") as c:
+            return await asyncio.gather(*(c.get(path, params=q) for path, q in requests))
+    return asyncio.run(go())
+
+
+@pytest.fixture
+def computations(monkeypatch):
+    """How many times a run was computed (iterated) from here on."""
+    count = []
+    original = Run.__iter__
+
+    def counting(self):
+        count.append(1)
+        return original(self)
+    monkeypatch.setattr(Run, "__iter__", counting)
+    return count
+
+
+def test_a_class_arriving_at_once_computes_the_run_once(computations):
+    # The teacher and four students open the same lesson at the same moment: one computes,
+    # the others wait for its recording (the run takes well under WAIT_SECONDS).
+    responses = concurrently(*[("/api/runs/stream", CLIFF)] * 5,
+                             ("/api/runs/result", CLIFF))
+    assert len(computations) == 1
+    bodies = [parse_sse(r.text) for r in responses[:5]]
+    assert all([e["data"] for e in b[1:-1]] == [e["data"] for e in bodies[0][1:-1]]
+               for b in bodies)
+    assert sum("recorded" in b[-1]["data"] for b in bodies) == 4
+    assert responses[5].json()["curves"] == client.get("/api/runs/result",
+                                                        params=CLIFF).json()["curves"]
+    assert len(computations) == 1  # the stream recorded its result as well
+
+
+def test_a_run_longer_than_the_wait_is_computed_by_each(monkeypatch, computations):
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 0.0)
+    concurrently(("/api/runs/stream", CLIFF), ("/api/runs/stream", CLIFF))
+    assert len(computations) == 2
