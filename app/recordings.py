@@ -32,7 +32,7 @@ class Recordings:
         self._items: OrderedDict[tuple, tuple[Any, int]] = OrderedDict()
         self.nbytes = 0
         self.hits = self.misses = 0
-        self._computing: set[tuple] = set()  # (settings, query) of runs being computed now
+        self._computing: set[tuple] = set()  # (settings, query, kind) being computed now
 
     def get(self, settings: Settings, key: tuple) -> Any:
         item = self._items.get((settings, key))
@@ -60,18 +60,22 @@ class Recordings:
             _, (_, dropped) = self._items.popitem(last=False)
             self.nbytes -= dropped
 
-    async def wait_for_others(self, settings: Settings, query: str) -> None:
+    async def wait_for_others(self, settings: Settings, query: str,
+                              kinds: tuple[str, ...]) -> None:
         """If another request is computing this very run, wait for it (at most WAIT_SECONDS),
         so that a class opening a lesson at the same moment computes it once, and everyone
-        else gets the recording. A longer run is computed by each request, as before."""
+        else gets the recording. A longer run is computed by each request, as before.
+        ``kinds`` are the computations that record what this request needs: a stream records
+        frames and the result, a result request only the result."""
         deadline = time.monotonic() + WAIT_SECONDS
-        while (settings, query) in self._computing and time.monotonic() < deadline:
+        while (any((settings, query, kind) in self._computing for kind in kinds)
+               and time.monotonic() < deadline):
             await asyncio.sleep(POLL_SECONDS)
 
     @contextmanager
-    def computing(self, settings: Settings, query: str) -> Iterator[None]:
-        """Mark the run as being computed by this request while the block runs."""
-        key = (settings, query)
+    def computing(self, settings: Settings, query: str, kind: str) -> Iterator[None]:
+        """Mark the run as being computed (``frames`` or ``result``) while the block runs."""
+        key = (settings, query, kind)
         if key in self._computing:  # another request leads: it keeps the mark
             yield
             return

@@ -92,7 +92,7 @@ class _Frames:
     async def chunks(self) -> AsyncIterator[list[Frame] | None]:
         run = self.run
         if self.recording is None:
-            await recordings.wait_for_others(run.settings, self.query)
+            await recordings.wait_for_others(run.settings, self.query, ("frames",))
             self.recording = recordings.get(run.settings, ("frames", self.query))
         if self.recording is not None:
             frames = self.recording[0]
@@ -101,7 +101,7 @@ class _Frames:
             return
         kept: list[Frame] | None = [] if self.after == 0 else None
         nbytes, most = 0, recordings.largest(run.settings)
-        with recordings.computing(run.settings, self.query):
+        with recordings.computing(run.settings, self.query, "frames"):
             async for chunk in _chunks(run.frames(self.after), paced=run.spec["delay_ms"] > 0):
                 if chunk is not None and kept is not None:
                     kept.extend(chunk)
@@ -179,11 +179,11 @@ async def _result(request: Request, run: Run) -> Response:
     query = run.spec.query()
     body = recordings.get(run.settings, ("result", query))  # finished here before?
     if body is None:
-        await recordings.wait_for_others(run.settings, query)
+        await recordings.wait_for_others(run.settings, query, ("frames", "result"))
         body = recordings.get(run.settings, ("result", query))
     if body is not None:
         return Response(body, media_type="application/json")
-    with recordings.computing(run.settings, query):
+    with recordings.computing(run.settings, query, "result"):
         return await _computed_result(request, run, query)
 
 

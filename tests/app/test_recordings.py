@@ -135,13 +135,18 @@ def concurrently(*requests):
 
 @pytest.fixture
 def computations(monkeypatch):
-    """How many times a run was computed (iterated) from here on."""
+    """How many times a run was computed (iterated) from here on. Each computation is slowed
+    to 10 ms a snapshot (CLIFF has 30), so requests sent together surely overlap it."""
+    import time
+
     count = []
     original = Run.__iter__
 
     def counting(self):
         count.append(1)
-        return original(self)
+        for snap in original(self):
+            time.sleep(0.01)
+            yield snap
     monkeypatch.setattr(Run, "__iter__", counting)
     return count
 
@@ -149,19 +154,39 @@ def computations(monkeypatch):
 def test_a_class_arriving_at_once_computes_the_run_once(computations):
     # The teacher and four students open the same lesson at the same moment: one computes,
     # the others wait for its recording (the run takes well under WAIT_SECONDS).
-    responses = concurrently(*[("/api/runs/stream", CLIFF)] * 5,
-                             ("/api/runs/result", CLIFF))
+    responses = concurrently(*[("/api/runs/stream", CLIFF)] * 5)
     assert len(computations) == 1
-    bodies = [parse_sse(r.text) for r in responses[:5]]
+    bodies = [parse_sse(r.text) for r in responses]
     assert all([e["data"] for e in b[1:-1]] == [e["data"] for e in bodies[0][1:-1]]
                for b in bodies)
     assert sum("recorded" in b[-1]["data"] for b in bodies) == 4
-    assert responses[5].json()["curves"] == client.get("/api/runs/result",
-                                                        params=CLIFF).json()["curves"]
+    assert client.get("/api/runs/result", params=CLIFF).status_code == 200
     assert len(computations) == 1  # the stream recorded its result as well
 
 
-def test_a_run_longer_than_the_wait_is_computed_by_each(monkeypatch, computations):
-    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 0.0)
-    concurrently(("/api/runs/stream", CLIFF), ("/api/runs/stream", CLIFF))
+def test_results_asked_at_once_compute_once_and_streams_wait_for_streams(computations):
+    results = concurrently(*[("/api/runs/result", CLIFF)] * 4)
+    assert len(computations) == 1 and len({r.content for r in results}) == 1
+    # A result request records no frames: streams of the same run still compute once.
+    concurrently(*[("/api/runs/stream", CLIFF)] * 3)
     assert len(computations) == 2
+
+
+def test_waiting_for_another_computation_is_bounded(monkeypatch):
+    import asyncio
+    import time
+
+    s, q = Settings(), "env=gridworld"
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 0.2)
+    with recordings.computing(s, q, "frames"):
+        t0 = time.perf_counter()
+        asyncio.run(recordings.wait_for_others(s, q, ("frames",)))
+        waited = time.perf_counter() - t0
+        assert waited >= 0.2  # a run longer than the wait: the request then computes it
+        with recordings.computing(s, q, "frames"):  # a second computer does not take over
+            pass
+        assert (s, q, "frames") in recordings._computing
+        t0 = time.perf_counter()
+        asyncio.run(recordings.wait_for_others(s, q, ("result",)))  # not what it needs
+        assert time.perf_counter() - t0 < 0.2
+    assert (s, q, "frames") not in recordings._computing
