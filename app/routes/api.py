@@ -112,7 +112,7 @@ class _Frames:
             if kept is not None:
                 recordings.put(run.settings, ("frames", self.query), (kept, run.summary()),
                                nbytes)
-            _record_result(run, self.query)  # the run is complete: its result is at hand
+            await _record_result(run, self.query)  # the run is complete: its result is at hand
 
     def summary(self) -> dict:
         if self.recording is not None:
@@ -168,9 +168,10 @@ def algorithms() -> list[dict]:
     return describe_algorithms()
 
 
-def _record_result(run: Run, query: str) -> bytes:
-    """The finished run's result as JSON, kept for the next request for it."""
-    body = JSONResponse(run.result()).body
+async def _record_result(run: Run, query: str) -> bytes:
+    """The finished run's result as JSON (rendered off the loop: a 100x100 grid's is over a
+    megabyte), kept for the next request for it."""
+    body = await anyio.to_thread.run_sync(lambda: JSONResponse(run.result()).body)
     recordings.put(run.settings, ("result", query), body, len(body) + ENTRY_OVERHEAD)
     return body
 
@@ -204,7 +205,7 @@ async def _computed_result(request: Request, run: Run, query: str) -> Response:
     except RunTimeout as e:
         raise RequestValidationError([{"type": "limit", "loc": ["query", "limit"],
                                        "msg": str(e)}]) from None
-    return Response(_record_result(run, query), media_type="application/json")
+    return Response(await _record_result(run, query), media_type="application/json")
 
 
 @router.get("/runs/result", openapi_extra=_openapi("The finished run as JSON"))
