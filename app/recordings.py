@@ -67,16 +67,20 @@ class Recordings:
         else gets the recording. A longer run is computed by each request, as before.
         ``kinds`` are the computations that record what this request needs: a stream records
         frames and the result, a result request only the result."""
+        if settings.cache_mb <= 0:
+            return  # nothing will be recorded to wait for
         deadline = time.monotonic() + WAIT_SECONDS
         while (any((settings, query, kind) in self._computing for kind in kinds)
                and time.monotonic() < deadline):
             await asyncio.sleep(POLL_SECONDS)
 
     @contextmanager
-    def computing(self, settings: Settings, query: str, kind: str) -> Iterator[None]:
-        """Mark the run as being computed (``frames`` or ``result``) while the block runs."""
+    def computing(self, settings: Settings, query: str, kind: str,
+                  mark: bool = True) -> Iterator[None]:
+        """Mark the run as being computed (``frames`` or ``result``) while the block runs;
+        ``mark=False`` for a computation nobody should wait for."""
         key = (settings, query, kind)
-        if key in self._computing:  # another request leads: it keeps the mark
+        if not mark or key in self._computing:  # or another request leads: it keeps the mark
             yield
             return
         self._computing.add(key)

@@ -91,7 +91,9 @@ class _Frames:
 
     async def chunks(self) -> AsyncIterator[list[Frame] | None]:
         run = self.run
-        if self.recording is None:
+        # A paced run computes at its pace: nobody waits for it, and it waits for nobody.
+        paced = run.spec["delay_ms"] > 0
+        if self.recording is None and not paced:
             await recordings.wait_for_others(run.settings, self.query, ("frames",))
             self.recording = recordings.get(run.settings, ("frames", self.query))
         if self.recording is not None:
@@ -101,8 +103,8 @@ class _Frames:
             return
         kept: list[Frame] | None = [] if self.after == 0 else None
         nbytes, most = 0, recordings.largest(run.settings)
-        with recordings.computing(run.settings, self.query, "frames"):
-            async for chunk in _chunks(run.frames(self.after), paced=run.spec["delay_ms"] > 0):
+        with recordings.computing(run.settings, self.query, "frames", mark=not paced):
+            async for chunk in _chunks(run.frames(self.after), paced=paced):
                 if chunk is not None and kept is not None:
                     kept.extend(chunk)
                     nbytes += sum(len(js) + ENTRY_OVERHEAD for _, js in chunk)
@@ -128,12 +130,15 @@ async def _paced(chunks: AsyncIterator[list[Frame] | None], delay: float
         async for chunk in chunks:
             yield chunk
         return
-    start, n = time.perf_counter(), 0
+    start: float | None = None  # the schedule starts with the first frame
+    n = 0
     async for chunk in chunks:
         if chunk is None:  # a keep-alive passes straight through
             yield None
             continue
         for frame in chunk:
+            if start is None:
+                start = time.perf_counter()
             wait = start + n * delay - time.perf_counter()
             if wait > 0:
                 await anyio.sleep(wait)

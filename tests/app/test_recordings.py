@@ -190,3 +190,36 @@ def test_waiting_for_another_computation_is_bounded(monkeypatch):
         asyncio.run(recordings.wait_for_others(s, q, ("result",)))  # not what it needs
         assert time.perf_counter() - t0 < 0.2
     assert (s, q, "frames") not in recordings._computing
+
+
+def test_no_waiting_when_nothing_would_be_recorded_or_the_run_is_paced(monkeypatch):
+    import asyncio
+    import time
+
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 5.0)
+    off, q = Settings(cache_mb=0), "env=gridworld"
+    with recordings.computing(off, q, "frames"):
+        t0 = time.perf_counter()
+        asyncio.run(recordings.wait_for_others(off, q, ("frames",)))  # RLC_CACHE_MB=0
+        assert time.perf_counter() - t0 < 1.0
+    with recordings.computing(Settings(), q, "frames", mark=False):  # a paced computation
+        assert not recordings._computing
+
+
+def test_a_paced_stream_keeps_its_schedule_after_a_slow_start():
+    # The schedule starts with the first frame: frames computed late must not then come in
+    # a catch-up burst (that showed as 1 s of lag for clients of a busy worker).
+    import asyncio
+    import time
+
+    from app.routes.api import _paced
+
+    async def slow_start():
+        await asyncio.sleep(0.3)
+        yield [(1, "a"), (2, "b"), (3, "c")]
+
+    async def arrivals():
+        return [time.perf_counter() async for _ in _paced(slow_start(), 0.05)]
+    times = asyncio.run(arrivals())
+    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    assert len(times) == 3 and min(gaps) >= 0.045
