@@ -1,8 +1,14 @@
-"""The ASGI app: assembles routers and the security headers; nothing else lives here."""
+"""The ASGI app: assembles routers, the security headers and a warm-up at start-up."""
 
+from contextlib import asynccontextmanager
+
+import anyio
 from fastapi import FastAPI
 
 from app.routes import api, health, pages, static
+from app.runner import Run
+from app.settings import Settings
+from app.spec import parse
 
 # 'unsafe-inline' for styles only: Plotly sets style attributes and injects its own <style>
 # rules at run time. Scripts stay 'self' (no inline scripts or handlers anywhere); images allow
@@ -13,7 +19,23 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline';
 
 # No /docs or /redoc: FastAPI's pages load Swagger UI and ReDoc from a CDN, and a classroom must
 # work offline. /reference is our own page from the catalog; /openapi.json stays.
+def warm_up() -> None:
+    """One tiny run through every layer (spec, environment, algorithm, frames, result), so
+    that the first student's request does not pay for first-use imports and set-up."""
+    run = Run(parse({"max_sweeps": 2, "granularity": "state"}, Settings()), Settings())
+    for frame in run.frames():
+        api._dumps(frame)
+    run.result()
+
+
+@asynccontextmanager
+async def lifespan(_app: FastAPI):
+    await anyio.to_thread.run_sync(warm_up)  # also starts the worker threads
+    yield
+
+
 app = FastAPI(title="RL Classroom", version="0.1.0", docs_url=None, redoc_url=None,
+              lifespan=lifespan,
               description="Tabular reinforcement learning, step by step (Sutton & Barto 2-6).")
 
 
