@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 from typing import Any
 
 import anyio
@@ -26,6 +27,7 @@ from app.deps import SettingsDep, SlotDep
 from app.explain import explain_state
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
+from app.recordings import recordings
 from app.runner import Run, RunTimeout
 from app.spec import RunSpec, SpecError, all_param_names, coerce, parse, single_values
 
@@ -152,10 +154,13 @@ async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Respon
         raw = single_values(request.query_params)
         table = raw.pop("table", "curves")
         spec = parse(raw, s)
-        run = await anyio.to_thread.run_sync(lambda: _finished(spec, s))
+        recorded = recordings.get(s, ("result", spec.query()))  # the run the page just showed
+        if recorded is not None:
+            result = json.loads(recorded)
+        else:
+            result = (await anyio.to_thread.run_sync(lambda: _finished(spec, s))).result()
     except (SpecError, RunTimeout) as e:
         return Response(str(e), status_code=422, media_type="text/plain")
-    result = run.result()
     out = io.StringIO()
     w = csv.writer(out)
     if table == "values" and "V" in result:

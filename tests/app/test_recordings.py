@@ -223,3 +223,14 @@ def test_a_paced_stream_keeps_its_schedule_after_a_slow_start():
     times = asyncio.run(arrivals())
     gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
     assert len(times) == 3 and min(gaps) >= 0.045
+
+
+def test_csv_export_of_a_run_just_streamed_is_not_computed_again(no_computing):
+    fresh = client.get("/lab/export.csv", params={**CLIFF, "table": "curves"}).text
+    recordings.clear()
+    stream(CLIFF)  # the lab page's stream records the run's result
+    no_computing()
+    for table in ("curves", "values"):
+        r = client.get("/lab/export.csv", params={**CLIFF, "table": table})
+        assert r.status_code == 200 and r.text.count("\n") > 10
+    assert client.get("/lab/export.csv", params={**CLIFF, "table": "curves"}).text == fresh
