@@ -3,7 +3,8 @@
 
 A frame is a JSON object. Every kind carries ``id``, ``kind`` and ``note``; ``V`` is the whole
 value array and ``dV`` a list of ``[state, value]`` pairs changed since the previous frame;
-``pi`` and ``Q`` come only when they changed. A client rebuilds the state at frame n by applying
+``pi`` and ``Q`` come only when they changed, whole, or as ``dpi`` and ``dQ``: lists of
+``[state, row]`` for the rows that changed. A client rebuilds the state at frame n by applying
 frames 1..n in order.
 """
 
@@ -88,12 +89,23 @@ class FrameEncoder:
         self._v = v
 
     def _changed(self, key: str, frame: dict, a: np.ndarray | None, name: str) -> None:
+        """``name`` whole when it is new, ``d<name>`` (changed rows, ``[state, row]``) when
+        few rows changed, nothing when none did: a greedy policy or Q mostly changes in a
+        handful of states, and a 60x60 lake's whole pi is 100 kB a frame."""
         if a is None:
             return
         old = getattr(self, key)
-        if old is None or old.shape != a.shape or not np.array_equal(old, a):
-            frame[name] = self.arr(a)
-            setattr(self, key, a)
+        if old is not None and old.shape == a.shape:
+            if np.array_equal(old, a):
+                return
+            if a.ndim == 2:
+                rows = np.flatnonzero(np.any(old != a, axis=1))
+                if rows.size <= max(8, a.shape[0] // 4):
+                    frame["d" + name] = [[int(s), self.arr(a[s])] for s in rows]
+                    setattr(self, key, a)
+                    return
+        frame[name] = self.arr(a)
+        setattr(self, key, a)
 
     # --- frames ------------------------------------------------------------------------
     def encode(self, snap: Any, fid: int) -> dict:

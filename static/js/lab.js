@@ -36,7 +36,9 @@
     if (f.V) s.V = f.V;
     if (f.dV) { s.V = s.V.slice(); for (const [i, v] of f.dV) s.V[i] = v; }
     if (f.pi) s.pi = f.pi;
+    if (f.dpi) { s.pi = s.pi.slice(); for (const [i, row] of f.dpi) s.pi[i] = row; }
     if (f.Q) s.Q = f.Q;
+    if (f.dQ) { s.Q = s.Q.slice(); for (const [i, row] of f.dQ) s.Q[i] = row; }
     if (f.m) s.m = f.m;
     if (f.delta !== undefined) s.delta = f.delta;
     if (f.agents) s.agents = f.agents;
@@ -228,7 +230,7 @@
                   textfont: { size: fontSize, color: tc } });
     }
     // arrows from just above the centre: length proportional to pi(a|s), ties all visible
-    if (st.pi) {
+    if (st.pi && cell >= 8) {  // below 8 px a cell has no room for a readable arrow
       const ax = [], ay = [], sizes = [];
       // with numbers in the lower part of the cell, arrows keep to the upper part
       const numbers = opts.values && !showQ && !big && cell >= 30;
@@ -277,7 +279,8 @@
         if (kinds[s] === "teleport") text = letters[s];
         if (kinds[s] === "teleport_target") text = letters[s].toUpperCase() + "\u2032";
         kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text);
-        ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.max(6, cell * 0.16));
+        // small cells: a smaller mark, so that holes do not cover their neighbours
+        ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.max(Math.min(6, cell * 0.5), cell * 0.16));
       }
     }
     data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",

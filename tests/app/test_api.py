@@ -94,6 +94,29 @@ def test_last_frame_equals_result(env, algorithm):
     assert frames[-1].get("status", "budget_exhausted") == result["status"]
 
 
+def replay_rows(frames, name):
+    """The array ``name`` after all frames: whole when sent, else its changed rows."""
+    a = None
+    for f in frames:
+        if name in f:
+            a = [list(row) for row in f[name]]
+        for s, row in f.get("d" + name, []):
+            a[s] = row
+    return a
+
+
+@pytest.mark.parametrize("query, name, key", [
+    ({"env": "frozenlake", "preset": "8x8", "algorithm": "value_iteration"}, "pi", "policy"),
+    ({"env": "frozenlake", "preset": "4x4", "algorithm": "q_learning", "episodes": 200},
+     "Q", "Q")])
+def test_policy_and_q_changes_come_as_rows_and_replay_to_the_result(query, name, key):
+    frames = check_order(events({**query, "precision": 17}))
+    # most frames that change it send only the changed rows
+    assert sum("d" + name in f for f in frames) > sum(name in f for f in frames)
+    result = client.get("/api/runs/result", params=query).json()
+    assert replay_rows(frames, name) == result[key]
+
+
 def test_result_fields_full_precision():
     r = client.get("/api/runs/result", params={"env": "gridworld", "preset": "sb-4x4",
                                                "algorithm": "policy_evaluation", "gamma": 1})
