@@ -31,7 +31,7 @@ class Recordings:
     def __init__(self) -> None:
         self._items: OrderedDict[tuple, tuple[Any, int]] = OrderedDict()
         self.nbytes = 0
-        self.hits = self.misses = 0
+        self.hits = self.misses = 0  # look-ups answered from a recording, or not
         self._computing: set[tuple] = set()  # (settings, query, kind) being computed now
 
     def get(self, settings: Settings, key: tuple) -> Any:
@@ -95,7 +95,7 @@ class Recordings:
     def clear(self) -> None:
         self._items.clear()
         self._computing.clear()
-        self.nbytes = 0
+        self.nbytes = self.hits = self.misses = 0
 
 
 recordings = Recordings()

@@ -41,6 +41,7 @@ def test_the_same_run_again_is_replayed_identically(no_computing):
     assert [e["data"] for e in again[:-1]] == [e["data"] for e in first[:-1]]
     assert [e["id"] for e in again[1:-1]] == [e["id"] for e in first[1:-1]]
     assert again[-1]["data"]["recorded"] is True
+    assert client.get("/healthz").json()["replays"] >= 1
     assert again[-1]["data"]["status"] == first[-1]["data"]["status"]
     ndjson = client.get("/api/runs/frames", params=CLIFF).text.splitlines()
     assert len(ndjson) == len(first)
