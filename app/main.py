@@ -17,8 +17,7 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline';
        "img-src 'self' data: blob:; connect-src 'self'; font-src 'self'; object-src 'none'; "
        "base-uri 'self'; form-action 'self'; frame-ancestors 'self'")
 
-# No /docs or /redoc: FastAPI's pages load Swagger UI and ReDoc from a CDN, and a classroom must
-# work offline. /reference is our own page from the catalog; /openapi.json stays.
+
 def warm_up() -> None:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
     that the first student's request does not pay for first-use imports and set-up."""
@@ -34,6 +33,8 @@ async def lifespan(_app: FastAPI):
     yield
 
 
+# No /docs or /redoc: FastAPI's pages load Swagger UI and ReDoc from a CDN, and a classroom must
+# work offline. /reference is our own page from the catalog; /openapi.json stays.
 app = FastAPI(title="RL Classroom", version="0.1.0", docs_url=None, redoc_url=None,
               lifespan=lifespan,
               description="Tabular reinforcement learning, step by step (Sutton & Barto 2-6).")

@@ -31,13 +31,12 @@ class Recordings:
     def __init__(self) -> None:
         self._items: OrderedDict[tuple, tuple[Any, int]] = OrderedDict()
         self.nbytes = 0
-        self.hits = self.misses = 0  # look-ups answered from a recording, or not
+        self.hits = 0  # look-ups answered from a recording
         self._computing: set[tuple] = set()  # (settings, query, kind) being computed now
 
     def get(self, settings: Settings, key: tuple) -> Any:
         item = self._items.get((settings, key))
         if item is None:
-            self.misses += 1
             return None
         self._items.move_to_end((settings, key))
         self.hits += 1
@@ -48,12 +47,16 @@ class Recordings:
         """The largest entry kept: a quarter of the budget."""
         return settings.cache_mb * 1_000_000 // 4
 
+    def wants(self, settings: Settings, key: tuple) -> bool:
+        """Whether ``put`` could keep something new under ``key`` (recordings on, none yet)."""
+        return settings.cache_mb > 0 and (settings, key) not in self._items
+
     def put(self, settings: Settings, key: tuple, value: Any, nbytes: int) -> None:
         """Keep ``value`` (about ``nbytes`` large) unless it is larger than ``largest``; drop
         the least recently used entries to make room."""
-        budget = settings.cache_mb * 1_000_000
-        if nbytes > self.largest(settings) or (settings, key) in self._items:
+        if nbytes > self.largest(settings) or not self.wants(settings, key):
             return
+        budget = settings.cache_mb * 1_000_000
         self._items[(settings, key)] = (value, nbytes)
         self.nbytes += nbytes
         while self.nbytes > budget:
@@ -95,7 +98,7 @@ class Recordings:
     def clear(self) -> None:
         self._items.clear()
         self._computing.clear()
-        self.nbytes = self.hits = self.misses = 0
+        self.nbytes = self.hits = 0
 
 
 recordings = Recordings()

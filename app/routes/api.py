@@ -114,7 +114,8 @@ class _Frames:
             if kept is not None:
                 recordings.put(run.settings, ("frames", self.query), (kept, run.summary()),
                                nbytes)
-            await _record_result(run, self.query)  # the run is complete: its result is at hand
+            if recordings.wants(run.settings, ("result", self.query)):
+                await _record_result(run, self.query)  # the run is complete: result at hand
 
     def summary(self) -> dict:
         if self.recording is not None:
