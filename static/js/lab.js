@@ -319,9 +319,11 @@
     const arms = Array.from({ length: k }, (_, i) => i + 1);
     const data = [];
     let ticktext = arms.map(String);
+    // a narrow plot names the second tick line once, in the axis title, so labels stay level
+    const narrow = box.width < 480, small = narrow ? 11 : 12;
     if (a && a.H) {  // gradient bandit: preferences, with the soft-max probabilities
       data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" } });
-      ticktext = arms.map((i) => `${i}<br><span style="font-size:12px">\u03c0 ${a.pi[i - 1].toFixed(2)}</span>`);
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:${small}px">${narrow ? "" : "\u03c0 "}${a.pi[i - 1].toFixed(2)}</span>`);
     } else if (a) {
       const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" } };
       if (a.ucb_bonus) {  // UCB: the bonus c sqrt(ln t / N) on top of each estimate
@@ -330,7 +332,7 @@
         bar.name = "estimate Q + UCB bonus (run 0)";
       }
       data.push(bar);
-      ticktext = arms.map((i) => `${i}<br><span style="font-size:12px">N ${a.N[i - 1]}</span>`);
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:${small}px">${narrow ? "" : "N "}${a.N[i - 1]}</span>`);
     }
     if (a) {
       data.push({ type: "scatter", mode: "markers", x: arms, y: st.q_star, name: "true q* (run 0)",
@@ -343,10 +345,12 @@
     // bottom of the figure, in a margin kept for its rows (three on a phone), under the ticks.
     const legendRows = box.width >= 720 ? 1 : box.width >= 480 ? 2 : 3;
     return { data, layout: { width: box.width || undefined, height: box.height || undefined,
-                             margin: { l: 48, r: 10, t: 30, b: 46 + 22 * legendRows }, font: { size: 14 },
+                             margin: { l: 48, r: 10, t: 30, b: 46 + 22 * legendRows + (narrow ? 18 : 0) }, font: { size: 14 },
                              legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0 },
                              barmode: "overlay",
-                             xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true },
+                             xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true, tickangle: 0,
+                                      title: narrow && a ? { text: a.H ? "arm (\u03c0 below)" : "arm (N: times pulled)",
+                                                              font: { size: 12 } } : undefined },
                              yaxis: { title: { text: "value" } }, paper_bgcolor: "rgba(0,0,0,0)" } };
   }
 
