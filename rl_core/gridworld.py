@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rl_core.mdp import Sampler, TabularMDP, from_model
+from rl_core.mdp import TabularMDP, from_model
 
 MAX_CELLS = 100 * 100
 
@@ -225,7 +225,7 @@ class GridWorldEnv(gym.Env):
         self.observation_space = spaces.Discrete(n)
         self.action_space = spaces.Discrete(4)
         self._mdp: TabularMDP | None = None
-        self._sampler: Sampler | None = None
+        self._started = False
         self.s = starts[0]
 
     @staticmethod
@@ -294,22 +294,33 @@ class GridWorldEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self._sampler = Sampler(self.to_mdp(), self.np_random)
-        self.s = self._sampler.reset()
+        self.s = _categorical(self.initial_state_distrib, self.np_random)
+        self._started = True
         return self.s, {"prob": 1.0}
 
     def step(self, a: int):
-        if self._sampler is None:
+        # Sampled from P with the env's own np_random (one draw per step, as toy_text does), not
+        # with a Sampler: the env then pickles and copies with its generator's exact state.
+        if not self._started:
             raise RuntimeError("call reset() before step()")
-        s_next, r, terminated = self._sampler.step(self.s, int(a))
+        transitions = self.P[self.s][int(a)]
+        i = _categorical([t[0] for t in transitions], self.np_random)
+        p, s_next, r, terminated = transitions[i]
         self.s = s_next
-        return s_next, r, terminated, False, {}
+        return s_next, r, terminated, False, {"prob": p}
 
     def render(self) -> str:
         r, c = divmod(self.s, self.ncol)
         rows = [list(row) for row in self.rows]
         rows[r][c] = "@"
         return "\n".join("".join(row) for row in rows)
+
+
+def _categorical(probs: Sequence[float] | np.ndarray, rng: np.random.Generator) -> int:
+    """An index drawn from ``probs`` with one uniform from ``rng``."""
+    cum = np.cumsum(probs)
+    # Round-off can leave the last cumulative probability just under 1: never index past it.
+    return int(np.searchsorted(cum[:-1], rng.random(), side="right"))
 
 
 def make_gridworld(preset: str | None = None, map: Sequence[str] | str | None = None,  # noqa: A002
