@@ -28,6 +28,21 @@ LEGEND = {
 }
 TELEPORT_SOURCES = "ABDEF"  # a source letter's destination is the same letter in lower case
 
+CELL_PIXELS = 16  # side of a cell in an rgb_array render
+COLOURS = {  # RGB per cell kind in an rgb_array render, then the agent's mark and grid lines
+    "empty": (240, 240, 240),
+    "start": (160, 200, 240),
+    "wall": (60, 60, 60),
+    "goal": (60, 170, 80),
+    "hole": (30, 50, 130),
+    "cliff": (130, 80, 40),
+    "penalty": (230, 120, 110),
+    "teleport": (240, 180, 40),
+    "teleport_target": (250, 230, 160),
+    "agent": (200, 0, 200),
+    "grid": (190, 190, 190),
+}
+
 
 @dataclass(frozen=True)
 class Preset:
@@ -151,7 +166,7 @@ class GridWorldEnv(gym.Env):
     Sutton & Barto (2nd ed.): Examples 3.5, 4.1, 6.5, 6.6.
     """
 
-    metadata = {"render_modes": ["ansi"]}
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
     action_labels = ACTION_LABELS
 
     def __init__(
@@ -205,6 +220,9 @@ class GridWorldEnv(gym.Env):
         self.teleport_rewards = {k: float(v) for k, v in
                                  dict(opts.get("teleport_rewards", {})).items()}
         self.uniform_start = bool(opts.get("uniform_start", False))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                             f"got {render_mode!r}")
         self.render_mode = render_mode
 
         self.cell_kinds = tuple(self._kind(ch) for row in rows for ch in row)
@@ -309,11 +327,34 @@ class GridWorldEnv(gym.Env):
         self.s = s_next
         return s_next, r, terminated, False, {"prob": p}
 
-    def render(self) -> str:
+    def render(self) -> str | np.ndarray | None:
+        """The grid as text (``ansi``, the agent as ``@``) or as an RGB image (``rgb_array``)."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. You can "
+                "specify the render_mode at initialization, e.g. "
+                f'gym.make("{self.spec.id if self.spec else "rl_core/GridWorld-v0"}", '
+                'render_mode="rgb_array")'
+            )
+            return None
         r, c = divmod(self.s, self.ncol)
-        rows = [list(row) for row in self.rows]
-        rows[r][c] = "@"
-        return "\n".join("".join(row) for row in rows)
+        if self.render_mode == "ansi":
+            rows = [list(row) for row in self.rows]
+            rows[r][c] = "@"
+            return "\n".join("".join(row) for row in rows)
+        return self._rgb_array(r, c)
+
+    def _rgb_array(self, r: int, c: int) -> np.ndarray:
+        k = CELL_PIXELS
+        palette = np.array(list(COLOURS.values()), dtype=np.uint8)
+        index = {kind: i for i, kind in enumerate(COLOURS)}
+        cells = np.array([index[kind] for kind in self.cell_kinds]).reshape(self.nrow, self.ncol)
+        img = palette[cells].repeat(k, axis=0).repeat(k, axis=1)
+        img[k - 1::k, :] = COLOURS["grid"]  # each cell's bottom and right edge
+        img[:, k - 1::k] = COLOURS["grid"]
+        m = k // 4
+        img[r * k + m:(r + 1) * k - m, c * k + m:(c + 1) * k - m] = COLOURS["agent"]
+        return img
 
 
 def _categorical(probs: Sequence[float] | np.ndarray, rng: np.random.Generator) -> int:

@@ -1,14 +1,16 @@
-"""GridWorldEnv against Gymnasium's own expectations: seeding, pickling, info, the registry."""
+"""GridWorldEnv against Gymnasium's own expectations: its env checker, pickling, info, rendering."""
 
 import copy
 import pickle
+import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 
 import rl_core  # noqa: F401 - registers rl_core/GridWorld-v0
-from rl_core.gridworld import PRESETS, GridWorldEnv
+from rl_core.gridworld import CELL_PIXELS, COLOURS, PRESETS, GridWorldEnv
 
 ENV_ID = "rl_core/GridWorld-v0"
 CUSTOM_MAP = "S.A.X/C#..H/a...G"  # every kind of cell: start, teleport, penalty, cliff, hole, goal
@@ -111,3 +113,81 @@ def test_gym_make_builds_each_preset(preset):
     assert env.unwrapped.initial_state_distrib[s] > 0 and info == {"prob": 1.0}
     s_next, r, terminated, truncated, info = env.step(1)
     assert s_next in env.observation_space and truncated is False and info["prob"] == 1.0
+
+
+# --- Gymnasium's env checker, render check included ---------------------------------------
+ENVS = [{"preset": p} for p in PRESETS] + [{"map": CUSTOM_MAP}, {"preset": "maze", "slip": 0.2}]
+
+
+def check_env_strictly(env: gym.Env) -> None:
+    """check_env with every warning it gives raised as an error."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env)
+
+
+@pytest.mark.parametrize("render_mode", [None, "ansi", "rgb_array"])
+@pytest.mark.parametrize("kwargs", ENVS, ids=lambda k: k.get("preset", "custom"))
+def test_check_env_passes_without_warnings(kwargs, render_mode):
+    # Through gym.make, so the env has a spec and check_env also renders in every declared mode.
+    check_env_strictly(gym.make(ENV_ID, render_mode=render_mode, **kwargs).unwrapped)
+
+
+def test_the_strict_check_does_fail_on_a_warning(monkeypatch):
+    """Guards the harness: a missing render_fps (the warning of issue 9) must fail it."""
+    env = gym.make(ENV_ID, preset="sb-4x4", render_mode="ansi").unwrapped
+    monkeypatch.setattr(env, "metadata", {"render_modes": ["ansi", "rgb_array"]})
+    with pytest.raises(UserWarning, match="render fps"):
+        check_env_strictly(env)
+
+
+def agent_cell(img: np.ndarray) -> tuple[int, int]:
+    """The (row, col) of the only cell whose centre has the agent's colour."""
+    centres = img[CELL_PIXELS // 2::CELL_PIXELS, CELL_PIXELS // 2::CELL_PIXELS]
+    hits = np.argwhere((centres == COLOURS["agent"]).all(axis=2))
+    assert len(hits) == 1, hits
+    return tuple(int(i) for i in hits[0])
+
+
+def test_rgb_array_colours_cells_by_kind_and_marks_the_agent():
+    env = GridWorldEnv(map=CUSTOM_MAP, render_mode="rgb_array")
+    env.reset(seed=0)
+    img = env.render()
+    assert img.dtype == np.uint8 and img.shape == (3 * CELL_PIXELS, 5 * CELL_PIXELS, 3)
+    assert agent_cell(img) == (0, 0)
+    env.step(1)  # right
+    img = env.render()
+    assert agent_cell(img) == (0, 1)
+    centres = img[CELL_PIXELS // 2::CELL_PIXELS, CELL_PIXELS // 2::CELL_PIXELS]
+    for s, kind in enumerate(env.cell_kinds):
+        if s != env.s:
+            assert tuple(centres.reshape(-1, 3)[s]) == COLOURS[kind], kind
+    assert len({COLOURS[k] for k in env.cell_kinds}) == 9  # nine kinds, nine colours
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_rgb_array_size_follows_the_grid(preset):
+    env = gym.make(ENV_ID, preset=preset, render_mode="rgb_array")
+    env.reset(seed=0)
+    rows = PRESETS[preset].rows
+    assert env.render().shape == (len(rows) * CELL_PIXELS, len(rows[0]) * CELL_PIXELS, 3)
+
+
+def test_ansi_marks_the_agent():
+    env = GridWorldEnv(preset="cliff", render_mode="ansi")
+    env.reset(seed=0)
+    env.step(0)  # up from the start
+    lines = env.render().split("\n")
+    assert lines[2] == "@..........." and lines[3] == "SCCCCCCCCCCG"
+
+
+def test_render_without_a_mode_warns_and_draws_nothing():
+    env = GridWorldEnv(preset="sb-4x4")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+
+
+def test_an_unknown_render_mode_is_refused():
+    with pytest.raises(ValueError, match="render_mode"):
+        GridWorldEnv(preset="sb-4x4", render_mode="human")
