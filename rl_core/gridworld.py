@@ -137,33 +137,62 @@ class GridWorldEnv(gym.Env):
       ``teleport_rewards[letter]`` and moves the agent to the cell marked with the same letter
       in lower case (S&B Example 3.5)
 
-    ## Actions
-    ``Discrete(4)``: 0 up, 1 right, 2 down, 3 left (the order of Gymnasium's CliffWalking).
+    The model is built once in ``__init__`` as ``P[s][a] = [(p, s', r, terminated), ...]``
+    (Gymnasium's toy_text convention); ``to_mdp()`` gives it as a :class:`TabularMDP`.
 
-    ## Observations
+    ## Action Space
+    ``Discrete(4)``: 0 up, 1 right, 2 down, 3 left (the order of Gymnasium's CliffWalking;
+    ``action_labels`` names them).
+
+    With ``slip`` the move goes in the intended direction with probability ``1 - slip`` and in
+    each perpendicular direction with probability ``slip / 2``.
+
+    ## Observation Space
     ``Discrete(rows * cols)``: the cell index ``row * cols + col``, row-major. Walls are states
     too (never entered), so values and policies map onto the grid one to one.
 
-    ## Start
-    The ``S`` cells, evenly; with ``uniform_start`` every cell that is not a wall or terminal.
+    ## Starting State
+    The ``S`` cells, evenly; with ``uniform_start`` every cell that is not a wall, goal, hole or
+    cliff.
 
     ## Rewards
     ``step_reward`` on every move, plus ``bump_reward`` when a move would leave the grid or enter
     a wall (the agent stays), plus the reward of the cell entered (goal, hole, penalty). A cliff's
-    reward replaces the step reward, as in the book.
+    reward replaces the step reward, as in the book. A teleport's reward replaces both.
 
-    ## Episode end
+    ## Episode End
     Terminated on entering a goal or a hole. There is no time limit in the environment itself;
     wrap it or use the algorithms' step limit (a time-limit cut is truncation, not termination).
+    Stepping on after the end keeps the agent where it is: reward 0, terminated again.
+
+    ## Information
+    ``step()`` and ``reset()`` return ``{"prob": p}``: the model probability of the transition
+    taken (1.0 on reset), as Gymnasium's toy_text environments do.
 
     ## Arguments
     ``preset`` (one of ``PRESETS``) or ``map``; ``slip`` (probability of moving perpendicular
     to the intended direction, split evenly), ``wind`` (upward push per column, applied from the
     column the agent leaves), ``step_reward``, ``bump_reward``, ``goal_reward``, ``hole_reward``,
-    ``cliff_reward``, ``penalty_reward``, ``teleport_rewards``, ``uniform_start``.
+    ``cliff_reward``, ``penalty_reward``, ``teleport_rewards``, ``uniform_start`` (a preset's
+    options, each overridable), ``max_cells`` (the largest map accepted), ``render_mode``:
+    ``None``, ``"ansi"`` (the map with the agent as ``@``) or ``"rgb_array"`` (``CELL_PIXELS``
+    pixels a cell, coloured by kind from ``COLOURS``, the agent a square).
+
+    ```python
+    import gymnasium as gym
+    import rl_core  # registers the id
+    env = gym.make("rl_core/GridWorld-v0", preset="maze", slip=0.2, render_mode="rgb_array")
+    ```
 
     ## References
-    Sutton & Barto (2nd ed.): Examples 3.5, 4.1, 6.5, 6.6.
+    Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018): Examples 3.5
+    (``sb-5x5``), 4.1 (``sb-4x4``), 6.5 (``windy``), 6.6 (``cliff``). Gymnasium's toy_text
+    FrozenLake and CliffWalking for the model convention.
+
+    ## Version History
+    - v0: text maps and the book's presets, slip and wind; ``ansi`` and ``rgb_array``
+      rendering, ``info["prob"]``; steps sampled from the env's ``np_random``, so the env
+      pickles and copies with its generator's state.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}

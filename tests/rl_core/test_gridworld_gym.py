@@ -191,3 +191,11 @@ def test_render_without_a_mode_warns_and_draws_nothing():
 def test_an_unknown_render_mode_is_refused():
     with pytest.raises(ValueError, match="render_mode"):
         GridWorldEnv(preset="sb-4x4", render_mode="human")
+
+
+def test_docstring_has_toy_texts_sections_in_order():
+    doc = GridWorldEnv.__doc__
+    sections = ["Description", "Action Space", "Observation Space", "Starting State", "Rewards",
+                "Episode End", "Information", "Arguments", "References", "Version History"]
+    at = [doc.find(f"\n    ## {name}\n") for name in sections]
+    assert -1 not in at and at == sorted(at), dict(zip(sections, at, strict=True))
