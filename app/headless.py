@@ -1,82 +1,93 @@
-"""``rl-classroom run``: one run in the terminal, validated like the API."""
+"""``rl-classroom run``: one run in the terminal, validated like the API.
+
+The options come from the declared parameters of the chosen environment and algorithm
+(argparse, built in two passes: first ``--env`` and ``--algorithm``, then their options).
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
+import shutil
 import sys
+import time
 
 import numpy as np
 
-from app.catalog import ALGORITHMS, run_params
+from app.catalog import ALGORITHMS, ENVIRONMENTS, fits, run_params
 from app.runner import Run, RunTimeout
 from app.settings import settings
 from app.spec import SpecError, parse
+from rl_core.explain import fmt
+from rl_core.protocol import number
 
 ARROWS = {"up": "\u2191", "right": "\u2192", "down": "\u2193", "left": "\u2190"}
-USAGE = """usage: rl-classroom run --env ENV --algorithm ALG [--PARAM VALUE ...] [--json | --frames]
-
-Every run parameter of the API is an option (rl-classroom run --env gridworld --algorithm sarsa
---help lists those that apply). Prints V as a grid and the greedy policy as arrows; --json
-prints the result JSON, --frames the frames as NDJSON."""
-
-
-def _options(argv: list[str]) -> tuple[dict, set[str]]:
-    raw: dict[str, str] = {}
-    flags: set[str] = set()
-    i = 0
-    while i < len(argv):
-        arg = argv[i]
-        if not arg.startswith("--"):
-            raise SpecError(arg, f"unexpected argument {arg!r}")
-        name = arg[2:].replace("-", "_")
-        if name in ("json", "frames", "help"):
-            flags.add(name)
-            i += 1
-            continue
-        if "=" in name:
-            name, value = name.split("=", 1)
-            i += 1
-        elif i + 1 < len(argv):
-            value = argv[i + 1]
-            i += 2
-        else:
-            raise SpecError(name, f"--{name} needs a value")
-        raw[name] = value
-    return raw, flags
+DESCRIPTION = ("Run one algorithm headless. Every run parameter of the API is an option; "
+               "'rl-classroom run --env ENV --algorithm ALG --help' lists those that apply. "
+               "Prints V as a grid and the greedy policy as arrows (or the curves' last "
+               "values); --json prints the result JSON, --frames the frames as NDJSON.")
+PROGRESS_SECONDS = 1.0  # runs longer than this report progress on standard error
 
 
-def _help(raw: dict) -> str:
-    env = raw.get("env", "gridworld")
-    alg = raw.get("algorithm", "epsilon_greedy" if env == "bandit" else "value_iteration")
-    if alg not in ALGORITHMS or env not in ALGORITHMS[alg].envs:
-        return USAGE
-    lines = [USAGE, "", f"options for {alg} on {env}:"]
-    for p in run_params(env, alg):
-        lines.append(f"  --{p.name:<16} {p.help} ({p.allowed()}; default {p.default})")
-    return "\n".join(lines)
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # a bad option is a usage error: exit status 2
+        raise SpecError("options", message)
 
 
-def render_grid(result: dict) -> str:
+def _parser(env: str | None, algorithm: str | None) -> argparse.ArgumentParser:
+    parser = _Parser(prog="rl-classroom run", description=DESCRIPTION, add_help=False)
+    parser.add_argument("-h", "--help", action="store_true", help="show the options and exit")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument("--frames", action="store_true", help="print the frames as NDJSON")
+    parser.add_argument("--full", action="store_true", help="print grids wider than the "
+                        "terminal whole (else a summary)")
+    parser.add_argument("--env", choices=list(ENVIRONMENTS), help="the environment")
+    parser.add_argument("--algorithm", choices=list(ALGORITHMS), help="the algorithm")
+    if env in ENVIRONMENTS:
+        alg = algorithm if algorithm in fits(env) else fits(env)[0]
+        group = parser.add_argument_group(f"options of {alg} on {env}")
+        for p in run_params(env, alg):
+            if p.name in ("env", "algorithm"):
+                continue
+            default = "empty" if p.default is None else (
+                number(p.default) if p.kind in ("int", "float") else str(p.default).lower())
+            group.add_argument(f"--{p.name.replace('_', '-')}", dest=p.name, metavar="VALUE",
+                               help=f"{p.help} ({p.allowed()}; default {default})")
+    return parser
+
+
+def _options(argv: list[str]) -> argparse.Namespace:
+    first, _ = _parser(None, None).parse_known_args(argv)
+    env = first.env or next(iter(ENVIRONMENTS))
+    return _parser(env, first.algorithm).parse_args(argv)
+
+
+def render_grid(result: dict, full: bool = False) -> str:
     """V as a grid of numbers and the greedy policy as arrows (ties: several arrows)."""
     env = result["env"]
-    shape = env.get("shape") or [1, len(result["V"])]
-    v = np.array(result["V"]).reshape(shape)
+    rows, cols = env["shape"]
+    v = np.array(result["V"]).reshape(rows, cols)
     kinds = env.get("cell_kinds") or ["empty"] * v.size
-    labels = env["action_labels"]
-    pi = np.array(result["policy"])
+    labels = env["actions"]
+    pi = np.array(result["policy"]) if "policy" in result else None
     width = max(7, max(len(f"{x:.2f}") for x in v.ravel()) + 1)
+    if not full and cols * width > shutil.get_terminal_size((100, 40)).columns:
+        finite = v[np.isfinite(v)]
+        return (f"V over a {rows}x{cols} grid (wider than the terminal; --full prints it): "
+                f"min {fmt(finite.min())}, max {fmt(finite.max())}, mean {fmt(finite.mean())}")
     out = ["V:"]
-    for r in range(shape[0]):
-        out.append("".join(f"{v[r, c]:>{width}.2f}" for c in range(shape[1])))
+    out += ["".join(f"{v[r, c]:>{width}.2f}" for c in range(cols)) for r in range(rows)]
+    if pi is None:
+        return "\n".join(out)
     out.append("greedy policy:")
-    for r in range(shape[0]):
+    absorbing = set(env.get("absorbing", []))
+    for r in range(rows):
         cells = []
-        for c in range(shape[1]):
-            s = r * shape[1] + c
-            kind = kinds[s]
-            if kind in ("wall", "goal", "hole", "cliff") or s in env.get("absorbing", []):
-                cells.append({"wall": "#", "hole": "H", "cliff": "C"}.get(kind, "G")
-                             .center(width))
+        for c in range(cols):
+            s = r * cols + c
+            if kinds[s] in ("wall", "goal", "hole", "cliff", "terminal") or s in absorbing:
+                mark = {"wall": "#", "hole": "H", "cliff": "C"}.get(kinds[s], "G")
+                cells.append(mark.center(width))
                 continue
             best = np.flatnonzero(pi[s] >= pi[s].max() - 1e-9)
             cells.append("".join(ARROWS.get(labels[a], labels[a][:1]) for a in best)
@@ -85,21 +96,38 @@ def render_grid(result: dict) -> str:
     return "\n".join(out)
 
 
+def _progress(run: Run, started: float, shown: list[float]) -> None:
+    """A progress line on standard error, at most twice a second, for runs over a second."""
+    now = time.monotonic()
+    if now - started < PROGRESS_SECONDS or now - shown[0] < 0.5:
+        return
+    shown[0] = now
+    last = run.last
+    done = ", ".join(f"{name} {getattr(last, attr):,}" for name, attr in run.alg.counters.items()
+                     if getattr(last, attr, None) is not None)
+    print(f"\r{run.alg.title}: {done} ...", end="", file=sys.stderr, flush=True)
+
+
 def run_cli(argv: list[str]) -> int:
     try:
-        raw, flags = _options(argv)
-        if "help" in flags:
-            print(_help(raw))
+        opts = _options(argv)
+        if opts.help:
+            _parser(opts.env or next(iter(ENVIRONMENTS)), opts.algorithm).print_help()
             return 0
+        flags = ("help", "json", "frames", "full")
+        raw = {k: v for k, v in vars(opts).items() if v is not None and k not in flags}
         run = Run(parse(raw, settings), settings)
-        if "frames" in flags:
+        if opts.frames:
             print(json.dumps({"event": "meta", **run.meta()}))
             for frame in run.frames():
                 print(json.dumps(frame, separators=(",", ":")))
             print(json.dumps({"event": "done", **run.summary()}))
             return 0
+        started, shown = time.monotonic(), [0.0]
         for _ in run:
-            pass
+            _progress(run, started, shown)
+        if shown[0]:
+            print(file=sys.stderr)
     except SpecError as e:
         print(f"rl-classroom run: {e.message}", file=sys.stderr)
         return 2
@@ -109,17 +137,18 @@ def run_cli(argv: list[str]) -> int:
     except BrokenPipeError:  # e.g. piped into head
         return 0
     result = run.result()
-    if "json" in flags:
+    if opts.json:
         print(json.dumps(result))
         return 0
     summary = run.summary()
-    counters = ", ".join(f"{k} {summary[k]}" for k in ("iterations", "episodes", "steps")
-                         if k in summary)
-    print(f"{run.alg.title} on {run.env['name']}: {summary['status']} ({counters})")
-    if run.alg.family == "bandit":
-        final = summary["final"]
-        print(f"average reward {final['average_reward']:.3f}, optimal action "
-              f"{100 * final['optimal_action']:.1f}%")
-    else:
-        print(render_grid(result))
+    counters = ", ".join(f"{k} {summary[k]:,}" for k in run.alg.counters)
+    print(f"{run.title()}: {summary['status']} ({counters})")
+    for name, value in summary["final"].items():
+        if not name.endswith("_se"):
+            print(f"  {name}: {fmt(value)} (last)")
+    if "V" in result and result["env"].get("view") == "grid":
+        print(render_grid(result, opts.full))
+    elif "V" in result:
+        for label, value in zip(result["env"]["states"], result["V"], strict=True):
+            print(f"  V({label}) = {fmt(value)}")
     return 0

@@ -1,11 +1,12 @@
 """Snapshots into compact frames: arrays only when they changed, floats rounded to ``precision``
 (decimals; significant digits for ``delta``).
 
-A frame is a JSON object. Every kind carries ``id``, ``kind`` and ``note``; ``V`` is the whole
-value array and ``dV`` a list of ``[state, value]`` pairs changed since the previous frame;
-``pi`` and ``Q`` come only when they changed, whole, or as ``dpi`` and ``dQ``: lists of
-``[state, row]`` for the rows that changed. A client rebuilds the state at frame n by applying
-frames 1..n in order.
+A frame is a JSON object: ``id``, ``kind``, ``iteration``, ``note`` always; ``step``,
+``updated``, ``m`` (the curves' points), ``tr`` (the update's terms), ``arms`` and ``status``
+when the snapshot has them. ``V`` is the whole value array and ``dV`` a list of ``[state,
+value]`` pairs changed since the previous frame; ``pi`` and ``Q`` come only when they changed,
+whole, or as ``dpi`` and ``dQ``: lists of ``[state, row]`` for the rows that changed. A client
+rebuilds the state at frame n by applying frames 1..n in order, without knowing the algorithm.
 """
 
 from __future__ import annotations
@@ -14,37 +15,48 @@ from typing import Any
 
 import numpy as np
 
-from app.catalog import ALGORITHMS
-from app.spec import RunSpec
-from rl_core.mdp import TabularMDP
+from rl_core.snapshot import Snapshot
 
 FULL = 17  # precision that means "no rounding"
+SIGNIFICANT = ("delta",)  # metrics that span orders of magnitude: significant digits
 
 
-def env_description(spec: RunSpec, mdp: TabularMDP | None) -> dict:
-    """What a client needs to draw the environment."""
-    if mdp is None:
-        return {"name": "bandit", "family": "bandit", "k": spec["k"],
-                "testbed": spec["testbed"], "runs": spec["runs"], "steps": spec["steps"]}
-    out = mdp.describe()
-    out["family"] = "mdp"
-    out["absorbing"] = [int(s) for s in np.flatnonzero(mdp.absorbing)]
-    return out
+class Table:
+    """What the client has of one table (V, pi or Q) and what a frame must add to it."""
+
+    def __init__(self, name: str):
+        self.name, self.a = name, None
+
+    def frame(self, out: dict, whole: np.ndarray | None, rows: dict, arr) -> None:
+        if whole is not None:
+            self._whole(out, np.asarray(whole, dtype=np.float64), arr)
+        elif rows and self.a is not None:
+            for s, row in rows.items():
+                self.a[s] = row
+            out["d" + self.name] = [[int(s), arr(row) if np.ndim(row) else arr(row)]
+                                    for s, row in rows.items()]
+
+    def _whole(self, out: dict, a: np.ndarray, arr) -> None:
+        old = self.a
+        if old is not None and old.shape == a.shape:
+            changed = np.flatnonzero(np.any((old != a).reshape(a.shape[0], -1), axis=1))
+            if not changed.size:
+                return
+            if changed.size <= max(8, a.shape[0] // 4):
+                out["d" + self.name] = [[int(s), arr(a[s])] for s in changed]
+                self.a = a.copy()
+                return
+        out[self.name] = arr(a)
+        self.a = a.copy()
 
 
 class FrameEncoder:
     """Turns snapshots into frames, remembering what the client already has."""
 
-    def __init__(self, spec: RunSpec, mdp: TabularMDP | None):
-        self.precision = spec["precision"]
-        self.family = ALGORITHMS[spec.algorithm].family
-        self.mdp = mdp
-        self._v: np.ndarray | None = None
-        self._pi: np.ndarray | None = None
-        self._q: np.ndarray | None = None
-        self._q_star: np.ndarray | None = None
+    def __init__(self, precision: int):
+        self.precision = precision
+        self.tables = {"V": Table("V"), "pi": Table("pi"), "Q": Table("Q")}
 
-    # --- rounding ----------------------------------------------------------------------
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
             return x
@@ -61,7 +73,7 @@ class FrameEncoder:
             return None
         return x if self.precision >= FULL else float(f"{x:.{max(1, self.precision)}g}")
 
-    def arr(self, a: np.ndarray) -> list:
+    def arr(self, a: Any) -> Any:
         a = np.asarray(a, dtype=np.float64)
         if self.precision < FULL:
             a = np.round(a, self.precision)
@@ -76,65 +88,26 @@ class FrameEncoder:
             return [self.obj(v) for v in d]
         return self.num(d)
 
-    # --- changes -----------------------------------------------------------------------
-    def _values(self, frame: dict, v: np.ndarray) -> None:
-        if self._v is not None and v.shape == self._v.shape:
-            changed = np.flatnonzero(v != self._v)
-            if changed.size <= max(8, v.size // 4):
-                if changed.size:
-                    frame["dV"] = [[int(s), self.num(v[s])] for s in changed]
-                self._v = v
-                return
-        frame["V"] = self.arr(v)
-        self._v = v
-
-    def _changed(self, key: str, frame: dict, a: np.ndarray | None, name: str) -> None:
-        """``name`` whole when it is new, ``d<name>`` (changed rows, ``[state, row]``) when
-        few rows changed, nothing when none did: a greedy policy or Q mostly changes in a
-        handful of states, and a 60x60 lake's whole pi is 100 kB a frame."""
-        if a is None:
-            return
-        old = getattr(self, key)
-        if old is not None and old.shape == a.shape:
-            if np.array_equal(old, a):
-                return
-            if a.ndim == 2:
-                rows = np.flatnonzero(np.any(old != a, axis=1))
-                if rows.size <= max(8, a.shape[0] // 4):
-                    frame["d" + name] = [[int(s), self.arr(a[s])] for s in rows]
-                    setattr(self, key, a)
-                    return
-        frame[name] = self.arr(a)
-        setattr(self, key, a)
-
-    # --- frames ------------------------------------------------------------------------
-    def encode(self, snap: Any, fid: int) -> dict:
-        if self.family == "bandit":
-            return self._bandit(snap, fid)
+    def encode(self, snap: Snapshot, fid: int) -> dict:
         frame: dict[str, Any] = {"id": fid, "kind": snap.kind, "iteration": snap.iteration,
                                  "note": snap.note}
         if snap.step is not None:
             frame["step"] = snap.step
-        if snap.delta is not None:
-            frame["delta"] = self.significant(snap.delta)
         if snap.updated:
             frame["updated"] = list(snap.updated)
-        if snap.transition is not None:
-            frame["tr"] = self.obj(dict(snap.transition))
-        if snap.v is not None:
-            self._values(frame, snap.v)
-        self._changed("_pi", frame, snap.pi, "pi")
-        self._changed("_q", frame, snap.q, "Q")
+        if snap.terms is not None:
+            frame["tr"] = self.obj(dict(snap.terms))
+        self.tables["V"].frame(frame, snap.v, snap.v_rows, self.num_or_arr)
+        self.tables["pi"].frame(frame, snap.pi, snap.pi_rows, self.arr)
+        self.tables["Q"].frame(frame, snap.q, snap.q_rows, self.arr)
         if snap.metrics:
-            frame["m"] = self.obj(dict(snap.metrics))
+            frame["m"] = {k: self.significant(v) if k in SIGNIFICANT else self.num(v)
+                          for k, v in snap.metrics.items()}
+        if snap.arms is not None:
+            frame["arms"] = self.obj(dict(snap.arms))
         if snap.status:
             frame["status"] = snap.status
         return frame
 
-    def _bandit(self, snap: Any, fid: int) -> dict:
-        frame: dict[str, Any] = {"id": fid, "kind": "step", "step": snap.step, "note": snap.note,
-                                 "agents": [self.obj(a) for a in snap.agents]}
-        self._changed("_q_star", frame, snap.q_star, "q_star")
-        if snap.status:
-            frame["status"] = snap.status
-        return frame
+    def num_or_arr(self, x: Any) -> Any:
+        return self.arr(x) if np.ndim(x) else self.num(x)

@@ -1,125 +1,82 @@
-"""From a RunSpec to rl_core: the environment, the snapshot stream, frames and the result."""
+"""From a RunSpec to rl_core: the problem, the snapshot stream, frames and the result.
+
+Everything here goes through the protocol (``rl_core.protocol``): the environment builds the
+problem, the algorithm runs on it and says what its curves, counters and result fields are.
+"""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import replace
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
-from app.catalog import ALGORITHMS
-from app.presenters import FrameEncoder, env_description
+from app.catalog import ALGORITHMS, ENVIRONMENTS
+from app.presenters import FrameEncoder
 from app.settings import Settings
-from app.spec import RunSpec, SpecError
-from rl_core import bandits
-from rl_core.dp import DPParams, q_from_v
-from rl_core.environments import frozenlake, random_walk, random_walk_true_values
-from rl_core.experiment import repeated, true_values
-from rl_core.gridworld import GridWorldEnv
-from rl_core.mdp import TabularMDP
-from rl_core.modelfree import MCParams, ModelFreeParams
-
-TRUE_VALUES_MAX_STATES = 2500  # prediction reports its RMS error against exact DP up to this
+from app.spec import RunSpec
+from rl_core.snapshot import Snapshot
 
 
 class RunTimeout(RuntimeError):
     """The run used up its computing time, or its frames (settings)."""
 
 
-def build_mdp(spec: RunSpec, settings: Settings) -> TabularMDP | None:
-    """The environment of a run; a bad map becomes a SpecError naming ``map``."""
-    v = spec.values
-    try:
-        if spec.env == "gridworld":
-            opts = {} if v["step_reward"] is None else {"step_reward": v["step_reward"]}
-            if v["map"]:
-                env = GridWorldEnv(map=v["map"], slip=v["slip"], max_cells=settings.max_cells,
-                                   **opts)
-            else:
-                env = GridWorldEnv(preset=v["preset"], slip=v["slip"], **opts)
-            return env.to_mdp()
-        if spec.env == "frozenlake":
-            if v["random_size"] and v["random_size"] ** 2 > settings.max_cells:
-                raise SpecError("random_size", f"random_size {v['random_size']} makes more than "
-                                f"{settings.max_cells} cells (limit RLC_MAX_CELLS)")
-            return frozenlake(v["preset"], v["map"] or None, slippery=v["slippery"],
-                              success_rate=v["success_rate"], random_size=v["random_size"],
-                              seed=v["seed"], max_cells=settings.max_cells)
-        if spec.env == "randomwalk":
-            return random_walk(v["n_states"])
-    except ValueError as e:
-        raise SpecError("map" if v.get("map") else "preset", str(e), v.get("map")) from None
-    return None
-
-
-def _params(cls: type, spec: RunSpec) -> Any:
-    names = cls.__dataclass_fields__
-    return cls(**{k: val for k, val in spec.values.items() if k in names})
-
-
-def snapshots(spec: RunSpec, mdp: TabularMDP | None) -> Iterator[Any]:
-    """The algorithm's snapshot generator for this spec (seeded, reproducible)."""
-    alg = ALGORITHMS[spec.algorithm]
-    seed = spec["seed"]
-    if alg.family == "dp":
-        return alg.run(mdp, _params(DPParams, spec), np.random.default_rng(seed))
-    if alg.family == "bandit":
-        # Every step is a snapshot (the curves need them all); the stream's own `every`
-        # thins the frames, so it must not thin the snapshots as well.
-        p = replace(_params(bandits.BanditParams, spec), every=1)
-        agent = _params(bandits.AgentParams, spec)
-        return bandits.experiment(p, [bandits.AgentParams(**{**agent.__dict__,
-                                                             "method": spec.algorithm})], seed)
-    params = _params(MCParams if alg.family == "mc" else ModelFreeParams, spec)
-    extra = {}
-    if alg.prediction:
-        if spec.env == "randomwalk" and params.gamma == 1.0:
-            extra["v_true"] = random_walk_true_values(spec["n_states"])
-        elif mdp.n_states <= TRUE_VALUES_MAX_STATES:
-            v_true = true_values(mdp, params.gamma)
-            if v_true is not None:  # None: v_pi does not exist (gamma = 1, no terminal)
-                extra["v_true"] = v_true
-    return repeated(lambda rng: alg.run(mdp, params, rng, **extra), spec["runs"], seed)
-
-
 class Run:
-    """One run: its description, its frames (for streams) and its result (for /result)."""
+    """One run: its description, its frames (for streams) and its result (for /result).
+
+    Building it builds the problem and checks the rules that need it (a SpecError names the
+    parameter); iterating it runs the algorithm, timed against RLC_MAX_SECONDS.
+    """
 
     def __init__(self, spec: RunSpec, settings: Settings):
         self.spec, self.settings = spec, settings
+        self.environment = ENVIRONMENTS[spec.env]
         self.alg = ALGORITHMS[spec.algorithm]
-        self.mdp = build_mdp(spec, settings)
-        self.env = env_description(spec, self.mdp)
-        self._snapshots = snapshots(spec, self.mdp)
-        self.last: Any = None
+        self.problem = self.environment.build(spec.values, settings)
+        if self.environment.check is not None:
+            self.environment.check(spec.values, settings)
+        if self.alg.check is not None:
+            self.alg.check(spec.values, self.problem, settings)
+        self.options = SimpleNamespace(**spec.values)
+        self.env = self.problem.describe()
+        self._snapshots = self.alg.run(self.problem, self.options, spec["seed"])
+        self.last: Snapshot | None = None
         self.curves: dict[str, list] = {}
         self.started = time.monotonic()
 
+    def title(self) -> str:
+        """The run as a person names it: the algorithm's and the environment's titles and
+        the environment's parameters that differ from their defaults."""
+        shown = [p.name for p in self.environment.params
+                 if p.name in self.spec.differing() or p.name in ("preset",)]
+        detail = ", ".join(f"{k} {self.spec[k]}" for k in shown if self.spec[k] is not None)
+        return f"{self.alg.title} on {self.environment.title}" + (f" ({detail})" if detail
+                                                                  else "")
+
     def meta(self) -> dict:
+        a = self.alg
         return {"spec": self.spec.normalised(), "query": self.spec.query(), "env": self.env,
-                "algorithm": {"name": self.alg.name, "title": self.alg.title,
-                              "family": self.alg.family, "book": self.alg.book,
-                              "prediction": self.alg.prediction}}
+                "title": self.title(),
+                "algorithm": {"name": a.name, "title": a.title, "book": a.book,
+                              "prediction": a.prediction,
+                              "curves": [c.describe() for c in a.curves],
+                              "counters": dict(a.counters)}}
 
-    def _track(self, snap: Any) -> None:
-        """Collect curves from every snapshot, whatever frames are kept."""
+    def _track(self, snap: Snapshot) -> None:
+        """Collect the curves from every snapshot, whatever frames are kept."""
         self.last = snap
-        if self.alg.family == "bandit":
-            agent = snap.agents[0]
-            for key in ("average_reward", "average_reward_se", "optimal_action",
-                        "optimal_action_se"):
-                self.curves.setdefault(key, []).append(agent[key])
-        elif self.alg.family == "dp":
-            if snap.kind == "sweep":
-                self.curves.setdefault("delta", []).append(snap.delta)
-        elif snap.kind == "episode":
-            for key, value in snap.metrics.items():
-                if not key.startswith(("total_steps", "runs")):
-                    self.curves.setdefault(key, []).append(value)
+        m = snap.metrics
+        if not m:
+            return
+        for curve in self.alg.curves:
+            for key in (curve.name, curve.name + "_se"):
+                if key in m:
+                    self.curves.setdefault(key, []).append(m[key])
 
-    def __iter__(self) -> Iterator[Any]:
+    def __iter__(self) -> Iterator[Snapshot]:
         """The snapshots, timed: RLC_MAX_SECONDS bounds the time spent computing them, not
         the time a paced stream or a slow client spends between them."""
         budget, spent = self.settings.max_seconds, 0.0
@@ -141,7 +98,7 @@ class Run:
 
         Frames up to ``after`` are computed (replay is deterministic) but not returned.
         """
-        encoder = FrameEncoder(self.spec, self.mdp)
+        encoder = FrameEncoder(self.spec["precision"])
         every, limit = self.spec["every"], self.settings.max_frames
         pending, index, fid = None, 0, 0
         for snap in self:
@@ -163,44 +120,49 @@ class Run:
                 yield frame
         self.frame_count = fid
 
-    def summary(self) -> dict:
-        """What the done event says: status, counters and the last value of each curve."""
+    def snapshot_index(self, frame: int) -> int:
+        """The snapshot (1-based) that frame ``frame`` shows (the last frame: the last one)."""
+        return frame * self.spec["every"]
+
+    def counters(self) -> dict:
         last = self.last
-        out: dict[str, Any] = {"status": getattr(last, "status", None) or "budget_exhausted",
-                               "frames": getattr(self, "frame_count", None),
-                               "seconds": round(time.monotonic() - self.started, 3)}
-        out.update(self._counters())
-        out["final"] = {k: v[-1] for k, v in self.curves.items() if v}
+        out = {name: getattr(last, attr) for name, attr in self.alg.counters.items()}
+        if self.alg.runs is not None:
+            out["runs"] = self.spec[self.alg.runs.name]
         return out
 
-    def _counters(self) -> dict:
-        last = self.last
-        if self.alg.family == "dp":
-            return {"iterations": last.iteration}
-        if self.alg.family == "bandit":
-            return {"steps": last.step, "runs": self.spec["runs"]}
-        return {"episodes": last.iteration, "steps": last.step, "runs": self.spec["runs"]}
+    def summary(self) -> dict:
+        """What the done event says: status, counters and the last value of each curve."""
+        out: dict[str, Any] = {"status": self.last.status,
+                               "outcome": self.last.results.get("outcome", self.last.status),
+                               "frames": getattr(
+            self, "frame_count", None), "seconds": round(time.monotonic() - self.started, 3)}
+        out.update(self.counters())
+        out["final"] = {k: v[-1] for k, v in self.curves.items() if v}
+        return out
 
     def result(self) -> dict:
         """The finished run, full precision (call after iterating the run to its end)."""
         last = self.last
-        out: dict[str, Any] = {"status": self.summary()["status"], **self._counters(),
+        out: dict[str, Any] = {"status": last.status, **self.counters(),
                                "spec": self.spec.normalised(), "env": self.env,
                                "curves": self.curves}
-        if self.alg.family == "bandit":
-            agent = last.agents[0]
-            out.update(label=agent["label"], q_star=last.q_star.tolist(), Q=agent["Q"],
-                       N=agent["N"])
-            return out
-        v = np.asarray(last.v)
-        out["V"] = v.tolist()
-        if self.alg.prediction:
-            pi = np.full((self.mdp.n_states, self.mdp.n_actions), 1.0 / self.mdp.n_actions)
-            out["policy"] = pi.tolist()
-            if self.alg.family == "dp":
-                out["Q"] = q_from_v(self.mdp, v, self.spec["gamma"]).tolist()
-            return out
-        q = last.q if last.q is not None else q_from_v(self.mdp, v, self.spec["gamma"])
-        out["Q"] = np.asarray(q).tolist()
-        out["policy"] = np.asarray(last.pi).tolist()
+        for key, table in (("V", last.v), ("Q", last.q), ("policy", last.pi)):
+            if table is not None:
+                out[key] = np.asarray(table).tolist()
+        if last.arms:
+            out.update(last.arms)
+        out.update(last.results)
         return out
+
+    def explain(self, state: int, frame: int) -> dict:
+        """The update of ``state`` that frame ``frame`` shows, from rl_core (this run is
+        replayed there; it must be fresh)."""
+        states = self.env.get("states")
+        if self.alg.explain is None or not states:
+            return {"message": "This run has no states to explain; read its values beside "
+                               "the curves."}
+        if not 0 <= state < len(states):
+            return {"message": f"there is no state {state}"}
+        return self.alg.explain(self.alg, self.problem, self.options, self.spec["seed"], state,
+                                self.snapshot_index(frame))

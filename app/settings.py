@@ -10,8 +10,8 @@ from dataclasses import dataclass, fields
 class Settings:
     max_cells: int = 10_000  # RLC_MAX_CELLS: grid cells (100 x 100)
     max_episodes: int = 250_000  # RLC_MAX_EPISODES: runs x episodes of one model-free run
-    max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: bandit runs x steps
-    max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: DP sweep budget
+    max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: runs x steps (arms)
+    max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: the sweep budget
     max_frames: int = 1_000_000  # RLC_MAX_FRAMES: frames one stream may send
     max_streams: int = 128  # RLC_MAX_STREAMS: concurrent streams (and result runs) per worker
     max_seconds: float = 120.0  # RLC_MAX_SECONDS: computing time of one run (not pacing)

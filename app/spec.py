@@ -1,33 +1,31 @@
-"""A run's parameters, validated against the catalog: the RunSpec.
+"""A run's parameters, validated: the RunSpec.
 
+Validation is pydantic's, with a model built from the declared parameters of the run's
+environment and algorithm (types, ranges, choices; a limit setting caps a range further).
 Every problem becomes a :class:`SpecError` naming the parameter and what is allowed, which the
 API answers with a 422 in FastAPI's own error shape.
 """
 
 from __future__ import annotations
 
-import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from functools import lru_cache
+from typing import Annotated, Any, Literal
+from urllib.parse import urlencode
 
-from app.catalog import ALGORITHMS, ENVIRONMENTS, TOP, Param, all_param_names, run_params
+from pydantic import BeforeValidator, ConfigDict, Field, ValidationError, create_model
+
+from app.catalog import ALGORITHMS, ENV, ENVIRONMENTS, all_param_names, fits, run_params
 from app.settings import Settings
+from rl_core.protocol import Param, ParamError
 
+SpecError = ParamError  # one error for a bad parameter, from rl_core's checks or from here
 MAX_TEXT = 50_000
-TRUE, FALSE = {"true", "1", "yes", "on"}, {"false", "0", "no", "off"}
-
-
-class SpecError(ValueError):
-    """A bad parameter: ``param`` is its name, the message says what is allowed."""
-
-    def __init__(self, param: str, message: str, value: Any = None):
-        super().__init__(message)
-        self.param, self.message, self.value = param, message, value
-
-    def detail(self) -> list[dict]:
-        return [{"type": "value_error", "loc": ["query", self.param], "msg": self.message,
-                 "input": self.value}]
+# A number as a person types it: ASCII digits, an optional sign, point and exponent. Python's
+# int() and pydantic would also take "1_000" and other scripts' digits; a URL should not.
+NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
 
 @dataclass(frozen=True)
@@ -37,6 +35,7 @@ class RunSpec:
     env: str
     algorithm: str
     values: Mapping[str, Any]  # every applicable parameter, defaults filled in
+    defaults: Mapping[str, Any]  # what each would be if not given
 
     def __getitem__(self, name: str) -> Any:
         return self.values[name]
@@ -45,121 +44,141 @@ class RunSpec:
         return self.values.get(name, default)
 
     def normalised(self) -> dict[str, Any]:
-        """The full parameter set, in catalog order: what the run is a function of."""
+        """The full parameter set, in declaration order: what the run is a function of."""
         return dict(self.values)
+
+    def differing(self) -> dict[str, Any]:
+        """The environment, the algorithm and the parameters that differ from their
+        defaults: the short form of the run, for URLs."""
+        return {k: v for k, v in self.values.items()
+                if k in ("env", "algorithm") or v != self.defaults.get(k)}
 
     def query(self) -> str:
         """The canonical query string of this run (defaults left out)."""
-        from urllib.parse import urlencode
-
-        defaults = {p.name: p.default for p in run_params(self.env, self.algorithm)}
-        keep = {k: v for k, v in self.values.items()
-                if k in ("env", "algorithm") or (v != defaults.get(k) and v is not None)}
-        return urlencode({k: str(v).lower() if isinstance(v, bool) else v
-                          for k, v in keep.items()})
+        return encode(self.differing())
 
 
-def coerce(p: Param, raw: Any) -> Any:
-    """Turn a raw query or JSON value into the parameter's type, or raise SpecError."""
-    if raw is None or (isinstance(raw, str) and raw.strip() == ""):
-        if p.nullable or p.default is None:
-            return None
-        return p.default
-    shown = repr(raw) if len(repr(raw)) <= 60 else repr(raw)[:57] + "..."
-    bad = SpecError(p.name, f"{p.name} must be {p.allowed()}; got {shown}", shown)
-    if p.kind == "bool":
-        if isinstance(raw, bool):
-            return raw
-        text = str(raw).strip().lower()
-        if text in TRUE:
-            return True
-        if text in FALSE:
-            return False
-        raise bad
-    if p.kind == "choice":
-        if str(raw) not in map(str, p.choices):
-            raise bad
-        return str(raw)
-    if p.kind == "text":
-        if not isinstance(raw, str):
-            raise bad
-        if len(raw) > MAX_TEXT:
-            raise SpecError(p.name, f"{p.name} is {len(raw)} characters long, over the limit of "
-                            f"{MAX_TEXT}", shown)
+def encode(values: Mapping[str, Any]) -> str:
+    return urlencode({k: ("" if v is None else str(v).lower() if isinstance(v, bool) else v)
+                      for k, v in values.items()})
+
+
+def _shown(raw: Any) -> str:
+    text = repr(raw)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _strict(p: Param):
+    """Refuse number strings that are not plain ASCII decimal numbers, and over-long text."""
+
+    def check(raw: Any) -> Any:
+        if isinstance(raw, bool) and p.kind in ("int", "float"):
+            raise ValueError("a boolean is not a number")
+        if isinstance(raw, str):
+            text = raw.strip()
+            if p.kind in ("int", "float") and not NUMBER.fullmatch(text):
+                raise ValueError("not a number")
+            if p.kind == "int":
+                number = float(text)
+                if len(text) > 30 or not number.is_integer():
+                    raise ValueError("not a whole number")
+                return int(number)
+            if p.kind == "text" and len(raw) > MAX_TEXT:
+                raise ValueError("too long")
         return raw
-    if isinstance(raw, bool):
-        raise bad
-    try:
-        value = float(raw) if p.kind == "float" else _as_int(raw)
-    except (TypeError, ValueError, OverflowError):
-        raise bad from None
-    if isinstance(value, float) and not math.isfinite(value):
-        raise bad
-    if p.lo is not None and (value < p.lo or (p.lo_open and value == p.lo)):
-        raise bad
-    if p.hi is not None and (value > p.hi or (p.hi_open and value == p.hi)):
-        raise bad
-    return value
+
+    return BeforeValidator(check)
 
 
-def _as_int(raw: Any) -> int:
-    if isinstance(raw, int):
-        return raw
-    if isinstance(raw, float):
-        if not raw.is_integer():
-            raise ValueError
-        return int(raw)
-    text = str(raw).strip()
-    if len(text) > 30:
-        raise ValueError
-    f = float(text)
-    if not f.is_integer():
-        raise ValueError
-    return int(f)
+def _field(p: Param, settings: Settings) -> tuple[Any, Any]:
+    """The pydantic type and Field of a parameter; a limit setting lowers its maximum."""
+    hi = p.hi
+    if p.limit is not None:
+        hi = min(hi, getattr(settings, p.limit)) if hi is not None else getattr(settings,
+                                                                                p.limit)
+    kinds = {"float": float, "int": int, "bool": bool, "text": str}
+    kind = Literal[p.choices] if p.kind == "choice" else kinds[p.kind]
+    if p.nullable or p.default is None:
+        kind = kind | None
+    bounds: dict[str, Any] = {}
+    if p.lo is not None:
+        bounds["gt" if p.lo_open else "ge"] = p.lo
+    if hi is not None:
+        bounds["lt" if p.hi_open else "le"] = hi
+    if p.kind == "float":
+        bounds["allow_inf_nan"] = False
+    return Annotated[kind, _strict(p)], Field(default=None, description=p.help, **bounds)
+
+
+def capped(p: Param, settings: Settings) -> Param:
+    """``p`` with its maximum (and a default above it) lowered to its limit setting."""
+    if p.limit is None:
+        return p
+    cap = getattr(settings, p.limit)
+    hi = cap if p.hi is None else min(p.hi, cap)
+    default = p.default if p.default is None or p.default <= hi else hi
+    return p.but(hi=hi, default=default)
+
+
+@lru_cache(maxsize=256)
+def _model(env: str, algorithm: str, settings: Settings):
+    params = [capped(p, settings) for p in run_params(env, algorithm)]
+    fields = {p.name: _field(p, settings) for p in params}
+    model = create_model(f"Run_{env}_{algorithm}", __config__=ConfigDict(extra="forbid"),
+                         **fields)
+    return model, {p.name: p for p in params}
+
+
+def _error(params: dict[str, Param], err: dict, raw: Mapping[str, Any]) -> SpecError:
+    name = str(err["loc"][0]) if err.get("loc") else "parameters"
+    p = params.get(name)
+    value = raw.get(name)
+    if p is None:
+        return SpecError(name, f"{name}: {err['msg']}", _shown(value))
+    if p.kind == "text" and isinstance(value, str) and len(value) > MAX_TEXT:
+        return SpecError(name, f"{name} is {len(value)} characters long, over the limit of "
+                         f"{MAX_TEXT}", _shown(value))
+    limit = f" (limit RLC_{p.limit.upper()})" if p.limit and err["type"].startswith(
+        ("less_than", "greater")) else ""
+    return SpecError(name, f"{name} must be {p.allowed()}{limit}; got {_shown(value)}",
+                     _shown(value))
 
 
 def parse(raw: Mapping[str, Any], settings: Settings, *, allow_unknown: tuple = ()) -> RunSpec:
-    """Validate raw parameters (one value per name) into a :class:`RunSpec`."""
-    env_p, alg_p = TOP
-    env = coerce(env_p, raw.get("env", env_p.default))
-    default_alg = "epsilon_greedy" if env == "bandit" else alg_p.default
-    algorithm = coerce(alg_p, raw.get("algorithm", default_alg))
-    alg = ALGORITHMS[algorithm]
-    if env not in alg.envs:
-        fits = ", ".join(a.name for a in ALGORITHMS.values() if env in a.envs)
-        raise SpecError("algorithm", f"{algorithm} does not apply to {env}; choose from {fits}",
-                        algorithm)
-    params = run_params(env, algorithm)
-    names = {p.name for p in params}
+    """Validate raw parameters (one value per name, strings or JSON values) into a RunSpec.
+
+    An empty value means the parameter's default. ``env`` picks the environment; the
+    algorithm defaults to the environment's own.
+    """
+    given = {k: v for k, v in raw.items() if k not in allow_unknown and not (
+        v is None or (isinstance(v, str) and v.strip() == ""))}
+    env = given.get("env", ENV.default)
+    if env not in ENVIRONMENTS:
+        raise SpecError("env", f"env must be {ENV.allowed()}; got {_shown(env)}", _shown(env))
+    algorithm = given.get("algorithm") or fits(env)[0]
+    if algorithm not in ALGORITHMS:
+        raise SpecError("algorithm", f"algorithm must be one of {', '.join(ALGORITHMS)}; got "
+                        f"{_shown(algorithm)}", _shown(algorithm))
+    if algorithm not in fits(env):
+        raise SpecError("algorithm", f"{algorithm} does not apply to {env}; choose from "
+                        f"{', '.join(fits(env))}", algorithm)
+    model, params = _model(env, algorithm, settings)
     known = all_param_names()
-    for key in raw:
-        if key in names or key in allow_unknown:
-            continue
-        if key in known:
-            raise SpecError(key, f"{key} does not apply to {algorithm} on {env}", raw[key])
-        raise SpecError(key, f"unknown parameter {key!r}", raw[key])
-    values = {p.name: coerce(p, raw.get(p.name, p.default)) for p in params}
-    _check_limits(env, algorithm, values, settings)
-    return RunSpec(env, algorithm, values)
-
-
-def _check_limits(env: str, algorithm: str, v: dict, settings: Settings) -> None:
-    family = ALGORITHMS[algorithm].family
-    if family == "dp" and v["max_sweeps"] > settings.max_sweeps:
-        raise SpecError("max_sweeps", f"max_sweeps must be <= {settings.max_sweeps} "
-                        "(limit RLC_MAX_SWEEPS)", v["max_sweeps"])
-    if family in ("mc", "td") and v["episodes"] * v["runs"] > settings.max_episodes:
-        raise SpecError("episodes", f"runs x episodes = {v['episodes'] * v['runs']} is over the "
-                        f"limit of {settings.max_episodes} (RLC_MAX_EPISODES)", v["episodes"])
-    if family == "bandit" and v["runs"] * v["steps"] > settings.max_runs_x_steps:
-        raise SpecError("steps", f"runs x steps = {v['runs'] * v['steps']} is over the limit "
-                        f"of {settings.max_runs_x_steps} (RLC_MAX_RUNS_X_STEPS)", v["steps"])
-    if algorithm == "thompson" and v["testbed"] != "bernoulli":
-        raise SpecError("testbed", "thompson needs testbed=bernoulli (Beta posteriors)",
-                        v["testbed"])
-    if env == "randomwalk" and v["n_states"] % 2 == 0:
-        raise SpecError("n_states", "n_states must be odd (the walk starts in the middle)",
-                        v["n_states"])
+    for key in given:
+        if key not in params:
+            if key in known:
+                raise SpecError(key, f"{key} does not apply to {algorithm} on {env}",
+                                _shown(given[key]))
+            raise SpecError(key, f"unknown parameter {key!r}", _shown(given[key]))
+    try:
+        checked = model.model_validate({**given, "env": env, "algorithm": algorithm})
+    except ValidationError as e:
+        raise _error(params, e.errors()[0], given) from None
+    values = {name: getattr(checked, name) for name in params}
+    values = {k: params[k].default if v is None and not params[k].nullable else v
+              for k, v in values.items()}
+    defaults = {name: p.default for name, p in params.items()}
+    return RunSpec(env, algorithm, values, defaults)
 
 
 def single_values(multi: Any, *, repeatable: tuple = ()) -> dict[str, Any]:
@@ -169,9 +188,9 @@ def single_values(multi: Any, *, repeatable: tuple = ()) -> dict[str, Any]:
         values = multi.getlist(key)
         if len(values) > 1 and key not in repeatable:
             raise SpecError(key, f"{key} is given {len(values)} times; give it once "
-                            "(only /compare takes several values)", values)
+                            "(only /compare and /study take several values)", values)
         out[key] = values if key in repeatable else values[0]
     return out
 
 
-__all__ = ["ENVIRONMENTS", "RunSpec", "SpecError", "coerce", "parse", "single_values"]
+__all__ = ["ENVIRONMENTS", "RunSpec", "SpecError", "parse", "single_values"]

@@ -11,8 +11,10 @@ from collections import deque
 
 import numpy as np
 
-from rl_core.dp import Backup, DPParams, value_iteration
+from rl_core import dp
+from rl_core.algorithms.value_iteration import value_iteration
 from rl_core.gridworld import GridWorldEnv
+from rl_core.protocol import options
 
 GAMMA, TOL = 0.99, 1e-8
 
@@ -66,10 +68,10 @@ def main() -> None:
     for n in (10, 100, 300):
         env = GridWorldEnv(map=random_wall_map(n), max_cells=n * n, step_reward=-1.0)
         mdp = env.to_mdp()
-        backup = Backup(mdp, GAMMA)
+        backup = dp.Backup(mdp, GAMMA)
 
         def ours(v, backup=backup):
-            return backup.q_t(v).max(axis=0)  # the sweep value_iteration makes
+            return backup.best(backup.q(v))  # the sweep value_iteration makes
 
         v0 = np.zeros(mdp.n_states)
         repeats = max(50, 2_000_000 // mdp.n_states)
@@ -77,9 +79,8 @@ def main() -> None:
         t = time.perf_counter()
         # Keep only the last snapshot, as the app does: holding all of a 300x300 run's
         # snapshots (V and pi per sweep) would measure gigabytes of page faults instead.
-        (last,) = deque(value_iteration(mdp, DPParams(gamma=GAMMA, theta=TOL,
-                                                      max_sweeps=100_000),
-                                        np.random.default_rng(0)), maxlen=1)
+        p = options(dp.PARAMS + (dp.TIES,), gamma=GAMMA, theta=TOL, max_sweeps=100_000)
+        (last,) = deque(value_iteration(mdp, p, np.random.default_rng(0)), maxlen=1)
         total = time.perf_counter() - t
         csr = csr_operator(mdp)
         if csr is None:

@@ -12,14 +12,14 @@ import time
 
 import gymnasium as gym
 import numpy as np
+from rl_core.environments import frozenlake
+from rl_core.experiment import repeated
+from rl_core.td import q_learning, sarsa
 
 import rl_core
 from rl_core import modelfree
-from rl_core.environments import frozenlake
-from rl_core.experiment import repeated
 from rl_core.mdp import Sampler
 from rl_core.modelfree import ModelFreeParams
-from rl_core.td import q_learning, sarsa
 
 EPISODES = 3000
 

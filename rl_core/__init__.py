@@ -1,6 +1,8 @@
 """rl_core: tabular reinforcement learning (Sutton & Barto, chapters 2-6) as step generators.
 
-Importing it registers ``rl_core/GridWorld-v0`` with Gymnasium.
+Importing it registers ``rl_core/GridWorld-v0`` with Gymnasium. The environments and
+algorithms the app can run are in the registry (``rl_core.protocol``), one file each under
+``rl_core/envs/`` and ``rl_core/algorithms/``.
 """
 
 import gymnasium as gym

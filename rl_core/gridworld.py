@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -85,8 +85,10 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple[str, ...]:
-    """Validate a text map (a list of rows, or rows joined by '/') and return its rows."""
+def read_map(rows: Sequence[str] | str, letters: Iterable[str], *,
+             max_cells: int = MAX_CELLS) -> tuple[str, ...]:
+    """A text map's rows (a list of rows, or rows joined by '/'), checked: rectangular, within
+    ``max_cells`` (the setting RLC_MAX_CELLS in the app), every letter in ``letters``."""
     if isinstance(rows, str):
         rows = rows.split("/")
     rows = tuple(r.strip() for r in rows)
@@ -96,9 +98,9 @@ def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple
     if len(rows) * width > max_cells:
         raise ValueError(
             f"the map has {len(rows)}x{width} = {len(rows) * width} cells, over the limit of "
-            f"{max_cells}"
+            f"{max_cells} (RLC_MAX_CELLS)"
         )
-    allowed = set(LEGEND) | set(TELEPORT_SOURCES) | set(TELEPORT_SOURCES.lower())
+    allowed = set(letters)
     for i, row in enumerate(rows):
         if len(row) != width:
             raise ValueError(f"row {i} has {len(row)} cells, row 0 has {width} (ragged map)")
@@ -108,6 +110,13 @@ def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple
                     f"unknown letter {ch!r} at (row {i}, column {j}); the legend is "
                     f"{', '.join(sorted(allowed))}"
                 )
+    return rows
+
+
+def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple[str, ...]:
+    """Validate a GridWorld text map and return its rows."""
+    rows = read_map(rows, set(LEGEND) | set(TELEPORT_SOURCES) | set(TELEPORT_SOURCES.lower()),
+                    max_cells=max_cells)
     text = "".join(rows)
     for src in TELEPORT_SOURCES:
         if src in text and text.count(src.lower()) != 1:

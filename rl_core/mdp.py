@@ -22,6 +22,7 @@ PROB_TOLERANCE = 1e-9
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
+    """The model's own arrays are read-only: every run of every request shares one model."""
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
     return a
@@ -43,6 +44,13 @@ class TabularMDP:
     state_labels: tuple[str, ...] | None = None
     cell_letters: tuple[str, ...] | None = None  # the map's letter per cell, for drawing
     column_labels: tuple[str, ...] | None = None  # e.g. the wind of each column
+    # (S, A) bool: the actions a state allows (a stake up to the capital); None: all of them.
+    # A disallowed action still has a row of outcomes (the arrays stay rectangular), but
+    # policies never choose it and the views do not draw it.
+    allowed: np.ndarray | None = None
+    time_limit: int | None = None  # the environment's own episode step limit (FrozenLake's)
+    view: str = "grid"  # what a page draws: grid, line, panels (see describe)
+    view_options: Mapping[str, object] = field(default_factory=dict)
     expected_reward: np.ndarray = field(init=False)  # (S, A)
     terminal: np.ndarray = field(init=False)  # (S,) bool
     absorbing: np.ndarray = field(init=False)  # (S,) bool
@@ -96,6 +104,12 @@ class TabularMDP:
         set_(self, "terminated", _readonly(t))
         set_(self, "start", _readonly(start))
         set_(self, "action_labels", tuple(self.action_labels))
+        allowed = (np.ones((n_states, n_actions), dtype=bool) if self.allowed is None
+                   else np.asarray(self.allowed, dtype=bool))
+        if allowed.shape != (n_states, n_actions):
+            raise ValueError(f"allowed must have shape ({n_states}, {n_actions}), got "
+                             f"{allowed.shape}")
+        set_(self, "allowed", _readonly(allowed))
         set_(self, "expected_reward", _readonly((p * r).sum(axis=2)))
         # A state is terminal when an episode can end by entering it from another state (walls
         # and terminal states carry terminated self-loops, which do not count).
@@ -120,6 +134,22 @@ class TabularMDP:
     def n_outcomes(self) -> int:
         return self.next_state.shape[2]
 
+    def state_name(self, s: int) -> str:
+        """How a learner names state ``s``: its label, (row, col) on a grid, or its index."""
+        if self.state_labels is not None:
+            return str(self.state_labels[s])
+        if self.shape is not None:
+            return f"({s // self.shape[1]}, {s % self.shape[1]})"
+        return str(s)
+
+    def state_label(self, s: int) -> object:
+        """State ``s`` as JSON: its label, [row, col] on a grid, or its index."""
+        if self.state_labels is not None:
+            return self.state_labels[s]
+        if self.shape is not None:
+            return [s // self.shape[1], s % self.shape[1]]
+        return s
+
     def transition_matrix(self, pi: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
         """Dense ``(gamma P_pi, r_pi)`` of policy ``pi`` with terminated transitions zeroed.
 
@@ -134,8 +164,21 @@ class TabularMDP:
         return gp, r_pi
 
     def describe(self) -> dict:
-        """JSON-ready description for clients: shape, action labels, cell kinds."""
+        """What a client needs to draw this MDP: its view and its states and actions.
+
+        ``view`` says how: ``grid`` (a heatmap over ``shape`` with policy arrows, cell kinds
+        and letters), ``line`` (values over a one-dimensional state such as a capital), or
+        ``panels`` (small grids side by side, ``view_options`` says how states map onto them).
+        ``states`` and ``actions`` label V's and pi's rows and columns.
+        """
+        masked = not bool(self.allowed.all())
         return {
+            "view": self.view,
+            "view_options": dict(self.view_options),
+            "states": [self.state_label(s) for s in range(self.n_states)],
+            "actions": list(self.action_labels),
+            "allowed": self.allowed.astype(int).tolist() if masked else None,
+            "absorbing": [int(s) for s in np.flatnonzero(self.absorbing)],
             "name": self.name,
             "n_states": self.n_states,
             "n_actions": self.n_actions,

@@ -1,94 +1,106 @@
-"""What Monte Carlo and TD methods share: parameters, schedules, epsilon-greedy, snapshots.
+"""What the Monte Carlo and TD methods (S&B chapters 5 and 6) share: their parameters, the
+learner's table, epsilon-greedy choices, snapshots, repetitions over runs, and the explanation
+of one update. Each algorithm is its own file in ``rl_core/algorithms/``.
 
-The learners keep Q as Python lists of floats: a tabular step touches one row, and list access
+The learner keeps Q as Python lists of floats: a tabular step touches one row, and list access
 is several times cheaper than numpy scalar indexing, which decides the steps per second.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 
+from rl_core.explain import fmt
 from rl_core.mdp import Sampler, TabularMDP
-from rl_core.params import check, param
-from rl_core.snapshot import Snapshot, cell_name, sealed
+from rl_core.protocol import Curve, Param, ParamError
+from rl_core.snapshot import Snapshot, readonly
 
+GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
+ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,
+              lo_open=True)
+ALPHA_SCHEDULE = Param("alpha_schedule", "choice", "constant", "step size: constant alpha, or "
+                       "1/n per (s, a) (sample averages)", choices=("constant", "1/n"))
+EPSILON = Param("epsilon", "float", 0.1, "exploration: probability of a random action",
+                lo=0.0, hi=1.0)
+EPSILON_SCHEDULE = Param("epsilon_schedule", "choice", "constant", "epsilon over episodes: "
+                         "constant, linear or exponential decay down to epsilon_min",
+                         choices=("constant", "linear", "exponential"))
+EPSILON_MIN = Param("epsilon_min", "float", 0.01, "floor of a decaying epsilon", lo=0.0, hi=1.0)
+EPSILON_DECAY = Param("epsilon_decay", "float", 0.5, "linear: fraction of the episodes to reach "
+                      "the floor; exponential: factor per episode is (1 - epsilon_decay / 100)",
+                      lo=0.0, hi=1.0, lo_open=True)
+Q0 = Param("q0", "float", 0.0, "initial value of every Q(s, a): optimistic if high",
+           lo=-1e6, hi=1e6)
+V0 = Q0.but(help="initial value of every V(s)")
+EPISODES = Param("episodes", "int", 200, "episodes to run", lo=1, hi=1_000_000)
+MAX_STEPS = Param("max_steps", "int", None, "step limit per episode (a cut is truncation); "
+                  "empty: the environment's own", lo=1, hi=1_000_000, nullable=True)
+FIRST_VISIT = Param("first_visit", "bool", True, "first-visit (else every-visit) Monte Carlo")
+GRANULARITY = Param("granularity", "choice", "episode", "a snapshot per step or per episode",
+                    choices=("step", "episode"))
+RUNS = Param("runs", "int", 1, "independent repetitions; curves are averaged", lo=1, hi=1000)
 
-@dataclass(frozen=True)
-class ModelFreeParams:
-    gamma: float = param(1.0, "discount factor", lo=0.0, hi=1.0)
-    alpha: float = param(0.1, "step size (constant schedule)", lo=0.0, hi=1.0, lo_open=True)
-    alpha_schedule: str = param("constant", "step size: constant alpha, or 1/n per (s, a)",
-                                choices=("constant", "1/n"))
-    epsilon: float = param(0.1, "exploration: probability of a random action", lo=0.0, hi=1.0)
-    epsilon_schedule: str = param("constant", "epsilon over episodes: constant, linear or "
-                                  "exponential decay down to epsilon_min",
-                                  choices=("constant", "linear", "exponential"))
-    epsilon_min: float = param(0.01, "floor of a decaying epsilon", lo=0.0, hi=1.0)
-    epsilon_decay: float = param(0.5, "linear: fraction of the episodes to reach the floor; "
-                                 "exponential: factor per episode is (1 - epsilon_decay / 100)",
-                                 lo=0.0, hi=1.0, lo_open=True)
-    q0: float = param(0.0, "initial value of every Q(s, a) (or V(s)): optimistic if high",
-                      lo=-1e6, hi=1e6)
-    episodes: int = param(200, "episodes to run", lo=1, hi=1_000_000)
-    max_steps: int | None = param(None, "step limit per episode (a cut is truncation); "
-                                  "default: the environment's own", lo=1, hi=1_000_000,
-                                  nullable=True)
-    first_visit: bool = param(True, "Monte Carlo: first-visit (else every-visit)")
-    granularity: str = param("episode", "a snapshot per step or per episode",
-                             choices=("step", "episode"))
+CONTROL = (GAMMA, ALPHA, ALPHA_SCHEDULE, EPSILON, EPSILON_SCHEDULE, EPSILON_MIN, EPSILON_DECAY,
+           Q0, EPISODES, MAX_STEPS, GRANULARITY)
+PREDICTION = (GAMMA, ALPHA, ALPHA_SCHEDULE, V0, EPISODES, MAX_STEPS, GRANULARITY)
+MC_ALPHA_SCHEDULE = ALPHA_SCHEDULE.but(default="1/n", help="step size: constant alpha, or 1/n "
+                                       "per (s, a) (sample averages, as in the book's boxes)")
 
-    def __post_init__(self) -> None:
-        check(self)
-
-    def epsilon_at(self, episode: int) -> float:
-        """epsilon for episode 1, 2, ... under the schedule."""
-        if self.epsilon_schedule == "constant":
-            return self.epsilon
-        if self.epsilon_schedule == "linear":
-            span = max(1.0, self.epsilon_decay * self.episodes)
-            frac = min(1.0, (episode - 1) / span)
-            return max(self.epsilon_min, self.epsilon + frac * (self.epsilon_min - self.epsilon))
-        return max(self.epsilon_min, self.epsilon * (1 - self.epsilon_decay / 100) ** (episode - 1))
-
-
-@dataclass(frozen=True)
-class MCParams(ModelFreeParams):
-    alpha_schedule: str = param("1/n", "step size: constant alpha, or 1/n per (s, a) "
-                                "(sample averages, as in the book's boxes)",
-                                choices=("constant", "1/n"))
-
-
+RETURN_CURVES = (Curve("episode_return", "return", "episode", smooth=True),
+                 Curve("episode_length", "steps", "episode", panel="lower"))
+ERROR_CURVES = (Curve("rms_error", "RMS error (vs exact v_pi)", "episode"),)
+COUNTERS = {"episodes": "iteration", "steps": "step"}
 DEFAULT_MAX_STEPS = 10_000
 
 
-def step_limit(mdp: TabularMDP, p: ModelFreeParams) -> int:
-    """The episode step limit: the parameter, or the environment's own (FrozenLake 100/200)."""
-    if p.max_steps is not None:
-        return p.max_steps
-    if mdp.name == "frozenlake:4x4":
-        return 100
-    if mdp.name == "frozenlake:8x8":
-        return 200
-    return DEFAULT_MAX_STEPS
+def check_budget(v, problem, limits) -> None:
+    """runs x episodes within the setting RLC_MAX_EPISODES."""
+    if v["episodes"] * v["runs"] > limits.max_episodes:
+        raise ParamError("episodes", f"runs x episodes = {v['episodes'] * v['runs']} is over "
+                         f"the limit of {limits.max_episodes} (RLC_MAX_EPISODES)", v["episodes"])
 
 
-class Tabular:
-    """Q (or V) as lists, with visit counts for 1/n step sizes."""
+def epsilon_at(p: SimpleNamespace, episode: int) -> float:
+    """epsilon for episode 1, 2, ... under the schedule."""
+    if p.epsilon_schedule == "constant":
+        return p.epsilon
+    if p.epsilon_schedule == "linear":
+        span = max(1.0, p.epsilon_decay * p.episodes)
+        frac = min(1.0, (episode - 1) / span)
+        return max(p.epsilon_min, p.epsilon + frac * (p.epsilon_min - p.epsilon))
+    return max(p.epsilon_min, p.epsilon * (1 - p.epsilon_decay / 100) ** (episode - 1))
 
-    def __init__(self, mdp: TabularMDP, p: ModelFreeParams, rng: np.random.Generator):
-        self.mdp, self.p = mdp, p
-        self.sampler = Sampler(mdp, rng)
-        self.n_actions = mdp.n_actions
+
+class Learner:
+    """A model-free learner's table (Q, or V in column 0) and what every method needs of it:
+    the environment's sampler, step sizes, greedy and epsilon-greedy choices, snapshots."""
+
+    def __init__(self, mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator,
+                 evaluating: np.ndarray | None = None):
+        """``evaluating``: the policy a prediction method evaluates (it learns V, not Q)."""
+        self.mdp, self.p, self.evaluating = mdp, p, evaluating
+        self.sampler = Sampler(mdp, gen)
+        self.env_step, self.start = self.sampler.step, self.sampler.reset
+        self.uniform = self.sampler.uniform
         inert = mdp.absorbing.tolist()
-        # Absorbing states keep value 0 whatever q0 is: their value is never bootstrapped from.
-        self.q = [[0.0 if inert[s] else p.q0] * mdp.n_actions for s in range(mdp.n_states)]
+        allowed = mdp.allowed.tolist()
+        # Absorbing states keep value 0 whatever q0 is: they are never bootstrapped from. An
+        # action a state does not allow is worth -inf, so no max ever picks it.
+        self.q = [[(0.0 if inert[s] else p.q0) if ok else -np.inf for ok in allowed[s]]
+                  for s in range(mdp.n_states)]
+        self.v = [0.0 if inert[s] else p.q0 for s in range(mdp.n_states)]  # V(s), prediction
+        self.actions = [[a for a, ok in enumerate(row) if ok] for row in allowed]
         self.n = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
-        self.limit = step_limit(mdp, p)
-
-        uniform, n_actions = self.sampler.uniform, mdp.n_actions
+        self.limit = p.max_steps or mdp.time_limit or DEFAULT_MAX_STEPS
+        self.total = 0  # steps of the episodes finished so far
+        self.whole_next = True  # whether the next snapshot must carry the whole tables
+        self.constant_alpha = p.alpha if p.alpha_schedule == "constant" else None
+        uniform, actions = self.uniform, self.actions
 
         def tie_break(row: list[float], best: float) -> int:
             ties = [i for i, x in enumerate(row) if x == best]
@@ -99,69 +111,166 @@ class Tabular:
             best = max(row)
             return row.index(best) if row.count(best) == 1 else tie_break(row, best)
 
-        def epsilon_greedy(row: list[float], epsilon: float) -> int:
+        def epsilon_greedy(s: int, epsilon: float) -> int:
+            """A random allowed action with probability epsilon, else a greedy one."""
             if uniform() < epsilon:
-                return int(uniform() * n_actions)
-            best = max(row)  # argmax(row), inlined: this is the hottest line of a run
-            return row.index(best) if row.count(best) == 1 else tie_break(row, best)
+                mine = actions[s]
+                return mine[int(uniform() * len(mine))]
+            return argmax(self.q[s])
 
         # Closures, not methods: in a tabular learner call overhead is most of a step's cost.
         self.argmax, self.epsilon_greedy = argmax, epsilon_greedy
-        self.constant_alpha = p.alpha if p.alpha_schedule == "constant" else None
 
-    def step_size(self, s: int, a: int) -> float:
-        """alpha, or 1/n(s, a) counting this visit."""
+    def alpha(self, s: int, a: int) -> float:
+        """The step size of this visit of (s, a): alpha, or 1/n(s, a) counting it."""
         self.n[s][a] += 1
         return self.constant_alpha or 1.0 / self.n[s][a]
 
-    def random_action(self) -> int:
-        return self.sampler.integers(self.n_actions) if self.n_actions > 1 else 0
+    def random_action(self, s: int) -> int:
+        """An action of the equiprobable random policy."""
+        mine = self.actions[s]
+        return mine[int(self.uniform() * len(mine))] if len(mine) > 1 else mine[0]
 
-    # --- what a learner sees --------------------------------------------------------------
-    def step_snapshot(self, episode: int, t: int, total: int, s: int, a: int, r: float,
-                      s_next: int, terminated: bool, target: float | None = None,
-                      old: float | None = None, row: int | None = None, note: str = "",
-                      **extra) -> Snapshot:
-        transition = {"s": s, "a": a, "r": r, "s_next": s_next, "terminated": terminated}
-        if target is not None:
-            transition.update(target=target, error=target - old, old=old,
-                              row=self.q[s if row is None else row][:])
-        transition.update(extra)
-        return Snapshot(kind="step", iteration=episode, step=total, updated=(s,),
-                        transition=transition, note=note or (
-                            f"Episode {episode}, step {t}: {cell_name(self.mdp, s)} "
-                            f"{self.mdp.action_labels[a]} \u2192 {cell_name(self.mdp, s_next)}, "
-                            f"reward {r:g}"))
+    def expected(self, s: int, epsilon: float) -> float:
+        """sum_a pi(a|s) Q(s, a) under the epsilon-greedy policy (S&B eq. 6.9)."""
+        row = [self.q[s][a] for a in self.actions[s]]
+        return (1 - epsilon) * max(row) + epsilon * sum(row) / len(row)
 
-    def episode_snapshot(self, episode: int, total: int, g: float, length: int,
-                         terminated: bool, status: str | None, v: np.ndarray | None = None,
-                         **metrics: float) -> Snapshot:
-        if v is None:
-            flat: list[float] = []
-            for row in self.q:
-                flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
-            greedy = functools.cache(functools.partial(greedy_arrays, flat, self.n_actions))
-            # Computed on first read (see snapshot.Derived): most are read only for metrics.
-            q, pi, v = (lambda: greedy()[0]), (lambda: greedy()[1]), (lambda: greedy()[2])
-        else:
-            q = pi = None  # prediction: the policy is given, only V is learned
+    # --- snapshots: what a learner sees --------------------------------------------------
+    def emit(self, episode: int, t: int, s: int, a: int, r: float, s_next: int,
+             terminated: bool, **terms) -> Snapshot:
+        """The snapshot of one step: the transition, the row it changed (with ``terms``, the
+        update's terms: V(s), or Q(s, .) and its greedy V and pi)."""
+        mdp = self.mdp
+        rows: dict = {}
+        if self.whole_next:  # the run's first snapshot has the whole tables
+            self.whole_next = False
+            rows = self._tables()
+        elif self.evaluating is not None:
+            rows = {"v_rows": {s: self.v[s]}} if terms else {}
+        elif terms:
+            row = tuple(self.q[s])
+            best = max(row)
+            ties = [x == best for x in row]
+            rows = {"q_rows": {s: row}, "v_rows": {s: best},
+                    "pi_rows": {s: tuple(x / sum(ties) for x in ties)}}
+        return Snapshot(kind="step", iteration=episode, step=self.total + t, updated=(s,),
+                        terms={"s": s, "a": a, "r": r, "s_next": s_next,
+                               "terminated": terminated, **terms}, **rows,
+                        note=f"Episode {episode}, step {t}: {mdp.state_name(s)} "
+                             f"{mdp.action_labels[a]} \u2192 {mdp.state_name(s_next)}, "
+                             f"reward {fmt(r)}")
+
+    def _tables(self) -> dict:
+        """Snapshot fields with the whole tables: V and the evaluated policy for prediction;
+        else Q, the greedy policy and V (built on first read)."""
+        if self.evaluating is not None:
+            return {"v": readonly(self.v), "pi": self.evaluating}
+        flat: list[float] = []
+        for row in self.q:
+            flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
+        tables = functools.cache(functools.partial(greedy_tables, flat, self.mdp))
+        return {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
+
+    def episode_end(self, episode: int, g: float, length: int, terminated: bool,
+                    **metrics: float) -> Snapshot:
+        """The snapshot of an episode's end: its return and length, and the whole tables."""
+        fields = self._tables()
+        self.whole_next = False
         end = "reached a terminal state" if terminated else f"was cut at {length} steps"
+        self.total += length
+        last = episode == self.p.episodes
         return Snapshot(
-            kind="episode", iteration=episode, step=total, v=v, q=q, pi=pi, status=status,
-            metrics={"episode_return": g, "episode_length": length, "total_steps": total,
-                     **metrics},
-            note=f"Episode {episode}: return {g:.3g} in {length} steps; it {end}")
+            kind="episode", iteration=episode, step=self.total,
+            status="budget_exhausted" if last else None,  # the run's length, as asked
+            results={"outcome": f"finished: {episode:,} episodes"} if last else {},
+            metrics={"episode_return": g, "episode_length": length, **metrics},
+            note=f"Episode {episode}: return {fmt(g)} in {length} steps; it {end}", **fields)
 
 
-def greedy_arrays(flat: list[float], n_actions: int
+def greedy_tables(flat: list[float], mdp: TabularMDP
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Q as an array, the greedy policy (ties share it evenly) and V derived from Q under it."""
-    q = sealed(np.array(flat).reshape(-1, n_actions))
+    """Q as an array, the greedy policy (ties share it evenly) and V = max_a Q."""
+    q = readonly(np.array(flat).reshape(-1, mdp.n_actions), copy=False)
     best_q = q.max(axis=1, keepdims=True)
     best = q >= best_q - 1e-12
-    return q, sealed(best / best.sum(axis=1, keepdims=True)), sealed(best_q[:, 0])
+    return q, readonly(best / best.sum(axis=1, keepdims=True), copy=False), \
+        readonly(best_q[:, 0], copy=False)
 
 
-def finished(episode: int, p: ModelFreeParams) -> str | None:
-    """The run's status after ``episode``: budget_exhausted at the last one."""
-    return "budget_exhausted" if episode == p.episodes else None
+def mean_and_se(values: list[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (0 for a single run)."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size < 2:
+        return float(x.mean()), 0.0
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size))
+
+
+def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs: int,
+             seed: int) -> Iterator[Snapshot]:
+    """Run 0's snapshots (seed ``seed``), each episode's metrics averaged over ``runs`` runs.
+
+    Run i uses ``numpy.random.default_rng(seed + i)``, so algorithms compared with one seed
+    face the same sequence of generators. The other runs advance one episode each time run 0
+    finishes one; only run 0 is shown step by step.
+    """
+    main = make_run(np.random.default_rng(seed))
+    if runs == 1:
+        yield from main
+        return
+    others = [make_run(np.random.default_rng(seed + i)) for i in range(1, runs)]
+    for snap in main:
+        if snap.kind != "episode":
+            yield snap
+            continue
+        episodes = [snap] + [next(s for s in run if s.kind == "episode") for run in others]
+        metrics = {}
+        for key in snap.metrics:
+            metrics[key], metrics[f"{key}_se"] = mean_and_se([e.metrics[key] for e in episodes])
+        yield replace(snap, metrics=metrics)
+
+
+def repeat(algorithm: Callable[..., Iterator[Snapshot]]) -> Callable:
+    """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed``."""
+    def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
+        return repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed)
+    return run
+
+
+def rms_error(v: list[float] | np.ndarray, exact: np.ndarray | None, live: np.ndarray
+              ) -> dict[str, float]:
+    """{"rms_error": ...} over the non-terminal states, or nothing without exact values."""
+    if exact is None:
+        return {}
+    return {"rms_error": float(np.sqrt(np.mean((np.asarray(v)[live] - exact[live]) ** 2)))}
+
+
+# --- explaining one update ---------------------------------------------------------------
+
+
+def replay_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto: int
+                   ) -> tuple[Snapshot, dict | None]:
+    """Snapshot ``upto`` of the run, and the last update of state ``s`` up to it (its terms).
+
+    At granularity ``episode`` the run is replayed step by step to the end of the episode the
+    snapshot shows, so that its updates can be read one by one.
+    """
+    shown, last = None, None
+    for i, snap in enumerate(alg.run(mdp, p, seed), 1):
+        shown, last = snap, _update_of(snap, s) or last
+        if i >= upto:
+            break
+    if p.granularity != "step":
+        last = None
+        for snap in alg.run(mdp, SimpleNamespace(**{**vars(p), "granularity": "step"}), seed):
+            if snap.iteration > shown.iteration:
+                break
+            last = _update_of(snap, s) or last
+    return shown, last
+
+
+def _update_of(snap: Snapshot, s: int) -> dict | None:
+    t = snap.terms
+    if snap.kind == "step" and t is not None and t.get("s") == s and "target" in t:
+        return {"episode": snap.iteration, "step": snap.step, **t}
+    return None

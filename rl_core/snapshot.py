@@ -4,23 +4,20 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
 STATUSES = ("converged", "policy_stable", "budget_exhausted", "diverged")
 
 
-def frozen(a: np.ndarray | None) -> np.ndarray | None:
-    """A read-only copy of ``a``."""
+def readonly(a: Any, *, copy: bool = True) -> np.ndarray | None:
+    """``a`` as a read-only float array (a copy unless ``copy=False`` says nothing else
+    holds it)."""
     if a is None:
         return None
-    a = np.array(a, dtype=np.float64, copy=True)
-    a.setflags(write=False)
-    return a
-
-
-def sealed(a: np.ndarray) -> np.ndarray:
-    """``a`` itself, made read-only: for arrays just built that nothing else holds."""
+    a = np.array(a, dtype=np.float64, copy=copy)
     a.setflags(write=False)
     return a
 
@@ -50,32 +47,52 @@ class Derived:
         obj.__dict__[self.slot] = value  # only the dataclass __init__ gets here: it is frozen
 
 
+def _frozen_mapping(m: Mapping | None) -> Mapping:
+    return MappingProxyType(dict(m or {}))
+
+
 @dataclass(frozen=True)
 class Snapshot:
-    """One moment of a tabular algorithm.
+    """One moment of an algorithm.
 
-    ``kind`` is ``backup`` (one state of a DP sweep), ``sweep``, ``improvement`` (policy
-    iteration), ``step`` or ``episode`` (model-free). ``status`` is set on the last snapshot.
+    ``kind`` is what the moment is (``backup`` of one state, ``sweep``, ``improvement``,
+    ``step``, ``episode``). Whole arrays (``v``, ``q``, ``pi``) come when the algorithm has
+    them at hand; a step that changes a few states gives only those rows (``v_rows``,
+    ``q_rows``, ``pi_rows``: state -> new value or row), so a snapshot never copies a whole
+    table to say that one entry changed. ``metrics`` are the curves' points at this moment
+    (with ``<name>_se`` beside a mean over runs); ``terms`` the named numbers of the update
+    just made (target, error, step size, ...); ``arms`` what a bandit's arms show. ``status``
+    is set on the last snapshot of a run, and ``results`` adds fields to the run's result.
     """
 
     kind: str
-    iteration: int  # the sweep (DP) or the episode (model-free), from 1
+    iteration: int  # the sweep, episode or step, from 1
     note: str
     v: np.ndarray | None = Derived()
     q: np.ndarray | None = Derived()
     pi: np.ndarray | None = Derived()
-    delta: float | None = None
+    v_rows: Mapping[int, float] = field(default_factory=dict)
+    q_rows: Mapping[int, tuple[float, ...]] = field(default_factory=dict)
+    pi_rows: Mapping[int, tuple[float, ...]] = field(default_factory=dict)
     updated: tuple[int, ...] = ()
-    status: str | None = None
-    step: int | None = None  # the time step within the run (model-free)
-    transition: Mapping[str, float | int | bool] | None = None
+    step: int | None = None  # the time step within the run (model-free, bandits)
     metrics: Mapping[str, float] = field(default_factory=dict)
+    terms: Mapping[str, Any] | None = None
+    arms: Mapping[str, Any] | None = None
+    status: str | None = None
+    results: Mapping[str, Any] = field(default_factory=dict)  # more fields of the result
 
+    def __post_init__(self) -> None:
+        for name in ("v_rows", "q_rows", "pi_rows", "metrics", "results"):
+            object.__setattr__(self, name, _frozen_mapping(getattr(self, name)))
+        for name in ("terms", "arms"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _frozen_mapping(getattr(self, name)))
 
-def cell_name(mdp, s: int) -> str:
-    """How a learner names state ``s``: (row, col) on a grid, its label, or its index."""
-    if mdp.state_labels is not None:
-        return mdp.state_labels[s]
-    if mdp.shape is not None:
-        return f"({s // mdp.shape[1]}, {s % mdp.shape[1]})"
-    return str(s)
+    def finished(self, status: str, note: str, **changes: Any) -> Snapshot:
+        """This snapshot as the last of its run: with ``status`` and ``note`` appended (the
+        note says the outcome to a person, in the result as ``outcome``)."""
+        from dataclasses import replace
+
+        return replace(self, status=status, note=f"{self.note}. {note}",
+                       results={**self.results, "outcome": note}, **changes)

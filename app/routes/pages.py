@@ -18,22 +18,26 @@ from app.catalog import (
     ENVIRONMENTS,
     STREAM,
     TOP,
-    Param,
+    all_param_names,
+    default_algorithm,
     describe_algorithms,
     describe_environments,
+    fits,
     run_params,
 )
 from app.deps import SettingsDep, SlotDep
-from app.explain import explain_state
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
 from app.recordings import recordings
 from app.runner import Run, RunTimeout
-from app.spec import RunSpec, SpecError, all_param_names, coerce, parse, single_values
+from app.spec import RunSpec, SpecError, parse, single_values
+from rl_core.explain import fmt
+from rl_core.protocol import Param
 
 router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
 templates.env.globals["asset"] = assets.url
+templates.env.globals["fmt"] = fmt
 MAX_COMPARE = 4
 FRAME = Param("frame", "int", 1, "the frame whose update to explain", lo=1, hi=10**9)
 STATE = Param("state", "int", 0, "the state (cell index, row-major)", lo=0, hi=10**9)
@@ -58,26 +62,26 @@ def _form(env: str, algorithm: str, values: dict[str, Any]) -> dict:
     params = [p for p in run_params(env, algorithm) if p.name not in hidden]
     return {"env": env, "algorithm": algorithm, "params": params, "values": values,
             "stream_params": STREAM, "environments": ENVIRONMENTS,
-            "algorithms": [a for a in ALGORITHMS.values() if env in a.envs]}
+            "algorithms": [ALGORITHMS[a] for a in fits(env)]}
 
 
-def _lenient_values(raw: dict, env: str, algorithm: str) -> dict:
+def _lenient_values(raw: dict, env: str, algorithm: str, s) -> dict:
     """Values for the form from a raw query: good ones kept, others back to their default."""
-    out = {}
+    out = {p.name: p.default for p in run_params(env, algorithm)}
     for p in run_params(env, algorithm):
-        try:
-            out[p.name] = coerce(p, raw.get(p.name, p.default))
-        except SpecError:
-            out[p.name] = p.default
+        if p.name in raw and p.name not in ("env", "algorithm"):
+            try:
+                out[p.name] = parse({"env": env, "algorithm": algorithm, p.name: raw[p.name]},
+                                    s)[p.name]
+            except SpecError:
+                pass
     return out
 
 
 def _env_and_algorithm(raw: dict) -> tuple[str, str]:
-    env = raw.get("env") if raw.get("env") in ENVIRONMENTS else "gridworld"
-    fits = [a for a, alg in ALGORITHMS.items() if env in alg.envs]
-    algorithm = raw.get("algorithm") if raw.get("algorithm") in fits else fits[0]
-    if raw.get("algorithm") not in fits and env != "bandit" and "value_iteration" in fits:
-        algorithm = "value_iteration"
+    env = raw.get("env") if raw.get("env") in ENVIRONMENTS else next(iter(ENVIRONMENTS))
+    algorithm = raw.get("algorithm") if raw.get("algorithm") in fits(env) else \
+        default_algorithm(env)
     return env, algorithm
 
 
@@ -105,30 +109,40 @@ def lab(request: Request, s: SettingsDep) -> HTMLResponse:
         raw = dict(request.query_params)
         error = e
     env, algorithm = (spec.env, spec.algorithm) if spec else _env_and_algorithm(raw)
-    values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm)
+    values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm, s)
+    title = None
+    if spec:
+        title = f"{ALGORITHMS[algorithm].title} on {ENVIRONMENTS[env].title}"
+        preset = spec.get("preset")
+        if preset and not spec.get("map"):
+            title += f" {preset}"
     context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
-               "family": ALGORITHMS[algorithm].family, **_form(env, algorithm, values)}
+               "title": title, **_form(env, algorithm, values)}
     return _render(request, "lab.html", context, status=422 if error else 200)
 
 
 @router.get("/lab/fields", response_class=HTMLResponse)
-def lab_fields(request: Request) -> HTMLResponse:
+def lab_fields(request: Request, s: SettingsDep) -> HTMLResponse:
     """The form's fields for the chosen environment and algorithm (an htmx partial).
 
     ``from_env``/``from_algorithm`` name the fields the values came from: a value the user
     changed from that form's default carries over; one left at its default takes the new
-    default (sarsa's alpha 0.1 must not turn epsilon-greedy's sample averages off).
+    default (one method's default alpha 0.1 must not turn another's sample averages, alpha
+    empty, off).
     """
     raw = {k: v for k, v in request.query_params.items()}
     env, algorithm = _env_and_algorithm(raw)
     old_env, old_alg = raw.pop("from_env", None), raw.pop("from_algorithm", None)
-    if old_env in ENVIRONMENTS and old_alg in ALGORITHMS and old_env in ALGORITHMS[old_alg].envs:
-        old = _lenient_values(raw, old_env, old_alg)
+    if old_env in ENVIRONMENTS and old_alg in fits(old_env):
+        old = _lenient_values(raw, old_env, old_alg, s)
         defaults = {p.name: p.default for p in run_params(old_env, old_alg)}
         raw = {k: v for k, v in raw.items() if k in ("env", "algorithm") or
                (k in old and old[k] != defaults[k])}
+    if old_env is not None and raw.get("env") != old_env:  # another env: its own default
+        raw.pop("algorithm", None)
+    env, algorithm = _env_and_algorithm(raw)
     return _render(request, "lab.html", _form(env, algorithm, _lenient_values(raw, env,
-                                                                               algorithm)),
+                                                                               algorithm, s)),
                    block="run_fields")
 
 
@@ -137,10 +151,11 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
     """One state's update at one frame, term by term (an htmx partial)."""
     try:
         raw = single_values(request.query_params)
-        frame = coerce(FRAME, raw.pop("frame", 1))
-        state = coerce(STATE, raw.pop("state", 0))
+        frame = _one(FRAME, raw.pop("frame", None))
+        state = _one(STATE, raw.pop("state", None))
         spec = parse(raw, s)
-        info = await anyio.to_thread.run_sync(lambda: explain_state(Run(spec, s), state, frame))
+        info = await anyio.to_thread.run_sync(lambda: Run(spec, s).explain(state, frame))
+        info = {**info, "frame": frame}
     except (SpecError, RunTimeout) as e:
         return _render(request, "lab.html", {"explain": None, "error": e},
                        block="explain", status=422)
@@ -182,6 +197,19 @@ async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Respon
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
 
+def _one(p: Param, raw: Any) -> Any:
+    """A page's own parameter (not a run's), checked against its declaration."""
+    if raw is None or str(raw).strip() == "":
+        return p.default
+    text = str(raw).strip()
+    try:
+        value = int(text)
+    except ValueError:
+        raise SpecError(p.name, f"{p.name} must be {p.allowed()}; got {text[:60]!r}",
+                        text[:60]) from None
+    return p.check(value)
+
+
 def _finished(spec: RunSpec, s) -> Run:
     run = Run(spec, s)
     for _ in run:
@@ -200,6 +228,9 @@ def compare_specs(multi, s) -> list[RunSpec]:
         raise SpecError(k, "every repeated parameter must be given the same number of times "
                         f"({', '.join(f'{k} {len(v)}' for k, v in repeated.items())})")
     n = counts.pop() if counts else 1
+    if "env" in repeated and len(set(repeated["env"])) > 1:
+        raise SpecError("env", "the runs of a comparison share one environment; got "
+                        f"{', '.join(repeated['env'])}", repeated["env"])
     if n > MAX_COMPARE:
         raise SpecError(next(iter(repeated)), f"compare takes 2 to {MAX_COMPARE} runs, got {n}")
     specs = []
@@ -210,7 +241,7 @@ def compare_specs(multi, s) -> list[RunSpec]:
         applicable = {p.name for p in run_params(env, algorithm)}
         for k in [k for k in mine if k in names and k not in applicable]:
             # An empty value means "not for this run": epsilon=0&epsilon=0.1&epsilon= beside
-            # algorithm=...&algorithm=...&algorithm=ucb.
+            # algorithm=a&algorithm=b&algorithm=c where c has no epsilon.
             if mine[k] != "":
                 raise SpecError(k, f"{k} does not apply to {algorithm} on {env} (run {i + 1} "
                                 f"of the comparison); leave it empty for that run ({k}=)",
@@ -236,16 +267,14 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
     given = set(request.query_params.keys())
     runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs, given)}
             for sp in specs]
-    return _render(request, "compare.html", {"runs": runs, "error": error,
-                                             "family": ALGORITHMS[specs[0].algorithm].family
-                                             if specs else None},
+    return _render(request, "compare.html", {"runs": runs, "error": error},
                    status=422 if error else 200)
 
 
 def _title(spec: RunSpec, specs: list[RunSpec], given: set[str]) -> str:
     """A run's name in a comparison: its algorithm and the parameters that tell it apart:
     those that take more than one value among the runs that have them, and those given in
-    the URL that only some of the runs have (UCB's c beside epsilon-greedy's epsilon)."""
+    the URL that only some of the runs have (one method's c beside another's epsilon)."""
     differ = [k for k in spec.values if k not in ("env", "algorithm") and (
               len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1 or
               (k in given and not all(k in sp.values for sp in specs)))]

@@ -1,5 +1,8 @@
 // RL Classroom live view: reads a run's Server-Sent Events, keeps every frame in the browser
-// (so stepping back needs no request) and draws the grid and the curves with Plotly.
+// (so stepping back needs no request) and draws what the run's `meta` event says: its view
+// (a grid with policy arrows, arms with their estimates, ...) and its declared curves, with Plotly.
+// It knows no environment and no algorithm: frames carry what changed (V, pi, Q rows, metrics,
+// the update's terms, the arms) and are applied the same way for every run.
 // One module for /lab and /compare; it talks to the page only through data-* attributes and
 // DOM events, and htmx loads the explain partial. No inline scripts anywhere (CSP 'self').
 "use strict";
@@ -14,63 +17,59 @@
     wall: { symbol: "square", color: "#3a3a3a", text: "" },
     hole: { symbol: "circle-open", color: "#111", text: "H" },
     goal: { symbol: "star", color: "#111", text: "G" },
+    terminal: { symbol: "square-open", color: "#111", text: "T" },
     cliff: { symbol: "triangle-down", color: "#111", text: "C" },
     start: { symbol: "diamond-open", color: "#111", text: "S" },
     penalty: { symbol: "x-thin-open", color: "#111", text: "−" },
     teleport: { symbol: "circle-dot", color: "#111", text: "" },
     teleport_target: { symbol: "circle-open-dot", color: "#111", text: "" },
   };
-  // ColorBrewer RdBu (colour-blind safe): negative red, zero white, positive blue.
+  // ColorBrewer (colour-blind safe): RdBu for values of both signs, Blues or Reds for one sign.
   const DIVERGING = [[0, "#b2182b"], [0.25, "#ef8a62"], [0.5, "#f7f7f7"], [0.75, "#67a9cf"],
                      [1, "#2166ac"]];
+  const POSITIVE = [[0, "#f7fbff"], [0.5, "#6baed6"], [1, "#08306b"]];
+  const NEGATIVE = [[0, "#67000d"], [0.5, "#fb6a4a"], [1, "#fff5f0"]];
   const CHECKPOINT = 64;
-  const PLOT_CONFIG = { displaylogo: false, responsive: true,
-                        modeBarButtonsToRemove: ["select2d", "lasso2d"],
+  // The mode bar offers a PNG download and nothing that sends data to another host.
+  const PLOT_CONFIG = { displaylogo: false, responsive: true, showSendToCloud: false,
+                        showEditInChartStudio: false, showLink: false,
+                        modeBarButtonsToRemove: ["select2d", "lasso2d", "sendDataToCloud",
+                                                 "editInChartStudio"],
                         toImageButtonOptions: { format: "png", scale: 2 } };
+  window.RLC_PLOT_CONFIG = PLOT_CONFIG;  // for a page's own checks
 
   // --- frames -> state -------------------------------------------------------------------
+  function patch(rows, changes) {  // a copy of rows with [[index, value], ...] applied
+    const out = rows ? rows.slice() : [];
+    for (const [i, x] of changes) out[i] = x;
+    return out;
+  }
+
   function apply(prev, f) {
     const s = Object.assign({}, prev);
     s.id = f.id; s.kind = f.kind; s.note = f.note; s.iteration = f.iteration;
     s.step = f.step; s.tr = f.tr || null; s.updated = f.updated || [];
-    if (f.V) s.V = f.V;
-    if (f.dV) { s.V = s.V.slice(); for (const [i, v] of f.dV) s.V[i] = v; }
-    if (f.pi) s.pi = f.pi;
-    if (f.dpi) { s.pi = s.pi.slice(); for (const [i, row] of f.dpi) s.pi[i] = row; }
-    if (f.Q) s.Q = f.Q;
-    if (f.dQ) { s.Q = s.Q.slice(); for (const [i, row] of f.dQ) s.Q[i] = row; }
-    if (f.m) s.m = f.m;
-    if (f.delta !== undefined) s.delta = f.delta;
-    if (f.agents) s.agents = f.agents;
-    if (f.q_star) s.q_star = f.q_star;
-    if (f.status) s.status = f.status;
-    const tr = s.tr;
-    if (tr && tr.value !== undefined && s.V) {  // TD(0): one value
-      s.V = s.V.slice(); s.V[tr.s] = tr.value;
-    } else if (tr && tr.row && s.prediction && s.V) {  // MC prediction: V lives in column 0
-      s.V = s.V.slice(); s.V[tr.s] = tr.row[0];
-    } else if (tr && tr.row && s.Q) {  // a control step updates one row of Q; V = max_a Q
-      s.Q = s.Q.slice(); s.Q[tr.s] = tr.row;
-      s.V = s.V.slice(); s.V[tr.s] = Math.max(...tr.row);
+    for (const name of ["V", "pi", "Q"]) {
+      if (f[name]) s[name] = f[name];
+      if (f["d" + name]) s[name] = patch(s[name], f["d" + name]);
     }
+    if (f.m) s.m = f.m;
+    if (f.arms) s.arms = f.arms;
+    if (f.status) s.status = f.status;
     return s;
   }
 
-  function initialState(meta) {  // what the learner starts from, before frame 1
-    const env = meta.env, spec = meta.spec;
-    if (env.family === "bandit") return { id: 0 };
-    const absorbing = new Set(env.absorbing || []);
-    const v0 = meta.algorithm.family === "dp" ? 0 : spec.q0;
-    const V = Array.from({ length: env.n_states }, (_, s) => (absorbing.has(s) ? 0 : v0));
-    const Q = V.map((v) => Array(env.n_actions).fill(v));
-    return { id: 0, V, Q, prediction: meta.algorithm.prediction };
-  }
-
   class Timeline {
-    constructor() { this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = []; }
+    constructor() {
+      this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = [];
+      this.lo = Infinity; this.hi = -Infinity;  // the range of every V seen in the run
+    }
     push(f) {
       this.frames.push(f);
       const n = this.frames.length;
+      const widen = (v) => { if (v !== null && v !== undefined) { if (v < this.lo) this.lo = v; if (v > this.hi) this.hi = v; } };
+      if (f.V) f.V.forEach(widen);
+      if (f.dV) f.dV.forEach(([, v]) => widen(v));
       if (n % CHECKPOINT === 0) this.checkpoints.push(this.stateAt(n));
     }
     stateAt(n) {  // the state after frame n (1-based); frames before n are replayed
@@ -82,45 +81,75 @@
     }
   }
 
-  // --- curves ----------------------------------------------------------------------------
-  function curvePoint(family, f) {
-    if (family === "bandit" && f.agents) {
-      const a = f.agents[0];
-      return { x: f.step, average_reward: a.average_reward, average_reward_se: a.average_reward_se,
-               optimal_action: a.optimal_action, optimal_action_se: a.optimal_action_se };
+  // --- colour and contrast ---------------------------------------------------------------
+  function hex(c) { return [1, 3, 5].map((i) => parseInt(c.slice(i, i + 2), 16)); }
+  function colourAt(scale, t) {
+    t = Math.max(0, Math.min(1, t));
+    for (let i = 1; i < scale.length; i++) {
+      if (t <= scale[i][0]) {
+        const [t0, c0] = scale[i - 1], [t1, c1] = scale[i];
+        const u = (t - t0) / (t1 - t0 || 1), a = hex(c0), b = hex(c1);
+        return a.map((x, j) => x + u * (b[j] - x));
+      }
     }
-    if (family === "dp" && f.kind === "sweep" && f.delta !== undefined) return { x: f.iteration, delta: f.delta };
-    if ((family === "td" || family === "mc") && f.kind === "episode" && f.m) return Object.assign({ x: f.iteration }, f.m);
-    return null;
+    return hex(scale[scale.length - 1][1]);
   }
+  function luminance(rgb) {
+    const [r, g, b] = rgb.map((x) => { x /= 255; return x <= 0.03928 ? x / 12.92 : ((x + 0.055) / 1.055) ** 2.4; });
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b;
+  }
+  // Black or white, whichever contrasts more with the cell (WCAG: both meet 4.5:1 where the
+  // other does not).
+  function inkOn(rgb) {
+    const l = luminance(rgb);
+    return (l + 0.05) / 0.05 >= 1.05 / (l + 0.05) ? "#000" : "#fff";
+  }
+  // A colour scale fixed for the run: one-sided for one-signed values, diverging around 0.
+  function valueScale(lo, hi) {
+    if (!(lo <= hi)) { lo = 0; hi = 1; }
+    if (lo >= 0) return { scale: POSITIVE, cmin: 0, cmax: hi > 0 ? hi : 1 };
+    if (hi <= 0) return { scale: NEGATIVE, cmin: lo < 0 ? lo : -1, cmax: 0 };
+    const m = Math.max(-lo, hi);
+    return { scale: DIVERGING, cmin: -m, cmax: m };
+  }
+  function colourOf(scale, v) { return colourAt(scale.scale, (v - scale.cmin) / (scale.cmax - scale.cmin || 1)); }
 
-  function series(points, key) {
-    return { x: points.map((p) => p.x), y: points.map((p) => p[key]),
-             se: points.map((p) => p[key + "_se"]) };
+  // --- curves ----------------------------------------------------------------------------
+  function curvePoint(curves, f) {  // the frame's contribution to the curves, or null
+    if (!f.m) return null;
+    const p = { frame: f.id, iteration: f.iteration, step: f.step };
+    let any = false;
+    for (const c of curves) {
+      if (f.m[c.name] !== undefined) { p[c.name] = f.m[c.name]; p[c.name + "_se"] = f.m[c.name + "_se"]; any = true; }
+    }
+    return any ? p : null;
   }
+  function xOf(curve, p) { return curve.x === "step" ? p.step : p.iteration; }
 
   function movingAverage(y, w) {
-    const out = []; let sum = 0;
+    const out = []; let sum = 0, n = 0;
     for (let i = 0; i < y.length; i++) {
-      sum += y[i]; if (i >= w) sum -= y[i - w];
-      out.push(sum / Math.min(i + 1, w));
+      const v = y[i] === null || y[i] === undefined ? 0 : y[i];
+      sum += v; n++;
+      if (i >= w) { const old = y[i - w]; sum -= old === null || old === undefined ? 0 : old; n--; }
+      out.push(sum / n);
     }
     return out;
   }
 
-  function bandTraces(s, color, name, yaxis, scale, faint) {
-    const k = scale || 1;
+  function bandTraces(x, y, se, color, name, yaxis, opts) {
+    const k = opts.percent ? 100 : 1;
     const traces = [];
-    if (s.se.some((v) => v)) {
-      const hi = s.y.map((v, i) => (v + (s.se[i] || 0)) * k), lo = s.y.map((v, i) => (v - (s.se[i] || 0)) * k);
-      traces.push({ x: s.x.concat(s.x.slice().reverse()), y: hi.concat(lo.reverse()), fill: "toself",
+    if (se && se.some((v) => v)) {
+      const hi = y.map((v, i) => (v + (se[i] || 0)) * k), lo = y.map((v, i) => (v - (se[i] || 0)) * k);
+      traces.push({ x: x.concat(x.slice().reverse()), y: hi.concat(lo.reverse()), fill: "toself",
                     fillcolor: color + "33", line: { width: 0 }, hoverinfo: "skip", showlegend: false,
                     yaxis, type: "scatter", mode: "lines" });
     }
-    traces.push({ x: s.x, y: s.y.map((v) => (v === null || v === undefined ? null : v * k)), name, line: { color, width: faint ? 1 : 2 }, yaxis,
-                  opacity: faint ? 0.45 : 1,
-                  type: "scatter", mode: s.x.length <= 40 ? "lines+markers" : "lines",
-                  marker: { size: 6, color } });  // a lone first point must show
+    traces.push({ x, y: y.map((v) => (v === null || v === undefined ? null : v * k)), name,
+                  line: { color, width: opts.faint ? 1 : 2 }, opacity: opts.faint ? 0.45 : 1, yaxis,
+                  type: "scatter", mode: x.length <= 40 ? "lines+markers" : "lines",
+                  marker: { size: 6, color }, showlegend: opts.legend !== false });
     return traces;
   }
 
@@ -130,74 +159,79 @@
     return Object.assign(layout, { width: el.clientWidth || undefined, height: el.clientHeight || undefined });
   }
 
-  function curveFigure(family, runs, prediction) {
-    // runs: [{name, points, color}]
-    const layout = { margin: { l: 58, r: 12, t: 30, b: 40 }, legend: { orientation: "h", y: -0.18 },
-                     font: { size: 14 }, hovermode: "x unified", paper_bgcolor: "rgba(0,0,0,0)" };
+  function runsText(n) { return n === 1 ? "1 run" : `${n.toLocaleString("en")} runs`; }
+
+  // runs: [{name, points, color, meta}]; the curves are the first run's declared ones.
+  function curveFigure(runs) {
+    const meta = runs[0].meta, curves = meta.algorithm.curves;
+    const have = curves.filter((c) => runs.some((r) => r.points.some((p) => p[c.name] !== undefined && p[c.name] !== null)));
+    const panels = [...new Set(have.map((c) => c.panel))];
+    const layout = { margin: { l: 62, r: 12, t: 30, b: 44 }, font: { size: 14 }, hovermode: "x unified",
+                     paper_bgcolor: "rgba(0,0,0,0)", legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom" } };
+    layout.margin.b = 44 + 24 * Math.min(3, runs.length > 1 ? runs.length : 2);
+    const many = runs.length > 1, nRuns = meta.spec.runs || 1;
     let traces = [];
-    if (family === "bandit") {
-      layout.yaxis = { title: { text: "average reward" }, domain: [0.55, 1] };
-      layout.yaxis2 = { title: { text: "% optimal action" }, domain: [0, 0.45], range: [0, 100] };
-      layout.xaxis = { title: { text: "step" }, anchor: "y2" };
-      for (const r of runs) {
-        traces = traces.concat(bandTraces(series(r.points, "average_reward"), r.color, r.name, "y"));
-        const opt = bandTraces(series(r.points, "optimal_action"), r.color, r.name, "y2", 100);
-        opt.forEach((t) => { t.showlegend = false; });
-        traces = traces.concat(opt);
-      }
-    } else if (family === "dp") {
-      layout.yaxis = { title: { text: "largest change (delta)" }, type: "log" };
-      layout.xaxis = { title: { text: "sweep" } };
-      for (const r of runs) {
-        const d = series(r.points, "delta");
-        d.y = d.y.map((v) => (v > 0 ? v : null));  // a change of exactly 0 has no place on a log axis
-        traces = traces.concat(bandTraces(d, r.color, r.name, "y"));
-      }
-    } else if (prediction && runs.some((r) => r.points.length && r.points[0].rms_error !== undefined)) {
-      layout.yaxis = { title: { text: "RMS error (vs exact v_pi)" } };
-      layout.xaxis = { title: { text: "episode" } };
-      for (const r of runs) traces = traces.concat(bandTraces(series(r.points, "rms_error"), r.color, r.name, "y"));
-    } else {
+    panels.forEach((panel, i) => {
+      const axis = i === 0 ? "y" : "y" + (i + 1), key = i === 0 ? "yaxis" : "yaxis" + (i + 1);
+      const first = have.find((c) => c.panel === panel);
+      let title = first.label;
       const n = Math.max(0, ...runs.map((r) => r.points.length));
-      const w = runs.length > 1 && n > 100 ? Math.round(n / 50) : 1;  // compare: smooth, and say so
-      layout.yaxis = { title: { text: w > 1 ? `return (mean of ${w})` : "return" },
-                       domain: [0.42, 1] };
-      layout.yaxis2 = { title: { text: "steps" }, domain: [0, 0.32] };
-      layout.xaxis = { title: { text: "episode" }, anchor: "y2" };
-      // Zoom on what follows the first tenth of the episodes (the book's Figure 6.4 does the
-      // same); the modebar's autoscale button shows everything.
-      const late = runs.flatMap((r) => r.points.slice(Math.floor(r.points.length / 10)).map((p) => p.episode_return));
-      if (late.length > 10) {
-        const lo = Math.min(...late), hi = Math.max(...late), pad = 0.08 * (hi - lo || 1);
-        layout.yaxis.range = [lo - pad, hi + pad];
-      }
-      // one run of many episodes: its raw curves faint, so that the moving average reads
-      const faint = runs.length === 1 && n > 300;
-      for (const r of runs) {
-        const ret = series(r.points, "episode_return");
-        if (w > 1) { ret.y = movingAverage(ret.y, w); ret.se = movingAverage(ret.se.map((v) => v || 0), w); }
-        traces = traces.concat(bandTraces(ret, r.color, r.name, "y", 1, faint));
-        if (runs.length === 1 && ret.y.length > 10) {
-          const w = Math.max(5, Math.round(ret.y.length / 20));
-          traces.push({ x: ret.x, y: movingAverage(ret.y, w), name: `moving average (${w})`,
-                        line: { color: "#000", width: 2, dash: "dot" }, type: "scatter", mode: "lines", yaxis: "y" });
+      const w = first.smooth && n > 100 && many ? Math.round(n / 50) : 1;  // compare: smooth, and say so
+      if (i === 0 && nRuns > 1) title += `, mean of ${runsText(nRuns)}`;
+      if (w > 1) title += `<br>(moving average of ${w} ${first.x}s)`;
+      // the first panel gets the larger share of the height: it carries the longer title
+      const shares = panels.length === 1 ? [[0, 1]] : [[0.42, 1], [0, 0.32], [0, 0]];
+      layout[key] = { title: { text: title, font: { size: 13 } }, domain: shares[Math.min(i, 2)],
+                      type: first.log ? "log" : "linear", exponentformat: "power", automargin: true };
+      if (first.percent) layout[key].range = [0, 100];
+      for (const c of have.filter((x) => x.panel === panel)) {
+        for (const r of runs) {
+          const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
+          const x = pts.map((p) => xOf(c, p));
+          let y = pts.map((p) => p[c.name]), se = pts.map((p) => p[c.name + "_se"]);
+          if (w > 1) { y = movingAverage(y, w); se = movingAverage(se.map((v) => v || 0), w); }
+          const faint = !many && c.smooth && y.length > 300;
+          const name = many ? r.name : c.label;
+          traces = traces.concat(bandTraces(x, y, se, r.color, name, axis,
+                                            { percent: c.percent, faint, legend: i === 0 || !many }));
+          if (!many && c.smooth && y.length > 10) {
+            const mw = Math.max(5, Math.round(y.length / 20));
+            traces.push({ x, y: movingAverage(y, mw), name: `moving average of ${mw}`, yaxis: axis,
+                          line: { color: "#000", width: 2, dash: "dot" }, type: "scatter", mode: "lines" });
+          }
         }
-        const len = bandTraces(series(r.points, "episode_length"), r.color, r.name, "y2", 1, faint);
-        len.forEach((t) => { t.showlegend = false; });
-        traces = traces.concat(len);
+        if (c.reference !== null && c.reference !== undefined) {
+          const xs = runs.flatMap((r) => r.points.map((p) => xOf(c, p)));
+          if (xs.length) traces.push({ x: [Math.min(...xs), Math.max(...xs)], y: [c.reference * (c.percent ? 100 : 1), c.reference * (c.percent ? 100 : 1)],
+                                       yaxis: axis, name: "optimal", mode: "lines", type: "scatter",
+                                       line: { color: "#555", dash: "dash", width: 1.5 } });
+        }
       }
-    }
+      if (first.smooth) {  // zoom on what follows the first tenth (the book's figures do); autoscale shows all
+        const late = runs.flatMap((r) => r.points.slice(Math.floor(r.points.length / 10)).map((p) => p[first.name]))
+          .filter((v) => v !== null && v !== undefined);
+        if (late.length > 10) {
+          const lo = Math.min(...late), hi = Math.max(...late), pad = 0.08 * (hi - lo || 1);
+          layout[key].range = [lo - pad, hi + pad];
+        }
+      }
+    });
+    const xKind = (have[0] || curves[0] || { x: "step" }).x;
+    const bottom = panels.length > 1 ? "y" + panels.length : "y";
+    layout.xaxis = { title: { text: xKind, font: { size: 13 } }, anchor: bottom, exponentformat: "power",
+                     type: have.some((c) => c.log_x) ? "log" : "linear", automargin: true };
     return { data: traces, layout };
   }
 
-  // --- the grid --------------------------------------------------------------------------
-  function gridFigure(env, st, opts) {
+  // --- views: what the run's meta says to draw --------------------------------------------
+  function gridFigure(env, st, opts, timeline) {
     const [rows, cols] = env.shape;
     const kinds = env.cell_kinds || [];
     const letters = env.cell_letters || [];
     const absorbing = new Set(env.absorbing || []);
-    const labels = env.action_labels;
+    const labels = env.actions;
     const big = rows * cols > 400;
+    const scale = valueScale(timeline.lo, timeline.hi);
     const z = [];
     for (let r = 0; r < rows; r++) {
       const row = [];
@@ -210,61 +244,69 @@
     const small = opts.small;
     const box = opts.box || { width: small ? 260 : 600, height: small ? 260 : 520 };
     const cell = Math.min((box.width - (small ? 10 : 70)) / cols, (box.height - 12) / rows);  // px
-    const fontSize = Math.max(8, Math.min(24, Math.round(cell / 3.6)));
+    const fontSize = Math.max(12, Math.min(26, Math.round(cell / 3.4)));
     const data = [{ type: "heatmap", z, coloraxis: "coloraxis", xgap: 1, ygap: 1,
                     hovertemplate: "row %{y}, col %{x}<br>V = %{z:.4f}<extra></extra>" }];
-    const values = (st.V || []).filter((v, s) => kinds[s] !== "wall" && v !== null);
-    const span = Math.max(1e-9, ...values.map(Math.abs));
-    // numbers in the lower part of the cell, dark on light colours and light on dark ones
     const showQ = opts.q && st.Q && !big;
-    if (opts.values && !showQ && !big && cell >= 30 && st.V) {  // Q triangles replace numbers
+    const numbers = opts.values && !showQ && !big && cell >= 36 && st.V;
+    if (numbers) {  // in the lower part of the cell, black or white by the cell's colour
       const tx = [], ty = [], tt = [], tc = [];
       for (let s = 0; s < rows * cols; s++) {
         if (kinds[s] === "wall" || kinds[s] === "cliff") continue;
         const v = st.V[s];
+        if (v === null || v === undefined) continue;
         tx.push(s % cols); ty.push(Math.floor(s / cols) + 0.27);
         tt.push(Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
-        tc.push(Math.abs(v) / span > 0.6 ? "#fff" : "#111");
+        tc.push(inkOn(colourOf(scale, v)));
       }
       data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: tt, hoverinfo: "skip",
                   textfont: { size: fontSize, color: tc } });
     }
-    // arrows from just above the centre: length proportional to pi(a|s), ties all visible
-    if (st.pi && cell >= 8) {  // below 8 px a cell has no room for a readable arrow
-      const ax = [], ay = [], sizes = [];
-      // with numbers in the lower part of the cell, arrows keep to the upper part
-      const numbers = opts.values && !showQ && !big && cell >= 30;
-      const lift = numbers ? 0.18 : 0, reach = numbers ? 0.28 : 0.4;
+    // arrows from just above the centre: length proportional to pi(a|s), ties all visible,
+    // width and head scaled with the cell so they read from the back of a room
+    // (one trace per ink: black arrows on light cells, white on dark ones)
+    if (st.pi && cell >= 8) {
+      const inks = { "#000": { x: [], y: [], size: [] }, "#fff": { x: [], y: [], size: [] } };
+      const lift = numbers ? 0.16 : 0, reach = numbers ? 0.3 : 0.42;
       for (let s = 0; s < rows * cols; s++) {
-        if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff") continue;
+        if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff" || !st.pi[s]) continue;
         const r = Math.floor(s / cols) - lift, c = s % cols;
+        const t = inks[st.V && st.V[s] !== null ? inkOn(colourOf(scale, st.V[s])) : "#000"];
         st.pi[s].forEach((p, a) => {
           const d = DIRS[labels[a]];
-          if (!d || p < 1e-6) return;
-          const len = reach * p;  // proportional to pi(a|s)
-          ax.push(c, c + d[0] * len, null); ay.push(r, r + d[1] * len, null);
-          sizes.push(0, Math.max(4, Math.min(14, cell / 7) * Math.sqrt(p)), 0);
+          if (!d || !(p > 1e-6)) return;
+          const len = reach * Math.max(p, 0.35);  // a tie still shows an arrow one can see
+          t.x.push(c, c + d[0] * len, null); t.y.push(r, r + d[1] * len, null);
+          t.size.push(0, Math.max(7, Math.min(24, cell / 4.5)) * Math.sqrt(p), 0);
         });
       }
-      data.push({ type: "scatter", mode: "lines+markers", x: ax, y: ay, hoverinfo: "skip",
-                  line: { color: "#111", width: Math.max(1.2, Math.min(3, cell / 40)) },
-                  marker: { symbol: "arrow", angleref: "previous", size: sizes, color: "#111" } });
+      for (const [ink, t] of Object.entries(inks)) {
+        if (!t.x.length) continue;
+        data.push({ type: "scatter", mode: "lines+markers", x: t.x, y: t.y, hoverinfo: "skip",
+                    line: { color: ink, width: Math.max(1.5, Math.min(5, cell / 22)) },
+                    marker: { symbol: "arrow", angleref: "previous", size: t.size, color: ink } });
+      }
     }
-    // Q triangles: one marker per action, coloured on the same scale as V
+    // Q triangles: one per action, coloured by its own value; the best marked with an outline
     if (showQ) {
-      const qx = [], qy = [], qc = [], qs = [];
+      const qx = [], qy = [], qc = [], qs = [], ql = [], lw = [], qt = [], tx = [], ty = [], tcol = [];
       for (let s = 0; s < rows * cols; s++) {
-        if (kinds[s] === "wall" || absorbing.has(s)) continue;
+        if (kinds[s] === "wall" || absorbing.has(s) || !st.Q[s]) continue;
         const r = Math.floor(s / cols), c = s % cols;
-        st.Q[s].forEach((q, a) => {
-          const d = DIRS[labels[a]]; if (!d) return;
-          qx.push(c + d[0] * 0.36); qy.push(r + d[1] * 0.36); qc.push(q); qs.push(TRIANGLES[labels[a]]);
+        const row = st.Q[s], best = Math.max(...row.filter((x) => x !== null));
+        row.forEach((q, a) => {
+          const d = DIRS[labels[a]]; if (!d || q === null) return;
+          qx.push(c + d[0] * 0.3); qy.push(r + d[1] * 0.3); qc.push(q); qs.push(TRIANGLES[labels[a]]);
+          ql.push(q === best ? "#000" : "#777"); lw.push(q === best ? 2.5 : 0.5);
+          if (cell >= 90) { tx.push(c + d[0] * 0.3); ty.push(r + d[1] * 0.3); qt.push(q.toFixed(1)); tcol.push(inkOn(colourOf(scale, q))); }
         });
       }
       data.push({ type: "scatter", mode: "markers", x: qx, y: qy,
-                  marker: { symbol: qs, size: Math.max(5, cell * 0.2), color: qc, coloraxis: "coloraxis",
-                            line: { color: "#222", width: 0.5 } },
+                  marker: { symbol: qs, size: Math.max(8, cell * 0.32), color: qc, coloraxis: "coloraxis",
+                            line: { color: ql, width: lw } },
                   hovertemplate: "Q = %{marker.color:.4f}<extra></extra>" });
+      if (qt.length) data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: qt, hoverinfo: "skip",
+                                 textfont: { size: 12, color: tcol } });
     }
     // cell kinds
     const kx = [], ky = [], kt = [], ksym = [], kcol = [], ksize = [];
@@ -279,12 +321,11 @@
         if (kinds[s] === "teleport") text = letters[s];
         if (kinds[s] === "teleport_target") text = letters[s].toUpperCase() + "\u2032";
         kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text);
-        // small cells: a smaller mark, so that holes do not cover their neighbours
         ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.max(Math.min(6, cell * 0.5), cell * 0.16));
       }
     }
     data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
-                textposition: "middle right", textfont: { size: Math.max(8, fontSize * 0.55), color: "#111" },
+                textposition: "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: "#111" },
                 marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 1.5, color: kcol } } });
     // the agent and its last transition
     if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
@@ -299,53 +340,55 @@
                   x: st.updated.map((s) => s % cols), y: st.updated.map((s) => Math.floor(s / cols)),
                   marker: { symbol: "square-open", size: cell * 0.95, color: "#E69F00", line: { width: 4 } } });
     }
+    const columnLabels = env.column_labels;
+    const stateLabels = rows === 1 && env.states && env.states.every((x) => typeof x === "string") ? env.states : null;
+    const ticks = columnLabels || stateLabels;
     const layout = { width: box.width || undefined, height: box.height || undefined,
-                     margin: { l: 6, r: 6, t: 6, b: env.column_labels ? 30 : 6 }, showlegend: false, dragmode: false,
+                     margin: { l: 6, r: 6, t: small ? 6 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
-                     coloraxis: { colorscale: DIVERGING, cmin: -span, cmax: span,
-                                  colorbar: { thickness: 12, len: 0.9 }, showscale: !small },
-                     xaxis: env.column_labels
+                     coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
+                                  colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } }, showscale: !small },
+                     xaxis: ticks
                        ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
-                           tickvals: env.column_labels.map((_, i) => i), ticktext: env.column_labels,
-                           ticks: "", side: "bottom", tickfont: { size: Math.max(10, fontSize * 0.8) } }
+                           tickvals: ticks.map((_, i) => i), ticktext: ticks,
+                           ticks: "", side: "bottom", tickfont: { size: Math.max(12, fontSize * 0.8) } }
                        : { visible: false, range: [-0.5, cols - 0.5], constrain: "domain" },
                      yaxis: { visible: false, range: [rows - 0.5, -0.5], scaleanchor: "x", constrain: "domain" } };
     return { data, layout };
   }
 
-  function banditFigure(st, box) {
-    const a = st.agents ? st.agents[0] : null;
-    const k = st.q_star ? st.q_star.length : 0;
+  function armsFigure(env, st, opts) {
+    const box = opts.box;
+    const a = st.arms || null;
+    const k = env.k || (a && a.q_star ? a.q_star.length : 0);
     const arms = Array.from({ length: k }, (_, i) => i + 1);
     const data = [];
     let ticktext = arms.map(String);
     // a narrow plot names the second tick line once, in the axis title, so labels stay level
-    const narrow = box.width < 480, small = narrow ? 11 : 12;
-    if (a && a.H) {  // gradient bandit: preferences, with the soft-max probabilities
+    const narrow = box.width < 480, size = 12;
+    if (a && a.H) {  // preferences, with the soft-max probabilities
       data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" } });
-      ticktext = arms.map((i) => `${i}<br><span style="font-size:${small}px">${narrow ? "" : "\u03c0 "}${a.pi[i - 1].toFixed(2)}</span>`);
-    } else if (a) {
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "\u03c0 "}${a.pi[i - 1].toFixed(2)}</span>`);
+    } else if (a && a.Q) {
       const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" } };
-      if (a.ucb_bonus) {  // UCB: the bonus c sqrt(ln t / N) on top of each estimate
-        bar.error_y = { type: "data", symmetric: false, array: a.ucb_bonus.map((b) => (b === null ? 0 : b)),
-                        arrayminus: a.ucb_bonus.map(() => 0), color: "#0072B2", thickness: 2 };
-        bar.name = "estimate Q + UCB bonus (run 0)";
+      if (a.bonus) {  // an exploration bonus on top of each estimate
+        bar.error_y = { type: "data", symmetric: false, array: a.bonus.map((b) => (b === null ? 0 : b)),
+                        arrayminus: a.bonus.map(() => 0), color: "#0072B2", thickness: 2 };
+        bar.name = "estimate Q + bonus (run 0)";
       }
       data.push(bar);
-      ticktext = arms.map((i) => `${i}<br><span style="font-size:${small}px">${narrow ? "" : "N "}${a.N[i - 1]}</span>`);
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "N "}${a.N[i - 1]}</span>`);
     }
     if (a) {
-      data.push({ type: "scatter", mode: "markers", x: arms, y: st.q_star, name: "true q* (run 0)",
+      data.push({ type: "scatter", mode: "markers", x: arms, y: a.q_star, name: "true q* (run 0)",
                   marker: { symbol: "line-ew-open", size: Math.min(28, (box.width - 70) / k * 0.6),
                             line: { width: 4, color: "#D55E00" } } });
       data.push({ type: "scatter", mode: "markers", x: [a.action + 1], y: [a.reward], name: "last action and reward",
                   marker: { symbol: "star", size: 16, color: "#000" } });
     }
-    // The arm numbers (with N or pi under them) say what the x axis is. The legend sits at the
-    // bottom of the figure, in a margin kept for its rows (three on a phone), under the ticks.
     const legendRows = box.width >= 720 ? 1 : box.width >= 480 ? 2 : 3;
     return { data, layout: { width: box.width || undefined, height: box.height || undefined,
-                             margin: { l: 48, r: 10, t: 30, b: 46 + 22 * legendRows + (narrow ? 18 : 0) }, font: { size: 14 },
+                             margin: { l: 52, r: 10, t: 34, b: 46 + 22 * legendRows + (narrow ? 18 : 0) }, font: { size: 14 },
                              legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0 },
                              barmode: "overlay",
                              xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true, tickangle: 0,
@@ -354,15 +397,16 @@
                              yaxis: { title: { text: "value" } }, paper_bgcolor: "rgba(0,0,0,0)" } };
   }
 
+  const VIEWS = { grid: gridFigure, arms: armsFigure };
+
   // --- one run: stream, buffer, render --------------------------------------------------
   class RunView {
     constructor(el, opts) {
       this.el = el; this.opts = opts || {};
-      this.query = el.dataset.query; this.family = el.dataset.family;
-      this.timeline = new Timeline(); this.pos = 0; this.env = null; this.done = false;
+      this.query = el.dataset.query;
+      this.timeline = new Timeline(); this.env = null; this.done = false;
       this.gridEl = el.querySelector("#grid-plot, [data-role=grid]");
       this.noteEl = el.querySelector("#frame-note, [data-role=note]");
-      this.pending = false;
       this.connect();
     }
     connect() {
@@ -371,7 +415,10 @@
       es.addEventListener("meta", (e) => {
         const meta = JSON.parse(e.data);
         this.env = meta.env; this.meta = meta;
-        if (!this.timeline.frames.length) this.timeline.checkpoints[0] = initialState(meta);
+        this.el.querySelectorAll("[data-view-option]").forEach((x) => {
+          const want = x.dataset.viewOption;
+          x.hidden = !(want === meta.env.view || (want === "states" && meta.env.states));
+        });
         this.fitGrid();
         this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
       });
@@ -379,8 +426,8 @@
         const f = JSON.parse(e.data);
         if (f.id <= this.timeline.frames.length) return;  // a resumed stream repeats nothing, but be safe
         this.timeline.push(f);
-        const p = curvePoint(this.family, f);
-        if (p) { p.frame = f.id; this.timeline.points.push(p); }
+        const p = this.meta && curvePoint(this.meta.algorithm.curves, f);
+        if (p) this.timeline.points.push(p);
         this.changed();
       });
       es.addEventListener("done", (e) => {
@@ -410,7 +457,7 @@
       const plots = this.el.querySelector(".plots");
       if (plots && cols >= 1.6 * rows) plots.classList.add("wide-env");
       const w = this.gridEl.clientWidth - (this.opts.small ? 10 : 70);
-      const h = Math.round(Math.min(this.opts.small ? 300 : 560, w * rows / cols + 24));
+      const h = Math.round(Math.min(this.opts.small ? 300 : 560, w * rows / cols + (this.opts.small ? 24 : 60)));
       const oneColumn = plots && getComputedStyle(plots).gridTemplateColumns.split(" ").length === 1;
       if (cols >= 1.6 * rows || rows > cols || oneColumn) {
         this.gridEl.style.minHeight = "0";  // the box's usual minimum would leave it half empty
@@ -420,11 +467,14 @@
     fetchCurves() {
       fetch("/api/runs/result?" + this.query).then((r) => (r.ok ? r.json() : null)).then((body) => {
         if (!body) return;
-        const names = Object.keys(body.curves);
-        const n = Math.max(0, ...names.map((k) => body.curves[k].length));
+        const curves = this.meta.algorithm.curves;
+        const n = Math.max(0, ...Object.values(body.curves).map((c) => c.length));
+        const counts = {};  // a curve's points are its sweeps, episodes or steps, from 1
         this.fullPoints = Array.from({ length: n }, (_, i) => {
-          const p = { x: i + 1 };
-          for (const k of names) p[k] = body.curves[k][i];
+          const p = { iteration: i + 1, step: i + 1 };
+          for (const c of curves) {
+            if (body.curves[c.name]) { p[c.name] = body.curves[c.name][i]; p[c.name + "_se"] = (body.curves[c.name + "_se"] || [])[i]; counts[c.name] = 1; }
+          }
           return p;
         });
         this.changed();
@@ -433,27 +483,26 @@
     changed() { this.el.dispatchEvent(new CustomEvent("run:changed", { bubbles: true })); }
     stateAt(n) { return this.timeline.stateAt(n); }
     pointsUpTo(n) {
-      if (this.fullPoints) {  // whole curves, cut at the sweep, episode or step frame n shows
+      if (this.fullPoints) {  // whole curves, cut where frame n is: a frame with metrics closes its point
         const st = this.stateAt(n);
-        const x = this.family === "bandit" ? st.step : st.kind === "backup" || st.kind === "step" ? st.iteration - 1 : st.iteration;
-        return this.fullPoints.filter((p) => p.x <= (x || 0));
+        const step = this.meta.algorithm.curves.some((c) => c.x === "step");
+        const at = step ? st.step : st.m && this.timeline.frames[n - 1] && this.timeline.frames[n - 1].m ? st.iteration : (st.iteration || 1) - 1;
+        return this.fullPoints.filter((p) => (step ? p.step : p.iteration) <= (at || 0));
       }
       return this.timeline.points.filter((p) => p.frame <= n);
     }
     render(n, view) {
       if (!this.env) {  // nothing to draw yet: say why
-        if (this.noteEl) {
-          this.noteEl.textContent = this.failure ? "Error: " + this.failure : this.busy || "Connecting…";
-        }
+        if (this.noteEl) this.noteEl.textContent = this.failure ? "Error: " + this.failure : this.busy || "Connecting…";
         return;
       }
       const st = this.stateAt(n);
-      if (this.gridEl && window.Plotly) {
+      const draw = VIEWS[this.env.view];
+      if (this.gridEl && window.Plotly && draw) {
         const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
-        const fig = this.family === "bandit" ? banditFigure(st, box)
-          : gridFigure(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box });
+        const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
         Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
-        if (!this.clickBound && this.family !== "bandit") {
+        if (!this.clickBound && this.env.states && this.env.shape) {
           this.clickBound = true;
           this.gridEl.on("plotly_click", (ev) => {
             const pt = ev.points && ev.points[0]; if (!pt) return;
@@ -465,12 +514,21 @@
       if (this.noteEl) {
         let note = st.note || (this.failure ? "" : "Waiting for the first frame…");
         if (this.failure) note = "Error: " + this.failure;
-        else if (this.done && n === this.timeline.frames.length) {
-          const status = this.summary.status.replace("_", " ");  // unless the note says it already
-          if (!note.toLowerCase().includes(status)) note += ` — ${status}`;
+        else if (this.done && n === this.timeline.frames.length && this.summary.outcome) {
+          if (!note.includes(this.summary.outcome)) note += ` — ${this.summary.outcome}`;
         }
         this.noteEl.textContent = note;
       }
+    }
+    progress(n) {  // "episode 1,240 of 2,000" while computing, from the declared counters
+      const st = this.stateAt(n), meta = this.meta;
+      if (!meta) return `frame ${n}`;
+      const [name, attr] = Object.entries(meta.algorithm.counters)[0] || [];
+      const value = st[attr];
+      if (value === undefined || value === null) return `frame ${n} of ${this.timeline.frames.length}`;
+      const unit = name.replace(/s$/, "");
+      const budget = meta.spec[name] || meta.spec[name === "iterations" ? "max_sweeps" : name] || meta.env[name];
+      return `${unit} ${value.toLocaleString("en")}` + (budget && name !== "iterations" ? ` of ${budget.toLocaleString("en")}` : "");
     }
   }
 
@@ -481,7 +539,7 @@
     const playBtn = el.querySelector("[data-action=play]"), speedSel = el.querySelector("#speed");
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
-    let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true;
+    let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1;
     // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
     const flags = new Set(window.location.hash.slice(1).split("+"));
     if (flags.has("live")) speedSel.value = "0";
@@ -491,13 +549,17 @@
     function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
     function draw() {
       scrub.max = String(total()); scrub.value = String(pos);
-      counter.textContent = `frame ${pos} / ${total()}${run.done ? "" : " …"}`;
+      counter.textContent = run.progress(pos) + (run.done ? "" : " …");
       playBtn.textContent = playing ? "Pause" : "Play";
       run.render(pos, view());
-      if (curvesEl && window.Plotly && run.env) {
-        const fig = curveFigure(run.family, [{ name: run.meta.algorithm.title, color: OKABE_ITO[0],
-                                               points: run.pointsUpTo(pos) }], run.meta.algorithm.prediction);
-        Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
+      if (curvesEl && window.Plotly && run.meta) {
+        const points = run.pointsUpTo(pos);
+        const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight;
+        if (key !== drawnPoints) {  // the curves change only when a point is added or removed
+          drawnPoints = key;
+          const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta }]);
+          Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
+        }
       }
     }
     function tick(now) {
@@ -548,6 +610,7 @@
     const curvesEl = el.querySelector("#compare-curves");
     let dirty = true;
     el.addEventListener("run:changed", () => { dirty = true; });
+    window.addEventListener("resize", () => { dirty = true; });  // a phone that turns redraws
     el.addEventListener("run:cell", (e) => {
       const fig = e.target.closest("[data-run-view]");
       if (fig) window.location.href = fig.querySelector("figcaption a").href;
@@ -558,9 +621,9 @@
         runs.forEach((r) => r.render(r.timeline.frames.length, { values: false, q: false }));
         const ready = runs.filter((r) => r.meta);
         if (ready.length) {
-          const fig = curveFigure(runs[0].family, ready.map((r) => ({
+          const fig = curveFigure(ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
-            points: r.fullPoints || r.timeline.points })), ready[0].meta.algorithm.prediction);
+            points: r.fullPoints || r.timeline.points, meta: r.meta })));
           Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
         }
       }

@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.catalog import ALGORITHMS, ENVIRONMENTS
+from app.catalog import ALGORITHMS, ENVIRONMENTS, fits
 from app.deps import get_settings
 from app.main import app
 from app.settings import Settings
@@ -20,16 +20,21 @@ from .sse import parse_sse
 
 client = TestClient(app)
 
-SMALL = {"dp": {"max_sweeps": 3}, "mc": {"episodes": 2, "max_steps": 50},
-         "td": {"episodes": 2, "max_steps": 50}, "bandit": {"steps": 5, "runs": 10}}
+# A small run of each kind, by what the algorithm counts.
+SMALL = {"iterations": {"max_sweeps": 3}, "episodes": {"episodes": 2, "max_steps": 50},
+         "steps": {"steps": 5, "runs": 10}}
 ENV = {"gridworld": {"preset": "sb-4x4"}, "frozenlake": {"preset": "4x4"},
        "randomwalk": {}, "bandit": {"testbed": "bernoulli"}}
-PAIRS = [(e, a) for a, alg in ALGORITHMS.items() for e in alg.envs]
+PAIRS = [(e, a) for e in ENVIRONMENTS for a in fits(e)]
+
+
+def small(algorithm):
+    return SMALL[next(iter(ALGORITHMS[algorithm].counters))]
 
 
 def params(env, algorithm, **extra):
-    return {"env": env, "algorithm": algorithm, **ENV[env],
-            **SMALL[ALGORITHMS[algorithm].family], **extra}
+    return {"env": env, "algorithm": algorithm, **ENV.get(env, {}), **small(algorithm),
+            **extra}
 
 
 def events(query, headers=None):
@@ -135,7 +140,7 @@ def test_stream_delta_keeps_its_significant_digits():
          "gamma": 0.9, "precision": 4}
     frames = [json.loads(line) for line in client.get("/api/runs/frames", params=q).text
               .splitlines()][1:-1]
-    deltas = [f["delta"] for f in frames if "delta" in f]
+    deltas = [f["m"]["delta"] for f in frames if "delta" in f.get("m", {})]
     exact = client.get("/api/runs/result", params=q).json()["curves"]["delta"]
     assert len(deltas) == len(exact) and 0 < exact[-1] < 1e-5
     assert all(d == float(f"{e:.4g}") for d, e in zip(deltas, exact, strict=True))
@@ -305,7 +310,7 @@ def test_generated_requests_never_get_a_500(env, algorithm, extra):
     # Keep accepted runs small so the property test stays quick.
     fam = ALGORITHMS.get(algorithm)
     if fam is not None:
-        q.update({k: v for k, v in SMALL[fam.family].items() if k not in extra})
+        q.update({k: v for k, v in small(algorithm).items() if k not in extra})
     q.pop("delay_ms", None)
     r = client.get("/api/runs/result", params=q)
     assert r.status_code in (200, 422), (q, r.status_code, r.text[:300])

@@ -93,7 +93,7 @@ def test_form_partial_carries_changed_values_and_resets_defaults():
 
 
 def explain_value(html: str) -> float:
-    return float(re.search(r'id="explain-value">([^<]+)<', html).group(1))
+    return float(re.search(r'id="explain-value">([^<]+)<', html).group(1).replace("\u2212", "-"))
 
 
 def test_explain_example_4_1_first_sweeps():
@@ -104,7 +104,7 @@ def test_explain_example_4_1_first_sweeps():
     assert "(0, 0) (end)" in k1.text  # the terminal corner, not bootstrapped
     # k = 2 from v_1: 0.25 * (-1 + 0) + 0.75 * (-1 + -1) = -1.75 (the book prints -1.7)
     k2 = client.get("/lab/explain", params={**base, "frame": 2, "state": 1})
-    assert explain_value(k2.text) == -1.75 and "the frame shows V = -1.75" in k2.text
+    assert explain_value(k2.text) == -1.75 and "the frame shows V = \u22121.75" in k2.text
     assert client.get("/lab/explain", params={**base, "frame": 1, "state": 0}).text.count(
         "terminal state") == 1
 
@@ -120,7 +120,7 @@ def test_explain_in_place_sweep_rebuilds_the_values_each_backup_read(algorithm):
             html = client.get("/lab/explain", params={**base, "frame": frame,
                                                       "state": state}).text
             shown = re.search(r"the frame shows V = ([^.<]+(?:\.\d+)?)\.", html).group(1)
-            assert explain_value(html) == float(shown), (frame, state)
+            assert explain_value(html) == float(shown.replace("\u2212", "-")), (frame, state)
 
 
 def test_explain_td_step_shows_target_error_alpha():
@@ -129,7 +129,8 @@ def test_explain_td_step_shows_target_error_alpha():
                                            "granularity": "step", "alpha": 0.5, "frame": 1,
                                            "state": 36})
     assert r.status_code == 200
-    assert "TD target" in r.text and "TD error" in r.text and "&alpha; = 0.5" in r.text
+    assert "TD target" in r.text and "TD error" in r.text
+    assert "<dt>step size α</dt><dd>constant = <strong>0.5</strong>" in r.text
 
 
 def test_explain_td_target_is_built_term_by_term():
@@ -140,13 +141,13 @@ def test_explain_td_target_is_built_term_by_term():
     lines = client.get("/api/runs/frames", params=run).text.splitlines()
     tr = json.loads(lines[1])["tr"]
     r = client.get("/lab/explain", params={**run, "frame": 1, "state": tr["s"]})
-    text = r.text.replace("&times;", "x").replace("&minus;", "-")
-    assert "r + &gamma; x max<sub>a</sub> Q(s', a)" in text
+    text = r.text.replace("\u00d7", "x").replace("\u2212", "-")
+    assert "R + γ x maxₐ Q(S′, a)" in text
     assert f"= {tr['r']:.4g} + 1 x 2 = <strong>{tr['r'] + 2:.4g}</strong>" in text
-    assert f"= {tr['r'] + 2:.4g} - (2) = <strong>{tr['r']:.4g}</strong>" in text
+    assert f"= {tr['r'] + 2:.4g} - 2 = <strong>{tr['r']:.4g}</strong>" in text
     sarsa = client.get("/lab/explain", params={**run, "algorithm": "sarsa", "frame": 1,
                                                "state": tr["s"]}).text
-    assert "Q(s', a')" in sarsa and "(a' = " in sarsa
+    assert "Q(S′, A′)" in sarsa and "(a′ = " in sarsa
 
 
 def test_explain_bad_input_is_422():

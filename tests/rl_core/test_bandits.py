@@ -1,9 +1,41 @@
 """Bandits against chapter 2's findings; tolerances come from standard errors over runs."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from rl_core.bandits import AgentParams, BanditParams, _Agent, experiment
+from rl_core.algorithms.epsilon_greedy import EpsilonGreedy
+from rl_core.algorithms.gradient_bandit import GradientBandit
+from rl_core.algorithms.thompson import Thompson
+from rl_core.algorithms.ucb import UCB
+from rl_core.bandits import Testbed as Bandit  # not "Test...": pytest would collect it
+from rl_core.bandits import experiment
+from rl_core.protocol import ParamError, algorithms, options
+
+ALGORITHMS = algorithms()
+CLASSES = {"epsilon_greedy": EpsilonGreedy, "ucb": UCB, "gradient_bandit": GradientBandit,
+           "thompson": Thompson}
+LIMITS = SimpleNamespace(max_cells=10_000, max_episodes=10**9, max_runs_x_steps=10**9,
+                         max_sweeps=100_000)
+
+
+def agent(method="epsilon_greedy", **given):
+    """A factory ``(runs, k, generator) -> ArmAgent`` of a registered method's class."""
+    p = options(ALGORITHMS[method].params, **given)
+    return lambda runs, k, gen: CLASSES[method](p, runs, k, gen)
+
+
+def run(testbed, agents, runs, seed, arms_at=()):
+    """The experiment's steps, each agent's dict without its (shared, mutable) agent object;
+    with ``arms_at``, run 0's arms (N, Q, ...) at those steps, read while the run is there."""
+    steps, arms = [], {}
+    for step in experiment(testbed, agents, runs, seed):
+        if step.t in arms_at:
+            arms[step.t] = [a["agent"].arms() for a in step.agents]
+        steps.append(SimpleNamespace(t=step.t, q_star=step.q_star, agents=tuple(
+            {k: v for k, v in a.items() if k != "agent"} for a in step.agents)))
+    return (steps, arms) if arms_at else steps
 
 
 def curves(snaps, i, key):
@@ -11,7 +43,8 @@ def curves(snaps, i, key):
 
 
 def test_incremental_update_equals_sample_average():
-    agent = _Agent(AgentParams(epsilon=0.0), runs=3, k=4, rng=np.random.default_rng(0))
+    greedy = agent(epsilon=0.0)(3, 4, np.random.default_rng(0))
+    fixed = agent(epsilon=0.0, alpha=0.1)(3, 4, np.random.default_rng(0))
     rng = np.random.default_rng(1)
     rewards = {(run, arm): [] for run in range(3) for arm in range(4)}
     for _ in range(50):
@@ -19,16 +52,33 @@ def test_incremental_update_equals_sample_average():
         r = rng.normal(size=3)
         for run in range(3):
             rewards[run, a[run]].append(r[run])
-        agent.learn(a, r)
+        greedy.learn(a, r)
+        fixed.learn(a, r)
     for (run, arm), rs in rewards.items():
-        expected = np.mean(rs) if rs else 0.0
-        assert agent.q[arm, run] == pytest.approx(expected, abs=1e-12)
+        expected = np.mean(rs) if rs else 0.0  # S&B eq. 2.3: the average of the rewards
+        assert greedy.q[arm, run] == pytest.approx(expected, abs=1e-12)
+        assert greedy.n[arm, run] == len(rs)
+        weighted = 0.0  # S&B eq. 2.5: Q <- Q + alpha (R - Q), from Q1 = 0
+        for x in rs:
+            weighted += 0.1 * (x - weighted)
+        assert fixed.q[arm, run] == pytest.approx(weighted, abs=1e-12)
+    # Greedy acts on what it learned: every run's arm is its best estimate.
+    assert np.array_equal(greedy.act(51), greedy.q.argmax(axis=0))
+    assert greedy.arms() == {"Q": greedy.q[:, 0].tolist(), "N": greedy.n[:, 0].tolist()}
+
+
+def test_greedy_breaks_ties_at_random():
+    arms = agent(epsilon=0.0)(4000, 4, np.random.default_rng(0)).act(1)  # all Q1 equal
+    counts = np.bincount(arms, minlength=4)
+    expected = 1000
+    chi2 = ((counts - expected) ** 2 / expected).sum()
+    assert chi2 < 16.3, counts  # 3 degrees of freedom; P(chi2 > 16.3) = 0.001
 
 
 @pytest.fixture(scope="module")
 def figure_2_2():
-    agents = [AgentParams(epsilon=0.0), AgentParams(epsilon=0.01), AgentParams(epsilon=0.1)]
-    return list(experiment(BanditParams(runs=2000, steps=1000), agents, seed=0))
+    agents = [agent(epsilon=0.0), agent(epsilon=0.01), agent(epsilon=0.1)]
+    return run(Bandit(steps=1000), agents, runs=2000, seed=0)
 
 
 def test_figure_2_2_epsilon_beats_greedy(figure_2_2):
@@ -46,22 +96,42 @@ def test_figure_2_2_greedy_finds_the_best_arm_in_about_a_third_of_runs(figure_2_
     # and reading the book's figure adds a few points: 1/3 +- 0.08.
     assert abs(last["optimal_action"] - 1 / 3) < 0.08
     assert 0.005 < last["optimal_action_se"] < 0.02
-    assert figure_2_2[-1].status == "budget_exhausted" and len(figure_2_2) == 1000
+    assert figure_2_2[-1].t == 1000 and len(figure_2_2) == 1000
+    assert [a["label"] for a in figure_2_2[-1].agents] == ["greedy", "ε = 0.01", "ε = 0.1"]
+
+
+def test_registered_run_ends_with_budget_exhausted_and_matches_the_experiment():
+    alg = ALGORITHMS["epsilon_greedy"]
+    p = options(alg.params + (alg.runs,), epsilon=0.1, runs=50)
+    testbed = Bandit(steps=20)
+    snaps = list(alg.run(testbed, p, 4))
+    steps = run(testbed, [agent(epsilon=0.1)], runs=50, seed=4)
+    assert len(snaps) == 20 and snaps[-1].status == "budget_exhausted"
+    assert all(s.status is None for s in snaps[:-1])
+    assert snaps[-1].results["outcome"] == "finished: 20 steps"
+    for snap, step in zip(snaps, steps, strict=True):
+        me = step.agents[0]
+        assert snap.step == snap.iteration == step.t
+        assert snap.metrics == {k: me[k] for k in ("average_reward", "average_reward_se",
+                                                   "optimal_action", "optimal_action_se")}
+        assert snap.arms["q_star"] == step.q_star.tolist() and snap.arms["action"] == me["action"]
+    assert len(snaps[-1].arms["Q"]) == len(snaps[-1].arms["N"]) == 10
 
 
 def test_ucb_spikes_at_step_11():
-    snaps = list(experiment(BanditParams(runs=2000, steps=20),
-                            [AgentParams(method="ucb", c=2.0)], seed=0))
+    snaps, arms = run(Bandit(steps=20), [agent("ucb", c=2.0)], runs=2000, seed=0,
+                      arms_at=(10, 11))
     r = curves(snaps, 0, "average_reward")
     se = curves(snaps, 0, "average_reward_se")
     # Steps 1-10 try each arm once; at step 11 every run picks its best-looking arm.
     assert r[10] > r[9] + 10 * se[10] and r[10] > r[11]
-    assert snaps[9].agents[0]["N"] == [1.0] * 10
+    assert arms[10][0]["N"] == [1.0] * 10 and sum(arms[11][0]["N"]) == 11
+    assert all(b is not None for b in arms[11][0]["bonus"])  # every arm tried: finite bonuses
 
 
 def test_optimistic_greedy_starts_worse_and_ends_better_figure_2_3():
-    agents = [AgentParams(epsilon=0.0, q0=5.0, alpha=0.1), AgentParams(epsilon=0.1, alpha=0.1)]
-    snaps = list(experiment(BanditParams(runs=2000, steps=1000), agents, seed=1))
+    agents = [agent(epsilon=0.0, q0=5.0, alpha=0.1), agent(epsilon=0.1, alpha=0.1)]
+    snaps = run(Bandit(steps=1000), agents, runs=2000, seed=1)
     opt, real = curves(snaps, 0, "optimal_action"), curves(snaps, 1, "optimal_action")
     se = 0.5 / np.sqrt(2000) / np.sqrt(20)  # a fraction's largest standard error, 20-step mean
     assert opt[20:40].mean() < real[20:40].mean() - 3 * se  # exploring by disappointment
@@ -69,42 +139,50 @@ def test_optimistic_greedy_starts_worse_and_ends_better_figure_2_3():
 
 
 def test_gradient_bandit_baseline_matters_figure_2_5():
-    agents = [AgentParams(method="gradient_bandit", alpha=0.1),
-              AgentParams(method="gradient_bandit", alpha=0.1, baseline=False)]
-    snaps = list(experiment(BanditParams(runs=1000, steps=500, mean=4.0), agents, seed=0))
+    agents = [agent("gradient_bandit", alpha=0.1),
+              agent("gradient_bandit", alpha=0.1, baseline=False)]
+    snaps, arms = run(Bandit(steps=500, mean=4.0), agents, runs=1000, seed=0, arms_at=(500,))
     with_b, without = curves(snaps, 0, "optimal_action"), curves(snaps, 1, "optimal_action")
     assert with_b[-100:].mean() > without[-100:].mean() + 0.15
-    pi = snaps[-1].agents[0]["pi"]
+    pi = arms[500][0]["pi"]
     assert len(pi) == 10 and abs(sum(pi) - 1) < 1e-9
+    assert len(arms[500][0]["H"]) == 10
 
 
 def test_nonstationary_constant_alpha_beats_sample_averages_exercise_2_5():
-    agents = [AgentParams(epsilon=0.1), AgentParams(epsilon=0.1, alpha=0.1)]
-    snaps = list(experiment(BanditParams(testbed="nonstationary", runs=300, steps=10_000,
-                                         every=50), agents, seed=0))
+    agents = [agent(epsilon=0.1), agent(epsilon=0.1, alpha=0.1)]
+    every = run(Bandit(kind="nonstationary", steps=10_000), agents, runs=300, seed=0)
+    snaps = [s for s in every if s.t % 50 == 0]  # every 50th step, as a page thins it
     avg, const = curves(snaps, 0, "average_reward")[-20:], curves(snaps, 1, "average_reward")[-20:]
     se = np.hypot(curves(snaps, 0, "average_reward_se")[-20:].mean(),
                   curves(snaps, 1, "average_reward_se")[-20:].mean()) / np.sqrt(20)
     assert const.mean() > avg.mean() + 5 * se
     assert len(snaps) == 200
+    # The true values walk: all equal at the start, apart by the end.
+    assert np.ptp(every[0].q_star) == 0 and np.ptp(every[-1].q_star) > 0
 
 
 def test_thompson_on_bernoulli_and_rejected_elsewhere():
-    snaps = list(experiment(BanditParams(testbed="bernoulli", runs=500, steps=300),
-                            [AgentParams(method="thompson"), AgentParams(epsilon=0.1)], seed=0))
+    snaps = run(Bandit(kind="bernoulli", steps=300), [agent("thompson"), agent(epsilon=0.1)],
+                runs=500, seed=0)
     assert curves(snaps, 0, "optimal_action")[-50:].mean() > 0.5
     assert "beyond the book" in snaps[0].agents[0]["label"]
-    with pytest.raises(ValueError, match="bernoulli"):
-        list(experiment(BanditParams(), [AgentParams(method="thompson")], seed=0))
+    assert set(curves(snaps, 0, "reward")) <= {0.0, 1.0}  # Bernoulli rewards
+    check = ALGORITHMS["thompson"].check
+    check({"runs": 500}, Bandit(kind="bernoulli"), LIMITS)  # allowed
+    for kind in ("gaussian", "nonstationary"):
+        with pytest.raises(ParamError, match="bernoulli") as e:
+            check({"runs": 500}, Bandit(kind=kind), LIMITS)
+        assert e.value.param == "testbed"
 
 
 def test_same_seed_same_problems_and_curves():
-    agents = [AgentParams(epsilon=0.1), AgentParams(method="ucb")]
-    a = list(experiment(BanditParams(runs=50, steps=30), agents, seed=7))
-    b = list(experiment(BanditParams(runs=50, steps=30), agents, seed=7))
-    c = list(experiment(BanditParams(runs=50, steps=30), agents, seed=8))
+    agents = [agent(epsilon=0.1), agent("ucb")]
+    a = run(Bandit(steps=30), agents, runs=50, seed=7)
+    b = run(Bandit(steps=30), agents, runs=50, seed=7)
+    c = run(Bandit(steps=30), agents, runs=50, seed=8)
     assert [s.agents for s in a] == [s.agents for s in b]
     assert [s.agents for s in a] != [s.agents for s in c]
     # The problems depend on the seed only, not on which agents are in the experiment.
-    alone = list(experiment(BanditParams(runs=50, steps=30), agents[1:], seed=7))
+    alone = run(Bandit(steps=30), agents[1:], runs=50, seed=7)
     assert np.array_equal(alone[0].q_star, a[0].q_star)

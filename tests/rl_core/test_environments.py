@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.environments import frozenlake
+from rl_core.envs.frozenlake import frozenlake
 from rl_core.gridworld import GridWorldEnv, parse_map
 from rl_core.mdp import from_gymnasium
 
@@ -89,3 +89,47 @@ def test_frozenlake_variants():
     assert r1.cell_kinds == r2.cell_kinds and r1.n_states == 36
     with pytest.raises(ValueError, match="unknown letter"):
         frozenlake(map="SX/FG")
+
+
+def test_frozenlake_time_limits_are_gymnasiums():
+    # Gymnasium registers FrozenLake-v1 with max_episode_steps 100 (4x4) and 200 (8x8).
+    assert frozenlake("4x4").time_limit == 100 and frozenlake("8x8").time_limit == 200
+    assert gym.spec("FrozenLake-v1").max_episode_steps == 100
+    assert frozenlake(map="SF/HG").time_limit is None  # a custom map has no registered limit
+    assert rl_core.make_gridworld("cliff").time_limit is None
+
+
+def test_random_walk_true_values_are_i_over_n_plus_1():
+    from rl_core.dp import exact_values, uniform_policy
+    from rl_core.envs.randomwalk import random_walk
+
+    for n in (1, 5, 19):
+        mdp = random_walk(n)
+        v = exact_values(mdp, uniform_policy(mdp), 1.0)
+        assert v[1:-1] == pytest.approx(np.arange(1, n + 1) / (n + 1), abs=1e-12)
+        assert v[0] == v[-1] == 0.0
+    with pytest.raises(ValueError, match="odd"):
+        random_walk(4)
+
+
+def test_registered_environments_build_with_their_defaults():
+    from types import SimpleNamespace
+
+    from rl_core.protocol import ParamError, environments, options
+
+    limits = SimpleNamespace(max_cells=10_000, max_episodes=10**6, max_runs_x_steps=10**9,
+                             max_sweeps=100_000)
+    envs = environments()
+    assert {"gridworld", "frozenlake", "randomwalk", "bandit"} <= set(envs)
+    # The app passes the run's seed beside the environment's own values (FrozenLake's random
+    # maps are made from it).
+    for env in envs.values():
+        problem = env.build({**vars(options(env.params)), "seed": 0}, limits)
+        assert problem.describe(), env.name
+    lake = envs["frozenlake"]
+    with pytest.raises(ParamError, match="unknown letter") as e:
+        lake.build({**vars(options(lake.params, map="SX/FG")), "seed": 0}, limits)
+    assert e.value.param == "map"
+    one = lake.build({**vars(options(lake.params, random_size=5)), "seed": 3}, limits)
+    two = lake.build({**vars(options(lake.params, random_size=5)), "seed": 3}, limits)
+    assert one.cell_kinds == two.cell_kinds and one.n_states == 25

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.environments import frozenlake, random_walk
+from rl_core.envs.frozenlake import frozenlake
+from rl_core.envs.randomwalk import random_walk
 from rl_core.mdp import Sampler, TabularMDP, from_gymnasium, from_model, to_model
 
 

@@ -1,0 +1,58 @@
+"""Explaining one model-free update (TD or Monte Carlo) term by term, from its snapshot."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from rl_core.explain import fmt, paren
+from rl_core.mdp import TabularMDP
+from rl_core.modelfree import replay_update
+
+
+def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto: int
+                   ) -> dict:
+    """The last update of ``s`` up to snapshot ``upto``: target, error, step size, new value."""
+    shown, u = replay_update(alg, mdp, p, seed, s, upto)
+    where = f"episode {shown.iteration}" + (f", step {shown.step}" if shown.kind == "step"
+                                            else "")
+    out = {"heading": f"{alg.title} ({alg.book}), {where}", "state_name": mdp.state_name(s),
+           "note": shown.note, "table": None,
+           "lines": [], "value": None, "shown": None, "context": "", "equation": ""}
+    if u is None:
+        return {**out, "message": "No update of this state has happened yet in this run."}
+    names = mdp.action_labels
+    table = "V(S)" if u.get("table") == "V" else f"Q(S, {names[u['a']]})"
+    new = u["old"] + u["alpha"] * u["error"]
+    lines = []
+    if "g" in u:  # Monte Carlo: the target is the return that followed the visit
+        out["equation"] = f"{table} ← {table} + α [G − {table}]"
+        out["context"] = (f"In episode {u['episode']} the return from this visit of "
+                          f"{mdp.state_name(s)} was G = {fmt(u['g'])}"
+                          + (f" (visit {u['n']}; with α = 1/n this is the running average of "
+                             "returns)" if u.get("n") else "") + ".")
+        lines.append({"name": "return G", "expression": "G ← γG + R, backwards",
+                      "value": u["g"]})
+    else:
+        a_next = f" (a′ = {names[u['a_next']]})" if u.get("a_next") is not None else ""
+        out["equation"] = f"{table} ← {table} + α [R + γ {u['of_next']} − {table}]"
+        out["context"] = (f"In {mdp.state_name(s)} the agent took {names[u['a']]}, got "
+                          f"R = {fmt(u['r'])} and landed in {mdp.state_name(u['s_next'])}"
+                          + (", which ends the episode (no bootstrap)" if u["terminated"]
+                             else "") + f" (episode {u['episode']}, step {u['step']}).")
+        if u["terminated"]:
+            expression = "R"
+        else:
+            expression = (f"R + γ × {u['of_next']}{a_next} = {fmt(u['r'])} + {fmt(p.gamma)} × "
+                          f"{paren(u['bootstrap'])}")
+        lines.append({"name": "TD target", "expression": expression, "value": u["target"]})
+    lines.append({"name": "TD error δ" if "g" not in u else "error",
+                  "expression": f"target − {table} = {fmt(u['target'])} − {paren(u['old'])}",
+                  "value": u["error"]})
+    lines.append({"name": "step size α", "expression": "1/n" if p.alpha_schedule == "1/n"
+                  else "constant", "value": u["alpha"]})
+    lines.append({"name": f"new {table}", "expression": f"{fmt(u['old'])} + {fmt(u['alpha'], 3)} "
+                  f"× {paren(u['error'])}", "value": new})
+    numbers = {k: float(v) for k, v in u.items() if isinstance(v, int | float)
+               and not isinstance(v, bool)}
+    return {**out, "lines": lines, "value": {"name": f"new {table}", "value": new},
+            "numbers": numbers, "update": u}

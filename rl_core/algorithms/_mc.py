@@ -1,0 +1,71 @@
+"""What the Monte Carlo methods (S&B chapter 5) share: generating an episode, and the
+backward pass G <- gamma G + R that moves each (first-)visited state or pair towards G."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator
+
+from rl_core.explain import fmt
+from rl_core.modelfree import Learner
+from rl_core.snapshot import Snapshot
+
+Step = tuple[int, int, float]  # S_t, A_t, R_{t+1}
+
+
+def generate(agent: Learner, episode: int, s: int, choose: Callable[[int], int],
+             first_action: int | None = None, watch: bool = False
+             ) -> Generator[Snapshot, None, tuple[list[Step], bool]]:
+    """Generate an episode S0, A0, R1, ..., following ``choose`` (after ``first_action``);
+    yields its steps as snapshots when watched, returns them and whether it terminated."""
+    steps: list[Step] = []
+    terminated = False
+    a = first_action if first_action is not None else choose(s)
+    while len(steps) < agent.limit:
+        s_next, r, terminated = agent.env_step(s, a)
+        steps.append((s, a, r))
+        if watch:
+            yield agent.emit(episode, len(steps), s, a, r, s_next, terminated)
+        if terminated:
+            break
+        s = s_next
+        a = choose(s)
+    return steps, terminated
+
+
+def backward(agent: Learner, steps: list[Step], episode: int, *, per_state: bool,
+             first_visit: bool, watch: bool) -> Generator[Snapshot, None, None]:
+    """Loop for each step of the episode, t = T-1, ..., 0: G <- gamma G + R_{t+1}; unless the
+    pair (or state) appears earlier in the episode (first-visit), move its estimate towards G:
+    V(S_t) (column 0) or Q(S_t, A_t) <- old + alpha (G - old), an incremental average."""
+    first: dict = {}
+    if first_visit:
+        for t, (s, a, _) in enumerate(steps):
+            first.setdefault(s if per_state else (s, a), t)
+    mdp, g = agent.mdp, 0.0
+    for t in range(len(steps) - 1, -1, -1):
+        s, a, r = steps[t]
+        g = agent.p.gamma * g + r
+        if first_visit and first[s if per_state else (s, a)] != t:
+            continue  # not the first visit of this episode
+        # V(S_t) lives in agent.v, Q(S_t, A_t) in agent.q
+        row, col = (agent.v, s) if per_state else (agent.q[s], a)
+        alpha, old = agent.alpha(s, 0 if per_state else a), row[col]
+        row[col] = old + alpha * (g - old)
+        if watch:
+            what = (f"V({mdp.state_name(s)})" if per_state else
+                    f"Q({mdp.state_name(s)}, {mdp.action_labels[a]})")
+            if per_state:
+                rows = {"v_rows": {s: row[col]}}
+            else:
+                best = max(row)
+                ties = [x == best for x in row]
+                rows = {"q_rows": {s: tuple(row)}, "v_rows": {s: best},
+                        "pi_rows": {s: tuple(t / sum(ties) for t in ties)}}
+            yield Snapshot(kind="step", iteration=episode, step=agent.total + len(steps),
+                           updated=(s,), **rows,
+                           terms={"s": s, "a": a, "r": r, "g": g, "target": g, "error": g - old,
+                                  "old": old, "alpha": alpha,
+                                  "n": agent.n[s][0 if per_state else a],
+                                  "table": "V" if per_state else "Q"},
+                           note=f"Episode {episode}, t = {t}: return G = {fmt(g)}; "
+                                f"{what} {fmt(old)} \u2192 {fmt(row[col])}")

@@ -1,0 +1,59 @@
+"""Double Q-learning (S&B section 6.7): two estimates, each evaluates the other's argmax."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import modelfree as mf
+from rl_core.algorithms._explain_update import explain_update
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot
+
+
+def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
+                      ) -> Iterator[Snapshot]:
+    """The book's box "Double Q-learning, for estimating Q1 ≈ Q2 ≈ q*". What a learner sees
+    (the table, arrows and V) is the average of the two estimates, (Q1 + Q2) / 2."""
+    agent = mf.Learner(mdp, p, gen)
+    q1, q2 = [row[:] for row in agent.q], [row[:] for row in agent.q]
+    shown, watch = agent.q, p.granularity == "step"
+    for episode in range(1, p.episodes + 1):
+        epsilon = mf.epsilon_at(p, episode)
+        s = agent.start()  # Initialize S
+        g, t, terminated = 0.0, 0, False
+        while t < agent.limit:
+            a = agent.epsilon_greedy(s, epsilon)  # epsilon-greedy in Q1 + Q2 (shown = their mean)
+            s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            t, g = t + 1, g + r
+            first = agent.uniform() < 0.5  # With probability 0.5: update Q1, else Q2
+            qa, qb = (q1, q2) if first else (q2, q1)
+            if terminated:
+                bootstrap = 0.0  # terminal: no bootstrap
+            else:
+                a_star = agent.argmax(qa[s_next])  # one estimate picks the action ...
+                bootstrap = qb[s_next][a_star]  # ... the other evaluates it
+            target = r + p.gamma * bootstrap
+            alpha, old = agent.alpha(s, a), qa[s][a]
+            qa[s][a] = old + alpha * (target - old)  # S&B eq. 6.10
+            shown[s][a] = (q1[s][a] + q2[s][a]) / 2
+            if watch:
+                mine = 1 if first else 2
+                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
+                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
+                                 of_next=f"Q{3 - mine}(S′, argmaxₐ Q{mine}(S′, a))",
+                                 updated_estimate=mine, epsilon=epsilon)
+            s = s_next
+            if terminated:
+                break
+        yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
+
+
+register(Algorithm(
+    "double_q_learning", "Double Q-learning", "two estimates, no maximisation bias", "S&B 6.7",
+    "mdp", mf.CONTROL, mf.repeat(double_q_learning), curves=mf.RETURN_CURVES,
+    counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS, check=mf.check_budget,
+    granularities=("step", "episode")))

@@ -1,0 +1,40 @@
+"""epsilon-greedy action-value methods (S&B sections 2.2-2.6): sample averages, or a constant
+step size; optimistic with a high Q1."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rl_core import bandits
+from rl_core.protocol import Algorithm, register
+
+
+class EpsilonGreedy(bandits.ArmAgent):
+    """The book's box "A simple bandit algorithm", in every run at once."""
+
+    @property
+    def label(self) -> str:
+        p = self.p
+        q0 = f", Q1 = {p.q0:g}" if p.q0 else ""
+        step = "" if p.alpha is None else f", \u03b1 = {p.alpha:g}"
+        return ("greedy" if p.epsilon == 0 else f"\u03b5 = {p.epsilon:g}") + q0 + step
+
+    def act(self, t: int) -> np.ndarray:
+        a = self.argmax(self.q)  # A <- argmax_a Q(a), ties at random, with probability 1 - eps
+        if self.p.epsilon > 0:
+            explore = self.rng.random(self.runs) < self.p.epsilon
+            a[explore] = self.rng.integers(0, self.k, int(np.count_nonzero(explore)))
+        return a
+
+    def learn(self, a: np.ndarray, r: np.ndarray) -> None:
+        flat = self.count(a)  # N(A) <- N(A) + 1
+        q = self.q.reshape(-1)
+        step = 1.0 / self.n.reshape(-1)[flat] if self.p.alpha is None else self.p.alpha
+        q[flat] += step * (r - q[flat])  # S&B eq. 2.3 (sample average) / 2.5 (constant alpha)
+
+
+register(Algorithm(
+    "epsilon_greedy", "epsilon-greedy", "sample averages unless alpha is given", "S&B 2.3",
+    "bandit", (bandits.EPSILON, bandits.ALPHA, bandits.Q0), bandits.bandit_run(EpsilonGreedy),
+    curves=bandits.CURVES, counters=bandits.COUNTERS,
+    runs=bandits.RUNS, check=bandits.check_budget))

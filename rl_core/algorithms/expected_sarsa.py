@@ -1,0 +1,50 @@
+"""Expected Sarsa (S&B section 6.6), the expectation taken under the epsilon-greedy policy."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import modelfree as mf
+from rl_core.algorithms._explain_update import explain_update
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot
+
+
+def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
+                   ) -> Iterator[Snapshot]:
+    """Q-learning's loop with the max replaced by the expectation of Q(S', .) under the
+    epsilon-greedy policy (S&B eq. 6.9); the action is chosen at the top of the loop."""
+    agent = mf.Learner(mdp, p, gen)
+    q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
+    for episode in range(1, p.episodes + 1):
+        epsilon = mf.epsilon_at(p, episode)
+        s = agent.start()  # Initialize S
+        g, t, terminated = 0.0, 0, False
+        while t < agent.limit:
+            a = policy(s, epsilon)  # Choose A from S using the epsilon-greedy policy
+            s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            t, g = t + 1, g + r
+            # sum_a pi(a|S') Q(S', a); terminal: no bootstrap
+            bootstrap = 0.0 if terminated else agent.expected(s_next, epsilon)
+            target = r + p.gamma * bootstrap
+            alpha, old = agent.alpha(s, a), q[s][a]
+            q[s][a] = old + alpha * (target - old)  # S&B eq. 6.9
+            if watch:
+                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
+                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
+                                 of_next="Σₐ π(a|S′) Q(S′, a)", epsilon=epsilon)
+            s = s_next
+            if terminated:
+                break
+        yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
+
+
+register(Algorithm(
+    "expected_sarsa", "Expected Sarsa", "the expectation under epsilon-greedy", "S&B 6.6",
+    "mdp", mf.CONTROL, mf.repeat(expected_sarsa), curves=mf.RETURN_CURVES,
+    counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS, check=mf.check_budget,
+    granularities=("step", "episode")))

@@ -1,0 +1,45 @@
+"""Monte Carlo ES, exploring starts (S&B section 5.3)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import modelfree as mf
+from rl_core.algorithms._explain_update import explain_update
+from rl_core.algorithms._mc import backward, generate
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot
+
+
+def mc_control_es(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
+                  ) -> Iterator[Snapshot]:
+    """The book's box "Monte Carlo ES (Exploring Starts), for estimating pi ≈ pi*": every
+    episode starts from a random state-action pair, then follows the greedy policy.
+
+    A greedy policy may never reach a terminal state; the step limit cuts such episodes.
+    """
+    agent = mf.Learner(mdp, p, gen)
+    starts = np.flatnonzero(~mdp.absorbing & ~mdp.terminal).tolist()
+    watch = p.granularity == "step"
+    for episode in range(1, p.episodes + 1):
+        s0 = starts[int(agent.uniform() * len(starts))]  # Choose S0 and A0 randomly, such
+        a0 = agent.random_action(s0)  # that every pair has probability > 0
+        # Generate an episode from S0, A0, following pi (greedy in Q)
+        steps, terminated = yield from generate(agent, episode, s0,
+                                                lambda s: agent.argmax(agent.q[s]), a0,
+                                                watch=watch)
+        yield from backward(agent, steps, episode, per_state=False, first_visit=p.first_visit,
+                            watch=watch)
+        yield agent.episode_end(episode, sum(r for _, _, r in steps), len(steps), terminated)
+
+
+register(Algorithm(
+    "mc_control_es", "Monte Carlo ES", "exploring starts, greedy policy", "S&B 5.3", "mdp",
+    (mf.GAMMA, mf.ALPHA, mf.MC_ALPHA_SCHEDULE, mf.Q0, mf.EPISODES, mf.MAX_STEPS,
+     mf.FIRST_VISIT, mf.GRANULARITY),
+    mf.repeat(mc_control_es), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
+    explain=explain_update, runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))

@@ -1,0 +1,45 @@
+"""Iterative policy evaluation (S&B section 4.1), of the equiprobable random policy unless
+another is given."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import dp
+from rl_core.algorithms._dp_explain import explain_dp
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot, readonly
+
+
+def policy_evaluation(mdp: TabularMDP, p: SimpleNamespace, pi: np.ndarray | None = None
+                      ) -> Iterator[Snapshot]:
+    """Sweep V(s) <- sum_a pi(a|s) sum p(s', r|s, a)[r + gamma V(s')] until the largest
+    change is below theta (the book's box in section 4.1)."""
+    pi = readonly(dp.uniform_policy(mdp) if pi is None else pi)
+    v = np.zeros(mdp.n_states)
+    for n in range(1, p.max_sweeps + 1):
+        snap = yield from dp.evaluation_sweep(mdp, p, v, pi, n)  # yields its state backups
+        delta = snap.metrics["delta"]
+        if dp.diverged(v):
+            yield snap.finished("diverged", "The values diverged.")
+            return
+        if delta < p.theta or n == p.max_sweeps:
+            q = readonly(dp.backup_for(mdp, p.gamma).q(v))
+            if delta < p.theta:
+                yield snap.finished("converged", f"Converged: change below theta = {p.theta:g}.",
+                                    q=q)
+            else:
+                yield snap.finished("budget_exhausted", dp.no_convergence_note(p), q=q)
+            return
+        yield snap
+
+
+register(Algorithm(
+    "policy_evaluation", "Iterative policy evaluation",
+    "v of the equiprobable random policy, sweep by sweep", "S&B 4.1", "mdp", dp.PARAMS,
+    lambda mdp, p, seed: policy_evaluation(mdp, p), curves=dp.CURVES, counters=dp.COUNTERS,
+    explain=explain_dp, prediction=True, granularities=("state", "sweep")))

@@ -1,0 +1,48 @@
+"""Sarsa: on-policy TD control (S&B section 6.4)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import modelfree as mf
+from rl_core.algorithms._explain_update import explain_update
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot
+
+
+def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
+    """The book's box "Sarsa (on-policy TD control) for estimating Q ≈ q*"."""
+    agent = mf.Learner(mdp, p, gen)
+    q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
+    for episode in range(1, p.episodes + 1):  # Loop for each episode:
+        epsilon = mf.epsilon_at(p, episode)
+        s = agent.start()  # Initialize S
+        a = policy(s, epsilon)  # Choose A from S using the epsilon-greedy policy
+        g, t, terminated = 0.0, 0, False
+        while t < agent.limit:  # Loop for each step of episode:
+            s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            t, g = t + 1, g + r
+            a_next = policy(s_next, epsilon)  # Choose A' from S' (epsilon-greedy)
+            bootstrap = 0.0 if terminated else q[s_next][a_next]  # terminal: no bootstrap
+            target = r + p.gamma * bootstrap
+            alpha, old = agent.alpha(s, a), q[s][a]
+            q[s][a] = old + alpha * (target - old)  # S&B eq. 6.7
+            if watch:
+                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
+                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
+                                 of_next="Q(S′, A′)", a_next=a_next, epsilon=epsilon)
+            s, a = s_next, a_next  # S <- S'; A <- A'
+            if terminated:
+                break
+        yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
+
+
+register(Algorithm(
+    "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(sarsa),
+    curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
+    check=mf.check_budget,
+    granularities=("step", "episode")))

@@ -1,0 +1,52 @@
+"""Tabular TD(0) prediction (S&B section 6.1), of the equiprobable random policy."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import dp
+from rl_core import modelfree as mf
+from rl_core.algorithms._explain_update import explain_update
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot, readonly
+
+
+def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
+    """The book's box "Tabular TD(0) for estimating v_pi", with pi equiprobable. Each episode
+    reports its RMS error against the exact v_pi, where that exists."""
+    pi = readonly(dp.uniform_policy(mdp))
+    agent = mf.Learner(mdp, p, gen, evaluating=pi)
+    v = agent.v  # V(s), starting at q0 (terminal states at 0)
+    exact = dp.exact_values(mdp, pi, p.gamma)
+    live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
+    for episode in range(1, p.episodes + 1):
+        s = agent.start()  # Initialize S
+        g, t, terminated = 0.0, 0, False
+        while t < agent.limit:  # Loop for each step of episode
+            a = agent.random_action(s)  # A <- action given by pi for S
+            s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            t += 1
+            g += r
+            bootstrap = 0.0 if terminated else v[s_next]  # terminal: no bootstrap
+            target = r + p.gamma * bootstrap
+            alpha, old = agent.alpha(s, 0), v[s]
+            v[s] = old + alpha * (target - old)  # S&B eq. 6.2
+            if p.granularity == "step":
+                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
+                                 error=target - old, old=old, alpha=alpha,
+                                 bootstrap=bootstrap, of_next="V(S′)", table="V")
+            s = s_next  # S <- S'
+            if terminated:
+                break
+        yield agent.episode_end(episode, g, t, terminated, **mf.rms_error(v, exact, live))
+
+
+register(Algorithm(
+    "td0", "TD(0)", "TD prediction of the random policy", "S&B 6.1", "mdp",
+    mf.PREDICTION, mf.repeat(td0),
+    curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update,
+    prediction=True, runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))

@@ -1,0 +1,39 @@
+"""Upper-confidence-bound action selection (S&B section 2.7)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rl_core import bandits
+from rl_core.algorithms.epsilon_greedy import EpsilonGreedy
+from rl_core.protocol import Algorithm, Param, register
+
+C = Param("c", "float", 2.0, "degree of exploration", lo=0.0, hi=100.0)
+
+
+class UCB(EpsilonGreedy):
+    """A_t = argmax_a [Q_t(a) + c sqrt(ln t / N_t(a))] (S&B eq. 2.10); it learns as
+    epsilon-greedy does (sample averages unless alpha is given)."""
+
+    bonus: np.ndarray | None = None
+
+    @property
+    def label(self) -> str:
+        return f"UCB, c = {self.p.c:g}"
+
+    def act(self, t: int) -> np.ndarray:
+        # An arm never tried (N = 0) counts as maximising.
+        self.bonus = np.where(self.n > 0, self.p.c * np.sqrt(np.log(t) / np.maximum(self.n, 1)),
+                              np.inf)
+        return self.argmax(self.q + self.bonus)
+
+    def arms(self) -> dict:
+        bonus = None if self.bonus is None else [
+            None if not np.isfinite(b) else float(b) for b in self.bonus[:, 0]]
+        return {**super().arms(), "bonus": bonus}
+
+
+register(Algorithm(
+    "ucb", "UCB", "upper-confidence-bound action selection", "S&B 2.7", "bandit",
+    (C, bandits.ALPHA, bandits.Q0), bandits.bandit_run(UCB), curves=bandits.CURVES,
+    counters=bandits.COUNTERS, runs=bandits.RUNS, check=bandits.check_budget))

@@ -1,0 +1,1 @@
+"""One environment per file; each module registers its :class:`rl_core.protocol.Environment`."""

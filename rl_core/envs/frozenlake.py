@@ -1,0 +1,76 @@
+"""Gymnasium's own FrozenLake-v1, as a TabularMDP."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import gymnasium as gym
+from gymnasium.envs.toy_text.frozen_lake import MAPS, generate_random_map
+
+from rl_core.gridworld import MAX_CELLS, read_map
+from rl_core.mdp import TabularMDP, from_gymnasium
+from rl_core.protocol import Environment, Limits, Param, ParamError, Values, register
+
+ACTIONS = ("left", "down", "right", "up")  # Gymnasium's FrozenLake order
+KINDS = {"S": "start", "F": "empty", "H": "hole", "G": "goal"}
+TIME_LIMIT = {"4x4": 100, "8x8": 200}  # Gymnasium's registered max_episode_steps
+
+
+def frozenlake(preset: str | None = "4x4", map: Sequence[str] | str | None = None,  # noqa: A002
+               *, slippery: bool = True, success_rate: float = 1.0 / 3.0,
+               reward_schedule: tuple[float, float, float] = (1, 0, 0),
+               random_size: int | None = None, random_p: float = 0.8, seed: int | None = None,
+               max_cells: int = MAX_CELLS) -> TabularMDP:
+    """Gymnasium's FrozenLake-v1 as a :class:`TabularMDP`.
+
+    ``preset`` is ``4x4`` or ``8x8``; ``map`` gives custom rows (S, F, H, G); ``random_size``
+    asks Gymnasium for a random valid map made from ``seed``.
+    """
+    if map is not None:
+        rows = read_map(map, KINDS, max_cells=max_cells)
+        if "S" not in "".join(rows):
+            raise ValueError("the map has no start cell 'S'")
+        kwargs = {"desc": list(rows)}
+    elif random_size is not None:
+        if random_size ** 2 > max_cells:
+            raise ValueError(f"random_size {random_size} makes {random_size ** 2} cells, over "
+                             f"the limit of {max_cells} (RLC_MAX_CELLS)")
+        rows = generate_random_map(size=random_size, p=random_p, seed=seed)
+        kwargs = {"desc": rows}
+    else:
+        if preset not in MAPS:
+            raise ValueError(f"unknown FrozenLake preset {preset!r}; choose from 4x4, 8x8")
+        rows = MAPS[preset]
+        kwargs = {"map_name": preset}
+    env = gym.make("FrozenLake-v1", is_slippery=slippery, success_rate=success_rate,
+                   reward_schedule=tuple(reward_schedule), **kwargs)
+    kind = "custom" if map is not None else "random" if random_size is not None else preset
+    return from_gymnasium(env, name=f"frozenlake:{kind}", action_labels=ACTIONS,
+                          shape=(len(rows), len(rows[0])),
+                          cell_kinds=tuple(KINDS[ch] for row in rows for ch in row),
+                          cell_letters=tuple("".join(rows)), time_limit=TIME_LIMIT.get(kind))
+
+
+def build(v: Values, limits: Limits) -> TabularMDP:
+    try:
+        return frozenlake(v["preset"], v["map"] or None, slippery=v["slippery"],
+                          success_rate=v["success_rate"], random_size=v["random_size"],
+                          seed=v.get("seed"), max_cells=limits.max_cells)
+    except ValueError as e:
+        name = "map" if v["map"] else "random_size" if v["random_size"] else "preset"
+        raise ParamError(name, str(e), v.get(name)) from None
+
+
+register(Environment(
+    "frozenlake", "FrozenLake", "Gymnasium's FrozenLake-v1", "mdp", (
+        Param("preset", "choice", "4x4", "Gymnasium's map", choices=tuple(TIME_LIMIT)),
+        Param("map", "text", None, "custom map, rows joined by '/': S start, F frozen, H hole, "
+              "G goal", nullable=True),
+        Param("random_size", "int", None, "a random valid map of this size, made from seed "
+              "(Gymnasium's generate_random_map; overrides preset)", lo=2, hi=100,
+              nullable=True),
+        Param("slippery", "bool", True, "slippery ice: the intended move succeeds with "
+              "probability success_rate, else a perpendicular one"),
+        Param("success_rate", "float", 1.0 / 3.0, "probability of the intended move when "
+              "slippery", lo=0.0, hi=1.0),
+    ), build, book="Gymnasium FrozenLake-v1", order=20, default_algorithm="value_iteration"))

@@ -1,0 +1,294 @@
+"""The one protocol every environment and algorithm follows, and the registry that holds them.
+
+An :class:`Environment` or an :class:`Algorithm` is an object declared beside its code, in one
+file under ``rl_core/envs/`` or ``rl_core/algorithms/``. It owns, declared once:
+
+- its parameters (:class:`Param`: type, default, range, one line of help) and its cross-field
+  rules (``check``), from which the app builds its validation, forms, OpenAPI and CLI;
+- how it builds (an environment: a problem from parameter values) or runs (an algorithm: a
+  generator of :class:`~rl_core.snapshot.Snapshot` from a problem, values and a seed);
+- what it produces: an algorithm's curves (:class:`Curve`), counters and result; an
+  environment's view (what a page draws, as data: ``problem.describe()``);
+- the terms of its update for a learner (``explain``), computed here, never in the app.
+
+Environments and algorithms meet through ``Environment.problem`` and ``Algorithm.problem``
+(the kind of problem, such as a finite MDP or a set of bandit arms): an algorithm applies to
+every environment whose problem it can run. Nothing outside ``rl_core`` tests a name.
+
+Adding one is one file: the registry imports every module of ``rl_core.envs`` and
+``rl_core.algorithms`` (:func:`load`), and each module calls :func:`register`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import pkgutil
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Any, Protocol
+
+import numpy as np
+
+from rl_core.snapshot import Snapshot
+
+Values = Mapping[str, Any]
+
+
+class ParamError(ValueError):
+    """A parameter value that is not allowed: ``param`` names it, the message says why."""
+
+    def __init__(self, param: str, message: str, value: Any = None):
+        super().__init__(message)
+        self.param, self.message, self.value = param, message, value
+
+    def detail(self) -> list[dict]:
+        """The error in the shape of a FastAPI validation error (loc names the parameter)."""
+        return [{"type": "value_error", "loc": ["query", self.param], "msg": self.message,
+                 "input": self.value}]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: its kind (float, int, bool, choice, text), default, range and help."""
+
+    name: str
+    kind: str
+    default: Any
+    help: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple | None = None
+    nullable: bool = False  # empty (None) is a value of its own: "the environment's own", ...
+    lo_open: bool = False
+    hi_open: bool = False
+    limit: str | None = None  # a Limits attribute (a setting) that caps the value further
+
+    def allowed(self) -> str:
+        """What is allowed, in words, for error messages and help."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(map(str, self.choices))
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "text":
+            return "text"
+        lo = "" if self.lo is None else f"{'>' if self.lo_open else '>='} {number(self.lo)}"
+        hi = "" if self.hi is None else f"{'<' if self.hi_open else '<='} {number(self.hi)}"
+        rng = " and ".join(x for x in (lo, hi) if x)
+        what = "a whole number" if self.kind == "int" else "a number"
+        return f"{what} {rng}".strip() + (" (or empty for the default)" if self.nullable else "")
+
+    def check(self, value: Any) -> Any:
+        """``value`` if it is allowed (already of the parameter's type), else ParamError."""
+        if value is None and self.nullable:
+            return value
+        ok = True
+        if self.kind == "choice":
+            ok = value in self.choices
+        elif self.kind in ("float", "int"):
+            ok = (isinstance(value, int | float) and not isinstance(value, bool)
+                  and math.isfinite(value)
+                  and (self.lo is None or value > self.lo or (value == self.lo
+                                                              and not self.lo_open))
+                  and (self.hi is None or value < self.hi or (value == self.hi
+                                                              and not self.hi_open)))
+        elif self.kind == "bool":
+            ok = isinstance(value, bool)
+        if not ok:
+            raise ParamError(self.name, f"{self.name} must be {self.allowed()}; got {value!r}",
+                             value)
+        return value
+
+    def describe(self) -> dict:
+        return {"name": self.name, "kind": self.kind, "default": self.default, "help": self.help,
+                "min": self.lo, "max": self.hi, "choices": list(self.choices or []) or None,
+                "nullable": self.nullable, "allowed": self.allowed(), "limit": self.limit}
+
+    def schema(self) -> dict:
+        """The parameter as JSON schema (OpenAPI, catalog endpoints)."""
+        types = {"float": "number", "int": "integer", "bool": "boolean", "choice": "string",
+                 "text": "string"}
+        s: dict[str, Any] = {"type": types[self.kind], "description": self.help}
+        if self.default is not None:
+            s["default"] = self.default
+        if self.choices:
+            s["enum"] = list(self.choices)
+        if self.lo is not None:
+            s["exclusiveMinimum" if self.lo_open else "minimum"] = self.lo
+        if self.hi is not None:
+            s["exclusiveMaximum" if self.hi_open else "maximum"] = self.hi
+        if self.nullable:
+            s["nullable"] = True
+        return s
+
+    def but(self, **changes: Any) -> Param:
+        """The same parameter with some attributes changed (another default or help)."""
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+
+def options(params: tuple[Param, ...], values: Values | None = None, **given: Any
+            ) -> SimpleNamespace:
+    """An algorithm's options: ``values`` and ``given`` over the declared defaults, each
+    checked against its declaration (for use outside the app: ``options(PARAMS, gamma=0.9)``).
+    """
+    merged = {**(values or {}), **given}
+    known = {p.name for p in params}
+    out = {p.name: p.check(merged.get(p.name, p.default)) for p in params}
+    out.update({k: v for k, v in merged.items() if k not in known})
+    return SimpleNamespace(**out)
+
+
+def number(x: float) -> str:
+    """A number as a person writes it: 4294967295, 0.001, 1e-06; no 4.29497e+09."""
+    if float(x).is_integer() and abs(x) < 1e16:
+        return str(int(x))
+    return f"{x:g}" if 1e-4 <= abs(x) < 1e16 else f"{x:.3g}"
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A curve an algorithm produces: one number per sweep, episode or step (``x``).
+
+    ``panel`` groups curves drawn on one axis; ``log`` asks for a log y axis, ``percent`` for
+    a fraction shown as a percentage, ``smooth`` for a moving average beside the raw curve,
+    ``log_x`` for a log x axis (Figure 5.3).
+    """
+
+    name: str
+    label: str
+    x: str  # sweep, episode or step
+    panel: str = "main"
+    log: bool = False
+    percent: bool = False
+    smooth: bool = False
+    log_x: bool = False
+    reference: float | None = None  # a line to draw across (the optimal 5% of Figure 6.5)
+
+    def describe(self) -> dict:
+        return {"name": self.name, "label": self.label, "x": self.x, "panel": self.panel,
+                "log": self.log, "percent": self.percent, "smooth": self.smooth,
+                "log_x": self.log_x, "reference": self.reference}
+
+
+class Limits(Protocol):
+    """The limits a run must keep (the app's settings have these attributes)."""
+
+    max_cells: int
+    max_episodes: int
+    max_runs_x_steps: int
+    max_sweeps: int
+
+
+class Problem(Protocol):
+    """What an environment builds and an algorithm runs on (a TabularMDP, a Testbed, ...)."""
+
+    def describe(self) -> dict: ...
+
+
+@dataclass(frozen=True)
+class Environment:
+    """An environment: its parameters and how it builds a problem from their values."""
+
+    name: str
+    title: str
+    help: str
+    problem: str  # the kind of problem it builds, matched against Algorithm.problem
+    params: tuple[Param, ...]
+    build: Callable[[Values, Limits], Problem] = field(repr=False)
+    book: str = ""
+    default_algorithm: str = ""
+    order: int = 50  # place in lists (the book's order: gridworld first, bandits last)
+    check: Callable[[Values, Limits], None] | None = field(default=None, repr=False)
+    # Parameters of an algorithm whose default this environment changes (car rental: gamma 0.9).
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """An algorithm: its parameters, its snapshot generator, its curves and its explanation.
+
+    ``run(problem, values, seed)`` yields snapshots; the last one has a status. ``explain(
+    problem, values, seed, state, upto)`` replays the run to snapshot ``upto`` (1-based) and
+    returns the terms of ``state``'s last update as named numbers (see rl_core.explain).
+    ``counters`` names the result's counters and the snapshot attribute each reads.
+    """
+
+    name: str
+    title: str
+    help: str
+    book: str
+    problem: str
+    params: tuple[Param, ...]
+    run: Callable[[Problem, Values, int], Iterator[Snapshot]] = field(repr=False)
+    curves: tuple[Curve, ...] = ()
+    counters: Mapping[str, str] = field(default_factory=lambda: {"iterations": "iteration"})
+    explain: Callable[..., dict] | None = field(default=None, repr=False)
+    check: Callable[[Values, Problem | None, Limits], None] | None = field(default=None,
+                                                                          repr=False)
+    prediction: bool = False  # it evaluates a given policy (its result's policy is that one)
+    runs: Param | None = None  # independent repetitions, if it averages over runs
+    granularities: tuple[str, ...] = ()  # what one snapshot can be (state, sweep, step, ...)
+
+    def applies_to(self, env: Environment) -> bool:
+        return self.problem == env.problem
+
+
+ENVIRONMENTS: dict[str, Environment] = {}
+ALGORITHMS: dict[str, Algorithm] = {}
+
+
+def register(obj: Environment | Algorithm) -> Environment | Algorithm:
+    """Add an environment or an algorithm to the registry (a name is registered once)."""
+    table = ENVIRONMENTS if isinstance(obj, Environment) else ALGORITHMS
+    if obj.name in table and table[obj.name] is not obj:
+        raise ValueError(f"{obj.name!r} is registered twice")
+    table[obj.name] = obj
+    return obj
+
+
+_loaded = False
+
+
+def load() -> None:
+    """Import every module of rl_core.envs and rl_core.algorithms (each registers itself)."""
+    global _loaded
+    if _loaded:
+        return
+    for package in ("rl_core.envs", "rl_core.algorithms"):
+        pkg = importlib.import_module(package)
+        for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
+            if not info.name.startswith("_"):
+                importlib.import_module(f"{package}.{info.name}")
+    _loaded = True
+
+
+def environments() -> dict[str, Environment]:
+    """Every environment, in their declared order."""
+    load()
+    return dict(sorted(ENVIRONMENTS.items(), key=lambda kv: (kv[1].order, kv[0])))
+
+
+def _book_order(alg: Algorithm) -> tuple:
+    numbers = [int(x) for x in alg.book.replace("S&B", "").strip().split(".") if x.isdigit()]
+    return (numbers or [99], alg.name)
+
+
+def algorithms() -> dict[str, Algorithm]:
+    """Every algorithm, in the book's order (section numbers)."""
+    load()
+    return dict(sorted(ALGORITHMS.items(), key=lambda kv: _book_order(kv[1])))
+
+
+def algorithms_for(env: Environment) -> list[Algorithm]:
+    """The algorithms that apply to ``env``, its default first."""
+    fits = [a for a in algorithms().values() if a.applies_to(env)]
+    fits.sort(key=lambda a: a.name != env.default_algorithm)
+    return fits
+
+
+def rng(seed: int | list[int]) -> np.random.Generator:
+    """The run's generator: every random choice of a run comes from it."""
+    return np.random.default_rng(seed)
