@@ -3,21 +3,127 @@
 from __future__ import annotations
 
 import argparse
+import errno
+import ipaddress
+import socket
 import sys
+
+ALL_INTERFACES = ("0.0.0.0", "::", "")
+
+
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port, 1 to 65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (1 to 65535)") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{port} is not a port number (1 to 65535)")
+    return port
+
+
+def positive(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{n} must be at least 1")
+    return n
+
+
+def check_bind(host: str, port: int) -> str | None:
+    """Why ``host:port`` cannot be served (None if it can), found by binding it as uvicorn
+    will (SO_REUSEADDR, so a port left in TIME_WAIT by a stopped server counts as free)."""
+    try:
+        infos = socket.getaddrinfo(host or None, port, type=socket.SOCK_STREAM,
+                                   flags=socket.AI_PASSIVE)
+    except socket.gaierror as e:
+        return f"cannot find the address {host!r} ({e.strerror})"
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind(address)
+        except OSError as e:
+            if e.errno == errno.EADDRINUSE:
+                return (f"port {port} is already in use on {host} (is RL Classroom already "
+                        f"running? then open it; or choose another port with --port)")
+            if e.errno == errno.EACCES:
+                return (f"port {port} needs administrator rights on this system; "
+                        f"choose one above 1023 with --port")
+            if e.errno == errno.EADDRNOTAVAIL:
+                return f"{host} is not an address of this machine"
+            return f"cannot listen on {host}:{port} ({e.strerror})"
+    return None
+
+
+def lan_addresses() -> list[str]:
+    """This machine's IPv4 addresses on its networks, for students' laptops to open.
+
+    Only local look-ups: the host name's addresses, and the source address the routing table
+    picks for a connected UDP socket (connecting a UDP socket sends no packet)."""
+    found: list[str] = []
+    try:
+        found += [info[4][0] for info in socket.getaddrinfo(
+            socket.gethostname(), None, socket.AF_INET, socket.SOCK_STREAM)]
+    except OSError:
+        pass
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
+        try:
+            udp.connect(("192.0.2.1", 9))  # TEST-NET-1 (RFC 5737): only a route look-up
+            found.append(udp.getsockname()[0])
+        except OSError:  # no route: no network
+            pass
+    usable = []
+    for text in found:
+        ip = ipaddress.ip_address(text)
+        if not (ip.is_loopback or ip.is_unspecified or ip.is_link_local) and text not in usable:
+            usable.append(text)
+    return usable
+
+
+def url(host: str, port: int) -> str:
+    return f"http://[{host}]:{port}/" if ":" in host else f"http://{host}:{port}/"
+
+
+def where_to_open(host: str, port: int) -> str:
+    """What to open, for the teacher on this machine and, bound to every interface, for
+    students on the same network."""
+    if host in ("127.0.0.1", "localhost", "::1"):
+        return f"RL Classroom: open {url('localhost', port)} in your browser"
+    if host not in ALL_INTERFACES:
+        return f"RL Classroom: open {url(host, port)} in your browser"
+    lines = [f"RL Classroom: on this machine open {url('localhost', port)}"]
+    addresses = lan_addresses()
+    if addresses:
+        lines += ["  students on the same network open " +
+                  " or ".join(url(a, port) for a in addresses)]
+    else:
+        lines += ["  (no network address found: this machine seems not to be on a network, "
+                  "so only this machine can open it)"]
+    return "\n".join(lines)
 
 
 def serve(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="rl-classroom", description=(
         "Start the RL Classroom server. 'rl-classroom run --help' runs an algorithm headless."))
-    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, default=8000, help="port (default 8000)")
-    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--host", default="127.0.0.1", help=(
+        "address to bind (default 127.0.0.1, this machine only; 0.0.0.0 lets students on the "
+        "same network connect)"))
+    parser.add_argument("--port", type=port_number, default=8000, help="port (default 8000)")
+    parser.add_argument("--workers", type=positive, default=1,
+                        help="worker processes (default 1)")
     parser.add_argument("--reload", action="store_true", help="restart on code changes")
     args = parser.parse_args(argv)
+
+    problem = check_bind(args.host, args.port)
+    if problem:
+        print(f"rl-classroom: error: {problem}", file=sys.stderr)
+        return 1
     import uvicorn
 
-    host = "localhost" if args.host in ("127.0.0.1", "0.0.0.0") else args.host
-    print(f"RL Classroom: open http://{host}:{args.port}/ in your browser", flush=True)
+    print(where_to_open(args.host, args.port), flush=True)
     reload = {}
     if args.reload:  # watch the code, wherever the command is started from
         from pathlib import Path
@@ -37,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "run":
         from app.headless import run_cli
 
-        return run_cli(argv[1:])
+        # -h as --help, as every argparse command takes it.
+        return run_cli(["--help" if a == "-h" else a for a in argv[1:]])
     return serve(argv)
 
 
