@@ -5,6 +5,7 @@ from contextlib import asynccontextmanager
 import anyio
 from fastapi import FastAPI
 
+from app.compression import Gzip
 from app.routes import api, health, pages, static
 from app.runner import Run
 from app.settings import Settings
@@ -63,6 +64,7 @@ class SecurityHeaders:
 
 
 app.add_middleware(SecurityHeaders)
+app.add_middleware(Gzip)
 app.include_router(health.router)
 app.include_router(api.router)
 app.include_router(pages.router)

@@ -41,7 +41,8 @@ def test_lessons_page_has_every_lesson_one_click_from_running():
 
 def test_lab_page_elements():
     r = client.get("/lab?env=gridworld&preset=sb-4x4&algorithm=policy_evaluation&gamma=1")
-    assert r.status_code == 200 and r.headers["vary"] == "HX-Request"
+    assert r.status_code == 200
+    assert [v.strip() for v in r.headers["vary"].split(",")] == ["HX-Request", "Accept-Encoding"]
     assert {"run-form", "run-fields", "run-view", "grid-plot", "curves-plot", "timeline",
             "scrub", "speed", "frame-number", "frame-note", "explain-panel", "export",
             "show-values", "show-q"} <= ids(r.text)
