@@ -2,7 +2,9 @@
 
 ``asset_url("css/app.css")`` gives ``/static/css/app.<hash>.css``; the content hash in the
 name lets browsers cache every file for a year. Plotly.js comes from the installed ``plotly``
-package, so the page always uses the bundle that package ships.
+package, so the page always uses the bundle that package ships. Every file is read when the
+server starts: pip upgrading or reinstalling a package under a running server must not change
+or take away what its pages already link to.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ class Assets:
             if path.is_file() and path.suffix in (".js", ".css", ".svg", ".png", ".ico"):
                 self.by_name[path.relative_to(STATIC_DIR).as_posix()] = Asset(path)
         self.by_name[f"vendor/plotly-{plotly_js_version()}.min.js"] = Asset(PLOTLY_FILE)
+        for asset in self.by_name.values():
+            asset.body  # noqa: B018 (read now, see above)
         self.by_url: dict[str, Asset] = {}
         self.urls: dict[str, str] = {}
 
