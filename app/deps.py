@@ -22,13 +22,28 @@ def get_settings() -> Settings:
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
+MAX_BODY_BYTES = 1_000_000  # a run's parameters, a 100x100 map included, take a few kB
+
+
+async def _body(request: Request) -> bytes:
+    """The request body, read up to MAX_BODY_BYTES (beyond: 413, before holding it all)."""
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > MAX_BODY_BYTES:
+            raise HTTPException(413, detail=f"the body is over {MAX_BODY_BYTES} bytes; a run's "
+                                "parameters take a few kB")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
 async def raw_params(request: Request) -> dict[str, Any]:
     """Run parameters from the query string, or from a JSON object body on POST."""
     try:
-        if request.method == "POST" and await request.body():
+        if request.method == "POST" and (text := await _body(request)):
             try:
-                body = json.loads(await request.body())
-            except ValueError:
+                body = json.loads(text)
+            except (ValueError, RecursionError):  # RecursionError: nested past Python's stack
                 raise RequestValidationError([{"type": "json_invalid", "loc": ["body"],
                                                "msg": "the body is not valid JSON"}]) from None
             if not isinstance(body, dict):

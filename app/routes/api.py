@@ -151,12 +151,14 @@ def last_event_id(last_event_id: Annotated[str | None, Header()] = None) -> int:
     """The frame a reconnecting client already has (0: none), checked before streaming."""
     if last_event_id is None or not last_event_id.strip():
         return 0
-    try:
-        return max(0, int(last_event_id.strip()))
-    except ValueError:
+    text = last_event_id.strip()
+    # Digits only: int() would also take "-3", "+3", "1_000" and other scripts' digits.
+    if not (text.isascii() and text.isdigit() and len(text) <= 18):
         raise RequestValidationError([{"type": "value_error", "loc": ["header", "last-event-id"],
-                                       "msg": "Last-Event-ID must be a frame id (an integer)",
-                                       "input": last_event_id[:60]}]) from None
+                                       "msg": "Last-Event-ID must be a frame id (a whole "
+                                              "number >= 0)",
+                                       "input": last_event_id[:60]}])
+    return int(text)
 
 
 AfterDep = Annotated[int, Depends(last_event_id)]
@@ -286,12 +288,18 @@ async def _ndjson(run: Run) -> AsyncIterator[bytes]:
         yield (_dumps({"event": "error", "message": str(e)}) + "\n").encode()
 
 
-@router.get("/runs/frames", openapi_extra=_openapi("The run's frames as NDJSON"))
+NDJSON_DOC = {200: {"description": "application/x-ndjson: meta, frame..., done | error",
+                    "content": {"application/x-ndjson": {"schema": {"type": "string"}}}}}
+
+
+@router.get("/runs/frames", response_class=StreamingResponse, responses=NDJSON_DOC,
+            openapi_extra=_openapi("The run's frames as NDJSON"))
 async def frames(run: RunDep) -> StreamingResponse:
     """The same frames as the stream, one JSON object per line (first meta, last done)."""
     return StreamingResponse(_ndjson(run), media_type="application/x-ndjson")
 
 
-@router.post("/runs/frames", openapi_extra=_openapi("The run's frames as NDJSON"))
+@router.post("/runs/frames", response_class=StreamingResponse, responses=NDJSON_DOC,
+             openapi_extra=_openapi("The run's frames as NDJSON"))
 async def frames_post(run: RunDep) -> StreamingResponse:
     return StreamingResponse(_ndjson(run), media_type="application/x-ndjson")
