@@ -10,7 +10,7 @@ import anyio
 from fastapi import Depends, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 
-from app.runner import Run
+from app.compute import StoppableRun
 from app.settings import Settings, settings
 from app.spec import RunSpec, SpecError, parse, single_values
 
@@ -60,9 +60,23 @@ async def raw_params(request: Request) -> dict[str, Any]:
         raise RequestValidationError(e.detail()) from None
 
 
-async def run_spec(raw: Annotated[dict, Depends(raw_params)], s: SettingsDep) -> RunSpec:
+def parse_within_limits(raw: dict[str, Any], s: Settings) -> RunSpec:
+    """``parse``, with a default that a lowered limit leaves out brought within that limit
+    (a setting named as the parameter: RLC_MAX_SWEEPS=500 makes the default max_sweeps 500,
+    where the default run would otherwise be a 422). A value the client gave is its own."""
     try:
         return parse(raw, s)
+    except SpecError as e:
+        limit = getattr(s, e.param, None)
+        given = str(raw.get(e.param, "")).strip() != ""  # empty: the default, as in parse
+        if given or not isinstance(limit, int):
+            raise
+        return parse({**raw, e.param: limit}, s)
+
+
+async def run_spec(raw: Annotated[dict, Depends(raw_params)], s: SettingsDep) -> RunSpec:
+    try:
+        return parse_within_limits(raw, s)
     except SpecError as e:
         raise RequestValidationError(e.detail()) from None
 
@@ -107,12 +121,12 @@ async def run_slot(s: SettingsDep):
 SlotDep = Annotated[None, Depends(run_slot)]
 
 
-async def open_run(spec: SpecDep, s: SettingsDep, _slot: SlotDep) -> Run:
+async def open_run(spec: SpecDep, s: SettingsDep, _slot: SlotDep) -> StoppableRun:
     """Build the run (environment, generator) off the event loop."""
     try:
-        return await anyio.to_thread.run_sync(Run, spec, s)
+        return await anyio.to_thread.run_sync(StoppableRun, spec, s)
     except SpecError as e:
         raise RequestValidationError(e.detail()) from None
 
 
-RunDep = Annotated[Run, Depends(open_run)]
+RunDep = Annotated[StoppableRun, Depends(open_run)]

@@ -15,6 +15,7 @@ from fastapi.responses import JSONResponse, Response, StreamingResponse
 from fastapi.sse import EventSourceResponse, format_sse_event
 
 from app.catalog import describe_algorithms, describe_environments, openapi_parameters
+from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import RunDep
 from app.recordings import ENTRY_OVERHEAD, recordings
 from app.runner import Run, RunTimeout
@@ -184,7 +185,7 @@ async def _record_result(run: Run, query: str) -> bytes:
     return body
 
 
-async def _result(request: Request, run: Run) -> Response:
+async def _result(request: Request, run: StoppableRun) -> Response:
     query = run.spec.query()
     body = recordings.get(run.settings, ("result", query))  # finished here before?
     if body is None:
@@ -196,20 +197,11 @@ async def _result(request: Request, run: Run) -> Response:
         return await _computed_result(request, run, query)
 
 
-async def _computed_result(request: Request, run: Run, query: str) -> Response:
-    it = iter(run)
-
-    def advance() -> bool:
-        t0 = time.perf_counter()
-        for _ in it:
-            if time.perf_counter() - t0 > 0.05:
-                return False
-        return True
-
+async def _computed_result(request: Request, run: StoppableRun, query: str) -> Response:
     try:
-        while not await anyio.to_thread.run_sync(advance):
-            if await request.is_disconnected():
-                return Response(status_code=499)  # nobody is listening: stop the work
+        await off_loop(request, run, lambda: finish(run))
+    except ClientGone:
+        return Response(status_code=499)  # nobody is listening: the work stopped
     except RunTimeout as e:
         raise RequestValidationError([{"type": "limit", "loc": ["query", "limit"],
                                        "msg": str(e)}]) from None

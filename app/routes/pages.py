@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 from typing import Any
 
 import anyio
@@ -23,7 +24,8 @@ from app.catalog import (
     describe_environments,
     run_params,
 )
-from app.deps import SettingsDep, SlotDep
+from app.compute import ClientGone, StoppableRun, finish, off_loop
+from app.deps import SettingsDep, SlotDep, parse_within_limits
 from app.explain import explain_state
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
@@ -139,8 +141,11 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
         raw = single_values(request.query_params)
         frame = coerce(FRAME, raw.pop("frame", 1))
         state = coerce(STATE, raw.pop("state", 0))
-        spec = parse(raw, s)
-        info = await anyio.to_thread.run_sync(lambda: explain_state(Run(spec, s), state, frame))
+        spec = parse_within_limits(raw, s)
+        run = await anyio.to_thread.run_sync(StoppableRun, spec, s)
+        info = await off_loop(request, run, lambda: explain_state(run, state, frame))
+    except ClientGone:
+        return HTMLResponse(status_code=499)  # nobody is listening: the work stopped
     except (SpecError, RunTimeout) as e:
         return _render(request, "lab.html", {"explain": None, "error": e},
                        block="explain", status=422)
@@ -150,20 +155,28 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
 @router.get("/lab/export.csv")
 async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Response:
     """The finished run as CSV: ``table=values`` (per state) or ``table=curves``."""
+    table_param = Param("table", "choice", "curves", "values (one row per state) or curves",
+                        choices=("values", "curves"))
     try:
         raw = single_values(request.query_params)
-        table = raw.pop("table", "curves")
-        spec = parse(raw, s)
+        table = coerce(table_param, raw.pop("table", "curves"))
+        spec = parse_within_limits(raw, s)
         recorded = recordings.get(s, ("result", spec.query()))  # the run the page just showed
         if recorded is not None:
             result = json.loads(recorded)
         else:
-            result = (await anyio.to_thread.run_sync(lambda: _finished(spec, s))).result()
+            run = await anyio.to_thread.run_sync(StoppableRun, spec, s)
+            result = await off_loop(request, run, lambda: finish(run).result())
+        if table == "values" and "V" not in result:
+            raise SpecError("table", f"table=values needs state values; {spec.algorithm} has "
+                            "none (use table=curves)", table)
+    except ClientGone:
+        return Response(status_code=499)  # nobody is listening: the work stopped
     except (SpecError, RunTimeout) as e:
         return Response(str(e), status_code=422, media_type="text/plain")
     out = io.StringIO()
     w = csv.writer(out)
-    if table == "values" and "V" in result:
+    if table == "values":
         labels = result["env"]["action_labels"]
         w.writerow(["state", "kind", "V"] + [f"pi({a})" for a in labels] +
                    ([f"Q({a})" for a in labels] if "Q" in result else []))
@@ -177,9 +190,11 @@ async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Respon
         for i in range(max((len(c) for c in result["curves"].values()), default=0)):
             w.writerow([i + 1] + [repr(c[i]) if i < len(c) else "" for c in
                                   result["curves"].values()])
-    name = f"{spec.algorithm}-{spec.env}-{table}.csv"
+    # Validated names only, and still reduced to [A-Za-z0-9_-]: nothing to close the quotes.
+    name = "-".join(re.sub(r"[^A-Za-z0-9_]", "_", part)
+                    for part in (spec.algorithm, spec.env, table))
     return Response(out.getvalue(), media_type="text/csv",
-                    headers={"Content-Disposition": f'attachment; filename="{name}"'})
+                    headers={"Content-Disposition": f'attachment; filename="{name}.csv"'})
 
 
 def _finished(spec: RunSpec, s) -> Run:

@@ -6,8 +6,12 @@ from __future__ import annotations
 import pytest
 from fastapi.testclient import TestClient
 
+from app.deps import get_settings
 from app.main import app
 from app.routes import api
+from app.settings import Settings
+
+from .sse import parse_sse
 
 client = TestClient(app)
 SECURITY = ("content-security-policy", "x-content-type-options", "referrer-policy")
@@ -69,3 +73,43 @@ def test_frames_are_documented_as_ndjson():
     for method in ("get", "post"):
         content = spec["paths"]["/api/runs/frames"][method]["responses"]["200"]["content"]
         assert list(content) == ["application/x-ndjson"]
+
+
+EXPORT = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "value_iteration"}
+
+
+@pytest.mark.parametrize("table", ["bogus", "\u20ac", "\r\nSet-Cookie: a=b",
+                                   'x"; filename="evil.html'])
+def test_export_table_is_a_declared_choice(table):
+    r = client.get("/lab/export.csv", params={**EXPORT, "table": table})
+    assert r.status_code == 422 and "table must be one of values, curves" in r.text
+    assert "set-cookie" not in r.headers and "content-disposition" not in r.headers
+
+
+@pytest.mark.parametrize("table", ["values", "curves"])
+def test_export_filename_is_built_from_the_validated_names(table):
+    r = client.get("/lab/export.csv", params={**EXPORT, "table": table})
+    assert r.status_code == 200
+    assert r.headers["content-disposition"] == (
+        f'attachment; filename="value_iteration-gridworld-{table}.csv"')
+
+
+def test_export_values_of_a_run_without_values_is_a_422_not_the_curves():
+    r = client.get("/lab/export.csv", params={"env": "bandit", "algorithm": "ucb",
+                                              "steps": 10, "runs": 2, "table": "values"})
+    assert r.status_code == 422 and "table" in r.text
+
+
+def test_a_lower_sweep_limit_brings_the_default_within_it():
+    app.dependency_overrides[get_settings] = lambda: Settings(max_sweeps=500)
+    try:
+        r = client.get("/api/runs/result", params={"algorithm": "policy_evaluation"})
+        assert r.status_code == 200 and r.json()["spec"]["max_sweeps"] == 500
+        evs = parse_sse(client.get("/api/runs/stream", params={"max_sweeps": 3}).text)
+        assert evs[-1]["event"] == "done"
+        r = client.get("/api/runs/result", params={"max_sweeps": 501})  # given: its own
+        assert r.status_code == 422 and "RLC_MAX_SWEEPS" in r.json()["detail"][0]["msg"]
+        r = client.get("/lab/explain", params={"max_sweeps": "", "frame": 1})
+        assert r.status_code == 200
+    finally:
+        app.dependency_overrides.clear()
