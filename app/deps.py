@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import threading
 from typing import Annotated, Any
 
 import anyio
@@ -85,22 +84,28 @@ SpecDep = Annotated[RunSpec, Depends(run_spec)]
 
 
 class Slots:
-    """Concurrent runs per worker (streams and results), a setting."""
+    """Concurrent runs per worker (streams and results): a capacity limiter sized by the
+    setting, taken without waiting (a full worker answers 503 at once)."""
 
     def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self.active = 0
+        self.limiter = anyio.CapacityLimiter(1)
 
-    def acquire(self, limit: int) -> bool:
-        with self._lock:
-            if self.active >= limit:
-                return False
-            self.active += 1
-            return True
+    @property
+    def active(self) -> int:
+        return self.limiter.borrowed_tokens
 
-    def release(self) -> None:
-        with self._lock:
-            self.active -= 1
+    def acquire(self, limit: int, borrower: object) -> bool:
+        if limit <= 0:
+            return False
+        self.limiter.total_tokens = limit  # the setting may differ between requests (tests)
+        try:
+            self.limiter.acquire_on_behalf_of_nowait(borrower)
+        except anyio.WouldBlock:
+            return False
+        return True
+
+    def release(self, borrower: object) -> None:
+        self.limiter.release_on_behalf_of(borrower)
 
 
 slots = Slots()
@@ -108,14 +113,15 @@ slots = Slots()
 
 async def run_slot(s: SettingsDep):
     """Hold one of the worker's run slots for the whole response, or answer 503."""
-    if not slots.acquire(s.max_streams):
+    borrower = object()  # this request (its dependency may finish in another task)
+    if not slots.acquire(s.max_streams, borrower):
         raise HTTPException(503, detail=f"this worker is running {s.max_streams} runs already "
                             "(limit RLC_MAX_STREAMS); retry shortly",
                             headers={"Retry-After": str(s.retry_after)})
     try:
         yield
     finally:
-        slots.release()
+        slots.release(borrower)
 
 
 SlotDep = Annotated[None, Depends(run_slot)]

@@ -5,7 +5,7 @@ from contextlib import asynccontextmanager
 import anyio
 from fastapi import FastAPI
 
-from app import middleware
+from app import middleware, streaming
 from app.routes import api, health, pages, static
 from app.runner import Run
 from app.settings import Settings
@@ -17,7 +17,7 @@ def warm_up() -> None:
     that the first student's request does not pay for first-use imports and set-up."""
     run = Run(parse({"max_sweeps": 2, "granularity": "state"}, Settings()), Settings())
     for frame in run.frames():
-        api._dumps(frame)
+        streaming.dumps(frame)
     run.result()
 
 

@@ -8,23 +8,28 @@ any request. Entries are keyed by the limits too (a run that finished under one 
 settings may not under another). The store is least-recently-used, bounded in bytes by
 RLC_CACHE_MB, and touched only from the event loop's thread. A request for a run that another
 request is computing at that moment waits a little for its recording instead of computing it
-too.
+too. Recordings being made (a stream's frames so far) count against the same budget.
+
+The LRU is this small class rather than cachetools' LRUCache with a getsizeof: the store also
+tracks what is being computed and the bytes reserved by recordings in progress, and a
+dependency for twenty lines is not worth it.
 """
 
 from __future__ import annotations
 
 import asyncio
-import time
+import sys
 from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+import anyio
+from fastapi.responses import JSONResponse
+
 from app.settings import Settings
 
-ENTRY_OVERHEAD = 64  # bytes counted per stored piece beyond its text
 WAIT_SECONDS = 3.0  # how long a request waits for another that is computing the same run
-POLL_SECONDS = 0.05
 
 
 class Recordings:
@@ -32,7 +37,9 @@ class Recordings:
         self._items: OrderedDict[tuple, tuple[Any, int]] = OrderedDict()
         self.nbytes = 0
         self.hits = 0  # look-ups answered from a recording
-        self._computing: set[tuple] = set()  # (settings, query, kind) being computed now
+        self.reserved = 0  # bytes held by recordings in progress
+        # (settings, query, kind) being computed now -> set when it is done
+        self._computing: dict[tuple, asyncio.Event] = {}
 
     def get(self, settings: Settings, key: tuple) -> Any:
         item = self._items.get((settings, key))
@@ -63,6 +70,17 @@ class Recordings:
             _, (_, dropped) = self._items.popitem(last=False)
             self.nbytes -= dropped
 
+    def reserve(self, settings: Settings, nbytes: int) -> bool:
+        """Take ``nbytes`` for a recording in progress, if all of them together stay within
+        the budget (so that a hundred streams that never finish cannot each hold a quarter)."""
+        if self.reserved + nbytes > settings.cache_mb * 1_000_000:
+            return False
+        self.reserved += nbytes
+        return True
+
+    def release(self, nbytes: int) -> None:
+        self.reserved -= nbytes
+
     async def wait_for_others(self, settings: Settings, query: str,
                               kinds: tuple[str, ...]) -> None:
         """If another request is computing this very run, wait for it (at most WAIT_SECONDS),
@@ -72,10 +90,11 @@ class Recordings:
         frames and the result, a result request only the result."""
         if settings.cache_mb <= 0:
             return  # nothing will be recorded to wait for
-        deadline = time.monotonic() + WAIT_SECONDS
-        while (any((settings, query, kind) in self._computing for kind in kinds)
-               and time.monotonic() < deadline):
-            await asyncio.sleep(POLL_SECONDS)
+        with anyio.move_on_after(WAIT_SECONDS):
+            for kind in kinds:
+                done = self._computing.get((settings, query, kind))
+                if done is not None:
+                    await done.wait()
 
     @contextmanager
     def computing(self, settings: Settings, query: str, kind: str,
@@ -86,19 +105,30 @@ class Recordings:
         if not mark or key in self._computing:  # or another request leads: it keeps the mark
             yield
             return
-        self._computing.add(key)
+        self._computing[key] = done = asyncio.Event()
         try:
             yield
         finally:
-            self._computing.discard(key)
+            del self._computing[key]
+            done.set()
 
     def __len__(self) -> int:
         return len(self._items)
 
     def clear(self) -> None:
         self._items.clear()
+        for done in self._computing.values():
+            done.set()
         self._computing.clear()
-        self.nbytes = self.hits = 0
+        self.nbytes = self.hits = self.reserved = 0
 
 
 recordings = Recordings()
+
+
+async def record_result(run: Any, query: str) -> bytes:
+    """The finished run's result as JSON (rendered off the loop: a 100x100 grid's is over a
+    megabyte), kept for the next request for it."""
+    body = await anyio.to_thread.run_sync(lambda: JSONResponse(run.result()).body)
+    recordings.put(run.settings, ("result", query), body, sys.getsizeof(body))
+    return body

@@ -139,10 +139,18 @@ class Run:
     def frames(self, after: int = 0) -> Iterator[dict]:
         """Frames with ids 1, 2, ...: one snapshot in ``every`` and always the last one.
 
-        Frames up to ``after`` are computed (replay is deterministic) but not returned.
+        Frames up to ``after`` are computed (replay is deterministic) but not returned. At
+        most RLC_MAX_FRAMES frames are returned; a frame beyond them raises RunTimeout.
         """
         encoder = FrameEncoder(self.spec, self.mdp)
         every, limit = self.spec["every"], self.settings.max_frames
+
+        def sent(frame: dict) -> dict:
+            if frame["id"] - after > limit:
+                raise RunTimeout(f"the stream reached {limit} frames (limit "
+                                 "RLC_MAX_FRAMES); use every= to thin it")
+            return frame
+
         pending, index, fid = None, 0, 0
         for snap in self:
             if pending is not None:
@@ -151,16 +159,13 @@ class Run:
                     fid += 1
                     frame = encoder.encode(pending, fid)
                     if fid > after:
-                        yield frame
-                    if fid >= limit:
-                        raise RunTimeout(f"the stream reached {limit} frames (limit "
-                                         "RLC_MAX_FRAMES); use every= to thin it")
+                        yield sent(frame)
             pending = snap
         if pending is not None:
             fid += 1
             frame = encoder.encode(pending, fid)
             if fid > after:
-                yield frame
+                yield sent(frame)
         self.frame_count = fid
 
     def summary(self) -> dict:

@@ -17,6 +17,7 @@ class Settings:
     max_seconds: float = 120.0  # RLC_MAX_SECONDS: computing time of one run (not pacing)
     retry_after: int = 5  # RLC_RETRY_AFTER: seconds a client is told to wait when full
     cache_mb: int = 64  # RLC_CACHE_MB: memory for recordings of finished runs (0: none)
+    stall_seconds: float = 30.0  # RLC_STALL_SECONDS: a stream whose client read nothing ends
 
     @classmethod
     def from_env(cls) -> Settings:

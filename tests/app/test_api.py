@@ -314,7 +314,7 @@ def test_generated_requests_never_get_a_500(env, algorithm, extra):
 def test_slow_stream_gets_keepalive_comments(monkeypatch):
     import time
 
-    from app.routes import api
+    from app import streaming
     from app.runner import Run
 
     frames = Run.frames
@@ -324,7 +324,7 @@ def test_slow_stream_gets_keepalive_comments(monkeypatch):
             time.sleep(0.05)
             yield frame
 
-    monkeypatch.setattr(api, "KEEPALIVE_SECONDS", 0.01)
+    monkeypatch.setattr(streaming, "KEEPALIVE_SECONDS", 0.01)
     monkeypatch.setattr(Run, "frames", slow_frames)
     r = client.get("/api/runs/stream", params={"algorithm": "policy_evaluation",
                                                "max_sweeps": 3})

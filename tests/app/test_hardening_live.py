@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import time
 
 import httpx
@@ -29,3 +30,54 @@ def test_a_client_that_leaves_a_computing_page_stops_it(base_url, path, extra): 
         httpx.get(base_url + path, params={**LONG_CLIFF, **extra}, timeout=0.5)
     assert wait_idle(base_url) == 0
     assert time.monotonic() - t0 < 4  # not the run's 10 s
+
+
+@pytest.fixture
+def stall_after_one_second():
+    from app.deps import get_settings
+    from app.main import app
+    from app.settings import Settings
+
+    app.dependency_overrides[get_settings] = lambda: Settings(stall_seconds=1.0)
+    yield
+    app.dependency_overrides.clear()
+
+
+def open_and_never_read(url: str, path: str) -> socket.socket:
+    host, port = url.removeprefix("http://").split(":")
+    sock = socket.socket()
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # a small window fills sooner
+    sock.connect((host, int(port)))
+    sock.sendall(f"GET {path} HTTP/1.1\r\nHost: {host}\r\n\r\n".encode())
+    return sock
+
+
+@pytest.mark.parametrize("path", ["/api/runs/stream", "/api/runs/frames"])
+def test_a_client_that_never_reads_is_cut_off_and_frees_its_slot(
+        base_url, stall_after_one_second, path):  # noqa: F811
+    query = "?env=gridworld&preset=cliff&algorithm=sarsa&episodes=20000"
+    socks = [open_and_never_read(base_url, path + query + f"&seed={i}") for i in range(2)]
+    try:
+        deadline = time.monotonic() + 2
+        while active_runs(base_url) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert active_runs(base_url) == 2
+        # Once the socket buffers are full (a few MB: seconds), 1 s without a read ends each
+        # stream; the whole run would take a minute.
+        assert wait_idle(base_url, seconds=20) == 0
+        for sock in socks:  # the server closed the connection
+            sock.settimeout(5)
+            while sock.recv(1 << 16):
+                pass
+    finally:
+        for sock in socks:
+            sock.close()
+
+
+def test_a_slow_reader_is_not_cut_off(base_url, stall_after_one_second):  # noqa: F811
+    # Paced at 10 frames/s and read: sends complete, however long the stream lasts.
+    query = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
+             "max_sweeps": 30, "delay_ms": 100}
+    with httpx.stream("GET", base_url + "/api/runs/stream", params=query, timeout=10) as r:
+        text = "".join(r.iter_text())
+    assert "event: done" in text and "event: error" not in text

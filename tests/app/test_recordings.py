@@ -213,14 +213,14 @@ def test_a_paced_stream_keeps_its_schedule_after_a_slow_start():
     import asyncio
     import time
 
-    from app.routes.api import _paced
+    from app.streaming import paced
 
     async def slow_start():
         await asyncio.sleep(0.3)
         yield [(1, "a"), (2, "b"), (3, "c")]
 
     async def arrivals():
-        return [time.perf_counter() async for _ in _paced(slow_start(), 0.05)]
+        return [time.perf_counter() async for _ in paced(slow_start(), 0.05)]
     times = asyncio.run(arrivals())
     gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
     assert len(times) == 3 and min(gaps) >= 0.045

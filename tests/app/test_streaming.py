@@ -1,0 +1,107 @@
+"""The stream's limits and memory: RLC_MAX_FRAMES counts sent frames, recordings count their
+real bytes, recordings in progress share the budget, waiting for another request is an event."""
+
+from __future__ import annotations
+
+import asyncio
+import gc
+import time
+import tracemalloc
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.deps import get_settings
+from app.main import app
+from app.recordings import recordings
+from app.settings import Settings
+
+from .sse import parse_sse
+
+client = TestClient(app)
+CLIFF = {"env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "episodes": 100}
+
+
+@pytest.fixture
+def limits():
+    def use(**kw):
+        app.dependency_overrides[get_settings] = lambda: Settings(**kw)
+    yield use
+    app.dependency_overrides.clear()
+
+
+def frame_ids(evs):
+    return [int(e["id"]) for e in evs if e["event"] == "frame"]
+
+
+@pytest.mark.parametrize("path", ["/api/runs/stream", "/api/runs/frames"])
+def test_max_frames_counts_sent_frames_then_the_error(limits, path):
+    limits(max_frames=20)
+    r = client.get(path, params=CLIFF)
+    if path.endswith("stream"):
+        evs = parse_sse(r.text)
+        assert frame_ids(evs) == list(range(1, 21))
+        assert evs[-1]["event"] == "error" and "20 frames" in evs[-1]["data"]["message"]
+    else:
+        lines = r.text.splitlines()
+        assert len(lines) == 1 + 20 + 1 and '"error"' in lines[-1]
+
+
+def test_max_frames_on_resume_counts_from_the_resume_point(limits):
+    limits(max_frames=20)
+    evs = parse_sse(client.get("/api/runs/stream", params=CLIFF,
+                               headers={"Last-Event-ID": "15"}).text)
+    assert frame_ids(evs) == list(range(16, 36)) and evs[-1]["event"] == "error"
+
+
+def test_a_run_of_exactly_max_frames_is_done_not_an_error(limits):
+    n = len(frame_ids(parse_sse(client.get("/api/runs/stream", params=CLIFF).text)))
+    limits(max_frames=n)
+    assert parse_sse(client.get("/api/runs/stream", params=CLIFF).text)[-1]["event"] == "done"
+
+
+def test_the_recordings_budget_counts_real_bytes():
+    # Small frames are where a per-frame string undercounted (1/1.7 of the real size).
+    small = {"env": "bandit", "algorithm": "ucb", "steps": 400, "runs": 2}
+    client.get("/api/runs/stream", params={**small, "seed": 1})  # first-use allocations
+    recordings.clear()
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        assert client.get("/api/runs/stream", params=small).status_code == 200
+        gc.collect()
+        kept = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert len(recordings) == 2  # the frames and the result
+    # What the store says it holds is what it holds (the rest of the request is freed).
+    assert 0.8 * kept < recordings.nbytes < 1.25 * kept, (kept, recordings.nbytes)
+
+
+def test_recordings_in_progress_share_the_budget(limits):
+    limits(cache_mb=1)
+    s = Settings(cache_mb=1)
+    assert recordings.reserve(s, 600_000) and not recordings.reserve(s, 600_000)
+    recordings.release(600_000)
+    assert recordings.reserve(s, 600_000)
+    recordings.release(600_000)
+    r = client.get("/api/runs/stream", params={**CLIFF, "episodes": 5})
+    assert r.status_code == 200 and recordings.reserved == 0  # released when it ended
+
+
+def test_a_waiting_request_wakes_when_the_computation_ends(monkeypatch):
+    # No polling interval between the end of the computation and the waiter going on.
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 5.0)
+    s, q = Settings(), "env=gridworld"
+
+    async def scenario():
+        async def compute():
+            with recordings.computing(s, q, "frames"):
+                await asyncio.sleep(0.2)
+            return time.perf_counter()
+        task = asyncio.create_task(compute())
+        await asyncio.sleep(0.01)
+        await recordings.wait_for_others(s, q, ("frames",))
+        return time.perf_counter() - await task
+    assert asyncio.run(scenario()) < 0.01
