@@ -27,7 +27,9 @@ def serve(argv: list[str]) -> int:
 
         dirs = [Path(__file__).parent, Path(rl_core.__file__).parent, TEMPLATES_DIR, STATIC_DIR]
         reload = {"reload": True, "reload_dirs": [str(d) for d in dirs]}
-    uvicorn.run("app.main:app", host=args.host, port=args.port,
+    from app.serving import HeaderTimeoutH11Protocol  # a deadline for request headers
+
+    uvicorn.run("app.main:app", host=args.host, port=args.port, http=HeaderTimeoutH11Protocol,
                 workers=None if args.reload else args.workers, log_level="info", **reload)
     return 0
 

@@ -1,0 +1,54 @@
+"""uvicorn's HTTP/1.1 protocol with a deadline for a request's headers.
+
+uvicorn closes an idle keep-alive connection after ``timeout_keep_alive``, but a connection
+that sends its headers a byte at a time (slowloris), or connects and sends nothing, is held
+forever. Here the headers of each request must be complete within HEADER_SECONDS of the
+connection opening or of the previous response ending; else the connection is closed.
+(The body and the response are not timed here: streams are long by design.)
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+import h11
+from uvicorn.protocols.http.h11_impl import H11Protocol
+
+HEADER_SECONDS = 10.0
+
+
+class HeaderTimeoutH11Protocol(H11Protocol):
+    _header_timer: asyncio.TimerHandle | None = None
+
+    def _arm_header_timer(self) -> None:
+        self._cancel_header_timer()
+        self._header_timer = self.loop.call_later(HEADER_SECONDS, self._header_deadline)
+
+    def _cancel_header_timer(self) -> None:
+        if self._header_timer is not None:
+            self._header_timer.cancel()
+            self._header_timer = None
+
+    def _header_deadline(self) -> None:
+        self._header_timer = None
+        waiting = self.conn.their_state is h11.IDLE  # no complete request line + headers
+        if waiting and (self.cycle is None or self.cycle.response_complete):
+            self.transport.close()
+
+    def connection_made(self, transport) -> None:  # type: ignore[override]
+        super().connection_made(transport)
+        self._arm_header_timer()
+
+    def handle_events(self) -> None:
+        super().handle_events()
+        if self.conn.their_state is not h11.IDLE:
+            self._cancel_header_timer()  # the headers are in
+
+    def on_response_complete(self) -> None:
+        super().on_response_complete()
+        if not self.transport.is_closing():
+            self._arm_header_timer()
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._cancel_header_timer()
+        super().connection_lost(exc)
