@@ -13,7 +13,7 @@ class Settings:
     max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: bandit runs x steps
     max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: DP sweep budget
     max_frames: int = 1_000_000  # RLC_MAX_FRAMES: frames one stream may send
-    max_streams: int = 128  # RLC_MAX_STREAMS: concurrent streams (and result runs) per worker
+    max_streams: int = 512  # RLC_MAX_STREAMS: concurrent streams (and result runs) per worker
     max_seconds: float = 120.0  # RLC_MAX_SECONDS: computing time of one run (not pacing)
     retry_after: int = 5  # RLC_RETRY_AFTER: seconds a client is told to wait when full
     cache_mb: int = 64  # RLC_CACHE_MB: memory for recordings of finished runs (0: none)

@@ -148,12 +148,13 @@ async def classroom_at_once(base: str, pid: int, label: str, people: int = 31) -
 class Server:
     """uvicorn on a free port, killed on exit; extra environment variables for its settings."""
 
-    def __init__(self, **env: str):
+    def __init__(self, workers: int = 1, **env: str):
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", "app.main:app", "--port", str(self.port),
-             "--log-level", "warning"], env={**os.environ, **env})
+            [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port",
+             str(self.port), "--workers", str(workers), "--log-level", "warning"],
+            env={**os.environ, **env})
 
     def __enter__(self) -> Server:
         for _ in range(100):

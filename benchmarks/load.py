@@ -1,0 +1,171 @@
+"""A class of paced students against a real server on 127.0.0.1 (started and stopped here).
+
+Run:  python benchmarks/load.py [--clients 300] [--workers 2] [--max-streams N] [--repeat 3]
+      python benchmarks/load.py --lesson   (30 students opening one lesson, from recordings)
+
+Each client opens its own run (cliff Sarsa, episodes=60, delay_ms=50, a distinct seed) and
+reads it to the end over a raw socket; the lag of frame i is its arrival minus (arrival of
+frame 1 + i x 50 ms). Printed: p50/p99 lag (median over repeats), median time to the first
+frame, 503 answers, the server's CPU and this client's own CPU (a saturated client would look
+like a slow server). Bounded: at most 1000 clients, 127.0.0.1 only, every read has a timeout,
+the servers are killed at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import re
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from stream import Server, cpu_seconds  # noqa: E402  (same folder: the uvicorn helper)
+
+HOST = "127.0.0.1"  # loopback only, by design
+MAX_CLIENTS = 1000
+READ_TIMEOUT = 60.0
+DELAY_MS = 50
+QUERY = "env=gridworld&preset=cliff&algorithm=sarsa&episodes=60&delay_ms={delay}&seed={seed}"
+FRAME = re.compile(rb"event: frame\n")
+
+
+async def student(port: int, path: str, out: dict) -> None:
+    """One student's stream, read to its end; arrival times of frames into ``out``."""
+    t0 = time.perf_counter()
+    reader, writer = await asyncio.open_connection(HOST, port)
+    try:
+        writer.write(f"GET {path} HTTP/1.1\r\nHost: {HOST}\r\nConnection: close\r\n\r\n"
+                     .encode())
+        head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), READ_TIMEOUT)
+        status = int(head.split(b" ", 2)[1])
+        out["status"] = status
+        arrivals, tail = [], b""
+        while status == 200:
+            data = await asyncio.wait_for(reader.read(1 << 16), READ_TIMEOUT)
+            if not data:
+                break
+            now = time.perf_counter()
+            buf = tail + data
+            arrivals += [now] * len(FRAME.findall(buf))
+            tail = buf[-16:] if not buf.endswith(b"\n\n") else b""
+            if b"event: done" in buf or b"event: error" in buf:
+                break
+        out["arrivals"], out["t0"] = arrivals, t0
+    finally:
+        writer.close()
+
+
+async def one_class(port: int, n: int, delay_ms: int) -> dict:
+    results = [{} for _ in range(n)]
+    own0, t0 = time.process_time(), time.perf_counter()
+    await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
+        delay=delay_ms, seed=1000 + i), results[i]) for i in range(n)))
+    wall, own = time.perf_counter() - t0, time.process_time() - own0
+    lags, firsts, refused = [], [], 0
+    for r in results:
+        if r.get("status") == 503:
+            refused += 1
+            continue
+        a = r.get("arrivals") or []
+        if a:
+            firsts.append(a[0] - r["t0"])
+            lags += [t - (a[0] + i * delay_ms / 1000) for i, t in enumerate(a)]
+    return {"p50": np.percentile(lags, 50) * 1e3 if lags else float("nan"),
+            "p99": np.percentile(lags, 99) * 1e3 if lags else float("nan"),
+            "first": statistics.median(firsts) * 1e3 if firsts else float("nan"),
+            "refused": refused, "wall": wall, "own": own}
+
+
+def children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+def server_cpu(pid: int) -> float:
+    return cpu_seconds(pid) + sum(cpu_seconds(c) for c in children(pid))
+
+
+def paced(args: argparse.Namespace) -> None:
+    env = {"RLC_CACHE_MB": "0"}  # distinct seeds: nothing to replay anyway
+    if args.max_streams:
+        env["RLC_MAX_STREAMS"] = str(args.max_streams)
+    with Server(workers=args.workers, **env) as server:
+        port = server.port
+        asyncio.run(one_class(port, 10, DELAY_MS))  # warm-up
+        rows = []
+        for _ in range(args.repeat):
+            cpu0 = server_cpu(server.proc.pid)
+            row = asyncio.run(one_class(port, args.clients, DELAY_MS))
+            row["cpu"] = server_cpu(server.proc.pid) - cpu0
+            rows.append(row)
+    med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
+    print(f"{args.clients} clients, {args.workers} worker(s), RLC_MAX_STREAMS="
+          f"{args.max_streams or 'default'}: p99 lag {med['p99']:.0f} ms (p50 {med['p50']:.0f} ms,"
+          f" median of {args.repeat}), first frame {med['first']:.0f} ms, 503s "
+          f"{[r['refused'] for r in rows]}, server CPU {100 * med['cpu'] / med['wall']:.0f}% of "
+          f"one core, this client {100 * med['own'] / med['wall']:.0f}%")
+
+
+# The Figure 2.2 lesson's compare page: three runs, each a stream and (every > 1) a result.
+FIGURE_2_2 = ["env=bandit&runs=2000&steps=1000&every=5&algorithm=epsilon_greedy&epsilon=" + e
+              for e in ("0", "0.01", "0.1")]
+
+
+async def fetch(port: int, path: str) -> int:
+    reader, writer = await asyncio.open_connection(HOST, port)
+    try:
+        writer.write(f"GET {path} HTTP/1.1\r\nHost: {HOST}\r\nConnection: close\r\n\r\n"
+                     .encode())
+        head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), READ_TIMEOUT)
+        while await asyncio.wait_for(reader.read(1 << 16), READ_TIMEOUT):
+            pass
+        return int(head.split(b" ", 2)[1])
+    finally:
+        writer.close()
+
+
+async def open_lesson(port: int) -> list[int]:
+    async def one_run(q: str) -> list[int]:
+        return [await fetch(port, "/api/runs/stream?" + q),
+                await fetch(port, "/api/runs/result?" + q)]
+    return sum(await asyncio.gather(*(one_run(q) for q in FIGURE_2_2)), [])
+
+
+def lesson(args: argparse.Namespace, students: int = 30) -> None:
+    with Server(workers=args.workers) as server:
+        t0 = time.perf_counter()
+        asyncio.run(open_lesson(server.port))  # the teacher, on the projector
+        teacher = time.perf_counter() - t0
+        cpu0, t0 = server_cpu(server.proc.pid), time.perf_counter()
+
+        async def klass():
+            return await asyncio.gather(*(open_lesson(server.port) for _ in range(students)))
+        codes = asyncio.run(klass())
+        wall, cpu = time.perf_counter() - t0, server_cpu(server.proc.pid) - cpu0
+    bad = sum(c != 200 for cs in codes for c in cs)
+    print(f"Figure 2.2 lesson, {args.workers} worker(s): teacher {teacher:.2f} s, then "
+          f"{students} students at once served in {wall:.2f} s (non-200: {bad}), server CPU "
+          f"{cpu:.2f} s")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--clients", type=int, default=100)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--max-streams", type=int, default=0)
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--lesson", action="store_true")
+    args = p.parse_args()
+    if not 1 <= args.clients <= MAX_CLIENTS or not 1 <= args.repeat <= 5:
+        p.error(f"--clients 1..{MAX_CLIENTS}, --repeat 1..5")
+    lesson(args) if args.lesson else paced(args)
+
+
+if __name__ == "__main__":
+    main()
