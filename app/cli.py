@@ -40,8 +40,8 @@ def check_bind(host: str, port: int) -> str | None:
                                    flags=socket.AI_PASSIVE)
     except socket.gaierror as e:
         return f"cannot find the address {host!r} ({e.strerror})"
-    family, kind, proto, _, address = infos[0]
-    with socket.socket(family, kind, proto) as sock:
+    address_family, kind, proto, _, address = infos[0]
+    with socket.socket(address_family, kind, proto) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             sock.bind(address)
@@ -133,7 +133,9 @@ def serve(argv: list[str]) -> int:
 
         dirs = [Path(__file__).parent, Path(rl_core.__file__).parent, TEMPLATES_DIR, STATIC_DIR]
         reload = {"reload": True, "reload_dirs": [str(d) for d in dirs]}
-    uvicorn.run("app.main:app", host=args.host, port=args.port,
+    from app.serving import HeaderTimeoutH11Protocol  # a deadline for request headers
+
+    uvicorn.run("app.main:app", host=args.host, port=args.port, http=HeaderTimeoutH11Protocol,
                 workers=None if args.reload else args.workers, log_level="info", **reload)
     return 0
 

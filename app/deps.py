@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import threading
 from typing import Annotated, Any
 
 import anyio
 from fastapi import Depends, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 
-from app.runner import Run
+from app.compute import StoppableRun
 from app.settings import Settings, settings
 from app.spec import RunSpec, SpecError, parse, single_values
 
@@ -22,13 +21,28 @@ def get_settings() -> Settings:
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
+MAX_BODY_BYTES = 1_000_000  # a run's parameters, a 100x100 map included, take a few kB
+
+
+async def _body(request: Request) -> bytes:
+    """The request body, read up to MAX_BODY_BYTES (beyond: 413, before holding it all)."""
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > MAX_BODY_BYTES:
+            raise HTTPException(413, detail=f"the body is over {MAX_BODY_BYTES} bytes; a run's "
+                                "parameters take a few kB")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
 async def raw_params(request: Request) -> dict[str, Any]:
     """Run parameters from the query string, or from a JSON object body on POST."""
     try:
-        if request.method == "POST" and await request.body():
+        if request.method == "POST" and (text := await _body(request)):
             try:
-                body = json.loads(await request.body())
-            except ValueError:
+                body = json.loads(text)
+            except (ValueError, RecursionError):  # RecursionError: nested past Python's stack
                 raise RequestValidationError([{"type": "json_invalid", "loc": ["body"],
                                                "msg": "the body is not valid JSON"}]) from None
             if not isinstance(body, dict):
@@ -56,22 +70,28 @@ SpecDep = Annotated[RunSpec, Depends(run_spec)]
 
 
 class Slots:
-    """Concurrent runs per worker (streams and results), a setting."""
+    """Concurrent runs per worker (streams and results): a capacity limiter sized by the
+    setting, taken without waiting (a full worker answers 503 at once)."""
 
     def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self.active = 0
+        self.limiter = anyio.CapacityLimiter(1)
 
-    def acquire(self, limit: int) -> bool:
-        with self._lock:
-            if self.active >= limit:
-                return False
-            self.active += 1
-            return True
+    @property
+    def active(self) -> int:
+        return self.limiter.borrowed_tokens
 
-    def release(self) -> None:
-        with self._lock:
-            self.active -= 1
+    def acquire(self, limit: int, borrower: object) -> bool:
+        if limit <= 0:
+            return False
+        self.limiter.total_tokens = limit  # the setting may differ between requests (tests)
+        try:
+            self.limiter.acquire_on_behalf_of_nowait(borrower)
+        except anyio.WouldBlock:
+            return False
+        return True
+
+    def release(self, borrower: object) -> None:
+        self.limiter.release_on_behalf_of(borrower)
 
 
 slots = Slots()
@@ -79,25 +99,26 @@ slots = Slots()
 
 async def run_slot(s: SettingsDep):
     """Hold one of the worker's run slots for the whole response, or answer 503."""
-    if not slots.acquire(s.max_streams):
+    borrower = object()  # this request (its dependency may finish in another task)
+    if not slots.acquire(s.max_streams, borrower):
         raise HTTPException(503, detail=f"this worker is running {s.max_streams} runs already "
                             "(limit RLC_MAX_STREAMS); retry shortly",
                             headers={"Retry-After": str(s.retry_after)})
     try:
         yield
     finally:
-        slots.release()
+        slots.release(borrower)
 
 
 SlotDep = Annotated[None, Depends(run_slot)]
 
 
-async def open_run(spec: SpecDep, s: SettingsDep, _slot: SlotDep) -> Run:
+async def open_run(spec: SpecDep, s: SettingsDep, _slot: SlotDep) -> StoppableRun:
     """Build the run (environment, generator) off the event loop."""
     try:
-        return await anyio.to_thread.run_sync(Run, spec, s)
+        return await anyio.to_thread.run_sync(StoppableRun, spec, s)
     except SpecError as e:
         raise RequestValidationError(e.detail()) from None
 
 
-RunDep = Annotated[Run, Depends(open_run)]
+RunDep = Annotated[StoppableRun, Depends(open_run)]

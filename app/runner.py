@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from types import SimpleNamespace
 from typing import Any
 
@@ -77,16 +78,22 @@ class Run:
                     self.curves.setdefault(key, []).append(m[key])
 
     def __iter__(self) -> Iterator[Snapshot]:
-        """The snapshots, timed: RLC_MAX_SECONDS bounds the time spent computing them, not
-        the time a paced stream or a slow client spends between them."""
+        """The run's snapshots, guarded, with its curves collected."""
+        for snap in self.guarded(self._snapshots):
+            self._track(snap)
+            yield snap
+
+    def guarded(self, snapshots: Iterator[Snapshot]) -> Iterator[Snapshot]:
+        """Snapshots timed: RLC_MAX_SECONDS bounds the time spent computing them, not the
+        time a paced stream or a slow client spends between them. Every computation of this
+        run (its replays for explain too) goes through here."""
         budget, spent = self.settings.max_seconds, 0.0
-        snapshots = iter(self._snapshots)
+        snapshots = iter(snapshots)
         while True:
             t0 = time.monotonic()
             snap = next(snapshots, None)
             if snap is None:
                 return
-            self._track(snap)
             spent += time.monotonic() - t0
             yield snap
             if spent > budget:
@@ -96,10 +103,18 @@ class Run:
     def frames(self, after: int = 0) -> Iterator[dict]:
         """Frames with ids 1, 2, ...: one snapshot in ``every`` and always the last one.
 
-        Frames up to ``after`` are computed (replay is deterministic) but not returned.
+        Frames up to ``after`` are computed (replay is deterministic) but not returned. At
+        most RLC_MAX_FRAMES frames are returned; a frame beyond them raises RunTimeout.
         """
         encoder = FrameEncoder(self.spec["precision"])
         every, limit = self.spec["every"], self.settings.max_frames
+
+        def sent(frame: dict) -> dict:
+            if frame["id"] - after > limit:
+                raise RunTimeout(f"the stream reached {limit} frames (limit "
+                                 "RLC_MAX_FRAMES); use every= to thin it")
+            return frame
+
         pending, index, fid = None, 0, 0
         for snap in self:
             if pending is not None:
@@ -108,16 +123,13 @@ class Run:
                     fid += 1
                     frame = encoder.encode(pending, fid)
                     if fid > after:
-                        yield frame
-                    if fid >= limit:
-                        raise RunTimeout(f"the stream reached {limit} frames (limit "
-                                         "RLC_MAX_FRAMES); use every= to thin it")
+                        yield sent(frame)
             pending = snap
         if pending is not None:
             fid += 1
             frame = encoder.encode(pending, fid)
             if fid > after:
-                yield frame
+                yield sent(frame)
         self.frame_count = fid
 
     def snapshot_index(self, frame: int) -> int:
@@ -164,5 +176,6 @@ class Run:
                                "the curves."}
         if not 0 <= state < len(states):
             return {"message": f"there is no state {state}"}
-        return self.alg.explain(self.alg, self.problem, self.options, self.spec["seed"], state,
+        guarded = replace(self.alg, run=lambda *args: self.guarded(self.alg.run(*args)))
+        return self.alg.explain(guarded, self.problem, self.options, self.spec["seed"], state,
                                 self.snapshot_index(frame))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 from typing import Any
 
 import anyio
@@ -25,11 +26,12 @@ from app.catalog import (
     fits,
     run_params,
 )
+from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import SettingsDep, SlotDep
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
 from app.recordings import recordings
-from app.runner import Run, RunTimeout
+from app.runner import RunTimeout
 from app.spec import RunSpec, SpecError, parse, single_values
 from rl_core.explain import fmt
 from rl_core.protocol import Param
@@ -154,8 +156,11 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
         frame = _one(FRAME, raw.pop("frame", None))
         state = _one(STATE, raw.pop("state", None))
         spec = parse(raw, s)
-        info = await anyio.to_thread.run_sync(lambda: Run(spec, s).explain(state, frame))
-        info = {**info, "frame": frame}
+        run = await anyio.to_thread.run_sync(StoppableRun, spec, s)
+        info = {**await off_loop(request, run, lambda: run.explain(state, frame)),
+                "frame": frame}
+    except ClientGone:
+        return HTMLResponse(status_code=499)  # nobody is listening: the work stopped
     except (SpecError, RunTimeout) as e:
         return _render(request, "lab.html", {"explain": None, "error": e},
                        block="explain", status=422)
@@ -165,20 +170,28 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
 @router.get("/lab/export.csv")
 async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Response:
     """The finished run as CSV: ``table=values`` (per state) or ``table=curves``."""
+    table_param = Param("table", "choice", "curves", "values (one row per state) or curves",
+                        choices=("values", "curves"))
     try:
         raw = single_values(request.query_params)
-        table = raw.pop("table", "curves")
+        table = _one(table_param, raw.pop("table", None))
         spec = parse(raw, s)
         recorded = recordings.get(s, ("result", spec.query()))  # the run the page just showed
         if recorded is not None:
             result = json.loads(recorded)
         else:
-            result = (await anyio.to_thread.run_sync(lambda: _finished(spec, s))).result()
+            run = await anyio.to_thread.run_sync(StoppableRun, spec, s)
+            result = await off_loop(request, run, lambda: finish(run).result())
+        if table == "values" and "V" not in result:
+            raise SpecError("table", f"table=values needs state values; {spec.algorithm} has "
+                            "none (use table=curves)", table)
+    except ClientGone:
+        return Response(status_code=499)  # nobody is listening: the work stopped
     except (SpecError, RunTimeout) as e:
         return Response(str(e), status_code=422, media_type="text/plain")
     out = io.StringIO()
     w = csv.writer(out)
-    if table == "values" and "V" in result:
+    if table == "values":
         labels = result["env"]["action_labels"]
         w.writerow(["state", "kind", "V"] + [f"pi({a})" for a in labels] +
                    ([f"Q({a})" for a in labels] if "Q" in result else []))
@@ -192,29 +205,24 @@ async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Respon
         for i in range(max((len(c) for c in result["curves"].values()), default=0)):
             w.writerow([i + 1] + [repr(c[i]) if i < len(c) else "" for c in
                                   result["curves"].values()])
-    name = f"{spec.algorithm}-{spec.env}-{table}.csv"
+    # Validated names only, and still reduced to [A-Za-z0-9_-]: nothing to close the quotes.
+    name = "-".join(re.sub(r"[^A-Za-z0-9_]", "_", part)
+                    for part in (spec.algorithm, spec.env, table))
     return Response(out.getvalue(), media_type="text/csv",
-                    headers={"Content-Disposition": f'attachment; filename="{name}"'})
+                    headers={"Content-Disposition": f'attachment; filename="{name}.csv"'})
 
 
 def _one(p: Param, raw: Any) -> Any:
-    """A page's own parameter (not a run's), checked against its declaration."""
+    """A page's own parameter (not a run's: a frame, a state, a table), checked against its
+    declaration."""
     if raw is None or str(raw).strip() == "":
         return p.default
     text = str(raw).strip()
     try:
-        value = int(text)
+        return p.check(int(text) if p.kind == "int" else text)
     except ValueError:
         raise SpecError(p.name, f"{p.name} must be {p.allowed()}; got {text[:60]!r}",
                         text[:60]) from None
-    return p.check(value)
-
-
-def _finished(spec: RunSpec, s) -> Run:
-    run = Run(spec, s)
-    for _ in run:
-        pass
-    return run
 
 
 def compare_specs(multi, s) -> list[RunSpec]:
