@@ -397,7 +397,12 @@
                              yaxis: { title: { text: "value" } }, paper_bgcolor: "rgba(0,0,0,0)" } };
   }
 
-  const VIEWS = { grid: gridFigure, arms: armsFigure };
+  // A view is a function (env, state, opts, timeline) -> {data, layout}, named by the
+  // `view` of the run's env description. Each view kind beyond these two lives in its own
+  // file (static/js/view-*.js), loaded before this one, that adds itself to RLC_VIEWS; it
+  // may use the helpers this module shares as RLC.
+  const VIEWS = Object.assign({ grid: gridFigure, arms: armsFigure }, window.RLC_VIEWS || {});
+  window.RLC = { valueScale, colourOf, inkOn, PLOT_CONFIG, OKABE_ITO };
 
   // --- one run: stream, buffer, render --------------------------------------------------
   class RunView {
