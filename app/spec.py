@@ -25,7 +25,7 @@ SpecError = ParamError  # one error for a bad parameter, from rl_core's checks o
 MAX_TEXT = 50_000
 # A number as a person types it: ASCII digits, an optional sign, point and exponent. Python's
 # int() and pydantic would also take "1_000" and other scripts' digits; a URL should not.
-NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,23 @@ from app.recordings import record_result, recordings
 from app.runner import RunTimeout
 from app.streaming import RunStream, event_stream, ndjson_stream
 
-router = APIRouter(prefix="/api", tags=["runs"])
+# What every run endpoint may answer besides its success: a parameter that is not allowed
+# (422, naming it: FastAPI's own error shape) and a full worker (503 with Retry-After).
+ERRORS = {422: {"description": "a parameter is not allowed: detail[0].loc names it, msg says "
+                               "what is allowed",
+                "content": {"application/json": {"schema": {
+                    "type": "object", "properties": {"detail": {"type": "array", "items": {
+                        "type": "object", "properties": {
+                            "loc": {"type": "array", "items": {"type": "string"}},
+                            "msg": {"type": "string"}, "type": {"type": "string"}}}}}}}}},
+          503: {"description": "this worker runs RLC_MAX_STREAMS runs already; retry after "
+                               "the Retry-After header's seconds"}}
+router = APIRouter(prefix="/api", tags=["runs"], responses=ERRORS)
+
 
 def _openapi(summary: str) -> dict:
+    """Every run parameter (which apply depends on env and algorithm: /api/algorithms and
+    /api/environments say), as query parameters and as a JSON body."""
     props = {p["name"]: p["schema"] for p in openapi_parameters()}
     return {"parameters": openapi_parameters(), "summary": summary,
             "requestBody": {"required": False, "content": {"application/json": {
