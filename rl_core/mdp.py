@@ -51,6 +51,13 @@ class TabularMDP:
     time_limit: int | None = None  # the environment's own episode step limit (FrozenLake's)
     view: str = "grid"  # what a page draws: grid, line, panels (see describe)
     view_options: Mapping[str, object] = field(default_factory=dict)
+    # (S, A) sd of Gaussian noise a sampled reward gets around its outcome's reward (Example
+    # 6.7's N(-0.1, 1)); DP sees only expected rewards. None: rewards as listed.
+    reward_sd: np.ndarray | None = None
+    # Curves the environment adds to every model-free run, per episode: name -> (state,
+    # action), 1 if the episode's first action in that state was that action, else 0.
+    indicators: Mapping[str, tuple[int, int]] = field(default_factory=dict)
+    curves: tuple = ()  # their declarations (rl_core.protocol.Curve)
     expected_reward: np.ndarray = field(init=False)  # (S, A)
     terminal: np.ndarray = field(init=False)  # (S,) bool
     absorbing: np.ndarray = field(init=False)  # (S,) bool
@@ -110,6 +117,13 @@ class TabularMDP:
             raise ValueError(f"allowed must have shape ({n_states}, {n_actions}), got "
                              f"{allowed.shape}")
         set_(self, "allowed", _readonly(allowed))
+        if self.reward_sd is not None:
+            sd = np.asarray(self.reward_sd, dtype=np.float64)
+            if sd.shape != (n_states, n_actions) or np.any(sd < 0) or not np.all(
+                    np.isfinite(sd)):
+                raise ValueError(f"reward_sd must be non-negative, shape ({n_states}, "
+                                 f"{n_actions})")
+            set_(self, "reward_sd", _readonly(sd))
         set_(self, "expected_reward", _readonly((p * r).sum(axis=2)))
         # A state is terminal when an episode can end by entering it from another state (walls
         # and terminal states carry terminated self-loops, which do not count).
@@ -302,6 +316,7 @@ class Sampler:
 
         uniform = blocks().__next__
         self.uniform = uniform  # one U[0, 1) draw from the run's generator
+        noise_sd = None if mdp.reward_sd is None else mdp.reward_sd.reshape(-1).tolist()
 
         def step(s: int, a: int) -> tuple[int, float, bool]:
             """One transition from (s, a): (next state, reward, terminated)."""
@@ -316,6 +331,20 @@ class Sampler:
             if len(start_states) == 1:
                 return start_states[0]
             return start_states[bisect.bisect_right(start_cum, uniform())]
+
+        if noise_sd is not None and any(noise_sd):
+            def normals():
+                while True:
+                    yield from rng.standard_normal(self.BLOCK).tolist()
+
+            normal, exact = normals().__next__, step
+
+            def step(s: int, a: int) -> tuple[int, float, bool]:  # noqa: F811
+                """One transition, its reward with Gaussian noise of the pair's sd."""
+                s_next, r, terminated = exact(s, a)
+                sd = noise_sd[s * n_actions + a]
+                return (s_next, r + sd * normal(), terminated) if sd else (s_next, r,
+                                                                           terminated)
 
         self.step, self.reset = step, reset
 

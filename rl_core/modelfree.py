@@ -18,7 +18,7 @@ import numpy as np
 from rl_core.explain import fmt
 from rl_core.mdp import Sampler, TabularMDP
 from rl_core.protocol import Curve, Param, ParamError
-from rl_core.snapshot import Snapshot, readonly
+from rl_core.snapshot import Snapshot, WindowSums, readonly
 
 GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
 ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,
@@ -120,6 +120,31 @@ class Learner:
 
         # Closures, not methods: in a tabular learner call overhead is most of a step's cost.
         self.argmax, self.epsilon_greedy = argmax, epsilon_greedy
+        self.marks: dict[str, float] = {}
+        if mdp.indicators:
+            self._watch(mdp.indicators)
+
+    def _watch(self, indicators) -> None:
+        """Fill the environment's indicator curves: the episode's first action in each
+        watched state (wrapping start and step only for environments that declare some)."""
+        watched: dict[int, list[tuple[str, int]]] = {}
+        for name, (s, a) in indicators.items():
+            watched.setdefault(s, []).append((name, a))
+        reset, step = self.start, self.env_step
+
+        def start() -> int:
+            self.marks = {name: 0.0 for name in indicators}
+            self.seen: set[int] = set()
+            return reset()
+
+        def env_step(s: int, a: int):
+            if s in watched and s not in self.seen:
+                self.seen.add(s)
+                for name, wanted in watched[s]:
+                    self.marks[name] = 1.0 if a == wanted else 0.0
+            return step(s, a)
+
+        self.start, self.env_step = start, env_step
 
     def alpha(self, s: int, a: int) -> float:
         """The step size of this visit of (s, a): alpha, or 1/n(s, a) counting it."""
@@ -184,7 +209,7 @@ class Learner:
             kind="episode", iteration=episode, step=self.total,
             status="budget_exhausted" if last else None,  # the run's length, as asked
             results={"outcome": f"finished: {episode:,} episodes"} if last else {},
-            metrics={"episode_return": g, "episode_length": length, **metrics},
+            metrics={"episode_return": g, "episode_length": length, **metrics, **self.marks},
             note=f"Episode {episode}: return {fmt(g)} in {length} steps; it {end}", **fields)
 
 
@@ -207,23 +232,31 @@ def mean_and_se(values: list[float]) -> tuple[float, float]:
 
 
 def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs: int,
-             seed: int) -> Iterator[Snapshot]:
+             seed: int, window: tuple[int, int | None] | None = None) -> Iterator[Snapshot]:
     """Run 0's snapshots (seed ``seed``), each episode's metrics averaged over ``runs`` runs.
 
     Run i uses ``numpy.random.default_rng(seed + i)``, so algorithms compared with one seed
     face the same sequence of generators. The other runs advance one episode each time run 0
-    finishes one; only run 0 is shown step by step.
+    finishes one; only run 0 is shown step by step. With ``window`` (first, last episode,
+    1-based inclusive; last None: the end), the last snapshot's ``results["per_run"]`` has
+    each curve's mean over the window, run by run (what a parameter study averages).
     """
+    sums = WindowSums(window) if window else None
     main = make_run(np.random.default_rng(seed))
-    if runs == 1:
-        yield from main
-        return
     others = [make_run(np.random.default_rng(seed + i)) for i in range(1, runs)]
     for snap in main:
         if snap.kind != "episode":
             yield snap
             continue
         episodes = [snap] + [next(s for s in run if s.kind == "episode") for run in others]
+        if sums is not None:
+            sums.add(snap.iteration, {k: [e.metrics[k] for e in episodes]
+                                      for k in snap.metrics})
+            if snap.status is not None:
+                snap = replace(snap, results={**snap.results, "per_run": sums.means()})
+        if runs == 1:
+            yield snap
+            continue
         metrics = {}
         for key in snap.metrics:
             metrics[key], metrics[f"{key}_se"] = mean_and_se([e.metrics[key] for e in episodes])
@@ -233,7 +266,8 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
 def repeat(algorithm: Callable[..., Iterator[Snapshot]]) -> Callable:
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed``."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        return repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed)
+        return repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
+                        getattr(p, "per_run_window", None))
     return run
 
 

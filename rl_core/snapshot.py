@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -96,3 +96,29 @@ class Snapshot:
 
         return replace(self, status=status, note=f"{self.note}. {note}",
                        results={**self.results, "outcome": note}, **changes)
+
+
+class WindowSums:
+    """Per-run sums of curves over a window of steps or episodes (1-based, inclusive; ``last``
+    None: to the end), for parameter studies: a run's mean over the window, run by run, is
+    what a study averages and takes its standard error over."""
+
+    def __init__(self, window: tuple[int, int | None]):
+        self.first, self.last = window
+        self.sums: dict[str, np.ndarray] = {}
+        self.count = 0
+
+    def add(self, x: int, values: dict[str, np.ndarray | Sequence[float]]) -> None:
+        if x < self.first or (self.last is not None and x > self.last):
+            return
+        self.count += 1
+        for key, v in values.items():
+            v = np.asarray(v, dtype=np.float64)
+            if key in self.sums:
+                self.sums[key] += v
+            else:
+                self.sums[key] = v.copy()
+
+    def means(self) -> dict[str, np.ndarray]:
+        """Each curve's per-run mean over the window (empty if the window saw nothing)."""
+        return {k: v / self.count for k, v in self.sums.items()} if self.count else {}

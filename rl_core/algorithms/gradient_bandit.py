@@ -16,11 +16,13 @@ class GradientBandit(bandits.ArmAgent):
     """Preferences H(a), pi = soft-max(H) (S&B eq. 2.11), moved by the reward against the
     average reward so far (the baseline, eq. 2.12)."""
 
+    state = ("q", "n", "h", "r_bar", "t", "pi")
+
     def __init__(self, p, runs, k, gen):
         super().__init__(p, runs, k, gen)
         self.h = np.zeros((k, runs))
         self.r_bar = np.zeros(runs)
-        self.t = 0
+        self.t = np.zeros(runs)  # steps so far, per run (per task with several)
         self.pi = np.full((k, runs), 1.0 / k)
 
     @property

@@ -13,6 +13,7 @@ class Thompson(bandits.ArmAgent):
     """Draw theta(a) ~ Beta(successes + 1, failures + 1) for every arm, take the largest."""
 
     label = "Thompson sampling (beyond the book)"
+    state = ("q", "n", "beta_a", "beta_b")
 
     def __init__(self, p, runs, k, gen):
         super().__init__(p, runs, k, gen)

@@ -22,7 +22,9 @@ class UCB(EpsilonGreedy):
         return f"UCB, c = {self.p.c:g}"
 
     def act(self, t: int) -> np.ndarray:
-        # An arm never tried (N = 0) counts as maximising.
+        # An arm never tried (N = 0) counts as maximising. t counts this run's steps (of its
+        # task, when each task keeps its own estimates): 1 + the pulls so far.
+        t = self.n.sum(axis=0) + 1
         self.bonus = np.where(self.n > 0, self.p.c * np.sqrt(np.log(t) / np.maximum(self.n, 1)),
                               np.inf)
         return self.argmax(self.q + self.bonus)
