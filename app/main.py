@@ -7,7 +7,7 @@ from fastapi import FastAPI
 
 from app import middleware, streaming
 from app.compression import Gzip
-from app.routes import api, health, pages, static
+from app.routes import api, health, pages, static, studies
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse
@@ -39,5 +39,6 @@ middleware.install(app)
 app.add_middleware(Gzip)  # outermost: it compresses what the others answer
 app.include_router(health.router)
 app.include_router(api.router)
+app.include_router(studies.router)
 app.include_router(pages.router)
 app.include_router(static.router)

@@ -43,6 +43,8 @@ class Run:
             self.alg.check(spec.values, self.problem, settings)
         self.options = SimpleNamespace(**spec.values)
         self.env = self.problem.describe()
+        # The algorithm's curves and those its environment adds (an indicator per episode).
+        self.curve_list = tuple(self.alg.curves) + tuple(getattr(self.problem, "curves", ()))
         self._snapshots = self.alg.run(self.problem, self.options, spec["seed"])
         self.last: Snapshot | None = None
         self.curves: dict[str, list] = {}
@@ -63,7 +65,7 @@ class Run:
                 "title": self.title(),
                 "algorithm": {"name": a.name, "title": a.title, "book": a.book,
                               "prediction": a.prediction,
-                              "curves": [c.describe() for c in a.curves],
+                              "curves": [c.describe() for c in self.curve_list],
                               "counters": dict(a.counters)}}
 
     def _track(self, snap: Snapshot) -> None:
@@ -72,7 +74,7 @@ class Run:
         m = snap.metrics
         if not m:
             return
-        for curve in self.alg.curves:
+        for curve in self.curve_list:
             for key in (curve.name, curve.name + "_se"):
                 if key in m:
                     self.curves.setdefault(key, []).append(m[key])

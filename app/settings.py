@@ -12,6 +12,8 @@ class Settings:
     max_episodes: int = 250_000  # RLC_MAX_EPISODES: runs x episodes of one model-free run
     max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: runs x steps (arms)
     max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: the sweep budget
+    max_study_values: int = 32  # RLC_MAX_STUDY_VALUES: values one parameter study runs
+    max_study_work: int = 60_000_000  # RLC_MAX_STUDY_WORK: runs x steps (or episodes) x values
     max_frames: int = 1_000_000  # RLC_MAX_FRAMES: frames one stream may send
     max_streams: int = 512  # RLC_MAX_STREAMS: concurrent streams (and result runs) per worker
     max_seconds: float = 120.0  # RLC_MAX_SECONDS: computing time of one run (not pacing)

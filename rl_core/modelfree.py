@@ -266,8 +266,9 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
 def repeat(algorithm: Callable[..., Iterator[Snapshot]]) -> Callable:
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed``."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        return repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
-                        getattr(p, "per_run_window", None))
+        # A generator: the options are read when the run starts (a study sets its window).
+        yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
+                            getattr(p, "per_run_window", None))
     return run
 
 

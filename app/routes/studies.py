@@ -1,0 +1,97 @@
+"""The study API: one number per value of a swept parameter, as JSON or as a stream."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+import anyio
+from fastapi import APIRouter, Depends, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+
+from app.compute import ClientGone, off_loop
+from app.deps import SettingsDep, SlotDep, raw_params
+from app.runner import RunTimeout
+from app.spec import SpecError
+from app.streaming import RETRY_MS, RunStream, _chunks, _sse, _sse_frames, format_sse_event
+from app.studies import Study, parse_study
+
+router = APIRouter(prefix="/api/studies", tags=["studies"])
+
+DOC = {"parameters": [
+    {"name": "sweep", "in": "query", "required": True, "schema": {"type": "string"},
+     "description": "the parameter to vary"},
+    {"name": "values", "in": "query", "required": True, "schema": {"type": "string"},
+     "description": "comma list of values; 2^-7..2^-2 is every integer power of two between"},
+    {"name": "metric", "in": "query", "required": True, "schema": {"type": "string"},
+     "description": "the curve to average (its mean over the window, per run)"},
+    {"name": "window", "in": "query", "required": False, "schema": {"type": "string"},
+     "description": "first:last step or episode, 1-based inclusive (default: the whole run)"}],
+    "summary": "A parameter study (plus every run parameter, shared by its values)"}
+
+
+async def open_study(raw: Annotated[dict, Depends(raw_params)], s: SettingsDep,
+                     _slot: SlotDep) -> Study:
+    """Validate the study (it builds the problem once, off the event loop)."""
+    try:
+        spec = await anyio.to_thread.run_sync(parse_study, raw, s)
+    except SpecError as e:
+        raise RequestValidationError(e.detail()) from None
+    return Study(spec, s)
+
+
+StudyDep = Annotated[Study, Depends(open_study)]
+
+
+async def _result(request: Request, study: Study) -> Response:
+    try:
+        body = await off_loop(request, study, study.result)
+    except ClientGone:
+        return Response(status_code=499)  # nobody is listening: the work stopped
+    except (RunTimeout, SpecError) as e:
+        raise RequestValidationError([{"type": "limit", "loc": ["query", getattr(
+            e, "param", "limit")], "msg": str(e)}]) from None
+    return JSONResponse(body)
+
+
+@router.get("/result", openapi_extra=DOC)
+async def result(request: Request, study: StudyDep) -> Response:
+    """{sweep, values, metric, window, mean, se, runs, status}: one mean (and SE) per value."""
+    return await _result(request, study)
+
+
+@router.post("/result", openapi_extra=DOC)
+async def result_post(request: Request, study: StudyDep) -> Response:
+    return await _result(request, study)
+
+
+async def study_events(study: Study) -> AsyncIterator[bytes]:
+    """``meta``, one ``frame`` per value as it finishes, then ``done`` (or ``error``)."""
+    yield _sse("meta", study.meta(), retry=RETRY_MS)
+    try:
+        async for chunk in _chunks(study.frames(), paced=False):
+            yield (format_sse_event(comment="keep-alive") if chunk is None
+                   else _sse_frames(chunk))
+        yield _sse("done", study.summary())
+    except (RunTimeout, SpecError) as e:
+        yield _sse("error", {"message": str(e)})
+    finally:
+        study.stop.set()  # a client that left stops the study at its next snapshot
+
+
+def _stream(study: Study) -> RunStream:
+    return RunStream(study_events(study), stall_seconds=study.settings.stall_seconds,
+                     media_type="text/event-stream",
+                     headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+@router.get("/stream", openapi_extra=DOC)
+async def stream(study: StudyDep) -> RunStream:
+    """The study as Server-Sent Events: the progress of a long study, value by value."""
+    return _stream(study)
+
+
+@router.post("/stream", openapi_extra=DOC)
+async def stream_post(study: StudyDep) -> RunStream:
+    return _stream(study)

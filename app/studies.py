@@ -1,0 +1,229 @@
+"""Parameter studies: one algorithm at several values of one parameter, each run reduced to
+one number (S&B Figures 2.6 and 6.3).
+
+A study's query is a run's query plus ``sweep`` (the parameter), ``values`` (a comma list;
+``2^-7..2^-2`` is every integer power of two between), ``metric`` (a curve of the run) and
+``window`` (``first:last``, 1-based and inclusive, over the curve's steps or episodes; default
+the whole run). For each value the run is made with that value, and the algorithm is asked
+(``per_run_window``) for each run's mean of the curve over the window; the study's point is
+their mean over runs, with its standard error over runs. Nothing here names an environment or
+an algorithm: it goes through the protocol and RunSpec like every run.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import threading
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.compute import ClientGone, StoppableRun
+from app.settings import Settings
+from app.spec import RunSpec, SpecError, parse
+
+KEYS = ("sweep", "values", "metric", "window")
+POWERS = re.compile(r"\s*2\^(-?\d+)\s*\.\.\s*2\^(-?\d+)\s*")
+POWER = re.compile(r"\s*2\^(-?\d+)\s*")
+
+
+def parse_values(text: Any) -> list[float]:
+    """``0.1,0.2`` or ``2^-7..2^-2`` (every integer power between, inclusive) or both, mixed."""
+    if text is None or str(text).strip() == "":
+        raise SpecError("values", "values is required: a comma list such as 0.1,0.2 or "
+                        "2^-7..2^-2")
+    out: list[float] = []
+    for part in str(text).split(","):
+        if m := POWERS.fullmatch(part):
+            lo, hi = int(m[1]), int(m[2])
+            if hi < lo or hi - lo > 64:
+                raise SpecError("values", f"{part.strip()}: the powers must rise, at most 64 "
+                                "of them", part)
+            out += [2.0 ** e for e in range(lo, hi + 1)]
+        elif m := POWER.fullmatch(part):
+            if abs(int(m[1])) > 64:
+                raise SpecError("values", f"{part.strip()}: a power of two up to 2^64", part)
+            out.append(2.0 ** int(m[1]))
+        else:
+            try:
+                x = float(part)
+            except ValueError:
+                raise SpecError("values", f"values must be numbers or powers of two such as "
+                                f"2^-3; got {part.strip()[:40]!r}", part[:40]) from None
+            if not math.isfinite(x):
+                raise SpecError("values", f"values must be finite; got {part.strip()!r}", part)
+            out.append(x)
+    return out
+
+
+def parse_window(text: Any) -> tuple[int, int | None]:
+    if text is None or str(text).strip() == "":
+        return 1, None
+    m = re.fullmatch(r"\s*(\d{1,9})\s*:\s*(\d{1,9})?\s*", str(text))
+    if not m or int(m[1]) < 1 or (m[2] and int(m[2]) < int(m[1])):
+        raise SpecError("window", "window must be first:last (1-based, inclusive, first <= "
+                        f"last), e.g. 1:100; got {str(text)[:40]!r}", str(text)[:40])
+    return int(m[1]), (int(m[2]) if m[2] else None)
+
+
+def _value_text(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(x)
+
+
+def length_of(spec: RunSpec, run: StoppableRun | None = None) -> int:
+    """How many steps, episodes or sweeps the run is asked for (its first counter that is a
+    parameter; 1 if none is)."""
+    from app.catalog import ALGORITHMS
+
+    for name in ALGORITHMS[spec.algorithm].counters:
+        if isinstance(spec.get(name), int):
+            return spec[name]
+    return 1
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A validated study: one RunSpec per value, the metric and the window."""
+
+    sweep: str
+    values: tuple[float, ...]
+    metric: str
+    window: tuple[int, int | None]
+    specs: tuple[RunSpec, ...]
+
+    @property
+    def runs(self) -> int:
+        from app.catalog import ALGORITHMS
+
+        alg = ALGORITHMS[self.specs[0].algorithm]
+        return self.specs[0][alg.runs.name] if alg.runs is not None else 1
+
+    def query(self) -> str:
+        from urllib.parse import urlencode
+
+        first, last = self.window
+        values = ",".join(_value_text(v) for v in self.values)
+        study = {"sweep": self.sweep, "values": values, "metric": self.metric,
+                 **({"window": f"{first}:{last or ''}"} if (first, last) != (1, None) else {})}
+        base = {k: v for k, v in self.specs[0].differing().items() if k != self.sweep}
+        from app.spec import encode
+
+        return encode(base) + "&" + urlencode(study)
+
+
+def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
+    """Validate a study's raw parameters (one value per name) into a StudySpec."""
+    sweep = raw.get("sweep")
+    if not sweep or not str(sweep).strip():
+        raise SpecError("sweep", "sweep is required: the parameter to vary, e.g. sweep=alpha")
+    sweep = str(sweep).strip()
+    if sweep in KEYS or sweep in ("env", "algorithm", "seed"):
+        raise SpecError("sweep", f"sweep must be a numeric parameter of the run; got {sweep!r}",
+                        sweep)
+    values = parse_values(raw.get("values"))
+    if len(values) > settings.max_study_values:
+        raise SpecError("values", f"{len(values)} values is over the limit of "
+                        f"{settings.max_study_values} (RLC_MAX_STUDY_VALUES)", len(values))
+    window = parse_window(raw.get("window"))
+    base = {k: v for k, v in raw.items() if k not in KEYS}
+    specs = []
+    for x in values:
+        spec = parse({**base, sweep: _value_text(x)}, settings)
+        if sweep not in spec.values:
+            raise SpecError("sweep", f"{sweep} is not a parameter of {spec.algorithm} on "
+                            f"{spec.env}", sweep)
+        specs.append(spec)
+    study = StudySpec(sweep, tuple(values), "", window, tuple(specs))
+    from app.catalog import ALGORITHMS, ENVIRONMENTS
+
+    first = specs[0]
+    curves = [c.name for c in ALGORITHMS[first.algorithm].curves]
+    problem = ENVIRONMENTS[first.env].build(first.values, settings)
+    curves += [c.name for c in getattr(problem, "curves", ())]
+    metric = str(raw.get("metric") or "").strip()
+    if metric not in curves:
+        raise SpecError("metric", f"metric must be a curve of the run: one of "
+                        f"{', '.join(curves)}; got {metric!r}", metric)
+    length = length_of(first)
+    if window[0] > length or (window[1] is not None and window[1] > length):
+        raise SpecError("window", f"window {window[0]}:{window[1] or ''} reaches past the "
+                        f"run's {length}", f"{window[0]}:{window[1] or ''}")
+    work = study.runs * length * len(values)
+    if work > settings.max_study_work:
+        raise SpecError("values", f"runs x length x values = {study.runs} x {length} x "
+                        f"{len(values)} = {work} is over the limit of {settings.max_study_work}"
+                        " (RLC_MAX_STUDY_WORK)", len(values))
+    return StudySpec(sweep, tuple(values), metric, window, tuple(specs))
+
+
+def window_mean(values: np.ndarray) -> tuple[float, float]:
+    """Mean over runs of their window means, and its standard error over runs."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size < 2:
+        return float(x.mean()), 0.0
+    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size))
+
+
+class Study:
+    """A study being computed: its points, one per value, in order (``points``); ``stop``
+    (set from any thread) ends it at its current run's next snapshot."""
+
+    def __init__(self, spec: StudySpec, settings: Settings):
+        self.spec, self.settings = spec, settings
+        self.stop = threading.Event()
+        self.mean: list[float] = []
+        self.se: list[float] = []
+        self.status = "running"
+
+    def meta(self) -> dict:
+        s = self.spec
+        first = s.specs[0]
+        return {"sweep": s.sweep, "values": list(s.values), "metric": s.metric,
+                "window": self.window(), "runs": s.runs, "query": s.query(),
+                "spec": {k: v for k, v in first.normalised().items() if k != s.sweep}}
+
+    def window(self) -> list[int]:
+        first, last = self.spec.window
+        return [first, last or length_of(self.spec.specs[0])]
+
+    def point(self, spec: RunSpec) -> tuple[float, float]:
+        """The value's run, reduced: the mean over runs of each run's window mean, and SE."""
+        run = StoppableRun(spec, self.settings)
+        run.stop = self.stop
+        first, last = self.spec.window
+        run.options.per_run_window = (first, last)
+        for _ in run:
+            pass
+        per_run = (run.last.results.get("per_run") or {}).get(self.spec.metric)
+        if per_run is not None and len(per_run):
+            return window_mean(per_run)
+        curve = run.curves.get(self.spec.metric, [])[first - 1:last]
+        if not curve:
+            raise SpecError("metric", f"the run made no {self.spec.metric} in the window",
+                            self.spec.metric)
+        return float(np.mean(curve)), 0.0  # one run: no spread to take
+
+    def frames(self) -> Iterator[dict]:
+        """One frame per value as it finishes: its index, value, mean and SE."""
+        for i, (x, spec) in enumerate(zip(self.spec.values, self.spec.specs, strict=True)):
+            if self.stop.is_set():
+                raise ClientGone
+            mean, se = self.point(spec)
+            self.mean.append(mean)
+            self.se.append(se)
+            yield {"id": i + 1, "index": i, "value": x, "mean": mean, "se": se}
+        self.status = "complete"
+
+    def result(self) -> dict:
+        for _ in self.frames():
+            pass
+        return self.summary()
+
+    def summary(self) -> dict:
+        s = self.spec
+        return {"sweep": s.sweep, "values": list(s.values), "metric": s.metric,
+                "window": self.window(), "mean": self.mean, "se": self.se, "runs": s.runs,
+                "status": self.status, "query": s.query()}
