@@ -9,7 +9,7 @@ from urllib.parse import urlencode
 @dataclass(frozen=True)
 class Link:
     label: str
-    page: str  # lab or compare
+    page: str  # lab, compare or study
     query: tuple[tuple[str, object], ...]
 
     @property
@@ -65,15 +65,15 @@ LESSONS: tuple[Lesson, ...] = (
                                               algorithm="value_iteration", gamma=0.99)),
             Link("Q-learning", "lab", _q(env="frozenlake", preset="8x8", algorithm="q_learning",
                                          gamma=0.99, episodes=10000, every=50)))),
-    Lesson("example-6-6", "Example 6.6, Figure 6.4", "Cliff walking: Sarsa against Q-learning",
+    Lesson("example-6-6", "Example 6.6", "Cliff walking: Sarsa against Q-learning",
            "Q-learning learns the optimal path along the edge but falls while exploring; "
            "Sarsa takes the safe road and earns more online.",
            (Link("compare, 20 runs", "compare", CLIFF),)),
-    Lesson("example-6-5", "Example 6.5, Figure 6.3", "Windy gridworld with Sarsa",
+    Lesson("example-6-5", "Example 6.5", "Windy gridworld with Sarsa",
            "The wind pushes up; Sarsa's episodes get shorter until it finds the 15-step path.",
            (Link("Sarsa", "lab", _q(env="gridworld", preset="windy", algorithm="sarsa",
                                     alpha=0.5, epsilon=0.1, episodes=170)),)),
-    Lesson("example-6-2", "Example 6.2, Figure 6.2", "The random walk: TD(0) against Monte Carlo",
+    Lesson("example-6-2", "Example 6.2", "The random walk: TD(0) against Monte Carlo",
            "Both approach the true values 1/6 ... 5/6; TD's RMS error falls faster at these "
            "step sizes.",
            (Link("compare, 100 runs", "compare", (
@@ -107,4 +107,71 @@ LESSONS: tuple[Lesson, ...] = (
                ("env", "bandit"), ("testbed", "nonstationary"), ("runs", 500),
                ("steps", 10000), ("every", 50), ("algorithm", "epsilon_greedy"),
                ("alpha", ""), ("alpha", 0.1), ("epsilon", 0.1))),)),
+    Lesson("figure-2-1", "Figure 2.1", "The 10-armed testbed's reward distributions",
+           "Each arm pays a reward from N(q*(a), 1): the boxes around the true values show how "
+           "much one pull can mislead.",
+           (Link("the arms, one run", "lab", _q(env="bandit", runs=1, steps=200,
+                                                 algorithm="epsilon_greedy")),)),
+    Lesson("figure-2-5", "Figure 2.5", "Gradient bandit with and without a baseline",
+           "On a testbed with q*(a) ~ N(+4, 1) the average-reward baseline matters: without it, "
+           "every reward looks good and the preferences learn far more slowly.",
+           (Link("compare", "compare", (
+               ("env", "bandit"), ("mean", 4), ("runs", 2000), ("steps", 1000), ("every", 5),
+               ("algorithm", "gradient_bandit"), ("alpha", 0.1), ("alpha", 0.4),
+               ("alpha", 0.1), ("alpha", 0.4), ("baseline", True), ("baseline", True),
+               ("baseline", False), ("baseline", False))),)),
+    Lesson("figure-2-6", "Figure 2.6", "A parameter study of the bandit methods",
+           "Average reward over the first 1000 steps against each method's parameter: every "
+           "method has an inverted U, best in the middle; UCB does best on this testbed.",
+           (Link("study, 2000 runs", "study", (
+               ("env", "bandit"), ("runs", 2000), ("steps", 1000),
+               ("metric", "average_reward"),
+               ("algorithm", "epsilon_greedy"), ("algorithm", "gradient_bandit"),
+               ("algorithm", "ucb"), ("algorithm", "epsilon_greedy"),
+               ("sweep", "epsilon"), ("sweep", "alpha"), ("sweep", "c"), ("sweep", "q0"),
+               ("values", "2^-7..2^-2"), ("values", "2^-5..2^2"), ("values", "2^-4..2^2"),
+               ("values", "2^-2..2^2"),
+               ("epsilon", ""), ("epsilon", ""), ("epsilon", ""), ("epsilon", 0),
+               ("alpha", ""), ("alpha", ""), ("alpha", ""), ("alpha", 0.1))),)),
+    Lesson("contextual-bandits", "Section 2.9, Exercise 2.10", "Contextual bandits",
+           "Two 2-armed tasks, A (0.1, 0.2) and B (0.9, 0.8), one per step at random. Not told "
+           "which, every arm is worth 0.5 on average, so 0.5 per step is the best there is; "
+           "told which, the best is (0.2 + 0.9) / 2 = 0.55.",
+           (Link("compare shown and hidden", "compare", (
+               ("env", "contextual_bandit"), ("preset", "exercise-2.10"), ("runs", 2000),
+               ("steps", 1000), ("every", 5), ("algorithm", "epsilon_greedy"),
+               ("show_context", True), ("show_context", False))),
+            Link("10-armed tasks", "compare", (
+                ("env", "contextual_bandit"), ("preset", "testbed"), ("contexts", 4),
+                ("runs", 500), ("steps", 2000), ("every", 10), ("algorithm", "ucb"),
+                ("show_context", True), ("show_context", False))))),
+    Lesson("figure-6-2", "Figure 6.2, Example 6.3", "Batch updating: TD against Monte Carlo",
+           "After each episode both sweep every episode so far until their values settle; "
+           "batch TD(0), which fits a model of the walk, ends below batch Monte Carlo.",
+           (Link("compare, 100 runs", "compare", (
+               ("env", "randomwalk"), ("algorithm", "td0"), ("algorithm", "mc_prediction"),
+               ("batch", True), ("alpha", 0.001), ("alpha_schedule", "constant"),
+               ("q0", 0.5), ("episodes", 100), ("runs", 100))),)),
+    Lesson("figure-6-3", "Figure 6.3", "Sarsa, Expected Sarsa and Q-learning over alpha",
+           "Cliff walking: the return per episode over the first 100 episodes (interim) and "
+           "over a long run (asymptotic); Expected Sarsa keeps its performance at every alpha.",
+           (Link("study", "study", (
+               ("env", "gridworld"), ("preset", "cliff"), ("metric", "episode_return"),
+               ("sweep", "alpha"), ("values", "0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0"),
+               ("algorithm", "sarsa"), ("algorithm", "expected_sarsa"),
+               ("algorithm", "q_learning"), ("algorithm", "sarsa"),
+               ("algorithm", "expected_sarsa"), ("algorithm", "q_learning"),
+               ("episodes", 100), ("episodes", 100), ("episodes", 100),
+               ("episodes", 1000), ("episodes", 1000), ("episodes", 1000),
+               ("runs", 50), ("runs", 50), ("runs", 50), ("runs", 5), ("runs", 5),
+               ("runs", 5))),)),
+    Lesson("figure-6-5", "Figure 6.5, Example 6.7", "Maximization bias: Q-learning against "
+           "Double Q-learning",
+           "Some of B's noisy actions look good early, so Q-learning goes left from A far more "
+           "often than the 5% an epsilon-greedy optimal policy would; Double Q-learning is "
+           "hardly fooled.",
+           (Link("compare, 1000 runs", "compare", (
+               ("env", "maximization_bias"), ("algorithm", "q_learning"),
+               ("algorithm", "double_q_learning"), ("epsilon", 0.1), ("alpha", 0.1),
+               ("episodes", 300), ("runs", 1000))),)),
 )

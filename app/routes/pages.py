@@ -264,6 +264,44 @@ def compare_specs(multi, s) -> list[RunSpec]:
     return specs
 
 
+def study_queries(multi, s) -> list[dict]:
+    """One study per value of the parameters given more than once (zipped, as /compare does);
+    each validated as the study API validates it."""
+    from app.studies import parse_study
+
+    raw = single_values(multi, repeatable=tuple(multi.keys()))
+    n = max((len(v) for v in raw.values()), default=1)
+    bad = [k for k, v in raw.items() if len(v) not in (1, n)]
+    if bad:
+        raise SpecError(bad[0], "every repeated parameter must be given the same number of "
+                        f"times ({', '.join(f'{k} {len(v)}' for k, v in raw.items())})")
+    if n > 8:
+        raise SpecError(next(iter(raw)), f"a study page takes up to 8 studies, got {n}")
+    out = []
+    for i in range(n):
+        mine = {k: (v[i] if len(v) == n else v[0]) for k, v in raw.items()}
+        mine = {k: v for k, v in mine.items() if v != ""}  # empty: not for this study
+        study = parse_study(mine, s)
+        first = study.specs[0]
+        differ = [k for k, v in raw.items() if len(v) == n and len(set(v)) > 1 and
+                  k not in ("sweep", "values", "metric", "window", "algorithm") and mine.get(k)]
+        title = ", ".join([ALGORITHMS[first.algorithm].title, f"over {study.sweep}"] +
+                          [f"{k} = {mine[k]}" for k in differ])
+        out.append({"query": study.query(), "title": title})
+    return out
+
+
+@router.get("/study", response_class=HTMLResponse)
+def study(request: Request, s: SettingsDep) -> HTMLResponse:
+    """Parameter studies on one plot (points appear as each value finishes)."""
+    try:
+        studies, error = study_queries(request.query_params, s), None
+    except SpecError as e:
+        studies, error = [], e
+    return _render(request, "study.html", {"studies": studies, "error": error},
+                   status=422 if error else 200)
+
+
 @router.get("/compare", response_class=HTMLResponse)
 def compare(request: Request, s: SettingsDep) -> HTMLResponse:
     """Two to four runs on the same environment and seeds, curves overlaid."""

@@ -69,3 +69,16 @@ def backward(agent: Learner, steps: list[Step], episode: int, *, per_state: bool
                                   "table": "V" if per_state else "Q"},
                            note=f"Episode {episode}, t = {t}: return G = {fmt(g)}; "
                                 f"{what} {fmt(old)} \u2192 {fmt(row[col])}")
+
+
+def returns(steps: list[Step], gamma: float, first_visit: bool) -> list[tuple[int, float]]:
+    """(S_t, G_t) of the episode's (first) visits of each state, G_t = R_{t+1} + gamma G_{t+1}."""
+    seen: set[int] = set()
+    first = [not (first_visit and s in seen) and not seen.add(s) for s, _, _ in steps]
+    out, g = [], 0.0
+    for t in range(len(steps) - 1, -1, -1):
+        s, _, r = steps[t]
+        g = gamma * g + r
+        if first[t] or not first_visit:
+            out.append((s, g))
+    return out

@@ -7,7 +7,7 @@ import numpy as np
 from rl_core import bandits
 from rl_core.protocol import Algorithm, Param, register
 
-ALPHA = Param("alpha", "float", 0.1, "step size of the preferences", lo=0.0, hi=1.0,
+ALPHA = Param("alpha", "float", 0.1, "step size of the preferences", lo=0.0, hi=4.0,
               lo_open=True)
 BASELINE = Param("baseline", "bool", True, "use the average reward as the baseline")
 

@@ -23,6 +23,7 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
     v = agent.v  # V(s), starting at q0 (terminal states at 0)
     exact = dp.exact_values(mdp, pi, p.gamma)
     live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
+    batch = mf.Batch(mdp.n_states, p.gamma) if p.batch else None  # S&B 6.3
     for episode in range(1, p.episodes + 1):
         s = agent.start()  # Initialize S
         g, t, terminated = 0.0, 0, False
@@ -34,7 +35,10 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
             bootstrap = 0.0 if terminated else v[s_next]  # terminal: no bootstrap
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, 0), v[s]
-            v[s] = old + alpha * (target - old)  # S&B eq. 6.2
+            if batch is None:
+                v[s] = old + alpha * (target - old)  # S&B eq. 6.2
+            else:
+                batch.transition(s, r, s_next, terminated)  # learnt from after the episode
             if p.granularity == "step":
                 yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
                                  error=target - old, old=old, alpha=alpha,
@@ -42,6 +46,8 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
             s = s_next  # S <- S'
             if terminated:
                 break
+        if batch is not None:
+            batch.td_values(v)  # sweep the whole batch until V converges (its fixed point)
         yield agent.episode_end(episode, g, t, terminated, **mf.rms_error(v, exact, live))
 
 
