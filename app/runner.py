@@ -163,7 +163,12 @@ class Run:
                                "curves": self.curves}
         for key, table in (("V", last.v), ("Q", last.q), ("policy", last.pi)):
             if table is not None:
-                out[key] = np.asarray(table).tolist()
+                a = np.asarray(table, dtype=np.float64)
+                # An action a state does not allow is worth -inf: JSON has null for it.
+                out[key] = (a.tolist() if np.isfinite(a).all() else
+                            np.where(np.isfinite(a), a, np.nan).astype(object).tolist())
+                if not np.isfinite(a).all():
+                    out[key] = [[None if x != x else x for x in row] for row in out[key]]
         if last.arms:
             out.update(last.arms)
         out.update(last.results)
