@@ -7,7 +7,7 @@ import numpy as np
 from rl_core import bandits
 from rl_core.protocol import Algorithm, Param, register
 
-ALPHA = Param("alpha", "float", 0.1, "step size of the preferences", lo=0.0, hi=1.0,
+ALPHA = Param("alpha", "float", 0.1, "step size of the preferences", lo=0.0, hi=4.0,
               lo_open=True)
 BASELINE = Param("baseline", "bool", True, "use the average reward as the baseline")
 
@@ -16,11 +16,13 @@ class GradientBandit(bandits.ArmAgent):
     """Preferences H(a), pi = soft-max(H) (S&B eq. 2.11), moved by the reward against the
     average reward so far (the baseline, eq. 2.12)."""
 
+    state = ("q", "n", "h", "r_bar", "t", "pi")
+
     def __init__(self, p, runs, k, gen):
         super().__init__(p, runs, k, gen)
         self.h = np.zeros((k, runs))
         self.r_bar = np.zeros(runs)
-        self.t = 0
+        self.t = np.zeros(runs)  # steps so far, per run (per task with several)
         self.pi = np.full((k, runs), 1.0 / k)
 
     @property
