@@ -178,10 +178,12 @@ class Learner:
         for name, (s, a) in indicators.items():
             watched.setdefault(s, []).append((name, a))
         reset, step = self.start, self.env_step
+        self.marks = {name: 0.0 for name in indicators}
+        self.seen: set[int] = set()
 
         def start() -> int:
             self.marks = {name: 0.0 for name in indicators}
-            self.seen: set[int] = set()
+            self.seen = set()
             return reset()
 
         def env_step(s: int, a: int):
@@ -252,11 +254,13 @@ class Learner:
         end = "reached a terminal state" if terminated else f"was cut at {length} steps"
         self.total += length
         last = episode == self.p.episodes
+        marks, self.marks = self.marks, dict.fromkeys(self.marks, 0.0)
+        self.seen = set()  # the next episode watches its own first actions
         return Snapshot(
             kind="episode", iteration=episode, step=self.total,
             status="budget_exhausted" if last else None,  # the run's length, as asked
             results={"outcome": f"finished: {episode:,} episodes"} if last else {},
-            metrics={"episode_return": g, "episode_length": length, **metrics, **self.marks},
+            metrics={"episode_return": g, "episode_length": length, **metrics, **marks},
             note=f"Episode {episode}: return {fmt(g)} in {length} steps; it {end}", **fields)
 
 
