@@ -51,6 +51,9 @@ class TabularMDP:
     time_limit: int | None = None  # the environment's own episode step limit (FrozenLake's)
     view: str = "grid"  # what a page draws: grid, line, panels (see describe)
     view_options: Mapping[str, object] = field(default_factory=dict)
+    # Named policies to evaluate, name -> (S, A) probabilities (the book's "stick on 20 or
+    # 21"); "random", the equiprobable policy over the allowed actions, is always one of them.
+    policies: Mapping[str, np.ndarray] = field(default_factory=dict)
     expected_reward: np.ndarray = field(init=False)  # (S, A)
     terminal: np.ndarray = field(init=False)  # (S,) bool
     absorbing: np.ndarray = field(init=False)  # (S,) bool
@@ -121,6 +124,17 @@ class TabularMDP:
         # walls in Gymnasium's convention), so the backup there is identically 0.
         inert = (t & (r == 0)) | (p == 0)
         set_(self, "absorbing", _readonly(np.all(inert, axis=(1, 2))))
+
+    def policy(self, name: str) -> np.ndarray:
+        """The named policy as (S, A) probabilities (KeyError for a name it does not have)."""
+        if name == "random":
+            allowed = self.allowed.astype(np.float64)
+            return allowed / allowed.sum(axis=1, keepdims=True)
+        return np.asarray(self.policies[name], dtype=np.float64)
+
+    @property
+    def policy_names(self) -> tuple[str, ...]:
+        return ("random", *(k for k in self.policies if k != "random"))
 
     @property
     def n_states(self) -> int:

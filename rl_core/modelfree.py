@@ -8,7 +8,10 @@ is several times cheaper than numpy scalar indexing, which decides the steps per
 
 from __future__ import annotations
 
+import bisect
 import functools
+import math
+import operator
 from collections.abc import Callable, Iterator
 from dataclasses import replace
 from types import SimpleNamespace
@@ -43,11 +46,13 @@ MAX_STEPS = Param("max_steps", "int", None, "step limit per episode (a cut is tr
 FIRST_VISIT = Param("first_visit", "bool", True, "first-visit (else every-visit) Monte Carlo")
 GRANULARITY = Param("granularity", "choice", "episode", "a snapshot per step or per episode",
                     choices=("step", "episode"))
+POLICY = Param("policy", "text", "random", "the policy to evaluate: one the environment names "
+               "(random: equiprobable; Blackjack: stick_20)")
 RUNS = Param("runs", "int", 1, "independent repetitions; curves are averaged", lo=1, hi=1000)
 
 CONTROL = (GAMMA, ALPHA, ALPHA_SCHEDULE, EPSILON, EPSILON_SCHEDULE, EPSILON_MIN, EPSILON_DECAY,
            Q0, EPISODES, MAX_STEPS, GRANULARITY)
-PREDICTION = (GAMMA, ALPHA, ALPHA_SCHEDULE, V0, EPISODES, MAX_STEPS, GRANULARITY)
+PREDICTION = (GAMMA, ALPHA, ALPHA_SCHEDULE, V0, EPISODES, MAX_STEPS, GRANULARITY, POLICY)
 MC_ALPHA_SCHEDULE = ALPHA_SCHEDULE.but(default="1/n", help="step size: constant alpha, or 1/n "
                                        "per (s, a) (sample averages, as in the book's boxes)")
 
@@ -63,6 +68,19 @@ def check_budget(v, problem, limits) -> None:
     if v["episodes"] * v["runs"] > limits.max_episodes:
         raise ParamError("episodes", f"runs x episodes = {v['episodes'] * v['runs']} is over "
                          f"the limit of {limits.max_episodes} (RLC_MAX_EPISODES)", v["episodes"])
+
+
+def check_policy(v, problem, limits, name: str = "policy") -> None:
+    """The named policy is one the problem has."""
+    if v[name] not in problem.policy_names:
+        raise ParamError(name, f"{name} must be one of {', '.join(problem.policy_names)}; got "
+                         f"{v[name]!r}", v[name])
+
+
+def check_prediction(v, problem, limits) -> None:
+    """The budget and the policy to evaluate."""
+    check_budget(v, problem, limits)
+    check_policy(v, problem, limits)
 
 
 def epsilon_at(p: SimpleNamespace, episode: int) -> float:
@@ -120,6 +138,9 @@ class Learner:
 
         # Closures, not methods: in a tabular learner call overhead is most of a step's cost.
         self.argmax, self.epsilon_greedy = argmax, epsilon_greedy
+        if evaluating is not None and not np.array_equal(evaluating, mdp.policy("random")):
+            # A prediction method follows the policy it evaluates (stick_20, ...).
+            self.random_action = policy_sampler(evaluating, uniform)
 
     def alpha(self, s: int, a: int) -> float:
         """The step size of this visit of (s, a): alpha, or 1/n(s, a) counting it."""
@@ -165,7 +186,8 @@ class Learner:
         """Snapshot fields with the whole tables: V and the evaluated policy for prediction;
         else Q, the greedy policy and V (built on first read)."""
         if self.evaluating is not None:
-            return {"v": readonly(self.v), "pi": self.evaluating}
+            return {"v": functools.partial(readonly, self.v.copy()),
+                    "pi": self.evaluating}
         flat: list[float] = []
         for row in self.q:
             flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
@@ -186,6 +208,27 @@ class Learner:
             results={"outcome": f"finished: {episode:,} episodes"} if last else {},
             metrics={"episode_return": g, "episode_length": length, **metrics},
             note=f"Episode {episode}: return {fmt(g)} in {length} steps; it {end}", **fields)
+
+
+def policy_sampler(pi: np.ndarray, uniform: Callable[[], float]) -> Callable[[int], int]:
+    """A function s -> an action drawn from pi(.|s) with the run's uniforms (no draw where
+    pi is deterministic)."""
+    one: list[int | None] = []
+    cums: list[tuple[float, ...]] = []
+    acts: list[tuple[int, ...]] = []
+    for row in np.asarray(pi):
+        keep = np.flatnonzero(row > 0)
+        one.append(int(keep[0]) if len(keep) == 1 else None)
+        acts.append(tuple(int(a) for a in keep))
+        cums.append(tuple(float(c) for c in np.cumsum(row[keep])[:-1]))
+
+    def act(s: int) -> int:
+        a = one[s]
+        if a is not None:
+            return a
+        return acts[s][bisect.bisect_right(cums[s], uniform())]
+
+    return act
 
 
 def greedy_tables(flat: list[float], mdp: TabularMDP
@@ -242,7 +285,27 @@ def rms_error(v: list[float] | np.ndarray, exact: np.ndarray | None, live: np.nd
     """{"rms_error": ...} over the non-terminal states, or nothing without exact values."""
     if exact is None:
         return {}
-    return {"rms_error": float(np.sqrt(np.mean((np.asarray(v)[live] - exact[live]) ** 2)))}
+    getter, target, root_n = _live_values(exact, live)
+    # math.dist and itemgetter run in C: this is called once per episode of every run
+    return {"rms_error": math.dist(getter(v), target) / root_n}
+
+
+_LIVE: dict = {}  # (id(exact), id(live)) -> (exact, live, getter, exact's live values, root n)
+
+
+def _live_values(exact: np.ndarray, live: np.ndarray) -> tuple:
+    """(a getter of V's live entries, exact's live entries, sqrt of their number), built once
+    per run (the run keeps ``exact`` and ``live``; they are kept here to keep their ids)."""
+    key = (id(exact), id(live))
+    hit = _LIVE.get(key)
+    if hit is None or hit[0] is not exact or hit[1] is not live:
+        idx = [int(i) for i in live] or [0]
+        getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda v, i=idx[0]: (v[i],))
+        hit = _LIVE[key] = (exact, live, getter, tuple(float(exact[i]) for i in idx),
+                            math.sqrt(len(idx)))
+        while len(_LIVE) > 16:
+            _LIVE.pop(next(iter(_LIVE)))
+    return hit[2:]
 
 
 # --- explaining one update ---------------------------------------------------------------

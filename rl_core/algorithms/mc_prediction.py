@@ -21,7 +21,7 @@ def mc_prediction(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
                   ) -> Iterator[Snapshot]:
     """The book's box "First-visit MC prediction, for estimating V ≈ v_pi" (every-visit with
     ``first_visit`` off; a constant alpha instead of averages with ``alpha_schedule``)."""
-    pi = readonly(dp.uniform_policy(mdp))
+    pi = readonly(mdp.policy(p.policy))
     agent = mf.Learner(mdp, p, gen, evaluating=pi)
     exact = dp.exact_values(mdp, pi, p.gamma)
     live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
@@ -37,10 +37,10 @@ def mc_prediction(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
 
 
 register(Algorithm(
-    "mc_prediction", "Monte Carlo prediction", "averages of returns of the random policy",
+    "mc_prediction", "Monte Carlo prediction", "averages of returns of a named policy",
     "S&B 5.1", "mdp",
     (mf.GAMMA, mf.ALPHA, mf.MC_ALPHA_SCHEDULE, mf.V0, mf.EPISODES, mf.MAX_STEPS,
-     mf.GRANULARITY, mf.FIRST_VISIT),
+     mf.GRANULARITY, mf.FIRST_VISIT, mf.POLICY),
     mf.repeat(mc_prediction), curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS,
     explain=explain_update, prediction=True,
-    runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))
+    runs=mf.RUNS, check=mf.check_prediction, granularities=("step", "episode")))

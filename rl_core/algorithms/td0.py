@@ -18,7 +18,7 @@ from rl_core.snapshot import Snapshot, readonly
 def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
     """The book's box "Tabular TD(0) for estimating v_pi", with pi equiprobable. Each episode
     reports its RMS error against the exact v_pi, where that exists."""
-    pi = readonly(dp.uniform_policy(mdp))
+    pi = readonly(mdp.policy(p.policy))
     agent = mf.Learner(mdp, p, gen, evaluating=pi)
     v = agent.v  # V(s), starting at q0 (terminal states at 0)
     exact = dp.exact_values(mdp, pi, p.gamma)
@@ -46,7 +46,7 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
 
 
 register(Algorithm(
-    "td0", "TD(0)", "TD prediction of the random policy", "S&B 6.1", "mdp",
+    "td0", "TD(0)", "TD prediction of a named policy", "S&B 6.1", "mdp",
     mf.PREDICTION, mf.repeat(td0),
     curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update,
-    prediction=True, runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))
+    prediction=True, runs=mf.RUNS, check=mf.check_prediction, granularities=("step", "episode")))
