@@ -1,0 +1,61 @@
+"""Off-policy Monte Carlo control by weighted importance sampling (S&B section 5.7)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core import modelfree as mf
+from rl_core.mdp import TabularMDP
+from rl_core.protocol import Algorithm, register
+from rl_core.snapshot import Snapshot
+
+
+def mc_off_policy_control(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
+                          ) -> Iterator[Snapshot]:
+    """The book's box "Off-policy MC control, for estimating pi ≈ pi*": the target policy is
+    greedy in Q; each episode follows b, epsilon-greedy in Q at the episode's start (soft,
+    so it covers pi); backwards, C(S, A) <- C + W, Q(S, A) <- Q + W / C [G - Q], and the pass
+    stops at the first action the greedy policy would not take (its weight would be 0)."""
+    # the step size is W / C, not a parameter (the Learner's own step sizes are unused)
+    agent = mf.Learner(mdp, SimpleNamespace(**{**vars(p), "alpha": 1.0,
+                                               "alpha_schedule": "1/n"}), gen)
+    q, uniform, actions = agent.q, agent.uniform, agent.actions
+    c = [[0.0] * mdp.n_actions for _ in range(mdp.n_states)]
+    for episode in range(1, p.episodes + 1):
+        epsilon = mf.epsilon_at(p, episode)
+        # Generate an episode using b (epsilon-greedy), keeping b(A_t|S_t) of each step
+        s, steps, terminated = agent.start(), [], False
+        while len(steps) < agent.limit:
+            row, mine = q[s], actions[s]
+            best = max(row)
+            ties = [a for a in mine if row[a] == best]
+            a = (mine[int(uniform() * len(mine))] if uniform() < epsilon
+                 else ties[int(uniform() * len(ties))])
+            b_prob = epsilon / len(mine) + ((1 - epsilon) / len(ties) if a in ties else 0.0)
+            s_next, r, terminated = agent.env_step(s, a)
+            steps.append((s, a, r, b_prob))
+            if terminated:
+                break
+            s = s_next
+        g, w = 0.0, 1.0
+        for s, a, r, b_prob in reversed(steps):  # Loop for each step, t = T-1, ..., 0
+            g = p.gamma * g + r  # G <- gamma G + R_{t+1}
+            c[s][a] += w  # C(S_t, A_t) <- C + W
+            q[s][a] += w / c[s][a] * (g - q[s][a])  # Q <- Q + W / C [G - Q]
+            if q[s][a] != max(q[s]):  # pi(S_t) = argmax_a Q(S_t, a); if A_t != pi(S_t):
+                break  # exit the inner loop (the greedy policy has weight 0 from here)
+            w /= b_prob  # W <- W / b(A_t|S_t): pi(A_t|S_t) is 1
+        yield agent.episode_end(episode, sum(x[2] for x in steps), len(steps), terminated,
+                                epsilon=epsilon)
+
+
+register(Algorithm(
+    "mc_off_policy_control", "Off-policy MC control", "weighted importance sampling, "
+    "epsilon-soft behaviour", "S&B 5.7", "mdp",
+    (mf.GAMMA, mf.EPSILON, mf.EPSILON_SCHEDULE, mf.EPSILON_MIN, mf.EPSILON_DECAY, mf.Q0,
+     mf.EPISODES, mf.MAX_STEPS),
+    mf.repeat(mc_off_policy_control), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
+    runs=mf.RUNS, check=mf.check_budget, granularities=("episode",)))
