@@ -35,6 +35,7 @@ GRID_55 = _q(env="gridworld", preset="sb-5x5", gamma=0.9)
 CLIFF = (("env", "gridworld"), ("preset", "cliff"), ("algorithm", "sarsa"),
          ("algorithm", "q_learning"), ("alpha", 0.5), ("epsilon", 0.1), ("episodes", 500),
          ("runs", 20))
+BLACKJACK = _q(env="blackjack", algorithm="mc_prediction", policy="stick_20")
 TESTBED = (("env", "bandit"), ("runs", 2000), ("steps", 1000), ("every", 5))
 
 LESSONS: tuple[Lesson, ...] = (
@@ -65,6 +66,35 @@ LESSONS: tuple[Lesson, ...] = (
                                               algorithm="value_iteration", gamma=0.99)),
             Link("Q-learning", "lab", _q(env="frozenlake", preset="8x8", algorithm="q_learning",
                                          gamma=0.99, episodes=10000, every=50)))),
+    Lesson("example-5-1", "Example 5.1, Figure 5.1", "Blackjack: Monte Carlo prediction",
+           "The value of sticking only on 20 or 21, learned from returns: after 10,000 "
+           "episodes the estimates are noisy, after 500,000 they match the exact values "
+           "(the RMS error curve is measured against them).",
+           (Link("10,000 episodes", "lab", BLACKJACK + _q(episodes=10000, every=10)),
+            Link("500,000 episodes", "lab", BLACKJACK + _q(episodes=500000, every=1000)))),
+    Lesson("figure-5-2", "Example 5.3, Figure 5.2", "Blackjack: Monte Carlo ES finds the "
+           "optimal policy",
+           "Exploring starts try every state and action; the greedy policy converges to the "
+           "book's strategy (value iteration on the exact model gives it at once).",
+           (Link("Monte Carlo ES, 500,000 episodes", "lab", _q(
+               env="blackjack", algorithm="mc_control_es", episodes=500000, every=1000)),
+            Link("v* and pi* by value iteration", "lab", _q(env="blackjack",
+                                                             algorithm="value_iteration")))),
+    Lesson("figure-5-3", "Example 5.4, Figure 5.3", "Ordinary against weighted importance "
+           "sampling",
+           "Player 13, dealer 2, usable ace: the random policy's episodes estimate the value "
+           "(-0.27726) of sticking on 20; weighted importance sampling has far lower error early.",
+           (Link("compare, 100 runs", "compare", (
+               ("env", "blackjack"), ("player_sum", 13), ("dealer", 2), ("usable_ace", True),
+               ("algorithm", "mc_off_policy_prediction"), ("sampling", "ordinary"),
+               ("sampling", "weighted"), ("episodes", 10000), ("runs", 100), ("every", 10))),)),
+    Lesson("figure-5-4", "Example 5.5, Figure 5.4", "Infinite variance: ordinary importance "
+           "sampling on one state",
+           "Always going left is worth 1; ten runs of ordinary importance sampling from random "
+           "behaviour jump about and have not settled after 10,000 episodes.",
+           (Link("ten runs", "lab", _q(env="one_state", algorithm="mc_off_policy_prediction",
+                                       sampling="ordinary", episodes=10000, runs=10,
+                                       every=10)),)),
     Lesson("example-6-6", "Example 6.6, Figure 6.4", "Cliff walking: Sarsa against Q-learning",
            "Q-learning learns the optimal path along the edge but falls while exploring; "
            "Sarsa takes the safe road and earns more online.",

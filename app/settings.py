@@ -9,7 +9,7 @@ from dataclasses import dataclass, fields
 @dataclass(frozen=True)
 class Settings:
     max_cells: int = 10_000  # RLC_MAX_CELLS: grid cells (100 x 100)
-    max_episodes: int = 250_000  # RLC_MAX_EPISODES: runs x episodes of one model-free run
+    max_episodes: int = 1_000_000  # RLC_MAX_EPISODES: runs x episodes (Figure 5.3: 100 x 10,000)
     max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: runs x steps (arms)
     max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: the sweep budget
     max_frames: int = 1_000_000  # RLC_MAX_FRAMES: frames one stream may send

@@ -166,11 +166,12 @@ class Curve:
     smooth: bool = False
     log_x: bool = False
     reference: float | None = None  # a line to draw across (the optimal 5% of Figure 6.5)
+    runs: bool = False  # the result also offers <name>_runs: one curve per run (Figure 5.4)
 
     def describe(self) -> dict:
         return {"name": self.name, "label": self.label, "x": self.x, "panel": self.panel,
                 "log": self.log, "percent": self.percent, "smooth": self.smooth,
-                "log_x": self.log_x, "reference": self.reference}
+                "log_x": self.log_x, "reference": self.reference, "runs": self.runs}
 
 
 class Limits(Protocol):

@@ -192,6 +192,14 @@
           if (w > 1) { y = movingAverage(y, w); se = movingAverage(se.map((v) => v || 0), w); }
           const faint = !many && c.smooth && y.length > 300;
           const name = many ? r.name : c.label;
+          const lines = r.runCurves && r.runCurves[c.name];
+          if (lines && !many) {  // one thin line per run (the first runs), not averaged
+            const upto = x.length ? x[x.length - 1] : 0;
+            lines.forEach((line, k) => traces.push({
+              x: line.slice(0, upto).map((_, e) => e + 1), y: line.slice(0, upto), yaxis: axis, type: "scatter",
+              mode: "lines", name: `run ${k + 1}`, showlegend: k === 0, legendgroup: "runs",
+              line: { width: 1, color: OKABE_ITO[(k + 1) % OKABE_ITO.length] }, opacity: 0.7 }));
+          }
           traces = traces.concat(bandTraces(x, y, se, r.color, name, axis,
                                             { percent: c.percent, faint, legend: i === 0 || !many }));
           if (!many && c.smooth && y.length > 10) {
@@ -439,7 +447,9 @@
         this.done = true; this.summary = JSON.parse(e.data); es.close(); this.changed();
         // With every > 1 the frames skip sweeps or episodes; the curves then come whole from
         // the result of the same run (same query, so the same numbers).
-        if (this.meta && this.meta.spec.every > 1) this.fetchCurves();
+        // A curve with per-run lines (Curve.runs) gets them from the result too.
+        const perRun = this.meta && this.meta.algorithm.curves.some((c) => c.runs);
+        if (this.meta && (this.meta.spec.every > 1 || perRun)) this.fetchCurves(!(this.meta.spec.every > 1));
       });
       es.addEventListener("error", (e) => {
         if (e.data) { this.failure = JSON.parse(e.data).message; es.close(); this.changed(); return; }
@@ -469,10 +479,13 @@
         this.gridEl.style.height = Math.max(160, h) + "px";
       }
     }
-    fetchCurves() {
+    fetchCurves(runsOnly) {
       fetch("/api/runs/result?" + this.query).then((r) => (r.ok ? r.json() : null)).then((body) => {
         if (!body) return;
         const curves = this.meta.algorithm.curves;
+        this.runCurves = {};
+        for (const c of curves) if (c.runs && body[c.name + "_runs"]) this.runCurves[c.name] = body[c.name + "_runs"];
+        if (runsOnly) { this.changed(); return; }
         const n = Math.max(0, ...Object.values(body.curves).map((c) => c.length));
         const counts = {};  // a curve's points are its sweeps, episodes or steps, from 1
         this.fullPoints = Array.from({ length: n }, (_, i) => {
@@ -507,11 +520,14 @@
         const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
         Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
-        if (!this.clickBound && this.env.states && this.env.shape) {
+        if (!this.clickBound && this.env.states && (this.env.shape || this.env.view_options)) {
           this.clickBound = true;
           this.gridEl.on("plotly_click", (ev) => {
             const pt = ev.points && ev.points[0]; if (!pt) return;
-            const s = Math.round(pt.y) * this.env.shape[1] + Math.round(pt.x);
+            // a view may name the state of a point (customdata); a grid's is its cell
+            const s = typeof pt.customdata === "number" ? pt.customdata
+              : this.env.shape ? Math.round(pt.y) * this.env.shape[1] + Math.round(pt.x) : null;
+            if (s === null) return;
             this.el.dispatchEvent(new CustomEvent("run:cell", { bubbles: true, detail: { state: s } }));
           });
         }
@@ -559,10 +575,11 @@
       run.render(pos, view());
       if (curvesEl && window.Plotly && run.meta) {
         const points = run.pointsUpTo(pos);
-        const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight;
+        const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight + (run.runCurves ? ":r" : "");
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
           drawnPoints = key;
-          const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta }]);
+          const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta,
+                                     runCurves: run.runCurves }]);
           Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
         }
       }
