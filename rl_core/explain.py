@@ -16,6 +16,8 @@ The algorithms' files compute them (``Algorithm.explain``); this module holds th
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from rl_core.mdp import TabularMDP
@@ -26,7 +28,7 @@ def fmt(x: float | None, digits: int = 4) -> str:
     if x is None:
         return "—"
     x = float(x)
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         return "−∞" if x < 0 else "∞"
     if x != 0 and (abs(x) >= 1e6 or abs(x) < 1e-4):
         return f"{x:.{digits - 1}e}".replace("-", "\u2212")

@@ -47,8 +47,11 @@ class Derived:
         obj.__dict__[self.slot] = value  # only the dataclass __init__ gets here: it is frozen
 
 
+_EMPTY: Mapping = MappingProxyType({})
+
+
 def _frozen_mapping(m: Mapping | None) -> Mapping:
-    return MappingProxyType(dict(m or {}))
+    return MappingProxyType(dict(m)) if m else _EMPTY  # most snapshots leave most empty
 
 
 @dataclass(frozen=True)

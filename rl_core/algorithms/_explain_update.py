@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+from rl_core import dp
 from rl_core.explain import fmt, paren
 from rl_core.mdp import TabularMDP
 from rl_core.modelfree import replay_update
@@ -52,6 +53,11 @@ def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, 
                   else "constant", "value": u["alpha"]})
     lines.append({"name": f"new {table}", "expression": f"{fmt(u['old'])} + {fmt(u['alpha'], 3)} "
                   f"× {paren(u['error'])}", "value": new})
+    if u.get("table") == "V" and alg.prediction and getattr(p, "policy", None):
+        exact = dp.exact_values(mdp, mdp.policy(p.policy), p.gamma)  # the model's own answer
+        if exact is not None:
+            lines.append({"name": "exact v_π(S)", "expression": f"of {p.policy}, solving the "
+                          f"model; error {fmt(new - float(exact[s]))}", "value": float(exact[s])})
     numbers = {k: float(v) for k, v in u.items() if isinstance(v, int | float)
                and not isinstance(v, bool)}
     return {**out, "lines": lines, "value": {"name": f"new {table}", "value": new},

@@ -29,7 +29,7 @@
       coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax, showscale: !opts.small,
                    colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } } },
     };
-    const gap = 0.08;
+    const gap = stacked ? 0.16 : 0.08;  // room for the titles between panels
     names.forEach((title, p) => {
       const z = rows.map(() => cols.map(() => null));
       const ids = rows.map(() => cols.map(() => null));
@@ -55,7 +55,7 @@
                   xaxis: "x" + ax, yaxis: "y" + ax, textfont: { size: stacked ? 11 : 13, color: tc } });
       layout["xaxis" + ax] = { domain: stacked ? [0, 1] : dom, anchor: "y" + ax, tickvals: cols.map((_, i) => i),
                                ticktext: cols, showgrid: false, zeroline: false, fixedrange: true,
-                               title: { text: o.column_title || "", font: { size: 12 } } };
+                               title: { text: !stacked || p === n - 1 ? o.column_title || "" : "", font: { size: 12 } } };
       layout["yaxis" + ax] = { domain: stacked ? [1 - hi, 1 - lo] : [0, 1], anchor: "x" + ax,
                                tickvals: rows.map((_, i) => i), ticktext: rows, autorange: "reversed",
                                showgrid: false, zeroline: false, fixedrange: true,

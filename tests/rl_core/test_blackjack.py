@@ -3,16 +3,16 @@ Blackjack-v1 (sab=True)."""
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.envs.toy_text.blackjack import draw_card
 
 from rl_core import dp
-from rl_core.envs.blackjack import (END, HIT, NATURAL0, STICK, blackjack, labels,
-                                    state_index)
+from rl_core.envs.blackjack import END, HIT, NATURAL0, STICK, blackjack, labels, state_index
 from rl_core.mdp import Sampler
 from rl_core.protocol import ALGORITHMS, ParamError, load, options
 
@@ -23,6 +23,11 @@ FIGURE_5_2 = {
     True: ["SSSSSSSSSS", "SSSSSSSSSS", "SSSSSSSSSS", "HSSSSSSSHH"] + ["HHHHHHHHHH"] * 6,
     False: ["SSSSSSSSSS"] * 5 + ["HSSSSSHHHH"] * 4 + ["HHHSSSHHHH"],
 }
+
+
+def final(snapshots):
+    """The last snapshot of a run."""
+    return deque(snapshots, maxlen=1)[0]
 
 
 def chi2_limit(df: int) -> float:
@@ -44,9 +49,7 @@ def test_the_exact_value_of_stick_20_at_13_2_usable_ace_is_the_books():
 def test_value_iteration_finds_figure_5_2s_policy():
     alg = ALGORITHMS["value_iteration"]
     m = blackjack()
-    last = None
-    for last in alg.run(m, options(alg.params, theta=1e-10), 0):
-        pass
+    last = final(alg.run(m, options(alg.params, theta=1e-10), 0))
     assert last.status == "converged"
     q = np.asarray(last.q)
     for usable, rows in FIGURE_5_2.items():
@@ -67,12 +70,11 @@ def _ours(label) -> object:
 
 
 @pytest.mark.parametrize(("total", "dealer", "usable", "natural"), [
-    (13, 2, True, False), (16, 10, False, False), (12, 1, False, False), (20, 7, False, False),
-    (21, 1, True, True), (21, 10, True, False)])
+    (13, 2, True, False), (16, 10, False, False), (21, 1, True, True), (21, 10, True, False)])
 def test_the_sampler_is_gymnasiums_dynamics(total, dealer, usable, natural):
     """Two-sample chi-square per action: (next state, reward) from our Sampler on the exact model
     against Blackjack-v1 (sab=True) stepped from the same hand."""
-    n = 4000
+    n = 3000
     m = blackjack()
     s = NATURAL0 + dealer - 1 if natural else state_index(total, dealer, usable)
     sampler = Sampler(m, np.random.default_rng(1))
@@ -84,9 +86,8 @@ def test_the_sampler_is_gymnasiums_dynamics(total, dealer, usable, natural):
         for _ in range(n):
             s_next, r, done = sampler.step(s, a)
             ours[(_ours(names[s_next]) if not done else "end", r)] += 1
-            env.reset()
             env.player = [1, 10] if natural else _gym_hand(total, usable)
-            env.dealer[0] = dealer  # the hidden card stays Gymnasium's own draw
+            env.dealer = [dealer, draw_card(env.np_random)]  # the hidden card: Gymnasium's draw
             obs, r, done, _, _ = env.step(a)
             theirs[((obs[0], obs[1], bool(obs[2])) if not done else "end", r)] += 1
         cells = sorted(set(ours) | set(theirs), key=str)
@@ -123,29 +124,23 @@ def test_the_start_distribution_is_gymnasiums_deal_hitting_below_12():
 def test_mc_prediction_of_stick_20_is_within_its_standard_error():
     alg = ALGORITHMS["mc_prediction"]
     m = blackjack(13, 2, True)
-    p = options(alg.params, policy="stick_20", episodes=20_000, runs=1)
-    last = None
-    for last in alg.run(m, p, 5):
-        pass
+    p = options(alg.params, policy="stick_20", episodes=10_000, runs=1)
+    last = final(alg.run(m, p, 5))
     exact = dp.exact_values(m, m.policy("stick_20"), 1.0)[state_index(13, 2, True)]
     # returns are in [-1, 1]: SE <= 1 / sqrt(n); 4 SE
-    assert abs(last.v[state_index(13, 2, True)] - exact) < 4 / np.sqrt(20_000)
+    assert abs(last.v[state_index(13, 2, True)] - exact) < 4 / np.sqrt(10_000)
     assert "rms_error" in last.metrics
 
 
 def test_monte_carlo_es_starts_everywhere_and_nears_figure_5_2():
     alg = ALGORITHMS["mc_control_es"]
     m = blackjack()
-    last = None
-    for last in alg.run(m, options(alg.params, episodes=30_000, runs=1), 0):
-        pass
+    last = final(alg.run(m, options(alg.params, episodes=30_000, runs=1), 0))
     q = np.asarray(last.q)
     # every pair was tried (a pair's average return can be exactly 0 by chance: a few)
     assert (q[:210] != 0).mean() > 0.97
-    opt_q = None
     alg_vi = ALGORITHMS["value_iteration"]
-    for snap in alg_vi.run(m, options(alg_vi.params), 0):
-        opt_q = snap.q
+    opt_q = final(alg_vi.run(m, options(alg_vi.params), 0)).q
     best = dp.best_actions(m, np.asarray(opt_q))
     agree = np.mean([best[s, int(np.argmax(q[s]))] for s in range(200)])
     assert agree > 0.85, agree

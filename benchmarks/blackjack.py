@@ -1,0 +1,117 @@
+"""Blackjack speed: Figure 5.1's Monte Carlo prediction and Figure 5.3's off-policy runs.
+
+Run: python benchmarks/blackjack.py [--episodes 500000] [--gym-episodes 50000]
+
+1. mc_prediction of stick_20 (the registry's run, snapshots and all) on the exact model's
+   Sampler, 500,000 episodes; target under 3 s.
+2. The same learner with every transition from Gymnasium's Blackjack-v1 (sab=True) instead,
+   on fewer episodes (per-episode times are compared); target: ours at least 10x faster.
+3. Figure 5.3: 2 samplings x 100 runs x 10,000 episodes of mc_off_policy_prediction; under 5 s.
+A plain reference loop (10 million float additions) is timed in the same run, so the printed
+ratios stay comparable on a busy or a slower machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import deque
+
+import gymnasium as gym
+
+from rl_core import modelfree
+from rl_core.envs.blackjack import NATURAL0, blackjack, state_index
+from rl_core.mdp import Sampler
+from rl_core.protocol import ALGORITHMS, load, options
+
+
+class GymnasiumSampler(Sampler):
+    """Our sampler's interface, every transition from Blackjack-v1's own reset and step (the
+    player's hand lives in Gymnasium; below 12 the player hits, as in our model)."""
+
+    def __init__(self, mdp, rng):
+        super().__init__(mdp, rng)  # the same uniforms for the learner's own choices
+        env = gym.make("Blackjack-v1", sab=True)
+        env.reset(seed=0)
+        raw = env.unwrapped
+
+        def index(obs):
+            if sorted(raw.player) == [1, 10]:
+                return NATURAL0 + obs[1] - 1
+            return state_index(obs[0], obs[1], bool(obs[2]))
+
+        def step(s, a):
+            obs, r, terminated, _, _ = env.step(a)
+            return (mdp.n_states - 1 if terminated else index(obs)), float(r), terminated
+
+        def reset():
+            obs, _ = env.reset()
+            while obs[0] < 12:
+                obs, _, _, _, _ = env.step(1)
+            return index(obs)
+
+        self.step, self.reset = step, reset
+
+
+def timed(fn) -> tuple[float, object]:
+    t = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t, out
+
+
+def last(snaps):
+    return deque(snaps, maxlen=1)[0]
+
+
+def reference() -> float:
+    def loop():
+        x = 0.0
+        for _ in range(10_000_000):
+            x += 1.0
+        return x
+    return timed(loop)[0]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=500_000)
+    ap.add_argument("--gym-episodes", type=int, default=50_000)
+    args = ap.parse_args()
+    load()
+    ref = reference()
+    print(f"plain reference loop (10M additions): {ref:.2f} s")
+    mc = ALGORITHMS["mc_prediction"]
+    m = blackjack()
+
+    def prediction(episodes):
+        return last(mc.run(m, options(mc.params, policy="stick_20", episodes=episodes, runs=1),
+                           0))
+
+    ours, _ = timed(lambda: prediction(args.episodes))
+    print(f"mc_prediction, {args.episodes:,} episodes (exact model's Sampler): {ours:.2f} s "
+          f"({ours / ref:.2f} x reference; target < 3 s)")
+    ours_small, _ = timed(lambda: prediction(args.gym_episodes))
+    original = modelfree.Sampler
+    modelfree.Sampler = GymnasiumSampler
+    try:
+        theirs, _ = timed(lambda: prediction(args.gym_episodes))
+    finally:
+        modelfree.Sampler = original
+    print(f"same learner, {args.gym_episodes:,} episodes: ours {ours_small:.2f} s, stepping "
+          f"Gymnasium's Blackjack-v1 {theirs:.2f} s: {theirs / ours_small:.1f}x faster "
+          "(target >= 10x)")
+    off = ALGORITHMS["mc_off_policy_prediction"]
+    start = blackjack(13, 2, True)
+
+    def figure_5_3():
+        for sampling in ("ordinary", "weighted"):
+            last(off.run(start, options(off.params, sampling=sampling, policy="stick_20",
+                                        episodes=10_000, runs=100), 0))
+
+    t53, _ = timed(figure_5_3)
+    print(f"Figure 5.3, 2 samplings x 100 runs x 10,000 episodes: {t53:.2f} s "
+          f"({t53 / ref:.2f} x reference; target < 5 s)")
+
+
+if __name__ == "__main__":
+    main()
