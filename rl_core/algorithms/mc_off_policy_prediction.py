@@ -181,9 +181,9 @@ register(Algorithm(
     "weighted", "S&B 5.6", "mdp",
     (mf.GAMMA, SAMPLING, TARGET, BEHAVIOUR, EPISODES, mf.MAX_STEPS),
     mc_off_policy_prediction,
-    curves=(Curve("estimate", "estimate of the start state's value", "episode", log_x=True,
+    curves=(Curve("estimate", "estimate of v(start)", "episode", log_x=True,
                   runs=True),
-            Curve("squared_error", "squared error (vs exact v_pi)", "episode", panel="lower",
+            Curve("squared_error", "squared error", "episode", panel="lower",
                   log_x=True)),
     counters={"episodes": "iteration"}, prediction=True, runs=mf.RUNS, check=check,
     granularities=("episode",)))

@@ -30,6 +30,9 @@
                    colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } } },
     };
     const gap = stacked ? 0.16 : 0.08;  // room for the titles between panels
+    const across = stacked ? 1 : n, down = stacked ? n : 1;
+    const cellPx = Math.min((box.width - 80) / (cols.length * across), (box.height - 90) / (rows.length * down));
+    const lettered = cellPx >= 13;  // letters only where they can be read
     names.forEach((title, p) => {
       const z = rows.map(() => cols.map(() => null));
       const ids = rows.map(() => cols.map(() => null));
@@ -39,7 +42,7 @@
         const [, r, c] = cell, v = st.V ? st.V[s] : null;
         z[r][c] = v; ids[r][c] = s;
         const mark = markOf(env, marks, st.pi && st.pi[s]);
-        if (mark) {
+        if (mark && lettered) {
           tx.push(c); ty.push(r); tt.push(mark);
           tc.push(v === null || v === undefined ? "#000" : R.inkOn(R.colourOf(scale, v)));
         }
