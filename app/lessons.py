@@ -51,6 +51,22 @@ LESSONS: tuple[Lesson, ...] = (
                                                   granularity="state", max_sweeps=10)),
             Link("sweep by sweep", "lab", _q(env="gridworld", preset="sb-4x4",
                                              algorithm="policy_evaluation", gamma=1)))),
+    Lesson("example-4-2", "Example 4.2, Figure 4.2", "Jack's car rental: policy iteration",
+           "From moving no cars (pi_0), four improvements reach the stable pi_4: move cars to "
+           "the second location when the first is full, and back when it is empty.",
+           (Link("policy iteration", "lab", _q(env="car_rental", algorithm="policy_iteration",
+                                               gamma=0.9)),
+            Link("Exercise 4.7: free shuttle, parking", "lab", _q(
+                env="car_rental", algorithm="policy_iteration", gamma=0.9,
+                exercise_4_7=True)))),
+    Lesson("example-4-3", "Example 4.3, Figure 4.3", "The gambler's problem: value iteration",
+           "With p_h = 0.4 the values after sweeps 1, 2 and 3 climb towards v*; the optimal "
+           "stakes are not unique, and the dots show every one of them (Exercise 4.8).",
+           (Link("value iteration, p_h 0.4", "lab", _q(env="gambler", p_h=0.4,
+                                                        algorithm="value_iteration",
+                                                        theta=1e-9)),
+            Link("p_h 0.25", "lab", _q(env="gambler", p_h=0.25, algorithm="value_iteration",
+                                       theta=1e-9)))),
     Lesson("frozenlake-4x4", "Gymnasium FrozenLake", "FrozenLake 4x4: planning, then learning",
            "Value iteration knows the slippery ice exactly; Q-learning has to find the same "
            "careful route by falling into holes.",

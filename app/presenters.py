@@ -2,11 +2,12 @@
 (decimals; significant digits for ``delta``).
 
 A frame is a JSON object: ``id``, ``kind``, ``iteration``, ``note`` always; ``step``,
-``updated``, ``m`` (the curves' points), ``tr`` (the update's terms), ``arms`` and ``status``
-when the snapshot has them. ``V`` is the whole value array and ``dV`` a list of ``[state,
-value]`` pairs changed since the previous frame; ``pi`` and ``Q`` come only when they changed,
-whole, or as ``dpi`` and ``dQ``: lists of ``[state, row]`` for the rows that changed. A client
-rebuilds the state at frame n by applying frames 1..n in order, without knowing the algorithm.
+``updated``, ``m`` (the curves' points), ``tr`` (the update's terms), ``arms``, ``status``
+and ``results`` (extra result fields) when the snapshot has them. ``V`` is the whole value
+array and ``dV`` a list of ``[state, value]`` pairs changed since the previous frame; ``pi``
+and ``Q`` come only when they changed, whole, or as ``dpi`` and ``dQ``: lists of ``[state,
+row]`` for the rows that changed. A client rebuilds the state at frame n by applying frames
+1..n in order, without knowing the algorithm.
 """
 
 from __future__ import annotations
@@ -107,6 +108,8 @@ class FrameEncoder:
             frame["arms"] = self.obj(dict(snap.arms))
         if snap.status:
             frame["status"] = snap.status
+        if snap.results:  # the run's extra result fields, for a view that draws them
+            frame["results"] = self.obj(dict(snap.results))
         return frame
 
     def num_or_arr(self, x: Any) -> Any:

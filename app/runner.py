@@ -161,7 +161,10 @@ class Run:
                                "curves": self.curves}
         for key, table in (("V", last.v), ("Q", last.q), ("policy", last.pi)):
             if table is not None:
-                out[key] = np.asarray(table).tolist()
+                a = np.asarray(table, dtype=np.float64)
+                # A masked action's value is -inf in a learner's Q: JSON says null.
+                out[key] = a.tolist() if np.all(np.isfinite(a)) else np.where(
+                    np.isfinite(a), a, None).tolist()
         if last.arms:
             out.update(last.arms)
         out.update(last.results)

@@ -47,10 +47,21 @@ class Backup:
         # (terminal: no bootstrap).
         self.w = mdp.prob * gamma * (~mdp.terminated)
         self.masked = None if mdp.allowed.all() else ~mdp.allowed
-        # Speed: the whole-sweep backup reads an (A, K, S) copy of the model, so each
-        # action's row is contiguous (K dropped when every action has one outcome); that is
-        # several times faster than indexing the (S, A, K) arrays.
-        self._ns_t = np.ascontiguousarray(mdp.next_state.transpose(1, 2, 0))
+        # Speed: where every next state is an outcome of every (s, a), slot k being state k
+        # (car rental), the backup is a matrix-vector product over the distinct rows of
+        # weights (car rental's depend only on the morning's cars). Otherwise the whole-sweep
+        # backup reads an (A, K, S) copy of the model, so each action's row is contiguous (K
+        # dropped when every action has one outcome); that is several times faster than
+        # indexing the (S, A, K) arrays.
+        ns = mdp.next_state
+        self._dense = None
+        if ns.shape[2] == ns.shape[0] and bool((ns == np.arange(ns.shape[0])).all()):
+            rows, self._row = np.unique(self.w.reshape(-1, ns.shape[2]), axis=0,
+                                        return_inverse=True)
+            self._dense = np.ascontiguousarray(rows)
+            self._row = self._row.reshape(mdp.n_states, mdp.n_actions)
+            return
+        self._ns_t = np.ascontiguousarray(ns.transpose(1, 2, 0))
         self._w_t = np.ascontiguousarray(self.w.transpose(1, 2, 0))
         self._single = mdp.n_outcomes == 1
         if self._single:
@@ -59,6 +70,8 @@ class Backup:
 
     def q(self, v: np.ndarray) -> np.ndarray:
         """q(s, a) for every state and action, as an (S, A) array (a transposed view)."""
+        if self._dense is not None:
+            return (self._dense @ v)[self._row] + self.mdp.expected_reward
         g = v[self._ns_t]  # V(s') per (a, k, s)
         g *= self._w_t  # p(s', r | s, a) gamma V(s')
         if not self._single:
@@ -69,6 +82,10 @@ class Backup:
     def q_state(self, v: np.ndarray, s: int) -> np.ndarray:
         """The same backup for one state: q(s, .)."""
         return self.mdp.expected_reward[s] + (self.w[s] * v[self.mdp.next_state[s]]).sum(axis=1)
+
+    def best_state(self, q_s: np.ndarray, s: int) -> float:
+        """max_a q(s, a) over the actions state ``s`` allows."""
+        return float(np.max(q_s, where=self.mdp.allowed[s], initial=MASKED))
 
     def best(self, q: np.ndarray) -> np.ndarray:
         """max_a q(s, a) over the actions each state allows."""
@@ -81,6 +98,12 @@ class Backup:
 def backup_for(mdp: TabularMDP, gamma: float) -> Backup:
     """The backup of ``mdp`` and ``gamma``, built once for all the sweeps of a run."""
     return Backup(mdp, gamma)
+
+
+def initial_policy(mdp: TabularMDP) -> np.ndarray:
+    """The policy policy iteration starts from: the MDP's own (the book's pi_0), else the
+    equiprobable random policy."""
+    return uniform_policy(mdp) if mdp.initial_policy is None else mdp.initial_policy.copy()
 
 
 def uniform_policy(mdp: TabularMDP) -> np.ndarray:
@@ -106,6 +129,25 @@ def best_actions(mdp: TabularMDP, q: np.ndarray, tolerance: float | None = None)
     tol = tie_tolerance(q) if tolerance is None else tolerance
     best = q >= q.max(axis=1, keepdims=True) - tol
     return best & mdp.allowed if masked else best
+
+
+OPTIMAL_TOLERANCE = 1e-6  # relative: how close to the best an action value counts as optimal
+
+
+def optimal_actions(mdp: TabularMDP, q: np.ndarray) -> dict:
+    """Result fields of a DP run's last snapshot: per state, every allowed action whose value
+    is within a small tolerance of the best (``optimal_actions``, lists of action indices;
+    empty for absorbing states), and that tolerance (``optimal_tolerance``).
+
+    A greedy policy shows one way to act; an optimal policy is often not unique (the gambler's
+    stakes, S&B Exercise 4.8), and this lists every way.
+    """
+    finite = q[np.isfinite(q)]
+    tol = OPTIMAL_TOLERANCE * (1.0 + (float(np.max(np.abs(finite))) if finite.size else 0.0))
+    best = best_actions(mdp, q, tol)
+    best[mdp.absorbing] = False
+    return {"optimal_actions": [np.flatnonzero(row).tolist() for row in best],
+            "optimal_tolerance": tol}
 
 
 def greedy(mdp: TabularMDP, q: np.ndarray, *, ties: str = "split",

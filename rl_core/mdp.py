@@ -49,6 +49,9 @@ class TabularMDP:
     # policies never choose it and the views do not draw it.
     allowed: np.ndarray | None = None
     time_limit: int | None = None  # the environment's own episode step limit (FrozenLake's)
+    # (S, A) the policy policy iteration starts from (the book's pi_0 of car rental: move
+    # nothing); None: the equiprobable random policy.
+    initial_policy: np.ndarray | None = None
     view: str = "grid"  # what a page draws: grid, line, panels (see describe)
     view_options: Mapping[str, object] = field(default_factory=dict)
     expected_reward: np.ndarray = field(init=False)  # (S, A)
@@ -110,6 +113,13 @@ class TabularMDP:
             raise ValueError(f"allowed must have shape ({n_states}, {n_actions}), got "
                              f"{allowed.shape}")
         set_(self, "allowed", _readonly(allowed))
+        if self.initial_policy is not None:
+            pi0 = np.asarray(self.initial_policy, dtype=np.float64)
+            if pi0.shape != (n_states, n_actions) or np.any(pi0[~allowed] != 0) or np.any(
+                    np.abs(pi0.sum(axis=1) - 1.0) > PROB_TOLERANCE):
+                raise ValueError("initial_policy must be (S, A) probabilities on allowed "
+                                 "actions")
+            set_(self, "initial_policy", _readonly(pi0))
         set_(self, "expected_reward", _readonly((p * r).sum(axis=2)))
         # A state is terminal when an episode can end by entering it from another state (walls
         # and terminal states carry terminated self-loops, which do not count).
@@ -267,10 +277,10 @@ def from_gymnasium(env, *, name: str | None = None, **kwargs) -> TabularMDP:
 class Sampler:
     """Draws ``(s', r, terminated)`` from a :class:`TabularMDP` with a ``numpy`` Generator.
 
-    The model is unpacked once into flat Python tuples and uniforms are drawn in blocks, so a
-    step costs one bisection and no dict look-up or small-array numpy call. ``uniform`` and
-    ``step`` are plain callables (bound once), because in a tabular learner the call overhead
-    is most of the cost of a step.
+    The model is unpacked into flat Python tuples (a row when it is first stepped from) and
+    uniforms are drawn in blocks, so a step costs one bisection and no dict look-up or
+    small-array numpy call. ``uniform`` and ``step`` are plain callables (bound once), because
+    in a tabular learner the call overhead is most of the cost of a step.
     """
 
     BLOCK = 4096
@@ -279,19 +289,29 @@ class Sampler:
         self.mdp = mdp
         self.rng = rng
         n_actions = mdp.n_actions
-        cums: list[tuple[float, ...]] = []
-        outcomes: list[tuple[tuple[int, float, bool], ...]] = []
-        single: list[tuple[int, float, bool] | None] = []
-        cum = np.cumsum(mdp.prob, axis=2)
-        for s in range(mdp.n_states):
-            for a in range(n_actions):
-                keep = np.flatnonzero(mdp.prob[s, a] > 0)
-                row = tuple((int(mdp.next_state[s, a, j]), float(mdp.reward[s, a, j]),
-                             bool(mdp.terminated[s, a, j])) for j in keep)
-                # Round-off can leave the last cumulative probability just under 1.
-                cums.append(tuple(float(c) for c in cum[s, a, keep[:-1]]))
-                outcomes.append(row)
-                single.append(row[0] if len(row) == 1 else None)
+        n_rows = mdp.n_states * n_actions
+        # Rows are unpacked when first stepped from: a model with hundreds of outcomes per
+        # row (car rental's 441) would take seconds to unpack whole, and a run visits few.
+        cums: list[tuple[float, ...] | None] = [None] * n_rows
+        outcomes: list[tuple[tuple[int, float, bool], ...] | None] = [None] * n_rows
+        # A row with one outcome needs no draw: those are unpacked at once.
+        k = mdp.prob.argmax(axis=2)[:, :, None]
+        one = (np.count_nonzero(mdp.prob > 0, axis=2) == 1).ravel().tolist()
+        single: list[tuple[int, float, bool] | None] = [
+            (s_next, r, t) if ok else None for ok, s_next, r, t in zip(
+                one, np.take_along_axis(mdp.next_state, k, 2).ravel().tolist(),
+                np.take_along_axis(mdp.reward, k, 2).ravel().tolist(),
+                np.take_along_axis(mdp.terminated, k, 2).ravel().tolist(), strict=True)]
+
+        def unpack(row: int) -> tuple[tuple[int, float, bool], ...]:
+            s, a = divmod(row, n_actions)
+            keep = np.flatnonzero(mdp.prob[s, a] > 0)
+            out = tuple((int(mdp.next_state[s, a, j]), float(mdp.reward[s, a, j]),
+                         bool(mdp.terminated[s, a, j])) for j in keep)
+            # Round-off can leave the last cumulative probability just under 1.
+            cums[row] = tuple(np.cumsum(mdp.prob[s, a, keep])[:-1].tolist())
+            outcomes[row] = out
+            return out
         start = np.flatnonzero(mdp.start > 0)
         start_cum = tuple(float(c) for c in np.cumsum(mdp.start[start])[:-1])
         start_states = tuple(int(s) for s in start)
@@ -309,7 +329,10 @@ class Sampler:
             one = single[row]
             if one is not None:
                 return one
-            return outcomes[row][bisect.bisect_right(cums[row], uniform())]
+            out = outcomes[row]
+            if out is None:
+                out = unpack(row)
+            return out[bisect.bisect_right(cums[row], uniform())]
 
         def reset() -> int:
             """A start state drawn from the start distribution."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -35,7 +36,7 @@ def policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generat
 
     Evaluation starts from the previous V; the sweep budget counts every evaluation sweep.
     """
-    pi = dp.uniform_policy(mdp) if pi is None else np.asarray(pi, dtype=np.float64)
+    pi = dp.initial_policy(mdp) if pi is None else np.asarray(pi, dtype=np.float64)
     v = np.zeros(mdp.n_states)
     n = 0
     while True:
@@ -57,6 +58,7 @@ def policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generat
         # 3. Policy improvement.
         snap, pi, stable = improvement(mdp, p, gen, v, pi, n)
         if stable:
+            snap = replace(snap, results=dp.optimal_actions(mdp, snap.q))
             yield snap.finished("policy_stable", "The greedy policy is optimal.")
             return
         yield snap

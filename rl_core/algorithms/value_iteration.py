@@ -30,7 +30,8 @@ def value_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generato
 
     for n in range(1, p.max_sweeps + 1):
         made.clear()
-        snap = yield from dp.sweep(mdp, p, v, n, lambda s, q_s: backup.best(q_s), whole)
+        snap = yield from dp.sweep(mdp, p, v, n, lambda s, q_s: backup.best_state(q_s, s),
+                                 whole)
         delta = snap.metrics["delta"]
         done = delta < p.theta or n == p.max_sweeps or dp.diverged(v)
         # While running, the arrows show the argmax of the backups just made; at the end,
@@ -40,6 +41,8 @@ def value_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generato
         if dp.diverged(v):
             yield snap.finished("diverged", "The values diverged.")
             return
+        if delta < p.theta or n == p.max_sweeps:
+            snap = replace(snap, results=dp.optimal_actions(mdp, q))
         if delta < p.theta:
             yield snap.finished("converged", "Converged: the greedy policy is optimal.",
                                 q=readonly(q))

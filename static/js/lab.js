@@ -56,6 +56,7 @@
     if (f.m) s.m = f.m;
     if (f.arms) s.arms = f.arms;
     if (f.status) s.status = f.status;
+    if (f.results) s.results = f.results;
     return s;
   }
 
@@ -456,6 +457,9 @@
       });
     }
     fitGrid() {  // wide worlds (cliff, windy) get the full width and a height that fits
+      const wide = this.env && (this.env.view_options || {}).wide;
+      const plotsEl = this.el.querySelector(".plots");
+      if (wide && plotsEl) plotsEl.classList.add("wide-env");  // a view of panels side by side
       const shape = this.env && this.env.shape;
       if (!shape || !this.gridEl) return;
       const [rows, cols] = shape;
@@ -506,12 +510,17 @@
       if (this.gridEl && window.Plotly && draw) {
         const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
+        // a view may ask for the height it needs (panels that wrap onto more rows)
+        if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
         Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
-        if (!this.clickBound && this.env.states && this.env.shape) {
+        if (!this.clickBound && this.env.states) {
           this.clickBound = true;
           this.gridEl.on("plotly_click", (ev) => {
             const pt = ev.points && ev.points[0]; if (!pt) return;
-            const s = Math.round(pt.y) * this.env.shape[1] + Math.round(pt.x);
+            // a view names a point's state as its customdata; on a grid it is the cell's
+            const s = typeof pt.customdata === "number" ? pt.customdata
+              : this.env.shape ? Math.round(pt.y) * this.env.shape[1] + Math.round(pt.x) : null;
+            if (s === null) return;
             this.el.dispatchEvent(new CustomEvent("run:cell", { bubbles: true, detail: { state: s } }));
           });
         }
