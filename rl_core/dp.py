@@ -56,10 +56,14 @@ class Backup:
         ns = mdp.next_state
         self._dense = None
         if ns.shape[2] == ns.shape[0] and bool((ns == np.arange(ns.shape[0])).all()):
-            rows, self._row = np.unique(self.w.reshape(-1, ns.shape[2]), axis=0,
-                                        return_inverse=True)
-            self._dense = np.ascontiguousarray(rows)
-            self._row = self._row.reshape(mdp.n_states, mdp.n_actions)
+            w = self.w.reshape(-1, ns.shape[2])
+            # Distinct rows by a fingerprint (one product), checked exactly.
+            fingerprint = w @ np.random.default_rng(0).random(w.shape[1])
+            _, first, row = np.unique(fingerprint, return_index=True, return_inverse=True)
+            if not np.array_equal(w[first][row], w):
+                first, row = np.arange(w.shape[0]), np.arange(w.shape[0])
+            self._dense = np.ascontiguousarray(w[first])
+            self._row = row.reshape(mdp.n_states, mdp.n_actions)
             return
         self._ns_t = np.ascontiguousarray(ns.transpose(1, 2, 0))
         self._w_t = np.ascontiguousarray(self.w.transpose(1, 2, 0))

@@ -75,13 +75,27 @@ def bellman_terms(mdp: TabularMDP, v: np.ndarray, pi: np.ndarray | None, s: int,
             "absorbing": bool(mdp.absorbing[s])}
 
 
+MANY_OUTCOMES = 12  # an action with more outcomes is shown as one row of expectations
+
+
 def backup_table(terms: dict) -> dict:
-    """A Bellman backup as a table: one row per outcome, the action's q on its first row."""
+    """A Bellman backup as a table: one row per outcome, the action's q on its first row; an
+    action with many outcomes as one row: its expected reward and expected V(s′)."""
     expectation = terms["mode"] == "expectation"
     columns = ["a"] + (["π(a|s)"] if expectation else []) + ["p", "s′", "r", "V(s′)",
                                                             "r + γV(s′)", "q(s,a)"]
     rows, best = [], []
     for row in terms["actions"]:
+        if len(row["outcomes"]) > MANY_OUTCOMES:  # one row of expectations (car rental's 441)
+            outs = row["outcomes"]
+            if row["a"] in terms["best"]:
+                best.append(len(rows))
+            r = sum(o["p"] * o["r"] for o in outs)
+            v_next = sum(o["p"] * o["v_next"] for o in outs if not o["terminated"])
+            rows.append([row["label"]] + ([fmt(row["pi"], 3)] if expectation else [])
+                        + ["Σ = 1", f"any of {len(outs)} (expected)", f"E[r] = {fmt(r)}",
+                           f"E[V] = {fmt(v_next)}", fmt(row["q"]), fmt(row["q"])])
+            continue
         for j, o in enumerate(row["outcomes"]):
             first = j == 0
             if first and row["a"] in terms["best"]:
