@@ -164,11 +164,9 @@ class Run:
         for key, table in (("V", last.v), ("Q", last.q), ("policy", last.pi)):
             if table is not None:
                 a = np.asarray(table, dtype=np.float64)
-                # An action a state does not allow is worth -inf: JSON has null for it.
-                out[key] = (a.tolist() if np.isfinite(a).all() else
-                            np.where(np.isfinite(a), a, np.nan).astype(object).tolist())
-                if not np.isfinite(a).all():
-                    out[key] = [[None if x != x else x for x in row] for row in out[key]]
+                # A masked action's value is -inf in a learner's Q: JSON says null.
+                out[key] = a.tolist() if np.all(np.isfinite(a)) else np.where(
+                    np.isfinite(a), a, None).tolist()
         if last.arms:
             out.update(last.arms)
         out.update(last.results)
