@@ -173,38 +173,57 @@ def test_results_asked_at_once_compute_once_and_streams_wait_for_streams(computa
     assert len(computations) == 2
 
 
-def test_waiting_for_another_computation_is_bounded(monkeypatch):
-    import asyncio
-    import time
+def test_a_run_longer_than_the_wait_is_computed_by_each_request(monkeypatch, computations):
+    # Waiting is bounded: past WAIT_SECONDS the request computes the run itself. CLIFF takes
+    # at least 0.3 s here (10 ms a snapshot), three times the wait.
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 0.1)
+    responses = concurrently(*[("/api/runs/stream", CLIFF)] * 2)
+    assert len(computations) == 2
+    first, second = (parse_sse(r.text) for r in responses)
+    assert [e["data"] for e in first[1:-1]] == [e["data"] for e in second[1:-1]]
 
+
+def waiting(settings, query, kinds, during):
+    """Whether ``wait_for_others`` is still waiting after ``during()`` ran (in the loop), and
+    whether it then finishes within a second once the block that marked the run ends.
+    ``during`` runs inside ``computing(settings, query, "frames")``."""
+    import asyncio
+
+    async def scenario():
+        with recordings.computing(settings, query, "frames"):
+            waiter = asyncio.create_task(recordings.wait_for_others(settings, query, kinds))
+            await asyncio.sleep(0)  # the waiter starts and, if it must, waits
+            during()
+            await asyncio.sleep(0.05)
+            still = not waiter.done()
+        await asyncio.wait_for(waiter, 1.0)  # released when the computation ends
+        return still
+    return asyncio.run(scenario())
+
+
+def test_a_request_waits_for_the_computation_it_needs_until_it_ends(monkeypatch):
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 30.0)  # a wait would not time out
     s, q = Settings(), "env=gridworld"
-    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 0.2)
-    with recordings.computing(s, q, "frames"):
-        t0 = time.perf_counter()
-        asyncio.run(recordings.wait_for_others(s, q, ("frames",)))
-        waited = time.perf_counter() - t0
-        assert waited >= 0.2  # a run longer than the wait: the request then computes it
-        with recordings.computing(s, q, "frames"):  # a second computer does not take over
+
+    def second_computer():  # the same run computed by another request meanwhile
+        with recordings.computing(s, q, "frames"):
             pass
-        assert (s, q, "frames") in recordings._computing
-        t0 = time.perf_counter()
-        asyncio.run(recordings.wait_for_others(s, q, ("result",)))  # not what it needs
-        assert time.perf_counter() - t0 < 0.2
-    assert (s, q, "frames") not in recordings._computing
+    # The leader keeps the mark: a second computation ending does not release the waiter.
+    assert waiting(s, q, ("frames",), second_computer)
+    assert not waiting(s, q, ("result",), lambda: None)  # not what it needs: no wait
+    assert not waiting(Settings(cache_mb=0), q, ("frames",), lambda: None)  # nothing recorded
 
 
-def test_no_waiting_when_nothing_would_be_recorded_or_the_run_is_paced(monkeypatch):
+def test_a_paced_computation_is_not_waited_for(monkeypatch):
     import asyncio
-    import time
 
-    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 5.0)
-    off, q = Settings(cache_mb=0), "env=gridworld"
-    with recordings.computing(off, q, "frames"):
-        t0 = time.perf_counter()
-        asyncio.run(recordings.wait_for_others(off, q, ("frames",)))  # RLC_CACHE_MB=0
-        assert time.perf_counter() - t0 < 1.0
-    with recordings.computing(Settings(), q, "frames", mark=False):  # a paced computation
-        assert not recordings._computing
+    monkeypatch.setattr("app.recordings.WAIT_SECONDS", 30.0)
+    s, q = Settings(), "env=gridworld&delay_ms=50"
+
+    async def scenario():
+        with recordings.computing(s, q, "frames", mark=False):  # a paced stream's computation
+            await asyncio.wait_for(recordings.wait_for_others(s, q, ("frames",)), 1.0)
+    asyncio.run(scenario())
 
 
 def test_a_paced_stream_keeps_its_schedule_after_a_slow_start():
