@@ -82,6 +82,23 @@ def best(x):
     return set(np.flatnonzero(x >= x.max() - 1e-12).tolist())
 
 
+def check_episodes(snaps, n_episodes):
+    """Each episode's snapshot: its number, its return (the sum of its rewards, gamma aside, as
+    the curves show) and its length, whether it ended in a terminal state."""
+    rewards, number = [], 0
+    for snap in snaps:
+        if snap.kind == "step" and "g" not in snap.terms and (
+                "target" in snap.terms or "bootstrap" not in snap.terms):
+            rewards.append(snap.terms["r"])
+        elif snap.kind == "episode":
+            number += 1
+            assert snap.iteration == number
+            assert snap.metrics["episode_return"] == pytest.approx(sum(rewards), abs=TOL)
+            assert snap.metrics["episode_length"] == len(rewards)
+            rewards = []
+    assert number == n_episodes
+
+
 # --- TD control: the bootstrap of each method ---------------------------------------------
 
 
@@ -124,6 +141,7 @@ def test_q_learning_bootstraps_from_the_max_eq_6_8(epsilon):
     snaps = watch(q_learning, mdp, 1, alpha=ALPHA, epsilon=epsilon, episodes=30, max_steps=30)
     steps = replay_td_control(mdp, snaps, lambda q, t, nxt: q[t["s_next"]].max(), epsilon)
     assert len(steps) > 60
+    check_episodes(snaps, 30)
 
 
 @pytest.mark.parametrize("epsilon", [0.0, 0.3])
@@ -228,6 +246,13 @@ def test_td0_bootstraps_from_v_of_the_next_state_eq_6_2():
     assert abs(np.mean(actions) - 0.5) < 5 * 0.5 / np.sqrt(n)
     last = snaps[-1]
     assert last.kind == "episode" and last.v == pytest.approx(v, abs=TOL)
+    check_episodes(snaps, 30)
+    # The RMS error over the two non-terminal states, against v_pi by a linear solve.
+    pi = np.full((3, 2), 0.5)
+    gp, r = mdp.transition_matrix(pi, GAMMA)
+    exact = np.linalg.solve(np.eye(3) - gp, r)
+    assert last.metrics["rms_error"] == pytest.approx(
+        np.sqrt(np.mean((v[:2] - exact[:2]) ** 2)), abs=1e-9)
 
 
 def test_td0_first_update_by_hand():
