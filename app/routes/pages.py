@@ -7,10 +7,11 @@ import io
 import json
 import re
 from typing import Any
+from urllib.parse import parse_qsl
 
 import anyio
 from fastapi import APIRouter, Request
-from fastapi.responses import HTMLResponse, Response
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from fastapi.templating import Jinja2Templates
 
 from app.assets import assets
@@ -101,7 +102,7 @@ def index(request: Request) -> HTMLResponse:
 
 
 @router.get("/lab", response_class=HTMLResponse)
-def lab(request: Request, s: SettingsDep) -> HTMLResponse:
+def lab(request: Request, s: SettingsDep) -> Response:
     """One live run; the query string is the run."""
     error, spec = None, None
     try:
@@ -110,6 +111,13 @@ def lab(request: Request, s: SettingsDep) -> HTMLResponse:
     except SpecError as e:
         raw = dict(request.query_params)
         error = e
+    if spec and request.query_params and not request.headers.get("HX-Request"):
+        # A submitted form carries every field, most at their defaults (map=&slip=0.0...):
+        # send the browser to the short form, so a shared URL says only what differs.
+        canonical = spec.query()
+        if set(request.query_params.keys()) != {k for k, _ in parse_qsl(
+                canonical, keep_blank_values=True)}:
+            return RedirectResponse("/lab?" + canonical, status_code=303)
     env, algorithm = (spec.env, spec.algorithm) if spec else _env_and_algorithm(raw)
     values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm, s)
     title = None
@@ -275,7 +283,14 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
     given = set(request.query_params.keys())
     runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs, given)}
             for sp in specs]
-    return _render(request, "compare.html", {"runs": runs, "error": error},
+    title = None
+    if specs:
+        env = ENVIRONMENTS[specs[0].env].title
+        preset = specs[0].get("preset")
+        if preset and not specs[0].get("map"):
+            env += f" {preset}"
+        title = f"{' vs '.join(r['title'] for r in runs)} on {env}"
+    return _render(request, "compare.html", {"runs": runs, "error": error, "title": title},
                    status=422 if error else 200)
 
 

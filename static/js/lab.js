@@ -38,6 +38,50 @@
                         toImageButtonOptions: { format: "png", scale: 2 } };
   window.RLC_PLOT_CONFIG = PLOT_CONFIG;  // for a page's own checks
 
+  // --- drawing: only what changed ---------------------------------------------------------
+  // A figure's attributes flattened to "marker.size" -> value (arrays are leaves).
+  function flatten(obj, prefix, out) {
+    for (const [k, v] of Object.entries(obj)) {
+      const key = prefix ? prefix + "." + k : k;
+      if (v && typeof v === "object" && !Array.isArray(v)) flatten(v, key, out);
+      else out[key] = v;
+    }
+    return out;
+  }
+  // Draw fig in el: when the layout and the traces' attribute names are those drawn last,
+  // one Plotly.restyle of the attributes whose values changed (a new frame of a 10x10 grid
+  // changes the heatmap's z, the arrows, the numbers); otherwise Plotly.react.
+  function plotFig(el, fig) {
+    const layout = JSON.stringify(fig.layout);
+    const traces = fig.data.map((t) => {
+      const flat = flatten(t, "", {});
+      const values = {};
+      for (const k of Object.keys(flat)) values[k] = JSON.stringify(flat[k]);
+      return { flat, values, names: Object.keys(flat).sort().join(",") };
+    });
+    const last = el._rlcDrawn;
+    el._rlcDrawn = { layout, traces };
+    if (!last || last.layout !== layout || last.traces.length !== traces.length ||
+        traces.some((t, i) => t.names !== last.traces[i].names) || !el.data) {
+      return Plotly.react(el, fig.data, fig.layout, PLOT_CONFIG);
+    }
+    const update = {}, which = [];
+    traces.forEach((t, i) => {
+      const keys = Object.keys(t.values).filter((k) => t.values[k] !== last.traces[i].values[k]);
+      if (!keys.length) return;
+      const j = which.length; which.push(i);
+      for (const k of keys) {
+        if (!update[k]) update[k] = [];
+        update[k][j] = t.flat[k];
+      }
+    });
+    if (!which.length) return null;
+    for (const k of Object.keys(update)) {  // undefined: unchanged in that trace
+      for (let j = 0; j < which.length; j++) if (!(j in update[k])) update[k][j] = undefined;
+    }
+    return Plotly.restyle(el, update, which);
+  }
+
   // --- frames -> state -------------------------------------------------------------------
   function patch(rows, changes) {  // a copy of rows with [[index, value], ...] applied
     const out = rows ? rows.slice() : [];
@@ -182,7 +226,9 @@
       // the first panel gets the larger share of the height: it carries the longer title
       const shares = panels.length === 1 ? [[0, 1]] : [[0.42, 1], [0, 0.32], [0, 0]];
       layout[key] = { title: { text: title, font: { size: 13 } }, domain: shares[Math.min(i, 2)],
-                      type: first.log ? "log" : "linear", exponentformat: "power", automargin: true };
+                      type: first.log ? "log" : "linear", exponentformat: "power", automargin: true,
+                      hoverformat: ",.4~r" };
+      if (!first.log) layout[key].tickformat = ",~r";  // 10,000 and 0.0001, never 10k or 100µ
       if (first.percent) layout[key].range = [0, 100];
       for (const c of have.filter((x) => x.panel === panel)) {
         for (const r of runs) {
@@ -218,8 +264,10 @@
     });
     const xKind = (have[0] || curves[0] || { x: "step" }).x;
     const bottom = panels.length > 1 ? "y" + panels.length : "y";
+    const logX = have.some((c) => c.log_x);
     layout.xaxis = { title: { text: xKind, font: { size: 13 } }, anchor: bottom, exponentformat: "power",
-                     type: have.some((c) => c.log_x) ? "log" : "linear", automargin: true };
+                     type: logX ? "log" : "linear", automargin: true, hoverformat: ",~r" };
+    if (!logX) layout.xaxis.tickformat = ",~r";
     return { data: traces, layout };
   }
 
@@ -347,7 +395,7 @@
                      margin: { l: 6, r: 6, t: small ? 6 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
                      coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
-                                  colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } }, showscale: !small },
+                                  colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: !small },
                      xaxis: ticks
                        ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
                            tickvals: ticks.map((_, i) => i), ticktext: ticks,
@@ -394,7 +442,32 @@
                              xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true, tickangle: 0,
                                       title: narrow && a ? { text: a.H ? "arm (\u03c0 below)" : "arm (N: times pulled)",
                                                               font: { size: 12 } } : undefined },
-                             yaxis: { title: { text: "value" } }, paper_bgcolor: "rgba(0,0,0,0)" } };
+                             yaxis: { title: { text: "value" }, tickformat: ",~r", hoverformat: ",.4~r" }, paper_bgcolor: "rgba(0,0,0,0)" } };
+  }
+
+  // What the grid's marks mean, from the cell kinds the run's environment has.
+  const KIND_MEANS = {
+    start: "start", goal: "goal", hole: "hole", terminal: "terminal: the episode ends",
+    cliff: "cliff", penalty: "penalty cell", wall: "wall",
+  };
+  function gridLegend(env, st, scale) {
+    const kinds = new Set(env.cell_kinds || []), letters = env.cell_letters || [];
+    const stops = scale.scale.map(([t, c]) => `${c} ${Math.round(t * 100)}%`).join(", ");
+    const items = [`<span class="swatch" aria-hidden="true" style="background: linear-gradient(90deg, ${stops})"></span>` +
+                   "colour: the value V(s)" + (scale.scale === DIVERGING ? ", red below 0, blue above" : "")];
+    items.push('<b aria-hidden="true">→</b> arrows: the policy, longer where an action is more likely');
+    for (const [kind, means] of Object.entries(KIND_MEANS)) {
+      if (!kinds.has(kind)) continue;
+      const mark = kind === "wall" ? "■" : MARKS[kind].text;
+      items.push(`<b>${mark}</b> ${means}`);
+    }
+    if (kinds.has("teleport")) {
+      const from = [...new Set((env.cell_kinds || []).map((k, s) => (k === "teleport" ? letters[s] : null)).filter(Boolean))];
+      items.push(`<b>${from.join(", ")}</b> every action from here jumps to <b>${from.map((x) => x.toUpperCase() + "′").join(", ")}</b>`);
+    }
+    if (st && st.tr && st.tr.s !== undefined) items.push('<span class="agent" aria-hidden="true"></span>the agent and its last move');
+    else if (st && st.updated && st.updated.length) items.push('<span class="updated" aria-hidden="true"></span>the states just updated');
+    return items.map((x) => `<li>${x}</li>`).join("");
   }
 
   // A view is a function (env, state, opts, timeline) -> {data, layout}, named by the
@@ -412,6 +485,7 @@
       this.timeline = new Timeline(); this.env = null; this.done = false;
       this.gridEl = el.querySelector("#grid-plot, [data-role=grid]");
       this.noteEl = el.querySelector("#frame-note, [data-role=note]");
+      this.legendEl = el.querySelector("[data-role=legend]");
       this.connect();
     }
     connect() {
@@ -506,7 +580,7 @@
       if (this.gridEl && window.Plotly && draw) {
         const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
-        Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
+        plotFig(this.gridEl, fig);
         if (!this.clickBound && this.env.states && this.env.shape) {
           this.clickBound = true;
           this.gridEl.on("plotly_click", (ev) => {
@@ -515,6 +589,10 @@
             this.el.dispatchEvent(new CustomEvent("run:cell", { bubbles: true, detail: { state: s } }));
           });
         }
+      }
+      if (this.legendEl && this.env.view === "grid" && this.env.shape) {
+        const html = gridLegend(this.env, st, valueScale(this.timeline.lo, this.timeline.hi));
+        if (html !== this.legendHtml) { this.legendHtml = html; this.legendEl.innerHTML = html; this.legendEl.hidden = false; }
       }
       if (this.noteEl) {
         let note = st.note || (this.failure ? "" : "Waiting for the first frame…");
@@ -545,6 +623,10 @@
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
     let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1;
+    // Frames the eye cannot see are skipped: the grid is drawn at most 20 times a second, the
+    // curves (a point more on hundreds) 4 times while the timeline moves; a still timeline
+    // draws at once.
+    let gridAt = -Infinity, curvesAt = -Infinity;
     // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
     const flags = new Set(window.location.hash.slice(1).split("+"));
     if (flags.has("live")) speedSel.value = "0";
@@ -552,20 +634,27 @@
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
     const total = () => run.timeline.frames.length;
     function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
-    function draw() {
+    function draw(now) {  // false: something was left for a later tick
+      const moving = (playing && !(run.done && pos >= total())) || !run.done;
+      if (moving && now - gridAt < 45) return false;
+      gridAt = now;
       scrub.max = String(total()); scrub.value = String(pos);
       counter.textContent = run.progress(pos) + (run.done ? "" : " …");
-      playBtn.textContent = playing ? "Pause" : "Play";
+      const label = playing ? "Pause" : "Play";
+      if (playBtn.textContent !== label) playBtn.textContent = label;
       run.render(pos, view());
+      followExplain();
       if (curvesEl && window.Plotly && run.meta) {
         const points = run.pointsUpTo(pos);
         const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight;
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
-          drawnPoints = key;
+          if (moving && now - curvesAt < 250) return false;
+          drawnPoints = key; curvesAt = now;
           const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta }]);
-          Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
+          plotFig(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
+      return true;
     }
     function tick(now) {
       const dt = (now - last) / 1000; last = now;
@@ -579,14 +668,40 @@
         }
         if (run.done && pos >= total()) playing = false, dirty = true;  // the end: Play replays
       }
-      if (dirty) { dirty = false; if (run.env) draw(); else run.render(0, view()); }
+      if (dirty) {
+        if (!run.env) { dirty = false; run.render(0, view()); }
+        else dirty = !draw(now);
+      }
       requestAnimationFrame(tick);
     }
     el.addEventListener("run:changed", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });
-    el.addEventListener("run:cell", (e) => {
-      const q = run.query + `&frame=${Math.max(1, pos)}&state=${e.detail.state}`;
+    // The explain panel follows the frame shown: a moved timeline marks it as explaining an
+    // earlier frame and asks again once the timeline has stood still for 0.4 s.
+    const explainEl = el.querySelector("#explain-panel"), staleEl = el.querySelector("#explain-stale");
+    let explainState = null, explainFrame = null, explainTimer = null;
+    function requestExplain() {
+      explainFrame = pos;
+      const q = run.query + `&frame=${Math.max(1, pos)}&state=${explainState}`;
       htmx.ajax("GET", "/lab/explain?" + q, { target: "#explain-panel", swap: "innerHTML" });
+    }
+    function followExplain() {
+      if (explainState === null || pos === explainFrame) return;
+      if (staleEl && explainFrame !== null) {
+        staleEl.hidden = false;
+        staleEl.textContent = `This explains frame ${Math.max(1, explainFrame).toLocaleString("en")}; ` +
+          `it follows frame ${Math.max(1, pos).toLocaleString("en")} when the timeline stops.`;
+        if (explainEl) explainEl.classList.add("stale");
+      }
+      clearTimeout(explainTimer);
+      explainTimer = setTimeout(requestExplain, 400);
+    }
+    if (explainEl) explainEl.addEventListener("htmx:afterSwap", () => {
+      explainEl.classList.remove("stale");
+      if (staleEl) staleEl.hidden = true;
+    });
+    el.addEventListener("run:cell", (e) => {
+      explainState = e.detail.state; clearTimeout(explainTimer); requestExplain();
     });
     el.querySelector("[data-action=back]").addEventListener("click", () => { playing = false; setPos(pos - 1); });
     el.querySelector("[data-action=forward]").addEventListener("click", () => { playing = false; setPos(pos + 1); });

@@ -1,0 +1,49 @@
+// Main-thread busy time of /lab while it plays a run, read through the Chrome DevTools
+// protocol (Performance.getMetrics: TaskDuration, ScriptDuration, LayoutDuration).
+// Called by benchmarks/playback.py; needs puppeteer-core (NODE_PATH) and a Chromium.
+// usage: node playback.js URL SECONDS [WIDTHxHEIGHT]
+"use strict";
+const puppeteer = require("puppeteer-core");
+
+(async () => {
+  const [url, seconds = "10", size = "1280x800"] = process.argv.slice(2);
+  const [width, height] = size.split("x").map(Number);
+  const browser = await puppeteer.launch({
+    executablePath: process.env.CHROME_PATH || "/usr/bin/chromium",
+    headless: true,
+    args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+           "--disable-component-update", "--no-first-run", `--window-size=${width},${height}`],
+  });
+  try {
+    const page = await browser.newPage();
+    await page.setViewport({ width, height });
+    const cdp = await page.createCDPSession();
+    await cdp.send("Performance.enable", { timeDomain: "threadTicks" });
+    await page.goto(url, { waitUntil: "load" });
+    // wait until the whole run has arrived: the counter loses its trailing "…"
+    await page.waitForFunction(() => {
+      const c = document.querySelector("#frame-number");
+      return c && c.textContent && !c.textContent.includes("…") && !c.textContent.startsWith("frame 0");
+    }, { timeout: 120000, polling: 200 });
+    // replay from the first frame at 20 frames/s
+    await page.evaluate(() => {
+      const speed = document.querySelector("#speed"); speed.value = "20";
+      speed.dispatchEvent(new Event("change"));
+      const scrub = document.querySelector("#scrub"); scrub.value = "0";
+      scrub.dispatchEvent(new Event("input"));
+      document.querySelector("[data-action=play]").click();
+    });
+    await new Promise((r) => setTimeout(r, 1500));  // settle
+    const read = async () => Object.fromEntries((await cdp.send("Performance.getMetrics")).metrics.map((m) => [m.name, m.value]));
+    const a = await read(), t0 = Date.now(), f0 = await page.evaluate(() => document.querySelector("#scrub").value);
+    await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
+    const b = await read(), t1 = Date.now(), f1 = await page.evaluate(() => document.querySelector("#scrub").value);
+    const wall = (t1 - t0) / 1000;
+    const per = (k) => (b[k] - a[k]) / wall;
+    console.log(JSON.stringify({ wall_s: wall, frames_advanced: Number(f1) - Number(f0),
+                                 task_per_s: per("TaskDuration"), script_per_s: per("ScriptDuration"),
+                                 layout_per_s: per("LayoutDuration"), style_per_s: per("RecalcStyleDuration") }));
+  } finally {
+    await browser.close();
+  }
+})().catch((e) => { console.error(e); process.exit(1); });
