@@ -7,12 +7,12 @@ import io
 import json
 import re
 from typing import Any
-from urllib.parse import parse_qsl
 
 import anyio
 from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from fastapi.templating import Jinja2Templates
+from starlette.datastructures import QueryParams
 
 from app.assets import assets
 from app.catalog import (
@@ -42,6 +42,7 @@ templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
 templates.env.globals["asset"] = assets.url
 templates.env.globals["fmt"] = fmt
 MAX_COMPARE = 4
+SUBMITTED = "submitted"  # the lab form's hidden field: this query is a pressed Run
 FRAME = Param("frame", "int", 1, "the frame whose update to explain", lo=1, hi=10**9)
 STATE = Param("state", "int", 0, "the state (cell index, row-major)", lo=0, hi=10**9)
 
@@ -105,19 +106,19 @@ def index(request: Request) -> HTMLResponse:
 def lab(request: Request, s: SettingsDep) -> Response:
     """One live run; the query string is the run."""
     error, spec = None, None
+    # The form marks its submissions (a hidden field): pressing Run sends every field, most
+    # at their defaults (map=&slip=0.0...), and such a query is sent on to the short form of
+    # its run, so a shared URL says only what differs. Lesson links are served as they are.
+    params = [(k, v) for k, v in request.query_params.multi_items() if k != SUBMITTED]
+    submitted = len(params) != len(request.query_params.multi_items())
     try:
-        raw = single_values(request.query_params)
+        raw = single_values(QueryParams(params))
         spec = parse(raw, s)
     except SpecError as e:
-        raw = dict(request.query_params)
+        raw = dict(params)
         error = e
-    if spec and request.query_params and not request.headers.get("HX-Request"):
-        # A submitted form carries every field, most at their defaults (map=&slip=0.0...):
-        # send the browser to the short form, so a shared URL says only what differs.
-        canonical = spec.query()
-        if set(request.query_params.keys()) != {k for k, _ in parse_qsl(
-                canonical, keep_blank_values=True)}:
-            return RedirectResponse("/lab?" + canonical, status_code=303)
+    if spec and submitted:
+        return RedirectResponse("/lab?" + spec.query(), status_code=303)
     env, algorithm = (spec.env, spec.algorithm) if spec else _env_and_algorithm(raw)
     values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm, s)
     title = None

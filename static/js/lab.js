@@ -51,7 +51,7 @@
   // Draw fig in el: when the layout and the traces' attribute names are those drawn last,
   // one Plotly.restyle of the attributes whose values changed (a new frame of a 10x10 grid
   // changes the heatmap's z, the arrows, the numbers); otherwise Plotly.react.
-  function plotFig(el, fig) {
+  function plotFig(el, fig, config) {
     const layout = JSON.stringify(fig.layout);
     const traces = fig.data.map((t) => {
       const flat = flatten(t, "", {});
@@ -63,7 +63,7 @@
     el._rlcDrawn = { layout, traces };
     if (!last || last.layout !== layout || last.traces.length !== traces.length ||
         traces.some((t, i) => t.names !== last.traces[i].names) || !el.data) {
-      return Plotly.react(el, fig.data, fig.layout, PLOT_CONFIG);
+      return Plotly.react(el, fig.data, fig.layout, config || PLOT_CONFIG);
     }
     const update = {}, which = [];
     traces.forEach((t, i) => {
@@ -80,6 +80,96 @@
       for (let j = 0; j < which.length; j++) if (!(j in update[k])) update[k][j] = undefined;
     }
     return Plotly.restyle(el, update, which);
+  }
+
+  // --- the grid's marks, drawn by this module --------------------------------------------
+  // Plotly draws the heatmap (and its colour bar, hover and clicks); the numbers, arrows,
+  // cell marks and the agent are the figure's scatter traces drawn here as one SVG layer over
+  // the plot, so a new frame costs one restyle of z and a string of SVG, not a relayout of
+  // hundreds of text boxes. The camera button exports the whole figure through Plotly.
+  const SYMBOLS = {  // paths of about unit radius
+    square: "M-1,-1H1V1H-1Z", "square-open": "M-1,-1H1V1H-1Z",
+    circle: "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z", "circle-open": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z",
+    "circle-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
+    "circle-open-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
+    star: "M0,-1.1L.32,-.35L1.05,-.34L.5,.14L.68,.9L0,.48L-.68,.9L-.5,.14L-1.05,-.34L-.32,-.35Z",
+    "diamond-open": "M0,-1.3L1.3,0L0,1.3L-1.3,0Z",
+    "triangle-up": "M-1.15,.67H1.15L0,-1.33Z", "triangle-down": "M-1.15,-.67H1.15L0,1.33Z",
+    "triangle-left": "M.67,-1.15V1.15L-1.33,0Z", "triangle-right": "M-.67,-1.15V1.15L1.33,0Z",
+    "x-thin-open": "M-1,-1L1,1M1,-1L-1,1",
+  };
+  const esc = (x) => String(x).replace(/&/g, "&amp;").replace(/</g, "&lt;");
+  const at = (v, i) => (Array.isArray(v) ? v[i] : v);
+  function overlay(gd, traces, coloraxis) {
+    const fl = gd._fullLayout;
+    if (!fl || !fl.xaxis || !fl.xaxis._length) return;
+    const xa = fl.xaxis, ya = fl.yaxis;
+    const X = (x) => (xa._offset + xa.l2p(x)).toFixed(1), Y = (y) => (ya._offset + ya.l2p(y)).toFixed(1);
+    const scale = coloraxis && { scale: coloraxis.colorscale, cmin: coloraxis.cmin, cmax: coloraxis.cmax };
+    const paint = (c) => (typeof c === "number" && scale ? `rgb(${colourOf(scale, c).map(Math.round).join(",")})` : c || "#000");
+    let svg = gd.querySelector("svg.rlc-marks");
+    if (!svg) {
+      const holder = document.createElement("div");  // the HTML parser gives it SVG's namespace
+      holder.innerHTML = '<svg class="rlc-marks" aria-hidden="true"></svg>';
+      svg = holder.firstChild;
+      gd.appendChild(svg);
+    }
+    svg.setAttribute("width", fl.width); svg.setAttribute("height", fl.height);
+    const out = [];
+    for (const t of traces) {
+      const mode = t.mode || "markers", m = t.marker || {}, n = t.x.length;
+      if (mode.includes("lines")) {
+        let d = "", pen = false;
+        for (let i = 0; i < n; i++) {
+          if (t.x[i] === null || t.y[i] === null) { pen = false; continue; }
+          d += (pen ? "L" : "M") + X(t.x[i]) + "," + Y(t.y[i]); pen = true;
+        }
+        out.push(`<path d="${d}" fill="none" stroke="${t.line.color}" stroke-width="${t.line.width || 2}"${t.opacity ? ` opacity="${t.opacity}"` : ""}/>`);
+      }
+      if (mode.includes("markers")) {
+        for (let i = 0; i < n; i++) {
+          const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
+          if (t.x[i] === null || !(size > 0)) continue;
+          const x = Number(X(t.x[i])), y = Number(Y(t.y[i]));
+          if (sym === "arrow") {  // pointing away from the previous point
+            if (!i || t.x[i - 1] === null) continue;
+            let dx = x - X(t.x[i - 1]), dy = y - Y(t.y[i - 1]); const len = Math.hypot(dx, dy) || 1;
+            dx /= len; dy /= len;
+            const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65];
+            const w = size * 0.45;
+            out.push(`<path d="M${tip[0].toFixed(1)},${tip[1].toFixed(1)}L${(base[0] - dy * w).toFixed(1)},${(base[1] + dx * w).toFixed(1)}L${(base[0] + dy * w).toFixed(1)},${(base[1] - dx * w).toFixed(1)}Z" fill="${paint(at(m.color, i))}"/>`);
+            continue;
+          }
+          const r = size / 2, open = sym.includes("open"), line = m.line || {};
+          const fill = open ? "none" : paint(at(m.color, i));
+          const stroke = open ? paint(at(line.color, i) || at(m.color, i)) : paint(at(line.color, i) || "none");
+          const sw = at(line.width, i) || (open ? 1.5 : 0);
+          out.push(`<path transform="translate(${x},${y}) scale(${r.toFixed(2)})" d="${SYMBOLS[sym] || SYMBOLS.circle}" fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${(sw / r).toFixed(3)}"/>`);
+        }
+      }
+      if (mode.includes("text") && t.text) {
+        const f = t.textfont || {}, right = t.textposition === "middle right";
+        const offset = right ? (Math.max(...[].concat(m.size || 0)) / 2 || 0) + 3 : 0;
+        for (let i = 0; i < n; i++) {
+          const text = at(t.text, i);
+          if (t.x[i] === null || text === "" || text === undefined) continue;
+          out.push(`<text x="${(Number(X(t.x[i])) + offset).toFixed(1)}" y="${Y(t.y[i])}" font-size="${f.size || 12}" fill="${at(f.color, i) || "#000"}"` +
+                   ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
+        }
+      }
+    }
+    svg.innerHTML = out.join("");
+  }
+  function gridConfig(full) {  // the grid's camera button exports the figure with its marks
+    if (!window.Plotly) return PLOT_CONFIG;
+    return Object.assign({}, PLOT_CONFIG, {
+      modeBarButtonsToRemove: PLOT_CONFIG.modeBarButtonsToRemove.concat(["toImage"]),
+      modeBarButtonsToAdd: [{ name: "download the plot as a PNG", icon: Plotly.Icons.camera, click: (gd) => {
+        const fig = full(gd);
+        if (!fig) return;
+        Plotly.toImage({ data: fig.data, layout: fig.layout }, { format: "png", width: fig.layout.width, height: fig.layout.height, scale: 2 })
+          .then((url) => { const a = document.createElement("a"); a.href = url; a.download = "grid.png"; a.click(); });
+      } }] });
   }
 
   // --- frames -> state -------------------------------------------------------------------
@@ -230,8 +320,9 @@
                       hoverformat: ",.4~r" };
       if (!first.log) layout[key].tickformat = ",~r";  // 10,000 and 0.0001, never 10k or 100µ
       if (first.percent) layout[key].range = [0, 100];
-      for (const c of have.filter((x) => x.panel === panel)) {
-        for (const r of runs) {
+      have.filter((x) => x.panel === panel).forEach((c, k) => {
+        for (const r0 of runs) {  // one run: each curve of a panel its own colour
+          const r = many || !k ? r0 : Object.assign({}, r0, { color: OKABE_ITO[k % OKABE_ITO.length] });
           const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
           const x = pts.map((p) => xOf(c, p));
           let y = pts.map((p) => p[c.name]), se = pts.map((p) => p[c.name + "_se"]);
@@ -252,7 +343,7 @@
                                        yaxis: axis, name: "optimal", mode: "lines", type: "scatter",
                                        line: { color: "#555", dash: "dash", width: 1.5 } });
         }
-      }
+      });
       if (first.smooth) {  // zoom on what follows the first tenth (the book's figures do); autoscale shows all
         const late = runs.flatMap((r) => r.points.slice(Math.floor(r.points.length / 10)).map((p) => p[first.name]))
           .filter((v) => v !== null && v !== undefined);
@@ -378,10 +469,11 @@
     // the agent and its last transition
     if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
       const p = (s) => [s % cols, Math.floor(s / cols)];
-      const [x0, y0] = p(st.tr.s), [x1, y1] = p(st.tr.s_next);
+      const up = numbers ? 0.12 : 0;  // above the cell's number
+      const [x0, y0] = p(st.tr.s).map((v, i) => v - (i ? up : 0)), [x1, y1] = p(st.tr.s_next).map((v, i) => v - (i ? up : 0));
       data.push({ type: "scatter", mode: "lines+markers", x: [x0, x1], y: [y0, y1], hoverinfo: "skip",
                   line: { color: "#E69F00", width: 4 },
-                  marker: { symbol: ["circle-open", "circle"], size: [cell * 0.5, cell * 0.45],
+                  marker: { symbol: ["circle-open", "circle"], size: [Math.min(44, cell * 0.4), Math.min(40, cell * 0.36)],
                             color: "#E69F00", line: { width: 3, color: "#000" } } });
     } else if (st.updated && st.updated.length && st.updated.length < 20) {
       data.push({ type: "scatter", mode: "markers", hoverinfo: "skip",
@@ -392,7 +484,7 @@
     const stateLabels = rows === 1 && env.states && env.states.every((x) => typeof x === "string") ? env.states : null;
     const ticks = columnLabels || stateLabels;
     const layout = { width: box.width || undefined, height: box.height || undefined,
-                     margin: { l: 6, r: 6, t: small ? 6 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
+                     margin: { l: 6, r: 6, t: small ? 30 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
                      coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
                                   colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: !small },
@@ -580,7 +672,15 @@
       if (this.gridEl && window.Plotly && draw) {
         const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
-        plotFig(this.gridEl, fig);
+        if (this.env.view === "grid" && fig.data.length && fig.data[0].type === "heatmap") {
+          // the heatmap through Plotly, the marks as one SVG layer (see overlay)
+          this.fullFigure = fig;
+          if (!this.gridConfig) this.gridConfig = gridConfig(() => this.fullFigure);
+          const marks = fig.data.slice(1);
+          const done = plotFig(this.gridEl, { data: fig.data.slice(0, 1), layout: fig.layout }, this.gridConfig);
+          overlay(this.gridEl, marks, fig.layout.coloraxis);
+          if (done && done.then) done.then(() => { if (this.fullFigure === fig) overlay(this.gridEl, marks, fig.layout.coloraxis); });
+        } else plotFig(this.gridEl, fig);
         if (!this.clickBound && this.env.states && this.env.shape) {
           this.clickBound = true;
           this.gridEl.on("plotly_click", (ev) => {
