@@ -406,7 +406,7 @@
     // (one trace per ink: black arrows on light cells, white on dark ones)
     if (st.pi && cell >= 8) {
       const inks = { "#000": { x: [], y: [], size: [] }, "#fff": { x: [], y: [], size: [] } };
-      const lift = numbers ? 0.16 : 0, reach = numbers ? 0.3 : 0.42;
+      const lift = numbers ? 0.2 : 0, reach = numbers ? 0.26 : 0.42;  // clear of the number below
       for (let s = 0; s < rows * cols; s++) {
         if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff" || !st.pi[s]) continue;
         const r = Math.floor(s / cols) - lift, c = s % cols;
@@ -588,7 +588,10 @@
         this.env = meta.env; this.meta = meta;
         this.el.querySelectorAll("[data-view-option]").forEach((x) => {
           const want = x.dataset.viewOption;
-          x.hidden = !(want === meta.env.view || (want === "states" && meta.env.states));
+          const show = want === meta.env.view || (want === "states" && meta.env.states);
+          // the toolbar keeps the room of what it does not show, so nothing below it moves
+          if (x.classList.contains("reserve")) x.style.visibility = show ? "visible" : "hidden";
+          else x.hidden = !show;
         });
         this.fitGrid();
         this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
@@ -678,7 +681,9 @@
           if (!this.gridConfig) this.gridConfig = gridConfig(() => this.fullFigure);
           const marks = fig.data.slice(1);
           const done = plotFig(this.gridEl, { data: fig.data.slice(0, 1), layout: fig.layout }, this.gridConfig);
-          overlay(this.gridEl, marks, fig.layout.coloraxis);
+          const key = JSON.stringify([marks, fig.layout]);
+          if (done || key !== this.marksKey) overlay(this.gridEl, marks, fig.layout.coloraxis);  // only what changed
+          this.marksKey = key;
           if (done && done.then) done.then(() => { if (this.fullFigure === fig) overlay(this.gridEl, marks, fig.layout.coloraxis); });
         } else plotFig(this.gridEl, fig);
         if (!this.clickBound && this.env.states && this.env.shape) {
@@ -724,7 +729,7 @@
     const curvesEl = el.querySelector("#curves-plot");
     let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1;
     // Frames the eye cannot see are skipped: the grid is drawn at most 20 times a second, the
-    // curves (a point more on hundreds) 4 times while the timeline moves; a still timeline
+    // curves (a point more on hundreds) twice while the timeline moves; a still timeline
     // draws at once.
     let gridAt = -Infinity, curvesAt = -Infinity;
     // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
@@ -748,7 +753,7 @@
         const points = run.pointsUpTo(pos);
         const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight;
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
-          if (moving && now - curvesAt < 250) return false;
+          if (moving && now - curvesAt < 500) return false;
           drawnPoints = key; curvesAt = now;
           const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta }]);
           plotFig(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
