@@ -10,8 +10,9 @@ from typing import Any
 
 import anyio
 from fastapi import APIRouter, Request
-from fastapi.responses import HTMLResponse, Response
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from fastapi.templating import Jinja2Templates
+from starlette.datastructures import QueryParams
 
 from app.assets import assets
 from app.catalog import (
@@ -41,6 +42,7 @@ templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
 templates.env.globals["asset"] = assets.url
 templates.env.globals["fmt"] = fmt
 MAX_COMPARE = 4
+SUBMITTED = "submitted"  # the lab form's hidden field: this query is a pressed Run
 FRAME = Param("frame", "int", 1, "the frame whose update to explain", lo=1, hi=10**9)
 STATE = Param("state", "int", 0, "the state (cell index, row-major)", lo=0, hi=10**9)
 
@@ -101,15 +103,22 @@ def index(request: Request) -> HTMLResponse:
 
 
 @router.get("/lab", response_class=HTMLResponse)
-def lab(request: Request, s: SettingsDep) -> HTMLResponse:
+def lab(request: Request, s: SettingsDep) -> Response:
     """One live run; the query string is the run."""
     error, spec = None, None
+    # The form marks its submissions (a hidden field): pressing Run sends every field, most
+    # at their defaults (map=&slip=0.0...), and such a query is sent on to the short form of
+    # its run, so a shared URL says only what differs. Lesson links are served as they are.
+    params = [(k, v) for k, v in request.query_params.multi_items() if k != SUBMITTED]
+    submitted = len(params) != len(request.query_params.multi_items())
     try:
-        raw = single_values(request.query_params)
+        raw = single_values(QueryParams(params))
         spec = parse(raw, s)
     except SpecError as e:
-        raw = dict(request.query_params)
+        raw = dict(params)
         error = e
+    if spec and submitted:
+        return RedirectResponse("/lab?" + spec.query(), status_code=303)
     env, algorithm = (spec.env, spec.algorithm) if spec else _env_and_algorithm(raw)
     values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm, s)
     title = None
@@ -313,7 +322,14 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
     given = set(request.query_params.keys())
     runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs, given)}
             for sp in specs]
-    return _render(request, "compare.html", {"runs": runs, "error": error},
+    title = None
+    if specs:
+        env = ENVIRONMENTS[specs[0].env].title
+        preset = specs[0].get("preset")
+        if preset and not specs[0].get("map"):
+            env += f" {preset}"
+        title = f"{' vs '.join(r['title'] for r in runs)} on {env}"
+    return _render(request, "compare.html", {"runs": runs, "error": error, "title": title},
                    status=422 if error else 200)
 
 

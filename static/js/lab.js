@@ -38,6 +38,140 @@
                         toImageButtonOptions: { format: "png", scale: 2 } };
   window.RLC_PLOT_CONFIG = PLOT_CONFIG;  // for a page's own checks
 
+  // --- drawing: only what changed ---------------------------------------------------------
+  // A figure's attributes flattened to "marker.size" -> value (arrays are leaves).
+  function flatten(obj, prefix, out) {
+    for (const [k, v] of Object.entries(obj)) {
+      const key = prefix ? prefix + "." + k : k;
+      if (v && typeof v === "object" && !Array.isArray(v)) flatten(v, key, out);
+      else out[key] = v;
+    }
+    return out;
+  }
+  // Draw fig in el: when the layout and the traces' attribute names are those drawn last,
+  // one Plotly.restyle of the attributes whose values changed (a new frame of a 10x10 grid
+  // changes the heatmap's z, the arrows, the numbers); otherwise Plotly.react.
+  function plotFig(el, fig, config) {
+    const layout = JSON.stringify(fig.layout);
+    const traces = fig.data.map((t) => {
+      const flat = flatten(t, "", {});
+      const values = {};
+      for (const k of Object.keys(flat)) values[k] = JSON.stringify(flat[k]);
+      return { flat, values, names: Object.keys(flat).sort().join(",") };
+    });
+    const last = el._rlcDrawn;
+    el._rlcDrawn = { layout, traces };
+    if (!last || last.layout !== layout || last.traces.length !== traces.length ||
+        traces.some((t, i) => t.names !== last.traces[i].names) || !el.data) {
+      return Plotly.react(el, fig.data, fig.layout, config || PLOT_CONFIG);
+    }
+    const update = {}, which = [];
+    traces.forEach((t, i) => {
+      const keys = Object.keys(t.values).filter((k) => t.values[k] !== last.traces[i].values[k]);
+      if (!keys.length) return;
+      const j = which.length; which.push(i);
+      for (const k of keys) {
+        if (!update[k]) update[k] = [];
+        update[k][j] = t.flat[k];
+      }
+    });
+    if (!which.length) return null;
+    for (const k of Object.keys(update)) {  // undefined: unchanged in that trace
+      for (let j = 0; j < which.length; j++) if (!(j in update[k])) update[k][j] = undefined;
+    }
+    return Plotly.restyle(el, update, which);
+  }
+
+  // --- the grid's marks, drawn by this module --------------------------------------------
+  // Plotly draws the heatmap (and its colour bar, hover and clicks); the numbers, arrows,
+  // cell marks and the agent are the figure's scatter traces drawn here as one SVG layer over
+  // the plot, so a new frame costs one restyle of z and a string of SVG, not a relayout of
+  // hundreds of text boxes. The camera button exports the whole figure through Plotly.
+  const SYMBOLS = {  // paths of about unit radius
+    square: "M-1,-1H1V1H-1Z", "square-open": "M-1,-1H1V1H-1Z",
+    circle: "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z", "circle-open": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z",
+    "circle-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
+    "circle-open-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
+    star: "M0,-1.1L.32,-.35L1.05,-.34L.5,.14L.68,.9L0,.48L-.68,.9L-.5,.14L-1.05,-.34L-.32,-.35Z",
+    "diamond-open": "M0,-1.3L1.3,0L0,1.3L-1.3,0Z",
+    "triangle-up": "M-1.15,.67H1.15L0,-1.33Z", "triangle-down": "M-1.15,-.67H1.15L0,1.33Z",
+    "triangle-left": "M.67,-1.15V1.15L-1.33,0Z", "triangle-right": "M-.67,-1.15V1.15L1.33,0Z",
+    "x-thin-open": "M-1,-1L1,1M1,-1L-1,1",
+  };
+  const esc = (x) => String(x).replace(/&/g, "&amp;").replace(/</g, "&lt;");
+  const at = (v, i) => (Array.isArray(v) ? v[i] : v);
+  function overlay(gd, traces, coloraxis) {
+    const fl = gd._fullLayout;
+    if (!fl || !fl.xaxis || !fl.xaxis._length) return;
+    const xa = fl.xaxis, ya = fl.yaxis;
+    const X = (x) => (xa._offset + xa.l2p(x)).toFixed(1), Y = (y) => (ya._offset + ya.l2p(y)).toFixed(1);
+    const scale = coloraxis && { scale: coloraxis.colorscale, cmin: coloraxis.cmin, cmax: coloraxis.cmax };
+    const paint = (c) => (typeof c === "number" && scale ? `rgb(${colourOf(scale, c).map(Math.round).join(",")})` : c || "#000");
+    let svg = gd.querySelector("svg.rlc-marks");
+    if (!svg) {
+      const holder = document.createElement("div");  // the HTML parser gives it SVG's namespace
+      holder.innerHTML = '<svg class="rlc-marks" aria-hidden="true"></svg>';
+      svg = holder.firstChild;
+      gd.appendChild(svg);
+    }
+    svg.setAttribute("width", fl.width); svg.setAttribute("height", fl.height);
+    const out = [];
+    for (const t of traces) {
+      const mode = t.mode || "markers", m = t.marker || {}, n = t.x.length;
+      if (mode.includes("lines")) {
+        let d = "", pen = false;
+        for (let i = 0; i < n; i++) {
+          if (t.x[i] === null || t.y[i] === null) { pen = false; continue; }
+          d += (pen ? "L" : "M") + X(t.x[i]) + "," + Y(t.y[i]); pen = true;
+        }
+        out.push(`<path d="${d}" fill="none" stroke="${t.line.color}" stroke-width="${t.line.width || 2}"${t.opacity ? ` opacity="${t.opacity}"` : ""}/>`);
+      }
+      if (mode.includes("markers")) {
+        for (let i = 0; i < n; i++) {
+          const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
+          if (t.x[i] === null || !(size > 0)) continue;
+          const x = Number(X(t.x[i])), y = Number(Y(t.y[i]));
+          if (sym === "arrow") {  // pointing away from the previous point
+            if (!i || t.x[i - 1] === null) continue;
+            let dx = x - X(t.x[i - 1]), dy = y - Y(t.y[i - 1]); const len = Math.hypot(dx, dy) || 1;
+            dx /= len; dy /= len;
+            const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65];
+            const w = size * 0.45;
+            out.push(`<path d="M${tip[0].toFixed(1)},${tip[1].toFixed(1)}L${(base[0] - dy * w).toFixed(1)},${(base[1] + dx * w).toFixed(1)}L${(base[0] + dy * w).toFixed(1)},${(base[1] - dx * w).toFixed(1)}Z" fill="${paint(at(m.color, i))}"/>`);
+            continue;
+          }
+          const r = size / 2, open = sym.includes("open"), line = m.line || {};
+          const fill = open ? "none" : paint(at(m.color, i));
+          const stroke = open ? paint(at(line.color, i) || at(m.color, i)) : paint(at(line.color, i) || "none");
+          const sw = at(line.width, i) || (open ? 1.5 : 0);
+          out.push(`<path transform="translate(${x},${y}) scale(${r.toFixed(2)})" d="${SYMBOLS[sym] || SYMBOLS.circle}" fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${(sw / r).toFixed(3)}"/>`);
+        }
+      }
+      if (mode.includes("text") && t.text) {
+        const f = t.textfont || {}, right = t.textposition === "middle right";
+        const offset = right ? (Math.max(...[].concat(m.size || 0)) / 2 || 0) + 3 : 0;
+        for (let i = 0; i < n; i++) {
+          const text = at(t.text, i);
+          if (t.x[i] === null || text === "" || text === undefined) continue;
+          out.push(`<text x="${(Number(X(t.x[i])) + offset).toFixed(1)}" y="${Y(t.y[i])}" font-size="${f.size || 12}" fill="${at(f.color, i) || "#000"}"` +
+                   ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
+        }
+      }
+    }
+    svg.innerHTML = out.join("");
+  }
+  function gridConfig(full) {  // the grid's camera button exports the figure with its marks
+    if (!window.Plotly) return PLOT_CONFIG;
+    return Object.assign({}, PLOT_CONFIG, {
+      modeBarButtonsToRemove: PLOT_CONFIG.modeBarButtonsToRemove.concat(["toImage"]),
+      modeBarButtonsToAdd: [{ name: "download the plot as a PNG", icon: Plotly.Icons.camera, click: (gd) => {
+        const fig = full(gd);
+        if (!fig) return;
+        Plotly.toImage({ data: fig.data, layout: fig.layout }, { format: "png", width: fig.layout.width, height: fig.layout.height, scale: 2 })
+          .then((url) => { const a = document.createElement("a"); a.href = url; a.download = "grid.png"; a.click(); });
+      } }] });
+  }
+
   // --- frames -> state -------------------------------------------------------------------
   function patch(rows, changes) {  // a copy of rows with [[index, value], ...] applied
     const out = rows ? rows.slice() : [];
@@ -183,10 +317,13 @@
       // the first panel gets the larger share of the height: it carries the longer title
       const shares = panels.length === 1 ? [[0, 1]] : [[0.42, 1], [0, 0.32], [0, 0]];
       layout[key] = { title: { text: title, font: { size: 13 } }, domain: shares[Math.min(i, 2)],
-                      type: first.log ? "log" : "linear", exponentformat: "power", automargin: true };
+                      type: first.log ? "log" : "linear", exponentformat: "power", automargin: true,
+                      hoverformat: ",.4~r" };
+      if (!first.log) layout[key].tickformat = ",~r";  // 10,000 and 0.0001, never 10k or 100µ
       if (first.percent) layout[key].range = [0, 100];
-      for (const c of have.filter((x) => x.panel === panel)) {
-        for (const r of runs) {
+      have.filter((x) => x.panel === panel).forEach((c, k) => {
+        for (const r0 of runs) {  // one run: each curve of a panel its own colour
+          const r = many || !k ? r0 : Object.assign({}, r0, { color: OKABE_ITO[k % OKABE_ITO.length] });
           const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
           const x = pts.map((p) => xOf(c, p));
           let y = pts.map((p) => p[c.name]), se = pts.map((p) => p[c.name + "_se"]);
@@ -215,7 +352,7 @@
                                        yaxis: axis, name: "optimal", mode: "lines", type: "scatter",
                                        line: { color: "#555", dash: "dash", width: 1.5 } });
         }
-      }
+      });
       if (first.smooth) {  // zoom on what follows the first tenth (the book's figures do); autoscale shows all
         const late = runs.flatMap((r) => r.points.slice(Math.floor(r.points.length / 10)).map((p) => p[first.name]))
           .filter((v) => v !== null && v !== undefined);
@@ -227,8 +364,10 @@
     });
     const xKind = (have[0] || curves[0] || { x: "step" }).x;
     const bottom = panels.length > 1 ? "y" + panels.length : "y";
+    const logX = have.some((c) => c.log_x);
     layout.xaxis = { title: { text: xKind, font: { size: 13 } }, anchor: bottom, exponentformat: "power",
-                     type: have.some((c) => c.log_x) ? "log" : "linear", automargin: true };
+                     type: logX ? "log" : "linear", automargin: true, hoverformat: ",~r" };
+    if (!logX) layout.xaxis.tickformat = ",~r";
     return { data: traces, layout };
   }
 
@@ -276,7 +415,7 @@
     // (one trace per ink: black arrows on light cells, white on dark ones)
     if (st.pi && cell >= 8) {
       const inks = { "#000": { x: [], y: [], size: [] }, "#fff": { x: [], y: [], size: [] } };
-      const lift = numbers ? 0.16 : 0, reach = numbers ? 0.3 : 0.42;
+      const lift = numbers ? 0.2 : 0, reach = numbers ? 0.26 : 0.42;  // clear of the number below
       for (let s = 0; s < rows * cols; s++) {
         if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff" || !st.pi[s]) continue;
         const r = Math.floor(s / cols) - lift, c = s % cols;
@@ -339,10 +478,11 @@
     // the agent and its last transition
     if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
       const p = (s) => [s % cols, Math.floor(s / cols)];
-      const [x0, y0] = p(st.tr.s), [x1, y1] = p(st.tr.s_next);
+      const up = numbers ? 0.12 : 0;  // above the cell's number
+      const [x0, y0] = p(st.tr.s).map((v, i) => v - (i ? up : 0)), [x1, y1] = p(st.tr.s_next).map((v, i) => v - (i ? up : 0));
       data.push({ type: "scatter", mode: "lines+markers", x: [x0, x1], y: [y0, y1], hoverinfo: "skip",
                   line: { color: "#E69F00", width: 4 },
-                  marker: { symbol: ["circle-open", "circle"], size: [cell * 0.5, cell * 0.45],
+                  marker: { symbol: ["circle-open", "circle"], size: [Math.min(44, cell * 0.4), Math.min(40, cell * 0.36)],
                             color: "#E69F00", line: { width: 3, color: "#000" } } });
     } else if (st.updated && st.updated.length && st.updated.length < 20) {
       data.push({ type: "scatter", mode: "markers", hoverinfo: "skip",
@@ -353,10 +493,10 @@
     const stateLabels = rows === 1 && env.states && env.states.every((x) => typeof x === "string") ? env.states : null;
     const ticks = columnLabels || stateLabels;
     const layout = { width: box.width || undefined, height: box.height || undefined,
-                     margin: { l: 6, r: 6, t: small ? 6 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
+                     margin: { l: 6, r: 6, t: small ? 30 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
                      coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
-                                  colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } }, showscale: !small },
+                                  colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: !small },
                      xaxis: ticks
                        ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
                            tickvals: ticks.map((_, i) => i), ticktext: ticks,
@@ -403,7 +543,32 @@
                              xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true, tickangle: 0,
                                       title: narrow && a ? { text: a.H ? "arm (\u03c0 below)" : "arm (N: times pulled)",
                                                               font: { size: 12 } } : undefined },
-                             yaxis: { title: { text: "value" } }, paper_bgcolor: "rgba(0,0,0,0)" } };
+                             yaxis: { title: { text: "value" }, tickformat: ",~r", hoverformat: ",.4~r" }, paper_bgcolor: "rgba(0,0,0,0)" } };
+  }
+
+  // What the grid's marks mean, from the cell kinds the run's environment has.
+  const KIND_MEANS = {
+    start: "start", goal: "goal", hole: "hole", terminal: "terminal: the episode ends",
+    cliff: "cliff", penalty: "penalty cell", wall: "wall",
+  };
+  function gridLegend(env, st, scale) {
+    const kinds = new Set(env.cell_kinds || []), letters = env.cell_letters || [];
+    const stops = scale.scale.map(([t, c]) => `${c} ${Math.round(t * 100)}%`).join(", ");
+    const items = [`<span class="swatch" aria-hidden="true" style="background: linear-gradient(90deg, ${stops})"></span>` +
+                   "colour: the value V(s)" + (scale.scale === DIVERGING ? ", red below 0, blue above" : "")];
+    items.push('<b aria-hidden="true">→</b> arrows: the policy, longer where an action is more likely');
+    for (const [kind, means] of Object.entries(KIND_MEANS)) {
+      if (!kinds.has(kind)) continue;
+      const mark = kind === "wall" ? "■" : MARKS[kind].text;
+      items.push(`<b>${mark}</b> ${means}`);
+    }
+    if (kinds.has("teleport")) {
+      const from = [...new Set((env.cell_kinds || []).map((k, s) => (k === "teleport" ? letters[s] : null)).filter(Boolean))];
+      items.push(`<b>${from.join(", ")}</b> every action from here jumps to <b>${from.map((x) => x.toUpperCase() + "′").join(", ")}</b>`);
+    }
+    if (st && st.tr && st.tr.s !== undefined) items.push('<span class="agent" aria-hidden="true"></span>the agent and its last move');
+    else if (st && st.updated && st.updated.length) items.push('<span class="updated" aria-hidden="true"></span>the states just updated');
+    return items.map((x) => `<li>${x}</li>`).join("");
   }
 
   // A view is a function (env, state, opts, timeline) -> {data, layout}, named by the
@@ -421,6 +586,7 @@
       this.timeline = new Timeline(); this.env = null; this.done = false;
       this.gridEl = el.querySelector("#grid-plot, [data-role=grid]");
       this.noteEl = el.querySelector("#frame-note, [data-role=note]");
+      this.legendEl = el.querySelector("[data-role=legend]");
       this.connect();
     }
     connect() {
@@ -431,7 +597,10 @@
         this.env = meta.env; this.meta = meta;
         this.el.querySelectorAll("[data-view-option]").forEach((x) => {
           const want = x.dataset.viewOption;
-          x.hidden = !(want === meta.env.view || (want === "states" && meta.env.states));
+          const show = want === meta.env.view || (want === "states" && meta.env.states);
+          // the toolbar keeps the room of what it does not show, so nothing below it moves
+          if (x.classList.contains("reserve")) x.style.visibility = show ? "visible" : "hidden";
+          else x.hidden = !show;
         });
         this.fitGrid();
         this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
@@ -525,7 +694,17 @@
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
         // a view may ask for the height it needs (panels that wrap onto more rows)
         if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
-        Plotly.react(this.gridEl, fig.data, fig.layout, PLOT_CONFIG);
+        if (this.env.view === "grid" && fig.data.length && fig.data[0].type === "heatmap") {
+          // the heatmap through Plotly, the marks as one SVG layer (see overlay)
+          this.fullFigure = fig;
+          if (!this.gridConfig) this.gridConfig = gridConfig(() => this.fullFigure);
+          const marks = fig.data.slice(1);
+          const done = plotFig(this.gridEl, { data: fig.data.slice(0, 1), layout: fig.layout }, this.gridConfig);
+          const key = JSON.stringify([marks, fig.layout]);
+          if (done || key !== this.marksKey) overlay(this.gridEl, marks, fig.layout.coloraxis);  // only what changed
+          this.marksKey = key;
+          if (done && done.then) done.then(() => { if (this.fullFigure === fig) overlay(this.gridEl, marks, fig.layout.coloraxis); });
+        } else plotFig(this.gridEl, fig);
         if (!this.clickBound && this.env.states) {
           this.clickBound = true;
           this.gridEl.on("plotly_click", (ev) => {
@@ -537,6 +716,10 @@
             this.el.dispatchEvent(new CustomEvent("run:cell", { bubbles: true, detail: { state: s } }));
           });
         }
+      }
+      if (this.legendEl && this.env.view === "grid" && this.env.shape) {
+        const html = gridLegend(this.env, st, valueScale(this.timeline.lo, this.timeline.hi));
+        if (html !== this.legendHtml) { this.legendHtml = html; this.legendEl.innerHTML = html; this.legendEl.hidden = false; }
       }
       if (this.noteEl) {
         let note = st.note || (this.failure ? "" : "Waiting for the first frame…");
@@ -567,6 +750,10 @@
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
     let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1;
+    // Frames the eye cannot see are skipped: the grid is drawn at most 20 times a second, the
+    // curves (a point more on hundreds) twice while the timeline moves; a still timeline
+    // draws at once.
+    let gridAt = -Infinity, curvesAt = -Infinity;
     // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
     const flags = new Set(window.location.hash.slice(1).split("+"));
     if (flags.has("live")) speedSel.value = "0";
@@ -574,21 +761,28 @@
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
     const total = () => run.timeline.frames.length;
     function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
-    function draw() {
+    function draw(now) {  // false: something was left for a later tick
+      const moving = (playing && !(run.done && pos >= total())) || !run.done;
+      if (moving && now - gridAt < 45) return false;
+      gridAt = now;
       scrub.max = String(total()); scrub.value = String(pos);
       counter.textContent = run.progress(pos) + (run.done ? "" : " …");
-      playBtn.textContent = playing ? "Pause" : "Play";
+      const label = playing ? "Pause" : "Play";
+      if (playBtn.textContent !== label) playBtn.textContent = label;
       run.render(pos, view());
+      followExplain();
       if (curvesEl && window.Plotly && run.meta) {
         const points = run.pointsUpTo(pos);
         const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight + (run.runCurves ? ":r" : "");
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
-          drawnPoints = key;
+          if (moving && now - curvesAt < 500) return false;
+          drawnPoints = key; curvesAt = now;
           const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta,
                                      runCurves: run.runCurves }]);
-          Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
+          plotFig(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
+      return true;
     }
     function tick(now) {
       const dt = (now - last) / 1000; last = now;
@@ -602,14 +796,40 @@
         }
         if (run.done && pos >= total()) playing = false, dirty = true;  // the end: Play replays
       }
-      if (dirty) { dirty = false; if (run.env) draw(); else run.render(0, view()); }
+      if (dirty) {
+        if (!run.env) { dirty = false; run.render(0, view()); }
+        else dirty = !draw(now);
+      }
       requestAnimationFrame(tick);
     }
     el.addEventListener("run:changed", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });
-    el.addEventListener("run:cell", (e) => {
-      const q = run.query + `&frame=${Math.max(1, pos)}&state=${e.detail.state}`;
+    // The explain panel follows the frame shown: a moved timeline marks it as explaining an
+    // earlier frame and asks again once the timeline has stood still for 0.4 s.
+    const explainEl = el.querySelector("#explain-panel"), staleEl = el.querySelector("#explain-stale");
+    let explainState = null, explainFrame = null, explainTimer = null;
+    function requestExplain() {
+      explainFrame = pos;
+      const q = run.query + `&frame=${Math.max(1, pos)}&state=${explainState}`;
       htmx.ajax("GET", "/lab/explain?" + q, { target: "#explain-panel", swap: "innerHTML" });
+    }
+    function followExplain() {
+      if (explainState === null || pos === explainFrame) return;
+      if (staleEl && explainFrame !== null) {
+        staleEl.hidden = false;
+        staleEl.textContent = `This explains frame ${Math.max(1, explainFrame).toLocaleString("en")}; ` +
+          `it follows frame ${Math.max(1, pos).toLocaleString("en")} when the timeline stops.`;
+        if (explainEl) explainEl.classList.add("stale");
+      }
+      clearTimeout(explainTimer);
+      explainTimer = setTimeout(requestExplain, 400);
+    }
+    if (explainEl) explainEl.addEventListener("htmx:afterSwap", () => {
+      explainEl.classList.remove("stale");
+      if (staleEl) staleEl.hidden = true;
+    });
+    el.addEventListener("run:cell", (e) => {
+      explainState = e.detail.state; clearTimeout(explainTimer); requestExplain();
     });
     el.querySelector("[data-action=back]").addEventListener("click", () => { playing = false; setPos(pos - 1); });
     el.querySelector("[data-action=forward]").addEventListener("click", () => { playing = false; setPos(pos + 1); });

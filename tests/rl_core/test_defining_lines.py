@@ -575,15 +575,17 @@ def test_epsilon_greedy_sample_average_and_constant_step_eq_2_3_and_2_5():
 
 def test_ucb_adds_the_bonus_c_sqrt_ln_t_over_n_eq_2_10():
     """Kills: the bonus removed, ln t or the square root or N(a) dropped, c ignored, untried
-    arms not first. Q = (0, 1) with N = (1, 4), c = 2: the bonus gap 2 sqrt(ln t)(1 - 1/2) =
-    sqrt(ln t) overtakes the value gap 1 when t > e: arm 1 at t = 2, arm 0 at t = 3."""
+    arms not first. t is the run's step, 1 + its pulls so far. Q = (0, 1), c = 2: with
+    N = (1, 4), t = 6 and the bonuses 2 sqrt(ln 6) = 2.68 and 2 sqrt(ln 6 / 4) = 1.34 make
+    arm 0 worth 2.68 against 2.34; with N = (4, 16), t = 21: 1.74 against 1.87, arm 1."""
     agent = bandit(UCB, "ucb", 1, 2, c=2.0)
     agent.q[:, 0] = [0.0, 1.0]
+    agent.n[:, 0] = [4.0, 16.0]
+    assert agent.act(21)[0] == 1
     agent.n[:, 0] = [1.0, 4.0]
-    assert agent.act(2)[0] == 1
-    assert agent.act(3)[0] == 0
-    assert agent.arms()["bonus"] == pytest.approx([2 * np.sqrt(np.log(3)),
-                                                   2 * np.sqrt(np.log(3) / 4)])
+    assert agent.act(6)[0] == 0
+    assert agent.arms()["bonus"] == pytest.approx([2 * np.sqrt(np.log(6)),
+                                                   2 * np.sqrt(np.log(6) / 4)])
     assert bandit(UCB, "ucb", 1, 2, c=0.0).act(3)[0] in (0, 1)
     zero = bandit(UCB, "ucb", 1, 2, c=0.0)
     zero.q[:, 0], zero.n[:, 0] = [0.0, 1.0], [1.0, 4.0]
