@@ -515,6 +515,16 @@
     let ticktext = arms.map(String);
     // a narrow plot names the second tick line once, in the axis title, so labels stay level
     const narrow = box.width < 480, size = 12;
+    if (a && a.reward_sd && Array.isArray(a.q_star) && !Array.isArray(a.q_star[0])) {
+      // Figure 2.1: each arm's reward distribution N(q*(a), sd^2) as a box: quartiles at
+      // +-0.674 sd, whiskers at +-1.96 sd (95% of rewards), drawn behind the estimates
+      const sd = a.reward_sd, q = a.q_star;
+      data.push({ type: "box", x: arms, q1: q.map((m) => m - 0.674 * sd), median: q,
+                  q3: q.map((m) => m + 0.674 * sd), lowerfence: q.map((m) => m - 1.96 * sd),
+                  upperfence: q.map((m) => m + 1.96 * sd), name: "reward distribution (95%)",
+                  fillcolor: "rgba(150,150,150,0.18)", line: { color: "#888", width: 1 },
+                  hoverinfo: "skip" });
+    }
     if (a && a.H) {  // preferences, with the soft-max probabilities
       data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" } });
       ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "\u03c0 "}${a.pi[i - 1].toFixed(2)}</span>`);
