@@ -11,7 +11,9 @@ import time
 
 import numpy as np
 
-from rl_core.bandits import AgentParams, BanditParams, experiment
+from rl_core.algorithms.epsilon_greedy import EpsilonGreedy
+from rl_core.bandits import Testbed, experiment
+from rl_core.protocol import algorithms, options
 
 RUNS, STEPS, EPSILONS = 2000, 1000, (0.0, 0.01, 0.1)
 
@@ -37,11 +39,13 @@ def per_run_loop(runs: int, seed: int = 0) -> float:
 
 
 def main() -> None:
-    agents = [AgentParams(epsilon=e) for e in EPSILONS]
+    params = algorithms()["epsilon_greedy"].params
+    agents = [lambda runs, k, gen, e=e: EpsilonGreedy(options(params, epsilon=e), runs, k, gen)
+              for e in EPSILONS]
     times = []
     for _ in range(3):
         t = time.perf_counter()
-        snaps = list(experiment(BanditParams(runs=RUNS, steps=STEPS), agents, seed=0))
+        snaps = list(experiment(Testbed(steps=STEPS), agents, RUNS, seed=0))
         times.append(time.perf_counter() - t)
     ours = min(times)
     sample = 100
@@ -52,7 +56,7 @@ def main() -> None:
     print(f"  lockstep numpy (best of 3): {ours:6.3f} s")
     print(f"  per-run loop (extrapolated from {sample} runs): {loop:7.1f} s")
     print(f"  ratio: {loop / ours:.0f}x")
-    for a in snaps[-1].agents:
+    for a in snaps[-1].agents:  # each step's averages over runs, per agent
         print(f"  {a['label']:>8}: average reward at step {STEPS} {a['average_reward']:.3f}, "
               f"optimal action {100 * a['optimal_action']:.1f}%")
 

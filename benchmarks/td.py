@@ -12,14 +12,19 @@ import time
 
 import gymnasium as gym
 import numpy as np
-from rl_core.environments import frozenlake
-from rl_core.experiment import repeated
-from rl_core.td import q_learning, sarsa
 
 import rl_core
 from rl_core import modelfree
+from rl_core.algorithms.q_learning import q_learning
+from rl_core.algorithms.sarsa import sarsa
+from rl_core.envs.frozenlake import frozenlake
 from rl_core.mdp import Sampler
-from rl_core.modelfree import ModelFreeParams
+from rl_core.modelfree import repeated
+from rl_core.protocol import algorithms, options
+
+
+def ModelFreeParams(**given):  # noqa: N802 - the options of a TD control method
+    return options(algorithms()["sarsa"].params, **given)
 
 EPISODES = 3000
 
@@ -58,7 +63,7 @@ def main() -> None:
     p = ModelFreeParams(gamma=0.99, alpha=0.1, epsilon=0.1, episodes=EPISODES)
 
     def run():
-        return list(q_learning(mdp, p, np.random.default_rng(0)))[-1].metrics["total_steps"]
+        return list(q_learning(mdp, p, np.random.default_rng(0)))[-1].step
 
     ours_time, ours_steps = best_of(3, run)
     modelfree.Sampler = GymnasiumSampler  # the same learner code, Gymnasium's transitions
