@@ -106,16 +106,21 @@ class ArmAgent:
         self.q = np.full((k, runs), float(getattr(p, "q0", 0.0)))
         self.n = np.zeros((k, runs))
         self.cols = np.arange(runs)
-        self.first = np.arange(k, 0, -1)[:, None]  # weights that make max() find the first arm
 
     def argmax(self, x: np.ndarray) -> np.ndarray:
         """The best arm of every run; ties broken uniformly at random (S&B 2.2)."""
         best = x == x.max(axis=0)
+        a = x.argmax(axis=0)  # the first best arm
         if np.count_nonzero(best) == self.runs:  # no ties anywhere: the unique best arm
-            return self.k - (best * self.first).max(axis=0)
+            return a
         # Random keys, the arm index in the low digits: the largest key of a tied arm wins.
-        keys = self.rng.integers(0, 1 << 40, best.shape) * self.k + np.arange(self.k)[:, None]
-        return np.where(best, keys, -1).max(axis=0) % self.k
+        # (Keys are drawn for every run, so the generator's stream does not depend on which
+        # runs tie; only the tied runs are looked at.)
+        keys = self.rng.integers(0, 1 << 40, best.shape)
+        tied = np.flatnonzero(np.count_nonzero(best, axis=0) > 1)
+        sub = keys[:, tied] * self.k + np.arange(self.k)[:, None]
+        a[tied] = np.where(best[:, tied], sub, -1).max(axis=0) % self.k
+        return a
 
     def flat(self, a: np.ndarray) -> np.ndarray:
         """Indexes of (a, run) in the flattened (k, runs) arrays."""

@@ -34,12 +34,8 @@ class GradientBandit(bandits.ArmAgent):
         z = np.exp(self.h - self.h.max(axis=0))
         self.pi = z / z.sum(axis=0)  # soft-max, S&B eq. 2.11
         u = self.rng.random(self.runs)
-        a = np.zeros(self.runs, dtype=np.int64)
-        cum = np.zeros(self.runs)
-        for i in range(self.k - 1):  # an inverse-CDF draw, arm by arm
-            cum += self.pi[i]
-            a += cum < u
-        return a
+        # An inverse-CDF draw: A is the number of arms whose cumulative probability is below u.
+        return np.count_nonzero(np.cumsum(self.pi[:-1], axis=0) < u, axis=0)
 
     def learn(self, a: np.ndarray, r: np.ndarray) -> None:
         flat = self.count(a)
