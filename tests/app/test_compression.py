@@ -4,14 +4,11 @@ not compressed twice."""
 from __future__ import annotations
 
 import asyncio
-import socket
-import threading
 import time
 import zlib
 
 import httpx
 import pytest
-import uvicorn
 from fastapi.testclient import TestClient
 
 from app.compression import Gzip, accepts_gzip
@@ -129,34 +126,14 @@ def test_each_body_message_is_flushed_decodable_on_its_own():
     assert zlib.decompress(b"".join(wire), 31) == b"".join(parts)  # and it ends properly
 
 
-@pytest.fixture(scope="module")
-def live():
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(100):
-        try:
-            httpx.get(url + "/healthz", timeout=1)
-            break
-        except httpx.TransportError:
-            time.sleep(0.05)
-    yield url
-    server.should_exit = True
-    thread.join(timeout=5)
-
-
-def test_live_gzip_stream_arrives_frame_by_frame_and_a_leaver_stops_the_run(live):
+def test_live_gzip_stream_arrives_frame_by_frame_and_a_leaver_stops_the_run(base_url):
     # Paced frames 100 ms apart: each read off the socket must decode to whole events (a
     # frame held back in the compressor would end a read mid-event, or arrive a frame late).
     query = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
              "granularity": "state", "delay_ms": 100, "max_sweeps": 400}
     decoder = zlib.decompressobj(31)
     frames, arrivals = 0, []
-    with httpx.Client(timeout=10) as c, c.stream("GET", live + "/api/runs/stream",
+    with httpx.Client(timeout=10) as c, c.stream("GET", base_url + "/api/runs/stream",
                                                  params=query, headers=GZIP) as r:
         assert r.headers["content-encoding"] == "gzip"
         t0 = time.perf_counter()
@@ -166,11 +143,11 @@ def test_live_gzip_stream_arrives_frame_by_frame_and_a_leaver_stops_the_run(live
             frames += text.count("event: frame")
             arrivals += [time.perf_counter() - t0] * text.count("event: frame")
             if frames == 2:  # while the client reads (leaving the loop closes the response)
-                assert httpx.get(live + "/healthz").json()["active_runs"] == 1
+                assert httpx.get(base_url + "/healthz").json()["active_runs"] == 1
             if frames >= 4:
                 break
     assert arrivals[3] - arrivals[0] < 3 * 0.1 + 0.2  # on schedule, not held back
     deadline = time.monotonic() + 3
-    while httpx.get(live + "/healthz").json()["active_runs"] and time.monotonic() < deadline:
+    while httpx.get(base_url + "/healthz").json()["active_runs"] and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert httpx.get(live + "/healthz").json()["active_runs"] == 0
+    assert httpx.get(base_url + "/healthz").json()["active_runs"] == 0

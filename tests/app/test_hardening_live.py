@@ -8,7 +8,7 @@ import time
 import httpx
 import pytest
 
-from .test_live_server import active_runs, base_url  # noqa: F401 (a fixture)
+from .test_live_server import active_runs
 
 LONG_CLIFF = {"env": "gridworld", "preset": "cliff", "algorithm": "q_learning",
               "episodes": 100_000}  # about 10 s of computing
@@ -24,7 +24,7 @@ def wait_idle(url: str, seconds: float = 3.0) -> int:
 @pytest.mark.parametrize("path, extra", [("/lab/explain", {"frame": 100_000_000}),
                                          ("/lab/export.csv", {"table": "curves"}),
                                          ("/api/runs/result", {})])
-def test_a_client_that_leaves_a_computing_page_stops_it(base_url, path, extra):  # noqa: F811
+def test_a_client_that_leaves_a_computing_page_stops_it(base_url, path, extra):
     t0 = time.monotonic()
     with pytest.raises(httpx.ReadTimeout):
         httpx.get(base_url + path, params={**LONG_CLIFF, **extra}, timeout=0.5)
@@ -54,7 +54,7 @@ def open_and_never_read(url: str, path: str) -> socket.socket:
 
 @pytest.mark.parametrize("path", ["/api/runs/stream", "/api/runs/frames"])
 def test_a_client_that_never_reads_is_cut_off_and_frees_its_slot(
-        base_url, stall_after_one_second, path):  # noqa: F811
+        base_url, stall_after_one_second, path):
     query = "?env=gridworld&preset=cliff&algorithm=sarsa&episodes=20000"
     socks = [open_and_never_read(base_url, path + query + f"&seed={i}") for i in range(2)]
     try:
@@ -74,7 +74,7 @@ def test_a_client_that_never_reads_is_cut_off_and_frees_its_slot(
             sock.close()
 
 
-def test_a_slow_reader_is_not_cut_off(base_url, stall_after_one_second):  # noqa: F811
+def test_a_slow_reader_is_not_cut_off(base_url, stall_after_one_second):
     # Paced at 10 frames/s and read: sends complete, however long the stream lasts.
     query = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
              "max_sweeps": 30, "delay_ms": 100}
