@@ -34,7 +34,7 @@ class Table:
         elif rows and self.a is not None:
             for s, row in rows.items():
                 self.a[s] = row
-            out["d" + self.name] = [[int(s), arr(row) if np.ndim(row) else arr(row)]
+            out["d" + self.name] = [[int(s), arr(row)]
                                     for s, row in rows.items()]
 
     def _whole(self, out: dict, a: np.ndarray, arr) -> None:

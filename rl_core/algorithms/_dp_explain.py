@@ -22,7 +22,7 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
     place, the backup read it), ``last_sweep`` the V the sweep started from (two arrays).
     """
     v = np.zeros(mdp.n_states)
-    last_sweep, current, pi = v.copy(), None, None
+    last_sweep, current = v.copy(), None
     snapshots = iter(alg.run(mdp, p, seed))
     for i, snap in enumerate(snapshots, 1):
         if i >= upto or snap.status is not None:
@@ -38,9 +38,8 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
     # The policy a backup evaluated is the one its sweep's snapshot carries.
     sweep_snap = current if current.kind != "backup" else next(
         (x for x in snapshots if x.kind == "sweep"), current)
-    pi = sweep_snap.pi
     maximum = rule == "max" or current.kind == "improvement"
-    pi = None if maximum else pi
+    pi = None if maximum else sweep_snap.pi
     if current.kind == "improvement":
         source_v, source = current.v, "V of the policy just evaluated; the improvement " \
             "picks the best action"
