@@ -32,8 +32,14 @@
                      xaxis: { type: log2 ? "log" : "linear", tickvals: ticks, ticktext: ticks && ticks.map(label),
                               title: { text: studies.map((s) => s.meta && s.meta.sweep).filter((v, i, a) => v && a.indexOf(v) === i).join(", ") } },
                      yaxis: { title: { text: meta ? `${meta.metric}, mean over ${meta.window[0]}\u2013${meta.window[1]}` : "" } },
-                     paper_bgcolor: "rgba(0,0,0,0)" };
-    window.Plotly.react(plot, data, layout, { displaylogo: false, responsive: true });
+                     paper_bgcolor: "rgba(0,0,0,0)",
+                     // drawn at the box's own size each time (a phone's first layout is stale)
+                     width: plot.clientWidth || undefined, height: plot.clientHeight || undefined };
+    // The mode bar offers a PNG download and nothing that sends data to another host.
+    window.Plotly.react(plot, data, layout, {
+      displaylogo: false, responsive: true, showSendToCloud: false, showEditInChartStudio: false,
+      showLink: false, toImageButtonOptions: { format: "png", scale: 2 },
+      modeBarButtonsToRemove: ["select2d", "lasso2d", "sendDataToCloud", "editInChartStudio"] });
   }
   // One study at a time: the server computes them in turn, and each point shows when done.
   function next(i) { if (i < studies.length) open(studies[i], () => next(i + 1)); }
@@ -54,5 +60,6 @@
     });
   }
   function start() { if (!window.Plotly) { setTimeout(start, 50); return; } next(0); }
+  window.addEventListener("resize", () => { if (window.Plotly) draw(); });  // a phone that turns
   start();
 })();
