@@ -4,8 +4,10 @@ Run: python benchmarks/blackjack.py [--episodes 500000] [--gym-episodes 50000]
 
 1. mc_prediction of stick_20 (the registry's run, snapshots and all) on the exact model's
    Sampler, 500,000 episodes; target under 3 s.
-2. The same learner with every transition from Gymnasium's Blackjack-v1 (sab=True) instead,
-   on fewer episodes (per-episode times are compared); target: ours at least 10x faster.
+2. The same learner with every transition from Gymnasium's Blackjack-v1 (sab=True) instead
+   (its episodes stepped one by one in Gymnasium and handed to the learner in the same
+   blocks), on fewer episodes (per-episode times are compared); target: ours at least 10x
+   faster.
 3. Figure 5.3: 2 samplings x 100 runs x 10,000 episodes of mc_off_policy_prediction; under 5 s.
 A plain reference loop (10 million float additions) is timed in the same run, so the printed
 ratios stay comparable on a busy or a slower machine.
@@ -21,7 +23,7 @@ import gymnasium as gym
 
 from rl_core import modelfree
 from rl_core.envs.blackjack import NATURAL0, blackjack, state_index
-from rl_core.mdp import Sampler
+from rl_core.mdp import Block, Sampler
 from rl_core.protocol import ALGORITHMS, load, options
 
 
@@ -51,6 +53,24 @@ class GymnasiumSampler(Sampler):
             return index(obs)
 
         self.step, self.reset = step, reset
+
+    def blocks(self, pi, limit):
+        """The learner's blocks of episodes, each step of each episode one Blackjack-v1 step
+        (the actions drawn from pi with the run's uniforms)."""
+        act = modelfree.policy_sampler(pi, self.uniform)
+        size = 1
+        while True:
+            episodes = []
+            for _ in range(size):
+                s, steps, terminated = self.reset(), [], False
+                while not terminated and len(steps) < limit:
+                    a = act(s)
+                    s_next, r, terminated = self.step(s, a)
+                    steps.append((s, a, r))
+                    s = s_next
+                episodes.append((steps, s, terminated))
+            yield Block.of(episodes)
+            size = min(4096, size * 2)
 
 
 def timed(fn) -> tuple[float, object]:

@@ -13,7 +13,7 @@ inferred from self-loops (bumping into a wall is a self-loop too).
 from __future__ import annotations
 
 import bisect
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -388,3 +388,120 @@ class Sampler:
     def integers(self, n: int) -> int:
         """A uniform integer in [0, n)."""
         return min(int(self.uniform() * n), n - 1)
+
+    def blocks(self, pi: np.ndarray, limit: int) -> Iterator[Block]:
+        """Episodes following the fixed policy ``pi``, without end, in blocks simulated side
+        by side.
+
+        A prediction method's episodes do not depend on what it learns, so many can be
+        simulated at once: one numpy operation per time step moves every unfinished episode
+        of a block, where stepping them one by one costs a Python call per step. Blocks grow
+        from 1 episode to 4096 (while a block stays under about 200,000 steps), so a run
+        watched from its first episode starts at once. Episodes are cut at ``limit`` steps.
+        The draws come from the run's generator: a seed gives the same episodes whatever is
+        watched of them.
+        """
+        mdp, rng = self.mdp, self.rng
+        cum_pi = _cumulative(np.asarray(pi, dtype=np.float64))
+        cum_p = _cumulative(mdp.prob)
+        cum_start = _cumulative(mdp.start)
+        sd = mdp.reward_sd if mdp.reward_sd is not None and np.any(mdp.reward_sd) else None
+        size = 1
+        while True:
+            block = self._block(size, limit, cum_pi, cum_p, cum_start, sd, rng)
+            yield block
+            if size < 4096 and block.steps * 2 <= 200_000:
+                size *= 2
+
+    def episodes(self, pi: np.ndarray, limit: int) -> Iterator[Episode]:
+        """The episodes of ``blocks`` one by one: (its steps [(S_t, A_t, R_{t+1}), ...], the
+        state it ended in, whether it terminated; else it was cut at ``limit`` steps)."""
+        for block in self.blocks(pi, limit):
+            yield from block.episodes()
+
+    def _block(self, n: int, limit: int, cum_pi: np.ndarray, cum_p: np.ndarray,
+               cum_start: np.ndarray, sd: np.ndarray | None, rng: np.random.Generator
+               ) -> Block:
+        """``n`` episodes simulated side by side (see blocks)."""
+        mdp = self.mdp
+        alive = np.arange(n)
+        s = np.searchsorted(cum_start, rng.random(n), side="right")
+        end = np.zeros(n, dtype=np.int64)
+        done = np.zeros(n, dtype=bool)
+        columns: list[tuple[np.ndarray, ...]] = []
+        for _ in range(limit):
+            if not alive.size:
+                break
+            u = rng.random((2, alive.size))
+            a = (cum_pi[s] <= u[0, :, None]).sum(axis=1)  # A_t ~ pi(.|S_t)
+            j = (cum_p[s, a] <= u[1, :, None]).sum(axis=1)  # the outcome ~ p(.|S_t, A_t)
+            r = mdp.reward[s, a, j]
+            if sd is not None:
+                r = r + sd[s, a] * rng.standard_normal(alive.size)
+            columns.append((alive, s, a, r))
+            s_next, over = mdp.next_state[s, a, j], mdp.terminated[s, a, j]
+            end[alive[over]], done[alive[over]] = s_next[over], True
+            alive, s = alive[~over], s_next[~over]
+        end[alive] = s  # cut at the limit
+        return Block(n, columns, end, done)
+
+
+class Block:
+    """Episodes simulated side by side: ``columns[t]`` = (the episodes still running at
+    time t, their S_t, A_t, R_{t+1}) as arrays; ``end`` the state each ended in, ``done``
+    whether it terminated (else it was cut)."""
+
+    def __init__(self, n: int, columns: list[tuple[np.ndarray, ...]], end: np.ndarray,
+                 done: np.ndarray):
+        self.n, self.columns, self.end, self.done = n, columns, end, done
+        self.lengths = np.zeros(n, dtype=np.int64)
+        for alive, *_ in columns:
+            self.lengths[alive] += 1
+        self.steps = int(self.lengths.sum())
+
+    @classmethod
+    def of(cls, episodes: Sequence[Episode]) -> Block:
+        """The block of episodes given one by one (as ``episodes()`` gives them back)."""
+        longest = max((len(steps) for steps, _, _ in episodes), default=0)
+        columns = []
+        for t in range(longest):
+            alive = [i for i, (steps, _, _) in enumerate(episodes) if len(steps) > t]
+            s, a, r = zip(*(episodes[i][0][t] for i in alive), strict=True)
+            columns.append((np.array(alive), np.array(s), np.array(a),
+                            np.array(r, dtype=np.float64)))
+        end = np.array([e for _, e, _ in episodes], dtype=np.int64)
+        return cls(len(episodes), columns, end, np.array([d for *_, d in episodes], dtype=bool))
+
+    def flat(self) -> tuple[np.ndarray, ...]:
+        """(episode, t, S_t, A_t, R_{t+1}) of every step, in time order (all episodes' first
+        steps, then their second steps, ...)."""
+        if not self.columns:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, empty, empty, np.zeros(0)
+        times = [np.full(len(c[0]), t) for t, c in enumerate(self.columns)]
+        who, s, a, r = (np.concatenate(c) for c in zip(*self.columns, strict=True))
+        return who, np.concatenate(times), s, a, r
+
+    def episodes(self) -> list[Episode]:
+        """Each episode as (its steps [(S_t, A_t, R_{t+1}), ...], end, done)."""
+        who, _, ss, aa, rr = self.flat()
+        order = np.argsort(who, kind="stable")  # each episode's steps together, in time order
+        flat = list(zip(ss[order].tolist(), aa[order].tolist(), rr[order].tolist(),
+                        strict=True))
+        bounds = np.concatenate(([0], np.cumsum(self.lengths))).tolist()
+        return [(flat[bounds[i]:bounds[i + 1]], e, d) for i, (e, d) in
+                enumerate(zip(self.end.tolist(), self.done.tolist(), strict=True))]
+
+
+Episode = tuple[list[tuple[int, int, float]], int, bool]
+
+
+def _cumulative(p: np.ndarray) -> np.ndarray:
+    """Cumulative probabilities along the last axis, +inf from each row's last positive entry
+    on: counting the entries <= u ~ U[0, 1) then draws an index with its probability, never
+    one of probability 0 (not even when round-off leaves the sum just under 1)."""
+    cum = np.cumsum(p, axis=-1)
+    k = p.shape[-1]
+    last = k - 1 - np.argmax(p[..., ::-1] > 0, axis=-1)
+    cum[np.arange(k) >= last[..., None]] = np.inf
+    return cum

@@ -13,7 +13,6 @@ import functools
 import math
 import operator
 from collections.abc import Callable, Iterator
-from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -190,6 +189,7 @@ class Learner:
             # A prediction method follows the policy it evaluates (stick_20, ...).
             self.random_action = policy_sampler(evaluating, uniform)
         self.marks: dict[str, float] = {}
+        self.mark: Callable[[int, int], None] | None = None  # see _watch
         if mdp.indicators:
             self._watch(mdp.indicators)
 
@@ -208,14 +208,17 @@ class Learner:
             self.seen = set()
             return reset()
 
-        def env_step(s: int, a: int):
+        def mark(s: int, a: int) -> None:
             if s in watched and s not in self.seen:
                 self.seen.add(s)
                 for name, wanted in watched[s]:
                     self.marks[name] = 1.0 if a == wanted else 0.0
+
+        def env_step(s: int, a: int):
+            mark(s, a)
             return step(s, a)
 
-        self.start, self.env_step = start, env_step
+        self.start, self.env_step, self.mark = start, env_step, mark
 
     def alpha(self, s: int, a: int) -> float:
         """The step size of this visit of (s, a): alpha, or 1/n(s, a) counting it."""
@@ -270,21 +273,28 @@ class Learner:
         return {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
 
     def episode_end(self, episode: int, g: float, length: int, terminated: bool,
-                    **metrics: float) -> Snapshot:
-        """The snapshot of an episode's end: its return and length, and the whole tables."""
-        fields = self._tables()
+                    v: Callable[[], np.ndarray] | None = None, **metrics: float) -> Snapshot:
+        """The snapshot of an episode's end: its return and length, and the whole tables
+        (a prediction run that keeps V elsewhere gives it as ``v``, built when read)."""
+        fields = self._tables() if v is None else {"v": v, "pi": self.evaluating}
         self.whole_next = False
-        end = "reached a terminal state" if terminated else f"was cut at {length} steps"
         self.total += length
-        last = episode == self.p.episodes
-        marks, self.marks = self.marks, dict.fromkeys(self.marks, 0.0)
-        self.seen = set()  # the next episode watches its own first actions
-        return Snapshot(
-            kind="episode", iteration=episode, step=self.total,
-            status="budget_exhausted" if last else None,  # the run's length, as asked
-            results={"outcome": f"finished: {episode:,} episodes"} if last else {},
-            metrics={"episode_return": g, "episode_length": length, **metrics, **marks},
-            note=f"Episode {episode}: return {fmt(g)} in {length} steps; it {end}", **fields)
+        metrics = {"episode_return": g, "episode_length": length, **metrics}
+        if self.marks:
+            metrics.update(self.marks)
+            self.marks = dict.fromkeys(self.marks, 0.0)
+            self.seen = set()  # the next episode watches its own first actions
+
+        def note() -> str:  # read for the frames shown only: most episodes are not
+            end = "reached a terminal state" if terminated else f"was cut at {length} steps"
+            return (f"Episode {episode}: return {fmt(g)} in {length} "
+                    f"step{'' if length == 1 else 's'}; it {end}")
+
+        snap = Snapshot.episode(episode, note, self.total, metrics, fields)
+        if episode == self.p.episodes:  # the run's length, as asked
+            return snap.replace(status="budget_exhausted",
+                                results={"outcome": f"finished: {episode:,} episodes"})
+        return snap
 
 
 def policy_sampler(pi: np.ndarray, uniform: Callable[[], float]) -> Callable[[int], int]:
@@ -338,6 +348,9 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
     """
     sums = WindowSums(window) if window else None
     main = make_run(np.random.default_rng(seed))
+    if runs == 1 and sums is None:
+        yield from main  # nothing to average
+        return
     others = [make_run(np.random.default_rng(seed + i)) for i in range(1, runs)]
     for snap in main:
         if snap.kind != "episode":
@@ -348,14 +361,14 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
             sums.add(snap.iteration, {k: [e.metrics[k] for e in episodes]
                                       for k in snap.metrics})
             if snap.status is not None:
-                snap = replace(snap, results={**snap.results, "per_run": sums.means()})
+                snap = snap.replace(results={**snap.results, "per_run": sums.means()})
         if runs == 1:
             yield snap
             continue
         metrics = {}
         for key in snap.metrics:
             metrics[key], metrics[f"{key}_se"] = mean_and_se([e.metrics[key] for e in episodes])
-        yield replace(snap, metrics=metrics)
+        yield snap.replace(metrics=metrics)
 
 
 def repeat(algorithm: Callable[..., Iterator[Snapshot]]) -> Callable:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
@@ -27,8 +26,9 @@ class Derived:
 
     Model-free runs make a snapshot per episode, but most are read only for their metrics
     (the other runs of an average, frames thinned by ``every``); building Q, pi and V as arrays
-    for those would cost more than the episode's learning steps. The function's value is kept,
-    so a field is computed at most once and reads the same every time.
+    for those, or even the note's text, would cost more than the episode's learning steps.
+    The function's value is kept, so a field is computed at most once and reads the same
+    every time.
     """
 
     def __set_name__(self, owner: type, name: str) -> None:
@@ -36,15 +36,12 @@ class Derived:
 
     def __get__(self, obj, objtype=None):
         if obj is None:
-            return None  # the dataclass field's default
-        value = obj.__dict__[self.slot]
+            return self
+        value = obj.__dict__.get(self.slot)
         if callable(value):
             value = value()
             obj.__dict__[self.slot] = value
         return value
-
-    def __set__(self, obj, value) -> None:
-        obj.__dict__[self.slot] = value  # only the dataclass __init__ gets here: it is frozen
 
 
 _EMPTY: Mapping = MappingProxyType({})
@@ -54,51 +51,104 @@ def _frozen_mapping(m: Mapping | None) -> Mapping:
     return MappingProxyType(dict(m)) if m else _EMPTY  # most snapshots leave most empty
 
 
-@dataclass(frozen=True)
+_LAZY = ("note", "v", "q", "pi")
+_MAPPINGS = ("v_rows", "q_rows", "pi_rows", "metrics", "results")
+_OPTIONAL_MAPPINGS = ("terms", "arms")
+_PLAIN = ("updated", "step", "status")
+FIELDS = ("kind", "iteration") + _LAZY + _MAPPINGS + _OPTIONAL_MAPPINGS + _PLAIN
+# How __init__ keeps each keyword: a frozen mapping, an optional one, or under this key.
+_HOW = {**{n: "mapping" for n in _MAPPINGS}, **{n: "optional" for n in _OPTIONAL_MAPPINGS},
+        **{n: "_" + n for n in _LAZY}, **{n: n for n in _PLAIN}}
+
+
 class Snapshot:
-    """One moment of an algorithm.
+    """One moment of an algorithm; immutable once made.
 
     ``kind`` is what the moment is (``backup`` of one state, ``sweep``, ``improvement``,
-    ``step``, ``episode``). Whole arrays (``v``, ``q``, ``pi``) come when the algorithm has
-    them at hand; a step that changes a few states gives only those rows (``v_rows``,
-    ``q_rows``, ``pi_rows``: state -> new value or row), so a snapshot never copies a whole
-    table to say that one entry changed. ``metrics`` are the curves' points at this moment
-    (with ``<name>_se`` beside a mean over runs); ``terms`` the named numbers of the update
-    just made (target, error, step size, ...); ``arms`` what a bandit's arms show. ``status``
-    is set on the last snapshot of a run, and ``results`` adds fields to the run's result.
+    ``step``, ``episode``) and ``iteration`` the sweep, episode or step, from 1. Whole arrays
+    (``v``, ``q``, ``pi``) come when the algorithm has them at hand; a step that changes a few
+    states gives only those rows (``v_rows``, ``q_rows``, ``pi_rows``: state -> new value or
+    row), so a snapshot never copies a whole table to say that one entry changed. ``updated``
+    lists the states changed; ``step`` is the time step within the run (model-free, bandits).
+    ``metrics`` are the curves' points at this moment (with ``<name>_se`` beside a mean over
+    runs); ``terms`` the named numbers of the update just made (target, error, step size,
+    ...); ``arms`` what a bandit's arms show. ``status`` (one of STATUSES) is set on the last
+    snapshot of a run, and ``results`` adds fields to the run's result. ``note``, ``v``,
+    ``q`` and ``pi`` may be given as functions, computed when first read (see Derived).
+
+    A plain class rather than a frozen dataclass: a run makes one per step or episode, and a
+    dataclass's __init__ sets and checks every field, which cost more than a TD step. Fields
+    not given are read from the class's defaults.
     """
 
-    kind: str
-    iteration: int  # the sweep, episode or step, from 1
-    note: str
-    v: np.ndarray | None = Derived()
-    q: np.ndarray | None = Derived()
-    pi: np.ndarray | None = Derived()
-    v_rows: Mapping[int, float] = field(default_factory=dict)
-    q_rows: Mapping[int, tuple[float, ...]] = field(default_factory=dict)
-    pi_rows: Mapping[int, tuple[float, ...]] = field(default_factory=dict)
-    updated: tuple[int, ...] = ()
-    step: int | None = None  # the time step within the run (model-free, bandits)
-    metrics: Mapping[str, float] = field(default_factory=dict)
+    note = Derived()
+    v = Derived()
+    q = Derived()
+    pi = Derived()
+    v_rows = q_rows = pi_rows = metrics = results = _EMPTY
     terms: Mapping[str, Any] | None = None
     arms: Mapping[str, Any] | None = None
+    updated: tuple[int, ...] = ()
+    step: int | None = None
     status: str | None = None
-    results: Mapping[str, Any] = field(default_factory=dict)  # more fields of the result
 
-    def __post_init__(self) -> None:
-        for name in ("v_rows", "q_rows", "pi_rows", "metrics", "results"):
-            object.__setattr__(self, name, _frozen_mapping(getattr(self, name)))
-        for name in ("terms", "arms"):
-            if getattr(self, name) is not None:
-                object.__setattr__(self, name, _frozen_mapping(getattr(self, name)))
+    def __init__(self, kind: str, iteration: int, note: str | Any = "", **fields: Any):
+        d = self.__dict__
+        d["kind"], d["iteration"], d["_note"] = kind, iteration, note
+        for name, value in fields.items():
+            how = _HOW.get(name)
+            if how is None:
+                raise TypeError(f"Snapshot has no field {name!r}")
+            if how == "mapping":
+                d[name] = MappingProxyType(dict(value)) if value else _EMPTY
+            elif how == "optional":
+                d[name] = None if value is None else _frozen_mapping(value)
+            else:
+                d[how] = value  # the field's own name, or the lazy field's slot
+
+    @classmethod
+    def episode(cls, iteration: int, note: str | Any, step: int, metrics: dict[str, float],
+                tables: Mapping[str, Any]) -> Snapshot:
+        """The snapshot of an episode's end (``tables``: v, q, pi, each lazy or not), made
+        without __init__'s checks: a run makes one per episode and most are never read.
+        ``metrics`` must be a new dict that nothing else holds."""
+        out = object.__new__(cls)
+        d = out.__dict__
+        d["kind"], d["iteration"], d["_note"], d["step"] = "episode", iteration, note, step
+        d["metrics"] = MappingProxyType(metrics)
+        for name, value in tables.items():
+            d[_HOW[name]] = value
+        return out
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"a Snapshot is immutable; use replace() for a changed copy "
+                             f"(setting {name!r})")
+
+    __delattr__ = __setattr__
+
+    def __repr__(self) -> str:
+        return f"Snapshot({self.kind!r}, {self.iteration!r}, {self.note!r})"
+
+    def replace(self, **changes: Any) -> Snapshot:
+        """A copy with ``changes``; lazy fields not changed stay lazy (not computed here)."""
+        out = object.__new__(Snapshot)
+        d = out.__dict__
+        d.update(self.__dict__)
+        given = {k: changes.pop(k) for k in ("kind", "iteration") if k in changes}
+        d.update(given)
+        if "note" in changes:
+            d["_note"] = changes.pop("note")
+        rest = Snapshot("", 0, **changes).__dict__  # checked and frozen as __init__ does
+        for name in ("kind", "iteration", "_note"):
+            rest.pop(name)
+        d.update(rest)
+        return out
 
     def finished(self, status: str, note: str, **changes: Any) -> Snapshot:
         """This snapshot as the last of its run: with ``status`` and ``note`` appended (the
         note says the outcome to a person, in the result as ``outcome``)."""
-        from dataclasses import replace
-
-        return replace(self, status=status, note=f"{self.note}. {note}",
-                       results={**self.results, "outcome": note}, **changes)
+        return self.replace(status=status, note=f"{self.note}. {note}",
+                            results={**self.results, "outcome": note}, **changes)
 
 
 class WindowSums:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Generator
 
 from rl_core.explain import fmt
+from rl_core.mdp import Episode
 from rl_core.modelfree import Learner
 from rl_core.snapshot import Snapshot
 
@@ -29,6 +30,23 @@ def generate(agent: Learner, episode: int, s: int, choose: Callable[[int], int],
             break
         s = s_next
         a = choose(s)
+    return steps, terminated
+
+
+def replay(agent: Learner, episode: int, recorded: Episode, watch: bool = False
+           ) -> Generator[Snapshot, None, tuple[list[Step], bool]]:
+    """An episode the sampler has already generated (a fixed policy's, see
+    ``Sampler.episodes``), as ``generate`` gives one: its steps as snapshots when watched;
+    returns the steps and whether it terminated."""
+    steps, end, terminated = recorded
+    if agent.mark is not None:
+        for s, a, _ in steps:
+            agent.mark(s, a)
+    if watch:
+        for t, (s, a, r) in enumerate(steps):
+            s_next = steps[t + 1][0] if t + 1 < len(steps) else end
+            yield agent.emit(episode, t + 1, s, a, r, s_next,
+                             terminated and t + 1 == len(steps))
     return steps, terminated
 
 

@@ -4,7 +4,6 @@ improvements."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -34,7 +33,7 @@ def modified_policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.rando
                 return
             if i == 0 and snap.metrics["delta"] < p.theta:
                 q = dp.backup_for(mdp, p.gamma).q(v)
-                snap = replace(snap, results=dp.optimal_actions(mdp, q))
+                snap = snap.replace(results=dp.optimal_actions(mdp, q))
                 yield snap.finished("converged", "Converged: the greedy policy is optimal.",
                                     q=readonly(q, copy=False),
                                     pi=readonly(dp.greedy(mdp, q, ties=p.ties, rng=gen)))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -58,7 +57,7 @@ def policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generat
         # 3. Policy improvement.
         snap, pi, stable = improvement(mdp, p, gen, v, pi, n)
         if stable:
-            snap = replace(snap, results=dp.optimal_actions(mdp, snap.q))
+            snap = snap.replace(results=dp.optimal_actions(mdp, snap.q))
             yield snap.finished("policy_stable", "The greedy policy is optimal.")
             return
         yield snap

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import replace
 from functools import partial
 from types import SimpleNamespace
 
@@ -37,12 +36,12 @@ def value_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generato
         # While running, the arrows show the argmax of the backups just made; at the end,
         # the policy greedy in the final V.
         q = backup.q(v) if done or not made else made[0]
-        snap = replace(snap, pi=readonly(dp.greedy(mdp, q, ties=p.ties, rng=gen), copy=False))
+        snap = snap.replace(pi=readonly(dp.greedy(mdp, q, ties=p.ties, rng=gen), copy=False))
         if dp.diverged(v):
             yield snap.finished("diverged", "The values diverged.")
             return
         if delta < p.theta or n == p.max_sweeps:
-            snap = replace(snap, results=dp.optimal_actions(mdp, q))
+            snap = snap.replace(results=dp.optimal_actions(mdp, q))
         if delta < p.theta:
             yield snap.finished("converged", "Converged: the greedy policy is optimal.",
                                 q=readonly(q))

@@ -5,7 +5,15 @@ import pytest
 import rl_core
 from rl_core.envs.frozenlake import frozenlake
 from rl_core.envs.randomwalk import random_walk
-from rl_core.mdp import Sampler, TabularMDP, from_gymnasium, from_model, to_model
+from rl_core.mdp import (
+    Block,
+    Sampler,
+    TabularMDP,
+    _cumulative,
+    from_gymnasium,
+    from_model,
+    to_model,
+)
 
 
 def normalised(model):
@@ -110,3 +118,64 @@ def test_sampler_and_gymnasium_step_draw_the_same_distribution():
         chi2 = (((ours[seen] - expected) ** 2 + (theirs[seen] - expected) ** 2) / expected).sum()
         # at most 3 successors -> at most 2 degrees of freedom; P(chi2 > 13.8) = 0.001
         assert chi2 < 13.8, (s, a, chi2)
+
+
+def _first_steps(mdp, pi, seed, n, limit=100):
+    """(S_0, A_0, S_1) of n episodes from Sampler.blocks, and the blocks' episodes."""
+    episodes = []
+    blocks = Sampler(mdp, np.random.default_rng(seed)).blocks(pi, limit)
+    while len(episodes) < n:
+        episodes.extend(next(blocks).episodes())
+    episodes = episodes[:n]
+    firsts = [(steps[0][0], steps[0][1], steps[1][0] if len(steps) > 1 else end)
+              for steps, end, _ in episodes]
+    return firsts, episodes
+
+
+def test_blocks_draw_the_start_the_policy_and_the_model():
+    """Chi-square of (A_0, S_1) from FrozenLake's start under a policy with a zero entry
+    against pi(a|s) p(s'|s, a); the zero-probability action is never taken."""
+    mdp = frozenlake("4x4", slippery=True)
+    pi = np.tile([0.5, 0.3, 0.0, 0.2], (16, 1))
+    n = 20_000
+    firsts, _ = _first_steps(mdp, pi, 2, n)
+    counts = np.zeros((4, 16))
+    for s0, a0, s1 in firsts:
+        assert s0 == 0
+        counts[a0, s1] += 1
+    expected = np.zeros((4, 16))
+    for a in range(4):
+        np.add.at(expected[a], mdp.next_state[0, a], pi[0, a] * mdp.prob[0, a] * n)
+    seen = expected > 0
+    assert counts[~seen].sum() == 0 and counts[2].sum() == 0
+    chi2 = (((counts - expected) ** 2)[seen] / expected[seen]).sum()
+    df = seen.sum() - 1  # 3 actions x 2 successors at the corner (1 cell repeats) - 1
+    assert chi2 < df * (1 - 2 / (9 * df) + 3.090 * np.sqrt(2 / (9 * df))) ** 3, chi2
+
+
+def test_blocks_are_reproducible_cut_at_the_limit_and_round_trip():
+    mdp = random_walk(5)
+    pi = mdp.policy("random")
+    _, a = _first_steps(mdp, pi, 7, 300, limit=3)
+    _, b = _first_steps(mdp, pi, 7, 300, limit=3)
+    assert a == b
+    assert _first_steps(mdp, pi, 8, 300, limit=3)[1] != a
+    for steps, end, done in a:
+        assert 1 <= len(steps) <= 3
+        # a walk from C ends in 3 steps only at A's left or E's right; else it is cut
+        assert done == (end in (0, 6))
+        if not done:
+            assert len(steps) == 3 and 1 <= end <= 5
+        states = [s for s, _, _ in steps] + [end]
+        assert all(abs(x - y) == 1 for x, y in zip(states[:-1], states[1:], strict=True))
+        assert [r for _, _, r in steps] == [0.0] * (len(steps) - 1) + [float(end == 6)]
+    block = Block.of(a[:50])
+    assert block.episodes() == a[:50] and block.steps == sum(len(s) for s, _, _ in a[:50])
+
+
+@pytest.mark.parametrize("p", [[0.2, 0.0, 0.8], [0.0, 1.0, 0.0], [0.1, 0.3, 0.6 - 1e-12, 0.0]])
+def test_cumulative_never_draws_a_zero_probability(p):
+    cum = _cumulative(np.array(p))
+    u = np.array([0.0, 1e-300, 0.2, 0.5, np.nextafter(1.0, 0.0)])
+    drawn = (cum <= u[:, None]).sum(axis=1)
+    assert all(p[i] > 0 for i in drawn), drawn

@@ -352,3 +352,31 @@ def test_without_an_environment_limit_episodes_are_cut_at_10000():
     lengths = [e.metrics["episode_length"]
                for e in episodes(q_learning, mdp, params(q_learning, episodes=2), 0)]
     assert lengths == [mf.DEFAULT_MAX_STEPS] * 2 == [10_000] * 2
+
+
+@pytest.mark.parametrize("given", [
+    {}, {"first_visit": False}, {"alpha_schedule": "constant", "alpha": 0.05},
+    {"gamma": 0.9, "first_visit": False}])
+def test_mc_prediction_by_blocks_learns_what_step_by_step_learns(given):
+    """Shown per episode, MC prediction learns a block of episodes at a time; shown per step,
+    one update at a time. The episodes and V must be the same bit for bit, the RMS error
+    (kept up to date per update in blocks, summed whole per episode step by step) within
+    round-off. The 4x4 gridworld revisits states, so every-visit differs from first-visit."""
+    mdp = rl_core.make_gridworld("sb-4x4")
+
+    def ends(granularity):
+        p = params(mc_prediction, episodes=300, granularity=granularity, **given)
+        return [s for s in mc_prediction(mdp, p, np.random.default_rng(11))
+                if s.kind == "episode"]
+
+    blocks, steps = ends("episode"), ends("step")
+    assert len(blocks) == len(steps) == 300
+    for a, b in zip(blocks, steps, strict=True):
+        assert np.array_equal(a.v, b.v) and a.step == b.step and a.note == b.note
+        assert a.metrics["episode_return"] == b.metrics["episode_return"]
+        assert a.metrics["episode_length"] == b.metrics["episode_length"]
+        assert a.metrics["rms_error"] == pytest.approx(b.metrics["rms_error"], abs=1e-12)
+    assert blocks[-1].status == steps[-1].status == "budget_exhausted"
+    every = params(mc_prediction, episodes=300, first_visit=not given.get("first_visit", True))
+    other = list(mc_prediction(mdp, every, np.random.default_rng(11)))[-1]
+    assert not np.array_equal(other.v, blocks[-1].v)  # the option changes what is learned
