@@ -47,7 +47,9 @@ class Run:
         self.curve_list = tuple(self.alg.curves) + tuple(getattr(self.problem, "curves", ()))
         self._snapshots = self.alg.run(self.problem, self.options, spec["seed"])
         self.last: Snapshot | None = None
-        self.curves: dict[str, list] = {}
+        self._points: dict[str, list] = {}  # curve (or its _se) -> its points so far
+        self._keys = tuple(k for c in self.curve_list for k in (c.name, c.name + "_se"))
+        self._wanted = frozenset(self._keys)
         self.started = time.monotonic()
 
     def title(self) -> str:
@@ -69,15 +71,22 @@ class Run:
                               "counters": dict(a.counters)}}
 
     def _track(self, snap: Snapshot) -> None:
-        """Collect the curves from every snapshot, whatever frames are kept."""
+        """Collect the curves from every snapshot, whatever frames are kept (a run of
+        500,000 episodes makes as many snapshots: this loops over what each one has)."""
         self.last = snap
-        m = snap.metrics
-        if not m:
-            return
-        for curve in self.curve_list:
-            for key in (curve.name, curve.name + "_se"):
-                if key in m:
-                    self.curves.setdefault(key, []).append(m[key])
+        points = self._points
+        for key, value in snap.metrics.items():
+            kept = points.get(key)
+            if kept is None:
+                if key not in self._wanted:
+                    continue
+                kept = points[key] = []
+            kept.append(value)
+
+    @property
+    def curves(self) -> dict[str, list]:
+        """Each curve's points so far (and its SE's), in the order the curves are declared."""
+        return {k: self._points[k] for k in self._keys if k in self._points}
 
     def __iter__(self) -> Iterator[Snapshot]:
         """The run's snapshots, guarded, with its curves collected."""

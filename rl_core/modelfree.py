@@ -176,12 +176,16 @@ class Learner:
             best = max(row)
             return row.index(best) if row.count(best) == 1 else tie_break(row, best)
 
+        q = self.q
+
         def epsilon_greedy(s: int, epsilon: float) -> int:
             """A random allowed action with probability epsilon, else a greedy one."""
             if uniform() < epsilon:
                 mine = actions[s]
                 return mine[int(uniform() * len(mine))]
-            return argmax(self.q[s])
+            row = q[s]  # argmax(row), inlined: this runs every step
+            best = max(row)
+            return row.index(best) if row.count(best) == 1 else tie_break(row, best)
 
         # Closures, not methods: in a tabular learner call overhead is most of a step's cost.
         self.argmax, self.epsilon_greedy = argmax, epsilon_greedy
