@@ -16,15 +16,19 @@ ratios stay comparable on a busy or a slower machine.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections import deque
+from pathlib import Path
 
-import gymnasium as gym
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's code
 
-from rl_core import modelfree
-from rl_core.envs.blackjack import NATURAL0, blackjack, state_index
-from rl_core.mdp import Block, Sampler
-from rl_core.protocol import ALGORITHMS, load, options
+import gymnasium as gym  # noqa: E402
+
+from rl_core import modelfree  # noqa: E402
+from rl_core.envs.blackjack import NATURAL0, blackjack, state_index  # noqa: E402
+from rl_core.mdp import Block, Sampler  # noqa: E402
+from rl_core.protocol import ALGORITHMS, load, options  # noqa: E402
 
 
 class GymnasiumSampler(Sampler):

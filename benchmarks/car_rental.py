@@ -11,13 +11,17 @@ by the number of sweeps policy iteration made.
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's code
 
-from rl_core import dp
-from rl_core.envs.car_rental import car_rental
-from rl_core.protocol import ALGORITHMS, load, options
+import numpy as np  # noqa: E402
+
+from rl_core import dp  # noqa: E402
+from rl_core.envs.car_rental import car_rental  # noqa: E402
+from rl_core.protocol import ALGORITHMS, load, options  # noqa: E402
 
 GAMMA = 0.9
 

@@ -18,7 +18,9 @@ import time
 import zlib
 from pathlib import Path
 
-import httpx
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's code
+
+import httpx  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from stream import Server  # noqa: E402 (the uvicorn launcher beside this script)

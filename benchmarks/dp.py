@@ -6,15 +6,19 @@ The CSR comparison needs scipy (pip install scipy); without it that column is sk
 
 from __future__ import annotations
 
+import sys
 import time
 from collections import deque
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's code
 
-from rl_core import dp
-from rl_core.algorithms.value_iteration import value_iteration
-from rl_core.gridworld import GridWorldEnv
-from rl_core.protocol import options
+import numpy as np  # noqa: E402
+
+from rl_core import dp  # noqa: E402
+from rl_core.algorithms.value_iteration import value_iteration  # noqa: E402
+from rl_core.gridworld import GridWorldEnv  # noqa: E402
+from rl_core.protocol import options  # noqa: E402
 
 GAMMA, TOL = 0.99, 1e-8
 

@@ -16,8 +16,11 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
-import httpx
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's code
+
+import httpx  # noqa: E402
 
 MAP = "/".join(["S" + "." * 99] + ["." * 100] * 98 + ["." * 99 + "G"])
 QUERY = {"env": "gridworld", "map": MAP, "algorithm": "value_iteration", "gamma": 0.9,

@@ -8,19 +8,23 @@ gymnasium.make("FrozenLake-v1", map_name="8x8").step().
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's code
 
-import rl_core
-from rl_core import modelfree
-from rl_core.algorithms.q_learning import q_learning
-from rl_core.algorithms.sarsa import sarsa
-from rl_core.envs.frozenlake import frozenlake
-from rl_core.mdp import Sampler
-from rl_core.modelfree import repeated
-from rl_core.protocol import algorithms, options
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import rl_core  # noqa: E402
+from rl_core import modelfree  # noqa: E402
+from rl_core.algorithms.q_learning import q_learning  # noqa: E402
+from rl_core.algorithms.sarsa import sarsa  # noqa: E402
+from rl_core.envs.frozenlake import frozenlake  # noqa: E402
+from rl_core.mdp import Sampler  # noqa: E402
+from rl_core.modelfree import repeated  # noqa: E402
+from rl_core.protocol import algorithms, options  # noqa: E402
 
 
 def ModelFreeParams(**given):  # noqa: N802 - the options of a TD control method
