@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.explain import fmt
+from rl_core.explain import count, fmt
 from rl_core.mdp import TabularMDP
 from rl_core.protocol import Curve, Param
 from rl_core.snapshot import Snapshot, readonly
@@ -188,7 +188,7 @@ def diverged(v: np.ndarray) -> bool:
 def no_convergence_note(p: SimpleNamespace) -> str:
     extra = (" With gamma = 1 a policy that never reaches a terminal state has no finite value."
              if p.gamma == 1.0 else "")
-    return f"Did not converge within {p.max_sweeps} sweeps.{extra}"
+    return f"Did not converge within {count(p.max_sweeps, 'sweep')}.{extra}"
 
 
 def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,

@@ -23,6 +23,11 @@ import numpy as np
 from rl_core.mdp import TabularMDP
 
 
+def count(n: int, noun: str) -> str:
+    """``n`` things for a sentence: "1 episode", "2,000 episodes"."""
+    return f"{n:,} {noun}" + ("" if n == 1 else "s")
+
+
 def fmt(x: float | None, digits: int = 4) -> str:
     """A number for a sentence: 4 significant digits, no exponent below a million."""
     if x is None:

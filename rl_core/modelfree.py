@@ -17,7 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.explain import fmt
+from rl_core.explain import count, fmt
 from rl_core.mdp import Sampler, TabularMDP
 from rl_core.protocol import Curve, Param, ParamError
 from rl_core.snapshot import Snapshot, WindowSums, readonly
@@ -290,14 +290,14 @@ class Learner:
             self.seen = set()  # the next episode watches its own first actions
 
         def note() -> str:  # read for the frames shown only: most episodes are not
-            end = "reached a terminal state" if terminated else f"was cut at {length} steps"
-            return (f"Episode {episode}: return {fmt(g)} in {length} "
-                    f"step{'' if length == 1 else 's'}; it {end}")
+            end = ("reached a terminal state" if terminated
+                   else f"was cut at {count(length, 'step')}")
+            return f"Episode {episode}: return {fmt(g)} in {count(length, 'step')}; it {end}"
 
         snap = Snapshot.episode(episode, note, self.total, metrics, fields)
         if episode == self.p.episodes:  # the run's length, as asked
             return snap.replace(status="budget_exhausted",
-                                results={"outcome": f"finished: {episode:,} episodes"})
+                                results={"outcome": f"finished: {count(episode, 'episode')}"})
         return snap
 
 

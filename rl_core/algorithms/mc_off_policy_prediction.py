@@ -11,6 +11,7 @@ import numpy as np
 
 from rl_core import dp
 from rl_core import modelfree as mf
+from rl_core.explain import count
 from rl_core.mdp import TabularMDP
 from rl_core.protocol import Algorithm, Curve, Param, ParamError, register
 from rl_core.snapshot import Snapshot, readonly
@@ -150,7 +151,7 @@ def mc_off_policy_prediction(mdp: TabularMDP, p: SimpleNamespace, seed: int
             last = episode == p.episodes
             results = {}
             if last:
-                results = {"outcome": f"finished: {episode:,} episodes",
+                results = {"outcome": f"finished: {count(episode, 'episode')}",
                            "estimate_runs": np.concatenate(per_run).T.tolist(),
                            "exact_value": exact}
             yield Snapshot(
