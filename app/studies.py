@@ -8,6 +8,11 @@ the whole run). For each value the run is made with that value, and the algorith
 (``per_run_window``) for each run's mean of the curve over the window; the study's point is
 their mean over runs, with its standard error over runs. Nothing here names an environment or
 an algorithm: it goes through the protocol and RunSpec like every run.
+
+All values at once: the first value's run is also given ``per_value`` = (parameter, values).
+An algorithm that can run every value side by side in one experiment (as exactly as each
+value alone, with the same seed) does so and returns ``per_value`` in its last results, one
+``per_run`` per value; one that cannot ignores it, and each value then runs on its own.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import math
 import re
 import threading
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -189,29 +194,56 @@ class Study:
         first, last = self.spec.window
         return [first, last or length_of(self.spec.specs[0])]
 
-    def point(self, spec: RunSpec) -> tuple[float, float]:
-        """The value's run, reduced: the mean over runs of each run's window mean, and SE."""
-        run = StoppableRun(spec, self.settings)
+    def _run(self, spec: RunSpec, values: int = 1, **options: Any) -> StoppableRun:
+        """The run of ``spec`` to its end, asked for per-run window means (and ``options``);
+        its computing time may be that of ``values`` runs."""
+        settings = self.settings
+        if values > 1:
+            settings = replace(settings, max_seconds=settings.max_seconds * values)
+        run = StoppableRun(spec, settings)
         run.stop = self.stop
-        first, last = self.spec.window
-        run.options.per_run_window = (first, last)
+        run.options.per_run_window = self.spec.window
+        for key, value in options.items():
+            setattr(run.options, key, value)
         for _ in run:
             pass
-        per_run = (run.last.results.get("per_run") or {}).get(self.spec.metric)
+        return run
+
+    def _point(self, run: StoppableRun, per_run: Mapping | None) -> tuple[float, float]:
+        """A value's run reduced: the mean over runs of each run's window mean, and its SE."""
+        per_run = (per_run or {}).get(self.spec.metric)
         if per_run is not None and len(per_run):
             return window_mean(per_run)
+        first, last = self.spec.window
         curve = run.curves.get(self.spec.metric, [])[first - 1:last]
         if not curve:
             raise SpecError("metric", f"the run made no {self.spec.metric} in the window",
                             self.spec.metric)
         return float(np.mean(curve)), 0.0  # one run: no spread to take
 
-    def frames(self) -> Iterator[dict]:
-        """One frame per value as it finishes: its index, value, mean and SE."""
-        for i, (x, spec) in enumerate(zip(self.spec.values, self.spec.specs, strict=True)):
+    def points(self) -> Iterator[tuple[float, float]]:
+        """Each value's (mean, SE) in order: all from one run if the algorithm runs them side
+        by side, else one run per value, each yielded as it finishes."""
+        s = self.spec
+        values = [spec[s.sweep] for spec in s.specs]
+        run = self._run(s.specs[0], len(values), per_value=(s.sweep, values))
+        per_value = run.last.results.get("per_value")
+        if per_value is not None and len(per_value) == len(values):
+            for per_run in per_value:
+                yield self._point(run, per_run)
+            return
+        yield self._point(run, run.last.results.get("per_run"))  # the first value only
+        for spec in s.specs[1:]:
             if self.stop.is_set():
                 raise ClientGone
-            mean, se = self.point(spec)
+            run = self._run(spec)
+            yield self._point(run, run.last.results.get("per_run"))
+
+    def frames(self) -> Iterator[dict]:
+        """One frame per value as it finishes: its index, value, mean and SE."""
+        if self.stop.is_set():
+            raise ClientGone
+        for i, (x, (mean, se)) in enumerate(zip(self.spec.values, self.points(), strict=True)):
             self.mean.append(mean)
             self.se.append(se)
             yield {"id": i + 1, "index": i, "value": x, "mean": mean, "se": se}

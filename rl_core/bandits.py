@@ -9,7 +9,14 @@ Randomness: the problems (q* per run, and the non-stationary walk) come from ``s
 so does the reward noise, shared by all agents (common random numbers: one draw per run and step,
 added to whichever arm an agent pulls, so each agent's rewards are exactly R ~ N(q*(A), 1), and
 two agents differ by their choices, not by luck). Each agent's own choices use its own
-generator, derived from ``seed`` and the agent's position.
+generator, derived from ``seed`` and the agent's position, and every draw it makes has a shape
+that does not depend on what it has learned (one uniform per run for a tie, and so on).
+
+That last rule lets a parameter study run all its values side by side as one agent
+(``copies``): an agent whose parameter is one value per column, its generator's draws repeated
+for every copy, on the problems and noise repeated likewise. Copy i's numbers are then exactly
+those of a run alone at value i with the same seed, and the study pays one step's Python
+overhead for all its values (:func:`study_run`).
 """
 
 from __future__ import annotations
@@ -96,30 +103,50 @@ class ArmAgent:
     """One method's estimates over all runs, as (k, runs) arrays, and its choices.
 
     A method overrides ``act`` (the arm of every run at step t), ``learn`` (from the arms
-    taken and the rewards) and, for the view, ``arms`` (run 0's estimates)."""
+    taken and the rewards) and, for the view, ``arms`` (run 0's estimates). ``columns`` names
+    the parameters it reads in a way that also takes one value per run (a numpy array over
+    the columns), so a study can put several values side by side; ``copies`` says how many
+    such blocks of runs there are (their draws are the same, see :meth:`uniform`)."""
 
     label = ""
     state: tuple[str, ...] = ("q", "n")  # the arrays that are its estimates (per task)
+    columns: tuple[str, ...] = ()
 
-    def __init__(self, p: SimpleNamespace, runs: int, k: int, gen: np.random.Generator):
-        self.p, self.rng, self.k, self.runs = p, gen, k, runs
-        self.q = np.full((k, runs), float(getattr(p, "q0", 0.0)))
+    def __init__(self, p: SimpleNamespace, runs: int, k: int, gen: np.random.Generator,
+                 copies: int = 1):
+        self.p, self.rng, self.k, self.runs, self.copies = p, gen, k, runs, copies
+        self.q = np.empty((k, runs))
+        self.q[:] = getattr(p, "q0", 0.0)  # Q1(a): a number, or one per run
         self.n = np.zeros((k, runs))
         self.cols = np.arange(runs)
+        self._rank = np.arange(k, 0, -1, dtype=np.uint8 if k < 256 else np.int64)[:, None]
+
+    def uniform(self, rows: int | None = None) -> np.ndarray:
+        """Uniform draws on [0, 1): one per run, or ``(rows, runs)``; with several copies the
+        generator draws one block and every copy gets it."""
+        n = self.runs // self.copies
+        u = self.rng.random(n if rows is None else (rows, n))
+        return np.tile(u, self.copies) if self.copies > 1 else u
 
     def argmax(self, x: np.ndarray) -> np.ndarray:
-        """The best arm of every run; ties broken uniformly at random (S&B 2.2)."""
+        """The best arm of every run; ties broken uniformly at random (S&B 2.2).
+
+        One uniform w per run is drawn every time, tie or not (so the draws never depend on
+        the estimates); a run whose m best arms tie takes the j-th of them, j = floor(m w).
+        (numpy's argmax along the arms is slow on (k, runs) arrays: the first best arm is
+        read off a comparison with the maximum instead.)"""
+        w = self.uniform()
         best = x == x.max(axis=0)
-        a = x.argmax(axis=0)  # the first best arm
-        if np.count_nonzero(best) == self.runs:  # no ties anywhere: the unique best arm
-            return a
-        # Random keys, the arm index in the low digits: the largest key of a tied arm wins.
-        # (Keys are drawn for every run, so the generator's stream does not depend on which
-        # runs tie; only the tied runs are looked at.)
-        keys = self.rng.integers(0, 1 << 40, best.shape)
-        tied = np.flatnonzero(np.count_nonzero(best, axis=0) > 1)
-        sub = keys[:, tied] * self.k + np.arange(self.k)[:, None]
-        a[tied] = np.where(best[:, tied], sub, -1).max(axis=0) % self.k
+        b = best.view(np.uint8)
+        a = self.k - (b * self._rank).max(axis=0).astype(np.intp)  # the first best arm
+        if np.count_nonzero(best) > self.runs:  # some runs tie
+            m = b.sum(axis=0)
+            tied = np.flatnonzero(m > 1)
+            m = m[tied]
+            j = np.minimum((w[tied] * m).astype(np.intp), m - 1)
+            # The j-th (from 0) best arm: the number of arms before it, whose running count
+            # of best arms is at most j.
+            a[tied] = np.count_nonzero(np.cumsum(best[:, tied], axis=0) <= j, axis=0)
         return a
 
     def flat(self, a: np.ndarray) -> np.ndarray:
@@ -127,9 +154,12 @@ class ArmAgent:
         return a * self.runs + self.cols
 
     def count(self, a: np.ndarray) -> np.ndarray:
-        """N(A) += 1 for the arms taken; returns their flat indexes."""
+        """N(A) += 1 for the arms taken; returns their flat indexes (``self.n_a``: the new
+        N(A) of every run)."""
         flat = self.flat(a)
-        self.n.reshape(-1)[flat] += 1
+        n = self.n.reshape(-1)
+        self.n_a = n[flat] + 1
+        n[flat] = self.n_a
         return flat
 
     def act(self, t: int) -> np.ndarray:
@@ -170,11 +200,15 @@ class PerContext:
 
     def __init__(self, inner: ArmAgent, contexts: int):
         self.inner, self.contexts = inner, contexts
-        self.label, self.runs, self.k = inner.label, inner.runs, inner.k
+        self.runs, self.k = inner.runs, inner.k
         self.flat = inner.flat
         self.store = {name: np.stack([getattr(inner, name)] * contexts)
                       for name in inner.state}
         self.c = np.zeros(inner.runs, dtype=np.int64)
+
+    @property
+    def label(self) -> str:
+        return self.inner.label
 
     def observe(self, c: np.ndarray) -> None:
         self.c = c
@@ -208,35 +242,45 @@ class PerContext:
         return {"tasks": out}
 
 
-def experiment(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs: int,
-               seed: int) -> Iterator[Step]:
+def lockstep(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs: int,
+             seed: int, copies: int = 1
+             ) -> Iterator[tuple[int, np.ndarray, np.ndarray | None, list[tuple]]]:
     """Every agent on the same ``runs`` problems for ``testbed.steps`` steps, in lockstep.
 
-    ``agents`` are factories ``(runs, k, generator) -> ArmAgent``. With several tasks
+    ``agents`` are factories ``(columns, k, generator, copies) -> ArmAgent``; each agent has
+    ``runs * copies`` columns, copy i's problems, noise and tasks being the same as copy 0's.
+    Yields ``(t, q*, tasks, [(agent, arms, rewards, hits) per agent])`` per step (arrays over
+    the columns; q* is (contexts, k, columns), tasks None with one task). With several tasks
     (``testbed.contexts``) each run draws its task every step (from its own generator, shared
     by the agents), and an agent that is shown it keeps its estimates per task.
     """
     problems = np.random.default_rng([seed, 0])
     noise = np.random.default_rng([seed, 1])
     tasks = np.random.default_rng([seed, 3])
-    contexts, k = testbed.contexts, testbed.k
-    q_star = testbed.true_values(problems, runs).reshape(contexts, k, runs)
-    state = [make(runs, k, np.random.default_rng([seed, 2, i]))
+    contexts, k, cols = testbed.contexts, testbed.k, runs * copies
+
+    def tiled(x: np.ndarray) -> np.ndarray:  # the last axis (runs) repeated for every copy
+        return np.tile(x, (1,) * (x.ndim - 1) + (copies,)) if copies > 1 else x
+
+    base = testbed.true_values(problems, runs).reshape(contexts, k, runs)
+    q_star = tiled(base)
+    state = [make(cols, k, np.random.default_rng([seed, 2, i]), copies)
              for i, make in enumerate(agents)]
     if contexts > 1 and testbed.show_context:
         state = [PerContext(agent, contexts) for agent in state]
     bernoulli = testbed.kind == "bernoulli"
-    optimal = None
-    offset, c = 0, None
+    best = None
+    offset, c, task = 0, None, np.arange(cols)
     for t in range(1, testbed.steps + 1):
         # One noise draw per run and step, whatever the arm: every agent sees the same noise.
-        u = noise.random(runs) if bernoulli else noise.standard_normal(runs)
+        u = tiled(noise.random(runs) if bernoulli else noise.standard_normal(runs))
         if contexts > 1:
-            c = tasks.integers(0, contexts, runs)
-            offset = c * (k * runs)  # where each run's task starts in the flat q*
-        if optimal is None or testbed.kind == "nonstationary":
-            optimal = (q_star == q_star.max(axis=1, keepdims=True)).reshape(-1)
-        out, per_run = [], []
+            c = tiled(tasks.integers(0, contexts, runs))
+            offset = c * (k * cols)  # where each run's task starts in the flat q*
+            task = c * cols + np.arange(cols)  # the run's task in (contexts, columns)
+        if best is None or testbed.kind == "nonstationary":
+            best = q_star.max(axis=1).reshape(-1)  # max_a q*(a) of every task and run
+        out = []
         for agent in state:
             if isinstance(agent, PerContext):
                 agent.observe(c)
@@ -245,7 +289,26 @@ def experiment(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs
             q_a = q_star.reshape(-1)[flat]
             r = (u < q_a).astype(np.float64) if bernoulli else q_a + u
             agent.learn(a, r)
-            hits = optimal[flat].astype(np.float64)
+            out.append((agent, a, r, (q_a == best[task]).astype(np.float64)))  # optimal?
+        yield t, q_star, c, out
+        if testbed.kind == "nonstationary":
+            base = base + problems.normal(0.0, testbed.walk_sd, base.shape)
+            q_star = tiled(base)
+
+
+def experiment(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs: int,
+               seed: int) -> Iterator[Step]:
+    """Every agent on the same ``runs`` problems (:func:`lockstep`), each step reduced to the
+    agents' averages over runs (with standard errors) and run 0's details.
+
+    ``agents`` are factories ``(runs, k, generator) -> ArmAgent``."""
+    makers = [lambda n, k, gen, copies, make=make: make(n, k, gen) for make in agents]
+    shown = None
+    for t, q_star, c, outcome in lockstep(testbed, makers, runs, seed):
+        if shown is None or testbed.kind == "nonstationary":
+            shown = q_star[0, :, 0].copy() if testbed.contexts == 1 else q_star[:, :, 0].copy()
+        out, per_run = [], []
+        for agent, a, r, hits in outcome:
             reward, reward_se = mean_se(r)
             hit, hit_se = mean_se(hits)
             out.append({"label": agent.label, "average_reward": reward,
@@ -253,19 +316,68 @@ def experiment(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs
                         "optimal_action_se": hit_se, "action": int(a[0]), "reward": float(r[0]),
                         "agent": agent})
             per_run.append({"average_reward": r, "optimal_action": hits})
-        shown = q_star[0, :, 0].copy() if contexts == 1 else q_star[:, :, 0].copy()
         yield Step(t, shown, tuple(out), None if c is None else int(c[0]), tuple(per_run))
-        if testbed.kind == "nonstationary":
-            q_star = q_star + problems.normal(0.0, testbed.walk_sd, q_star.shape)
+
+
+STUDY_BLOCK = 1_000_000  # at most this many elements in a (k, columns) array of a study
+
+
+def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace, seed: int,
+              window: tuple[int, int | None], name: str, values: Sequence[float]
+              ) -> Iterator[Snapshot]:
+    """A parameter study of ``name`` over ``values`` in lockstep: one agent whose columns are
+    ``p.runs`` runs per value (copies sharing the problems, the noise and the agent's draws,
+    so each value's runs are exactly those of its own run with this seed); values go as many
+    at a time as keep its arrays within ``STUDY_BLOCK`` elements (all of Figure 2.6's).
+    A snapshot per step (for the caller's stop and time checks); the last one's results
+    hold ``per_value``: per value, each run's mean of every curve over ``window``."""
+    runs, first, last = p.runs, *window
+    group = max(1, STUDY_BLOCK // (runs * testbed.k))
+    per_value: list[dict] = []
+    for g in range(0, len(values), group):
+        chunk = values[g:g + group]
+        copies = len(chunk)
+        side_by_side = SimpleNamespace(**{**vars(p), name: np.repeat(np.asarray(
+            chunk, dtype=np.float64), runs)})
+        make = [lambda cols, k, gen, copies, q=side_by_side: agent_class(q, cols, k, gen,
+                                                                          copies)]
+        sums = {"average_reward": np.zeros(runs * copies),
+                "optimal_action": np.zeros(runs * copies)}
+        count = 0
+        for t, _, _, ((_, _, r, hits),) in lockstep(testbed, make, runs, seed, copies):
+            if t >= first and (last is None or t <= last):
+                count += 1
+                sums["average_reward"] += r
+                sums["optimal_action"] += hits
+            done = t == testbed.steps
+            if done:
+                per_value += [{key: s[i * runs:(i + 1) * runs] / count
+                               for key, s in sums.items()} if count else {}
+                              for i in range(copies)]
+            final = done and len(per_value) == len(values)
+            results = {"outcome": f"finished: {t:,} steps at each of {len(values)} values",
+                       "per_value": per_value} if final else {}
+            yield Snapshot(kind="step", iteration=t, step=t, status="budget_exhausted" if final
+                           else None, results=results,
+                           note=f"Step {t} at {name} = {', '.join(f'{x:g}' for x in chunk)}")
 
 
 def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespace, int],
                                                         Iterator[Snapshot]]:
     """The registry's ``run`` for a bandit method: one agent, ``p.runs`` runs, a snapshot per
-    step (its curves' points and run 0's arms)."""
+    step (its curves' points and run 0's arms).
+
+    A study sets ``p.per_run_window`` (the last results then hold ``per_run``: each run's
+    mean of every curve over that window) and may set ``p.per_value = (name, values)``: if
+    ``name`` is one of the method's ``columns``, every value runs at once (:func:`study_run`)
+    and the last results hold ``per_value`` instead, one ``per_run`` per value."""
 
     def run(testbed: Testbed, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
         window = getattr(p, "per_run_window", None)  # a study asks for per-run means
+        sweep = getattr(p, "per_value", None)
+        if window and sweep is not None and sweep[0] in agent_class.columns:
+            yield from study_run(agent_class, testbed, p, seed, window, *sweep)
+            return
         sums = WindowSums(window) if window else None
         sd = testbed.reward_sd
         for step in experiment(testbed, [lambda *a: agent_class(p, *a)], p.runs, seed):

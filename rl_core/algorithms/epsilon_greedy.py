@@ -12,6 +12,8 @@ from rl_core.protocol import Algorithm, register
 class EpsilonGreedy(bandits.ArmAgent):
     """The book's box "A simple bandit algorithm", in every run at once."""
 
+    columns = ("epsilon", "alpha", "q0")
+
     @property
     def label(self) -> str:
         p = self.p
@@ -21,16 +23,18 @@ class EpsilonGreedy(bandits.ArmAgent):
 
     def act(self, t: int) -> np.ndarray:
         a = self.argmax(self.q)  # A <- argmax_a Q(a), ties at random, with probability 1 - eps
-        if self.p.epsilon > 0:
-            explore = self.rng.random(self.runs) < self.p.epsilon
-            a[explore] = self.rng.integers(0, self.k, int(np.count_nonzero(explore)))
+        explore, arm = self.uniform(2)  # drawn in every run (even with eps = 0)
+        # ... or a uniformly random arm with probability eps (floor(k u) < k for u < 1).
+        explore = explore < self.p.epsilon
+        a[explore] = (arm[explore] * self.k).astype(np.intp)
         return a
 
     def learn(self, a: np.ndarray, r: np.ndarray) -> None:
         flat = self.count(a)  # N(A) <- N(A) + 1
         q = self.q.reshape(-1)
-        step = 1.0 / self.n.reshape(-1)[flat] if self.p.alpha is None else self.p.alpha
-        q[flat] += step * (r - q[flat])  # S&B eq. 2.3 (sample average) / 2.5 (constant alpha)
+        step = 1.0 / self.n_a if self.p.alpha is None else self.p.alpha
+        q_a = q[flat]
+        q[flat] = q_a + step * (r - q_a)  # S&B eq. 2.3 (sample average) / 2.5 (constant alpha)
 
 
 register(Algorithm(

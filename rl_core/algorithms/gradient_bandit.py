@@ -16,14 +16,15 @@ class GradientBandit(bandits.ArmAgent):
     """Preferences H(a), pi = soft-max(H) (S&B eq. 2.11), moved by the reward against the
     average reward so far (the baseline, eq. 2.12)."""
 
-    state = ("q", "n", "h", "r_bar", "t", "pi")
+    state = ("q", "n", "h", "r_bar", "t")
+    columns = ("alpha",)
 
-    def __init__(self, p, runs, k, gen):
-        super().__init__(p, runs, k, gen)
+    def __init__(self, p, runs, k, gen, copies=1):
+        super().__init__(p, runs, k, gen, copies)
         self.h = np.zeros((k, runs))
         self.r_bar = np.zeros(runs)
         self.t = np.zeros(runs)  # steps so far, per run (per task with several)
-        self.pi = np.full((k, runs), 1.0 / k)
+        self.z = self.s = None  # this step's exp(H) (shifted) and its sum: pi = z / s
 
     @property
     def label(self) -> str:
@@ -31,11 +32,24 @@ class GradientBandit(bandits.ArmAgent):
                                                           ", no baseline")
 
     def act(self, t: int) -> np.ndarray:
-        z = np.exp(self.h - self.h.max(axis=0))
-        self.pi = z / z.sum(axis=0)  # soft-max, S&B eq. 2.11
-        u = self.rng.random(self.runs)
-        # An inverse-CDF draw: A is the number of arms whose cumulative probability is below u.
-        return np.count_nonzero(np.cumsum(self.pi[:-1], axis=0) < u, axis=0)
+        # Soft-max, S&B eq. 2.11: pi = z / s, z = exp(H - max H). An arm far below the best
+        # (H 600 lower: pi < 1e-260) counts as exactly that far: exp of a number below -708
+        # (a subnormal or zero result) is some fifty times slower than of any other.
+        z = self.h - self.h.max(axis=0)
+        far = z < -600.0
+        if far.any():
+            z[far] = -600.0
+        np.exp(z, out=z)
+        s = z.sum(axis=0)
+        self.z, self.s = z, s
+        u = self.uniform() * s
+        # An inverse-CDF draw: A is the number of arms whose cumulative weight is below u s
+        # (summed arm by arm: numpy's cumsum along the arms is slow on (k, runs) arrays).
+        total = np.empty((self.k - 1, self.runs))
+        total[0] = z[0]
+        for i in range(1, self.k - 1):
+            np.add(total[i - 1], z[i], out=total[i])
+        return (total < u).view(np.uint8).sum(axis=0, dtype=np.intp)
 
     def learn(self, a: np.ndarray, r: np.ndarray) -> None:
         flat = self.count(a)
@@ -43,15 +57,17 @@ class GradientBandit(bandits.ArmAgent):
         self.t += 1
         if self.p.baseline:
             self.r_bar += (r - self.r_bar) / self.t  # the average reward up to and including t
-        advantage = r - self.r_bar  # the baseline is 0 without it
+        step = alpha * (r - self.r_bar)  # the baseline is 0 without it
         # S&B eq. 2.12: H(a) -= alpha (R - baseline) pi(a) for every arm, then
         # H(A) += alpha (R - baseline) for the arm taken (completing 1 - pi(A)).
-        self.h -= alpha * advantage * self.pi
-        self.h.reshape(-1)[flat] += alpha * advantage
+        self.h -= (step / self.s) * self.z
+        self.h.reshape(-1)[flat] += step
 
     def arms(self) -> dict:
-        return {"N": self.n[:, 0].tolist(), "H": self.h[:, 0].tolist(),
-                "pi": self.pi[:, 0].tolist()}
+        """Run 0's preferences and its policy now (the soft-max of H)."""
+        h = self.h[:, 0]
+        z = np.exp(h - h.max())
+        return {"N": self.n[:, 0].tolist(), "H": h.tolist(), "pi": (z / z.sum()).tolist()}
 
 
 register(Algorithm(

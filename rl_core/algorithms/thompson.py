@@ -15,8 +15,8 @@ class Thompson(bandits.ArmAgent):
     label = "Thompson sampling (beyond the book)"
     state = ("q", "n", "beta_a", "beta_b")
 
-    def __init__(self, p, runs, k, gen):
-        super().__init__(p, runs, k, gen)
+    def __init__(self, p, runs, k, gen, copies=1):
+        super().__init__(p, runs, k, gen, copies)
         self.beta_a = np.ones((k, runs))  # Beta(1, 1) priors
         self.beta_b = np.ones((k, runs))
 

@@ -16,6 +16,7 @@ class UCB(EpsilonGreedy):
     epsilon-greedy does (sample averages unless alpha is given)."""
 
     bonus: np.ndarray | None = None
+    columns = ("c", "alpha", "q0")
 
     @property
     def label(self) -> str:
@@ -25,9 +26,17 @@ class UCB(EpsilonGreedy):
         # An arm never tried (N = 0) counts as maximising. t counts this run's steps (of its
         # task, when each task keeps its own estimates): 1 + the pulls so far.
         t = self.n.sum(axis=0) + 1
-        self.bonus = np.where(self.n > 0, self.p.c * np.sqrt(np.log(t) / np.maximum(self.n, 1)),
-                              np.inf)
-        return self.argmax(self.q + self.bonus)
+        scale = self.p.c * np.sqrt(np.log(t))
+        bonus = np.sqrt(self.n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            np.divide(scale, bonus, out=bonus)  # N = 0: infinite, but 0 / 0 where scale = 0
+        zero = np.flatnonzero(scale == 0)  # t = 1 or c = 0: mend 0 / 0
+        if zero.size:
+            part = bonus[:, zero]
+            part[self.n[:, zero] == 0] = np.inf
+            bonus[:, zero] = part
+        self.bonus = bonus
+        return self.argmax(self.q + bonus)
 
     def arms(self) -> dict:
         bonus = None if self.bonus is None else [

@@ -39,6 +39,31 @@ def test_a_study_point_is_the_runs_curve_mean_over_the_window():
     assert 0 < out["se"][0] < 0.2
 
 
+@pytest.mark.parametrize("query", [
+    "algorithm=epsilon_greedy&sweep=epsilon&values=0,2^-4,0.5",
+    "algorithm=ucb&sweep=c&values=2^-2..2^1",
+    "algorithm=gradient_bandit&sweep=alpha&values=0.1,4",
+    "algorithm=epsilon_greedy&epsilon=0&alpha=0.1&sweep=q0&values=0,5",
+    "algorithm=epsilon_greedy&sweep=mean&values=-1,2",  # a testbed's parameter: run by run
+])
+def test_each_study_point_is_its_own_runs_curve_and_the_ses_are_per_run(query):
+    """Kills: a value's point taken from another value's runs, or from other problems than
+    its own run's. A study (its values side by side where the algorithm can, else one run per
+    value) gives each value its own run's window mean with the seed, to round-off; and the
+    SE, the spread of per-run means, is bit for bit that of the value studied alone."""
+    base = "env=bandit&runs=30&steps=40&seed=11&"
+    out = study(base + query + "&metric=optimal_action&window=4:33")
+    sweep = query.split("sweep=")[1].split("&")[0]
+    assert out["status"] == "complete" and len(out["mean"]) == len(out["values"]) >= 2
+    for x, mean, se in zip(out["values"], out["mean"], out["se"], strict=True):
+        fixed = base + query.split("&sweep=")[0] + f"&{sweep}={x}"
+        curve = client.get("/api/runs/result?" + fixed).json()["curves"]["optimal_action"]
+        assert mean == pytest.approx(np.mean(curve[3:33]), abs=1e-12)
+        alone = study(fixed + f"&sweep={sweep}&values={x}&metric=optimal_action&window=4:33")
+        assert alone["mean"] == [mean] and alone["se"] == [se] and 0 < se < 0.2
+    assert len(set(out["mean"])) == len(out["mean"])  # the values differ
+
+
 def test_model_free_studies_report_per_run_spread():
     out = study("env=gridworld&preset=cliff&algorithm=sarsa&runs=5&episodes=30&sweep=alpha"
                 "&values=0.1,0.5&metric=episode_return")

@@ -186,3 +186,53 @@ def test_same_seed_same_problems_and_curves():
     # The problems depend on the seed only, not on which agents are in the experiment.
     alone = run(Bandit(steps=30), agents[1:], runs=50, seed=7)
     assert np.array_equal(alone[0].q_star, a[0].q_star)
+
+
+def test_ties_go_to_each_tied_arm_alike_wherever_they_are():
+    """Kills: ties to the first (or last) best arm, a tied arm skipped, a lower arm taken.
+    Q = (0, 1, 0, 1, 1) in every run: arms 1, 3 and 4 each a third of the time, 0 and 2 never;
+    with Q = (2, 0, 2, 0, 0) arms 0 and 2 half each; with no tie, the best arm always."""
+    runs = 30_000
+    greedy = agent(epsilon=0.0)(runs, 5, np.random.default_rng(0))
+    for q, share in (((0, 1, 0, 1, 1), (0, 1 / 3, 0, 1 / 3, 1 / 3)),
+                     ((2, 0, 2, 0, 0), (0.5, 0, 0.5, 0, 0)),
+                     ((0, 0, 0, 3, 1), (0, 0, 0, 1, 0))):
+        greedy.q[:] = np.array(q, dtype=float)[:, None]
+        counts = np.bincount(greedy.act(1), minlength=5) / runs
+        for got, p in zip(counts, share, strict=True):
+            assert abs(got - p) < 5 * np.sqrt(p * (1 - p) / runs) + 1e-12, counts
+    # A mix of rows: each run's own ties only.
+    greedy.q[:] = 0.0
+    greedy.q[1, ::2] = 1.0  # even runs: arm 1 alone; odd runs: all five tie
+    a = greedy.act(1)
+    assert np.all(a[::2] == 1) and len(set(a[1::2].tolist())) == 5
+
+
+@pytest.mark.parametrize("method, name, values, testbed", [
+    ("epsilon_greedy", "epsilon", (0.0, 0.1, 0.5), Bandit(steps=60)),
+    ("epsilon_greedy", "q0", (0.0, 5.0), Bandit(steps=60)),
+    ("epsilon_greedy", "alpha", (0.1, 0.5), Bandit(kind="nonstationary", steps=60)),
+    ("epsilon_greedy", "epsilon", (0.05, 0.3), Bandit(kind="bernoulli", k=4, steps=60)),
+    ("ucb", "c", (0.0, 1.0, 4.0), Bandit(steps=60)),
+    ("gradient_bandit", "alpha", (0.1, 4.0), Bandit(steps=60, mean=4.0)),
+    ("ucb", "c", (0.5, 2.0), Bandit(k=3, steps=60, contexts=3)),
+])
+def test_a_study_side_by_side_is_exactly_each_value_alone(method, name, values, testbed):
+    """Kills: values sharing one agent's draws wrongly (a copy's stream shifted by another's
+    choices), problems or noise not repeated per copy, a parameter read as one number. Every
+    value's per-run window means equal, bit for bit, those of its own run with the seed."""
+    alg = ALGORITHMS[method]
+    p = options(alg.params + (alg.runs,), runs=40)
+    p.per_run_window = (5, 50)
+    p.per_value = (name, values)
+    last = list(alg.run(testbed, p, 3))[-1]
+    assert last.status == "budget_exhausted" and len(last.results["per_value"]) == len(values)
+    for x, together in zip(values, last.results["per_value"], strict=True):
+        alone = options(alg.params + (alg.runs,), runs=40, **{name: x})
+        alone.per_run_window = (5, 50)
+        per_run = list(alg.run(testbed, alone, 3))[-1].results["per_run"]
+        for key in ("average_reward", "optimal_action"):
+            assert np.array_equal(together[key], per_run[key]), (x, key)
+    # Not a test that cannot fail: the values do differ.
+    first, second = last.results["per_value"][:2]
+    assert not np.array_equal(first["average_reward"], second["average_reward"])
