@@ -126,7 +126,7 @@ class ArmAgent:
         generator draws one block and every copy gets it."""
         n = self.runs // self.copies
         u = self.rng.random(n if rows is None else (rows, n))
-        return np.tile(u, self.copies) if self.copies > 1 else u
+        return np.concatenate((u,) * self.copies, axis=-1) if self.copies > 1 else u
 
     def argmax(self, x: np.ndarray) -> np.ndarray:
         """The best arm of every run; ties broken uniformly at random (S&B 2.2).
@@ -260,7 +260,7 @@ def lockstep(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs: 
     contexts, k, cols = testbed.contexts, testbed.k, runs * copies
 
     def tiled(x: np.ndarray) -> np.ndarray:  # the last axis (runs) repeated for every copy
-        return np.tile(x, (1,) * (x.ndim - 1) + (copies,)) if copies > 1 else x
+        return np.concatenate((x,) * copies, axis=-1) if copies > 1 else x
 
     base = testbed.true_values(problems, runs).reshape(contexts, k, runs)
     q_star = tiled(base)
@@ -336,7 +336,7 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
     per_value: list[dict] = []
     for g in range(0, len(values), group):
         chunk = values[g:g + group]
-        copies = len(chunk)
+        copies, shown = len(chunk), ", ".join(f"{x:g}" for x in chunk)
         side_by_side = SimpleNamespace(**{**vars(p), name: np.repeat(np.asarray(
             chunk, dtype=np.float64), runs)})
         make = [lambda cols, k, gen, copies, q=side_by_side: agent_class(q, cols, k, gen,
@@ -359,7 +359,7 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
                        "per_value": per_value} if final else {}
             yield Snapshot(kind="step", iteration=t, step=t, status="budget_exhausted" if final
                            else None, results=results,
-                           note=f"Step {t} at {name} = {', '.join(f'{x:g}' for x in chunk)}")
+                           note=f"Step {t} at {name} = {shown}")
 
 
 def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespace, int],

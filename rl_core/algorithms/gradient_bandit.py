@@ -36,9 +36,8 @@ class GradientBandit(bandits.ArmAgent):
         # (H 600 lower: pi < 1e-260) counts as exactly that far: exp of a number below -708
         # (a subnormal or zero result) is some fifty times slower than of any other.
         z = self.h - self.h.max(axis=0)
-        far = z < -600.0
-        if far.any():
-            z[far] = -600.0
+        if z.min() < -600.0:
+            z[z < -600.0] = -600.0
         np.exp(z, out=z)
         s = z.sum(axis=0)
         self.z, self.s = z, s
@@ -60,7 +59,7 @@ class GradientBandit(bandits.ArmAgent):
         step = alpha * (r - self.r_bar)  # the baseline is 0 without it
         # S&B eq. 2.12: H(a) -= alpha (R - baseline) pi(a) for every arm, then
         # H(A) += alpha (R - baseline) for the arm taken (completing 1 - pi(A)).
-        self.h -= (step / self.s) * self.z
+        self.h -= np.multiply(self.z, step / self.s, out=self.z)  # (z is this step's own)
         self.h.reshape(-1)[flat] += step
 
     def arms(self) -> dict:
