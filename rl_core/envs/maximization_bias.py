@@ -6,7 +6,8 @@ episode with a reward drawn from N(``b_mean``, 1). Every path through B is worth
 on average, so left is the mistake; but some of B's sample means are positive early on, and a
 learner that maximises over them (Q-learning) is drawn left.
 
-Actions: A: left, right; B: its n_b_actions actions (all end the episode).
+Actions: A: left, right; B: its n_b_actions actions (all end the episode). The view (``bars``)
+draws each state's action values against the true ones, as a grid has no room for B's.
 Observations: the state (A, B, or one of the two ends). Start: A.
 Rewards: 0, except B's actions: N(b_mean, 1) each time (a TabularMDP keeps the expected reward
 b_mean for DP; the sampler adds the unit-variance noise).
@@ -24,7 +25,7 @@ import numpy as np
 from rl_core.mdp import TabularMDP, from_model
 from rl_core.protocol import Curve, Environment, Limits, Param, Values, register
 
-LEFT_END, B, A, RIGHT_END = range(4)  # drawn in this order, left to right
+LEFT_END, B, A, RIGHT_END = range(4)
 
 
 def maximization_bias(n_b_actions: int = 10, b_mean: float = -0.1,
@@ -46,11 +47,20 @@ def maximization_bias(n_b_actions: int = 10, b_mean: float = -0.1,
     start[A] = 1.0
     labels = ("left", "right") + tuple(f"b{a + 1}" for a in range(2, n_actions))
     fraction = epsilon_reference / 2  # epsilon-greedy optimal: left only when exploring
+    # The view: A's two actions and B's n_b_actions as bars of Q, against their true values
+    # (gamma 1: every action of B and left from A are worth b_mean, right 0).
+    b_actions = list(range(n_b_actions))
+    rows = [{"state": A, "title": "state A", "actions": [0, 1], "labels": ["left", "right"],
+             "reference": [b_mean, 0.0]},
+            {"state": B, "title": f"state B: rewards ~ N({b_mean:g}, 1)",
+             "actions": b_actions, "labels": [f"b{a + 1}" for a in b_actions],
+             "reference": [b_mean] * n_b_actions}]
     return from_model(
-        model, start=start, action_labels=labels, name="maximization_bias", shape=(1, 4),
-        cell_kinds=("terminal", "empty", "start", "terminal"), cell_letters=("", "B", "A", ""),
+        model, start=start, action_labels=labels, name="maximization_bias",
         state_labels=("left end", "B", "A", "right end"), allowed=allowed,
-        reward_sd=reward_sd, indicators={"left_from_a": (A, 0)},
+        reward_sd=reward_sd, indicators={"left_from_a": (A, 0)}, view="bars",
+        view_options={"rows": rows, "value_title": "Q (run 0)",
+                      "reference_title": "true value (\u03b3 = 1)"},
         curves=(Curve("left_from_a", "% left actions from A", "episode", panel="lower",
                       percent=True, reference=fraction),))
 

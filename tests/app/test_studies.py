@@ -178,3 +178,18 @@ def test_contextual_runs_draw_one_row_of_arms_per_task():
                    "&runs=10&steps=20&algorithm=ucb").json()
     assert r["env"]["view"] == "contexts" and len(r["q_star"]) == 3
     assert len(r["tasks"]) == 3 and len(r["tasks"][0]["Q"]) == 10 and r["context"] in (0, 1, 2)
+
+
+def test_maximization_bias_is_viewed_as_each_states_action_values():
+    """A and B as rows of bars (a 1x4 grid has no room for B's actions): each row lists its
+    state's allowed actions, labelled, with the true values (gamma 1) to mark."""
+    env = client.get("/api/runs/result?env=maximization_bias&algorithm=q_learning&episodes=3"
+                     "&n_b_actions=4&b_mean=-0.2").json()["env"]
+    assert env["view"] == "bars" and env["shape"] is None
+    rows = {env["states"][row["state"]]: row for row in env["view_options"]["rows"]}
+    assert set(rows) == {"A", "B"}
+    assert rows["A"]["labels"] == ["left", "right"] and rows["A"]["reference"] == [-0.2, 0.0]
+    assert rows["B"]["labels"] == ["b1", "b2", "b3", "b4"] and rows["B"]["reference"] == [-0.2] * 4
+    for name, row in rows.items():
+        s = row["state"]
+        assert [a for a, ok in enumerate(env["allowed"][s]) if ok] == row["actions"], name
