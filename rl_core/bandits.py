@@ -270,7 +270,7 @@ def lockstep(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs: 
         state = [PerContext(agent, contexts) for agent in state]
     bernoulli = testbed.kind == "bernoulli"
     best = None
-    offset, c, task = 0, None, np.arange(cols)
+    offset, c, task = 0, None, None
     for t in range(1, testbed.steps + 1):
         # One noise draw per run and step, whatever the arm: every agent sees the same noise.
         u = tiled(noise.random(runs) if bernoulli else noise.standard_normal(runs))
@@ -289,7 +289,8 @@ def lockstep(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs: 
             q_a = q_star.reshape(-1)[flat]
             r = (u < q_a).astype(np.float64) if bernoulli else q_a + u
             agent.learn(a, r)
-            out.append((agent, a, r, (q_a == best[task]).astype(np.float64)))  # optimal?
+            top = best if contexts == 1 else best[task]
+            out.append((agent, a, r, (q_a == top).astype(np.float64)))  # an optimal arm?
         yield t, q_star, c, out
         if testbed.kind == "nonstationary":
             base = base + problems.normal(0.0, testbed.walk_sd, base.shape)
@@ -319,7 +320,7 @@ def experiment(testbed: Testbed, agents: Sequence[Callable[..., ArmAgent]], runs
         yield Step(t, shown, tuple(out), None if c is None else int(c[0]), tuple(per_run))
 
 
-STUDY_BLOCK = 1_000_000  # at most this many elements in a (k, columns) array of a study
+STUDY_BLOCK = 400_000  # at most this many elements (3.2 MB) in a (k, columns) array of a study
 
 
 def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace, seed: int,

@@ -48,7 +48,7 @@
                                  title: { text: o.value_title || "Q", font: { size: 12 } } };
       annotations.push({ xref: "paper", yref: "paper", x: 0, y: top, yanchor: "bottom", xanchor: "left",
                          showarrow: false, text: row.title, font: { size: 13 } });
-      data.push({ type: "bar", x, y, xaxis: "x" + axis, yaxis: "y" + axis, width: 0.7,
+      data.push({ type: "bar", x, y, xaxis: "x" + axis, yaxis: "y" + axis, width: x.length < 4 ? 0.4 : 0.7,
                   name: o.value_title || "Q", showlegend: i === 0, customdata: row.actions.map(() => row.state),
                   marker: { color: y.map((v) => (v !== null && v === best ? "#0072B2" : "#56B4E9")) },
                   hovertext: row.labels, hovertemplate: `${row.title}, %{hovertext}: %{y:.4f}<extra></extra>` });
