@@ -236,3 +236,26 @@ def test_a_study_side_by_side_is_exactly_each_value_alone(method, name, values, 
     # Not a test that cannot fail: the values do differ.
     first, second = last.results["per_value"][:2]
     assert not np.array_equal(first["average_reward"], second["average_reward"])
+
+
+def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeypatch):
+    """Kills: a group of values after the first on other problems, or its values misplaced.
+    With room for two values of 40 runs x 10 arms at a time, five values go as 2 + 2 + 1."""
+    alg = ALGORITHMS["epsilon_greedy"]
+    values = (0.0, 0.05, 0.1, 0.2, 0.4)
+
+    def per_value():
+        p = options(alg.params + (alg.runs,), runs=40)
+        p.per_run_window, p.per_value = (1, None), ("epsilon", values)
+        snaps = list(alg.run(Bandit(steps=30), p, 9))
+        return len(snaps), snaps[-1].results["per_value"]
+
+    n_all, together = per_value()
+    from rl_core import bandits
+
+    monkeypatch.setattr(bandits, "STUDY_BLOCK", 2 * 40 * 10)
+    n_groups, grouped = per_value()
+    assert (n_all, n_groups) == (30, 90) and len(grouped) == 5
+    for a, b in zip(together, grouped, strict=True):
+        assert np.array_equal(a["average_reward"], b["average_reward"])
+        assert np.array_equal(a["optimal_action"], b["optimal_action"])
