@@ -119,7 +119,12 @@ class ArmAgent:
         self.q[:] = getattr(p, "q0", 0.0)  # Q1(a): a number, or one per run
         self.n = np.zeros((k, runs))
         self.cols = np.arange(runs)
-        self._rank = np.arange(k, 0, -1, dtype=np.uint8 if k < 256 else np.int64)[:, None]
+        rank = np.uint8 if k < 256 else np.int64
+        self._rank = np.arange(k, 0, -1, dtype=rank)[:, None]
+        # Scratch arrays of every step, kept: allocating (k, runs) arrays anew each step costs
+        # more than the arithmetic on them (the allocator hands their pages back and forth).
+        self._best = np.empty((k, runs), dtype=bool)
+        self._ranked = np.empty((k, runs), dtype=rank)
 
     def uniform(self, rows: int | None = None) -> np.ndarray:
         """Uniform draws on [0, 1): one per run, or ``(rows, runs)``; with several copies the
@@ -136,9 +141,10 @@ class ArmAgent:
         (numpy's argmax along the arms is slow on (k, runs) arrays: the first best arm is
         read off a comparison with the maximum instead.)"""
         w = self.uniform()
-        best = x == x.max(axis=0)
+        best = np.equal(x, x.max(axis=0), out=self._best)
         b = best.view(np.uint8)
-        a = self.k - (b * self._rank).max(axis=0).astype(np.intp)  # the first best arm
+        ranked = np.multiply(b, self._rank, out=self._ranked)
+        a = self.k - ranked.max(axis=0).astype(np.intp)  # the first best arm
         if np.count_nonzero(best) > self.runs:  # some runs tie
             m = b.sum(axis=0)
             tied = np.flatnonzero(m > 1)

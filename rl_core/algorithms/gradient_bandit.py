@@ -25,6 +25,9 @@ class GradientBandit(bandits.ArmAgent):
         self.r_bar = np.zeros(runs)
         self.t = np.zeros(runs)  # steps so far, per run (per task with several)
         self.z = self.s = None  # this step's exp(H) (shifted) and its sum: pi = z / s
+        self._z = np.empty((k, runs))  # scratch arrays, kept from step to step
+        self._total = np.empty((k - 1, runs))
+        self._below = np.empty((k - 1, runs), dtype=bool)
 
     @property
     def label(self) -> str:
@@ -35,7 +38,7 @@ class GradientBandit(bandits.ArmAgent):
         # Soft-max, S&B eq. 2.11: pi = z / s, z = exp(H - max H). An arm far below the best
         # (H 600 lower: pi < 1e-260) counts as exactly that far: exp of a number below -708
         # (a subnormal or zero result) is some fifty times slower than of any other.
-        z = self.h - self.h.max(axis=0)
+        z = np.subtract(self.h, self.h.max(axis=0), out=self._z)
         if z.min() < -600.0:
             z[z < -600.0] = -600.0
         np.exp(z, out=z)
@@ -44,11 +47,12 @@ class GradientBandit(bandits.ArmAgent):
         u = self.uniform() * s
         # An inverse-CDF draw: A is the number of arms whose cumulative weight is below u s
         # (summed arm by arm: numpy's cumsum along the arms is slow on (k, runs) arrays).
-        total = np.empty((self.k - 1, self.runs))
+        total = self._total
         total[0] = z[0]
         for i in range(1, self.k - 1):
             np.add(total[i - 1], z[i], out=total[i])
-        return (total < u).view(np.uint8).sum(axis=0, dtype=np.intp)
+        below = np.less(total, u, out=self._below)
+        return below.view(np.uint8).sum(axis=0, dtype=np.intp)
 
     def learn(self, a: np.ndarray, r: np.ndarray) -> None:
         flat = self.count(a)

@@ -27,7 +27,9 @@ class UCB(EpsilonGreedy):
         # task, when each task keeps its own estimates): 1 + the pulls so far.
         t = self.n.sum(axis=0) + 1
         scale = self.p.c * np.sqrt(np.log(t))
-        bonus = np.sqrt(self.n)
+        if self.bonus is None:  # scratch arrays, kept from step to step
+            self.bonus, self._score = np.empty_like(self.q), np.empty_like(self.q)
+        bonus = np.sqrt(self.n, out=self.bonus)
         with np.errstate(divide="ignore", invalid="ignore"):
             np.divide(scale, bonus, out=bonus)  # N = 0: infinite, but 0 / 0 where scale = 0
         zero = np.flatnonzero(scale == 0)  # t = 1 or c = 0: mend 0 / 0
@@ -35,8 +37,7 @@ class UCB(EpsilonGreedy):
             part = bonus[:, zero]
             part[self.n[:, zero] == 0] = np.inf
             bonus[:, zero] = part
-        self.bonus = bonus
-        return self.argmax(self.q + bonus)
+        return self.argmax(np.add(self.q, bonus, out=self._score))
 
     def arms(self) -> dict:
         bonus = None if self.bonus is None else [
