@@ -1,8 +1,9 @@
 """Figure 2.6 at the book's size: 2000 runs x 1000 steps, 26 settings, through the study code,
 beside the plain lockstep reference (each setting as one ordinary run, all its runs in
 lockstep, a snapshot per step). Prints seconds (wall clock, and this process's CPU time),
-the reference's ratio and the load average (the machine is shared: a loaded one shows in
-the ratio and the CPU column). The target is under 15 s for the study.
+the reference's ratio (of wall and of CPU times) and the load average: on a shared, loaded
+machine the wall clock measures the share of a core the script got, the CPU times less so.
+The target is under 15 s (wall clock, idle machine) for the study.
 
     python benchmarks/studies.py [runs] [steps]
 """
@@ -60,7 +61,8 @@ def main() -> None:
     plain = plain[0] - wall, plain[1] - cpu
     print(f"{n} settings, {RUNS} runs x {STEPS} steps: study {study[0]:.1f} s (CPU "
           f"{study[1]:.1f} s; target < 15 s), plain lockstep runs {plain[0]:.1f} s (CPU "
-          f"{plain[1]:.1f} s), ratio {plain[0] / study[0]:.2f}; load average {load:.2f} "
+          f"{plain[1]:.1f} s), ratio {plain[0] / study[0]:.2f} (of CPU times "
+          f"{plain[1] / study[1]:.2f}); load average {load:.2f} "
           f"after the study, {os.getloadavg()[0]:.2f} at the end")
 
 
