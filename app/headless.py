@@ -119,8 +119,8 @@ def run_cli(argv: list[str]) -> int:
         run = Run(parse(raw, settings), settings)
         if opts.frames:
             print(json.dumps({"event": "meta", **run.meta()}))
-            for frame in run.frames():
-                print(json.dumps(frame, separators=(",", ":")))
+            for _, frame in run.frames():
+                print(frame.decode())
             print(json.dumps({"event": "done", **run.summary()}))
             return 0
         started, shown = time.monotonic(), [0.0]

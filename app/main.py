@@ -17,8 +17,9 @@ def warm_up() -> None:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
     that the first student's request does not pay for first-use imports and set-up."""
     run = Run(parse({"max_sweeps": 2, "granularity": "state"}, Settings()), Settings())
-    for frame in run.frames():
-        streaming.dumps(frame)
+    for _ in run.frames():
+        pass
+    streaming.dumps(run.summary())
     run.result()
 
 

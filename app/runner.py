@@ -102,8 +102,9 @@ class Run:
                 raise RunTimeout(f"the run computed for longer than {budget:g} s "
                                  "(limit RLC_MAX_SECONDS)")
 
-    def frames(self, after: int = 0) -> Iterator[dict]:
-        """Frames with ids 1, 2, ...: one snapshot in ``every`` and always the last one.
+    def frames(self, after: int = 0) -> Iterator[tuple[int, bytes]]:
+        """Frames with ids 1, 2, ...: one snapshot in ``every`` and always the last one, each
+        as its id and its JSON (app.presenters).
 
         Frames up to ``after`` are computed (replay is deterministic) but not returned. At
         most RLC_MAX_FRAMES frames are returned; a frame beyond them raises RunTimeout.
@@ -111,11 +112,12 @@ class Run:
         encoder = FrameEncoder(self.spec["precision"])
         every, limit = self.spec["every"], self.settings.max_frames
 
-        def sent(frame: dict) -> dict:
-            if frame["id"] - after > limit:
+        def sent(fid: int, snap: Snapshot) -> tuple[int, bytes]:
+            js = encoder.encode(snap, fid)
+            if fid - after > limit:
                 raise RunTimeout(f"the stream reached {limit} frames (limit "
                                  "RLC_MAX_FRAMES); use every= to thin it")
-            return frame
+            return fid, js
 
         pending, index, fid = None, 0, 0
         for snap in self:
@@ -123,15 +125,15 @@ class Run:
                 index += 1
                 if index % every == 0:
                     fid += 1
-                    frame = encoder.encode(pending, fid)
+                    frame = sent(fid, pending)
                     if fid > after:
-                        yield sent(frame)
+                        yield frame
             pending = snap
         if pending is not None:
             fid += 1
-            frame = encoder.encode(pending, fid)
+            frame = sent(fid, pending)
             if fid > after:
-                yield sent(frame)
+                yield frame
         self.frame_count = fid
 
     def snapshot_index(self, frame: int) -> int:

@@ -66,7 +66,7 @@ class Recording:
         return out
 
 
-async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[Frame] | None]:
+async def _chunks(frames: Iterator[Frame], paced: bool) -> AsyncIterator[list[Frame] | None]:
     """Frames in chunks computed in a worker thread, so the event loop stays free.
 
     The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES (a
@@ -84,10 +84,9 @@ async def _chunks(frames: Iterator[dict], paced: bool) -> AsyncIterator[list[Fra
         out: list[Frame] = []
         t0, size = time.perf_counter(), 0
         try:
-            for frame in frames:
-                js = dumps(frame).encode()  # encoded here, off the loop too
-                out.append((frame["id"], js))
-                size += len(js)
+            for frame in frames:  # (id, JSON): encoded here, off the loop too
+                out.append(frame)
+                size += len(frame[1])
                 if (len(out) >= limit or size > CHUNK_BYTES
                         or time.perf_counter() - t0 > CHUNK_SECONDS):
                     break

@@ -14,7 +14,15 @@ from app.compute import ClientGone, off_loop
 from app.deps import SettingsDep, SlotDep, raw_params
 from app.runner import RunTimeout
 from app.spec import SpecError
-from app.streaming import RETRY_MS, RunStream, _chunks, _sse, _sse_frames, format_sse_event
+from app.streaming import (
+    RETRY_MS,
+    RunStream,
+    _chunks,
+    _sse,
+    _sse_frames,
+    dumps,
+    format_sse_event,
+)
 from app.studies import Study, parse_study
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
@@ -70,7 +78,8 @@ async def study_events(study: Study) -> AsyncIterator[bytes]:
     """``meta``, one ``frame`` per value as it finishes, then ``done`` (or ``error``)."""
     yield _sse("meta", study.meta(), retry=RETRY_MS)
     try:
-        async for chunk in _chunks(study.frames(), paced=False):
+        frames = ((f["id"], dumps(f).encode()) for f in study.frames())
+        async for chunk in _chunks(frames, paced=False):
             yield (format_sse_event(comment="keep-alive") if chunk is None
                    else _sse_frames(chunk))
         yield _sse("done", study.summary())

@@ -1,0 +1,152 @@
+"""The frame encoder writes its JSON itself (app.presenters): the bytes must be what
+``json.dumps`` makes of the same frame built as a dict, the straightforward way below."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.catalog import ENVIRONMENTS, fits
+from app.presenters import FULL, SIGNIFICANT, FrameEncoder, rows_json
+from app.runner import Run
+from app.settings import Settings
+from app.spec import parse
+
+from .test_api import ENV, small
+
+
+class Reference:
+    """Frames as dicts, each table rounded with numpy and written by ``json``."""
+
+    def __init__(self, precision: int):
+        self.precision = precision
+        self.tables: dict[str, np.ndarray | None] = {"V": None, "pi": None, "Q": None}
+
+    def num(self, x: Any) -> Any:
+        if x is None or isinstance(x, bool | int | str):
+            return x
+        x = float(x)
+        if not np.isfinite(x):
+            return None
+        return x if self.precision >= FULL else round(x, self.precision)
+
+    def arr(self, a: Any) -> Any:
+        a = np.asarray(a, dtype=np.float64)
+        if self.precision < FULL:
+            a = np.round(a, self.precision)
+        return np.where(np.isfinite(a), a, None).tolist()
+
+    def row(self, x: Any) -> Any:
+        return self.arr(x) if np.ndim(x) else self.num(x)
+
+    def obj(self, d: Any) -> Any:
+        if isinstance(d, dict):
+            return {k: self.obj(v) for k, v in d.items()}
+        if isinstance(d, list | tuple):
+            return [self.obj(v) for v in d]
+        return self.num(d)
+
+    def table(self, out: dict, name: str, whole: Any, rows: dict) -> None:
+        old = self.tables[name]
+        if whole is None:
+            if rows and old is not None:
+                for s, row in rows.items():
+                    old[s] = row
+                out["d" + name] = [[int(s), self.row(row)] for s, row in rows.items()]
+            return
+        a = np.array(whole, dtype=np.float64)
+        if old is not None and old.shape == a.shape:
+            changed = [s for s in range(a.shape[0]) if not np.array_equal(old[s], a[s])]
+            if not changed:
+                return
+            if len(changed) <= max(8, a.shape[0] // 4):
+                out["d" + name] = [[s, self.row(a[s])] for s in changed]
+                self.tables[name] = a
+                return
+        out[name] = self.arr(a)
+        self.tables[name] = a
+
+    def encode(self, snap, fid: int) -> dict:
+        f: dict[str, Any] = {"id": fid, "kind": snap.kind, "iteration": snap.iteration,
+                             "note": snap.note}
+        if snap.step is not None:
+            f["step"] = snap.step
+        if snap.updated:
+            f["updated"] = list(snap.updated)
+        if snap.terms is not None:
+            f["tr"] = self.obj(dict(snap.terms))
+        for name, attr in (("V", "v"), ("pi", "pi"), ("Q", "q")):
+            self.table(f, name, getattr(snap, attr), getattr(snap, attr + "_rows"))
+        if snap.metrics:
+            f["m"] = {k: (None if not np.isfinite(v) else float(
+                f"{v:.{max(1, self.precision)}g}") if self.precision < FULL else float(v))
+                if k in SIGNIFICANT else self.num(v) for k, v in snap.metrics.items()}
+        if snap.arms is not None:
+            f["arms"] = self.obj(dict(snap.arms))
+        if snap.status:
+            f["status"] = snap.status
+        if snap.results:
+            f["results"] = self.obj(dict(snap.results))
+        return f
+
+
+def dumps(frame: dict) -> bytes:
+    return json.dumps(frame, separators=(",", ":"), allow_nan=False).encode()
+
+
+def snapshots(query: dict) -> list:
+    settings = Settings()
+    return list(Run(parse(query, settings), settings))
+
+
+PAIRS = [(e, a) for e in ENVIRONMENTS for a in fits(e)]
+SMALLER = {"car_rental": {"max_cars": 6, "max_move": 2}}  # quicker to build, same code
+GRANULARITY = {"value_iteration": "state", "policy_evaluation": "state", "td0": "step",
+               "sarsa": "step", "q_learning": "episode"}
+
+
+@pytest.mark.parametrize("env, algorithm", PAIRS)
+def test_every_pair_encodes_as_json_would(env, algorithm):
+    query = {"env": env, "algorithm": algorithm, **ENV.get(env, {}), **SMALLER.get(env, {}),
+             **small(algorithm)}
+    if algorithm in GRANULARITY:
+        query["granularity"] = GRANULARITY[algorithm]
+    snaps = snapshots(query)
+    for precision in (4, 17):
+        fast, ref = FrameEncoder(precision), Reference(precision)
+        for i, snap in enumerate(snaps, 1):
+            assert fast.encode(snap, i) == dumps(ref.encode(snap, i)), (precision, i)
+
+
+@pytest.mark.parametrize("precision", [0, 1, 2, 3, 4, 5])
+def test_a_paced_class_run_encodes_as_json_would(precision):
+    # Cliff Sarsa by episode: whole tables, most rows changing, some not (the class's run).
+    snaps = snapshots({"env": "gridworld", "preset": "cliff", "algorithm": "sarsa",
+                       "episodes": 30, "seed": precision})
+    fast, ref = FrameEncoder(precision), Reference(precision)
+    for i, snap in enumerate(snaps, 1):
+        assert fast.encode(snap, i) == dumps(ref.encode(snap, i)), i
+
+
+def test_numbers_are_written_as_repr_writes_them():
+    rng = np.random.default_rng(5)
+    special = [0.0, -0.0, 0.00005, -0.00005, 0.00015, 1.23445, 2.675, 9999.99995, 9999.4,
+               -9999.99994, 10000.0, 1e15, -1e300, 123456789.0, 0.5, -0.5, 1.0, np.inf,
+               -np.inf, np.nan, 5e-5, 4.9999e-5, 1e-4, -1e-4]
+    for trial in range(120):
+        a = rng.standard_normal(rng.integers(1, 60)) * 10.0 ** rng.integers(-6, 6)
+        if trial % 3 == 0:
+            a[: len(special)] = special[: len(a)]
+        if trial % 5 == 0:
+            a = np.round(a, int(rng.integers(0, 5)))
+        for shape in ((a.size,), (1, a.size)):
+            b = a.reshape(shape)
+            for precision in (0, 1, 2, 3, 4, 5, 17):
+                got = rows_json(b, precision)
+                r = np.round(b, precision) if precision < FULL else b
+                want = [json.dumps(x, separators=(",", ":")) for x in
+                        np.where(np.isfinite(r), r, None).tolist()]
+                assert got == want, (precision, b)
