@@ -1,21 +1,34 @@
 """A run's frames on the wire: chunks computed off the loop, pacing, keep-alive, resume,
 recording, the SSE and NDJSON formats, and a response that ends when its client stops reading.
 
+A paced stream (``delay_ms`` > 0) computes its frames ahead of its schedule and only sends them
+on it: a class of hundreds of distinct runs then spends its CPU where it has room, and a
+stream that has started is not held up by the runs of students who have just arrived. Its
+frames are computed by one thread per worker (:class:`PacedCompute`), most urgent first, at a
+lower scheduling priority than the event loop that sends them; the stream starts when it has
+its whole run or AHEAD_SECONDS of its schedule at hand (or has computed for START_SECONDS).
+
 Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and one computed
-ahead); the server's transport buffers at most its high-water mark (64 KiB) before a send waits;
-a recording in progress is counted against the recordings budget; and a send that waits
-longer than RLC_STALL_SECONDS ends the stream, so a client that never reads frees its slot.
+ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
+buffers at most its high-water mark (64 KiB) before a send waits; a recording in progress is
+counted against the recordings budget; and a send that waits longer than RLC_STALL_SECONDS
+ends the stream, so a client that never reads frees its slot.
 """
 
 from __future__ import annotations
 
 import asyncio
+import heapq
+import itertools
 import json
 import logging
+import os
 import sys
+import threading
 import time
 from array import array
-from collections.abc import AsyncIterator, Iterator
+from collections import deque
+from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Any
 
 import anyio
@@ -30,7 +43,10 @@ log = logging.getLogger("rl_classroom.streaming")
 CHUNK_SECONDS = 0.02  # compute at most this long off the loop before handing frames over
 CHUNK_FRAMES = 512
 CHUNK_BYTES = 256_000  # and at most this much JSON: what a stream holds beyond the socket's
-PACED_CHUNK_FRAMES = 8  # a paced stream computes only a little ahead of its schedule
+AHEAD_BYTES = 1_000_000  # a paced stream's frames computed ahead of the schedule, at most
+AHEAD_SECONDS = 10.0  # and at most this much of its schedule
+START_SECONDS = 0.5  # a paced stream starts once it has computed this long, whatever it has
+COMPUTE_NICE = 5  # the paced-compute thread's scheduling priority below the event loop's
 RETRY_MS = 3000
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
 
@@ -66,21 +82,12 @@ class Recording:
         return out
 
 
-async def _chunks(frames: Iterator[Frame], paced: bool) -> AsyncIterator[list[Frame] | None]:
-    """Frames in chunks computed in a worker thread, so the event loop stays free.
+def _taker(frames: Iterator[Frame]) -> Callable[[int], tuple[list[Frame], BaseException | None]]:
+    """A function that computes the next chunk of ``frames`` (in a worker thread): at most
+    ``limit`` frames, CHUNK_SECONDS of work and CHUNK_BYTES of JSON. A limit reached
+    (RunTimeout) after some frames comes back beside them, to be raised after they are sent."""
 
-    The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES (a
-    paced stream's to PACED_CHUNK_FRAMES), each at most CHUNK_SECONDS of work and CHUNK_BYTES
-    of JSON. While a chunk takes longer than KEEPALIVE_SECONDS, ``None`` comes instead, so the
-    caller can keep the connection alive. An error (a limit reached) comes after the frames
-    made before it. (No task group spans a ``yield``: a client that leaves closes this
-    generator from another task, and cancel scopes must not cross that.)
-    """
-    failed: list[BaseException] = []
-
-    def take(limit: int) -> list[Frame]:
-        if failed:
-            raise failed[0]
+    def take(limit: int) -> tuple[list[Frame], BaseException | None]:
         out: list[Frame] = []
         t0, size = time.perf_counter(), 0
         try:
@@ -93,8 +100,24 @@ async def _chunks(frames: Iterator[Frame], paced: bool) -> AsyncIterator[list[Fr
         except RunTimeout as e:
             if not out:
                 raise
-            failed.append(e)  # send what was made first
-        return out
+            return out, e  # send what was made first
+        return out, None
+
+    return take
+
+
+async def _chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] | None]:
+    """Frames in chunks computed in a worker thread, so the event loop stays free.
+
+    The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES, each
+    at most CHUNK_SECONDS of work and CHUNK_BYTES of JSON. While a chunk takes longer than
+    KEEPALIVE_SECONDS, ``None`` comes instead, so the caller can keep the connection alive. An
+    error (a limit reached) comes after the frames made before it. (No task group spans a
+    ``yield``: a client that leaves closes this generator from another task, and cancel
+    scopes must not cross that.)
+    """
+    take = _taker(frames)
+    failed: BaseException | None = None
 
     def start(limit: int) -> asyncio.Future:
         return asyncio.ensure_future(anyio.to_thread.run_sync(take, limit))
@@ -105,21 +128,184 @@ async def _chunks(frames: Iterator[Frame], paced: bool) -> AsyncIterator[list[Fr
         while True:
             while not (await asyncio.wait({task}, timeout=KEEPALIVE_SECONDS))[0]:
                 yield None
-            chunk = task.result()
+            chunk, failed = task.result()
             if not chunk:
                 return
-            limit = min(PACED_CHUNK_FRAMES if paced else CHUNK_FRAMES, limit * 8)
-            task = start(limit)  # compute the next chunk while this one goes out
+            limit = min(CHUNK_FRAMES, limit * 8)
+            if failed is None:
+                task = start(limit)  # compute the next chunk while this one goes out
             yield chunk
+            if failed is not None:
+                raise failed
     finally:
         if not task.done():
             task.cancel()  # the thread finishes its chunk (<= CHUNK_SECONDS) and stops
 
 
+class PacedCompute:
+    """The worker's thread for paced streams' frames. Jobs (chunks) run one at a time, the
+    most urgent first: a stream already playing before one that has not started, among those
+    the one whose frames run out first, and among the others the first to arrive (so that a
+    class arriving at once starts one after another, each then on its schedule). The thread
+    runs COMPUTE_NICE below the event loop's priority, where the system allows it, so that
+    sending on time comes before computing ahead."""
+
+    def __init__(self) -> None:
+        self._heap: list = []
+        self._seq = itertools.count()
+        self._cv = threading.Condition()
+        self._thread: threading.Thread | None = None
+
+    def submit(self, key: tuple, fn: Callable[[], Any]) -> asyncio.Future:
+        loop = asyncio.get_running_loop()
+        future = loop.create_future()
+        with self._cv:
+            heapq.heappush(self._heap, (key, next(self._seq), fn, future, loop))
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._work, name="paced-compute",
+                                                daemon=True)
+                self._thread.start()
+            self._cv.notify()
+        return future
+
+    def _work(self) -> None:
+        try:  # Linux: a thread's own nice value
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(),
+                           min(19, os.getpriority(os.PRIO_PROCESS, 0) + COMPUTE_NICE))
+        except (AttributeError, OSError):
+            pass
+        while True:
+            with self._cv:
+                while not self._heap:
+                    self._cv.wait()
+                _, _, fn, future, loop = heapq.heappop(self._heap)
+            if future.cancelled():  # its stream ended while it waited
+                continue
+            try:
+                result, ok = fn(), True
+            except BaseException as e:  # handed to the stream, raised there
+                result, ok = e, False
+            try:
+                loop.call_soon_threadsafe(_settle, future, ok, result)
+            except RuntimeError:  # that event loop is closed
+                pass
+
+
+def _settle(future: asyncio.Future, ok: bool, result: Any) -> None:
+    if not future.done():
+        future.set_result(result) if ok else future.set_exception(result)
+
+
+paced_compute = PacedCompute()
+
+
+async def _ahead(frames: Iterator[Frame], delay: float,
+                 computed: Callable[[list[Frame]], None]) -> AsyncIterator[list[Frame] | None]:
+    """A paced stream's frames, each alone and on its schedule (one per ``delay`` seconds
+    from the first), computed ahead by ``paced_compute``: at most AHEAD_BYTES and
+    AHEAD_SECONDS of the schedule ahead. ``computed`` sees each chunk as it is made (the
+    recording). ``None`` comes instead of a frame while nothing was sent for
+    KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
+    take = _taker(frames)
+    loop = asyncio.get_running_loop()
+    buffer: deque[Frame] = deque()
+    held = 0  # bytes in ``buffer``
+    arrived = time.perf_counter()
+    start: float | None = None  # when the first frame went out
+    sent = 0
+    spent = 0.0  # computing time so far
+    done, failed = False, None  # no more frames; the error that ended them
+    job: asyncio.Future | None = None
+    waiter: asyncio.Future | None = None
+    closed = False
+
+    def room() -> bool:
+        return (not done and failed is None and held < AHEAD_BYTES
+                and len(buffer) * delay < AHEAD_SECONDS)
+
+    def priority() -> tuple:
+        if start is None:
+            return (1, arrived)
+        return (0, start + (sent + len(buffer)) * delay)  # when its frames run out
+
+    def timed() -> tuple[list[Frame], BaseException | None, float]:
+        t0 = time.thread_time()
+        chunk, error = take(CHUNK_FRAMES)
+        return chunk, error, time.thread_time() - t0
+
+    def submit() -> None:
+        nonlocal job
+        job = paced_compute.submit(priority(), timed)
+        job.add_done_callback(finished)
+
+    def finished(future: asyncio.Future) -> None:
+        nonlocal job, held, spent, done, failed, waiter
+        job = None
+        if closed or future.cancelled():
+            return
+        try:
+            chunk, error, seconds = future.result()
+        except BaseException as e:
+            chunk, error, seconds = [], e, 0.0
+        spent += seconds
+        if chunk:
+            buffer.extend(chunk)
+            held += sum(len(js) for _, js in chunk)
+            computed(chunk)
+        else:
+            done = True
+        failed = failed or error
+        if room():
+            submit()
+        if waiter is not None and not waiter.done():
+            waiter.set_result(None)
+
+    async def wake() -> bool:
+        """Wait for the next chunk; False after KEEPALIVE_SECONDS without one."""
+        nonlocal waiter
+        waiter = loop.create_future()
+        ready = (await asyncio.wait({waiter}, timeout=KEEPALIVE_SECONDS))[0]
+        return bool(ready)
+
+    try:
+        submit()
+        # Start with the whole run, or enough of it (or after computing START_SECONDS).
+        while room() and spent < START_SECONDS:
+            if not await wake():
+                yield None
+        while True:
+            if not buffer:
+                if done or failed is not None:
+                    break
+                if job is None:
+                    submit()
+                if not await wake():  # late: it shows as lag
+                    yield None
+                continue
+            if start is None:
+                start = time.perf_counter()
+            wait = start + sent * delay - time.perf_counter()
+            if wait > 0:
+                await asyncio.sleep(wait)
+            fid, js = buffer.popleft()
+            held -= len(js)
+            sent += 1
+            if job is None and room():
+                submit()
+            yield [(fid, js)]
+        if failed is not None:
+            raise failed
+    finally:
+        closed = True
+        if job is not None:
+            job.cancel()  # not yet started: skipped; started: finishes its chunk, unheard
+
+
 class Frames:
     """A run's frames in chunks: replayed from this worker's recording of the same run if it
     has one, else computed (and recorded once the run is complete, so the next client asking
-    for it gets the recording; a client that leaves early records nothing)."""
+    for it gets the recording; a client that leaves early records nothing). A paced stream's
+    chunks come one frame each on its schedule."""
 
     def __init__(self, run: Run, after: int):
         self.run, self.after = run, after
@@ -128,33 +314,43 @@ class Frames:
 
     async def chunks(self) -> AsyncIterator[list[Frame] | None]:
         run = self.run
+        delay = run.spec["delay_ms"] / 1000
         # A paced run computes at its pace: nobody waits for it, and it waits for nobody.
-        paced = run.spec["delay_ms"] > 0
-        if self.recording is None and not paced:
+        if self.recording is None and not delay:
             await recordings.wait_for_others(run.settings, self.query, ("frames",))
             self.recording = recordings.get(run.settings, ("frames", self.query))
         if self.recording is not None:
-            for i in range(self.after, len(self.recording), CHUNK_FRAMES):
-                yield self.recording.chunk(i, i + CHUNK_FRAMES)
+            async for chunk in paced(self._replay(), delay):
+                yield chunk
             return
         kept: list[bytes] | None = [] if self.after == 0 else None
         ends = array("Q")
         held = 0  # bytes of ``kept``, reserved from the recordings budget while streaming
         most = recordings.largest(run.settings)
+
+        def record(chunk: list[Frame]) -> None:
+            nonlocal kept, held
+            if kept is None:
+                return
+            part = b"".join(js + b"\n" for _, js in chunk)
+            kept.append(part)
+            for _, js in chunk:
+                ends.append((ends[-1] if ends else 0) + len(js) + 1)
+            if held + len(part) > most or not recordings.reserve(run.settings, len(part)):
+                kept = None  # too large to keep: do not hold it meanwhile
+            else:
+                held += len(part)
+
         try:
-            with recordings.computing(run.settings, self.query, "frames", mark=not paced):
-                async for chunk in _chunks(run.frames(self.after), paced=paced):
-                    if chunk is not None and kept is not None:
-                        part = b"".join(js + b"\n" for _, js in chunk)
-                        kept.append(part)
-                        for _, js in chunk:
-                            ends.append((ends[-1] if ends else 0) + len(js) + 1)
-                        if (held + len(part) > most
-                                or not recordings.reserve(run.settings, len(part))):
-                            kept = None  # too large to keep: do not hold it meanwhile
-                        else:
-                            held += len(part)
-                    yield chunk
+            with recordings.computing(run.settings, self.query, "frames", mark=not delay):
+                if delay:
+                    async for chunk in _ahead(run.frames(self.after), delay, record):
+                        yield chunk
+                else:
+                    async for chunk in _chunks(run.frames(self.after)):
+                        if chunk is not None:
+                            record(chunk)
+                        yield chunk
                 if kept is not None:
                     recording = Recording(kept, ends, run.summary())
                     kept = None
@@ -164,6 +360,10 @@ class Frames:
                     await record_result(run, self.query)  # the run is complete: at hand
         finally:
             recordings.release(held)
+
+    async def _replay(self) -> AsyncIterator[list[Frame]]:
+        for i in range(self.after, len(self.recording), CHUNK_FRAMES):
+            yield self.recording.chunk(i, i + CHUNK_FRAMES)
 
     def summary(self) -> dict:
         if self.recording is not None:
@@ -190,7 +390,7 @@ async def paced(chunks: AsyncIterator[list[Frame] | None], delay: float
                 start = time.perf_counter()
             wait = start + n * delay - time.perf_counter()
             if wait > 0:
-                await anyio.sleep(wait)
+                await asyncio.sleep(wait)
             n += 1
             yield [frame]
 
@@ -205,14 +405,16 @@ def _sse_frames(chunk: list[Frame]) -> bytes:
     return b"".join(b"event: frame\ndata: %s\nid: %d\n\n" % (js, fid) for fid, js in chunk)
 
 
+KEEPALIVE = format_sse_event(comment="keep-alive")
+
+
 async def sse_events(run: Run, after: int) -> AsyncIterator[bytes]:
     """``meta``, ``frame``s (one computed chunk per write), ``done`` or ``error``."""
     yield _sse("meta", run.meta(), retry=RETRY_MS)
     try:
         frames = Frames(run, after)
-        async for chunk in paced(frames.chunks(), run.spec["delay_ms"] / 1000):
-            yield (format_sse_event(comment="keep-alive") if chunk is None
-                   else _sse_frames(chunk))
+        async for chunk in frames.chunks():
+            yield KEEPALIVE if chunk is None else _sse_frames(chunk)
         yield _sse("done", frames.summary())
     except RunTimeout as e:
         yield _sse("error", {"message": str(e)})
@@ -223,16 +425,12 @@ async def ndjson_lines(run: Run) -> AsyncIterator[bytes]:
     yield (dumps({"event": "meta", **run.meta()}) + "\n").encode()
     try:
         frames = Frames(run, 0)
-        async for chunk in paced(frames.chunks(), run.spec["delay_ms"] / 1000):
+        async for chunk in frames.chunks():
             if chunk is not None:  # NDJSON has no comments: nothing to send while waiting
                 yield b"".join(js + b"\n" for _, js in chunk)
         yield (dumps({"event": "done", **frames.summary()}) + "\n").encode()
     except RunTimeout as e:
         yield (dumps({"event": "error", "message": str(e)}) + "\n").encode()
-
-
-class Stalled(Exception):
-    """The client read nothing for the stall time."""
 
 
 class RunStream(StreamingResponse):
@@ -241,7 +439,9 @@ class RunStream(StreamingResponse):
     The server's ``send`` waits while the connection's write buffer is full (uvicorn's flow
     control), so a send that has not completed after ``stall_seconds`` means the client has
     read nothing for that long: the response ends there (the server closes the connection)
-    and the stream's generator is closed, which frees the run and its slot.
+    and the stream's generator is closed, which frees the run and its slot. A watch that
+    looks a few times per ``stall_seconds`` does that, not a timeout around each send (a
+    paced class makes thousands of sends a second).
     """
 
     def __init__(self, content: AsyncIterator[bytes], *, stall_seconds: float,
@@ -250,17 +450,35 @@ class RunStream(StreamingResponse):
         self.stall_seconds = stall_seconds
 
     async def stream_response(self, send) -> None:
-        async def guarded(message) -> None:
-            with anyio.move_on_after(self.stall_seconds) as scope:
-                await send(message)
-            if scope.cancelled_caught:
-                raise Stalled
+        loop = asyncio.get_running_loop()
+        sending: list[float | None] = [None]  # when the send in progress began
+        stalled = False
 
+        async def watched(message) -> None:
+            sending[0] = loop.time()
+            await send(message)
+            sending[0] = None
+
+        def look() -> None:
+            nonlocal stalled, timer
+            began = sending[0]
+            if began is not None and loop.time() - began >= self.stall_seconds:
+                stalled = True
+                scope.cancel()
+            else:
+                timer = loop.call_later(every, look)
+
+        every = max(0.01, self.stall_seconds / 4)
         try:
-            await super().stream_response(guarded)
-        except Stalled:
-            log.info("a client read nothing for %g s: its stream ends (RLC_STALL_SECONDS)",
-                     self.stall_seconds)
+            with anyio.CancelScope() as scope:
+                timer = loop.call_later(every, look)
+                try:
+                    await super().stream_response(watched)
+                finally:
+                    timer.cancel()
+            if stalled:
+                log.info("a client read nothing for %g s: its stream ends "
+                         "(RLC_STALL_SECONDS)", self.stall_seconds)
         finally:
             await self.body_iterator.aclose()
 

@@ -1,6 +1,7 @@
 """A class of paced students against a real server on 127.0.0.1 (started and stopped here).
 
 Run:  python benchmarks/load.py [--clients 300] [--workers 2] [--max-streams N] [--repeat 3]
+      [--same]
       python benchmarks/load.py --lesson   (30 students opening one lesson, from recordings)
 
 Each client opens its own run (cliff Sarsa, episodes=60, delay_ms=50, a distinct seed) and
@@ -61,11 +62,11 @@ async def student(port: int, path: str, out: dict) -> None:
         writer.close()
 
 
-async def one_class(port: int, n: int, delay_ms: int) -> dict:
+async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dict:
     results = [{} for _ in range(n)]
     own0, t0 = time.process_time(), time.perf_counter()
     await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
-        delay=delay_ms, seed=1000 + i), results[i]) for i in range(n)))
+        delay=delay_ms, seed=1000 + (0 if same else i)), results[i]) for i in range(n)))
     wall, own = time.perf_counter() - t0, time.process_time() - own0
     lags, firsts, refused = [], [], 0
     for r in results:
@@ -79,6 +80,7 @@ async def one_class(port: int, n: int, delay_ms: int) -> dict:
     return {"p50": np.percentile(lags, 50) * 1e3 if lags else float("nan"),
             "p99": np.percentile(lags, 99) * 1e3 if lags else float("nan"),
             "first": statistics.median(firsts) * 1e3 if firsts else float("nan"),
+            "last": max(firsts) * 1e3 if firsts else float("nan"),
             "refused": refused, "wall": wall, "own": own}
 
 
@@ -92,24 +94,29 @@ def server_cpu(pid: int) -> float:
 
 
 def paced(args: argparse.Namespace) -> None:
-    env = {"RLC_CACHE_MB": "0"}  # distinct seeds: nothing to replay anyway
+    # Distinct seeds: nothing to replay anyway. --same: one run for all, replayed from the
+    # recording (what is left is the cost of serving frames).
+    env = {} if args.same else {"RLC_CACHE_MB": "0"}
+    load_before = " ".join(f"{x:.1f}" for x in os.getloadavg())
     if args.max_streams:
         env["RLC_MAX_STREAMS"] = str(args.max_streams)
     with Server(workers=args.workers, **env) as server:
         port = server.port
-        asyncio.run(one_class(port, 10, DELAY_MS))  # warm-up
+        asyncio.run(one_class(port, 10, DELAY_MS, args.same))  # warm-up (and the recording)
         rows = []
         for _ in range(args.repeat):
             cpu0 = server_cpu(server.proc.pid)
-            row = asyncio.run(one_class(port, args.clients, DELAY_MS))
+            row = asyncio.run(one_class(port, args.clients, DELAY_MS, args.same))
             row["cpu"] = server_cpu(server.proc.pid) - cpu0
             rows.append(row)
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
-    print(f"{args.clients} clients, {args.workers} worker(s), RLC_MAX_STREAMS="
-          f"{args.max_streams or 'default'}: p99 lag {med['p99']:.0f} ms (p50 {med['p50']:.0f} ms,"
-          f" median of {args.repeat}), first frame {med['first']:.0f} ms, 503s "
+    print(f"{args.clients} clients{' (one run: replayed)' if args.same else ''}, "
+          f"{args.workers} worker(s), RLC_MAX_STREAMS={args.max_streams or 'default'}: p99 lag "
+          f"{med['p99']:.0f} ms (p50 {med['p50']:.0f} ms, median of {args.repeat}), first "
+          f"frame {med['first']:.0f} ms (last {med['last']:.0f} ms), 503s "
           f"{[r['refused'] for r in rows]}, server CPU {100 * med['cpu'] / med['wall']:.0f}% of "
-          f"one core, this client {100 * med['own'] / med['wall']:.0f}%")
+          f"one core = {1000 * med['cpu'] / args.clients:.1f} ms a student, this client "
+          f"{100 * med['own'] / med['wall']:.0f}%; load average before {load_before}")
 
 
 # The Figure 2.2 lesson's compare page: three runs, each a stream and (every > 1) a result.
@@ -161,6 +168,8 @@ def main() -> None:
     p.add_argument("--max-streams", type=int, default=0)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--lesson", action="store_true")
+    p.add_argument("--same", action="store_true", help="every student the same run (replayed "
+                   "from the recording): the cost of serving alone")
     args = p.parse_args()
     if not 1 <= args.clients <= MAX_CLIENTS or not 1 <= args.repeat <= 5:
         p.error(f"--clients 1..{MAX_CLIENTS}, --repeat 1..5")

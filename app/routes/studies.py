@@ -79,7 +79,7 @@ async def study_events(study: Study) -> AsyncIterator[bytes]:
     yield _sse("meta", study.meta(), retry=RETRY_MS)
     try:
         frames = ((f["id"], dumps(f).encode()) for f in study.frames())
-        async for chunk in _chunks(frames, paced=False):
+        async for chunk in _chunks(frames):
             yield (format_sse_event(comment="keep-alive") if chunk is None
                    else _sse_frames(chunk))
         yield _sse("done", study.summary())
