@@ -6,8 +6,10 @@ problem, the algorithm runs on it and says what its curves, counters and result 
 
 from __future__ import annotations
 
+import threading
 import time
-from collections.abc import Iterator
+from collections import OrderedDict
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
 from types import SimpleNamespace
 from typing import Any
@@ -19,6 +21,89 @@ from app.presenters import FrameEncoder
 from app.settings import Settings
 from app.spec import RunSpec
 from rl_core.snapshot import Snapshot
+
+
+class _Reads(Mapping):
+    """A run's values, noting each one read (by name: the build's result depends on those)."""
+
+    def __init__(self, values: Mapping[str, Any]):
+        self.values, self.read = values, {}
+
+    def __getitem__(self, name: str) -> Any:
+        value = self.values.get(name, _ABSENT)
+        self.read[name] = value
+        if value is _ABSENT:
+            raise KeyError(name)
+        return value
+
+    def __iter__(self):
+        self.read.update(self.values)  # every value, so all of them
+        return iter(self.values)
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+
+_ABSENT = object()
+
+
+class Problems:
+    """Problems built before, shared by the runs that ask for the same one (a class of
+    students on one environment with distinct seeds): a build is a pure function of the
+    values it reads and of the limits, so it is kept under those, once it is known to be
+    immutable (a frozen dataclass, as TabularMDP is, whose arrays are read-only). Bounded:
+    the MOST most recently used, none whose arrays take more than LARGEST bytes."""
+
+    MOST = 16
+    LARGEST = 8_000_000
+
+    def __init__(self) -> None:
+        self._items: OrderedDict[tuple, Any] = OrderedDict()
+        self._reads: dict[str, list[tuple[str, ...]]] = {}  # env -> names its builds read
+        self._lock = threading.Lock()
+
+    def build(self, environment: Any, values: Mapping[str, Any], settings: Settings) -> Any:
+        with self._lock:
+            for names in self._reads.get(environment.name, ()):
+                key = (environment.name, settings, names,
+                       tuple(values.get(n, _ABSENT) for n in names))
+                problem = self._items.get(key)
+                if problem is not None:
+                    self._items.move_to_end(key)
+                    return problem
+        reads = _Reads(values)
+        problem = environment.build(reads, settings)
+        if self._keepable(problem):
+            names = tuple(sorted(reads.read))
+            key = (environment.name, settings, names, tuple(reads.read[n] for n in names))
+            try:
+                hash(key)
+            except TypeError:
+                return problem
+            with self._lock:
+                known = self._reads.setdefault(environment.name, [])
+                if names not in known:
+                    known.append(names)
+                self._items[key] = problem
+                while len(self._items) > self.MOST:
+                    self._items.popitem(last=False)
+        return problem
+
+    def _keepable(self, problem: Any) -> bool:
+        params = getattr(type(problem), "__dataclass_params__", None)
+        if params is None or not params.frozen:
+            return False
+        arrays = [v for v in vars(problem).values() if isinstance(v, np.ndarray)]
+        return (all(not a.flags.writeable for a in arrays)
+                and sum(a.nbytes for a in arrays) <= self.LARGEST)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+            self._reads.clear()
+
+
+problems = Problems()
 
 
 class RunTimeout(RuntimeError):
@@ -36,7 +121,7 @@ class Run:
         self.spec, self.settings = spec, settings
         self.environment = ENVIRONMENTS[spec.env]
         self.alg = ALGORITHMS[spec.algorithm]
-        self.problem = self.environment.build(spec.values, settings)
+        self.problem = problems.build(self.environment, spec.values, settings)
         if self.environment.check is not None:
             self.environment.check(spec.values, settings)
         if self.alg.check is not None:
