@@ -105,3 +105,50 @@ def test_a_waiting_request_wakes_when_the_computation_ends(monkeypatch):
         await recordings.wait_for_others(s, q, ("frames",))
         return time.perf_counter() - await task
     assert asyncio.run(scenario()) < 0.01
+
+
+def test_a_paced_stream_computes_its_short_run_before_its_first_frame_then_keeps_time():
+    # The whole run (well under AHEAD_SECONDS of schedule) is at hand before frame 1, so
+    # frames already playing never wait for computing; then one frame per delay.
+    import asyncio
+    import time
+
+    from app.streaming import _ahead
+
+    computed: list[int] = []
+
+    def frames():
+        for i in range(1, 7):
+            time.sleep(0.01)  # computing
+            yield i, b"{}"
+
+    async def scenario():
+        out = []
+        async for chunk in _ahead(frames(), 0.03, lambda c: computed.extend(f for f, _ in c)):
+            out.append((time.perf_counter(), chunk[0][0], len(computed)))
+        return out
+
+    out = asyncio.run(scenario())
+    assert [fid for _, fid, _ in out] == [1, 2, 3, 4, 5, 6]
+    assert out[0][2] == 6  # all six computed before the first went out
+    gaps = [b[0] - a[0] for a, b in zip(out, out[1:], strict=False)]
+    assert min(gaps) >= 0.025
+
+
+def test_paced_compute_runs_a_playing_stream_before_one_that_has_not_started():
+    import asyncio
+    import threading
+
+    from app.streaming import PacedCompute
+
+    compute, order, gate = PacedCompute(), [], threading.Event()
+
+    async def scenario():
+        first = compute.submit((1, 0.0), gate.wait)  # holds the thread while the rest queue
+        waiting = compute.submit((1, 1.0), lambda: order.append("new"))
+        playing = compute.submit((0, 5.0), lambda: order.append("playing"))
+        gate.set()
+        await asyncio.gather(first, waiting, playing)
+
+    asyncio.run(scenario())
+    assert order == ["playing", "new"]
