@@ -82,94 +82,30 @@
     return Plotly.restyle(el, update, which);
   }
 
-  // --- the grid's marks, drawn by this module --------------------------------------------
-  // Plotly draws the heatmap (and its colour bar, hover and clicks); the numbers, arrows,
-  // cell marks and the agent are the figure's scatter traces drawn here as one SVG layer over
-  // the plot, so a new frame costs one restyle of z and a string of SVG, not a relayout of
-  // hundreds of text boxes. The camera button exports the whole figure through Plotly.
-  const SYMBOLS = {  // paths of about unit radius
-    square: "M-1,-1H1V1H-1Z", "square-open": "M-1,-1H1V1H-1Z",
-    circle: "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z", "circle-open": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z",
-    "circle-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
-    "circle-open-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
-    star: "M0,-1.1L.32,-.35L1.05,-.34L.5,.14L.68,.9L0,.48L-.68,.9L-.5,.14L-1.05,-.34L-.32,-.35Z",
-    "diamond-open": "M0,-1.3L1.3,0L0,1.3L-1.3,0Z",
-    "triangle-up": "M-1.15,.67H1.15L0,-1.33Z", "triangle-down": "M-1.15,-.67H1.15L0,1.33Z",
-    "triangle-left": "M.67,-1.15V1.15L-1.33,0Z", "triangle-right": "M-.67,-1.15V1.15L1.33,0Z",
-    "x-thin-open": "M-1,-1L1,1M1,-1L-1,1",
-  };
-  const esc = (x) => String(x).replace(/&/g, "&amp;").replace(/</g, "&lt;");
-  const at = (v, i) => (Array.isArray(v) ? v[i] : v);
-  function overlay(gd, traces, coloraxis) {
-    const fl = gd._fullLayout;
-    if (!fl || !fl.xaxis || !fl.xaxis._length) return;
-    const xa = fl.xaxis, ya = fl.yaxis;
-    const X = (x) => (xa._offset + xa.l2p(x)).toFixed(1), Y = (y) => (ya._offset + ya.l2p(y)).toFixed(1);
-    const scale = coloraxis && { scale: coloraxis.colorscale, cmin: coloraxis.cmin, cmax: coloraxis.cmax };
-    const paint = (c) => (typeof c === "number" && scale ? `rgb(${colourOf(scale, c).map(Math.round).join(",")})` : c || "#000");
-    let svg = gd.querySelector("svg.rlc-marks");
-    if (!svg) {
-      const holder = document.createElement("div");  // the HTML parser gives it SVG's namespace
-      holder.innerHTML = '<svg class="rlc-marks" aria-hidden="true"></svg>';
-      svg = holder.firstChild;
-      gd.appendChild(svg);
+  // Draw fig in el: with this app's SVG plotter when it can (RLCPlot), else with Plotly, loaded
+  // the first time a figure needs it. A figure asked for while Plotly loads waits for it; the
+  // last one asked for is drawn.
+  function show(el, fig, config) {
+    if (window.RLCPlot.supports(fig)) {
+      if (el._rlcPlotly) { Plotly.purge(el); el._rlcPlotly = false; el._rlcDrawn = null; }
+      el._rlcWant = null;
+      window.RLCPlot.draw(el, fig);
+      return;
     }
-    svg.setAttribute("width", fl.width); svg.setAttribute("height", fl.height);
-    const out = [];
-    for (const t of traces) {
-      const mode = t.mode || "markers", m = t.marker || {}, n = t.x.length;
-      if (mode.includes("lines")) {
-        let d = "", pen = false;
-        for (let i = 0; i < n; i++) {
-          if (t.x[i] === null || t.y[i] === null) { pen = false; continue; }
-          d += (pen ? "L" : "M") + X(t.x[i]) + "," + Y(t.y[i]); pen = true;
-        }
-        out.push(`<path d="${d}" fill="none" stroke="${t.line.color}" stroke-width="${t.line.width || 2}"${t.opacity ? ` opacity="${t.opacity}"` : ""}/>`);
+    const first = !el._rlcWant;
+    el._rlcWant = { fig, config };
+    if (!first) return;
+    window.RLCPlot.plotly().then(() => {
+      const want = el._rlcWant; el._rlcWant = null;
+      if (!want) return;
+      window.RLCPlot.clear(el);
+      el._rlcPlotly = true;
+      plotFig(el, want.fig, want.config);
+      if (!el._rlcClicks) {  // Plotly's clicks as the page's plot:click
+        el._rlcClicks = true;
+        el.on("plotly_click", (ev) => el.dispatchEvent(new CustomEvent("plot:click", { bubbles: true, detail: ev })));
       }
-      if (mode.includes("markers")) {
-        for (let i = 0; i < n; i++) {
-          const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
-          if (t.x[i] === null || !(size > 0)) continue;
-          const x = Number(X(t.x[i])), y = Number(Y(t.y[i]));
-          if (sym === "arrow") {  // pointing away from the previous point
-            if (!i || t.x[i - 1] === null) continue;
-            let dx = x - X(t.x[i - 1]), dy = y - Y(t.y[i - 1]); const len = Math.hypot(dx, dy) || 1;
-            dx /= len; dy /= len;
-            const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65];
-            const w = size * 0.45;
-            out.push(`<path d="M${tip[0].toFixed(1)},${tip[1].toFixed(1)}L${(base[0] - dy * w).toFixed(1)},${(base[1] + dx * w).toFixed(1)}L${(base[0] + dy * w).toFixed(1)},${(base[1] - dx * w).toFixed(1)}Z" fill="${paint(at(m.color, i))}"/>`);
-            continue;
-          }
-          const r = size / 2, open = sym.includes("open"), line = m.line || {};
-          const fill = open ? "none" : paint(at(m.color, i));
-          const stroke = open ? paint(at(line.color, i) || at(m.color, i)) : paint(at(line.color, i) || "none");
-          const sw = at(line.width, i) || (open ? 1.5 : 0);
-          out.push(`<path transform="translate(${x},${y}) scale(${r.toFixed(2)})" d="${SYMBOLS[sym] || SYMBOLS.circle}" fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${(sw / r).toFixed(3)}"/>`);
-        }
-      }
-      if (mode.includes("text") && t.text) {
-        const f = t.textfont || {}, right = t.textposition === "middle right";
-        const offset = right ? (Math.max(...[].concat(m.size || 0)) / 2 || 0) + 3 : 0;
-        for (let i = 0; i < n; i++) {
-          const text = at(t.text, i);
-          if (t.x[i] === null || text === "" || text === undefined) continue;
-          out.push(`<text x="${(Number(X(t.x[i])) + offset).toFixed(1)}" y="${Y(t.y[i])}" font-size="${f.size || 12}" fill="${at(f.color, i) || "#000"}"` +
-                   ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
-        }
-      }
-    }
-    svg.innerHTML = out.join("");
-  }
-  function gridConfig(full) {  // the grid's camera button exports the figure with its marks
-    if (!window.Plotly) return PLOT_CONFIG;
-    return Object.assign({}, PLOT_CONFIG, {
-      modeBarButtonsToRemove: PLOT_CONFIG.modeBarButtonsToRemove.concat(["toImage"]),
-      modeBarButtonsToAdd: [{ name: "download the plot as a PNG", icon: Plotly.Icons.camera, click: (gd) => {
-        const fig = full(gd);
-        if (!fig) return;
-        Plotly.toImage({ data: fig.data, layout: fig.layout }, { format: "png", width: fig.layout.width, height: fig.layout.height, scale: 2 })
-          .then((url) => { const a = document.createElement("a"); a.href = url; a.download = "grid.png"; a.click(); });
-      } }] });
+    }).catch(() => {});
   }
 
   // --- frames -> state -------------------------------------------------------------------
@@ -209,9 +145,13 @@
     }
     stateAt(n) {  // the state after frame n (1-based); frames before n are replayed
       if (n <= 0) return this.checkpoints[0];
+      const last = this.last;  // playing forward: one frame on from the last state asked for
+      if (last && last.n === n) return last.s;
       const k = Math.min(Math.floor(n / CHECKPOINT), this.checkpoints.length - 1);
-      let s = this.checkpoints[k];
-      for (let i = k * CHECKPOINT; i < n; i++) s = apply(s, this.frames[i]);
+      let i = k * CHECKPOINT, s = this.checkpoints[k];
+      if (last && last.n <= n && last.n > i) { i = last.n; s = last.s; }
+      for (; i < n; i++) s = apply(s, this.frames[i]);
+      this.last = { n, s };
       return s;
     }
   }
@@ -291,10 +231,33 @@
   // The box's own size, read at every draw: a layout made before the page settled (or
   // before a phone turned) must not keep a stale width.
   function sized(layout, el) {
-    return Object.assign(layout, { width: el.clientWidth || undefined, height: el.clientHeight || undefined });
+    const box = sizeOf(el);
+    return Object.assign(layout, { width: box.width || undefined, height: box.height || undefined });
   }
+  // A plot box's size, kept by a ResizeObserver: reading clientWidth after a frame has
+  // changed the page would make the browser lay it out again, on every frame. A box that
+  // changes size sends "plot:resized" (the page redraws).
+  const sizes = new WeakMap();
+  const observer = window.ResizeObserver && new ResizeObserver((entries) => {
+    for (const e of entries) {
+      const box = { width: Math.round(e.contentRect.width), height: Math.round(e.contentRect.height) }, old = sizes.get(e.target);
+      sizes.set(e.target, box);
+      if (!old || old.width !== box.width || old.height !== box.height) e.target.dispatchEvent(new CustomEvent("plot:resized", { bubbles: true }));
+    }
+  });
+  function sizeOf(el) {
+    let box = sizes.get(el);
+    if (!box) {
+      box = { width: el.clientWidth, height: el.clientHeight };
+      sizes.set(el, box);
+      if (observer) observer.observe(el);
+    }
+    return box;
+  }
+  // 12,345 (toLocaleString is slow enough to matter 20 times a second)
+  function thousands(n) { return String(n).replace(/\B(?=(\d{3})+(?!\d))/g, ","); }
 
-  function runsText(n) { return n === 1 ? "1 run" : `${n.toLocaleString("en")} runs`; }
+  function runsText(n) { return n === 1 ? "1 run" : `${thousands(n)} runs`; }
 
   // runs: [{name, points, color, meta}]; the curves are the first run's declared ones.
   function curveFigure(runs) {
@@ -699,26 +662,16 @@
       }
       const st = this.stateAt(n);
       const draw = VIEWS[this.env.view];
-      if (this.gridEl && window.Plotly && draw) {
-        const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
+      if (this.gridEl && draw) {
+        const box = Object.assign({}, sizeOf(this.gridEl));
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
         // a view may ask for the height it needs (panels that wrap onto more rows)
         if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
-        if (this.env.view === "grid" && fig.data.length && fig.data[0].type === "heatmap") {
-          // the heatmap through Plotly, the marks as one SVG layer (see overlay)
-          this.fullFigure = fig;
-          if (!this.gridConfig) this.gridConfig = gridConfig(() => this.fullFigure);
-          const marks = fig.data.slice(1);
-          const done = plotFig(this.gridEl, { data: fig.data.slice(0, 1), layout: fig.layout }, this.gridConfig);
-          const key = JSON.stringify([marks, fig.layout]);
-          if (done || key !== this.marksKey) overlay(this.gridEl, marks, fig.layout.coloraxis);  // only what changed
-          this.marksKey = key;
-          if (done && done.then) done.then(() => { if (this.fullFigure === fig) overlay(this.gridEl, marks, fig.layout.coloraxis); });
-        } else plotFig(this.gridEl, fig);
+        show(this.gridEl, fig);
         if (!this.clickBound && this.env.states) {
           this.clickBound = true;
-          this.gridEl.on("plotly_click", (ev) => {
-            const pt = ev.points && ev.points[0]; if (!pt) return;
+          this.gridEl.addEventListener("plot:click", (ev) => {
+            const pt = ev.detail.points && ev.detail.points[0]; if (!pt) return;
             // a view names a point's state as its customdata; on a grid it is the cell's
             const s = typeof pt.customdata === "number" ? pt.customdata
               : this.env.shape ? Math.round(pt.y) * this.env.shape[1] + Math.round(pt.x) : null;
@@ -737,7 +690,7 @@
         else if (this.done && n === this.timeline.frames.length && this.summary.outcome) {
           if (!note.includes(this.summary.outcome)) note += ` — ${this.summary.outcome}`;
         }
-        this.noteEl.textContent = note;
+        if (this.noteEl.textContent !== note) this.noteEl.textContent = note;
       }
     }
     progress(n) {  // "episode 1,240 of 2,000" while computing, from the declared counters
@@ -748,7 +701,7 @@
       if (value === undefined || value === null) return `frame ${n} of ${this.timeline.frames.length}`;
       const unit = name.replace(/s$/, "");
       const budget = meta.spec[name] || meta.spec[name === "iterations" ? "max_sweeps" : name] || meta.env[name];
-      return `${unit} ${value.toLocaleString("en")}` + (budget && name !== "iterations" ? ` of ${budget.toLocaleString("en")}` : "");
+      return `${unit} ${thousands(value)}` + (budget && name !== "iterations" ? ` of ${thousands(budget)}` : "");
     }
   }
 
@@ -775,21 +728,24 @@
       const moving = (playing && !(run.done && pos >= total())) || !run.done;
       if (moving && now - gridAt < 45) return false;
       gridAt = now;
-      scrub.max = String(total()); scrub.value = String(pos);
-      counter.textContent = run.progress(pos) + (run.done ? "" : " …");
+      const text = (el, value) => { if (el.textContent !== value) el.textContent = value; };
+      if (scrub.max !== String(total())) scrub.max = String(total());
+      if (scrub.value !== String(pos)) scrub.value = String(pos);
+      text(counter, run.progress(pos) + (run.done ? "" : " …"));
       const label = playing ? "Pause" : "Play";
       if (playBtn.textContent !== label) playBtn.textContent = label;
       run.render(pos, view());
       followExplain();
-      if (curvesEl && window.Plotly && run.meta) {
+      if (curvesEl && run.meta) {
         const points = run.pointsUpTo(pos);
-        const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight + (run.runCurves ? ":r" : "");
+        const box = sizeOf(curvesEl);
+        const key = points.length + ":" + box.width + "x" + box.height + (run.runCurves ? ":r" : "");
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
           if (moving && now - curvesAt < 500) return false;
           drawnPoints = key; curvesAt = now;
           const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta,
                                      runCurves: run.runCurves }]);
-          plotFig(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
+          show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
       return true;
@@ -813,6 +769,7 @@
       requestAnimationFrame(tick);
     }
     el.addEventListener("run:changed", () => { dirty = true; });
+    el.addEventListener("plot:resized", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });
     // The explain panel follows the frame shown: a moved timeline marks it as explaining an
     // earlier frame and asks again once the timeline has stood still for 0.4 s.
@@ -827,8 +784,8 @@
       if (explainState === null || pos === explainFrame) return;
       if (staleEl && explainFrame !== null) {
         staleEl.hidden = false;
-        staleEl.textContent = `This explains frame ${Math.max(1, explainFrame).toLocaleString("en")}; ` +
-          `it follows frame ${Math.max(1, pos).toLocaleString("en")} when the timeline stops.`;
+        staleEl.textContent = `This explains frame ${thousands(Math.max(1, explainFrame))}; ` +
+          `it follows frame ${thousands(Math.max(1, pos))} when the timeline stops.`;
         if (explainEl) explainEl.classList.add("stale");
       }
       clearTimeout(explainTimer);
@@ -869,12 +826,13 @@
     let dirty = true;
     el.addEventListener("run:changed", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });  // a phone that turns redraws
+    el.addEventListener("plot:resized", () => { dirty = true; });
     el.addEventListener("run:cell", (e) => {
       const fig = e.target.closest("[data-run-view]");
       if (fig) window.location.href = fig.querySelector("figcaption a").href;
     });
     (function tick() {
-      if (dirty && window.Plotly) {
+      if (dirty) {
         dirty = false;
         runs.forEach((r) => r.render(r.timeline.frames.length, { values: false, q: false }));
         const ready = runs.filter((r) => r.meta);
@@ -882,7 +840,7 @@
           const fig = curveFigure(ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
             points: r.fullPoints || r.timeline.points, meta: r.meta })));
-          Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
+          show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
       setTimeout(() => requestAnimationFrame(tick), 100);

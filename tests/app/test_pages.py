@@ -22,7 +22,8 @@ def ids(html: str) -> set[str]:
 
 
 def assets_of(html: str) -> list[str]:
-    return re.findall(r'(?:src|href)="(/static/[^"]+)"', html)
+    # content=: the Plotly bundle, which plot.js loads only for a figure it cannot draw
+    return re.findall(r'(?:src|href|content)="(/static/[^"]+)"', html)
 
 
 def test_lessons_page_has_every_lesson_one_click_from_running():
