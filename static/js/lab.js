@@ -130,10 +130,34 @@
     return s;
   }
 
+  // Every frame of the run. A frame arrives as text and is parsed when it is first needed or
+  // in slices of a few milliseconds between the page's other work (digest): a stream's
+  // hundreds of frames, often delivered in one go, never hold the page for long.
   class Timeline {
-    constructor() {
-      this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = [];
+    constructor(curves) {
+      this.raw = []; this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = [];
+      this.curves = curves || [];
       this.lo = Infinity; this.hi = -Infinity;  // the range of every V seen in the run
+    }
+    get count() { return this.raw.length; }  // frames received
+    add(text) { this.raw.push(text); }
+    newest() {  // the last frame received
+      const n = this.raw.length;
+      if (!n) return null;
+      if (n <= this.frames.length) return this.frames[n - 1];
+      if (!this._newest || this._newest.n !== n) this._newest = { n, f: JSON.parse(this.raw[n - 1]) };
+      return this._newest.f;
+    }
+    // Parse the frames up to n (at most budget ms of it, when given); true when all are parsed.
+    digest(n, budget) {
+      const stop = Math.min(n, this.raw.length), t0 = performance.now();
+      while (this.frames.length < stop) {
+        const i = this.frames.length;
+        this.push(JSON.parse(this.raw[i]));
+        this.raw[i] = null;  // parsed: the text is no longer needed
+        if (budget && performance.now() - t0 > budget) break;
+      }
+      return this.frames.length >= this.raw.length;
     }
     push(f) {
       this.frames.push(f);
@@ -141,10 +165,13 @@
       const widen = (v) => { if (v !== null && v !== undefined) { if (v < this.lo) this.lo = v; if (v > this.hi) this.hi = v; } };
       if (f.V) f.V.forEach(widen);
       if (f.dV) f.dV.forEach(([, v]) => widen(v));
+      const p = curvePoint(this.curves, f);
+      if (p) this.points.push(p);
       if (n % CHECKPOINT === 0) this.checkpoints.push(this.stateAt(n));
     }
     stateAt(n) {  // the state after frame n (1-based); frames before n are replayed
       if (n <= 0) return this.checkpoints[0];
+      if (n > this.frames.length) this.digest(n);
       const last = this.last;  // playing forward: one frame on from the last state asked for
       if (last && last.n === n) return last.s;
       const k = Math.min(Math.floor(n / CHECKPOINT), this.checkpoints.length - 1);
@@ -568,6 +595,7 @@
       es.addEventListener("meta", (e) => {
         const meta = JSON.parse(e.data);
         this.env = meta.env; this.meta = meta;
+        this.timeline.curves = meta.algorithm.curves;
         this.el.querySelectorAll("[data-view-option]").forEach((x) => {
           const want = x.dataset.viewOption;
           const show = want === meta.env.view || (want === "states" && meta.env.states);
@@ -579,12 +607,10 @@
         this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
       });
       es.addEventListener("frame", (e) => {
-        const f = JSON.parse(e.data);
-        if (f.id <= this.timeline.frames.length) return;  // a resumed stream repeats nothing, but be safe
-        this.timeline.push(f);
-        const p = this.meta && curvePoint(this.meta.algorithm.curves, f);
-        if (p) this.timeline.points.push(p);
-        this.changed();
+        // a resumed stream repeats nothing, but be safe (the event's id is the frame's)
+        if (e.lastEventId && Number(e.lastEventId) <= this.timeline.count) return;
+        this.timeline.add(e.data);
+        this.digestSoon();  // which says "changed" once for all the frames of a delivery
       });
       es.addEventListener("done", (e) => {
         this.done = true; this.summary = JSON.parse(e.data); es.close(); this.changed();
@@ -645,6 +671,18 @@
       }).catch(() => {});
     }
     changed() { this.el.dispatchEvent(new CustomEvent("run:changed", { bubbles: true })); }
+    digestSoon() {  // parse the frames received, 6 ms at a time, then say so
+      if (this.digesting) return;
+      this.digesting = true;
+      const step = () => {
+        const all = this.timeline.digest(Infinity, 6);
+        if (all) this.digesting = false;
+        // a still page hears of new frames at once; one that plays, as often as it draws
+        if (all || performance.now() - (this.toldAt || 0) > 100) { this.toldAt = performance.now(); this.changed(); }
+        if (!all) setTimeout(step, 0);
+      };
+      setTimeout(step, 0);
+    }
     stateAt(n) { return this.timeline.stateAt(n); }
     pointsUpTo(n) {
       if (this.fullPoints) {  // whole curves, cut where frame n is: a frame with metrics closes its point
@@ -653,6 +691,7 @@
         const at = step ? st.step : st.m && this.timeline.frames[n - 1] && this.timeline.frames[n - 1].m ? st.iteration : (st.iteration || 1) - 1;
         return this.fullPoints.filter((p) => (step ? p.step : p.iteration) <= (at || 0));
       }
+      this.timeline.digest(n);
       return this.timeline.points.filter((p) => p.frame <= n);
     }
     render(n, view) {
@@ -687,7 +726,7 @@
       if (this.noteEl) {
         let note = st.note || (this.failure ? "" : "Waiting for the first frame…");
         if (this.failure) note = "Error: " + this.failure;
-        else if (this.done && n === this.timeline.frames.length && this.summary.outcome) {
+        else if (this.done && n === this.timeline.count && this.summary.outcome) {
           if (!note.includes(this.summary.outcome)) note += ` — ${this.summary.outcome}`;
         }
         if (this.noteEl.textContent !== note) this.noteEl.textContent = note;
@@ -698,10 +737,16 @@
       if (!meta) return `frame ${n}`;
       const [name, attr] = Object.entries(meta.algorithm.counters)[0] || [];
       const value = st[attr];
-      if (value === undefined || value === null) return `frame ${n} of ${this.timeline.frames.length}`;
+      if (value === undefined || value === null) return `frame ${n} of ${this.timeline.count}`;
       const unit = name.replace(/s$/, "");
       const budget = meta.spec[name] || meta.spec[name === "iterations" ? "max_sweeps" : name] || meta.env[name];
       return `${unit} ${thousands(value)}` + (budget && name !== "iterations" ? ` of ${thousands(budget)}` : "");
+    }
+    computed() {  // how far the run has got: the newest frame's counter (a frame carries it whole)
+      const [, attr] = Object.entries((this.meta && this.meta.algorithm.counters) || {})[0] || [];
+      const f = this.timeline.newest();
+      const value = f && attr ? f[attr] : null;
+      return value === undefined || value === null ? `${thousands(this.timeline.count)} frames` : thousands(value);
     }
   }
 
@@ -712,18 +757,23 @@
     const playBtn = el.querySelector("[data-action=play]"), speedSel = el.querySelector("#speed");
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
-    let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1;
+    // URL fragment flags: #play plays the run from its start as it loads, #live follows the
+    // newest frame, #q shows Q triangles (#live+q both). Without #play or #live the page opens
+    // on the first frame and waits for Play (space): a slow laptop or phone is not kept busy
+    // drawing 20 frames a second while it loads (nor one that asks for reduced motion).
+    const flags = new Set(window.location.hash.slice(1).split("+"));
+    const still = window.matchMedia && window.matchMedia("(prefers-reduced-motion: reduce)").matches;
+    let playing = (flags.has("play") || flags.has("live")) && !still;
+    let pos = 0, moved = false, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1, drawnGrid = null;
     // Frames the eye cannot see are skipped: the grid is drawn at most 20 times a second, the
     // curves (a point more on hundreds) twice while the timeline moves; a still timeline
-    // draws at once.
-    let gridAt = -Infinity, curvesAt = -Infinity;
-    // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
-    const flags = new Set(window.location.hash.slice(1).split("+"));
+    // draws at once, and a frame already drawn is not drawn again.
+    let gridAt = -Infinity, curvesAt = -Infinity, scaleAt = -Infinity;
     if (flags.has("live")) speedSel.value = "0";
     if (flags.has("q") && qBox) qBox.checked = true;
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
-    const total = () => run.timeline.frames.length;
-    function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
+    const total = () => run.timeline.count;
+    function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; moved = true; }
     function draw(now) {  // false: something was left for a later tick
       const moving = (playing && !(run.done && pos >= total())) || !run.done;
       if (moving && now - gridAt < 45) return false;
@@ -731,10 +781,18 @@
       const text = (el, value) => { if (el.textContent !== value) el.textContent = value; };
       if (scrub.max !== String(total())) scrub.max = String(total());
       if (scrub.value !== String(pos)) scrub.value = String(pos);
-      text(counter, run.progress(pos) + (run.done ? "" : " …"));
+      // while the run computes, the counter also says how far it has got
+      text(counter, run.progress(pos) + (run.done ? "" : pos < total() ? ` · ${run.computed()} computed…` : " …"));
       const label = playing ? "Pause" : "Play";
       if (playBtn.textContent !== label) playBtn.textContent = label;
-      run.render(pos, view());
+      const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
+      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy].join();
+      const key = shown + [run.timeline.lo, run.timeline.hi].join();
+      if (key !== drawnGrid) {
+        // the same frame in a colour scale widened by frames still arriving: twice a second
+        if (drawnGrid && drawnGrid.startsWith(shown) && !run.done && now - scaleAt < 500) return false;
+        drawnGrid = key; scaleAt = now; run.render(pos, v);
+      }
       followExplain();
       if (curvesEl && run.meta) {
         const points = run.pointsUpTo(pos);
@@ -753,6 +811,7 @@
     function tick(now) {
       const dt = (now - last) / 1000; last = now;
       const speed = Number(speedSel.value);
+      if (!playing && !moved && pos === 0 && total() > 0) { pos = 1; dirty = true; }  // the first frame
       if (playing) {
         if (speed === 0) { if (pos !== total()) setPos(total()); }
         else {
@@ -823,7 +882,7 @@
   function initCompare(el) {
     const runs = Array.from(el.querySelectorAll("[data-run-view]")).map((x) => new RunView(x, { small: true }));
     const curvesEl = el.querySelector("#compare-curves");
-    let dirty = true;
+    let dirty = true, curvesKey = null;
     el.addEventListener("run:changed", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });  // a phone that turns redraws
     el.addEventListener("plot:resized", () => { dirty = true; });
@@ -834,16 +893,27 @@
     (function tick() {
       if (dirty) {
         dirty = false;
-        runs.forEach((r) => r.render(r.timeline.frames.length, { values: false, q: false }));
+        // each run's newest frame parsed so far (the rest is parsed in slices, see digest);
+        // a run or the curves drawn again only when they changed
+        runs.forEach((r) => {
+          const box = r.gridEl ? sizeOf(r.gridEl) : {};
+          const key = [r.timeline.frames.length, r.timeline.lo, r.timeline.hi, box.width, box.height, r.done, r.failure, r.busy, Boolean(r.env)].join();
+          if (key !== r.drawnKey) { r.drawnKey = key; r.render(r.timeline.frames.length, { values: false, q: false }); }
+        });
         const ready = runs.filter((r) => r.meta);
-        if (ready.length) {
+        const box = sizeOf(curvesEl);
+        const key = ready.map((r) => (r.fullPoints || r.timeline.points).length + (r.fullPoints ? "f" : "")).join() + ":" + box.width + "x" + box.height;
+        if (ready.length && key !== curvesKey) {
+          curvesKey = key;
           const fig = curveFigure(ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
             points: r.fullPoints || r.timeline.points, meta: r.meta })));
           show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
-      setTimeout(() => requestAnimationFrame(tick), 100);
+      // while runs arrive, one draw a second is enough to follow them
+      const arriving = runs.some((r) => !r.done || r.digesting);
+      setTimeout(() => requestAnimationFrame(tick), arriving ? 1000 : 100);
     })();
   }
 

@@ -187,7 +187,7 @@
       const span = (box.y1 - box.y0) * (y.domain[1] - y.domain[0]);
       y.titleText = y.title && y.title.text ? wrap(y.title.text, y.titleSize, Math.max(span, 120)) : "";
       y.titleLines = y.titleText ? lines(y.titleText).length : 0;
-      if (!y.ticks) y.ticks = (y.log ? logTicks(y.r[0], y.r[1], span / 40) : linearTicks(y.r[0], y.r[1], span / 50)).map((v) => [v, fmt(v)]);
+      if (!y.ticks) y.ticks = (y.log ? logTicks(y.r[0], y.r[1], span / 40) : linearTicks(y.r[0], y.r[1], span / 40)).map((v) => [v, fmt(v)]);
       const w = Math.max(0, ...y.ticks.map(([, t]) => textWidth(t, y.font))) + 10 + (y.titleLines ? y.titleLines * y.titleSize * 1.25 + 6 : 0);
       if (w > left) left = w;
     }
