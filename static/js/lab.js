@@ -774,39 +774,44 @@
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
     const total = () => run.timeline.count;
     function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; moved = true; }
+    // The grid and the curves are drawn in different ticks when both changed: two short
+    // tasks rather than one long one keep the page answering clicks and keys.
     function draw(now) {  // false: something was left for a later tick
       const moving = (playing && !(run.done && pos >= total())) || !run.done;
-      if (moving && now - gridAt < 45) return false;
-      gridAt = now;
-      const text = (el, value) => { if (el.textContent !== value) el.textContent = value; };
-      if (scrub.max !== String(total())) scrub.max = String(total());
-      if (scrub.value !== String(pos)) scrub.value = String(pos);
-      // while the run computes, the counter also says how far it has got
-      text(counter, run.progress(pos) + (run.done ? "" : pos < total() ? ` · ${run.computed()} computed…` : " …"));
-      const label = playing ? "Pause" : "Play";
-      if (playBtn.textContent !== label) playBtn.textContent = label;
-      const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
-      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy].join();
-      const key = shown + [run.timeline.lo, run.timeline.hi].join();
-      if (key !== drawnGrid) {
-        // the same frame in a colour scale widened by frames still arriving: twice a second
-        if (drawnGrid && drawnGrid.startsWith(shown) && !run.done && now - scaleAt < 500) return false;
-        drawnGrid = key; scaleAt = now; run.render(pos, v);
+      let left = false, drew = false;
+      if (moving && now - gridAt < 45) left = true;
+      else {
+        gridAt = now;
+        const text = (el, value) => { if (el.textContent !== value) el.textContent = value; };
+        if (scrub.max !== String(total())) scrub.max = String(total());
+        if (scrub.value !== String(pos)) scrub.value = String(pos);
+        // while the run computes, the counter also says how far it has got
+        text(counter, run.progress(pos) + (run.done ? "" : pos < total() ? ` · ${run.computed()} computed…` : " …"));
+        const label = playing ? "Pause" : "Play";
+        if (playBtn.textContent !== label) playBtn.textContent = label;
+        const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
+        const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy].join();
+        const key = shown + [run.timeline.lo, run.timeline.hi].join();
+        if (key !== drawnGrid) {
+          // the same frame in a colour scale widened by frames still arriving: twice a second
+          if (drawnGrid && drawnGrid.startsWith(shown) && !run.done && now - scaleAt < 500) left = true;
+          else { drawnGrid = key; scaleAt = now; run.render(pos, v); drew = true; }
+        }
+        followExplain();
       }
-      followExplain();
       if (curvesEl && run.meta) {
         const points = run.pointsUpTo(pos);
         const box = sizeOf(curvesEl);
         const key = points.length + ":" + box.width + "x" + box.height + (run.runCurves ? ":r" : "");
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
-          if (moving && now - curvesAt < 500) return false;
+          if (drew || (moving && now - curvesAt < 500)) return false;
           drawnPoints = key; curvesAt = now;
           const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta,
                                      runCurves: run.runCurves }]);
           show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
-      return true;
+      return !left;
     }
     function tick(now) {
       const dt = (now - last) / 1000; last = now;
@@ -890,30 +895,37 @@
       const fig = e.target.closest("[data-run-view]");
       if (fig) window.location.href = fig.querySelector("figcaption a").href;
     });
+    // One drawing per animation frame (a run's grid, or the curves): short tasks, not one long one.
     (function tick() {
+      let more = false;
       if (dirty) {
-        dirty = false;
         // each run's newest frame parsed so far (the rest is parsed in slices, see digest);
         // a run or the curves drawn again only when they changed
-        runs.forEach((r) => {
+        const keyOf = (r) => {
           const box = r.gridEl ? sizeOf(r.gridEl) : {};
-          const key = [r.timeline.frames.length, r.timeline.lo, r.timeline.hi, box.width, box.height, r.done, r.failure, r.busy, Boolean(r.env)].join();
-          if (key !== r.drawnKey) { r.drawnKey = key; r.render(r.timeline.frames.length, { values: false, q: false }); }
-        });
+          return [r.timeline.frames.length, r.timeline.lo, r.timeline.hi, box.width, box.height, r.done, r.failure, r.busy, Boolean(r.env)].join();
+        };
         const ready = runs.filter((r) => r.meta);
         const box = sizeOf(curvesEl);
         const key = ready.map((r) => (r.fullPoints || r.timeline.points).length + (r.fullPoints ? "f" : "")).join() + ":" + box.width + "x" + box.height;
-        if (ready.length && key !== curvesKey) {
+        const stale = runs.filter((r) => keyOf(r) !== r.drawnKey);
+        if (stale.length) {
+          const r = stale[0];
+          r.drawnKey = keyOf(r); r.render(r.timeline.frames.length, { values: false, q: false });
+        } else if (ready.length && key !== curvesKey) {
           curvesKey = key;
           const fig = curveFigure(ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
             points: r.fullPoints || r.timeline.points, meta: r.meta })));
           show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
+        more = stale.length > 1 || (stale.length === 1 && ready.length && key !== curvesKey);
+        dirty = more;
       }
-      // while runs arrive, one draw a second is enough to follow them
+      // while runs arrive, one round of drawing a second is enough to follow them
       const arriving = runs.some((r) => !r.done || r.digesting);
-      setTimeout(() => requestAnimationFrame(tick), arriving ? 1000 : 100);
+      if (more) requestAnimationFrame(tick);
+      else setTimeout(() => requestAnimationFrame(tick), arriving ? 1000 : 100);
     })();
   }
 

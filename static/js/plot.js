@@ -21,6 +21,20 @@
     "triangle-left": "M.67,-1.15V1.15L-1.33,0Z", "triangle-right": "M-.67,-1.15V1.15L1.33,0Z",
     "x-thin-open": "M-1,-1L1,1M1,-1L-1,1", "line-ew-open": "M-1,0H1",
   };
+  // A symbol's path (about unit radius, absolute commands) drawn at x, y with radius r.
+  const PLACED = {};
+  function place(d, x, y, r) {
+    const ops = PLACED[d] || (PLACED[d] = [...d.matchAll(/([MLHVAZ])([^MLHVAZ]*)/g)].map(([, c, a]) => [c, a.match(/-?(?:\d+\.?\d*|\.\d+)/g) || []].map((v, k) => (k ? v.map(Number) : v))));
+    let out = "";
+    for (const [c, a] of ops) {
+      if (c === "H") out += "H" + f1(x + a[0] * r);
+      else if (c === "V") out += "V" + f1(y + a[0] * r);
+      else if (c === "A") out += `A${f1(a[0] * r)},${f1(a[1] * r)} ${a[2]} ${a[3]},${a[4]} ${f1(x + a[5] * r)},${f1(y + a[6] * r)}`;
+      else if (c === "Z") out += "Z";
+      else { out += c; for (let k = 0; k < a.length; k += 2) out += (k ? " " : "") + f1(x + a[k] * r) + "," + f1(y + a[k + 1] * r); }
+    }
+    return out;
+  }
   const DASH = { dot: "2,3", dash: "6,4", dashdot: "6,3,2,3" };
   const TRACE_KEYS = {
     heatmap: ["type", "z", "coloraxis", "xgap", "ygap", "hovertemplate", "customdata", "hoverinfo", "name", "showlegend"],
@@ -124,7 +138,12 @@
   function painter(ca) {
     if (!ca || !ca.colorscale) return (c) => c || "#000";
     const span = ca.cmax - ca.cmin || 1;
-    return (c) => (typeof c === "number" ? `rgb(${colourAt(ca.colorscale, (c - ca.cmin) / span).map(Math.round).join(",")})` : c || "#000");
+    return (c, steps) => {
+      if (typeof c !== "number") return c || "#000";
+      let t = (c - ca.cmin) / span;
+      if (steps) t = Math.round(t * steps) / steps;
+      return `rgb(${colourAt(ca.colorscale, t).map(Math.round).join(",")})`;
+    };
   }
 
   // --- axes ----------------------------------------------------------------------------------
@@ -245,14 +264,17 @@
   }
 
   // --- traces --------------------------------------------------------------------------------
+  // The cells as one path per colour (the scale in 128 steps, finer than the eye tells apart)
   function heatmapSVG(t, A, paint) {
-    const out = [], xg = (t.xgap || 0) / 2, yg = (t.ygap || 0) / 2;
+    const byFill = new Map(), xg = (t.xgap || 0) / 2, yg = (t.ygap || 0) / 2;
     t.z.forEach((row, r) => row.forEach((v, c) => {
       if (v === null || v === undefined) return;
       const xa = A.x.px(c - 0.5), xb = A.x.px(c + 0.5), ya = A.y.px(r - 0.5), yb = A.y.px(r + 0.5);
-      out.push(`<rect x="${f1(Math.min(xa, xb) + xg)}" y="${f1(Math.min(ya, yb) + yg)}" width="${f1(Math.max(0, Math.abs(xb - xa) - 2 * xg))}" height="${f1(Math.max(0, Math.abs(yb - ya) - 2 * yg))}" fill="${paint(v)}"/>`);
+      const d = `M${f1(Math.min(xa, xb) + xg)},${f1(Math.min(ya, yb) + yg)}h${f1(Math.max(0, Math.abs(xb - xa) - 2 * xg))}v${f1(Math.max(0, Math.abs(yb - ya) - 2 * yg))}h${f1(-Math.max(0, Math.abs(xb - xa) - 2 * xg))}Z`;
+      const fill = paint(v, 128), p = byFill.get(fill);
+      if (p) p.push(d); else byFill.set(fill, [d]);
     }));
-    return out.join("");
+    return [...byFill].map(([fill, ds]) => `<path d="${ds.join("")}" fill="${fill}"/>`).join("");
   }
   function scatterSVG(t, A, paint) {
     const X = (v) => A.x.px(v), Y = (v) => A.y.px(v);
@@ -275,7 +297,10 @@
                       `${DASH[line.dash] ? ` stroke-dasharray="${DASH[line.dash]}"` : ""} stroke-linejoin="round"${t.opacity !== undefined && t.opacity !== 1 ? ` opacity="${t.opacity}"` : ""}/>`);
     }
     if (mode.includes("markers")) {
-      const ml = m.line || {};
+      // markers of one style are one path: a grid's arrows or Q triangles are a few elements
+      // for the browser to style and lay out, not hundreds
+      const ml = m.line || {}, paths = new Map();
+      const put = (attrs, d) => { const p = paths.get(attrs); if (p) p.push(d); else paths.set(attrs, [d]); };
       for (let i = 0; i < n; i++) {
         const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
         if (!ok(i) || !(size > 0)) continue;
@@ -285,15 +310,17 @@
           let dx = x - X(t.x[i - 1]), dy = y - Y(t.y[i - 1]); const len = Math.hypot(dx, dy) || 1;
           dx /= len; dy /= len;
           const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65], w = size * 0.45;
-          out.push(`<path d="M${f1(tip[0])},${f1(tip[1])}L${f1(base[0] - dy * w)},${f1(base[1] + dx * w)}L${f1(base[0] + dy * w)},${f1(base[1] - dx * w)}Z" fill="${paint(at(m.color, i))}"/>`);
+          put(`fill="${paint(at(m.color, i))}"`, `M${f1(tip[0])},${f1(tip[1])}L${f1(base[0] - dy * w)},${f1(base[1] + dx * w)}L${f1(base[0] + dy * w)},${f1(base[1] - dx * w)}Z`);
           continue;
         }
         const r = size / 2, open = sym.includes("open");
-        const fill = open ? "none" : paint(at(m.color, i) || line.color);
-        const stroke = open ? paint(at(ml.color, i) || at(m.color, i) || line.color) : at(ml.color, i) ? paint(at(ml.color, i)) : "none";
+        const colour = at(m.color, i) === undefined || at(m.color, i) === null ? line.color : at(m.color, i);  // 0 is a value
+        const fill = open ? "none" : paint(colour, 128);
+        const stroke = open ? paint(at(ml.color, i) || colour) : at(ml.color, i) ? paint(at(ml.color, i)) : "none";
         const sw = at(ml.width, i) || (open ? 1.5 : 0);
-        out.push(`<path transform="translate(${f1(x)},${f1(y)}) scale(${r.toFixed(2)})" d="${SYMBOLS[sym] || SYMBOLS.circle}" fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${(sw / r).toFixed(3)}"/>`);
+        put(`fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${sw}"`, place(SYMBOLS[sym] || SYMBOLS.circle, x, y, r));
       }
+      for (const [attrs, ds] of paths) out.push(`<path d="${ds.join("")}" ${attrs}/>`);
     }
     if (mode.includes("text") && t.text) {
       const f = t.textfont || {}, right = t.textposition === "middle right";
@@ -305,7 +332,7 @@
                  ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
       }
     }
-    return out.join("");
+    return out;  // items: a frame that changes some numbers replaces only those
   }
   function barSVG(t, A, paint) {
     const out = [], w = 0.8, m = t.marker || {};
@@ -407,10 +434,12 @@
   function ensureShell(el) {
     let s = el._rlcPlot;
     if (s) return s;
-    s = el._rlcPlot = { id: "rlcp" + (++uid), groups: [], html: [] };
+    s = el._rlcPlot = { id: "rlcp" + (++uid), groups: [], html: [], items: [] };
     const holder = document.createElement("div");  // the HTML parser gives it SVG's namespace
     holder.innerHTML = `<svg class="rlc-plot" role="img" font-family='${FONT}'></svg>`;
     s.svg = holder.firstChild;
+    const run = el.closest("[data-title]");  // a screen reader hears what the plot shows
+    s.svg.setAttribute("aria-label", el.getAttribute("aria-label") || (run ? run.dataset.title : "plot"));
     el.appendChild(s.svg);
     s.tip = document.createElement("div"); s.tip.className = "rlc-tip"; s.tip.hidden = true;
     el.appendChild(s.tip);
@@ -441,7 +470,7 @@
       const body = type === "heatmap" ? heatmapSVG(t, ax, paint) : type === "bar" ? barSVG(t, ax, paint)
         : type === "box" ? boxSVG(t, ax) : scatterSVG(t, ax, paint);
       // lines and bands stay inside their panel; marks on a grid may reach over its edge
-      parts.push(type === "scatter" && !A.anchored ? `<g clip-path="url(#${clip})">${body}</g>` : body);
+      parts.push(type === "scatter" && !A.anchored ? `<g clip-path="url(#${clip})">${body.join("")}</g>` : body);
     }
     parts.push(A.colorbar ? colorbarSVG(A, ca, s.id + "g") : "");
     parts.push(legendSVG(fig, A));
@@ -450,11 +479,20 @@
     s.svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
     while (s.groups.length < parts.length) {
       const g = document.createElementNS(s.svg.namespaceURI, "g");
-      s.svg.appendChild(g); s.groups.push(g); s.html.push(null);
+      s.svg.appendChild(g); s.groups.push(g); s.html.push(null); s.items.push(null);
     }
     for (let i = 0; i < s.groups.length; i++) {
-      const html = parts[i] || "";
-      if (html !== s.html[i]) { s.groups[i].innerHTML = html; s.html[i] = html; }
+      const items = Array.isArray(parts[i]) ? parts[i] : null, html = items ? items.join("") : parts[i] || "";
+      if (html === s.html[i]) continue;
+      const old = s.items[i], g = s.groups[i];
+      let changed = 0;
+      if (items && old && old.length === items.length && g.childNodes.length === items.length) {
+        for (let k = 0; k < items.length; k++) if (items[k] !== old[k]) changed++;
+      }
+      if (changed && changed <= items.length / 2) {  // the few that changed, in place
+        for (let k = 0; k < items.length; k++) if (items[k] !== old[k]) g.childNodes[k].outerHTML = items[k];
+      } else g.innerHTML = html;
+      s.html[i] = html; s.items[i] = items;
     }
     s.cursor = s.svg.querySelector(".rlc-cursor");
   }
