@@ -922,10 +922,11 @@
         more = stale.length > 1 || (stale.length === 1 && ready.length && key !== curvesKey);
         dirty = more;
       }
-      // while runs arrive, one round of drawing a second is enough to follow them
+      // while runs arrive (the server may compute them for many seconds), a round of drawing
+      // every 2 s is enough to follow them
       const arriving = runs.some((r) => !r.done || r.digesting);
       if (more) requestAnimationFrame(tick);
-      else setTimeout(() => requestAnimationFrame(tick), arriving ? 1000 : 100);
+      else setTimeout(() => requestAnimationFrame(tick), arriving ? 2000 : 100);
     })();
   }
 
