@@ -277,13 +277,17 @@
     return [...byFill].map(([fill, ds]) => `<path d="${ds.join("")}" fill="${fill}"/>`).join("");
   }
   function scatterSVG(t, A, paint) {
-    const X = (v) => A.x.px(v), Y = (v) => A.y.px(v);
-    const mode = t.mode || (t.x.length <= 20 ? "lines+markers" : "lines"), m = t.marker || {}, n = t.x.length;
-    const out = [], ok = (i) => t.x[i] !== null && t.x[i] !== undefined && t.y[i] !== null && t.y[i] !== undefined &&
-                                 Number.isFinite(X(t.x[i])) && Number.isFinite(Y(t.y[i]));
+    const n = t.x.length, px = new Float64Array(n), py = new Float64Array(n);  // each point mapped once
+    for (let i = 0; i < n; i++) {
+      const x = t.x[i], y = t.y[i];
+      px[i] = x === null || x === undefined ? NaN : A.x.px(x);
+      py[i] = y === null || y === undefined ? NaN : A.y.px(y);
+    }
+    const mode = t.mode || (n <= 20 ? "lines+markers" : "lines"), m = t.marker || {};
+    const out = [], ok = (i) => Number.isFinite(px[i]) && Number.isFinite(py[i]);
     if (t.fill === "toself") {
       let d = "";
-      for (let i = 0; i < n; i++) if (ok(i)) d += (d ? "L" : "M") + f1(X(t.x[i])) + "," + f1(Y(t.y[i]));
+      for (let i = 0; i < n; i++) if (ok(i)) d += (d ? "L" : "M") + f1(px[i]) + "," + f1(py[i]);
       if (d) out.push(`<path d="${d}Z" fill="${t.fillcolor || "rgba(0,0,0,.2)"}" stroke="none"/>`);
     }
     const line = t.line || {};
@@ -291,7 +295,7 @@
       let d = "", pen = false;
       for (let i = 0; i < n; i++) {
         if (!ok(i)) { pen = false; continue; }
-        d += (pen ? "L" : "M") + f1(X(t.x[i])) + "," + f1(Y(t.y[i])); pen = true;
+        d += (pen ? "L" : "M") + f1(px[i]) + "," + f1(py[i]); pen = true;
       }
       if (d) out.push(`<path d="${d}" fill="none" stroke="${line.color || "#1f77b4"}" stroke-width="${line.width === undefined ? 2 : line.width}"` +
                       `${DASH[line.dash] ? ` stroke-dasharray="${DASH[line.dash]}"` : ""} stroke-linejoin="round"${t.opacity !== undefined && t.opacity !== 1 ? ` opacity="${t.opacity}"` : ""}/>`);
@@ -304,10 +308,10 @@
       for (let i = 0; i < n; i++) {
         const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
         if (!ok(i) || !(size > 0)) continue;
-        const x = X(t.x[i]), y = Y(t.y[i]);
+        const x = px[i], y = py[i];
         if (sym === "arrow") {  // pointing away from the previous point
           if (!i || !ok(i - 1)) continue;
-          let dx = x - X(t.x[i - 1]), dy = y - Y(t.y[i - 1]); const len = Math.hypot(dx, dy) || 1;
+          let dx = x - px[i - 1], dy = y - py[i - 1]; const len = Math.hypot(dx, dy) || 1;
           dx /= len; dy /= len;
           const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65], w = size * 0.45;
           put(`fill="${paint(at(m.color, i))}"`, `M${f1(tip[0])},${f1(tip[1])}L${f1(base[0] - dy * w)},${f1(base[1] + dx * w)}L${f1(base[0] + dy * w)},${f1(base[1] - dx * w)}Z`);
@@ -328,7 +332,7 @@
       for (let i = 0; i < n; i++) {
         const text = at(t.text, i);
         if (!ok(i) || text === "" || text === undefined || text === null) continue;
-        out.push(`<text x="${f1(X(t.x[i]) + offset)}" y="${f1(Y(t.y[i]))}" font-size="${at(f.size, i) || 12}" fill="${at(f.color, i) || "#000"}"` +
+        out.push(`<text x="${f1(px[i] + offset)}" y="${f1(py[i])}" font-size="${at(f.size, i) || 12}" fill="${at(f.color, i) || "#000"}"` +
                  ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
       }
     }
