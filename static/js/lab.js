@@ -82,94 +82,30 @@
     return Plotly.restyle(el, update, which);
   }
 
-  // --- the grid's marks, drawn by this module --------------------------------------------
-  // Plotly draws the heatmap (and its colour bar, hover and clicks); the numbers, arrows,
-  // cell marks and the agent are the figure's scatter traces drawn here as one SVG layer over
-  // the plot, so a new frame costs one restyle of z and a string of SVG, not a relayout of
-  // hundreds of text boxes. The camera button exports the whole figure through Plotly.
-  const SYMBOLS = {  // paths of about unit radius
-    square: "M-1,-1H1V1H-1Z", "square-open": "M-1,-1H1V1H-1Z",
-    circle: "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z", "circle-open": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z",
-    "circle-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
-    "circle-open-dot": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0ZM.25,0A.25,.25 0 1,1 -.25,0A.25,.25 0 1,1 .25,0Z",
-    star: "M0,-1.1L.32,-.35L1.05,-.34L.5,.14L.68,.9L0,.48L-.68,.9L-.5,.14L-1.05,-.34L-.32,-.35Z",
-    "diamond-open": "M0,-1.3L1.3,0L0,1.3L-1.3,0Z",
-    "triangle-up": "M-1.15,.67H1.15L0,-1.33Z", "triangle-down": "M-1.15,-.67H1.15L0,1.33Z",
-    "triangle-left": "M.67,-1.15V1.15L-1.33,0Z", "triangle-right": "M-.67,-1.15V1.15L1.33,0Z",
-    "x-thin-open": "M-1,-1L1,1M1,-1L-1,1",
-  };
-  const esc = (x) => String(x).replace(/&/g, "&amp;").replace(/</g, "&lt;");
-  const at = (v, i) => (Array.isArray(v) ? v[i] : v);
-  function overlay(gd, traces, coloraxis) {
-    const fl = gd._fullLayout;
-    if (!fl || !fl.xaxis || !fl.xaxis._length) return;
-    const xa = fl.xaxis, ya = fl.yaxis;
-    const X = (x) => (xa._offset + xa.l2p(x)).toFixed(1), Y = (y) => (ya._offset + ya.l2p(y)).toFixed(1);
-    const scale = coloraxis && { scale: coloraxis.colorscale, cmin: coloraxis.cmin, cmax: coloraxis.cmax };
-    const paint = (c) => (typeof c === "number" && scale ? `rgb(${colourOf(scale, c).map(Math.round).join(",")})` : c || "#000");
-    let svg = gd.querySelector("svg.rlc-marks");
-    if (!svg) {
-      const holder = document.createElement("div");  // the HTML parser gives it SVG's namespace
-      holder.innerHTML = '<svg class="rlc-marks" aria-hidden="true"></svg>';
-      svg = holder.firstChild;
-      gd.appendChild(svg);
+  // Draw fig in el: with this app's SVG plotter when it can (RLCPlot), else with Plotly, loaded
+  // the first time a figure needs it. A figure asked for while Plotly loads waits for it; the
+  // last one asked for is drawn.
+  function show(el, fig, config) {
+    if (window.RLCPlot.supports(fig)) {
+      if (el._rlcPlotly) { Plotly.purge(el); el._rlcPlotly = false; el._rlcDrawn = null; }
+      el._rlcWant = null;
+      window.RLCPlot.draw(el, fig);
+      return;
     }
-    svg.setAttribute("width", fl.width); svg.setAttribute("height", fl.height);
-    const out = [];
-    for (const t of traces) {
-      const mode = t.mode || "markers", m = t.marker || {}, n = t.x.length;
-      if (mode.includes("lines")) {
-        let d = "", pen = false;
-        for (let i = 0; i < n; i++) {
-          if (t.x[i] === null || t.y[i] === null) { pen = false; continue; }
-          d += (pen ? "L" : "M") + X(t.x[i]) + "," + Y(t.y[i]); pen = true;
-        }
-        out.push(`<path d="${d}" fill="none" stroke="${t.line.color}" stroke-width="${t.line.width || 2}"${t.opacity ? ` opacity="${t.opacity}"` : ""}/>`);
+    const first = !el._rlcWant;
+    el._rlcWant = { fig, config };
+    if (!first) return;
+    window.RLCPlot.plotly().then(() => {
+      const want = el._rlcWant; el._rlcWant = null;
+      if (!want) return;
+      window.RLCPlot.clear(el);
+      el._rlcPlotly = true;
+      plotFig(el, want.fig, want.config);
+      if (!el._rlcClicks) {  // Plotly's clicks as the page's plot:click
+        el._rlcClicks = true;
+        el.on("plotly_click", (ev) => el.dispatchEvent(new CustomEvent("plot:click", { bubbles: true, detail: ev })));
       }
-      if (mode.includes("markers")) {
-        for (let i = 0; i < n; i++) {
-          const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
-          if (t.x[i] === null || !(size > 0)) continue;
-          const x = Number(X(t.x[i])), y = Number(Y(t.y[i]));
-          if (sym === "arrow") {  // pointing away from the previous point
-            if (!i || t.x[i - 1] === null) continue;
-            let dx = x - X(t.x[i - 1]), dy = y - Y(t.y[i - 1]); const len = Math.hypot(dx, dy) || 1;
-            dx /= len; dy /= len;
-            const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65];
-            const w = size * 0.45;
-            out.push(`<path d="M${tip[0].toFixed(1)},${tip[1].toFixed(1)}L${(base[0] - dy * w).toFixed(1)},${(base[1] + dx * w).toFixed(1)}L${(base[0] + dy * w).toFixed(1)},${(base[1] - dx * w).toFixed(1)}Z" fill="${paint(at(m.color, i))}"/>`);
-            continue;
-          }
-          const r = size / 2, open = sym.includes("open"), line = m.line || {};
-          const fill = open ? "none" : paint(at(m.color, i));
-          const stroke = open ? paint(at(line.color, i) || at(m.color, i)) : paint(at(line.color, i) || "none");
-          const sw = at(line.width, i) || (open ? 1.5 : 0);
-          out.push(`<path transform="translate(${x},${y}) scale(${r.toFixed(2)})" d="${SYMBOLS[sym] || SYMBOLS.circle}" fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${(sw / r).toFixed(3)}"/>`);
-        }
-      }
-      if (mode.includes("text") && t.text) {
-        const f = t.textfont || {}, right = t.textposition === "middle right";
-        const offset = right ? (Math.max(...[].concat(m.size || 0)) / 2 || 0) + 3 : 0;
-        for (let i = 0; i < n; i++) {
-          const text = at(t.text, i);
-          if (t.x[i] === null || text === "" || text === undefined) continue;
-          out.push(`<text x="${(Number(X(t.x[i])) + offset).toFixed(1)}" y="${Y(t.y[i])}" font-size="${f.size || 12}" fill="${at(f.color, i) || "#000"}"` +
-                   ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
-        }
-      }
-    }
-    svg.innerHTML = out.join("");
-  }
-  function gridConfig(full) {  // the grid's camera button exports the figure with its marks
-    if (!window.Plotly) return PLOT_CONFIG;
-    return Object.assign({}, PLOT_CONFIG, {
-      modeBarButtonsToRemove: PLOT_CONFIG.modeBarButtonsToRemove.concat(["toImage"]),
-      modeBarButtonsToAdd: [{ name: "download the plot as a PNG", icon: Plotly.Icons.camera, click: (gd) => {
-        const fig = full(gd);
-        if (!fig) return;
-        Plotly.toImage({ data: fig.data, layout: fig.layout }, { format: "png", width: fig.layout.width, height: fig.layout.height, scale: 2 })
-          .then((url) => { const a = document.createElement("a"); a.href = url; a.download = "grid.png"; a.click(); });
-      } }] });
+    }).catch(() => {});
   }
 
   // --- frames -> state -------------------------------------------------------------------
@@ -194,10 +130,34 @@
     return s;
   }
 
+  // Every frame of the run. A frame arrives as text and is parsed when it is first needed or
+  // in slices of a few milliseconds between the page's other work (digest): a stream's
+  // hundreds of frames, often delivered in one go, never hold the page for long.
   class Timeline {
-    constructor() {
-      this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = [];
+    constructor(curves) {
+      this.raw = []; this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = [];
+      this.curves = curves || [];
       this.lo = Infinity; this.hi = -Infinity;  // the range of every V seen in the run
+    }
+    get count() { return this.raw.length; }  // frames received
+    add(text) { this.raw.push(text); }
+    newest() {  // the last frame received
+      const n = this.raw.length;
+      if (!n) return null;
+      if (n <= this.frames.length) return this.frames[n - 1];
+      if (!this._newest || this._newest.n !== n) this._newest = { n, f: JSON.parse(this.raw[n - 1]) };
+      return this._newest.f;
+    }
+    // Parse the frames up to n (at most budget ms of it, when given); true when all are parsed.
+    digest(n, budget) {
+      const stop = Math.min(n, this.raw.length), t0 = performance.now();
+      while (this.frames.length < stop) {
+        const i = this.frames.length;
+        this.push(JSON.parse(this.raw[i]));
+        this.raw[i] = null;  // parsed: the text is no longer needed
+        if (budget && performance.now() - t0 > budget) break;
+      }
+      return this.frames.length >= this.raw.length;
     }
     push(f) {
       this.frames.push(f);
@@ -205,13 +165,20 @@
       const widen = (v) => { if (v !== null && v !== undefined) { if (v < this.lo) this.lo = v; if (v > this.hi) this.hi = v; } };
       if (f.V) f.V.forEach(widen);
       if (f.dV) f.dV.forEach(([, v]) => widen(v));
+      const p = curvePoint(this.curves, f);
+      if (p) this.points.push(p);
       if (n % CHECKPOINT === 0) this.checkpoints.push(this.stateAt(n));
     }
     stateAt(n) {  // the state after frame n (1-based); frames before n are replayed
       if (n <= 0) return this.checkpoints[0];
+      if (n > this.frames.length) this.digest(n);
+      const last = this.last;  // playing forward: one frame on from the last state asked for
+      if (last && last.n === n) return last.s;
       const k = Math.min(Math.floor(n / CHECKPOINT), this.checkpoints.length - 1);
-      let s = this.checkpoints[k];
-      for (let i = k * CHECKPOINT; i < n; i++) s = apply(s, this.frames[i]);
+      let i = k * CHECKPOINT, s = this.checkpoints[k];
+      if (last && last.n <= n && last.n > i) { i = last.n; s = last.s; }
+      for (; i < n; i++) s = apply(s, this.frames[i]);
+      this.last = { n, s };
       return s;
     }
   }
@@ -291,10 +258,33 @@
   // The box's own size, read at every draw: a layout made before the page settled (or
   // before a phone turned) must not keep a stale width.
   function sized(layout, el) {
-    return Object.assign(layout, { width: el.clientWidth || undefined, height: el.clientHeight || undefined });
+    const box = sizeOf(el);
+    return Object.assign(layout, { width: box.width || undefined, height: box.height || undefined });
   }
+  // A plot box's size, kept by a ResizeObserver: reading clientWidth after a frame has
+  // changed the page would make the browser lay it out again, on every frame. A box that
+  // changes size sends "plot:resized" (the page redraws).
+  const sizes = new WeakMap();
+  const observer = window.ResizeObserver && new ResizeObserver((entries) => {
+    for (const e of entries) {
+      const box = { width: Math.round(e.contentRect.width), height: Math.round(e.contentRect.height) }, old = sizes.get(e.target);
+      sizes.set(e.target, box);
+      if (!old || old.width !== box.width || old.height !== box.height) e.target.dispatchEvent(new CustomEvent("plot:resized", { bubbles: true }));
+    }
+  });
+  function sizeOf(el) {
+    let box = sizes.get(el);
+    if (!box) {
+      box = { width: el.clientWidth, height: el.clientHeight };
+      sizes.set(el, box);
+      if (observer) observer.observe(el);
+    }
+    return box;
+  }
+  // 12,345 (toLocaleString is slow enough to matter 20 times a second)
+  function thousands(n) { return String(n).replace(/\B(?=(\d{3})+(?!\d))/g, ","); }
 
-  function runsText(n) { return n === 1 ? "1 run" : `${n.toLocaleString("en")} runs`; }
+  function runsText(n) { return n === 1 ? "1 run" : `${thousands(n)} runs`; }
 
   // runs: [{name, points, color, meta}]; the curves are the first run's declared ones.
   function curveFigure(runs) {
@@ -605,6 +595,7 @@
       es.addEventListener("meta", (e) => {
         const meta = JSON.parse(e.data);
         this.env = meta.env; this.meta = meta;
+        this.timeline.curves = meta.algorithm.curves;
         this.el.querySelectorAll("[data-view-option]").forEach((x) => {
           const want = x.dataset.viewOption;
           const show = want === meta.env.view || (want === "states" && meta.env.states);
@@ -616,12 +607,10 @@
         this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
       });
       es.addEventListener("frame", (e) => {
-        const f = JSON.parse(e.data);
-        if (f.id <= this.timeline.frames.length) return;  // a resumed stream repeats nothing, but be safe
-        this.timeline.push(f);
-        const p = this.meta && curvePoint(this.meta.algorithm.curves, f);
-        if (p) this.timeline.points.push(p);
-        this.changed();
+        // a resumed stream repeats nothing, but be safe (the event's id is the frame's)
+        if (e.lastEventId && Number(e.lastEventId) <= this.timeline.count) return;
+        this.timeline.add(e.data);
+        this.digestSoon();  // which says "changed" once for all the frames of a delivery
       });
       es.addEventListener("done", (e) => {
         this.done = true; this.summary = JSON.parse(e.data); es.close(); this.changed();
@@ -682,6 +671,18 @@
       }).catch(() => {});
     }
     changed() { this.el.dispatchEvent(new CustomEvent("run:changed", { bubbles: true })); }
+    digestSoon() {  // parse the frames received, 6 ms at a time, then say so
+      if (this.digesting) return;
+      this.digesting = true;
+      const step = () => {
+        const all = this.timeline.digest(Infinity, 6);
+        if (all) this.digesting = false;
+        // a still page hears of new frames at once; one that plays, as often as it draws
+        if (all || performance.now() - (this.toldAt || 0) > 100) { this.toldAt = performance.now(); this.changed(); }
+        if (!all) setTimeout(step, 0);
+      };
+      setTimeout(step, 0);
+    }
     stateAt(n) { return this.timeline.stateAt(n); }
     pointsUpTo(n) {
       if (this.fullPoints) {  // whole curves, cut where frame n is: a frame with metrics closes its point
@@ -690,6 +691,7 @@
         const at = step ? st.step : st.m && this.timeline.frames[n - 1] && this.timeline.frames[n - 1].m ? st.iteration : (st.iteration || 1) - 1;
         return this.fullPoints.filter((p) => (step ? p.step : p.iteration) <= (at || 0));
       }
+      this.timeline.digest(n);
       return this.timeline.points.filter((p) => p.frame <= n);
     }
     render(n, view) {
@@ -699,26 +701,16 @@
       }
       const st = this.stateAt(n);
       const draw = VIEWS[this.env.view];
-      if (this.gridEl && window.Plotly && draw) {
-        const box = { width: this.gridEl.clientWidth, height: this.gridEl.clientHeight };
+      if (this.gridEl && draw) {
+        const box = Object.assign({}, sizeOf(this.gridEl));
         const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
         // a view may ask for the height it needs (panels that wrap onto more rows)
         if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
-        if (this.env.view === "grid" && fig.data.length && fig.data[0].type === "heatmap") {
-          // the heatmap through Plotly, the marks as one SVG layer (see overlay)
-          this.fullFigure = fig;
-          if (!this.gridConfig) this.gridConfig = gridConfig(() => this.fullFigure);
-          const marks = fig.data.slice(1);
-          const done = plotFig(this.gridEl, { data: fig.data.slice(0, 1), layout: fig.layout }, this.gridConfig);
-          const key = JSON.stringify([marks, fig.layout]);
-          if (done || key !== this.marksKey) overlay(this.gridEl, marks, fig.layout.coloraxis);  // only what changed
-          this.marksKey = key;
-          if (done && done.then) done.then(() => { if (this.fullFigure === fig) overlay(this.gridEl, marks, fig.layout.coloraxis); });
-        } else plotFig(this.gridEl, fig);
+        show(this.gridEl, fig);
         if (!this.clickBound && this.env.states) {
           this.clickBound = true;
-          this.gridEl.on("plotly_click", (ev) => {
-            const pt = ev.points && ev.points[0]; if (!pt) return;
+          this.gridEl.addEventListener("plot:click", (ev) => {
+            const pt = ev.detail.points && ev.detail.points[0]; if (!pt) return;
             // a view names a point's state as its customdata; on a grid it is the cell's
             const s = typeof pt.customdata === "number" ? pt.customdata
               : this.env.shape ? Math.round(pt.y) * this.env.shape[1] + Math.round(pt.x) : null;
@@ -734,10 +726,10 @@
       if (this.noteEl) {
         let note = st.note || (this.failure ? "" : "Waiting for the first frame…");
         if (this.failure) note = "Error: " + this.failure;
-        else if (this.done && n === this.timeline.frames.length && this.summary.outcome) {
+        else if (this.done && n === this.timeline.count && this.summary.outcome) {
           if (!note.includes(this.summary.outcome)) note += ` — ${this.summary.outcome}`;
         }
-        this.noteEl.textContent = note;
+        if (this.noteEl.textContent !== note) this.noteEl.textContent = note;
       }
     }
     progress(n) {  // "episode 1,240 of 2,000" while computing, from the declared counters
@@ -745,10 +737,16 @@
       if (!meta) return `frame ${n}`;
       const [name, attr] = Object.entries(meta.algorithm.counters)[0] || [];
       const value = st[attr];
-      if (value === undefined || value === null) return `frame ${n} of ${this.timeline.frames.length}`;
+      if (value === undefined || value === null) return `frame ${n} of ${this.timeline.count}`;
       const unit = name.replace(/s$/, "");
       const budget = meta.spec[name] || meta.spec[name === "iterations" ? "max_sweeps" : name] || meta.env[name];
-      return `${unit} ${value.toLocaleString("en")}` + (budget && name !== "iterations" ? ` of ${budget.toLocaleString("en")}` : "");
+      return `${unit} ${thousands(value)}` + (budget && name !== "iterations" ? ` of ${thousands(budget)}` : "");
+    }
+    computed() {  // how far the run has got: the newest frame's counter (a frame carries it whole)
+      const [, attr] = Object.entries((this.meta && this.meta.algorithm.counters) || {})[0] || [];
+      const f = this.timeline.newest();
+      const value = f && attr ? f[attr] : null;
+      return value === undefined || value === null ? `${thousands(this.timeline.count)} frames` : thousands(value);
     }
   }
 
@@ -759,44 +757,66 @@
     const playBtn = el.querySelector("[data-action=play]"), speedSel = el.querySelector("#speed");
     const valuesBox = el.querySelector("#show-values"), qBox = el.querySelector("#show-q");
     const curvesEl = el.querySelector("#curves-plot");
-    let playing = true, pos = 0, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1;
+    // URL fragment flags: #play plays the run from its start as it loads, #live follows the
+    // newest frame, #q shows Q triangles (#live+q both). Without #play or #live the page opens
+    // on the first frame and waits for Play (space): a slow laptop or phone is not kept busy
+    // drawing 20 frames a second while it loads (nor one that asks for reduced motion).
+    const flags = new Set(window.location.hash.slice(1).split("+"));
+    const still = window.matchMedia && window.matchMedia("(prefers-reduced-motion: reduce)").matches;
+    let playing = (flags.has("play") || flags.has("live")) && !still;
+    let pos = 0, moved = false, last = performance.now(), carry = 0, dirty = true, drawnPoints = -1, drawnGrid = null;
     // Frames the eye cannot see are skipped: the grid is drawn at most 20 times a second, the
     // curves (a point more on hundreds) twice while the timeline moves; a still timeline
-    // draws at once.
-    let gridAt = -Infinity, curvesAt = -Infinity;
-    // URL fragment flags: #live jumps to the newest frame, #q shows Q triangles (#live+q both)
-    const flags = new Set(window.location.hash.slice(1).split("+"));
+    // draws at once, and a frame already drawn is not drawn again.
+    let gridAt = -Infinity, curvesAt = -Infinity, scaleAt = -Infinity;
     if (flags.has("live")) speedSel.value = "0";
     if (flags.has("q") && qBox) qBox.checked = true;
     const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
-    const total = () => run.timeline.frames.length;
-    function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; }
+    const total = () => run.timeline.count;
+    function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; moved = true; }
+    // The grid and the curves are drawn in different ticks when both changed: two short
+    // tasks rather than one long one keep the page answering clicks and keys.
     function draw(now) {  // false: something was left for a later tick
       const moving = (playing && !(run.done && pos >= total())) || !run.done;
-      if (moving && now - gridAt < 45) return false;
-      gridAt = now;
-      scrub.max = String(total()); scrub.value = String(pos);
-      counter.textContent = run.progress(pos) + (run.done ? "" : " …");
-      const label = playing ? "Pause" : "Play";
-      if (playBtn.textContent !== label) playBtn.textContent = label;
-      run.render(pos, view());
-      followExplain();
-      if (curvesEl && window.Plotly && run.meta) {
+      let left = false, drew = false;
+      if (moving && now - gridAt < 45) left = true;
+      else {
+        gridAt = now;
+        const text = (el, value) => { if (el.textContent !== value) el.textContent = value; };
+        if (scrub.max !== String(total())) scrub.max = String(total());
+        if (scrub.value !== String(pos)) scrub.value = String(pos);
+        // while the run computes, the counter also says how far it has got
+        text(counter, run.progress(pos) + (run.done ? "" : pos < total() ? ` · ${run.computed()} computed…` : " …"));
+        const label = playing ? "Pause" : "Play";
+        if (playBtn.textContent !== label) playBtn.textContent = label;
+        const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
+        const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy].join();
+        const key = shown + [run.timeline.lo, run.timeline.hi].join();
+        if (key !== drawnGrid) {
+          // the same frame in a colour scale widened by frames still arriving: twice a second
+          if (drawnGrid && drawnGrid.startsWith(shown) && !run.done && now - scaleAt < 500) left = true;
+          else { drawnGrid = key; scaleAt = now; run.render(pos, v); drew = true; }
+        }
+        followExplain();
+      }
+      if (curvesEl && run.meta) {
         const points = run.pointsUpTo(pos);
-        const key = points.length + ":" + curvesEl.clientWidth + "x" + curvesEl.clientHeight + (run.runCurves ? ":r" : "");
+        const box = sizeOf(curvesEl);
+        const key = points.length + ":" + box.width + "x" + box.height + (run.runCurves ? ":r" : "");
         if (key !== drawnPoints) {  // the curves change only when a point is added or removed
-          if (moving && now - curvesAt < 500) return false;
+          if (drew || (moving && now - curvesAt < 500)) return false;
           drawnPoints = key; curvesAt = now;
           const fig = curveFigure([{ name: run.meta.algorithm.title, color: OKABE_ITO[0], points, meta: run.meta,
                                      runCurves: run.runCurves }]);
-          plotFig(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
+          show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
       }
-      return true;
+      return !left;
     }
     function tick(now) {
       const dt = (now - last) / 1000; last = now;
       const speed = Number(speedSel.value);
+      if (!playing && !moved && pos === 0 && total() > 0) { pos = 1; dirty = true; }  // the first frame
       if (playing) {
         if (speed === 0) { if (pos !== total()) setPos(total()); }
         else {
@@ -813,6 +833,7 @@
       requestAnimationFrame(tick);
     }
     el.addEventListener("run:changed", () => { dirty = true; });
+    el.addEventListener("plot:resized", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });
     // The explain panel follows the frame shown: a moved timeline marks it as explaining an
     // earlier frame and asks again once the timeline has stood still for 0.4 s.
@@ -827,8 +848,8 @@
       if (explainState === null || pos === explainFrame) return;
       if (staleEl && explainFrame !== null) {
         staleEl.hidden = false;
-        staleEl.textContent = `This explains frame ${Math.max(1, explainFrame).toLocaleString("en")}; ` +
-          `it follows frame ${Math.max(1, pos).toLocaleString("en")} when the timeline stops.`;
+        staleEl.textContent = `This explains frame ${thousands(Math.max(1, explainFrame))}; ` +
+          `it follows frame ${thousands(Math.max(1, pos))} when the timeline stops.`;
         if (explainEl) explainEl.classList.add("stale");
       }
       clearTimeout(explainTimer);
@@ -866,26 +887,46 @@
   function initCompare(el) {
     const runs = Array.from(el.querySelectorAll("[data-run-view]")).map((x) => new RunView(x, { small: true }));
     const curvesEl = el.querySelector("#compare-curves");
-    let dirty = true;
+    let dirty = true, curvesKey = null;
     el.addEventListener("run:changed", () => { dirty = true; });
     window.addEventListener("resize", () => { dirty = true; });  // a phone that turns redraws
+    el.addEventListener("plot:resized", () => { dirty = true; });
     el.addEventListener("run:cell", (e) => {
       const fig = e.target.closest("[data-run-view]");
       if (fig) window.location.href = fig.querySelector("figcaption a").href;
     });
+    // One drawing per animation frame (a run's grid, or the curves): short tasks, not one long one.
     (function tick() {
-      if (dirty && window.Plotly) {
-        dirty = false;
-        runs.forEach((r) => r.render(r.timeline.frames.length, { values: false, q: false }));
+      let more = false;
+      if (dirty) {
+        // each run's newest frame parsed so far (the rest is parsed in slices, see digest);
+        // a run or the curves drawn again only when they changed
+        const keyOf = (r) => {
+          const box = r.gridEl ? sizeOf(r.gridEl) : {};
+          return [r.timeline.frames.length, r.timeline.lo, r.timeline.hi, box.width, box.height, r.done, r.failure, r.busy, Boolean(r.env)].join();
+        };
         const ready = runs.filter((r) => r.meta);
-        if (ready.length) {
+        const box = sizeOf(curvesEl);
+        const key = ready.map((r) => (r.fullPoints || r.timeline.points).length + (r.fullPoints ? "f" : "")).join() + ":" + box.width + "x" + box.height;
+        const stale = runs.filter((r) => keyOf(r) !== r.drawnKey);
+        if (stale.length) {
+          const r = stale[0];
+          r.drawnKey = keyOf(r); r.render(r.timeline.frames.length, { values: false, q: false });
+        } else if (ready.length && key !== curvesKey) {
+          curvesKey = key;
           const fig = curveFigure(ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
             points: r.fullPoints || r.timeline.points, meta: r.meta })));
-          Plotly.react(curvesEl, fig.data, sized(fig.layout, curvesEl), PLOT_CONFIG);
+          show(curvesEl, { data: fig.data, layout: sized(fig.layout, curvesEl) });
         }
+        more = stale.length > 1 || (stale.length === 1 && ready.length && key !== curvesKey);
+        dirty = more;
       }
-      setTimeout(() => requestAnimationFrame(tick), 100);
+      // while runs arrive (the server may compute them for many seconds), a round of drawing
+      // every 2 s is enough to follow them
+      const arriving = runs.some((r) => !r.done || r.digesting);
+      if (more) requestAnimationFrame(tick);
+      else setTimeout(() => requestAnimationFrame(tick), arriving ? 2000 : 100);
     })();
   }
 
