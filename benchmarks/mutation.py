@@ -2,7 +2,7 @@
 
 Run:   pip install mutmut            (3.x; tested with 3.10.0)
        python benchmarks/mutation.py                    # the algorithm files, fast tests
-       python benchmarks/mutation.py --before    # without tests/rl_core/test_defining_lines.py
+       python benchmarks/mutation.py --before    # only FAST_TESTS (without NEW_TESTS)
        python benchmarks/mutation.py --files rl_core/dp.py rl_core/bandits.py
 
 It copies the repository into a temporary directory, adds a ``[tool.mutmut]`` table to the
@@ -33,7 +33,9 @@ ALGORITHM_FILES = sorted(
 FAST_TESTS = ["tests/rl_core/test_dp.py", "tests/rl_core/test_td_mc.py",
               "tests/rl_core/test_bandits.py", "tests/rl_core/test_explain.py"]
 NEW_TESTS = ["tests/rl_core/test_defining_lines.py", "tests/rl_core/test_dp_statuses.py",
-             "tests/rl_core/test_off_policy.py"]
+             "tests/rl_core/test_off_policy.py", "tests/rl_core/test_mc_updates.py",
+             "tests/rl_core/test_model_free_updates.py",
+             "tests/rl_core/test_policy_iteration_steps.py"]
 SLOW = [  # each takes several seconds; mutmut would run them for every mutant they cover
     "tests/rl_core/test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
     "tests/rl_core/test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
@@ -42,6 +44,11 @@ SLOW = [  # each takes several seconds; mutmut would run them for every mutant t
     "tests/rl_core/test_td_mc.py::test_episode_arrays_read_late_are_those_of_their_episode",
     "tests/rl_core/test_bandits.py::test_nonstationary_constant_alpha_beats_sample_averages_exercise_2_5",
     "tests/rl_core/test_dp.py::test_properties_on_random_mdps",
+    # Figure 5.3 over 1000 runs, and off-policy control on Blackjack: the off-policy files'
+    # lines are pinned exactly by tests/rl_core/test_mc_updates.py and test_off_policy.py's
+    # faster tests.
+    "tests/rl_core/test_off_policy.py::test_weighted_has_lower_error_than_ordinary_early_figure_5_3",
+    "tests/rl_core/test_off_policy.py::test_off_policy_control_nears_the_optimal_blackjack_policy",
 ]
 
 
@@ -52,7 +59,7 @@ def toml_list(items: list[str]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--files", nargs="+", default=ALGORITHM_FILES, help="files to mutate")
-    ap.add_argument("--before", action="store_true", help="leave out " + NEW_TESTS[0])
+    ap.add_argument("--before", action="store_true", help="only FAST_TESTS: leave out NEW_TESTS")
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")

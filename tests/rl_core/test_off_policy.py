@@ -97,3 +97,86 @@ def test_off_policy_control_nears_the_optimal_blackjack_policy():
     agree = np.mean([best[s, int(np.argmax(q[s]))] for s in range(200)])
     assert agree > 0.8, agree
     assert state_index(21, 10, True) < 200
+
+
+def test_ordinary_estimates_are_running_means_of_rho_g_across_chunks():
+    """Ordinary importance sampling on Example 5.5 (target left, behaviour random): each
+    run's estimate after k episodes is the mean of its k values rho G, and rho G is 0 (a
+    right, rho = 0) or 2^T (T lefts, then +1). Recovering each episode's rho G from the curve
+    (k est_k - (k - 1) est_{k-1}) gives only such values, over 3000 episodes of 20 runs,
+    which the sampler generates in two chunks. The curves' mean, standard error and squared
+    error are those of the 20 runs."""
+    m = one_state()
+    last = run(m, sampling="ordinary", policy="left", episodes=3000, runs=20, seed=2)[-1]
+    est = np.asarray(last.results["estimate_runs"])  # (runs, episodes)
+    k = np.arange(1, 3001)
+    sums = est * k
+    x = np.diff(np.concatenate([np.zeros((20, 1)), sums], axis=1), axis=1)  # each rho G
+    rounded = np.round(x)
+    assert np.abs(x - rounded).max() < 1e-6 * max(1.0, np.abs(sums).max())
+    values = set(rounded.astype(int).ravel().tolist())
+    assert values <= {0} | {2 ** t for t in range(1, 64)} and len(values) > 2
+    final = est[:, -1]
+    assert last.metrics["estimate"] == pytest.approx(final.mean(), rel=1e-12)
+    assert last.metrics["estimate_se"] == pytest.approx(final.std(ddof=1) / np.sqrt(20),
+                                                        rel=1e-9)
+    sq = (final - 1.0) ** 2
+    assert last.metrics["squared_error"] == pytest.approx(sq.mean(), rel=1e-9)
+    assert last.metrics["squared_error_se"] == pytest.approx(sq.std(ddof=1) / np.sqrt(20),
+                                                             rel=1e-9)
+    assert last.note == (f"Episode 3000: estimate of the start value "
+                         f"{last.metrics['estimate']:.4f} (exact 1.0000)")
+    assert last.status == "budget_exhausted"
+    assert last.results["outcome"] == "finished: 3,000 episodes"
+
+
+def discounted_choice():
+    """One decision state 0 with three actions and two outcomes each, and a second state 1:
+    from 0, a0 -> 1 (0.7, reward 1) or ends (0.3, reward 0); a1 -> 1 (0.2, reward 2) or ends
+    (0.8, reward 3); a2 ends with reward -1. From 1 every action ends with reward 4 (0.5)
+    or 0 (0.5). Behaviour b = (0.2, 0.3, 0.5) in state 0; target pi = (0.6, 0.4, 0)."""
+    from rl_core.mdp import from_model
+
+    end = [(0.5, 2, 4.0, True), (0.5, 2, 0.0, True)]
+    model = {0: {0: [(0.7, 1, 1.0, False), (0.3, 2, 0.0, True)],
+                 1: [(0.2, 1, 2.0, False), (0.8, 2, 3.0, True)],
+                 2: [(1.0, 2, -1.0, True)]},
+             1: {0: end, 1: end, 2: end},
+             2: {a: [(1.0, 2, 0.0, True)] for a in range(3)}}
+    b = np.array([[0.2, 0.3, 0.5], [0.2, 0.3, 0.5], [1 / 3, 1 / 3, 1 / 3]])
+    pi = np.array([[0.6, 0.4, 0.0], [0.6, 0.4, 0.0], [1 / 3, 1 / 3, 1 / 3]])
+    return from_model(model, start=[1.0, 0.0, 0.0], action_labels=("a0", "a1", "a2"),
+                      policies={"b": b, "pi": pi})
+
+
+@pytest.mark.parametrize("sampling", ["ordinary", "weighted"])
+def test_estimates_of_a_discounted_start_value_near_the_exact_one(sampling):
+    """gamma = 0.9: v_pi(0) = 0.6 (0.7 (1 + 0.9 * 2) + 0) + 0.4 (0.2 (2 + 0.9 * 2)
+    + 0.8 * 3) = 0.6 * 1.96 + 0.4 * 3.16 = 2.44. The mean estimate of 200 runs of 400
+    episodes is within 4 standard errors of it; run 0's incremental table V(0) is its own
+    curve's last value (the same discounted returns and ratios)."""
+    m = discounted_choice()
+    snaps = run(m, sampling=sampling, policy="pi", behaviour="b", gamma=0.9, episodes=400,
+                runs=200, seed=1)
+    last = snaps[-1]
+    assert last.results["exact_value"] == pytest.approx(2.44, abs=1e-12)
+    assert abs(last.metrics["estimate"] - 2.44) < 4 * last.metrics["estimate_se"]
+    assert last.metrics["estimate_se"] < 0.05
+    assert last.v[0] == pytest.approx(last.results["estimate_runs"][0][-1], rel=1e-9)
+    assert last.v[1] != 0.0  # state 1 has its own first-visit estimate too
+
+
+def test_without_an_exact_value_there_is_no_squared_error():
+    """A target policy that never ends (A <-> B for ever, gamma = 1) has no v_pi: the run
+    reports estimates only, and its note has no exact value."""
+    from rl_core.mdp import from_model
+
+    model = {0: {0: [(1.0, 1, 1.0, False)]}, 1: {0: [(1.0, 0, 2.0, False)]}}
+    m = from_model(model, start=[1.0, 0.0], action_labels=("go",))
+    snaps = run(m, sampling="ordinary", policy="random", behaviour="random", episodes=3,
+                max_steps=5)
+    for snap in snaps:
+        assert set(snap.metrics) == {"estimate", "estimate_se"}
+        assert snap.metrics["estimate"] == 7.0  # rho = 1, G = 1 + 2 + 1 + 2 + 1
+        assert snap.note == f"Episode {snap.iteration}: estimate of the start value 7.0000"
+    assert snaps[-1].results["exact_value"] is None and list(snaps[-1].v) == [7.0, 6.0]
