@@ -118,3 +118,30 @@ def test_the_sweep_budget_counts_the_sweeps_of_every_evaluation():
     snaps = run(mdp, gamma=1.0, theta=1e-9, max_sweeps=first + 1)
     assert [s.kind for s in snaps].count("improvement") == 1
     assert snaps[-1].status == "budget_exhausted" and snaps[-1].iteration == first + 1
+
+
+def test_a_given_starting_policy_is_the_one_evaluated_first():
+    """policy_iteration(..., pi=...) starts from that policy: "always left" (given as
+    integers) on the 4x4 grid with gamma 0.9. Its evaluation is the hand evaluation of that
+    policy (-1 in (0, 1), next to the corner; -10 = -1 / (1 - 0.9) in column 0 below the
+    corner, bumping into the wall for ever), and policy iteration still ends at v*,
+    -(1 - 0.9^d) / (1 - 0.9) at d steps from the nearer corner."""
+    from rl_core.algorithms.policy_iteration import policy_iteration
+
+    mdp = rl_core.make_gridworld("sb-4x4")
+    assert mdp.action_labels[3] == "left"
+    left = [[0, 0, 0, 1]] * 16
+    snaps = list(policy_iteration(mdp, options(PI.params, gamma=0.9, theta=1e-10),
+                                  np.random.default_rng(0), pi=left))
+    (sweeps, _), *_ = improvements(snaps)
+    model = to_model(mdp)
+    expected = np.zeros(16)
+    for _ in range(400):  # evaluate "left" by hand: 0.9^400 is far below the tolerance
+        expected = np.array([sum(p * (r + (0.0 if done else 0.9 * expected[s2]))
+                                 for p, s2, r, done in model[s][3]) for s in range(16)])
+    v = np.asarray(sweeps[-1].v)
+    assert v == pytest.approx(expected, abs=1e-8)
+    assert v[1] == pytest.approx(-1.0) and v[4] == pytest.approx(-10.0, abs=1e-8)
+    assert snaps[-1].status == "policy_stable"
+    d = -np.asarray(V_STAR, dtype=float)
+    assert np.asarray(snaps[-1].v) == pytest.approx(-(1 - 0.9 ** d) / 0.1, abs=1e-8)
