@@ -185,11 +185,11 @@ def test_the_explain_panel_reads_a_monte_carlo_update():
 
 def two_choices():
     """Two decisions, each between x and y, rewards that name the choice: in 0, x pays 1 and y
-    pays 2 (both go to 1); in 1, x pays 4 or 16 and y pays 8 or 32 (even odds; both end the
+    pays 2 (both go to 1); in 1, x pays 4 or 64 and y pays 8 or 32 (even odds; both end the
     episode). An episode's return tells which actions it took and what they paid; the noisy
     second rewards make the greedy action in 1 change now and then."""
     model = {0: {0: [(1.0, 1, 1.0, False)], 1: [(1.0, 1, 2.0, False)]},
-             1: {0: [(0.5, 2, 4.0, True), (0.5, 2, 16.0, True)],
+             1: {0: [(0.5, 2, 4.0, True), (0.5, 2, 64.0, True)],
                  1: [(0.5, 2, 8.0, True), (0.5, 2, 32.0, True)]},
              2: {0: [(1.0, 2, 0.0, True)], 1: [(1.0, 2, 0.0, True)]}}
     return from_model(model, start=[1.0, 0.0, 0.0], action_labels=("x", "y"))
@@ -204,27 +204,34 @@ def b_prob(q_row, a, epsilon):
 
 def off_policy_by_hand(episodes, epsilons, gamma):
     """The book's box over the decoded episodes: C <- C + W, Q <- Q + W/C (G - Q), stop at an
-    action that is not greedy, W <- W / b(A|S). Returns Q after each episode."""
+    action that is not greedy, W <- W / b(A|S). Returns Q after each episode, and how often
+    the behaviour's action was greedy when chosen (where one action was best), and how often
+    an action explored (not greedy when chosen) became greedy by its update, so that its
+    weight 1/b(A|S) = |A| / epsilon carried the pass on."""
     q, c = np.zeros((3, 2)), np.zeros((3, 2))
-    out = []
+    out, greedy, explored_on = [], [], 0
     for steps, epsilon in zip(episodes, epsilons, strict=True):
         probs = [b_prob(list(q[s]), a, epsilon) for s, a, _ in steps]  # b of the episode's Q
+        chosen = [(q[s, a] == q[s].max(), (q[s] == q[s].max()).sum() == 1) for s, a, _ in steps]
+        greedy += [(epsilon, was) for was, unique in chosen if unique]
         g, w = 0.0, 1.0
-        for (s, a, r), b in zip(reversed(steps), reversed(probs), strict=True):
+        for (s, a, r), b, (was, _) in zip(reversed(steps), reversed(probs), reversed(chosen),
+                                          strict=True):
             g = gamma * g + r
             c[s, a] += w
             q[s, a] += w / c[s, a] * (g - q[s, a])
             if q[s, a] != q[s].max():
                 break
+            explored_on += not was
             w /= b
         out.append(q.copy())
-    return out
+    return out, greedy, explored_on
 
 
 def decode(ret):
     """The steps (s, a, r) of an episode of ``two_choices`` from its return."""
     for r1 in (1.0, 2.0):
-        for r2 in (4.0, 16.0, 8.0, 32.0):
+        for r2 in (4.0, 64.0, 8.0, 32.0):
             if r1 + r2 == ret:
                 return [(0, int(r1 == 2.0), r1), (1, int(r2 in (8.0, 32.0)), r2)]
     raise AssertionError(ret)
@@ -255,29 +262,36 @@ def test_off_policy_control_is_the_weighted_importance_sampling_box():
     """Every episode's Q against the box recomputed from the episodes the run reports, with
     epsilon decaying from 1 to 0.2 (so b, and the weights, change from episode to episode):
     the weight W grows by 1/b only while the action taken is greedy, C accumulates W, and the
-    step is W / C. Kills: W multiplied by b, C not accumulated, the stop at a non-greedy
-    action removed, b(A|S) of the wrong action share, epsilon not the schedule's."""
+    step is W / C; and the actions follow b. Kills: W multiplied by b, C not accumulated, the
+    stop at a non-greedy action removed, b(A|S) of the wrong action share, epsilon not the
+    schedule's, actions drawn from another policy than the b the weights assume."""
     mdp = two_choices()
     given = {"gamma": 0.5, "epsilon": 1.0, "epsilon_schedule": "linear", "epsilon_min": 0.2,
-             "epsilon_decay": 0.5, "episodes": 80}
+             "epsilon_decay": 0.5, "episodes": 160}
     ends = run(OFF, mdp, seed=1, **given)
-    assert [e.iteration for e in ends] == list(range(1, 81))
-    epsilons = [max(0.2, 1.0 + min(1.0, (k - 1) / 40) * (0.2 - 1.0)) for k in range(1, 81)]
+    assert [e.iteration for e in ends] == list(range(1, 161))
+    epsilons = [max(0.2, 1.0 + min(1.0, (k - 1) / 80) * (0.2 - 1.0)) for k in range(1, 161)]
     assert [e.metrics["epsilon"] for e in ends] == pytest.approx(epsilons, abs=1e-15)
     episodes = [decode(e.metrics["episode_return"]) for e in ends]
     for e in ends:
         assert e.metrics["episode_length"] == 2 and e.note.endswith("reached a terminal state")
-    for i, (e, q) in enumerate(zip(ends, off_policy_by_hand(episodes, epsilons, 0.5),
-                                   strict=True)):
+    hand, greedy, explored_on = off_policy_by_hand(episodes, epsilons, 0.5)
+    for i, (e, q) in enumerate(zip(ends, hand, strict=True)):
         assert np.asarray(e.q)[:2] == pytest.approx(q[:2], rel=1e-12, abs=1e-12), i
-    # The episodes cover the cases: each action in each state, and stops at a non-greedy one.
+    # The episodes cover the cases: each action in each state, an explored action that went
+    # on to carry the weight back (its b is epsilon / 2, not the greedy share).
     firsts = [ep[0][1] for ep in episodes]
     seconds = [ep[1][1] for ep in episodes]
-    assert 0 < sum(firsts) < 80 and 0 < sum(seconds) < 80
+    assert 0 < sum(firsts) < 160 and 0 < sum(seconds) < 160
+    assert explored_on > 0
     # While epsilon is near 1 the behaviour is near uniform: each action about half the time.
     assert abs(np.mean(firsts[:20]) - 0.5) < 4 * 0.5 / np.sqrt(20)
+    # Once epsilon is 0.2 the behaviour is greedy with probability 0.9 (binomial, 4 sd).
+    late = [was for eps, was in greedy if eps == 0.2]
+    assert len(late) > 100
+    assert abs(np.mean(late) - 0.9) < 4 * np.sqrt(0.9 * 0.1 / len(late))
     assert ends[-1].status == "budget_exhausted"
-    assert ends[-1].results["outcome"] == "finished: 80 episodes"
+    assert ends[-1].results["outcome"] == "finished: 160 episodes"
 
 
 def test_off_policy_control_breaks_greedy_ties_at_random():

@@ -50,14 +50,19 @@ def linear_epsilon(episode):
 def check_episode_bookkeeping(snaps, n_episodes, max_steps):
     """Each step's snapshot carries its episode's number and its step (the run's count and
     the episode's own in the note); a Monte Carlo update after the episode's steps, the
-    episode's number and the run's step count at its end; each episode's snapshot its return,
+    episode's number, the run's step count at its end and its count n of updates of that
+    value; each episode's snapshot its return,
     length and how it ended. Returns the episodes' step terms."""
-    episodes, steps, total = [], [], 0
+    episodes, steps, total, visits = [], [], 0, {}
     for snap in snaps:
         if snap.kind == "step" and "g" in snap.terms:  # Monte Carlo's backward pass
+            u = snap.terms
             assert snap.iteration == len(episodes) + 1 and snap.step == total + len(steps)
             assert snap.note.startswith(f"Episode {snap.iteration}, t = ")
-            assert 0 <= snap.terms["n"] and snap.terms["target"] == snap.terms["g"]
+            # n counts the updates of V(s), or of Q(s, a), so far (1/n is the step size)
+            key = u["s"] if u["table"] == "V" else (u["s"], u["a"])
+            visits[key] = visits.get(key, 0) + 1
+            assert u["n"] == visits[key] and u["target"] == u["g"]
             continue
         if snap.kind == "step":
             t = snap.terms
