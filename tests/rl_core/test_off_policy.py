@@ -133,11 +133,12 @@ def test_ordinary_estimates_are_running_means_of_rho_g_across_chunks():
 def discounted_choice():
     """One decision state 0 with three actions and two outcomes each, and a second state 1:
     from 0, a0 -> 1 (0.7, reward 1) or ends (0.3, reward 0); a1 -> 1 (0.2, reward 2) or ends
-    (0.8, reward 3); a2 ends with reward -1. From 1 every action ends with reward 4 (0.5)
-    or 0 (0.5). Behaviour b = (0.2, 0.3, 0.5) in state 0; target pi = (0.6, 0.4, 0)."""
+    (0.8, reward 3); a2 ends with reward -1. From 1 every action stays in 1 (0.5, reward 0)
+    or ends with reward 4 (0.5), so episodes run several steps and later rewards are
+    discounted more. Behaviour b = (0.2, 0.3, 0.5); target pi = (0.6, 0.4, 0)."""
     from rl_core.mdp import from_model
 
-    end = [(0.5, 2, 4.0, True), (0.5, 2, 0.0, True)]
+    end = [(0.5, 1, 0.0, False), (0.5, 2, 4.0, True)]
     model = {0: {0: [(0.7, 1, 1.0, False), (0.3, 2, 0.0, True)],
                  1: [(0.2, 1, 2.0, False), (0.8, 2, 3.0, True)],
                  2: [(1.0, 2, -1.0, True)]},
@@ -151,17 +152,22 @@ def discounted_choice():
 
 @pytest.mark.parametrize("sampling", ["ordinary", "weighted"])
 def test_estimates_of_a_discounted_start_value_near_the_exact_one(sampling):
-    """gamma = 0.9: v_pi(0) = 0.6 (0.7 (1 + 0.9 * 2) + 0) + 0.4 (0.2 (2 + 0.9 * 2)
-    + 0.8 * 3) = 0.6 * 1.96 + 0.4 * 3.16 = 2.44. The mean estimate of 200 runs of 400
+    """gamma = 0.9: v(1) = 0.5 * 4 + 0.5 * 0.9 v(1), so v(1) = 2 / 0.55 = 40/11, and
+    v_pi(0) = 0.6 * 0.7 (1 + 0.9 v(1)) + 0.4 (0.2 (2 + 0.9 v(1)) + 0.8 * 3) (also by a linear
+    solve here). The mean estimate of 200 runs of 400
     episodes is within 4 standard errors of it; run 0's incremental table V(0) is its own
     curve's last value (the same discounted returns and ratios)."""
     m = discounted_choice()
     snaps = run(m, sampling=sampling, policy="pi", behaviour="b", gamma=0.9, episodes=400,
                 runs=200, seed=1)
     last = snaps[-1]
-    assert last.results["exact_value"] == pytest.approx(2.44, abs=1e-12)
-    assert abs(last.metrics["estimate"] - 2.44) < 4 * last.metrics["estimate_se"]
-    assert last.metrics["estimate_se"] < 0.05
+    v1 = 2 / 0.55
+    v0 = 0.6 * 0.7 * (1 + 0.9 * v1) + 0.4 * (0.2 * (2 + 0.9 * v1) + 0.8 * 3)
+    gp, r = m.transition_matrix(m.policy("pi"), 0.9)
+    assert np.linalg.solve(np.eye(3) - gp, r)[0] == pytest.approx(v0, rel=1e-12)
+    assert last.results["exact_value"] == pytest.approx(v0, rel=1e-12)
+    assert abs(last.metrics["estimate"] - v0) < 4 * last.metrics["estimate_se"]
+    assert last.metrics["estimate_se"] < 0.1  # so 4 SE is a tight check
     assert last.v[0] == pytest.approx(last.results["estimate_runs"][0][-1], rel=1e-9)
     assert last.v[1] != 0.0  # state 1 has its own first-visit estimate too
 
@@ -180,3 +186,35 @@ def test_without_an_exact_value_there_is_no_squared_error():
         assert snap.metrics["estimate"] == 7.0  # rho = 1, G = 1 + 2 + 1 + 2 + 1
         assert snap.note == f"Episode {snap.iteration}: estimate of the start value 7.0000"
     assert snaps[-1].results["exact_value"] is None and list(snaps[-1].v) == [7.0, 6.0]
+
+
+def test_the_run_is_its_seeds_and_its_snapshots_say_what_they_are():
+    """One seed, one run; every snapshot is an episode's, with the target policy as the
+    result's policy and no result fields before the last; run 0's table leaves the terminal
+    state at 0; one run has no spread (standard errors 0), two runs have one."""
+    m = one_state()
+    a = run(m, sampling="weighted", policy="left", episodes=40, seed=5)
+    b = run(m, sampling="weighted", policy="left", episodes=40, seed=5)
+    assert [s.metrics for s in a] == [s.metrics for s in b]
+    assert {s.kind for s in a} == {"episode"} and [s.iteration for s in a] == list(range(1, 41))
+    assert all(s.results == {} for s in a[:-1])
+    assert np.array_equal(a[-1].pi, m.policy("left"))
+    assert a[-1].v[1] == 0.0
+    assert all(s.metrics["estimate_se"] == 0.0 and s.metrics["squared_error_se"] == 0.0
+               for s in a)
+    two = run(m, sampling="ordinary", policy="left", episodes=200, runs=2, seed=5)[-1]
+    x = np.asarray(two.results["estimate_runs"])[:, -1]
+    assert x[0] != x[1]
+    assert two.metrics["estimate_se"] == pytest.approx(abs(x[0] - x[1]) / 2, rel=1e-9)
+
+
+def test_weighted_estimate_is_0_until_an_episode_has_a_weight():
+    """Before any episode with a non-zero weight (every step left, then the +1), the
+    weighted estimate has nothing to average: it is 0, not a guess."""
+    m = one_state()
+    last = run(m, sampling="weighted", policy="left", episodes=30, runs=20, seed=3)[-1]
+    curves = last.results["estimate_runs"]
+    assert any(curve[0] == 0.0 for curve in curves)
+    for curve in curves:
+        first = next((i for i, x in enumerate(curve) if x != 0.0), len(curve))
+        assert all(x == 0.0 for x in curve[:first])
