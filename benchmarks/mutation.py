@@ -11,6 +11,12 @@ and prints the killed share per file and in total, then the surviving mutants (`
 their diffs). mutmut runs, for each mutant, only the tests that call the mutated function, so the
 test selection is the fast rl_core tests: the few tests of several seconds (book figures
 averaged over many runs) are left out; they pin the same lines more slowly.
+
+Nothing is excluded from mutation (no ``# pragma: no mutate``): notes, labels and the explain
+terms' names are mutated and counted like any other line, and the tests check the parts a
+learner reads. Equivalent mutants (a ``terminated = False`` before a loop that always runs,
+``<`` for ``<=`` against a continuous uniform draw, round-off guards, ``errstate`` arguments)
+count as survivors.
 """
 
 from __future__ import annotations
