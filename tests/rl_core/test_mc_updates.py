@@ -294,6 +294,18 @@ def test_off_policy_control_is_the_weighted_importance_sampling_box():
     assert ends[-1].results["outcome"] == "finished: 160 episodes"
 
 
+def test_off_policy_control_with_tied_greedy_actions_at_the_start():
+    """Constant epsilon = 0.5: in the first episodes both actions are greedy (Q = 0), so
+    b(A|S) = 0.25 + 0.5 / 2 = 0.5 for either, and those episodes' weights enter the later
+    weighted averages; Q after every episode is the box's, recomputed by hand."""
+    mdp = two_choices()
+    ends = run(OFF, mdp, seed=4, gamma=0.5, epsilon=0.5, episodes=40)
+    episodes = [decode(e.metrics["episode_return"]) for e in ends]
+    hand, _, _ = off_policy_by_hand(episodes, [0.5] * 40, 0.5)
+    for i, (e, q) in enumerate(zip(ends, hand, strict=True)):
+        assert np.asarray(e.q)[:2] == pytest.approx(q[:2], rel=1e-12, abs=1e-12), i
+
+
 def test_off_policy_control_breaks_greedy_ties_at_random():
     """With Q = 0 both actions are greedy; with epsilon = 0 the first action is still either,
     about half the time each over 60 seeds (binomial: at least 15 of each, 4 sd)."""

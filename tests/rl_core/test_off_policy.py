@@ -206,6 +206,8 @@ def test_the_run_is_its_seeds_and_its_snapshots_say_what_they_are():
     x = np.asarray(two.results["estimate_runs"])[:, -1]
     assert x[0] != x[1]
     assert two.metrics["estimate_se"] == pytest.approx(abs(x[0] - x[1]) / 2, rel=1e-9)
+    sq = (x - 1.0) ** 2
+    assert two.metrics["squared_error_se"] == pytest.approx(abs(sq[0] - sq[1]) / 2, rel=1e-9)
 
 
 def test_weighted_estimate_is_0_until_an_episode_has_a_weight():
