@@ -322,7 +322,7 @@ def test_off_policy_control_episodes_cut_at_the_step_limit():
     ends = run(OFF, mdp, seed=0, episodes=30, epsilon=0.5, max_steps=1)
     for e in ends:
         assert e.metrics["episode_length"] == 1
-        assert e.note.endswith("it was cut at 1 steps")
+        assert e.note.endswith("it was cut at 1 step")
     q = np.asarray(ends[-1].q)
     assert q[0, 0] in (0.0, 1.0) and q[0, 1] in (0.0, 2.0) and q[1].tolist() == [0.0, 0.0]
     assert {e.metrics["episode_return"] for e in ends} == {1.0, 2.0}

@@ -80,8 +80,9 @@ def check_episode_bookkeeping(snaps, n_episodes, max_steps):
             end = "it reached a terminal state"
         else:  # cut by the step limit, at exactly the limit
             assert n == max_steps
-            end = f"it was cut at {max_steps} steps"
-        assert snap.note == f"Episode {number}: return {fmt(g)} in {n} steps; {end}"
+            end = f"it was cut at {max_steps} step" + ("s" if max_steps != 1 else "")
+        steps_taken = f"{n} step" + ("s" if n != 1 else "")
+        assert snap.note == f"Episode {number}: return {fmt(g)} in {steps_taken}; {end}"
         assert (snap.status == "budget_exhausted") == (number == n_episodes)
         episodes.append(steps)
         total, steps = total + n, []
