@@ -184,18 +184,7 @@
   }
 
   // --- colour and contrast ---------------------------------------------------------------
-  function hex(c) { return [1, 3, 5].map((i) => parseInt(c.slice(i, i + 2), 16)); }
-  function colourAt(scale, t) {
-    t = Math.max(0, Math.min(1, t));
-    for (let i = 1; i < scale.length; i++) {
-      if (t <= scale[i][0]) {
-        const [t0, c0] = scale[i - 1], [t1, c1] = scale[i];
-        const u = (t - t0) / (t1 - t0 || 1), a = hex(c0), b = hex(c1);
-        return a.map((x, j) => x + u * (b[j] - x));
-      }
-    }
-    return hex(scale[scale.length - 1][1]);
-  }
+  function colourAt(scale, t) { return window.RLCPlot.colourAt(scale, t); } // plot.js's
   function luminance(rgb) {
     const [r, g, b] = rgb.map((x) => { x /= 255; return x <= 0.03928 ? x / 12.92 : ((x + 0.055) / 1.055) ** 2.4; });
     return 0.2126 * r + 0.7152 * g + 0.0722 * b;
