@@ -161,6 +161,7 @@ class Learner:
         self.v = [0.0 if inert[s] else p.q0 for s in range(mdp.n_states)]  # V(s), prediction
         self.actions = [[a for a, ok in enumerate(row) if ok] for row in allowed]
         self.n = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
+        self.returns = [0.0] * mdp.n_states  # sum of the returns seen from s (MC prediction)
         self.limit = p.max_steps or mdp.time_limit or DEFAULT_MAX_STEPS
         self.total = 0  # steps of the episodes finished so far
         self.whole_next = True  # whether the next snapshot must carry the whole tables

@@ -54,7 +54,9 @@ def backward(agent: Learner, steps: list[Step], episode: int, *, per_state: bool
              first_visit: bool, watch: bool) -> Generator[Snapshot, None, None]:
     """Loop for each step of the episode, t = T-1, ..., 0: G <- gamma G + R_{t+1}; unless the
     pair (or state) appears earlier in the episode (first-visit), move its estimate towards G:
-    V(S_t) (column 0) or Q(S_t, A_t) <- old + alpha (G - old), an incremental average."""
+    V(S_t) (column 0) or Q(S_t, A_t) <- old + alpha (G - old), an incremental average; with
+    alpha = 1/n, V(S_t) <- average(Returns(S_t)) as the box says (the sum of the returns over
+    their number: what ``in_blocks`` computes a block at a time, to the last bit)."""
     first: dict = {}
     if first_visit:
         for t, (s, a, _) in enumerate(steps):
@@ -68,7 +70,11 @@ def backward(agent: Learner, steps: list[Step], episode: int, *, per_state: bool
         # V(S_t) lives in agent.v, Q(S_t, A_t) in agent.q
         row, col = (agent.v, s) if per_state else (agent.q[s], a)
         alpha, old = agent.alpha(s, 0 if per_state else a), row[col]
-        row[col] = old + alpha * (g - old)
+        if per_state and agent.constant_alpha is None:
+            agent.returns[s] += g
+            row[col] = agent.returns[s] / agent.n[s][0]
+        else:
+            row[col] = old + alpha * (g - old)
         if watch:
             what = (f"V({mdp.state_name(s)})" if per_state else
                     f"Q({mdp.state_name(s)}, {mdp.action_labels[a]})")

@@ -59,6 +59,7 @@ def in_blocks(agent: mf.Learner, pi: np.ndarray, exact: np.ndarray | None, live:
     """
     p, mdp = agent.p, agent.mdp
     v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=np.int64)
+    returns = np.zeros(mdp.n_states)  # sums of the returns seen (the 1/n schedule's averages)
     alpha = agent.constant_alpha
     is_live = np.zeros(mdp.n_states, dtype=bool)
     is_live[live] = True
@@ -86,13 +87,21 @@ def in_blocks(agent: mf.Learner, pi: np.ndarray, exact: np.ndarray | None, live:
             if not group.size:
                 continue
             state = int(s[group[0]])
-            x, visits, olds, news = float(v[state]), int(n[state]), [], []
-            for g_t in g[group].tolist():  # V(S_t) <- V(S_t) + alpha (G_t - V(S_t))
-                visits += 1
-                olds.append(x)
-                x = x + (alpha or 1.0 / visits) * (g_t - x)
-                news.append(x)
-            old[group], new[group], v[state], n[state] = olds, news, x, visits
+            if alpha is None:  # V(S_t) <- average(Returns(S_t)): running sums, in order
+                sums = np.cumsum(np.concatenate(([returns[state]], g[group])))[1:]
+                news = sums / (n[state] + np.arange(1, len(group) + 1))
+                returns[state] = sums[-1]
+                x, visits = float(news[-1]), int(n[state]) + len(group)
+            else:
+                x, visits, news = float(v[state]), int(n[state]), []
+                for g_t in g[group].tolist():  # V(S_t) <- V(S_t) + alpha (G_t - V(S_t))
+                    visits += 1
+                    x = x + alpha * (g_t - x)
+                    news.append(x)
+            new[group] = news
+            old[group[0]] = v[state]
+            old[group[1:]] = new[group[:-1]]
+            v[state], n[state] = x, visits
         ends = np.cumsum(np.bincount(who, minlength=block.n))  # updates up to each end
         rms: list = [None] * block.n
         if exact is not None:
