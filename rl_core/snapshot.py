@@ -55,7 +55,6 @@ _LAZY = ("note", "v", "q", "pi")
 _MAPPINGS = ("v_rows", "q_rows", "pi_rows", "metrics", "results")
 _OPTIONAL_MAPPINGS = ("terms", "arms")
 _PLAIN = ("updated", "step", "status")
-FIELDS = ("kind", "iteration") + _LAZY + _MAPPINGS + _OPTIONAL_MAPPINGS + _PLAIN
 # How __init__ keeps each keyword: a frozen mapping, an optional one, or under this key.
 _HOW = {**{n: "mapping" for n in _MAPPINGS}, **{n: "optional" for n in _OPTIONAL_MAPPINGS},
         **{n: "_" + n for n in _LAZY}, **{n: n for n in _PLAIN}}
@@ -100,7 +99,7 @@ class Snapshot:
             if how is None:
                 raise TypeError(f"Snapshot has no field {name!r}")
             if how == "mapping":
-                d[name] = MappingProxyType(dict(value)) if value else _EMPTY
+                d[name] = _frozen_mapping(value)
             elif how == "optional":
                 d[name] = None if value is None else _frozen_mapping(value)
             else:
@@ -131,17 +130,12 @@ class Snapshot:
 
     def replace(self, **changes: Any) -> Snapshot:
         """A copy with ``changes``; lazy fields not changed stay lazy (not computed here)."""
+        d = self.__dict__
+        fresh = Snapshot(changes.pop("kind", self.kind), changes.pop("iteration", self.iteration),
+                         changes.pop("note", d["_note"]), **changes)  # checked as __init__ does
         out = object.__new__(Snapshot)
-        d = out.__dict__
-        d.update(self.__dict__)
-        given = {k: changes.pop(k) for k in ("kind", "iteration") if k in changes}
-        d.update(given)
-        if "note" in changes:
-            d["_note"] = changes.pop("note")
-        rest = Snapshot("", 0, **changes).__dict__  # checked and frozen as __init__ does
-        for name in ("kind", "iteration", "_note"):
-            rest.pop(name)
-        d.update(rest)
+        out.__dict__.update(d)
+        out.__dict__.update(fresh.__dict__)
         return out
 
     def finished(self, status: str, note: str, **changes: Any) -> Snapshot:

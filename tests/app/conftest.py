@@ -2,15 +2,10 @@
 patches how runs compute, or what limits they meet, really computes. ``base_url`` is a real
 uvicorn serving the app on 127.0.0.1, for tests of sockets, disconnects and compression."""
 
-import socket
-import threading
-import time
-
-import httpx
 import pytest
-import uvicorn
 
 from app.recordings import recordings
+from tests.app.live import serving
 
 
 @pytest.fixture(autouse=True)
@@ -24,19 +19,5 @@ def no_recordings():
 def base_url():
     from app.main import app
 
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(100):
-        try:
-            httpx.get(url + "/healthz", timeout=1)
-            break
-        except httpx.TransportError:
-            time.sleep(0.05)
-    yield url
-    server.should_exit = True
-    thread.join(timeout=5)
+    with serving(app) as port:
+        yield f"http://127.0.0.1:{port}"

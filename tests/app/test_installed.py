@@ -6,13 +6,13 @@ from __future__ import annotations
 import re
 import shutil
 import signal
-import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import httpx
+
+from tests.app.live import free_port, wait_until_up
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGES = ["/", "/lab?env=gridworld&preset=sb-4x4&algorithm=value_iteration", "/reference",
@@ -49,9 +49,7 @@ def statuses(base: str) -> dict[str, int]:
 def test_pages_survive_the_installed_package_being_removed(tmp_path):
     site = tmp_path / "site-packages"
     wheel_layout(site)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     server = subprocess.Popen([sys.executable, "-c", SERVER, str(port)], cwd=tmp_path,
                               env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"},
                               stdout=subprocess.PIPE, text=True)
@@ -60,12 +58,7 @@ def test_pages_survive_the_installed_package_being_removed(tmp_path):
         assert package.is_relative_to(site)  # the copy, not the checkout
         assert not templates.is_relative_to(site) and not static.is_relative_to(site)
         base = f"http://127.0.0.1:{port}"
-        for _ in range(200):
-            try:
-                httpx.get(base + "/healthz", timeout=1)
-                break
-            except httpx.TransportError:
-                time.sleep(0.05)
+        wait_until_up(base, tries=200)
         before = statuses(base)
         assert len(before) > len(PAGES) and set(before.values()) == {200}, before
 

@@ -3,37 +3,21 @@
 from __future__ import annotations
 
 import socket
-import threading
 import time
 
 import httpx
 import pytest
-import uvicorn
 
 from app import serving
 from app.main import app
+from tests.app import live
 
 
 @pytest.fixture(scope="module")
 def server():
     serving.HEADER_SECONDS = 0.5
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    sock.close()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
-                                        http=serving.HeaderTimeoutH11Protocol))
-    thread = threading.Thread(target=srv.run, daemon=True)
-    thread.start()
-    for _ in range(100):
-        try:
-            httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1)
-            break
-        except httpx.TransportError:
-            time.sleep(0.05)
-    yield port
-    srv.should_exit = True
-    thread.join(timeout=5)
+    with live.serving(app, http=serving.HeaderTimeoutH11Protocol) as port:
+        yield port
     serving.HEADER_SECONDS = 10.0
 
 
