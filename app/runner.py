@@ -130,7 +130,10 @@ class Run:
         self.env = self.problem.describe()
         # The algorithm's curves and those its environment adds (an indicator per episode).
         self.curve_list = tuple(self.alg.curves) + tuple(getattr(self.problem, "curves", ()))
-        self._snapshots = self.alg.run(self.problem, self.options, spec["seed"])
+        # Blocks where the algorithm makes them (one snapshot for a block of episodes):
+        # their curves are collected as lists, a frame made of one of their episodes only
+        # when it is sent.
+        self._snapshots = self.alg.blocks(self.problem, self.options, spec["seed"])
         self.last: Snapshot | None = None
         self._points: dict[str, list] = {}  # curve (or its _se) -> its points so far
         self._keys = tuple(k for c in self.curve_list for k in (c.name, c.name + "_se"))
@@ -159,14 +162,17 @@ class Run:
         """Collect the curves from every snapshot, whatever frames are kept (a run of
         500,000 episodes makes as many snapshots: this loops over what each one has)."""
         self.last = snap
-        points = self._points
+        points, block = self._points, snap.span > 1
         for key, value in snap.metrics.items():
             kept = points.get(key)
             if kept is None:
                 if key not in self._wanted:
                     continue
                 kept = points[key] = []
-            kept.append(value)
+            if block:
+                kept.extend(value)
+            else:
+                kept.append(value)
 
     @property
     def curves(self) -> dict[str, list]:
@@ -213,16 +219,22 @@ class Run:
                                  "RLC_MAX_FRAMES); use every= to thin it")
             return fid, js
 
+        # Snapshot number ``index`` (from 1) is a frame if ``every`` divides it or it is the
+        # run's last; a block's moments are numbered one by one, made only when sent.
         pending, index, fid = None, 0, 0
         for snap in self:
-            if pending is not None:
-                index += 1
-                if index % every == 0:
-                    fid += 1
-                    frame = sent(fid, pending)
-                    if fid > after:
-                        yield frame
-            pending = snap
+            if pending is not None and index % every == 0:  # the last is not the run's last
+                fid += 1
+                frame = sent(fid, pending)
+                if fid > after:
+                    yield frame
+            for i in range(every - index % every - 1, snap.span - 1, every):
+                fid += 1
+                frame = sent(fid, snap.at(i))
+                if fid > after:
+                    yield frame
+            index += snap.span
+            pending = snap.at(snap.span - 1)
         if pending is not None:
             fid += 1
             frame = sent(fid, pending)

@@ -2,8 +2,11 @@
 
 Run: python benchmarks/blackjack.py [--episodes 500000] [--gym-episodes 50000]
 
-1. mc_prediction of stick_20 (the registry's run, snapshots and all) on the exact model's
-   Sampler, 500,000 episodes; target under 3 s.
+1. mc_prediction of stick_20 on the exact model's Sampler, 500,000 episodes, as the app's
+   runs read it (the registry's ``blocks``: a snapshot per block of episodes, each episode's
+   own snapshot made when read); target under 3 s. Also timed: the same through the app
+   (app.runner.Run to its result, every episode's curve points collected), and the registry's
+   ``run`` that makes one snapshot per episode.
 2. The same learner with every transition from Gymnasium's Blackjack-v1 (sab=True) instead
    (its episodes stepped one by one in Gymnasium and handed to the learner in the same
    blocks), on fewer episodes (per-episode times are compared); target: ours at least 10x
@@ -25,6 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's 
 
 import gymnasium as gym  # noqa: E402
 
+from app.runner import Run  # noqa: E402
+from app.settings import Settings  # noqa: E402
+from app.spec import parse  # noqa: E402
 from rl_core import modelfree  # noqa: E402
 from rl_core.envs.blackjack import NATURAL0, blackjack, state_index  # noqa: E402
 from rl_core.mdp import Block, Sampler  # noqa: E402
@@ -107,13 +113,27 @@ def main() -> None:
     mc = ALGORITHMS["mc_prediction"]
     m = blackjack()
 
-    def prediction(episodes):
-        return last(mc.run(m, options(mc.params, policy="stick_20", episodes=episodes, runs=1),
-                           0))
+    def prediction(episodes, how=mc.blocks):
+        return last(how(m, options(mc.params, policy="stick_20", episodes=episodes, runs=1),
+                        0))
+
+    def through_the_app():
+        settings = Settings()
+        run = Run(parse({"env": "blackjack", "algorithm": "mc_prediction",
+                         "episodes": args.episodes}, settings), settings)
+        for _ in run:
+            pass
+        return run.result()
 
     ours, _ = timed(lambda: prediction(args.episodes))
     print(f"mc_prediction, {args.episodes:,} episodes (exact model's Sampler): {ours:.2f} s "
           f"({ours / ref:.2f} x reference; target < 3 s)")
+    app_time, result = timed(through_the_app)
+    assert len(result["curves"]["episode_return"]) == args.episodes
+    print(f"  the same through the app (Run to its result, {args.episodes:,} points per curve): "
+          f"{app_time:.2f} s")
+    units_time, _ = timed(lambda: prediction(args.episodes, mc.run))
+    print(f"  the same as a snapshot per episode (the registry's run): {units_time:.2f} s")
     ours_small, _ = timed(lambda: prediction(args.gym_episodes))
     original = modelfree.Sampler
     modelfree.Sampler = GymnasiumSampler

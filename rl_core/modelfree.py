@@ -12,15 +12,16 @@ import bisect
 import functools
 import math
 import operator
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
 from rl_core.explain import count, fmt
 from rl_core.mdp import Sampler, TabularMDP
 from rl_core.protocol import Curve, Param, ParamError
-from rl_core.snapshot import Snapshot, WindowSums, readonly
+from rl_core.snapshot import Snapshot, WindowSums, readonly, units
 
 GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
 ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,
@@ -290,12 +291,19 @@ class Learner:
             self.marks = dict.fromkeys(self.marks, 0.0)
             self.seen = set()  # the next episode watches its own first actions
 
+        return self.episode_snapshot(episode, g, length, terminated, self.total, metrics, fields)
+
+    def episode_snapshot(self, episode: int, g: float, length: int, terminated: bool,
+                         total: int, metrics: dict[str, float], fields: Mapping[str, Any]
+                         ) -> Snapshot:
+        """The snapshot of an episode's end after ``total`` steps of the run, changing
+        nothing (a block of episodes makes its episodes' snapshots when they are read)."""
         def note() -> str:  # read for the frames shown only: most episodes are not
             end = ("reached a terminal state" if terminated
                    else f"was cut at {count(length, 'step')}")
             return f"Episode {episode}: return {fmt(g)} in {count(length, 'step')}; it {end}"
 
-        snap = Snapshot.episode(episode, note, self.total, metrics, fields)
+        snap = Snapshot.episode(episode, note, total, metrics, fields)
         if episode == self.p.episodes:  # the run's length, as asked
             return snap.replace(status="budget_exhausted",
                                 results={"outcome": f"finished: {count(episode, 'episode')}"})
@@ -342,7 +350,8 @@ def mean_and_se(values: list[float]) -> tuple[float, float]:
 
 
 def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs: int,
-             seed: int, window: tuple[int, int | None] | None = None) -> Iterator[Snapshot]:
+             seed: int, window: tuple[int, int | None] | None = None, blocks: bool = False
+             ) -> Iterator[Snapshot]:
     """Run 0's snapshots (seed ``seed``), each episode's metrics averaged over ``runs`` runs.
 
     Run i uses ``numpy.random.default_rng(seed + i)``, so algorithms compared with one seed
@@ -350,13 +359,16 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
     finishes one; only run 0 is shown step by step. With ``window`` (first, last episode,
     1-based inclusive; last None: the end), the last snapshot's ``results["per_run"]`` has
     each curve's mean over the window, run by run (what a parameter study averages).
+    A run's blocks (Snapshot.block) are kept as they are with ``blocks`` and a single run
+    (nothing to average), else taken apart.
     """
     sums = WindowSums(window) if window else None
     main = make_run(np.random.default_rng(seed))
     if runs == 1 and sums is None:
-        yield from main  # nothing to average
+        yield from (main if blocks else units(main))  # nothing to average
         return
-    others = [make_run(np.random.default_rng(seed + i)) for i in range(1, runs)]
+    main = units(main)
+    others = [units(make_run(np.random.default_rng(seed + i))) for i in range(1, runs)]
     for snap in main:
         if snap.kind != "episode":
             yield snap
@@ -376,12 +388,13 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
         yield snap.replace(metrics=metrics)
 
 
-def repeat(algorithm: Callable[..., Iterator[Snapshot]]) -> Callable:
-    """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed``."""
+def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False) -> Callable:
+    """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
+    ``run_blocks`` with ``blocks``)."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
         # A generator: the options are read when the run starts (a study sets its window).
         yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
-                            getattr(p, "per_run_window", None))
+                            getattr(p, "per_run_window", None), blocks)
     return run
 
 

@@ -215,6 +215,7 @@ class Algorithm:
     problem, values, seed, state, upto)`` replays the run to snapshot ``upto`` (1-based) and
     returns the terms of ``state``'s last update as named numbers (see rl_core.explain).
     ``counters`` names the result's counters and the snapshot attribute each reads.
+    ``blocks`` is ``run`` for a consumer that reads a block of moments as one snapshot.
     """
 
     name: str
@@ -232,6 +233,14 @@ class Algorithm:
     prediction: bool = False  # it evaluates a given policy (its result's policy is that one)
     runs: Param | None = None  # independent repetitions, if it averages over runs
     granularities: tuple[str, ...] = ()  # what one snapshot can be (state, sweep, step, ...)
+    # ``run`` for a consumer that takes blocks (Snapshot.block: one snapshot for many
+    # episodes), whose moments are run's snapshots exactly; None: run's own snapshots.
+    run_blocks: Callable[[Problem, Values, int], Iterator[Snapshot]] | None = field(
+        default=None, repr=False)
+
+    def blocks(self, problem: Problem, values: Values, seed: int) -> Iterator[Snapshot]:
+        """The run's snapshots, some of them blocks if the algorithm makes them."""
+        return (self.run_blocks or self.run)(problem, values, seed)
 
     def applies_to(self, env: Environment) -> bool:
         return self.problem == env.problem

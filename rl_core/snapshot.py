@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
@@ -90,6 +90,7 @@ class Snapshot:
     updated: tuple[int, ...] = ()
     step: int | None = None
     status: str | None = None
+    span = 1  # how many of its run's moments it stands for (a block, see block())
 
     def __init__(self, kind: str, iteration: int, note: str | Any = "", **fields: Any):
         d = self.__dict__
@@ -130,6 +131,8 @@ class Snapshot:
 
     def replace(self, **changes: Any) -> Snapshot:
         """A copy with ``changes``; lazy fields not changed stay lazy (not computed here)."""
+        if self.span != 1:
+            raise TypeError("a block's moments are its own: replace them, not the block")
         d = self.__dict__
         fresh = Snapshot(changes.pop("kind", self.kind), changes.pop("iteration", self.iteration),
                          changes.pop("note", d["_note"]), **changes)  # checked as __init__ does
@@ -138,11 +141,53 @@ class Snapshot:
         out.__dict__.update(fresh.__dict__)
         return out
 
+    @classmethod
+    def block(cls, last: Snapshot, metrics: Mapping[str, Sequence[float]],
+              unit: Callable[[int], Snapshot]) -> Snapshot:
+        """One snapshot for ``len`` of ``metrics``' lists consecutive moments of a run (a
+        block of episodes simulated side by side), so that a consumer that reads only the
+        curves and the end (a result, a benchmark of 500,000 episodes) does not pay for a
+        Python object per episode. It is ``last`` (the block's last moment: its kind,
+        iteration, step, tables, status) but for ``span`` and ``metrics``, which hold each
+        curve's points for the whole block, in order; ``at(i)`` is the block's i-th moment as
+        the run made one by one would give it (``unit(i)``, called only for those read)."""
+        out = object.__new__(cls)
+        d = out.__dict__
+        d.update(last.__dict__)
+        spans = {len(points) for points in metrics.values()}
+        if len(spans) != 1:
+            raise ValueError(f"a block's curves need as many points each, not {spans}")
+        d["span"], d["metrics"] = spans.pop(), MappingProxyType(dict(metrics))
+        d["_last"], d["_unit"] = last, unit
+        return out
+
+    def at(self, i: int) -> Snapshot:
+        """This snapshot's i-th moment (from 0): itself for a plain snapshot."""
+        if self.span == 1 and i == 0:
+            return self
+        if not 0 <= i < self.span:
+            raise IndexError(f"a snapshot of {self.span} moments has no moment {i}")
+        d = self.__dict__
+        return d["_last"] if i == self.span - 1 else d["_unit"](i)
+
+    def units(self) -> Iterator[Snapshot]:
+        """Its moments one by one (a plain snapshot's only moment is itself)."""
+        return (self.at(i) for i in range(self.span))
+
     def finished(self, status: str, note: str, **changes: Any) -> Snapshot:
         """This snapshot as the last of its run: with ``status`` and ``note`` appended (the
         note says the outcome to a person, in the result as ``outcome``)."""
         return self.replace(status=status, note=f"{self.note}. {note}",
                             results={**self.results, "outcome": note}, **changes)
+
+
+def units(snapshots: Iterable[Snapshot]) -> Iterator[Snapshot]:
+    """Snapshots one moment each: blocks (``Snapshot.block``) taken apart."""
+    for snap in snapshots:
+        if snap.span == 1:
+            yield snap
+        else:
+            yield from snap.units()
 
 
 class WindowSums:

@@ -16,20 +16,22 @@ from rl_core.algorithms._explain_update import explain_update
 from rl_core.algorithms._mc import backward, replay, returns
 from rl_core.mdp import TabularMDP
 from rl_core.protocol import Algorithm, register
-from rl_core.snapshot import Snapshot, readonly
+from rl_core.snapshot import Snapshot, readonly, units
 
 
-def mc_prediction(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
-                  ) -> Iterator[Snapshot]:
+def mc_prediction(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator,
+                  blocks: bool = False) -> Iterator[Snapshot]:
     """The book's box "First-visit MC prediction, for estimating V ≈ v_pi" (every-visit with
-    ``first_visit`` off; a constant alpha instead of averages with ``alpha_schedule``)."""
+    ``first_visit`` off; a constant alpha instead of averages with ``alpha_schedule``).
+    With ``blocks``, a run shown episode by episode may yield blocks (Snapshot.block)."""
     pi = readonly(mdp.policy(p.policy))
     agent = mf.Learner(mdp, p, gen, evaluating=pi)
     exact = dp.exact_values(mdp, pi, p.gamma)
     live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
     watch = p.granularity == "step"
     if not (watch or p.batch or mdp.indicators):
-        yield from in_blocks(agent, pi, exact, live)
+        snapshots = in_blocks(agent, pi, exact, live)
+        yield from (snapshots if blocks else units(snapshots))
         return
     batch = mf.Batch(mdp.n_states, p.gamma) if p.batch else None  # S&B 6.3
     episodes = agent.sampler.episodes(pi, agent.limit)  # pi is fixed: simulated in blocks
@@ -45,6 +47,63 @@ def mc_prediction(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
             batch.mc_values(agent.v)
         yield agent.episode_end(episode, sum(r for _, _, r in steps), len(steps), terminated,
                                 **mf.rms_error(agent.v, exact, live))
+
+
+def _updates(s: np.ndarray, g: np.ndarray, v: np.ndarray, n: np.ndarray,
+             returns: np.ndarray, alpha: float | None, dense: int | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The updates of states ``s`` towards returns ``g``, in that order: each one's old and
+    new V(S_t); ``v``, the visit counts ``n`` and the returns' sums change in place.
+
+    Each state's updates are sequential (the k-th uses the (k-1)-th's V) but different
+    states' are independent, so every state's k-th update is made at once, for k = 1, 2, ...,
+    with the box's own arithmetic in the box's order (V is the same bit for bit): in a grid
+    of a row per state when it is small (at most ``dense`` cells: by default 8 per update
+    and 65,536 more), else by gathering each k's updates."""
+    by_state = np.argsort(s, kind="stable")  # each state's updates, in order
+    ordered = s[by_state]
+    starts = np.flatnonzero(np.r_[True, ordered[1:] != ordered[:-1]])
+    states = ordered[starts]
+    sizes = np.diff(np.r_[starts, len(ordered)])
+    group = np.repeat(np.arange(len(states)), sizes)
+    rank = np.arange(len(ordered)) - starts[group]  # k - 1 of each update
+    g_sorted, seen = g[by_state], n[states].copy()
+    width = int(sizes.max(initial=0))
+    first = returns[states] if alpha is None else v[states]
+    if len(states) * (width + 1) <= (8 * len(s) + 65_536 if dense is None else dense):
+        grid = np.zeros((len(states), width + 1))
+        grid[:, 0], grid[group, rank + 1] = first, g_sorted
+        if alpha is None:  # V(S_t) <- average(Returns(S_t)): running sums (a sequential
+            grid = np.cumsum(grid, axis=1)  # accumulation along each row), over counts
+            news = grid[group, rank + 1] / (seen[group] + rank + 1)
+        else:  # V(S_t) <- V(S_t) + alpha (G_t - V(S_t)), column after column
+            for k in range(1, width + 1):
+                grid[:, k] = grid[:, k - 1] + alpha * (grid[:, k] - grid[:, k - 1])
+            news = grid[group, rank + 1]
+        x = grid[np.arange(len(states)), sizes]
+    else:
+        by_rank = np.argsort(rank, kind="stable")
+        bounds = np.r_[0, np.cumsum(np.bincount(rank, minlength=width))]
+        news, x = np.empty(len(ordered)), first.copy()
+        for k in range(width):
+            at = by_rank[bounds[k]:bounds[k + 1]]  # every state's (k+1)-th update
+            rows = group[at]
+            if alpha is None:
+                x[rows] = x[rows] + g_sorted[at]
+                news[at] = x[rows] / (seen[rows] + (k + 1))
+            else:
+                x[rows] = x[rows] + alpha * (g_sorted[at] - x[rows])
+                news[at] = x[rows]
+    olds = np.empty(len(ordered))
+    olds[starts] = v[states]
+    later = np.flatnonzero(rank > 0)
+    olds[later] = news[later - 1]
+    if alpha is None:
+        returns[states] = x
+    v[states], n[states] = news[starts + sizes - 1], seen + sizes
+    old, new = np.empty(len(s)), np.empty(len(s))
+    old[by_state], new[by_state] = olds, news
+    return old, new
 
 
 def in_blocks(agent: mf.Learner, pi: np.ndarray, exact: np.ndarray | None, live: np.ndarray
@@ -81,27 +140,8 @@ def in_blocks(agent: mf.Learner, pi: np.ndarray, exact: np.ndarray | None, live:
             who, t, s, g = who[first], t[first], s[first], g[first]
         order = np.lexsort((-t, who))  # the box's order: by episode, t = T-1, ..., 0
         who, s, g = who[order], s[order], g[order]
-        old, new, v0 = np.empty(len(s)), np.empty(len(s)), v.copy()
-        by_state = np.argsort(s, kind="stable")
-        for group in np.split(by_state, np.flatnonzero(np.diff(s[by_state])) + 1):
-            if not group.size:
-                continue
-            state = int(s[group[0]])
-            if alpha is None:  # V(S_t) <- average(Returns(S_t)): running sums, in order
-                sums = np.cumsum(np.concatenate(([returns[state]], g[group])))[1:]
-                news = sums / (n[state] + np.arange(1, len(group) + 1))
-                returns[state] = sums[-1]
-                x, visits = float(news[-1]), int(n[state]) + len(group)
-            else:
-                x, visits, news = float(v[state]), int(n[state]), []
-                for g_t in g[group].tolist():  # V(S_t) <- V(S_t) + alpha (G_t - V(S_t))
-                    visits += 1
-                    x = x + alpha * (g_t - x)
-                    news.append(x)
-            new[group] = news
-            old[group[0]] = v[state]
-            old[group[1:]] = new[group[:-1]]
-            v[state], n[state] = x, visits
+        v0 = v.copy()
+        old, new = _updates(s, g, v, n, returns, alpha)
         ends = np.cumsum(np.bincount(who, minlength=block.n))  # updates up to each end
         rms: list = [None] * block.n
         if exact is not None:
@@ -119,14 +159,27 @@ def in_blocks(agent: mf.Learner, pi: np.ndarray, exact: np.ndarray | None, live:
             out[states] = new[:upto][::-1][last]
             return readonly(out, copy=False)
 
-        end = agent.episode_end
-        for i, (length, done, error) in enumerate(zip(
-                block.lengths.tolist(), block.done.tolist(), rms, strict=True)):
-            episode += 1
-            yield end(episode, rewards[i], length, done, functools.partial(v_after, i),
-                      **({} if error is None else {"rms_error": error}))
-            if episode == p.episodes:
-                return
+        # The block as one snapshot: its curves' points as lists, each episode's own
+        # snapshot made only if it is read (a frame shown, an episode replayed).
+        take = min(block.n, p.episodes - episode)
+        lengths, done = block.lengths[:take].tolist(), block.done[:take].tolist()
+        totals = (agent.total + np.cumsum(block.lengths[:take])).tolist()
+        points = {"episode_return": rewards[:take], "episode_length": lengths}
+        if exact is not None:
+            points["rms_error"] = rms[:take]
+
+        def unit(i: int, first=episode, points=points, lengths=lengths, done=done,
+                 totals=totals, v_after=v_after) -> Snapshot:
+            return agent.episode_snapshot(
+                first + i + 1, points["episode_return"][i], lengths[i], done[i], totals[i],
+                {k: x[i] for k, x in points.items()}, {"v": functools.partial(v_after, i),
+                                                        "pi": pi})
+
+        episode, agent.total, agent.whole_next = episode + take, totals[-1], False
+        last = unit(take - 1)
+        yield last if take == 1 else Snapshot.block(last, points, unit)
+        if episode == p.episodes:
+            return
 
 
 register(Algorithm(
@@ -134,6 +187,8 @@ register(Algorithm(
     "S&B 5.1", "mdp",
     (mf.GAMMA, mf.ALPHA, mf.MC_ALPHA_SCHEDULE, mf.V0, mf.EPISODES, mf.MAX_STEPS, mf.BATCH,
      mf.GRANULARITY, mf.FIRST_VISIT, mf.POLICY),
-    mf.repeat(mc_prediction), curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS,
+    mf.repeat(mc_prediction), run_blocks=mf.repeat(
+        functools.partial(mc_prediction, blocks=True), blocks=True),
+    curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS,
     explain=explain_update, prediction=True,
     runs=mf.RUNS, check=mf.check_prediction, granularities=("step", "episode")))

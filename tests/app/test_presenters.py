@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from app.catalog import ENVIRONMENTS, fits
+from app.catalog import ALGORITHMS, ENVIRONMENTS, fits
 from app.presenters import FULL, SIGNIFICANT, FrameEncoder, rows_json
 from app.runner import Run
 from app.settings import Settings
@@ -150,3 +150,25 @@ def test_numbers_are_written_as_repr_writes_them():
                 want = [json.dumps(x, separators=(",", ":")) for x in
                         np.where(np.isfinite(r), r, None).tolist()]
                 assert got == want, (precision, b)
+
+
+@pytest.mark.parametrize("every", [1, 7, 64, 5000])
+def test_frames_of_a_run_made_in_blocks_are_its_episodes_one_by_one(every):
+    """mc_prediction makes blocks of episodes: the frames are those of its episodes one by one
+    (one in ``every`` and the last), and the result's curves have every episode's point."""
+    settings = Settings()
+    spec = parse({"env": "blackjack", "algorithm": "mc_prediction", "episodes": 1500,
+                  "every": every}, settings)
+    run = Run(spec, settings)
+    frames = list(run.frames())
+    alg = ALGORITHMS["mc_prediction"]
+    episodes = list(alg.run(run.problem, run.options, spec["seed"]))
+    shown = [e for i, e in enumerate(episodes, 1) if i % every == 0 or i == len(episodes)]
+    encoder = FrameEncoder(spec["precision"])
+    assert [fid for fid, _ in frames] == list(range(1, len(shown) + 1))
+    assert [js for _, js in frames] == [encoder.encode(e, i) for i, e in enumerate(shown, 1)]
+    curves = run.result()["curves"]
+    assert curves["episode_return"] == [e.metrics["episode_return"] for e in episodes]
+    assert len(curves["rms_error"]) == 1500
+    resumed = Run(spec, settings)
+    assert list(resumed.frames(after=len(frames) - 2)) == frames[-2:]
