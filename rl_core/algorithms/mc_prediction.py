@@ -60,6 +60,8 @@ def _updates(s: np.ndarray, g: np.ndarray, v: np.ndarray, n: np.ndarray,
     with the box's own arithmetic in the box's order (V is the same bit for bit): in a grid
     of a row per state when it is small (at most ``dense`` cells: by default 8 per update
     and 65,536 more), else by gathering each k's updates."""
+    if not len(s):
+        return np.empty(0), np.empty(0)
     by_state = np.argsort(s, kind="stable")  # each state's updates, in order
     ordered = s[by_state]
     starts = np.flatnonzero(np.r_[True, ordered[1:] != ordered[:-1]])

@@ -121,3 +121,10 @@ def test_a_block_is_its_last_moment_with_the_curves_of_all():
     with pytest.raises(ValueError):
         Snapshot.block(last, {"x": [1.0], "y": [1.0, 2.0]}, unit)
     assert last.at(0) is last and last.span == 1
+
+
+def test_a_block_without_updates_changes_nothing():
+    v, n, returns = np.ones(3), np.ones(3, dtype=np.int64), np.ones(3)
+    old, new = _updates(np.zeros(0, dtype=np.int64), np.zeros(0), v, n, returns, None)
+    assert old.size == new.size == 0
+    assert v.tolist() == n.tolist() == returns.tolist() == [1, 1, 1]
