@@ -70,7 +70,7 @@ def _updates(s: np.ndarray, g: np.ndarray, v: np.ndarray, n: np.ndarray,
     group = np.repeat(np.arange(len(states)), sizes)
     rank = np.arange(len(ordered)) - starts[group]  # k - 1 of each update
     g_sorted, seen = g[by_state], n[states].copy()
-    width = int(sizes.max(initial=0))
+    width = int(sizes.max())
     first = returns[states] if alpha is None else v[states]
     if len(states) * (width + 1) <= (8 * len(s) + 65_536 if dense is None else dense):
         grid = np.zeros((len(states), width + 1))
@@ -177,7 +177,7 @@ def in_blocks(agent: mf.Learner, pi: np.ndarray, exact: np.ndarray | None, live:
                 {k: x[i] for k, x in points.items()}, {"v": functools.partial(v_after, i),
                                                         "pi": pi})
 
-        episode, agent.total, agent.whole_next = episode + take, totals[-1], False
+        episode, agent.total = episode + take, totals[-1]
         last = unit(take - 1)
         yield last if take == 1 else Snapshot.block(last, points, unit)
         if episode == p.episodes:
