@@ -275,7 +275,13 @@ class Learner:
         flat: list[float] = []
         for row in self.q:
             flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
-        tables = functools.cache(functools.partial(greedy_tables, flat, self.mdp))
+        mdp, made = self.mdp, []
+
+        def tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            if not made:  # built once, on first read (a closure: functools.cache costs more
+                made.append(greedy_tables(flat, mdp))  # to make than this episode's steps)
+            return made[0]
+
         return {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
 
     def episode_end(self, episode: int, g: float, length: int, terminated: bool,
