@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import operator
-from bisect import bisect_left
 from typing import Any
 
 import numpy as np
@@ -102,17 +101,96 @@ def rows_json(a: np.ndarray, precision: int) -> list[str]:
         return numbers_json(a, precision)
     if a.ndim != 2 or not a.size:
         return [_dumps(x) for x in _plain(a, precision)]
+    fast = _tables_bytes(list(a), precision)  # each row a table
+    if fast is not None:
+        return ["[" + text.decode() + "]" for text in fast]
     return _grouped(numbers_json(a.ravel(), precision), a.shape[1], a.shape[0])
 
 
+_INTS: np.ndarray | None = None  # each integer part below HEADS: its digits' characters
+_DECIMALS: dict[int, np.ndarray] = {}  # each q-digit fractional part: its characters
+_TEMPLATES: dict[tuple, np.ndarray] = {}
+
+
+def _digit_tables(q: int) -> tuple[np.ndarray, np.ndarray]:
+    """Characters (4 and ``q`` bytes, 0 where nothing is written) of each integer part 0 ..
+    HEADS - 1, right-aligned without leading zeros, and of each fractional part of ``q``
+    digits without its trailing zeros (one always kept)."""
+    global _INTS
+    if _INTS is None:
+        _INTS = np.frombuffer(b"".join(str(i).rjust(4, "\0").encode() for i in range(HEADS)),
+                              dtype="V4")
+    table = _DECIMALS.get(q)
+    if table is None:
+        table = _DECIMALS[q] = np.frombuffer(b"".join(
+            (f"{i:0{q}d}".rstrip("0") or "0").ljust(q, "\0").encode() for i in range(10 ** q)),
+            dtype=f"V{q}")
+    return _INTS, table
+
+
+def _template(shapes: tuple[tuple[int, ...], ...], q: int) -> np.ndarray:
+    """The characters _tables_bytes writes for the numbers of tables of these shapes with
+    ``q`` decimals, one record a number, all but its sign and digits filled in: '[' opening
+    a table's row, '.', ']' closing the row, then ',' or a newline after a table's last
+    number (nothing after the last)."""
+    found = _TEMPLATES.get((shapes, q))
+    if found is None:
+        parts = []
+        for shape in shapes:
+            n, m = (shape[0], 1) if len(shape) == 1 else shape
+            i = np.arange(n * m)
+            first, last, rows = i % m == 0, i % m == m - 1, len(shape) == 2
+            part = np.zeros(n * m, dtype=[("open", "u1"), ("sign", "u1"), ("int", "V4"),
+                                          ("point", "u1"), ("decimals", f"V{q}"),
+                                          ("close", "u1"), ("sep", "u1")])
+            part["open"] = (first & rows) * ord("[")
+            part["point"] = ord(".")
+            part["close"] = (last & rows) * ord("]")
+            part["sep"] = ord(",")
+            part["sep"][-1] = ord("\n")  # the end of a table
+            parts.append(part)
+        found = _TEMPLATES[(shapes, q)] = np.concatenate(parts)
+        found["sep"][-1] = 0
+        while len(_TEMPLATES) > 64:
+            _TEMPLATES.pop(next(iter(_TEMPLATES)))
+    return found
+
+
+def _tables_bytes(tables: list[np.ndarray], precision: int) -> list[bytes] | None:
+    """The JSON of each 1-D or 2-D float array of ``tables`` rounded like ``np.round(a,
+    precision)``, without its outer brackets; None where this cannot write them (precision
+    above FAST_DECIMALS, a number not finite or of HEADS or more): then ``rows_json`` does.
+
+    A number rounded to p decimals is k / 10**p for a whole k, written as k's digits with
+    the point set in (see FAST_DECIMALS). The characters of all the tables' numbers are one
+    array of records ('[', sign, integer digits and decimals from lookup tables, '.', ']',
+    separator), zero where nothing is written, and the zeros are dropped from its bytes: a
+    few numpy operations for a frame's tables (their cost is in the calls, not the numbers).
+    """
+    if precision > FAST_DECIMALS or not tables or not all(t.size for t in tables):
+        return None
+    x = np.concatenate([t.ravel() for t in tables]) if len(tables) > 1 else tables[0].ravel()
+    q = max(precision, 1)  # whole numbers are written 3.0
+    k = np.rint(x * 10.0 ** precision) if precision else np.rint(x) * 10.0
+    w = np.abs(k)
+    if not w.max() < HEADS * 10 ** q:  # NaN fails it too
+        return None
+    ints, decimals = _digit_tables(q)
+    head = np.floor(w / 10 ** q)  # exact: a correctly rounded quotient of whole numbers
+    tail = w - head * 10 ** q
+    chars = _template(tuple(t.shape for t in tables), q).copy()
+    chars["sign"] = np.signbit(k) * ord("-")
+    chars["int"] = np.take(ints, head.astype(np.intp))
+    chars["decimals"] = np.take(decimals, tail.astype(np.intp))
+    return chars.tobytes().translate(None, b"\0").split(b"\n")
+
+
 class Table:
-    """What the client has of one table (V, pi or Q): the values last sent (``a``) and, when
-    known, the JSON of each of its rows (``text``, as ``rows_json(a)`` writes them)."""
+    """What the client has of one table (V, pi or Q): the values last sent (``a``)."""
 
     def __init__(self, name: str):
         self.name = name
         self.a: np.ndarray | None = None
-        self.text: list[str] | None = None
 
     def rows(self, out: dict, rows: dict, encoder: FrameEncoder) -> None:
         """A partial update: ``[[state, row], ...]`` of the rows given."""
@@ -122,7 +200,6 @@ class Table:
             self.a = self.a.copy()  # a snapshot's array, read-only
         for s, row in rows.items():
             self.a[s] = row
-        self.text = None  # written again when next whole
         out[self] = f'"d{self.name}":' + _dumps([[int(s), encoder.row(row)]
                                                  for s, row in rows.items()])
 
@@ -133,25 +210,7 @@ class Table:
             if not np.any(old != a):
                 return
         out[self] = f'"{self.name}":' + _dumps(_plain(a, precision))
-        self.a, self.text = a, None
-
-
-class _Layout:
-    """Where each table's rows lie when a frame's whole tables are laid end to end."""
-
-    def __init__(self, shapes: list[tuple[int, ...]]):
-        self.bounds: list[tuple[int, int]] = []  # each table's first and last + 1 row
-        self.widths: list[int] = []  # numbers in each of its rows
-        starts, counts, row, at = [], [], 0, 0
-        for shape in shapes:
-            n, m = shape[0], shape[1] if len(shape) == 2 else 1
-            self.bounds.append((row, row + n))
-            self.widths.append(m)
-            starts.append(at + m * np.arange(n))
-            counts.append(n)
-            row, at = row + n, at + n * m
-        self.starts = np.concatenate(starts)  # each row's first number
-        self.row_widths = np.repeat(self.widths, counts)
+        self.a = a
 
 
 class FrameEncoder:
@@ -165,9 +224,6 @@ class FrameEncoder:
     def __init__(self, precision: int):
         self.precision = precision
         self.tables = [(Table("V"), "v"), (Table("pi"), "pi"), (Table("Q"), "q")]
-        self._layouts: dict[tuple, _Layout] = {}
-        self._shapes: tuple = ()  # the previous frame's whole tables, and their numbers
-        self._flat: np.ndarray | None = None
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -238,64 +294,33 @@ class FrameEncoder:
         return (text + ("," + _dumps(tail)[1:] if tail else "}")).encode()
 
     def _whole(self, out: dict, whole: list[tuple[Table, np.ndarray]]) -> None:
-        """The members of the whole tables ``whole``, in one pass over all their numbers."""
-        shapes = tuple((t.name, a.shape) for t, a in whole)
-        previous, self._shapes = self._shapes, shapes
-        if not whole:
+        """The members of the whole tables ``whole``: nothing for a table the client has
+        already, its changed rows when few changed, else all of it; those all written at
+        once (_tables_bytes)."""
+        full: list[tuple[Table, np.ndarray]] = []
+        for t, a in whole:
+            old, t.a = t.a, a
+            if old is not None and old.shape == a.shape:
+                diff = old != a
+                moved = np.flatnonzero(diff if a.ndim == 1 else diff.any(axis=1)).tolist()
+                if not moved:
+                    continue
+                if len(moved) <= max(8, a.shape[0] // 4):
+                    if a.ndim == 1:  # one number per row, rounded as FrameEncoder.num does
+                        num = self.num
+                        out[t] = f'"d{t.name}":' + _dumps(
+                            [[s, num(x)] for s, x in zip(moved, a[moved].tolist(),
+                                                         strict=True)])
+                    else:
+                        out[t] = f'"d{t.name}":[' + ",".join(
+                            f"[{s},{text}]" for s, text in
+                            zip(moved, rows_json(a[moved], self.precision), strict=True)) + "]"
+                    continue
+            full.append((t, a))
+        if not full:
             return
-        layout = self._layouts.get(shapes)
-        if layout is None:
-            layout = self._layouts[shapes] = _Layout([a.shape for _, a in whole])
-        flat = np.concatenate([a.ravel() for _, a in whole]) if len(whole) > 1 else \
-            whole[0][1].ravel()
-        old, self._flat = self._flat, flat
-        # Each row: changed since the previous frame? (a table seen whole in the previous
-        # frame, and nothing since, is compared in one go with all the others)
-        known = [t.a is not None and t.a.shape == a.shape for t, a in whole]
-        if shapes == previous and old is not None:
-            changed = np.logical_or.reduceat(flat != old, layout.starts)
-        else:
-            changed = np.concatenate([
-                np.any((t.a != a).reshape(a.shape[0], -1), axis=1) if k
-                else np.ones(a.shape[0], dtype=bool)
-                for (t, a), k in zip(whole, known, strict=True)])
-        # Each row whose JSON is needed: the changed ones, and all of a table with no text
-        need = changed
-        for (t, _), (r0, r1) in zip(whole, layout.bounds, strict=True):
-            if t.text is None:
-                need = need.copy() if need is changed else need
-                need[r0:r1] = True
-        rows = np.flatnonzero(need).tolist()
-        items = numbers_json(flat[np.repeat(need, layout.row_widths)], self.precision) \
-            if rows else []
-        changed_rows = np.flatnonzero(changed).tolist()
-        at, i, c = 0, 0, 0  # positions in items, rows and changed_rows
-        for (t, a), (r0, r1), m, k in zip(whole, layout.bounds, layout.widths, known,
-                                          strict=True):
-            j = bisect_left(rows, r1, i)
-            mine = [r - r0 for r in rows[i:j]]
-            texts = items[at:at + m * len(mine)] if a.ndim == 1 else _grouped(
-                items[at:at + m * len(mine)], m, len(mine))
-            at, i = at + m * len(mine), j
-            if t.text is None:
-                t.text = texts
-            else:
-                for s, text in zip(mine, texts, strict=True):
-                    t.text[s] = text
-            d = bisect_left(changed_rows, r1, c)
-            moved = [r - r0 for r in changed_rows[c:d]]
-            c = d
-            t.a = a
-            n = r1 - r0
-            if k and not moved:
-                continue
-            if k and len(moved) <= max(8, n // 4):
-                if a.ndim == 1:  # one number per row, rounded as FrameEncoder.num does
-                    num = self.num
-                    out[t] = f'"d{t.name}":' + _dumps(
-                        [[s, num(x)] for s, x in zip(moved, a[moved].tolist(), strict=True)])
-                else:
-                    out[t] = f'"d{t.name}":[' + ",".join(
-                        f"[{s},{t.text[s]}]" for s in moved) + "]"
-            else:
-                out[t] = f'"{t.name}":[' + ",".join(t.text) + "]"
+        fast = _tables_bytes([a for _, a in full], self.precision)
+        for i, (t, a) in enumerate(full):
+            text = fast[i].decode() if fast is not None else ",".join(
+                rows_json(a, self.precision))
+            out[t] = f'"{t.name}":[' + text + "]"

@@ -93,6 +93,11 @@ def server_cpu(pid: int) -> float:
     return cpu_seconds(pid) + sum(cpu_seconds(c) for c in children(pid))
 
 
+def worker_cpu(pid: int) -> list[float]:
+    """Each worker process's CPU seconds (the server itself when it has no children)."""
+    return [cpu_seconds(c) for c in children(pid)] or [cpu_seconds(pid)]
+
+
 def paced(args: argparse.Namespace) -> None:
     # Distinct seeds: nothing to replay anyway. --same: one run for all, replayed from the
     # recording (what is left is the cost of serving frames).
@@ -103,11 +108,13 @@ def paced(args: argparse.Namespace) -> None:
     with Server(workers=args.workers, **env) as server:
         port = server.port
         asyncio.run(one_class(port, 10, DELAY_MS, args.same))  # warm-up (and the recording)
-        rows = []
+        rows, shares = [], []
         for _ in range(args.repeat):
-            cpu0 = server_cpu(server.proc.pid)
+            cpu0, each0 = server_cpu(server.proc.pid), worker_cpu(server.proc.pid)
             row = asyncio.run(one_class(port, args.clients, DELAY_MS, args.same))
             row["cpu"] = server_cpu(server.proc.pid) - cpu0
+            shares.append([round(b - a, 1) for a, b in zip(each0, worker_cpu(server.proc.pid),
+                                                            strict=False)])
             rows.append(row)
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
     print(f"{args.clients} clients{' (one run: replayed)' if args.same else ''}, "
@@ -116,7 +123,8 @@ def paced(args: argparse.Namespace) -> None:
           f"frame {med['first']:.0f} ms (last {med['last']:.0f} ms), 503s "
           f"{[r['refused'] for r in rows]}, server CPU {100 * med['cpu'] / med['wall']:.0f}% of "
           f"one core = {1000 * med['cpu'] / args.clients:.1f} ms a student, this client "
-          f"{100 * med['own'] / med['wall']:.0f}%; load average before {load_before}")
+          f"{100 * med['own'] / med['wall']:.0f}%; CPU s by worker {shares}; p99 lag by run "
+          f"{[round(r['p99']) for r in rows]} ms; load average before {load_before}")
 
 
 # The Figure 2.2 lesson's compare page: three runs, each a stream and (every > 1) a result.

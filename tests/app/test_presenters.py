@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from app.catalog import ALGORITHMS, ENVIRONMENTS, fits
-from app.presenters import FULL, SIGNIFICANT, FrameEncoder, rows_json
+from app.presenters import FULL, SIGNIFICANT, FrameEncoder, _tables_bytes, rows_json
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse
@@ -150,6 +150,17 @@ def test_numbers_are_written_as_repr_writes_them():
                 want = [json.dumps(x, separators=(",", ":")) for x in
                         np.where(np.isfinite(r), r, None).tolist()]
                 assert got == want, (precision, b)
+        # Several tables written at once (a frame's V, pi and Q), each as json writes it.
+        tables = [a, np.abs(a[: len(a) // 2 + 1]), a.reshape(1, -1), np.ones((3, 2)) * a[0]]
+        for precision in (0, 1, 2, 3, 4):
+            got = _tables_bytes(tables, precision)
+            if got is None:  # NaN, inf or too large for the fast path (rows_json above)
+                assert not all(np.all(np.abs(np.round(t, precision)) < 9999.5)
+                               for t in tables)
+                continue
+            want = [json.dumps(np.round(t, precision).tolist(), separators=(",", ":"))[1:-1]
+                    for t in tables]
+            assert [g.decode() for g in got] == want, (precision, a)
 
 
 @pytest.mark.parametrize("every", [1, 7, 64, 5000])
