@@ -201,8 +201,9 @@ paced_compute = PacedCompute()
 
 async def _ahead(frames: Iterator[Frame], delay: float,
                  computed: Callable[[list[Frame]], None]) -> AsyncIterator[list[Frame] | None]:
-    """A paced stream's frames, each alone and on its schedule (one per ``delay`` seconds
-    from the first), computed ahead by ``paced_compute``: at most AHEAD_BYTES and
+    """A paced stream's frames on its schedule (one per ``delay`` seconds from the first; a
+    frame late for it goes with the others already due, in one chunk), computed ahead by
+    ``paced_compute``: at most AHEAD_BYTES and
     AHEAD_SECONDS of the schedule ahead. ``computed`` sees each chunk as it is made (the
     recording). ``None`` comes instead of a frame while nothing was sent for
     KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
@@ -287,12 +288,17 @@ async def _ahead(frames: Iterator[Frame], delay: float,
             wait = start + sent * delay - time.perf_counter()
             if wait > 0:
                 await asyncio.sleep(wait)
-            fid, js = buffer.popleft()
-            held -= len(js)
-            sent += 1
+            # The frame due now, and with it any others already due (a late stream catches
+            # up in one write, not one send per frame, so a busy loop does less, not more).
+            due = [buffer.popleft()]
+            now = time.perf_counter()
+            while buffer and start + (sent + len(due)) * delay <= now:
+                due.append(buffer.popleft())
+            held -= sum(len(js) for _, js in due)
+            sent += len(due)
             if job is None and room():
                 submit()
-            yield [(fid, js)]
+            yield due
         if failed is not None:
             raise failed
     finally:
@@ -305,7 +311,7 @@ class Frames:
     """A run's frames in chunks: replayed from this worker's recording of the same run if it
     has one, else computed (and recorded once the run is complete, so the next client asking
     for it gets the recording; a client that leaves early records nothing). A paced stream's
-    chunks come one frame each on its schedule."""
+    chunks come on its schedule (a frame each, or the frames already due)."""
 
     def __init__(self, run: Run, after: int):
         self.run, self.after = run, after

@@ -135,6 +135,37 @@ def test_a_paced_stream_computes_its_short_run_before_its_first_frame_then_keeps
     assert min(gaps) >= 0.025
 
 
+def test_a_late_paced_stream_sends_the_frames_already_due_together_never_early(monkeypatch):
+    # Started at once (START_SECONDS 0) with frames 1-3 (frame 3 ends the first chunk), frame
+    # 4 takes 0.3 s to compute: frames 5 to 8 are then past due and go out together (one
+    # write), not one send each; none goes before its time.
+    import asyncio
+    import time
+
+    from app.streaming import _ahead
+
+    monkeypatch.setattr("app.streaming.START_SECONDS", 0.0)
+    delay = 0.03
+
+    def frames():
+        for i in range(1, 9):
+            time.sleep({3: 0.03, 4: 0.3}.get(i, 0.002))
+            yield i, b"{}"
+
+    async def scenario():
+        out = []
+        async for chunk in _ahead(frames(), delay, lambda c: None):
+            out.append((time.perf_counter(), [fid for fid, _ in chunk]))
+        return out
+
+    out = asyncio.run(scenario())
+    assert [fid for _, ids in out for fid in ids] == list(range(1, 9))
+    assert max(len(ids) for _, ids in out) >= 3
+    start = out[0][0]
+    for at, ids in out:
+        assert at >= start + (ids[-1] - 1) * delay - 0.002  # the last of a chunk is due too
+
+
 def test_paced_compute_runs_a_playing_stream_before_one_that_has_not_started():
     import asyncio
     import threading
