@@ -149,10 +149,11 @@ def _template(shapes: tuple[tuple[int, ...], ...], q: int) -> np.ndarray:
             part["sep"] = ord(",")
             part["sep"][-1] = ord("\n")  # the end of a table
             parts.append(part)
-        found = _TEMPLATES[(shapes, q)] = np.concatenate(parts)
+        found = np.concatenate(parts)
         found["sep"][-1] = 0
-        while len(_TEMPLATES) > 64:
-            _TEMPLATES.pop(next(iter(_TEMPLATES)))
+        if len(_TEMPLATES) >= 64:  # bounded (clear is one step: threads share these)
+            _TEMPLATES.clear()
+        _TEMPLATES[(shapes, q)] = found
     return found
 
 
