@@ -5,8 +5,13 @@ from __future__ import annotations
 import argparse
 import errno
 import ipaddress
+import os
+import shutil
+import signal
 import socket
 import sys
+import tempfile
+import time
 
 ALL_INTERFACES = ("0.0.0.0", "::", "")
 
@@ -135,9 +140,103 @@ def serve(argv: list[str]) -> int:
         reload = {"reload": True, "reload_dirs": [str(d) for d in dirs]}
     from app.serving import HeaderTimeoutH11Protocol  # a deadline for request headers
 
-    uvicorn.run("app.main:app", host=args.host, port=args.port, http=HeaderTimeoutH11Protocol,
-                workers=None if args.reload else args.workers, log_level="info", **reload)
-    return 0
+    if args.reload or args.workers == 1:
+        uvicorn.run("app.main:app", host=args.host, port=args.port,
+                    http=HeaderTimeoutH11Protocol, log_level="info", **reload)
+        return 0
+    return serve_workers(args.host, args.port, args.workers)
+
+
+def listening_socket(host: str, port: int) -> socket.socket:
+    """A socket listening on ``host:port`` that others may bind too (SO_REUSEPORT): one per
+    worker, and the kernel spreads new connections over them evenly."""
+    address_family, kind, proto, _, address = socket.getaddrinfo(
+        host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
+    sock = socket.socket(address_family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+    if address_family == socket.AF_INET6:
+        sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 0)
+    sock.bind(address)
+    sock.listen(2048)
+    sock.set_inheritable(True)
+    return sock
+
+
+def run_worker(sock: socket.socket, host: str, port: int) -> None:
+    """One worker process: uvicorn serving on its own listening socket."""
+    import uvicorn
+
+    from app.serving import HeaderTimeoutH11Protocol
+
+    config = uvicorn.Config("app.main:app", host=host, port=port,
+                            http=HeaderTimeoutH11Protocol, log_level="info")
+    uvicorn.Server(config).run(sockets=[sock])
+
+
+STARTING_SECONDS = 10.0  # a worker that dies sooner than this after starting is not restarted
+
+
+def serve_workers(host: str, port: int, workers: int) -> int:
+    """``workers`` processes, each accepting on its own socket bound to the same port, so a
+    class arriving at once is split evenly between them (one socket shared by all would hand
+    most connections to whichever worker is awake). The workers share their recordings of
+    finished runs through a temporary directory, removed at the end. A worker that dies is
+    started again (on the same socket: connections meanwhile wait in its queue); Ctrl-C (or
+    SIGTERM) stops them all."""
+    import multiprocessing
+
+    spawn = multiprocessing.get_context("spawn")  # the workers import this same code afresh
+    shared = None
+    if not os.environ.get("RLC_RECORDINGS_DIR"):
+        shared = tempfile.mkdtemp(prefix="rl-classroom-recordings-")
+        os.environ["RLC_RECORDINGS_DIR"] = shared  # inherited by the workers
+    sockets = [listening_socket(host, port) for _ in range(workers)]
+    stopping: list[int] = []
+    failed = 0
+
+    def stop(signum, frame) -> None:
+        stopping.append(signum)
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+
+    def start(sock: socket.socket):
+        proc = spawn.Process(target=run_worker, args=(sock, host, port), name="rl-worker")
+        proc.start()
+        proc.started = time.monotonic()
+        return proc
+    procs = [start(sock) for sock in sockets]
+    try:
+        while not stopping:
+            time.sleep(0.2)
+            for i, proc in enumerate(procs):
+                if proc.is_alive() or stopping:
+                    continue
+                if time.monotonic() - proc.started < STARTING_SECONDS:
+                    print(f"rl-classroom: error: a worker stopped while starting (exit code "
+                          f"{proc.exitcode}); see its messages above", file=sys.stderr)
+                    stopping.append(0)
+                    failed = 1
+                    break
+                print(f"rl-classroom: worker {proc.pid} stopped (exit code {proc.exitcode}); "
+                      "starting another", file=sys.stderr, flush=True)
+                procs[i] = start(sockets[i])
+    finally:
+        for proc in procs:  # (a Ctrl-C in the terminal reached them too: this is the same)
+            if proc.is_alive():
+                proc.terminate()
+        deadline = time.monotonic() + 10
+        for proc in procs:
+            proc.join(max(0.1, deadline - time.monotonic()))
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+        for sock in sockets:
+            sock.close()
+        if shared:
+            shutil.rmtree(shared, ignore_errors=True)
+            del os.environ["RLC_RECORDINGS_DIR"]
+    return failed
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,6 +20,7 @@ class Settings:
     retry_after: int = 5  # RLC_RETRY_AFTER: seconds a client is told to wait when full
     cache_mb: int = 64  # RLC_CACHE_MB: memory for recordings of finished runs (0: none)
     stall_seconds: float = 30.0  # RLC_STALL_SECONDS: a stream whose client read nothing ends
+    recordings_dir: str = ""  # RLC_RECORDINGS_DIR: recordings shared by workers (set by --workers)
 
     @classmethod
     def from_env(cls) -> Settings:

@@ -23,7 +23,6 @@ import itertools
 import json
 import logging
 import os
-import sys
 import threading
 import time
 from array import array
@@ -35,7 +34,7 @@ import anyio
 from fastapi.responses import StreamingResponse
 from fastapi.sse import format_sse_event
 
-from app.recordings import record_result, recordings
+from app.recordings import Recording, record_result, recordings
 from app.runner import Run, RunTimeout
 
 log = logging.getLogger("rl_classroom.streaming")
@@ -55,31 +54,6 @@ Frame = tuple[int, bytes]  # a frame's id and its JSON
 
 def dumps(obj: Any) -> str:
     return json.dumps(obj, separators=(",", ":"), allow_nan=False)
-
-
-class Recording:
-    """A finished run's frames (ids 1..n) as one block of JSON lines, and its summary: about
-    a third of the memory of a list of strings, and ``nbytes`` is what it really takes."""
-
-    def __init__(self, parts: list[bytes], ends: array, summary: dict):
-        self.blob = b"".join(parts)  # the frames' JSON, each followed by a newline
-        self.ends = ends  # where each frame's line ends in ``blob``
-        self.summary = summary
-        self.nbytes = (sys.getsizeof(self.blob) + sys.getsizeof(self.ends) +
-                       2 * sys.getsizeof(dumps(summary)))  # a small dict: about twice its JSON
-
-    def __len__(self) -> int:
-        return len(self.ends)
-
-    def chunk(self, start: int, stop: int) -> list[Frame]:
-        """Frames start+1 .. stop (ids), as in a computed chunk."""
-        blob, ends = self.blob, self.ends
-        begin = ends[start - 1] if start else 0
-        out = []
-        for i in range(start, min(stop, len(ends))):
-            out.append((i + 1, blob[begin:ends[i] - 1]))  # without its newline
-            begin = ends[i]
-        return out
 
 
 def _taker(frames: Iterator[Frame]) -> Callable[[int], tuple[list[Frame], BaseException | None]]:
@@ -308,10 +282,11 @@ async def _ahead(frames: Iterator[Frame], delay: float,
 
 
 class Frames:
-    """A run's frames in chunks: replayed from this worker's recording of the same run if it
-    has one, else computed (and recorded once the run is complete, so the next client asking
-    for it gets the recording; a client that leaves early records nothing). A paced stream's
-    chunks come on its schedule (a frame each, or the frames already due)."""
+    """A run's frames in chunks: replayed from a recording of the same run (this worker's or,
+    shared, another's) if there is one, else computed (and recorded once the run is complete,
+    so the next client asking for it gets the recording; a client that leaves early records
+    nothing). A paced stream's chunks come on its schedule (a frame each, or the frames
+    already due)."""
 
     def __init__(self, run: Run, after: int):
         self.run, self.after = run, after
@@ -321,10 +296,11 @@ class Frames:
     async def chunks(self) -> AsyncIterator[list[Frame] | None]:
         run = self.run
         delay = run.spec["delay_ms"] / 1000
-        # A paced run computes at its pace: nobody waits for it, and it waits for nobody.
-        if self.recording is None and not delay:
-            await recordings.wait_for_others(run.settings, self.query, ("frames",))
-            self.recording = recordings.get(run.settings, ("frames", self.query))
+        # A paced run computes at its pace: nobody waits for it, and it waits for nobody
+        # (but another worker's recording of it serves).
+        if self.recording is None:
+            self.recording = await recordings.find(run.settings, ("frames", self.query),
+                                                   ("frames",), wait=not delay)
         if self.recording is not None:
             async for chunk in paced(self._replay(), delay):
                 yield chunk
@@ -360,8 +336,8 @@ class Frames:
                 if kept is not None:
                     recording = Recording(kept, ends, run.summary())
                     kept = None
-                    recordings.put(run.settings, ("frames", self.query), recording,
-                                   recording.nbytes)
+                    await recordings.keep(run.settings, ("frames", self.query), recording,
+                                          recording.nbytes)
                 if recordings.wants(run.settings, ("result", self.query)):
                     await record_result(run, self.query)  # the run is complete: at hand
         finally:

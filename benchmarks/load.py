@@ -4,8 +4,10 @@ Run:  python benchmarks/load.py [--clients 300] [--workers 2] [--max-streams N] 
       [--same]
       python benchmarks/load.py --lesson   (30 students opening one lesson, from recordings)
 
-Each client opens its own run (cliff Sarsa, episodes=60, delay_ms=50, a distinct seed) and
-reads it to the end over a raw socket; the lag of frame i is its arrival minus (arrival of
+The server is the real command, ``python -m app.cli --workers N`` (what a teacher runs). Each
+client opens its own run (cliff Sarsa, episodes=60, delay_ms=50, a distinct seed) and reads
+it to the end over a raw socket, asking for gzip as a browser does (and un-chunking and
+decompressing the stream to count its frames); the lag of frame i is its arrival minus (arrival of
 frame 1 + i x 50 ms). Printed: p50/p99 lag (median over repeats), median time to the first
 frame, 503 answers, the server's CPU and this client's own CPU (a saturated client would look
 like a slow server). Bounded: at most 1000 clients, 127.0.0.1 only, every read has a timeout,
@@ -22,11 +24,12 @@ import statistics
 import subprocess
 import sys
 import time
+import zlib
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from stream import Server, cpu_seconds  # noqa: E402  (same folder: the uvicorn helper)
+from stream import Server, cpu_seconds  # noqa: E402  (same folder: the server helper)
 
 HOST = "127.0.0.1"  # loopback only, by design
 MAX_CLIENTS = 1000
@@ -36,23 +39,55 @@ QUERY = "env=gridworld&preset=cliff&algorithm=sarsa&episodes=60&delay_ms={delay}
 FRAME = re.compile(rb"event: frame\n")
 
 
+REQUEST = ("GET {path} HTTP/1.1\r\nHost: {host}\r\nAccept-Encoding: gzip, deflate, br\r\n"
+           "Connection: close\r\n\r\n")
+
+
+class Body:
+    """A response body as it arrives: chunked transfer coding removed, gzip decompressed."""
+
+    def __init__(self, head: bytes):
+        lower = head.lower()
+        self.chunked = b"transfer-encoding: chunked" in lower
+        self.gzip = zlib.decompressobj(16 + zlib.MAX_WBITS) if (
+            b"content-encoding: gzip" in lower) else None
+        self.raw = b""
+
+    def feed(self, data: bytes) -> bytes:
+        if self.chunked:
+            self.raw += data
+            out = []
+            while True:
+                line_end = self.raw.find(b"\r\n")
+                if line_end < 0:
+                    break
+                size = int(self.raw[:line_end].split(b";")[0], 16)
+                if len(self.raw) < line_end + 2 + size + 2:
+                    break
+                out.append(self.raw[line_end + 2:line_end + 2 + size])
+                self.raw = self.raw[line_end + 2 + size + 2:]
+            data = b"".join(out)
+        return self.gzip.decompress(data) if self.gzip else data
+
+
 async def student(port: int, path: str, out: dict) -> None:
     """One student's stream, read to its end; arrival times of frames into ``out``."""
     t0 = time.perf_counter()
     reader, writer = await asyncio.open_connection(HOST, port)
     try:
-        writer.write(f"GET {path} HTTP/1.1\r\nHost: {HOST}\r\nConnection: close\r\n\r\n"
-                     .encode())
+        writer.write(REQUEST.format(path=path, host=HOST).encode())
         head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), READ_TIMEOUT)
         status = int(head.split(b" ", 2)[1])
         out["status"] = status
+        out["gzip"] = b"content-encoding: gzip" in head.lower()
+        body = Body(head)
         arrivals, tail = [], b""
         while status == 200:
             data = await asyncio.wait_for(reader.read(1 << 16), READ_TIMEOUT)
             if not data:
                 break
             now = time.perf_counter()
-            buf = tail + data
+            buf = tail + body.feed(data)
             arrivals += [now] * len(FRAME.findall(buf))
             tail = buf[-16:] if not buf.endswith(b"\n\n") else b""
             if b"event: done" in buf or b"event: error" in buf:
@@ -69,6 +104,7 @@ async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dic
         delay=delay_ms, seed=1000 + (0 if same else i)), results[i]) for i in range(n)))
     wall, own = time.perf_counter() - t0, time.process_time() - own0
     lags, firsts, refused = [], [], 0
+    assert all(r.get("gzip") for r in results if r.get("status") == 200), "not gzipped"
     for r in results:
         if r.get("status") == 503:
             refused += 1
@@ -94,8 +130,14 @@ def server_cpu(pid: int) -> float:
 
 
 def worker_cpu(pid: int) -> list[float]:
-    """Each worker process's CPU seconds (the server itself when it has no children)."""
-    return [cpu_seconds(c) for c in children(pid)] or [cpu_seconds(pid)]
+    """Each worker process's CPU seconds (the server itself when it has no children; not
+    multiprocessing's resource tracker)."""
+    workers = []
+    for c in children(pid):
+        with open(f"/proc/{c}/cmdline", "rb") as f:
+            if b"resource_tracker" not in f.read():
+                workers.append(c)
+    return [cpu_seconds(c) for c in workers] or [cpu_seconds(pid)]
 
 
 def paced(args: argparse.Namespace) -> None:
@@ -135,8 +177,7 @@ FIGURE_2_2 = ["env=bandit&runs=2000&steps=1000&every=5&algorithm=epsilon_greedy&
 async def fetch(port: int, path: str) -> int:
     reader, writer = await asyncio.open_connection(HOST, port)
     try:
-        writer.write(f"GET {path} HTTP/1.1\r\nHost: {HOST}\r\nConnection: close\r\n\r\n"
-                     .encode())
+        writer.write(REQUEST.format(path=path, host=HOST).encode())
         head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), READ_TIMEOUT)
         while await asyncio.wait_for(reader.read(1 << 16), READ_TIMEOUT):
             pass

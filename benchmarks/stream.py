@@ -1,4 +1,4 @@
-"""Streaming speed against a real uvicorn on 127.0.0.1 (started and stopped by this script).
+"""Streaming speed against the real server on 127.0.0.1 (started and stopped by this script).
 
 Run: python benchmarks/stream.py
 Prints: frames/s for one client (10x10 value iteration, granularity state, no pacing), time to
@@ -145,16 +145,22 @@ async def classroom_at_once(base: str, pid: int, label: str, people: int = 31) -
           f"page at the same moment: all served in {wall:.2f} s, server CPU {cpu:.2f} s")
 
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
 class Server:
-    """uvicorn on a free port, killed on exit; extra environment variables for its settings."""
+    """The real command (``python -m app.cli``, as ``rl-classroom`` runs it) of this checkout
+    on a free port, stopped on exit; extra environment variables for its settings. Its log
+    (one line a request) goes to /tmp/rl-classroom-bench.log."""
 
     def __init__(self, workers: int = 1, **env: str):
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
+        self.log = open("/tmp/rl-classroom-bench.log", "ab")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port",
-             str(self.port), "--workers", str(workers), "--log-level", "warning"],
-            env={**os.environ, **env})
+            [sys.executable, "-m", "app.cli", "--host", "127.0.0.1", "--port", str(self.port),
+             "--workers", str(workers)], cwd=ROOT, env={**os.environ, **env},
+            stdout=self.log, stderr=self.log)
 
     def __enter__(self) -> Server:
         for _ in range(100):
@@ -166,8 +172,13 @@ class Server:
         return self
 
     def __exit__(self, *exc) -> None:
-        self.proc.terminate()
-        self.proc.wait(timeout=10)
+        self.proc.terminate()  # the command stops its workers
+        try:
+            self.proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.log.close()
 
 
 def main() -> None:

@@ -69,10 +69,8 @@ def algorithms() -> list[dict]:
 
 async def _result(request: Request, run: StoppableRun) -> Response:
     query = run.spec.query()
-    body = recordings.get(run.settings, ("result", query))  # finished here before?
-    if body is None:
-        await recordings.wait_for_others(run.settings, query, ("frames", "result"))
-        body = recordings.get(run.settings, ("result", query))
+    # finished before (here or on another worker), or being computed by another request?
+    body = await recordings.find(run.settings, ("result", query), ("frames", "result"))
     if body is not None:
         return Response(body, media_type="application/json")
     with recordings.computing(run.settings, query, "result"):

@@ -1,10 +1,14 @@
 """A real server on loopback for the tests that need sockets: a free port, uvicorn in a
-thread, and waiting until it answers."""
+thread (or a server process), and waiting until it answers."""
 
 from __future__ import annotations
 
 import contextlib
+import os
+import signal
 import socket
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -43,3 +47,30 @@ def serving(app, **config) -> Iterator[int]:
     finally:
         server.should_exit = True
         thread.join(timeout=5)
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+@contextlib.contextmanager
+def process(*command: str, env: dict[str, str] | None = None,
+            port: int | None = None) -> Iterator[tuple[subprocess.Popen, int]]:
+    """``python -m <command...>`` from this checkout on ``port`` (a free one by default),
+    started in its own session, waited for until it answers, and stopped (SIGTERM, then
+    SIGKILL) at the end. ``{port}`` in the command is replaced by the port."""
+    port = port or free_port()
+    proc = subprocess.Popen([sys.executable, "-m", *(c.format(port=port) for c in command)],
+                            cwd=ROOT, env={**os.environ, **(env or {})},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        wait_until_up(f"http://127.0.0.1:{port}", tries=200)
+        yield proc, port
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()

@@ -26,3 +26,57 @@ def test_run_bad_parameter_says_which(capsys):
 def test_run_help_lists_the_algorithms_options(capsys):
     assert main(["run", "--env", "gridworld", "--algorithm", "sarsa", "--help"]) == 0
     assert "--alpha" in capsys.readouterr().out
+
+
+def sockets_of(pid):
+    """How many sockets the process ``pid`` has open."""
+    import os
+
+    fds = f"/proc/{pid}/fd"
+    return sum(os.readlink(f"{fds}/{fd}").startswith("socket:") for fd in os.listdir(fds))
+
+
+def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
+    import glob
+    import os
+    import signal
+    import socket
+    import subprocess
+    import time
+
+    import httpx
+
+    from .live import process
+
+    before = set(glob.glob("/tmp/rl-classroom-recordings-*"))
+    with process("app.cli", "--port", "{port}", "--workers", "2") as (proc, port):
+        out = subprocess.run(["pgrep", "-P", str(proc.pid), "-f", "spawn_main"],
+                             capture_output=True, text=True).stdout
+        workers = [int(p) for p in out.split()]
+        assert len(workers) == 2
+        for _ in range(300):  # until both are up: the same sockets (listener, loop's pipe)
+            idle = [sockets_of(w) for w in workers]
+            if idle[0] == idle[1] >= 3:
+                break
+            time.sleep(0.1)
+        # Forty students connect at once: each worker accepts its share (one socket each,
+        # the kernel spreads connections; 20 +- 3 each), not whichever is awake all of them.
+        held = [socket.create_connection(("127.0.0.1", port)) for _ in range(40)]
+        for _ in range(300):  # until both have taken theirs (one may still be starting)
+            taken = [sockets_of(w) - n for w, n in zip(workers, idle, strict=True)]
+            if sum(taken) >= 40:
+                break
+            time.sleep(0.1)
+        for s in held:
+            s.close()
+        assert sum(taken) == 40 and min(taken) >= 8, taken
+        query = {"env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "episodes": 20}
+        done = [httpx.get(f"http://127.0.0.1:{port}/api/runs/stream", params=query,
+                          timeout=30).text.rsplit("data: ", 1)[1] for _ in range(8)]
+        assert sum('"recorded":true' in d for d in done) == 7  # computed once, on one worker
+        (shared,) = set(glob.glob("/tmp/rl-classroom-recordings-*")) - before
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in the terminal: the whole group
+        assert proc.wait(timeout=15) == 0
+        assert not any(os.path.exists(f"/proc/{w}") and
+                       "zombie" not in open(f"/proc/{w}/status").read() for w in workers)
+        assert not os.path.exists(shared)  # the recordings directory is removed

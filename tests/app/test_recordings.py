@@ -1,6 +1,8 @@
-"""Recordings of finished runs: a class opening one lesson computes it once per worker."""
+"""Recordings of finished runs: a class opening one lesson computes it once (across workers too)."""
 
 from __future__ import annotations
+
+from array import array
 
 import pytest
 from fastapi.testclient import TestClient
@@ -254,3 +256,65 @@ def test_csv_export_of_a_run_just_streamed_is_not_computed_again(no_computing):
         r = client.get("/lab/export.csv", params={**CLIFF, "table": table})
         assert r.status_code == 200 and r.text.count("\n") > 10
     assert client.get("/lab/export.csv", params={**CLIFF, "table": "curves"}).text == fresh
+
+
+# Workers share recordings through a directory: two server processes sharing one stand for
+# two workers of `rl-classroom --workers 2` (test_cli tests the command itself).
+FIGURE_2_2 = {"env": "bandit", "runs": 2000, "steps": 1000, "every": 5,
+              "algorithm": "epsilon_greedy", "epsilon": 0.1}  # about a second to compute
+
+
+def test_a_run_computed_by_one_worker_is_replayed_by_another(tmp_path):
+    import asyncio
+
+    import httpx
+
+    from .live import process
+
+    env = {"RLC_RECORDINGS_DIR": str(tmp_path)}
+    uvicorn = ("uvicorn", "app.main:app", "--port", "{port}", "--log-level", "warning")
+    with process(*uvicorn, env=env) as (_, a), process(*uvicorn, env=env) as (_, b):
+        A, B = f"http://127.0.0.1:{a}", f"http://127.0.0.1:{b}"
+
+        async def both():  # the teacher on A; a moment later a student's request lands on B
+            async with httpx.AsyncClient(timeout=30) as c:
+                first = asyncio.create_task(c.get(A + "/api/runs/stream", params=FIGURE_2_2))
+                await asyncio.sleep(0.3)
+                second = await c.get(B + "/api/runs/stream", params=FIGURE_2_2)
+                return await first, second
+        first, second = (parse_sse(r.text) for r in asyncio.run(both()))
+        assert "recorded" not in first[-1]["data"]
+        assert second[-1]["data"]["recorded"] is True  # B waited for A, then replayed it
+        assert [e["data"] for e in second[:-1]] == [e["data"] for e in first[:-1]]
+        result = httpx.get(B + "/api/runs/result", params=FIGURE_2_2, timeout=30)
+        assert result.content == httpx.get(A + "/api/runs/result", params=FIGURE_2_2).content
+        health = httpx.get(B + "/healthz").json()
+        assert health["replays"] == 2  # the stream and the result: nothing computed on B
+        cliff = httpx.get(B + "/api/runs/stream", params={**CLIFF, "seed": 9}).text
+        assert "recorded" not in parse_sse(cliff)[-1]["data"]  # another run is computed
+
+
+def test_the_shared_directory_keeps_to_the_budget_least_recently_used_first(tmp_path):
+    import os
+
+    from app.recordings import Recording, Shelf
+
+    s = Settings(cache_mb=1, recordings_dir=str(tmp_path))
+    shelf = Shelf(str(tmp_path))
+    for i, name in enumerate("abcd"):
+        shelf.write(s, (name,), bytes(240_000))
+        os.utime(tmp_path / shelf.name(s, (name,)), (i, i))  # a, b, c, d in that order
+    assert shelf.read(s, ("a",)) == bytes(240_000)  # a is now the most recently used
+    shelf.write(s, ("e",), bytes(240_000))
+    assert shelf.read(s, ("b",)) is None and shelf.nbytes() <= 1_000_000
+    assert all(shelf.read(s, (n,)) is not None for n in "acde")
+    shelf.write(s, ("big",), bytes(300_000))  # over a quarter of the budget: not kept
+    assert shelf.read(s, ("big",)) is None
+    rec = Recording([b'{"a":1}\n', b'{"b":2}\n'], array("Q", [8, 16]), {"status": "ok"})
+    shelf.write(s, ("r",), rec)
+    back = shelf.read(s, ("r",))
+    assert back.chunk(0, 2) == rec.chunk(0, 2) and back.summary == rec.summary
+    path = tmp_path / shelf.name(s, ("r",))
+    path.write_bytes(path.read_bytes()[:-3])  # damaged (say, a full disk): not served
+    assert shelf.read(s, ("r",)) is None
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".part-")]
