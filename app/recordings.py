@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import asyncio
 import fcntl
+import gzip
 import hashlib
 import json
 import os
@@ -38,7 +39,7 @@ import sys
 import tempfile
 from array import array
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
 from typing import Any
 
@@ -48,6 +49,7 @@ from fastapi.responses import JSONResponse
 from app.settings import Settings
 
 WAIT_SECONDS = 3.0  # how long a request waits for another that is computing the same run
+GZIP_LEVEL = 6  # as app.compression compresses what it sends
 POLL_SECONDS = 0.02  # how often a request looks whether another worker has finished
 
 
@@ -274,6 +276,15 @@ class Recordings:
                      else sys.getsizeof(value))
         return value
 
+    async def gzipped(self, settings: Settings, key: tuple, body: Callable[[], bytes]) -> bytes:
+        """``body()`` gzipped, made once (off the loop) and kept beside the recording it is
+        made from: thirty students replaying a lesson's run then cost no compression."""
+        packed = self.get(settings, key)
+        if packed is None:
+            packed = await anyio.to_thread.run_sync(lambda: gzip.compress(body(), GZIP_LEVEL))
+            self.put(settings, key, packed, sys.getsizeof(packed))
+        return packed
+
     async def keep(self, settings: Settings, key: tuple, value: Any, nbytes: int) -> None:
         """``put``, and the same in the shared directory (written off the loop)."""
         new = self.wants(settings, key) and nbytes <= self.largest(settings)
@@ -357,6 +368,8 @@ class Recordings:
 
 
 recordings = Recordings()
+
+GZIP_HEADERS = {"Content-Encoding": "gzip", "Vary": "Accept-Encoding"}
 
 
 async def record_result(run: Any, query: str) -> bytes:

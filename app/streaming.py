@@ -31,10 +31,11 @@ from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Any
 
 import anyio
-from fastapi.responses import StreamingResponse
+from fastapi.responses import Response, StreamingResponse
 from fastapi.sse import format_sse_event
 
-from app.recordings import Recording, record_result, recordings
+from app.compression import accepts_gzip
+from app.recordings import GZIP_HEADERS, Recording, record_result, recordings
 from app.runner import Run, RunTimeout
 
 log = logging.getLogger("rl_classroom.streaming")
@@ -463,6 +464,27 @@ class RunStream(StreamingResponse):
                          "(RLC_STALL_SECONDS)", self.stall_seconds)
         finally:
             await self.body_iterator.aclose()
+
+
+async def replayed_gzipped(run: Run, after: int, accept_encoding: str) -> Response | None:
+    """A whole recorded run's stream (no pacing, no resume) for a client that takes gzip:
+    the same events as ``sse_events`` replaying it, compressed once per worker rather than
+    for every student (so the gzip middleware passes it on as it is). None if the run has no
+    recording at hand (this worker's or the shared one)."""
+    if after or run.spec["delay_ms"] or not accepts_gzip(accept_encoding):
+        return None
+    query = run.spec.query()
+    recording = await recordings.find(run.settings, ("frames", query), wait=False)
+    if recording is None:
+        return None
+
+    def body() -> bytes:
+        return b"".join([_sse("meta", run.meta(), retry=RETRY_MS),
+                         _sse_frames(recording.chunk(0, len(recording))),
+                         _sse("done", {**recording.summary, "recorded": True})])
+    packed = await recordings.gzipped(run.settings, ("sse.gz", query), body)
+    return Response(packed, media_type="text/event-stream",
+                    headers={**GZIP_HEADERS, "Cache-Control": "no-cache"})
 
 
 def event_stream(run: Run, after: int) -> RunStream:

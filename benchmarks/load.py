@@ -194,20 +194,22 @@ async def open_lesson(port: int) -> list[int]:
 
 
 def lesson(args: argparse.Namespace, students: int = 30) -> None:
+    load_before = " ".join(f"{x:.1f}" for x in os.getloadavg())
     with Server(workers=args.workers) as server:
         t0 = time.perf_counter()
         asyncio.run(open_lesson(server.port))  # the teacher, on the projector
         teacher = time.perf_counter() - t0
-        cpu0, t0 = server_cpu(server.proc.pid), time.perf_counter()
+        cpu0, t0, own0 = server_cpu(server.proc.pid), time.perf_counter(), time.process_time()
 
         async def klass():
             return await asyncio.gather(*(open_lesson(server.port) for _ in range(students)))
         codes = asyncio.run(klass())
         wall, cpu = time.perf_counter() - t0, server_cpu(server.proc.pid) - cpu0
+        own = time.process_time() - own0
     bad = sum(c != 200 for cs in codes for c in cs)
     print(f"Figure 2.2 lesson, {args.workers} worker(s): teacher {teacher:.2f} s, then "
           f"{students} students at once served in {wall:.2f} s (non-200: {bad}), server CPU "
-          f"{cpu:.2f} s")
+          f"{cpu:.2f} s, this client's CPU {own:.2f} s; load average {load_before}")
 
 
 def main() -> None:

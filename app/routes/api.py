@@ -9,11 +9,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response, StreamingResponse
 
 from app.catalog import describe_algorithms, describe_environments, openapi_parameters
+from app.compression import accepts_gzip
 from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import RunDep
-from app.recordings import record_result, recordings
+from app.recordings import GZIP_HEADERS, record_result, recordings
 from app.runner import RunTimeout
-from app.streaming import RunStream, event_stream, ndjson_stream
+from app.streaming import RunStream, event_stream, ndjson_stream, replayed_gzipped
 
 # What every run endpoint may answer besides its success: a parameter that is not allowed
 # (422, naming it: FastAPI's own error shape) and a full worker (503 with Retry-After).
@@ -72,6 +73,9 @@ async def _result(request: Request, run: StoppableRun) -> Response:
     # finished before (here or on another worker), or being computed by another request?
     body = await recordings.find(run.settings, ("result", query), ("frames", "result"))
     if body is not None:
+        if accepts_gzip(request.headers.get("accept-encoding", "")):  # compressed once
+            packed = await recordings.gzipped(run.settings, ("result.gz", query), lambda: body)
+            return Response(packed, media_type="application/json", headers=GZIP_HEADERS)
         return Response(body, media_type="application/json")
     with recordings.computing(run.settings, query, "result"):
         return await _computed_result(request, run, query)
@@ -105,18 +109,23 @@ SSE_DOC = {200: {"description": "text/event-stream: meta, frame..., done | error
 
 @router.get("/runs/stream", responses=SSE_DOC,
             openapi_extra=_openapi("The run as Server-Sent Events"))
-async def stream(run: RunDep, after: AfterDep) -> RunStream:
+async def stream(request: Request, run: RunDep, after: AfterDep) -> Response:
     """``meta``, then ``frame`` events (ids 1, 2, ...), then ``done`` or ``error``.
 
     ``Last-Event-ID: n`` resumes after frame n (the run is replayed deterministically).
     """
-    return event_stream(run, after)
+    return await _stream(request, run, after)
 
 
 @router.post("/runs/stream", responses=SSE_DOC,
              openapi_extra=_openapi("The run as Server-Sent Events"))
-async def stream_post(run: RunDep, after: AfterDep) -> RunStream:
-    return event_stream(run, after)
+async def stream_post(request: Request, run: RunDep, after: AfterDep) -> Response:
+    return await _stream(request, run, after)
+
+
+async def _stream(request: Request, run: StoppableRun, after: int) -> Response:
+    packed = await replayed_gzipped(run, after, request.headers.get("accept-encoding", ""))
+    return packed or event_stream(run, after)
 
 
 NDJSON_DOC = {200: {"description": "application/x-ndjson: meta, frame..., done | error",

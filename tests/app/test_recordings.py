@@ -318,3 +318,23 @@ def test_the_shared_directory_keeps_to_the_budget_least_recently_used_first(tmp_
     path.write_bytes(path.read_bytes()[:-3])  # damaged (say, a full disk): not served
     assert shelf.read(s, ("r",)) is None
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".part-")]
+
+
+def test_a_replay_to_a_client_taking_gzip_is_compressed_once_and_the_same(monkeypatch):
+    import gzip as gz
+
+    plain = {"Accept-Encoding": "identity"}
+    first = client.get("/api/runs/stream", params=CLIFF, headers=plain)
+    again = client.get("/api/runs/stream", params=CLIFF, headers=plain)  # replayed, as is
+    made = []
+    compress = gz.compress
+    monkeypatch.setattr(gz, "compress", lambda *a: made.append(1) or compress(*a))
+    zipped = [client.get("/api/runs/stream", params=CLIFF, headers={"Accept-Encoding": "gzip"})
+              for _ in range(3)]
+    assert all(r.headers["content-encoding"] == "gzip" for r in zipped)
+    assert {r.text for r in zipped} == {again.text} and len(made) == 1
+    assert parse_sse(first.text)[:-1] == parse_sse(again.text)[:-1]
+    result = [client.get("/api/runs/result", params=CLIFF, headers=h)
+              for h in (plain, {"Accept-Encoding": "gzip"}, {"Accept-Encoding": "gzip"})]
+    assert result[1].headers["content-encoding"] == "gzip" and len(made) == 2
+    assert result[0].content == result[1].content == result[2].content
