@@ -23,6 +23,7 @@ import itertools
 import json
 import logging
 import os
+import sys
 import threading
 import time
 from array import array
@@ -47,6 +48,7 @@ AHEAD_BYTES = 512_000  # a paced stream's frames computed ahead of the schedule,
 AHEAD_SECONDS = 10.0  # and at most this much of its schedule
 START_SECONDS = 0.5  # a paced stream starts once it has computed this long, whatever it has
 COMPUTE_NICE = 5  # the paced-compute thread's scheduling priority below the event loop's
+SWITCH_SECONDS = 0.0005  # how long a thread holding the GIL keeps it from one waiting for it
 RETRY_MS = 3000
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
 
@@ -122,8 +124,9 @@ class PacedCompute:
     most urgent first: a stream already playing before one that has not started, among those
     the one whose frames run out first, and among the others the first to arrive (so that a
     class arriving at once starts one after another, each then on its schedule). The thread
-    runs COMPUTE_NICE below the event loop's priority, where the system allows it, so that
-    sending on time comes before computing ahead."""
+    runs COMPUTE_NICE below the event loop's priority, where the system allows it, and the
+    process's GIL switch interval is SWITCH_SECONDS, so that sending on time comes before
+    computing ahead."""
 
     def __init__(self) -> None:
         self._heap: list = []
@@ -144,6 +147,11 @@ class PacedCompute:
         return future
 
     def _work(self) -> None:
+        # The event loop gives up the GIL in every socket write and compression, and then
+        # waits for this thread to hand it back: by default after up to 5 ms, so sends queue
+        # behind the computing. A shorter interval for the whole process: p99 lag of 300
+        # paced students on two workers 197 -> 34 ms (benchmarks/load.py, same load).
+        sys.setswitchinterval(SWITCH_SECONDS)
         try:  # Linux: a thread's own nice value
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(),
                            min(19, os.getpriority(os.PRIO_PROCESS, 0) + COMPUTE_NICE))
