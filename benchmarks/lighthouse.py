@@ -35,7 +35,7 @@ PAGES = [
 ]
 
 
-def lighthouse(tools: Path, url: str) -> dict:
+def lighthouse(tools: Path, url: str, save: Path | None = None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "lh.json"
         env = {**os.environ, "CHROME_PATH": os.environ.get("CHROME_PATH", "/usr/bin/chromium")}
@@ -44,6 +44,8 @@ def lighthouse(tools: Path, url: str) -> dict:
                         "--only-categories=performance", "--output=json",
                         f"--output-path={out}"], env=env, check=True, timeout=300)
         report = json.loads(out.read_text())
+        if save:
+            save.write_text(out.read_text())
     a = report["audits"]
     scripting = sum(item["duration"] for item in a["mainthread-work-breakdown"]["details"]["items"]
                     if item["group"] == "scriptEvaluation")
@@ -59,14 +61,16 @@ def main() -> None:
     ap.add_argument("--tools", default="/tmp/tools", help="folder with node_modules/lighthouse")
     ap.add_argument("--only", default="", help="only the URLs containing this")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--save", default="", help="folder to keep each report's JSON in (lh-N.json)")
     args = ap.parse_args()
     with Server() as server:
-        for path in PAGES:
+        for number, path in enumerate(PAGES):
             if args.only not in path:
                 continue
-            for _ in range(args.repeat):
+            for k in range(args.repeat):
                 load = os.getloadavg()[0]
-                r = lighthouse(Path(args.tools), server.base + path)
+                save = Path(args.save) / f"lh-{number}-{k}.json" if args.save else None
+                r = lighthouse(Path(args.tools), server.base + path, save)
                 print(f"{r['score']:3d}  TBT {r['tbt_ms']:6.0f} ms  "
                       f"LCP {r['lcp_ms'] / 1e3:5.1f} s  CLS {r['cls']:.3f}  "
                       f"script {r['script_ms'] / 1e3:5.1f} s  "

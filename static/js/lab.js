@@ -578,50 +578,83 @@
       this.legendEl = el.querySelector("[data-role=legend]");
       this.connect();
     }
+    // The run's Server-Sent Events, read with fetch: a network chunk of hundreds of frames is
+    // one task that keeps each frame's text (parsed later, in slices), not one DOM event per
+    // frame. A stream cut before its done event resumes after the last frame received
+    // (Last-Event-ID, as an EventSource would); a busy server (503) is asked again.
     connect() {
-      const es = new EventSource("/api/runs/stream?" + this.query);
-      this.es = es;
-      es.addEventListener("meta", (e) => {
-        const meta = JSON.parse(e.data);
-        this.env = meta.env; this.meta = meta;
-        this.timeline.curves = meta.algorithm.curves;
-        this.el.querySelectorAll("[data-view-option]").forEach((x) => {
-          const want = x.dataset.viewOption;
-          const show = want === meta.env.view || (want === "states" && meta.env.states);
-          // the toolbar keeps the room of what it does not show, so nothing below it moves
-          if (x.classList.contains("reserve")) x.style.visibility = show ? "visible" : "hidden";
-          else x.hidden = !show;
-        });
-        this.fitGrid();
-        this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
-      });
-      es.addEventListener("frame", (e) => {
-        // a resumed stream repeats nothing, but be safe (the event's id is the frame's)
-        if (e.lastEventId && Number(e.lastEventId) <= this.timeline.count) return;
-        this.timeline.add(e.data);
-        this.digestSoon();  // which says "changed" once for all the frames of a delivery
-      });
-      es.addEventListener("done", (e) => {
-        this.done = true; this.summary = JSON.parse(e.data); es.close(); this.changed();
-        // With every > 1 the frames skip sweeps or episodes; the curves then come whole from
-        // the result of the same run (same query, so the same numbers).
-        // A curve with per-run lines (Curve.runs) gets them from the result too.
-        const perRun = this.meta && this.meta.algorithm.curves.some((c) => c.runs);
-        if (this.meta && (this.meta.spec.every > 1 || perRun)) this.fetchCurves(!(this.meta.spec.every > 1));
-      });
-      es.addEventListener("error", (e) => {
-        if (e.data) { this.failure = JSON.parse(e.data).message; es.close(); this.changed(); return; }
-        // Refused (a full worker answers 503): EventSource gives up, so try again a few times.
-        // Frames already here are skipped when the replay repeats them.
-        if (es.readyState === EventSource.CLOSED && !this.done) {
-          this.retries = (this.retries || 0) + 1;
-          if (this.retries <= 6) {
-            this.busy = `The server is busy; trying again in 5 s (${this.retries}/6)…`;
-            setTimeout(() => { this.busy = null; this.connect(); }, 5000);
-          } else { this.busy = null; this.failure = "the stream could not be opened"; }
-          this.changed();
+      const headers = this.timeline.count ? { "Last-Event-ID": String(this.timeline.count) } : {};
+      let ended = false;
+      fetch("/api/runs/stream?" + this.query, { headers, cache: "no-store" }).then((res) => {
+        if (!res.ok || !res.body) {
+          ended = true;
+          if (res.status === 503 || res.status >= 500) { this.retry(); return null; }
+          return res.json().then((body) => {
+            const d = body && body.detail;
+            this.fail(Array.isArray(d) ? d.map((x) => x.msg).join("; ") : (d && d.message) || d || `the server answered ${res.status}`);
+          }, () => this.fail(`the server answered ${res.status}`));
         }
+        const reader = res.body.getReader(), decoder = new TextDecoder();
+        let buf = "";
+        const pump = () => reader.read().then(({ done, value }) => {
+          if (value) buf += decoder.decode(value, { stream: true });
+          if (buf.includes("\r")) buf = buf.replace(/\r\n?/g, "\n");
+          const end = buf.lastIndexOf("\n\n");  // complete events end with a blank line
+          if (end >= 0) { const text = buf.slice(0, end); buf = buf.slice(end + 2); this.events(text); }
+          if (done) { ended = true; if (!this.done && !this.failure) this.retry(); return null; }
+          return pump();
+        });
+        return pump();
+      }).catch(() => { if (!ended && !this.done && !this.failure) this.retry(); });
+    }
+    events(text) {  // complete events: meta, frames, done or error
+      let frames = false;
+      for (const block of text.split("\n\n")) {
+        let event = "message", data = "", id = null;
+        for (const line of block.split("\n")) {
+          if (line.startsWith("data:")) data += (data ? "\n" : "") + line.slice(line[5] === " " ? 6 : 5);
+          else if (line.startsWith("event:")) event = line.slice(6).trim();
+          else if (line.startsWith("id:")) id = line.slice(3).trim();
+        }
+        if (event === "frame") {
+          // a resumed stream repeats nothing, but be safe (the event's id is the frame's)
+          if (id && Number(id) <= this.timeline.count) continue;
+          this.timeline.add(data); frames = true;
+        } else if (event === "meta") this.onMeta(JSON.parse(data));
+        else if (event === "done") this.onDone(JSON.parse(data));
+        else if (event === "error") this.fail(JSON.parse(data).message);
+      }
+      if (frames) this.digestSoon();  // which says "changed" once for all the frames of a delivery
+    }
+    fail(message) { this.failure = message; this.changed(); }
+    retry() {  // a few times, 5 s apart; frames already here are not asked for again
+      this.retries = (this.retries || 0) + 1;
+      if (this.retries <= 6) {
+        this.busy = `The server is busy; trying again in 5 s (${this.retries}/6)…`;
+        setTimeout(() => { this.busy = null; this.connect(); }, 5000);
+      } else { this.busy = null; this.failure = "the stream could not be opened"; }
+      this.changed();
+    }
+    onMeta(meta) {
+      this.env = meta.env; this.meta = meta;
+      this.timeline.curves = meta.algorithm.curves;
+      this.el.querySelectorAll("[data-view-option]").forEach((x) => {
+        const want = x.dataset.viewOption;
+        const show = want === meta.env.view || (want === "states" && meta.env.states);
+        // the toolbar keeps the room of what it does not show, so nothing below it moves
+        if (x.classList.contains("reserve")) x.style.visibility = show ? "visible" : "hidden";
+        else x.hidden = !show;
       });
+      this.fitGrid();
+      this.el.dispatchEvent(new CustomEvent("run:meta", { bubbles: true, detail: meta }));
+    }
+    onDone(summary) {
+      this.done = true; this.summary = summary; this.changed();
+      // With every > 1 the frames skip sweeps or episodes; the curves then come whole from
+      // the result of the same run (same query, so the same numbers).
+      // A curve with per-run lines (Curve.runs) gets them from the result too.
+      const perRun = this.meta && this.meta.algorithm.curves.some((c) => c.runs);
+      if (this.meta && (this.meta.spec.every > 1 || perRun)) this.fetchCurves(!(this.meta.spec.every > 1));
     }
     fitGrid() {  // wide worlds (cliff, windy) get the full width and a height that fits
       const wide = this.env && (this.env.view_options || {}).wide;

@@ -135,15 +135,26 @@
     }
     return hex(scale[scale.length - 1][1]);
   }
+  // A colour scale's colours: a colour in steps is computed once per run (the scale is fixed
+  // for the run), not once per cell and frame.
+  let lastPainter = { key: null, fn: null };
   function painter(ca) {
     if (!ca || !ca.colorscale) return (c) => c || "#000";
-    const span = ca.cmax - ca.cmin || 1;
-    return (c, steps) => {
+    const key = JSON.stringify([ca.colorscale, ca.cmin, ca.cmax]);
+    if (lastPainter.key === key) return lastPainter.fn;
+    const span = ca.cmax - ca.cmin || 1, memo = new Map();
+    const rgb = (t) => `rgb(${colourAt(ca.colorscale, t).map(Math.round).join(",")})`;
+    const fn = (c, steps) => {
       if (typeof c !== "number") return c || "#000";
-      let t = (c - ca.cmin) / span;
-      if (steps) t = Math.round(t * steps) / steps;
-      return `rgb(${colourAt(ca.colorscale, t).map(Math.round).join(",")})`;
+      const t = (c - ca.cmin) / span;
+      if (!steps) return rgb(t);
+      const k = Math.round(Math.max(0, Math.min(1, t)) * steps) * 1000 + steps;
+      let out = memo.get(k);
+      if (out === undefined) memo.set(k, out = rgb(Math.round(t * steps) / steps));
+      return out;
     };
+    lastPainter = { key, fn };
+    return fn;
   }
 
   // --- axes ----------------------------------------------------------------------------------
@@ -264,8 +275,39 @@
   }
 
   // --- traces --------------------------------------------------------------------------------
+  // A heatmap or scatter trace becomes shapes, drawn as SVG (curves) or on a canvas (a grid,
+  // redrawn on every frame of a playing run: no element to style or lay out):
+  // a path {d, fill, stroke, sw, rule, dash, join, opacity} or a text {t, x, y, size, fill, anchor}.
+  function shapeSVG(it) {
+    if (it.t !== undefined) {
+      return `<text x="${f1(it.x)}" y="${f1(it.y)}" font-size="${it.size}" fill="${it.fill}" text-anchor="${it.anchor}" dominant-baseline="central">${esc(it.t)}</text>`;
+    }
+    const stroke = it.stroke && it.stroke !== "none" ? ` stroke="${it.stroke}" stroke-width="${it.sw}"` : "";
+    return `<path d="${it.d}" fill="${it.fill || "none"}"${it.rule ? ' fill-rule="evenodd"' : ""}${stroke}` +
+           `${it.dash ? ` stroke-dasharray="${it.dash}"` : ""}${it.join ? ` stroke-linejoin="${it.join}"` : ""}` +
+           `${it.opacity !== undefined && it.opacity !== 1 ? ` opacity="${it.opacity}"` : ""}/>`;
+  }
+  const ANCHOR = { start: "left", middle: "center", end: "right" };
+  function paintShapes(ctx, shapes) {
+    for (const it of shapes) {
+      ctx.globalAlpha = it.opacity === undefined ? 1 : it.opacity;
+      if (it.t !== undefined) {
+        ctx.font = `${it.size}px ${FONT}`; ctx.fillStyle = it.fill; ctx.textAlign = ANCHOR[it.anchor] || "center";
+        ctx.textBaseline = "middle"; ctx.fillText(String(it.t), it.x, it.y);
+        continue;
+      }
+      const path = new Path2D(it.d);
+      if (it.fill && it.fill !== "none") { ctx.fillStyle = it.fill; ctx.fill(path, it.rule ? "evenodd" : "nonzero"); }
+      if (it.stroke && it.stroke !== "none" && it.sw > 0) {
+        ctx.strokeStyle = it.stroke; ctx.lineWidth = it.sw; ctx.lineJoin = it.join || "miter";
+        ctx.setLineDash(it.dash ? it.dash.split(",").map(Number) : []);
+        ctx.stroke(path);
+      }
+    }
+    ctx.globalAlpha = 1;
+  }
   // The cells as one path per colour (the scale in 128 steps, finer than the eye tells apart)
-  function heatmapSVG(t, A, paint) {
+  function heatmapShapes(t, A, paint) {
     const byFill = new Map(), xg = (t.xgap || 0) / 2, yg = (t.ygap || 0) / 2;
     t.z.forEach((row, r) => row.forEach((v, c) => {
       if (v === null || v === undefined) return;
@@ -274,9 +316,9 @@
       const fill = paint(v, 128), p = byFill.get(fill);
       if (p) p.push(d); else byFill.set(fill, [d]);
     }));
-    return [...byFill].map(([fill, ds]) => `<path d="${ds.join("")}" fill="${fill}"/>`).join("");
+    return [...byFill].map(([fill, ds]) => ({ d: ds.join(""), fill }));
   }
-  function scatterSVG(t, A, paint) {
+  function scatterShapes(t, A, paint) {
     const n = t.x.length, px = new Float64Array(n), py = new Float64Array(n);  // each point mapped once
     for (let i = 0; i < n; i++) {
       const x = t.x[i], y = t.y[i];
@@ -288,7 +330,7 @@
     if (t.fill === "toself") {
       let d = "";
       for (let i = 0; i < n; i++) if (ok(i)) d += (d ? "L" : "M") + f1(px[i]) + "," + f1(py[i]);
-      if (d) out.push(`<path d="${d}Z" fill="${t.fillcolor || "rgba(0,0,0,.2)"}" stroke="none"/>`);
+      if (d) out.push({ d: d + "Z", fill: t.fillcolor || "rgba(0,0,0,.2)" });
     }
     const line = t.line || {};
     if (mode.includes("lines") && !(t.fill && !line.width)) {
@@ -297,14 +339,14 @@
         if (!ok(i)) { pen = false; continue; }
         d += (pen ? "L" : "M") + f1(px[i]) + "," + f1(py[i]); pen = true;
       }
-      if (d) out.push(`<path d="${d}" fill="none" stroke="${line.color || "#1f77b4"}" stroke-width="${line.width === undefined ? 2 : line.width}"` +
-                      `${DASH[line.dash] ? ` stroke-dasharray="${DASH[line.dash]}"` : ""} stroke-linejoin="round"${t.opacity !== undefined && t.opacity !== 1 ? ` opacity="${t.opacity}"` : ""}/>`);
+      if (d) out.push({ d, stroke: line.color || "#1f77b4", sw: line.width === undefined ? 2 : line.width,
+                        dash: DASH[line.dash], join: "round", opacity: t.opacity });
     }
     if (mode.includes("markers")) {
-      // markers of one style are one path: a grid's arrows or Q triangles are a few elements
-      // for the browser to style and lay out, not hundreds
-      const ml = m.line || {}, paths = new Map();
-      const put = (attrs, d) => { const p = paths.get(attrs); if (p) p.push(d); else paths.set(attrs, [d]); };
+      // markers of one style are one path: a grid's arrows or Q triangles are a few shapes
+      // to draw, not hundreds
+      const ml = m.line || {}, paths = new Map(), outlines = new Map();
+      const put = (key, style, d) => { const p = paths.get(key); if (p) p.ds.push(d); else paths.set(key, { style, ds: [d] }); };
       for (let i = 0; i < n; i++) {
         const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
         if (!ok(i) || !(size > 0)) continue;
@@ -314,7 +356,8 @@
           let dx = x - px[i - 1], dy = y - py[i - 1]; const len = Math.hypot(dx, dy) || 1;
           dx /= len; dy /= len;
           const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65], w = size * 0.45;
-          put(`fill="${paint(at(m.color, i))}"`, `M${f1(tip[0])},${f1(tip[1])}L${f1(base[0] - dy * w)},${f1(base[1] + dx * w)}L${f1(base[0] + dy * w)},${f1(base[1] - dx * w)}Z`);
+          const fill = paint(at(m.color, i));
+          put("a" + fill, { fill }, `M${f1(tip[0])},${f1(tip[1])}L${f1(base[0] - dy * w)},${f1(base[1] + dx * w)}L${f1(base[0] + dy * w)},${f1(base[1] - dx * w)}Z`);
           continue;
         }
         const r = size / 2, open = sym.includes("open");
@@ -322,9 +365,13 @@
         const fill = open ? "none" : paint(colour, 128);
         const stroke = open ? paint(at(ml.color, i) || colour) : at(ml.color, i) ? paint(at(ml.color, i)) : "none";
         const sw = at(ml.width, i) || (open ? 1.5 : 0);
-        put(`fill="${fill}" fill-rule="evenodd" stroke="${stroke}" stroke-width="${sw}"`, place(SYMBOLS[sym] || SYMBOLS.circle, x, y, r));
+        // fills by colour first, then outlines by their stroke: a few paths, drawn in few calls
+        const d = place(SYMBOLS[sym] || SYMBOLS.circle, x, y, r);
+        if (fill !== "none") put("f" + fill, { fill, rule: true }, d);
+        if (stroke !== "none" && sw > 0) outlines.set(`${stroke}|${sw}`, (outlines.get(`${stroke}|${sw}`) || "") + d);
       }
-      for (const [attrs, ds] of paths) out.push(`<path d="${ds.join("")}" ${attrs}/>`);
+      for (const { style, ds } of paths.values()) out.push(Object.assign({ d: ds.join("") }, style));
+      for (const [key, d] of outlines) { const [stroke, sw] = key.split("|"); out.push({ d, stroke, sw: Number(sw) }); }
     }
     if (mode.includes("text") && t.text) {
       const f = t.textfont || {}, right = t.textposition === "middle right";
@@ -332,11 +379,11 @@
       for (let i = 0; i < n; i++) {
         const text = at(t.text, i);
         if (!ok(i) || text === "" || text === undefined || text === null) continue;
-        out.push(`<text x="${f1(px[i] + offset)}" y="${f1(py[i])}" font-size="${at(f.size, i) || 12}" fill="${at(f.color, i) || "#000"}"` +
-                 ` text-anchor="${right ? "start" : "middle"}" dominant-baseline="central">${esc(text)}</text>`);
+        out.push({ t: text, x: px[i] + offset, y: py[i], size: at(f.size, i) || 12, fill: at(f.color, i) || "#000",
+                   anchor: right ? "start" : "middle" });
       }
     }
-    return out;  // items: a frame that changes some numbers replaces only those
+    return out;
   }
   function barSVG(t, A, paint) {
     const out = [], w = 0.8, m = t.marker || {};
@@ -457,13 +504,17 @@
     s.svg.addEventListener("click", (e) => click(el, e));
     return s;
   }
-  // Draw fig in el, replacing only the groups whose markup changed.
+  // Draw fig in el, replacing only the groups whose markup changed. A grid (equal units on
+  // both axes) draws its cells and marks on a canvas under the SVG, which keeps the axes,
+  // the colour bar and the pointer: a playing run then costs no layout or style work.
+  const CANVAS = typeof Path2D === "function" && Boolean(document.createElement("canvas").getContext);
   function draw(el, fig) {
     const s = ensureShell(el);
     const W = fig.layout.width || el.clientWidth || 600, H = fig.layout.height || el.clientHeight || 400;
     const A = axes(fig, W, H);
     const ca = fig.layout.coloraxis, paint = painter(ca);
     s.fig = fig; s.A = A;
+    const onCanvas = A.anchored && CANVAS, shapes = [];
     const parts = [];
     parts.push(axesSVG(A, fig));
     const clip = `${s.id}c`;
@@ -471,16 +522,22 @@
     for (const t of fig.data) {
       const ax = { x: A.x, y: A.ys[axisKey(t.yaxis)] || A.ys.yaxis };
       const type = t.type || "scatter";
-      const body = type === "heatmap" ? heatmapSVG(t, ax, paint) : type === "bar" ? barSVG(t, ax, paint)
-        : type === "box" ? boxSVG(t, ax) : scatterSVG(t, ax, paint);
+      if (type === "bar") { parts.push(barSVG(t, ax, paint)); continue; }
+      if (type === "box") { parts.push(boxSVG(t, ax)); continue; }
+      const list = type === "heatmap" ? heatmapShapes(t, ax, paint) : scatterShapes(t, ax, paint);
+      if (onCanvas) { for (const x of list) shapes.push(x); continue; }
+      const body = list.map(shapeSVG);
       // lines and bands stay inside their panel; marks on a grid may reach over its edge
       parts.push(type === "scatter" && !A.anchored ? `<g clip-path="url(#${clip})">${body.join("")}</g>` : body);
     }
     parts.push(A.colorbar ? colorbarSVG(A, ca, s.id + "g") : "");
     parts.push(legendSVG(fig, A));
     parts.push('<path class="rlc-cursor" d="" stroke="#888" stroke-width="1"/>');
-    s.svg.setAttribute("width", W); s.svg.setAttribute("height", H);
-    s.svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+    if (s.W !== W || s.H !== H) {
+      s.W = W; s.H = H;
+      s.svg.setAttribute("width", W); s.svg.setAttribute("height", H);
+      s.svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+    }
     while (s.groups.length < parts.length) {
       const g = document.createElementNS(s.svg.namespaceURI, "g");
       s.svg.appendChild(g); s.groups.push(g); s.html.push(null); s.items.push(null);
@@ -499,7 +556,61 @@
       s.html[i] = html; s.items[i] = items;
     }
     s.cursor = s.svg.querySelector(".rlc-cursor");
+    if (onCanvas) paintCanvas(s, shapes, W, H);
+    else if (s.canvas) { s.canvas.remove(); s.canvas = null; }
+    tableSoon(el, s);
   }
+  function paintCanvas(s, shapes, W, H) {
+    let c = s.canvas;
+    if (!c) {
+      c = s.canvas = document.createElement("canvas");
+      c.className = "rlc-canvas"; c.setAttribute("aria-hidden", "true");
+      s.svg.parentNode.insertBefore(c, s.svg);
+      s.ctx = c.getContext("2d", { willReadFrequently: true });
+    }
+    const dpr = window.devicePixelRatio || 1, bw = Math.round(W * dpr), bh = Math.round(H * dpr);
+    if (c.width !== bw || c.height !== bh) {  // sharp on a phone's or a projector's pixels
+      c.width = bw; c.height = bh; c.style.width = W + "px"; c.style.height = H + "px";
+    }
+    const ctx = s.ctx;
+    ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.clearRect(0, 0, bw, bh);
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    paintShapes(ctx, shapes);
+  }
+  // What a screen reader gets of a grid: its cells' values as a table (visually hidden),
+  // written at most every 1.5 s while frames change and once after the last.
+  function tableSoon(el, s) {
+    if (s.tableTimer) return;
+    const wait = Math.max(0, 1500 - (performance.now() - (s.tableAt || -Infinity)));
+    s.tableTimer = setTimeout(() => { s.tableTimer = null; s.tableAt = performance.now(); writeTable(el, s); }, wait);
+  }
+  function writeTable(el, s) {
+    const t = s.fig && s.fig.data.find((x) => x.type === "heatmap");
+    const cells = t ? t.z.length * (t.z[0] || []).length : 0;
+    if (!t || cells > 400) { if (s.table) { s.table.remove(); s.table = null; s.tableKey = null; } return; }
+    const cols = t.z[0].length, label = s.svg.getAttribute("aria-label");
+    const text = t.z.map((row) => row.map((v) => (v === null || v === undefined ? "" : fmt(v, 3))));
+    const key = label + JSON.stringify(text);
+    if (key === s.tableKey) return;
+    s.tableKey = key;
+    const table = document.createElement("table");
+    table.className = "visually-hidden";
+    table.createCaption().textContent = `${label}: the value of each cell, row by row`;
+    const head = table.createTHead().insertRow();
+    head.insertCell();
+    for (let c = 0; c < cols; c++) {
+      const th = document.createElement("th"); th.scope = "col"; th.textContent = `column ${c + 1}`; head.appendChild(th);
+    }
+    const body = table.createTBody();
+    text.forEach((row, r) => {
+      const tr = body.insertRow(), th = document.createElement("th");
+      th.scope = "row"; th.textContent = `row ${r + 1}`; tr.appendChild(th);
+      for (const v of row) tr.insertCell().textContent = v;
+    });
+    if (s.table) s.table.replaceWith(table); else el.appendChild(table);
+    s.table = table;
+  }
+
 
   // --- hover and click ---------------------------------------------------------------------
   function nearest(xs, v) {  // index of the x nearest v
@@ -577,7 +688,9 @@
     img.onload = () => {
       const canvas = document.createElement("canvas"); canvas.width = W * 2; canvas.height = H * 2;
       const ctx = canvas.getContext("2d"); ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, canvas.width, canvas.height);
-      ctx.scale(2, 2); ctx.drawImage(img, 0, 0, W, H); URL.revokeObjectURL(url);
+      ctx.scale(2, 2);
+      if (s.canvas) ctx.drawImage(s.canvas, 0, 0, W, H);  // a grid's cells, under the axes
+      ctx.drawImage(img, 0, 0, W, H); URL.revokeObjectURL(url);
       canvas.toBlob((blob) => {
         const a = document.createElement("a"); a.href = URL.createObjectURL(blob); a.download = "plot.png"; a.click();
       });
@@ -603,7 +716,8 @@
   // Forget this module's drawing in el (before Plotly draws there).
   function clear(el) {
     if (!el._rlcPlot) return;
-    for (const x of el.querySelectorAll(".rlc-plot, .rlc-tip, .rlc-png")) x.remove();
+    clearTimeout(el._rlcPlot.tableTimer);
+    for (const x of el.querySelectorAll(".rlc-plot, .rlc-tip, .rlc-png, .rlc-canvas, table.visually-hidden")) x.remove();
     el._rlcPlot = null;
   }
 

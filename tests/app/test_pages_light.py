@@ -1,0 +1,62 @@
+"""What the live pages rely on to stay light, over HTTP (no browser): the grid drawn on a
+canvas with a text alternative, and the stream read with fetch and resumed by Last-Event-ID."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.main import app
+
+client = TestClient(app)
+
+CLIFF = "env=gridworld&preset=cliff&algorithm=q_learning&alpha=0.5&episodes=30"
+
+
+def script(page: str, name: str) -> str:
+    """The text of the versioned script ``name`` (e.g. "js/plot") the page loads."""
+    html = client.get(page).text
+    url = re.search(rf'src="(/static/{name}\.[0-9a-f]{{12}}\.js)"', html)
+    assert url, f"{page} does not load {name}.js"
+    r = client.get(url.group(1))
+    assert r.status_code == 200
+    return r.text
+
+
+def stylesheet(page: str) -> str:
+    html = client.get(page).text
+    url = re.search(r'href="(/static/css/app\.[0-9a-f]{12}\.css)"', html).group(1)
+    return client.get(url).text
+
+
+@pytest.mark.parametrize("page", [f"/lab?{CLIFF}",
+                                  "/compare?env=gridworld&preset=cliff&algorithm=sarsa"
+                                  "&algorithm=q_learning&episodes=30"])
+def test_grid_pages_draw_cells_on_a_canvas_with_a_table_for_screen_readers(page):
+    plot = script(page, "js/plot")
+    assert 'getContext("2d"' in plot
+    assert "devicePixelRatio" in plot  # sharp on phones and projectors
+    assert "Path2D" in plot
+    # the text alternative: a visually hidden table of the cells' values
+    assert 'className = "visually-hidden"' in plot and "createCaption()" in plot
+    css = stylesheet(page)
+    hidden = re.search(r"\.visually-hidden\s*\{([^}]*)\}", css)
+    assert hidden and "position: absolute" in hidden.group(1) and "clip-path" in hidden.group(1)
+    # the SVG over the canvas gets the pointer
+    assert re.search(r"\.rlc-canvas\s*\{[^}]*pointer-events:\s*none", css)
+
+
+def test_pages_read_the_stream_with_fetch_and_resume_where_it_stopped():
+    lab = script(f"/lab?{CLIFF}", "js/lab")
+    assert "new EventSource" not in lab  # one DOM event per frame is what made the page heavy
+    assert 'fetch("/api/runs/stream?"' in lab and '"Last-Event-ID"' in lab
+    # what the page sends is what the server resumes from
+    whole = client.get(f"/api/runs/stream?{CLIFF}").text
+    resumed = client.get(f"/api/runs/stream?{CLIFF}", headers={"Last-Event-ID": "20"}).text
+    ids = [int(x) for x in re.findall(r"^id: (\d+)$", resumed, re.M)]
+    assert ids[0] == 21 and ids == list(range(21, 31))
+    frames = lambda text: re.findall(r"^event: frame\ndata: (.*)$", text, re.M)  # noqa: E731
+    assert len(frames(whole)) == 30 and frames(resumed) == frames(whole)[20:]
+    assert "event: meta" in resumed and resumed.rstrip().split("\n\n")[-1].startswith("event: done")
