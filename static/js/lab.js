@@ -572,6 +572,10 @@
     constructor(el, opts) {
       this.el = el; this.opts = opts || {};
       this.query = el.dataset.query;
+      // a view that shows only a run's last frame and its curves asks for fewer frames (one in
+      // opts.every); the curves then come whole from the run's result, recorded by the server
+      const thin = this.opts.every && !/(^|&)every=/.test(this.query);
+      this.streamQuery = thin ? `${this.query}&every=${this.opts.every}` : this.query;
       this.timeline = new Timeline(); this.env = null; this.done = false;
       this.gridEl = el.querySelector("#grid-plot, [data-role=grid]");
       this.noteEl = el.querySelector("#frame-note, [data-role=note]");
@@ -585,7 +589,7 @@
     connect() {
       const headers = this.timeline.count ? { "Last-Event-ID": String(this.timeline.count) } : {};
       let ended = false;
-      fetch("/api/runs/stream?" + this.query, { headers, cache: "no-store" }).then((res) => {
+      fetch("/api/runs/stream?" + this.streamQuery, { headers, cache: "no-store" }).then((res) => {
         if (!res.ok || !res.body) {
           ended = true;
           if (res.status === 503 || res.status >= 500) { this.retry(); return null; }
@@ -674,7 +678,7 @@
       }
     }
     fetchCurves(runsOnly) {
-      fetch("/api/runs/result?" + this.query).then((r) => (r.ok ? r.json() : null)).then((body) => {
+      fetch("/api/runs/result?" + this.streamQuery).then((r) => (r.ok ? r.json() : null)).then((body) => {
         if (!body) return;
         const curves = this.meta.algorithm.curves;
         this.runCurves = {};
@@ -907,7 +911,7 @@
 
   // --- /compare: several runs, curves overlaid -------------------------------------------
   function initCompare(el) {
-    const runs = Array.from(el.querySelectorAll("[data-run-view]")).map((x) => new RunView(x, { small: true }));
+    const runs = Array.from(el.querySelectorAll("[data-run-view]")).map((x) => new RunView(x, { small: true, every: 10 }));
     const curvesEl = el.querySelector("#compare-curves");
     let dirty = true, curvesKey = null;
     el.addEventListener("run:changed", () => { dirty = true; });

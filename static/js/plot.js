@@ -589,7 +589,9 @@
     const cells = t ? t.z.length * (t.z[0] || []).length : 0;
     if (!t || cells > 400) { if (s.table) { s.table.remove(); s.table = null; s.tableKey = null; } return; }
     const cols = t.z[0].length, label = s.svg.getAttribute("aria-label");
-    const text = t.z.map((row) => row.map((v) => (v === null || v === undefined ? "" : fmt(v, 3))));
+    // as the cells' numbers read (toLocaleString, whose first call loads a locale, is not needed)
+    const num = (v) => (v === null || v === undefined ? "" : Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
+    const text = t.z.map((row) => row.map(num));
     const key = label + JSON.stringify(text);
     if (key === s.tableKey) return;
     s.tableKey = key;

@@ -60,3 +60,20 @@ def test_pages_read_the_stream_with_fetch_and_resume_where_it_stopped():
     frames = lambda text: re.findall(r"^event: frame\ndata: (.*)$", text, re.M)  # noqa: E731
     assert len(frames(whole)) == 30 and frames(resumed) == frames(whole)[20:]
     assert "event: meta" in resumed and resumed.rstrip().split("\n\n")[-1].startswith("event: done")
+
+
+def test_compare_asks_each_run_for_one_frame_in_ten_and_its_curves_whole_from_the_result():
+    page = "/compare?env=gridworld&preset=cliff&algorithm=sarsa&algorithm=q_learning"
+    html = client.get(page + "&episodes=40&runs=2").text
+    queries = [q.replace("&amp;", "&") for q in re.findall(r'data-query="([^"]+)"', html)]
+    assert len(queries) == 2 and not any("every=" in q for q in queries)
+    lab = script(page, "js/lab")
+    assert "every: 10" in lab and "&every=${this.opts.every}" in lab
+    for q in queries:
+        thin = client.get(f"/api/runs/stream?{q}&every=10").text
+        assert re.findall(r"^id: (\d+)$", thin, re.M) == [str(i) for i in range(1, 5)]
+        assert "event: done" in thin
+        # the curves the page then draws: every episode's, the same numbers as the whole run's
+        whole = client.get(f"/api/runs/result?{q}").json()["curves"]
+        thinned = client.get(f"/api/runs/result?{q}&every=10").json()["curves"]
+        assert thinned == whole and len(whole["episode_return"]) == 40
