@@ -77,3 +77,16 @@ def test_compare_asks_each_run_for_one_frame_in_ten_and_its_curves_whole_from_th
         whole = client.get(f"/api/runs/result?{q}").json()["curves"]
         thinned = client.get(f"/api/runs/result?{q}&every=10").json()["curves"]
         assert thinned == whole and len(whole["episode_return"]) == 40
+
+
+@pytest.mark.parametrize("page", ["/lab?algorithm=value_iteration",
+                                  "/compare?algorithm=sarsa&algorithm=td0",
+                                  "/study?env=bandit&algorithm=epsilon_greedy&sweep=epsilon&values=0.1,0.2"
+                                  "&metric=average_reward"])
+def test_a_named_plot_box_has_a_role_that_may_be_named(page):
+    # axe (aria-prohibited-attr): a div without a role may not carry aria-label; a plot box
+    # is empty until its stream draws, when that is all a screen reader would find
+    html = client.get(page).text
+    boxes = re.findall(r'<div [^>]*class="plot [^"]*"[^>]*>', html)
+    named = [b for b in boxes if "aria-label=" in b]
+    assert named and all('role="group"' in b for b in named), named
