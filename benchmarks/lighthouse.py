@@ -63,6 +63,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--save", default="", help="folder to keep each report's JSON in (lh-N.json)")
     args = ap.parse_args()
+    if args.save:
+        Path(args.save).mkdir(parents=True, exist_ok=True)
     with Server() as server:
         for number, path in enumerate(PAGES):
             if args.only not in path:

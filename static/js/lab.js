@@ -678,8 +678,11 @@
       }
     }
     fetchCurves(runsOnly) {
+      this.fetching = true;
+      const settle = () => { this.fetching = false; };
       fetch("/api/runs/result?" + this.streamQuery).then((r) => (r.ok ? r.json() : null)).then((body) => {
-        if (!body) return;
+        settle();
+        if (!body) { this.changed(); return; }
         const curves = this.meta.algorithm.curves;
         this.runCurves = {};
         for (const c of curves) if (c.runs && body[c.name + "_runs"]) this.runCurves[c.name] = body[c.name + "_runs"];
@@ -694,7 +697,7 @@
           return p;
         });
         this.changed();
-      }).catch(() => {});
+      }).catch(() => { settle(); this.changed(); });
     }
     changed() { this.el.dispatchEvent(new CustomEvent("run:changed", { bubbles: true })); }
     digestSoon() {  // parse the frames received, 6 ms at a time, then say so
@@ -938,7 +941,8 @@
         if (stale.length) {
           const r = stale[0];
           r.drawnKey = keyOf(r); r.render(r.timeline.frames.length, { values: false, q: false });
-        } else if (ready.length && key !== curvesKey) {
+        } else if (ready.length && key !== curvesKey && !(curvesKey && runs.some((r) => r.fetching))) {
+          // whole curves coming for some runs: drawn once when they have all come, not once each
           curvesKey = key;
           const fig = curveFigure(ready.map((r) => ({
             name: r.el.dataset.title, color: OKABE_ITO[Number(r.el.dataset.index) % OKABE_ITO.length],
