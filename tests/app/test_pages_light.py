@@ -90,3 +90,12 @@ def test_a_named_plot_box_has_a_role_that_may_be_named(page):
     boxes = re.findall(r'<div [^>]*class="plot [^"]*"[^>]*>', html)
     named = [b for b in boxes if "aria-label=" in b]
     assert named and all('role="group"' in b for b in named), named
+
+
+def test_compare_loads_no_htmx_and_the_lab_still_does():
+    # compare swaps nothing; its runs start on DOMContentLoaded (lab.js's boot without htmx)
+    compare = client.get("/compare?algorithm=sarsa&algorithm=td0").text
+    assert "vendor/htmx" not in compare and "js/lab." in compare
+    assert "vendor/htmx" in client.get("/lab").text
+    lab = script("/lab", "js/lab")
+    assert 'document.addEventListener("DOMContentLoaded", () => boot(document))' in lab
