@@ -1,0 +1,101 @@
+"""What the live pages rely on to stay light, over HTTP (no browser): the grid drawn on a
+canvas with a text alternative, and the stream read with fetch and resumed by Last-Event-ID."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.main import app
+
+client = TestClient(app)
+
+CLIFF = "env=gridworld&preset=cliff&algorithm=q_learning&alpha=0.5&episodes=30"
+
+
+def script(page: str, name: str) -> str:
+    """The text of the versioned script ``name`` (e.g. "js/plot") the page loads."""
+    html = client.get(page).text
+    url = re.search(rf'src="(/static/{name}\.[0-9a-f]{{12}}\.js)"', html)
+    assert url, f"{page} does not load {name}.js"
+    r = client.get(url.group(1))
+    assert r.status_code == 200
+    return r.text
+
+
+def stylesheet(page: str) -> str:
+    html = client.get(page).text
+    url = re.search(r'href="(/static/css/app\.[0-9a-f]{12}\.css)"', html).group(1)
+    return client.get(url).text
+
+
+@pytest.mark.parametrize("page", [f"/lab?{CLIFF}",
+                                  "/compare?env=gridworld&preset=cliff&algorithm=sarsa"
+                                  "&algorithm=q_learning&episodes=30"])
+def test_grid_pages_draw_cells_on_a_canvas_with_a_table_for_screen_readers(page):
+    plot = script(page, "js/plot")
+    assert 'getContext("2d"' in plot
+    assert "devicePixelRatio" in plot  # sharp on phones and projectors
+    assert "Path2D" in plot
+    # the text alternative: a visually hidden table of the cells' values
+    assert 'className = "visually-hidden"' in plot and "createCaption()" in plot
+    css = stylesheet(page)
+    hidden = re.search(r"\.visually-hidden\s*\{([^}]*)\}", css)
+    assert hidden and "position: absolute" in hidden.group(1) and "clip-path" in hidden.group(1)
+    # the SVG over the canvas gets the pointer
+    assert re.search(r"\.rlc-canvas\s*\{[^}]*pointer-events:\s*none", css)
+
+
+def test_pages_read_the_stream_with_fetch_and_resume_where_it_stopped():
+    lab = script(f"/lab?{CLIFF}", "js/lab")
+    assert "new EventSource" not in lab  # one DOM event per frame is what made the page heavy
+    assert 'fetch("/api/runs/stream?"' in lab and '"Last-Event-ID"' in lab
+    # what the page sends is what the server resumes from
+    whole = client.get(f"/api/runs/stream?{CLIFF}").text
+    resumed = client.get(f"/api/runs/stream?{CLIFF}", headers={"Last-Event-ID": "20"}).text
+    ids = [int(x) for x in re.findall(r"^id: (\d+)$", resumed, re.M)]
+    assert ids[0] == 21 and ids == list(range(21, 31))
+    frames = lambda text: re.findall(r"^event: frame\ndata: (.*)$", text, re.M)  # noqa: E731
+    assert len(frames(whole)) == 30 and frames(resumed) == frames(whole)[20:]
+    assert "event: meta" in resumed and resumed.rstrip().split("\n\n")[-1].startswith("event: done")
+
+
+def test_compare_asks_each_run_for_one_frame_in_ten_and_its_curves_whole_from_the_result():
+    page = "/compare?env=gridworld&preset=cliff&algorithm=sarsa&algorithm=q_learning"
+    html = client.get(page + "&episodes=40&runs=2").text
+    queries = [q.replace("&amp;", "&") for q in re.findall(r'data-query="([^"]+)"', html)]
+    assert len(queries) == 2 and not any("every=" in q for q in queries)
+    lab = script(page, "js/lab")
+    assert "every: 10" in lab and "&every=${this.opts.every}" in lab
+    for q in queries:
+        thin = client.get(f"/api/runs/stream?{q}&every=10").text
+        assert re.findall(r"^id: (\d+)$", thin, re.M) == [str(i) for i in range(1, 5)]
+        assert "event: done" in thin
+        # the curves the page then draws: every episode's, the same numbers as the whole run's
+        whole = client.get(f"/api/runs/result?{q}").json()["curves"]
+        thinned = client.get(f"/api/runs/result?{q}&every=10").json()["curves"]
+        assert thinned == whole and len(whole["episode_return"]) == 40
+
+
+@pytest.mark.parametrize("page", ["/lab?algorithm=value_iteration",
+                                  "/compare?algorithm=sarsa&algorithm=td0",
+                                  "/study?env=bandit&algorithm=epsilon_greedy&sweep=epsilon&values=0.1,0.2"
+                                  "&metric=average_reward"])
+def test_a_named_plot_box_has_a_role_that_may_be_named(page):
+    # axe (aria-prohibited-attr): a div without a role may not carry aria-label; a plot box
+    # is empty until its stream draws, when that is all a screen reader would find
+    html = client.get(page).text
+    boxes = re.findall(r'<div [^>]*class="plot [^"]*"[^>]*>', html)
+    named = [b for b in boxes if "aria-label=" in b]
+    assert named and all('role="group"' in b for b in named), named
+
+
+def test_compare_loads_no_htmx_and_the_lab_still_does():
+    # compare swaps nothing; its runs start on DOMContentLoaded (lab.js's boot without htmx)
+    compare = client.get("/compare?algorithm=sarsa&algorithm=td0").text
+    assert "vendor/htmx" not in compare and "js/lab." in compare
+    assert "vendor/htmx" in client.get("/lab").text
+    lab = script("/lab", "js/lab")
+    assert 'document.addEventListener("DOMContentLoaded", () => boot(document))' in lab
