@@ -7,6 +7,11 @@ loopback port and prints, per URL, the performance score, total blocking time, l
 contentful paint, cumulative layout shift and the main thread's script time, with the
 machine's load average (Lighthouse's simulated 4x CPU slowdown multiplies what this machine
 measures, so a loaded machine scores lower). Targets: performance >= 80, layout shift < 0.1.
+
+The first load of a URL is the teacher's: the server computes its runs on the same two cores
+that run Chromium (on a real class the server is another machine), so its score is lower;
+later loads (``--repeat 2``) are a student's after the teacher's, served from the recordings.
+Each line says which it was.
 """
 
 from __future__ import annotations
@@ -76,7 +81,8 @@ def main() -> None:
                 print(f"{r['score']:3d}  TBT {r['tbt_ms']:6.0f} ms  "
                       f"LCP {r['lcp_ms'] / 1e3:5.1f} s  CLS {r['cls']:.3f}  "
                       f"script {r['script_ms'] / 1e3:5.1f} s  "
-                      f"(load {load:.1f})  {path}", flush=True)
+                      f"(load {load:.1f}, {'first' if k == 0 else 'recorded'})  {path}",
+                      flush=True)
 
 
 if __name__ == "__main__":
