@@ -817,7 +817,12 @@
         // while the run computes, the counter also says how far it has got
         text(counter, run.progress(pos) + (run.done ? "" : pos < total() ? ` · ${run.computed()} computed…` : " …"));
         const label = playing ? "Pause" : "Play";
-        if (playBtn.textContent !== label) playBtn.textContent = label;
+        if (playBtn.textContent !== label) {
+          playBtn.textContent = label;
+          // a note that changes 20 times a second is not read out while playing; paused, it is
+          const note = el.querySelector("#frame-note");
+          if (note) note.setAttribute("aria-live", playing ? "off" : "polite");
+        }
         const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
         const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy].join();
         const key = shown + [run.timeline.lo, run.timeline.hi].join();
