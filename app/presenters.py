@@ -30,7 +30,7 @@ from rl_core.snapshot import Snapshot
 FULL = 17  # precision that means "no rounding"
 SIGNIFICANT = ("delta",)  # metrics that span orders of magnitude: significant digits
 
-_dumps = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
+dumps = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
 
 # Written from lookup tables for 1 to FAST_DECIMALS decimals, integer parts below HEADS: a
 # number rounded to p decimals is k / 10**p for a whole k, and the shortest repr of that double
@@ -66,7 +66,7 @@ def numbers_json(x: np.ndarray, precision: int) -> list[str]:
     """The JSON of each number of the 1-D float array ``x`` rounded like ``np.round(x,
     precision)``: what ``json.dumps`` writes for it (``null`` where it is not finite)."""
     if precision > FAST_DECIMALS:
-        return [_dumps(v) for v in _plain(x, precision)]
+        return [dumps(v) for v in _plain(x, precision)]
     q = max(precision, 1)  # whole numbers are written 3.0
     k = np.rint(x * 10.0 ** precision) if precision else np.rint(x) * 10.0
     whole = np.abs(k)
@@ -79,7 +79,7 @@ def numbers_json(x: np.ndarray, precision: int) -> list[str]:
     items = list(map(operator.add, _HEAD[ints].tolist(), _fractions(q)[fracs].tolist()))
     if not fine:  # NaN, inf or large numbers: those one by one, as before
         for i in np.flatnonzero(~ok).tolist():
-            items[i] = _dumps(_plain(x[i:i + 1], precision)[0])
+            items[i] = dumps(_plain(x[i:i + 1], precision)[0])
     return items
 
 
@@ -100,7 +100,7 @@ def rows_json(a: np.ndarray, precision: int) -> list[str]:
     if a.ndim == 1:
         return numbers_json(a, precision)
     if a.ndim != 2 or not a.size:
-        return [_dumps(x) for x in _plain(a, precision)]
+        return [dumps(x) for x in _plain(a, precision)]
     fast = _tables_bytes(list(a), precision)  # each row a table
     if fast is not None:
         return ["[" + text.decode() + "]" for text in fast]
@@ -201,7 +201,7 @@ class Table:
             self.a = self.a.copy()  # a snapshot's array, read-only
         for s, row in rows.items():
             self.a[s] = row
-        out[self] = f'"d{self.name}":' + _dumps([[int(s), encoder.row(row)]
+        out[self] = f'"d{self.name}":' + dumps([[int(s), encoder.row(row)]
                                                  for s, row in rows.items()])
 
     def other(self, out: dict, a: np.ndarray, precision: int) -> None:
@@ -210,7 +210,7 @@ class Table:
         if old is not None and old.shape == a.shape and a.ndim:
             if not np.any(old != a):
                 return
-        out[self] = f'"{self.name}":' + _dumps(_plain(a, precision))
+        out[self] = f'"{self.name}":' + dumps(_plain(a, precision))
         self.a = a
 
 
@@ -279,7 +279,7 @@ class FrameEncoder:
             else:
                 table.other(members, a, self.precision)
         self._whole(members, whole)
-        parts = [_dumps(head)[:-1]]
+        parts = [dumps(head)[:-1]]
         parts += [members[t] for t, _ in self.tables if t in members]
         tail: dict[str, Any] = {}
         if snap.metrics:
@@ -292,7 +292,7 @@ class FrameEncoder:
         if snap.results:  # the run's extra result fields, for a view that draws them
             tail["results"] = self.obj(dict(snap.results))
         text = ",".join(parts)
-        return (text + ("," + _dumps(tail)[1:] if tail else "}")).encode()
+        return (text + ("," + dumps(tail)[1:] if tail else "}")).encode()
 
     def _whole(self, out: dict, whole: list[tuple[Table, np.ndarray]]) -> None:
         """The members of the whole tables ``whole``: nothing for a table the client has
@@ -309,7 +309,7 @@ class FrameEncoder:
                 if len(moved) <= max(8, a.shape[0] // 4):
                     if a.ndim == 1:  # one number per row, rounded as FrameEncoder.num does
                         num = self.num
-                        out[t] = f'"d{t.name}":' + _dumps(
+                        out[t] = f'"d{t.name}":' + dumps(
                             [[s, num(x)] for s, x in zip(moved, a[moved].tolist(),
                                                          strict=True)])
                     else:

@@ -46,10 +46,11 @@ from typing import Any
 import anyio
 from fastapi.responses import JSONResponse
 
+from app.compression import LEVEL  # as the responses it sends are compressed
+from app.presenters import dumps
 from app.settings import Settings
 
 WAIT_SECONDS = 3.0  # how long a request waits for another that is computing the same run
-GZIP_LEVEL = 6  # as app.compression compresses what it sends
 POLL_SECONDS = 0.02  # how often a request looks whether another worker has finished
 
 
@@ -62,7 +63,7 @@ class Recording:
         self.ends = ends  # where each frame's line ends in ``blob``
         self.summary = summary
         self.nbytes = (sys.getsizeof(self.blob) + sys.getsizeof(self.ends) +
-                       2 * sys.getsizeof(_dumps(summary)))  # a small dict: about twice its JSON
+                       2 * sys.getsizeof(dumps(summary)))  # a small dict: about twice its JSON
 
     def __len__(self) -> int:
         return len(self.ends)
@@ -79,7 +80,7 @@ class Recording:
 
     def to_bytes(self) -> bytes:
         """The summary's JSON, the frames' line ends and the frames, each after its length."""
-        summary = _dumps(self.summary).encode()
+        summary = dumps(self.summary).encode()
         ends = self.ends.tobytes()
         return struct.pack("<QQ", len(summary), len(ends)) + summary + ends + self.blob
 
@@ -94,10 +95,6 @@ class Recording:
         if len(blob) != (ends[-1] if ends else 0):
             raise ValueError("a truncated recording")
         return cls([blob], ends, summary)
-
-
-def _dumps(obj: Any) -> str:
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False)
 
 
 def _encode(value: Any) -> bytes:
@@ -281,7 +278,7 @@ class Recordings:
         made from: thirty students replaying a lesson's run then cost no compression."""
         packed = self.get(settings, key)
         if packed is None:
-            packed = await anyio.to_thread.run_sync(lambda: gzip.compress(body(), GZIP_LEVEL))
+            packed = await anyio.to_thread.run_sync(lambda: gzip.compress(body(), LEVEL))
             self.put(settings, key, packed, sys.getsizeof(packed))
         return packed
 

@@ -212,35 +212,30 @@ class Run:
         encoder = FrameEncoder(self.spec["precision"])
         every, limit = self.spec["every"], self.settings.max_frames
 
-        def sent(fid: int, snap: Snapshot) -> tuple[int, bytes]:
-            js = encoder.encode(snap, fid)
+        fid = 0
+        for fid, snap in enumerate(self._shown(every), 1):
+            js = encoder.encode(snap, fid)  # encoded even if not returned: it sends changes
             if fid - after > limit:
                 raise RunTimeout(f"the stream reached {limit} frames (limit "
                                  "RLC_MAX_FRAMES); use every= to thin it")
-            return fid, js
+            if fid > after:
+                yield fid, js
+        self.frame_count = fid
 
-        # Snapshot number ``index`` (from 1) is a frame if ``every`` divides it or it is the
-        # run's last; a block's moments are numbered one by one, made only when sent.
-        pending, index, fid = None, 0, 0
+    def _shown(self, every: int) -> Iterator[Snapshot]:
+        """The snapshots that are frames: number ``index`` (from 1) if ``every`` divides it or
+        it is the run's last. A block's moments are numbered one by one and made only when
+        shown."""
+        pending, index = None, 0
         for snap in self:
             if pending is not None and index % every == 0:  # the last is not the run's last
-                fid += 1
-                frame = sent(fid, pending)
-                if fid > after:
-                    yield frame
+                yield pending
             for i in range(every - index % every - 1, snap.span - 1, every):
-                fid += 1
-                frame = sent(fid, snap.at(i))
-                if fid > after:
-                    yield frame
+                yield snap.at(i)
             index += snap.span
             pending = snap.at(snap.span - 1)
         if pending is not None:
-            fid += 1
-            frame = sent(fid, pending)
-            if fid > after:
-                yield frame
-        self.frame_count = fid
+            yield pending
 
     def snapshot_index(self, frame: int) -> int:
         """The snapshot (1-based) that frame ``frame`` shows (the last frame: the last one)."""

@@ -20,7 +20,6 @@ from __future__ import annotations
 import asyncio
 import heapq
 import itertools
-import json
 import logging
 import os
 import sys
@@ -36,6 +35,7 @@ from fastapi.responses import Response, StreamingResponse
 from fastapi.sse import format_sse_event
 
 from app.compression import accepts_gzip
+from app.presenters import dumps
 from app.recordings import GZIP_HEADERS, Recording, record_result, recordings
 from app.runner import Run, RunTimeout
 
@@ -53,10 +53,6 @@ RETRY_MS = 3000
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
 
 Frame = tuple[int, bytes]  # a frame's id and its JSON
-
-
-def dumps(obj: Any) -> str:
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False)
 
 
 def _taker(frames: Iterator[Frame]) -> Callable[[int], tuple[list[Frame], BaseException | None]]:
