@@ -52,7 +52,9 @@ def main() -> None:
             print(f"{label} at {args.size}: main thread busy {m['task_per_s']:.3f} s per s "
                   f"({100 * m['task_per_s']:.0f}% of one core; script {m['script_per_s']:.3f}, "
                   f"layout {m['layout_per_s']:.3f}, style {m['style_per_s']:.3f}); "
-                  f"{fps:.1f} frames/s shown")
+                  f"{fps:.1f} frames/s shown; the page's renderer process (all its threads, "
+                  f"the painting worker's too) {100 * m['renderer_cpu_per_s']:.0f}% of one core, "
+                  f"the whole browser {100 * m['browser_cpu_per_s']:.0f}%")
 
 
 if __name__ == "__main__":

@@ -423,9 +423,10 @@
         const row = st.Q[s], best = Math.max(...row.filter((x) => x !== null));
         row.forEach((q, a) => {
           const d = DIRS[labels[a]]; if (!d || q === null) return;
-          qx.push(c + d[0] * 0.3); qy.push(r + d[1] * 0.3); qc.push(q); qs.push(TRIANGLES[labels[a]]);
+          // inside the cell, outline and all (a canvas then repaints a changed cell alone)
+          qx.push(c + d[0] * 0.25); qy.push(r + d[1] * 0.25); qc.push(q); qs.push(TRIANGLES[labels[a]]);
           ql.push(q === best ? "#000" : "#777"); lw.push(q === best ? 2.5 : 0.5);
-          if (cell >= 90) { tx.push(c + d[0] * 0.3); ty.push(r + d[1] * 0.3); qt.push(q.toFixed(1)); tcol.push(inkOn(colourOf(scale, q))); }
+          if (cell >= 90) { tx.push(c + d[0] * 0.25); ty.push(r + d[1] * 0.25); qt.push(q.toFixed(1)); tcol.push(inkOn(colourOf(scale, q))); }
         });
       }
       data.push({ type: "scatter", mode: "markers", x: qx, y: qy,

@@ -9,7 +9,7 @@
 // shape ({points: [{x, y, customdata}]}); the PNG button downloads the figure.
 "use strict";
 (function () {
-  const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif';
+  const { FONT, merge } = window.RLCPaint;  // paint.js, loaded before this file
   const SYMBOLS = {  // paths of about unit radius
     square: "M-1,-1H1V1H-1Z", "square-open": "M-1,-1H1V1H-1Z",
     circle: "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z", "circle-open": "M1,0A1,1 0 1,1 -1,0A1,1 0 1,1 1,0Z",
@@ -34,6 +34,20 @@
       else { out += c; for (let k = 0; k < a.length; k += 2) out += (k ? " " : "") + f1(x + a[k] * r) + "," + f1(y + a[k + 1] * r); }
     }
     return out;
+  }
+  // A symbol's box at unit radius [x0, y0, x1, y1] (its arcs are circles about the centre)
+  const BOXES = {};
+  function symbolBox(sym) {
+    if (BOXES[sym]) return BOXES[sym];
+    const xs = [0], ys = [0];
+    for (const [, c, args] of (SYMBOLS[sym] || SYMBOLS.circle).matchAll(/([MLHVAZ])([^MLHVAZ]*)/g)) {
+      const a = (args.match(/-?(?:\d+\.?\d*|\.\d+)/g) || []).map(Number);
+      if (c === "H") xs.push(a[0]);
+      else if (c === "V") ys.push(a[0]);
+      else if (c === "A") { xs.push(a[0], -a[0], a[5]); ys.push(a[1], -a[1], a[6]); }
+      else for (let k = 0; k + 1 < a.length; k += 2) { xs.push(a[k]); ys.push(a[k + 1]); }
+    }
+    return (BOXES[sym] = [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)]);
   }
   const DASH = { dot: "2,3", dash: "6,4", dashdot: "6,3,2,3" };
   const TRACE_KEYS = {
@@ -236,10 +250,14 @@
     const anchored = Object.values(ys).find((y) => y.scaleanchor === "x");
     if (anchored) {
       const ux = Math.abs(x.r[1] - x.r[0]), uy = Math.abs(anchored.r[1] - anchored.r[0]);
-      const k = Math.min((px.x1 - px.x0) / ux, (anchored.p0 - anchored.p1) / uy);
+      // a cell a whole number of device pixels wide, its corners on pixels: crisp gaps, and a
+      // canvas can repaint one cell without touching its neighbours' pixels
+      const dpr = window.devicePixelRatio || 1, on = (v) => Math.round(v * dpr) / dpr;
+      let k = Math.min((px.x1 - px.x0) / ux, (anchored.p0 - anchored.p1) / uy);
+      if (k * dpr >= 2) k = Math.floor(k * dpr) / dpr;
       const cx = (px.x0 + px.x1) / 2, cy = (anchored.p0 + anchored.p1) / 2;
-      px.x0 = cx - k * ux / 2; px.x1 = cx + k * ux / 2;
-      anchored.p0 = cy + k * uy / 2; anchored.p1 = cy - k * uy / 2;
+      px.x0 = on(cx - k * ux / 2); px.x1 = px.x0 + k * ux;
+      anchored.p1 = on(cy - k * uy / 2); anchored.p0 = anchored.p1 + k * uy;
     }
     x.p0 = px.x0; x.p1 = px.x1;
     if (x.visible !== false && !x.tickvals) {
@@ -287,36 +305,20 @@
            `${it.dash ? ` stroke-dasharray="${it.dash}"` : ""}${it.join ? ` stroke-linejoin="${it.join}"` : ""}` +
            `${it.opacity !== undefined && it.opacity !== 1 ? ` opacity="${it.opacity}"` : ""}/>`;
   }
-  const ANCHOR = { start: "left", middle: "center", end: "right" };
-  function paintShapes(ctx, shapes) {
-    for (const it of shapes) {
-      ctx.globalAlpha = it.opacity === undefined ? 1 : it.opacity;
-      if (it.t !== undefined) {
-        ctx.font = `${it.size}px ${FONT}`; ctx.fillStyle = it.fill; ctx.textAlign = ANCHOR[it.anchor] || "center";
-        ctx.textBaseline = "middle"; ctx.fillText(String(it.t), it.x, it.y);
-        continue;
-      }
-      const path = new Path2D(it.d);
-      if (it.fill && it.fill !== "none") { ctx.fillStyle = it.fill; ctx.fill(path, it.rule ? "evenodd" : "nonzero"); }
-      if (it.stroke && it.stroke !== "none" && it.sw > 0) {
-        ctx.strokeStyle = it.stroke; ctx.lineWidth = it.sw; ctx.lineJoin = it.join || "miter";
-        ctx.setLineDash(it.dash ? it.dash.split(",").map(Number) : []);
-        ctx.stroke(path);
-      }
-    }
-    ctx.globalAlpha = 1;
-  }
-  // The cells as one path per colour (the scale in 128 steps, finer than the eye tells apart)
+  // A shape may say the grid cell it belongs to (cx, cy: the cell's column and row in data
+  // units), so a grid on a canvas repaints only the cells whose shapes changed, and its layer
+  // (0 areas, 1 lines, 2 marker fills, 3 marker outlines; texts last), so shapes of one style
+  // merge into one path without changing what is drawn over what.
   function heatmapShapes(t, A, paint) {
-    const byFill = new Map(), xg = (t.xgap || 0) / 2, yg = (t.ygap || 0) / 2;
+    const out = [], xg = (t.xgap || 0) / 2, yg = (t.ygap || 0) / 2;
     t.z.forEach((row, r) => row.forEach((v, c) => {
       if (v === null || v === undefined) return;
       const xa = A.x.px(c - 0.5), xb = A.x.px(c + 0.5), ya = A.y.px(r - 0.5), yb = A.y.px(r + 0.5);
-      const d = `M${f1(Math.min(xa, xb) + xg)},${f1(Math.min(ya, yb) + yg)}h${f1(Math.max(0, Math.abs(xb - xa) - 2 * xg))}v${f1(Math.max(0, Math.abs(yb - ya) - 2 * yg))}h${f1(-Math.max(0, Math.abs(xb - xa) - 2 * xg))}Z`;
-      const fill = paint(v, 128), p = byFill.get(fill);
-      if (p) p.push(d); else byFill.set(fill, [d]);
+      const w = f1(Math.max(0, Math.abs(xb - xa) - 2 * xg)), h = f1(Math.max(0, Math.abs(yb - ya) - 2 * yg));
+      // the colour scale in 128 steps, finer than the eye tells apart: a few colours, a few paths
+      out.push({ d: `M${f1(Math.min(xa, xb) + xg)},${f1(Math.min(ya, yb) + yg)}h${w}v${h}h-${w}Z`, fill: paint(v, 128), layer: 0, cx: c, cy: r });
     }));
-    return [...byFill].map(([fill, ds]) => ({ d: ds.join(""), fill }));
+    return out;
   }
   function scatterShapes(t, A, paint) {
     const n = t.x.length, px = new Float64Array(n), py = new Float64Array(n);  // each point mapped once
@@ -330,34 +332,46 @@
     if (t.fill === "toself") {
       let d = "";
       for (let i = 0; i < n; i++) if (ok(i)) d += (d ? "L" : "M") + f1(px[i]) + "," + f1(py[i]);
-      if (d) out.push({ d: d + "Z", fill: t.fillcolor || "rgba(0,0,0,.2)" });
+      if (d) out.push({ d: d + "Z", fill: t.fillcolor || "rgba(0,0,0,.2)", layer: 0 });
     }
     const line = t.line || {};
     if (mode.includes("lines") && !(t.fill && !line.width)) {
-      let d = "", pen = false;
+      // each stroke from a point to the next break; strokes of one or two points (a grid's
+      // arrow shafts) belong to the cell where they start
+      const runs = [];
       for (let i = 0; i < n; i++) {
-        if (!ok(i)) { pen = false; continue; }
-        d += (pen ? "L" : "M") + f1(px[i]) + "," + f1(py[i]); pen = true;
+        if (!ok(i)) continue;
+        if (!i || !ok(i - 1)) runs.push({ d: "", i, n: 0 });
+        const run = runs[runs.length - 1];
+        run.d += (run.n++ ? "L" : "M") + f1(px[i]) + "," + f1(py[i]);
       }
-      if (d) out.push({ d, stroke: line.color || "#1f77b4", sw: line.width === undefined ? 2 : line.width,
-                        dash: DASH[line.dash], join: "round", opacity: t.opacity });
+      const style = { stroke: line.color || "#1f77b4", sw: line.width === undefined ? 2 : line.width,
+                      dash: DASH[line.dash], join: "round", opacity: t.opacity, layer: 1 };
+      if (runs.some((r) => r.n > 2)) { if (runs.length) out.push(Object.assign({ d: runs.map((r) => r.d).join("") }, style)); }
+      else {
+        for (const r of runs) {
+          const j = r.i + r.n - 1, e = style.sw / 2 + 1;
+          out.push(Object.assign({ d: r.d, cx: Math.round(t.x[r.i]), cy: Math.round(t.y[r.i]),
+                                   bb: [Math.min(px[r.i], px[j]) - e, Math.min(py[r.i], py[j]) - e, Math.max(px[r.i], px[j]) + e, Math.max(py[r.i], py[j]) + e] }, style));
+        }
+      }
     }
     if (mode.includes("markers")) {
-      // markers of one style are one path: a grid's arrows or Q triangles are a few shapes
-      // to draw, not hundreds
-      const ml = m.line || {}, paths = new Map(), outlines = new Map();
-      const put = (key, style, d) => { const p = paths.get(key); if (p) p.ds.push(d); else paths.set(key, { style, ds: [d] }); };
+      const ml = m.line || {};
       for (let i = 0; i < n; i++) {
         const size = at(m.size, i) || 6, sym = at(m.symbol, i) || "circle";
         if (!ok(i) || !(size > 0)) continue;
-        const x = px[i], y = py[i];
+        const x = px[i], y = py[i], cx = Math.round(t.x[i]), cy = Math.round(t.y[i]);
         if (sym === "arrow") {  // pointing away from the previous point
           if (!i || !ok(i - 1)) continue;
           let dx = x - px[i - 1], dy = y - py[i - 1]; const len = Math.hypot(dx, dy) || 1;
           dx /= len; dy /= len;
           const tip = [x + dx * size * 0.35, y + dy * size * 0.35], base = [x - dx * size * 0.65, y - dy * size * 0.65], w = size * 0.45;
-          const fill = paint(at(m.color, i));
-          put("a" + fill, { fill }, `M${f1(tip[0])},${f1(tip[1])}L${f1(base[0] - dy * w)},${f1(base[1] + dx * w)}L${f1(base[0] + dy * w)},${f1(base[1] - dx * w)}Z`);
+          const vx = [tip[0], base[0] - dy * w, base[0] + dy * w], vy = [tip[1], base[1] + dx * w, base[1] - dx * w];
+          out.push({ d: `M${f1(vx[0])},${f1(vy[0])}L${f1(vx[1])},${f1(vy[1])}L${f1(vx[2])},${f1(vy[2])}Z`,
+                     fill: paint(at(m.color, i)), layer: 2, cx, cy,
+                     // the box it covers, for a canvas that repaints a cell at a time
+                     bb: [Math.min(...vx) - 0.5, Math.min(...vy) - 0.5, Math.max(...vx) + 0.5, Math.max(...vy) + 0.5] });
           continue;
         }
         const r = size / 2, open = sym.includes("open");
@@ -365,13 +379,12 @@
         const fill = open ? "none" : paint(colour, 128);
         const stroke = open ? paint(at(ml.color, i) || colour) : at(ml.color, i) ? paint(at(ml.color, i)) : "none";
         const sw = at(ml.width, i) || (open ? 1.5 : 0);
-        // fills by colour first, then outlines by their stroke: a few paths, drawn in few calls
-        const d = place(SYMBOLS[sym] || SYMBOLS.circle, x, y, r);
-        if (fill !== "none") put("f" + fill, { fill, rule: true }, d);
-        if (stroke !== "none" && sw > 0) outlines.set(`${stroke}|${sw}`, (outlines.get(`${stroke}|${sw}`) || "") + d);
+        const d = place(SYMBOLS[sym] || SYMBOLS.circle, x, y, r), box = symbolBox(sym), e = sw / 2 + 0.5;
+        const bb = [x + box[0] * r - e, y + box[1] * r - e, x + box[2] * r + e, y + box[3] * r + e];
+        if (fill !== "none") out.push({ d, fill, rule: true, layer: 2, cx, cy, bb });
+        // round joins: a thick outline does not reach past its corners
+        if (stroke !== "none" && sw > 0) out.push({ d, stroke, sw, join: "round", layer: 3, cx, cy, bb });
       }
-      for (const { style, ds } of paths.values()) out.push(Object.assign({ d: ds.join("") }, style));
-      for (const [key, d] of outlines) { const [stroke, sw] = key.split("|"); out.push({ d, stroke, sw: Number(sw) }); }
     }
     if (mode.includes("text") && t.text) {
       const f = t.textfont || {}, right = t.textposition === "middle right";
@@ -380,7 +393,7 @@
         const text = at(t.text, i);
         if (!ok(i) || text === "" || text === undefined || text === null) continue;
         out.push({ t: text, x: px[i] + offset, y: py[i], size: at(f.size, i) || 12, fill: at(f.color, i) || "#000",
-                   anchor: right ? "start" : "middle" });
+                   anchor: right ? "start" : "middle", cx: Math.round(t.x[i]), cy: Math.round(t.y[i]) });
       }
     }
     return out;
@@ -525,8 +538,8 @@
       if (type === "bar") { parts.push(barSVG(t, ax, paint)); continue; }
       if (type === "box") { parts.push(boxSVG(t, ax)); continue; }
       const list = type === "heatmap" ? heatmapShapes(t, ax, paint) : scatterShapes(t, ax, paint);
-      if (onCanvas) { for (const x of list) shapes.push(x); continue; }
-      const body = list.map(shapeSVG);
+      if (onCanvas) { shapes.push(list); continue; }
+      const body = merge(list).map(shapeSVG);
       // lines and bands stay inside their panel; marks on a grid may reach over its edge
       parts.push(type === "scatter" && !A.anchored ? `<g clip-path="url(#${clip})">${body.join("")}</g>` : body);
     }
@@ -556,26 +569,54 @@
       s.html[i] = html; s.items[i] = items;
     }
     s.cursor = s.svg.querySelector(".rlc-cursor");
-    if (onCanvas) paintCanvas(s, shapes, W, H);
-    else if (s.canvas) { s.canvas.remove(); s.canvas = null; }
+    if (onCanvas) paintCanvas(s, shapes, A);
+    else dropCanvas(s);
     tableSoon(el, s);
   }
-  function paintCanvas(s, shapes, W, H) {
-    let c = s.canvas;
-    if (!c) {
-      c = s.canvas = document.createElement("canvas");
+  // A grid's canvas, painted by paint.js's Painter: in a worker when the browser can hand a
+  // canvas over (one worker for the page's grids), else here.
+  let worker = null, workerFailed = false;
+  const waiting = new Map();  // PNG requests to the worker: number -> resolve
+  let asked = 0;
+  function painterWorker() {
+    if (worker || workerFailed) return worker;
+    try {
+      if (!window.RLCPaint.url || typeof HTMLCanvasElement.prototype.transferControlToOffscreen !== "function") throw new Error("no OffscreenCanvas");
+      worker = new Worker(window.RLCPaint.url);
+      worker.onmessage = (e) => { const done = waiting.get(e.data.png); waiting.delete(e.data.png); if (done) done(e.data.blob); };
+    } catch (err) { workerFailed = true; worker = null; }
+    return worker;
+  }
+  function paintCanvas(s, traces, A) {
+    if (!s.canvas) {
+      const c = s.canvas = document.createElement("canvas");
       c.className = "rlc-canvas"; c.setAttribute("aria-hidden", "true");
       s.svg.parentNode.insertBefore(c, s.svg);
-      s.ctx = c.getContext("2d", { willReadFrequently: true });
+      const w = painterWorker();
+      if (w) { const off = c.transferControlToOffscreen(); w.postMessage({ id: s.id, canvas: off }, [off]); s.remote = w; }
+      else s.painter = new window.RLCPaint.Painter(c);
     }
-    const dpr = window.devicePixelRatio || 1, bw = Math.round(W * dpr), bh = Math.round(H * dpr);
-    if (c.width !== bw || c.height !== bh) {  // sharp on a phone's or a projector's pixels
-      c.width = bw; c.height = bh; c.style.width = W + "px"; c.style.height = H + "px";
+    const { W, H } = A, ya = Object.values(A.ys).find((y) => y.scaleanchor === "x") || A.ys.yaxis;
+    if (s.canvas.style.width !== W + "px" || s.canvas.style.height !== H + "px") {
+      s.canvas.style.width = W + "px"; s.canvas.style.height = H + "px";
     }
-    const ctx = s.ctx;
-    ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.clearRect(0, 0, bw, bh);
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    paintShapes(ctx, shapes);
+    // sharp on a phone's or a projector's pixels
+    const geom = { W, H, dpr: window.devicePixelRatio || 1, x: [A.x.p0, A.x.p1, ...A.x.r], y: [ya.p0, ya.p1, ...ya.r] };
+    if (s.remote) s.remote.postMessage({ id: s.id, traces, geom });
+    else s.painter.paint(traces, geom);
+  }
+  function dropCanvas(s) {
+    if (!s.canvas) return;
+    if (s.remote) s.remote.postMessage({ id: s.id, drop: true });
+    s.canvas.remove(); s.canvas = s.remote = s.painter = null;
+  }
+  // The grid's pixels as something drawImage takes (null when the plot has no canvas).
+  function canvasImage(s) {
+    if (!s.canvas) return Promise.resolve(null);
+    if (!s.remote) return Promise.resolve(s.canvas);
+    const n = ++asked;
+    return new Promise((resolve) => { waiting.set(n, resolve); s.remote.postMessage({ id: s.id, png: n }); })
+      .then((blob) => createImageBitmap(blob));
   }
   // What a screen reader gets of a grid: its cells' values as a table (visually hidden),
   // written at most every 1.5 s while frames change and once after the last.
@@ -687,16 +728,16 @@
     const W = Number(s.svg.getAttribute("width")), H = Number(s.svg.getAttribute("height"));
     const url = URL.createObjectURL(new Blob([new XMLSerializer().serializeToString(clone)], { type: "image/svg+xml" }));
     const img = new Image();
-    img.onload = () => {
+    img.onload = () => canvasImage(s).then((cells) => {
       const canvas = document.createElement("canvas"); canvas.width = W * 2; canvas.height = H * 2;
       const ctx = canvas.getContext("2d"); ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, canvas.width, canvas.height);
       ctx.scale(2, 2);
-      if (s.canvas) ctx.drawImage(s.canvas, 0, 0, W, H);  // a grid's cells, under the axes
+      if (cells) ctx.drawImage(cells, 0, 0, W, H);  // a grid's cells, under the axes
       ctx.drawImage(img, 0, 0, W, H); URL.revokeObjectURL(url);
       canvas.toBlob((blob) => {
         const a = document.createElement("a"); a.href = URL.createObjectURL(blob); a.download = "plot.png"; a.click();
       });
-    };
+    });
     img.src = url;
   }
 
@@ -719,6 +760,7 @@
   function clear(el) {
     if (!el._rlcPlot) return;
     clearTimeout(el._rlcPlot.tableTimer);
+    dropCanvas(el._rlcPlot);
     for (const x of el.querySelectorAll(".rlc-plot, .rlc-tip, .rlc-png, .rlc-canvas, table.visually-hidden")) x.remove();
     el._rlcPlot = null;
   }

@@ -35,10 +35,12 @@ def stylesheet(page: str) -> str:
                                   "/compare?env=gridworld&preset=cliff&algorithm=sarsa"
                                   "&algorithm=q_learning&episodes=30"])
 def test_grid_pages_draw_cells_on_a_canvas_with_a_table_for_screen_readers(page):
-    plot = script(page, "js/plot")
-    assert 'getContext("2d"' in plot
+    plot, paint = script(page, "js/plot"), script(page, "js/paint")
+    assert 'getContext("2d"' in paint and "Path2D" in paint
     assert "devicePixelRatio" in plot  # sharp on phones and projectors
-    assert "Path2D" in plot
+    # painted in a worker where the browser can hand the canvas over, on the page elsewhere
+    assert "transferControlToOffscreen" in plot and "new Worker(" in plot
+    assert "WorkerGlobalScope" in paint and "new window.RLCPaint.Painter" in plot
     # the text alternative: a visually hidden table of the cells' values
     assert 'className = "visually-hidden"' in plot and "createCaption()" in plot
     css = stylesheet(page)
