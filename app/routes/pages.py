@@ -32,7 +32,7 @@ from app.deps import SettingsDep, SlotDep
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
 from app.recordings import recordings
-from app.runner import RunTimeout
+from app.runner import RunTimeout, problems
 from app.spec import RunSpec, SpecError, parse, single_values
 from rl_core.explain import fmt
 from rl_core.protocol import Param
@@ -128,8 +128,26 @@ def lab(request: Request, s: SettingsDep) -> Response:
         if preset and not spec.get("map"):
             title += f" {preset}"
     context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
-               "title": title, **_form(env, algorithm, values)}
+               "title": title, "grid": _grid_layout(spec, s) if spec else None,
+               **_form(env, algorithm, values)}
     return _render(request, "lab.html", context, status=422 if error else 200)
+
+
+def _grid_layout(spec: RunSpec, settings: Any) -> dict | None:
+    """How the page lays out the run's view before its first frame arrives: whether it takes
+    the page's whole width and, for a grid, its rows and columns (the grid box takes the
+    height that shape needs at once, so nothing below it moves when the run starts)."""
+    try:  # the same problem the run builds (kept by problems)
+        view = problems.build(ENVIRONMENTS[spec.env], spec.values, settings).describe()
+    except SpecError:
+        return None  # the stream says what is wrong
+    wide = bool((view.get("view_options") or {}).get("wide"))
+    shape = view.get("shape") if view.get("view") == "grid" else None
+    if not shape:
+        return {"wide": wide}
+    rows, cols = shape
+    return {"wide": wide or cols >= 1.6 * rows, "rows": rows, "cols": cols,
+            "fit": cols >= 1.6 * rows or rows > cols}
 
 
 @router.get("/lab/fields", response_class=HTMLResponse)

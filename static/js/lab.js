@@ -667,6 +667,7 @@
       if (wide && plotsEl) plotsEl.classList.add("wide-env");  // a view of panels side by side
       const shape = this.env && this.env.shape;
       if (!shape || !this.gridEl) return;
+      if (this.gridEl.classList.contains("shaped")) return;  // the page came with its height (app.css)
       const [rows, cols] = shape;
       const plots = this.el.querySelector(".plots");
       if (plots && cols >= 1.6 * rows) plots.classList.add("wide-env");

@@ -101,3 +101,24 @@ def test_compare_loads_no_htmx_and_the_lab_still_does():
     assert "vendor/htmx" in client.get("/lab").text
     lab = script("/lab", "js/lab")
     assert 'document.addEventListener("DOMContentLoaded", () => boot(document))' in lab
+
+
+def test_a_grid_has_its_height_before_its_first_frame():
+    """The page is sent the grid's shape, so the box does not jump when the run starts."""
+    def grid_box(query: str) -> tuple[str, str]:
+        html = client.get(f"/lab?{query}").text
+        plots = re.search(r'<div class="(plots[^"]*)">', html).group(1)
+        box = re.search(r'<div id="grid-plot" class="([^"]*)"\s*(style="[^"]*")?', html)
+        return plots, box.group(1) + " " + (box.group(2) or "")
+
+    plots, box = grid_box(CLIFF)  # 4 x 12: the whole width, a height that fits
+    assert plots == "plots wide-env" and "shaped fit" in box and "--rows: 4; --cols: 12" in box
+    plots, box = grid_box("env=gridworld&preset=sb-5x5&algorithm=value_iteration")
+    assert plots == "plots" and "shaped" in box and " fit" not in box
+    assert "--rows: 5; --cols: 5" in box
+    plots, box = grid_box("env=blackjack&algorithm=mc_prediction&episodes=100")  # not a grid
+    assert "shaped" not in box and "--rows" not in box
+    # a map the problem refuses (no start cell): the page still renders, the stream says why
+    assert client.get("/lab?env=gridworld&map=..../....&algorithm=sarsa").status_code == 200
+    css = stylesheet(f"/lab?{CLIFF}")
+    assert "container-type: inline-size" in css and re.search(r"\.grid-plot\.shaped \{ --fit:", css)
