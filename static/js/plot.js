@@ -392,8 +392,9 @@
       for (let i = 0; i < n; i++) {
         const text = at(t.text, i);
         if (!ok(i) || text === "" || text === undefined || text === null) continue;
-        out.push({ t: text, x: px[i] + offset, y: py[i], size: at(f.size, i) || 12, fill: at(f.color, i) || "#000",
-                   anchor: right ? "start" : "middle", cx: Math.round(t.x[i]), cy: Math.round(t.y[i]) });
+        const size = at(f.size, i) || 12, x = px[i] + offset, w = textWidth(text, size) + 2;  // its box: about
+        out.push({ t: text, x, y: py[i], size, fill: at(f.color, i) || "#000", anchor: right ? "start" : "middle",
+                   cx: Math.round(t.x[i]), cy: Math.round(t.y[i]), bb: [right ? x - 1 : x - w / 2, py[i] - size * 0.7, right ? x + w : x + w / 2, py[i] + size * 0.7] });
       }
     }
     return out;
