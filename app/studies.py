@@ -186,7 +186,14 @@ class Study:
     def meta(self) -> dict:
         s = self.spec
         first = s.specs[0]
+        from app.catalog import ALGORITHMS, ENVIRONMENTS
+        from app.runner import problems
+
+        problem = problems.build(ENVIRONMENTS[first.env], first.values, self.settings)
+        curves = (*ALGORITHMS[first.algorithm].curves, *getattr(problem, "curves", ()))
+        curve = next(c for c in curves if c.name == s.metric)
         return {"sweep": s.sweep, "values": list(s.values), "metric": s.metric,
+                "metric_label": curve.label, "unit": curve.x,  # "average reward", "step"
                 "window": self.window(), "runs": s.runs, "query": s.query(),
                 "spec": {k: v for k, v in first.normalised().items() if k != s.sweep}}
 

@@ -61,7 +61,8 @@ MC_ALPHA_SCHEDULE = ALPHA_SCHEDULE.but(default="1/n", help="step size: constant 
 
 RETURN_CURVES = (Curve("episode_return", "return", "episode", smooth=True),
                  Curve("episode_length", "steps", "episode", panel="lower"))
-ERROR_CURVES = (Curve("rms_error", "RMS error (vs exact v_pi)", "episode"),)
+# its own panel: an error and a return are not read on one axis
+ERROR_CURVES = (Curve("rms_error", "RMS error (vs exact v_pi)", "episode", panel="error"),)
 COUNTERS = {"episodes": "iteration", "steps": "step"}
 DEFAULT_MAX_STEPS = 10_000
 

@@ -61,7 +61,7 @@ def maximization_bias(n_b_actions: int = 10, b_mean: float = -0.1,
         reward_sd=reward_sd, indicators={"left_from_a": (A, 0)}, view="bars",
         view_options={"rows": rows, "value_title": "Q (run 0)",
                       "reference_title": "true value (\u03b3 = 1)"},
-        curves=(Curve("left_from_a", "% left actions from A", "episode", panel="lower",
+        curves=(Curve("left_from_a", "% left actions from A", "episode", panel="left",
                       percent=True, reference=fraction),))
 
 

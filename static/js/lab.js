@@ -285,6 +285,13 @@
     layout.margin.b = 44 + 24 * Math.min(3, runs.length > 1 ? runs.length : 2);
     const many = runs.length > 1, nRuns = meta.spec.runs || 1;
     let traces = [];
+    // panels stacked from the top, the first twice as tall as the others (it carries the
+    // longer title), 0.1 of the height between two
+    const gap = 0.1, unit = (1 - gap * (panels.length - 1)) / (panels.length + 1), shares = [];
+    for (let i = 0, top = 1; i < panels.length; i++) {
+      const h = unit * (i ? 1 : 2);
+      shares.push([Math.max(0, top - h), top]); top -= h + gap;
+    }
     panels.forEach((panel, i) => {
       const axis = i === 0 ? "y" : "y" + (i + 1), key = i === 0 ? "yaxis" : "yaxis" + (i + 1);
       const first = have.find((c) => c.panel === panel);
@@ -293,15 +300,14 @@
       const w = first.smooth && n > 100 && many ? Math.round(n / 50) : 1;  // compare: smooth, and say so
       if (i === 0 && nRuns > 1) title += `, mean of ${runsText(nRuns)}`;
       if (w > 1) title += `<br>(moving average of ${w} ${first.x}s)`;
-      // the first panel gets the larger share of the height: it carries the longer title
-      const shares = panels.length === 1 ? [[0, 1]] : [[0.42, 1], [0, 0.32], [0, 0]];
-      layout[key] = { title: { text: title, font: { size: 13 } }, domain: shares[Math.min(i, 2)],
+      layout[key] = { title: { text: title, font: { size: 13 } }, domain: shares[i],
                       type: first.log ? "log" : "linear", exponentformat: "power", automargin: true,
                       hoverformat: ",.4~r" };
       if (!first.log) layout[key].tickformat = ",~r";  // 10,000 and 0.0001, never 10k or 100µ
       if (first.percent) layout[key].range = [0, 100];
-      have.filter((x) => x.panel === panel).forEach((c, k) => {
-        for (const r0 of runs) {  // one run: each curve of a panel its own colour
+      have.filter((x) => x.panel === panel).forEach((c) => {
+        const k = have.indexOf(c);
+        for (const r0 of runs) {  // one run: each curve its own colour (the legend tells them apart)
           const r = many || !k ? r0 : Object.assign({}, r0, { color: OKABE_ITO[k % OKABE_ITO.length] });
           const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
           const x = pts.map((p) => xOf(c, p));
@@ -397,12 +403,14 @@
       const lift = numbers ? 0.2 : 0, reach = numbers ? 0.26 : 0.42;  // clear of the number below
       for (let s = 0; s < rows * cols; s++) {
         if (absorbing.has(s) || kinds[s] === "wall" || kinds[s] === "cliff" || !st.pi[s]) continue;
-        const r = Math.floor(s / cols) - lift, c = s % cols;
+        // a cell with a letter in its top left corner (S, A...): the arrows start lower right of it
+        const marked = MARKS[kinds[s]] && kinds[s] !== "wall", shift = marked ? 0.12 : 0;
+        const r = Math.floor(s / cols) - lift + shift, c = s % cols + shift;
         const t = inks[st.V && st.V[s] !== null ? inkOn(colourOf(scale, st.V[s])) : "#000"];
         st.pi[s].forEach((p, a) => {
           const d = DIRS[labels[a]];
           if (!d || !(p > 1e-6)) return;
-          const len = reach * Math.max(p, 0.35);  // a tie still shows an arrow one can see
+          const len = reach * Math.max(p, 0.35) * (marked ? 0.75 : 1);  // a tie still shows an arrow one can see
           t.x.push(c, c + d[0] * len, null); t.y.push(r, r + d[1] * len, null);
           t.size.push(0, Math.max(7, Math.min(24, cell / 4.5)) * Math.sqrt(p), 0);
         });
@@ -507,7 +515,9 @@
     }
     if (a && a.H) {  // preferences, with the soft-max probabilities
       data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" } });
-      ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "\u03c0 "}${a.pi[i - 1].toFixed(2)}</span>`);
+      // under arms narrower than "0.00" (a compare's panel), ".05": the digits that differ
+      const tight = (box.width - 70) / k < 34;
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "\u03c0 "}${tight ? a.pi[i - 1].toFixed(2).replace(/^0/, "") : a.pi[i - 1].toFixed(2)}</span>`);
     } else if (a && a.Q) {
       const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" } };
       if (a.bonus) {  // an exploration bonus on top of each estimate

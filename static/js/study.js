@@ -31,7 +31,7 @@
                      legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom" },
                      xaxis: { type: log2 ? "log" : "linear", tickvals: ticks, ticktext: ticks && ticks.map(label),
                               title: { text: studies.map((s) => s.meta && s.meta.sweep).filter((v, i, a) => v && a.indexOf(v) === i).join(", ") } },
-                     yaxis: { title: { text: meta ? `${meta.metric}, mean over ${meta.window[0]}\u2013${meta.window[1]}` : "" } },
+                     yaxis: { title: { text: meta ? `${meta.metric_label || meta.metric}, mean over ${meta.unit ? meta.unit + "s " : ""}${meta.window[0]}\u2013${meta.window[1]}` : "" } },
                      paper_bgcolor: "rgba(0,0,0,0)",
                      // drawn at the box's own size each time (a phone's first layout is stale)
                      width: plot.clientWidth || undefined, height: plot.clientHeight || undefined };

@@ -13,13 +13,17 @@
     const k = (env.view_options && env.view_options.k) || env.k;
     const a = st.arms || null;
     const arms = Array.from({ length: k }, (_, i) => i + 1);
+    // each task at least 90 px tall, 36 px between two (its title): a box too short for
+    // them asks for the height they need; a narrow one keeps room for a two-row legend
+    const bottom = box.width < 560 ? 104 : 70, between = 36;
+    const height = Math.max(box.height || 0, n * 90 + (n - 1) * between + 30 + bottom);
     const data = [], layout = {
-      width: box.width || undefined, height: box.height || undefined, font: { size: 14 },
-      margin: { l: 56, r: 12, t: 30, b: 70 }, showlegend: true, barmode: "overlay",
+      width: box.width || undefined, height, font: { size: 14 },
+      margin: { l: 56, r: 12, t: 30, b: bottom }, showlegend: true, barmode: "overlay",
       legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0 },
       paper_bgcolor: "rgba(0,0,0,0)", annotations: [],
     };
-    const gap = 0.1, h = (1 - gap * (n - 1)) / n;
+    const gap = between / (height - 30 - bottom), h = (1 - gap * (n - 1)) / n;
     for (let c = 0; c < n; c++) {
       const axis = c === 0 ? "" : String(c + 1);
       const top = 1 - c * (h + gap);
@@ -46,10 +50,10 @@
                             line: { width: 4, color: "#D55E00" } } });
       if (here) {
         data.push({ type: "scatter", mode: "markers", x: [a.action + 1], y: [a.reward],
-                    xaxis: "x" + axis, yaxis: "y" + axis, name: "last action and reward",
+                    xaxis: "x" + axis, yaxis: "y" + axis, name: "last action and reward", cliponaxis: false,
                     marker: { symbol: "star", size: 16, color: "#000" } });
       }
     }
-    return { data, layout };
+    return { data, layout, height: height > (box.height || 0) + 2 ? height : undefined };
   };
 })();

@@ -21,18 +21,21 @@
     const box = opts.box || { width: 600, height: 420 };
     const stacked = box.width < 640;  // a phone: one panel under the other
     const n = names.length;
+    // stacked panels need 15 px a row and 56 px between two (the upper one's ticks, the lower
+    // one's title): a box too short for them asks for the height they need
+    const between = 56, height = Math.max(box.height || 0, stacked ? n * rows.length * 15 + (n - 1) * between + 90 : 0);
     const R = window.RLC, scale = R.valueScale(timeline.lo, timeline.hi);
     const data = [], layout = {
-      width: box.width || undefined, height: box.height || undefined, showlegend: false,
+      width: box.width || undefined, height: height || undefined, showlegend: false,
       dragmode: false, paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
       margin: { l: 58, r: 8, t: 34, b: 48 }, annotations: [],
       coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax, showscale: !opts.small,
                    colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } } },
     };
-    const gap = stacked ? 0.16 : 0.08;  // room for the titles between panels
+    const gap = stacked ? between / Math.max(1, height - 82) : 0.08;  // room for the titles between panels
     const across = stacked ? 1 : n, down = stacked ? n : 1;
-    const cellPx = Math.min((box.width - 80) / (cols.length * across), (box.height - 90) / (rows.length * down));
-    const lettered = cellPx >= 13;  // letters only where they can be read
+    const cellPx = Math.min((box.width - 80) / (cols.length * across), (height - 90) / (rows.length * down));
+    const lettered = cellPx >= 14;  // letters only where they can be read (12 px at least)
     names.forEach((title, p) => {
       const z = rows.map(() => cols.map(() => null));
       const ids = rows.map(() => cols.map(() => null));
@@ -55,7 +58,7 @@
                   hovertemplate: `${o.row_title || "row"} %{y}, ${o.column_title || "column"} %{x}` +
                                  "<br>V = %{z:.4f}<extra></extra>" });
       data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: tt, hoverinfo: "skip",
-                  xaxis: "x" + ax, yaxis: "y" + ax, textfont: { size: stacked ? 11 : 13, color: tc } });
+                  xaxis: "x" + ax, yaxis: "y" + ax, textfont: { size: stacked ? 12 : 13, color: tc } });
       layout["xaxis" + ax] = { domain: stacked ? [0, 1] : dom, anchor: "y" + ax, tickvals: cols.map((_, i) => i),
                                ticktext: cols, showgrid: false, zeroline: false, fixedrange: true,
                                title: { text: !stacked || p === n - 1 ? o.column_title || "" : "", font: { size: 12 } } };
@@ -67,6 +70,6 @@
                                 xref: "x" + ax + " domain", yref: "y" + ax + " domain",
                                 x: 0.5, y: 1, yanchor: "bottom" });
     });
-    return { data, layout };
+    return { data, layout, height: height > (box.height || 0) + 2 ? height : undefined };
   };
 })();

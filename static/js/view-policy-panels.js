@@ -79,10 +79,10 @@
       const top = 1 - pr / nrows, bottom = 1 - (pr + 1) / nrows;
       const y1 = top - 30 / height, y0 = bottom + 18 / height;
       layout["xaxis" + k] = { domain: [x0, x1], anchor: "y" + k, range: [-0.5, cols - 0.5], showgrid: false,
-                              zeroline: false, tickfont: { size: 10 }, dtick: 5, constrain: "domain",
+                              zeroline: false, tickfont: { size: 12 }, dtick: 5, constrain: "domain",
                               title: pr === nrows - 1 && pc === 0 ? { text: o.col_title || "column", font: { size: 12 } } : undefined };
       layout["yaxis" + k] = { domain: [y0, y1], anchor: "x" + k, range: [-0.5, rows - 0.5], showgrid: false,
-                              zeroline: false, tickfont: { size: 10 }, dtick: 5, scaleanchor: "x" + k, constrain: "domain",
+                              zeroline: false, tickfont: { size: 12 }, dtick: 5, scaleanchor: "x" + k, constrain: "domain",
                               title: pc === 0 ? { text: o.row_title || "row", font: { size: 12 } } : undefined };
       layout.annotations.push({ text: p.title, xref: "paper", yref: "paper", x: (x0 + x1) / 2, y: top - 4 / height,
                                 yanchor: "top", showarrow: false, font: { size: 14 } });
@@ -99,10 +99,11 @@
       if (p.kind === "policy") {
         Object.assign(trace, { colorscale: ACTIONS, zmin: -span, zmax: span, showscale: false,
                                hovertemplate: `${o.row_title || "row"} %{y}, ${o.col_title || "column"} %{x}<br>${o.action_title || "action"}: %{z}<extra>${p.title}</extra>` });
-        if (cell >= 11) Object.assign(trace, { texttemplate: "%{z}", textfont: { size: Math.max(8, Math.min(14, cell * 0.6)) } });
+        // the numbers only where they can be read (12 px at least)
+        if (cell >= 17) Object.assign(trace, { texttemplate: "%{z}", textfont: { size: Math.max(12, Math.min(14, cell * 0.6)) } });
       } else {
         Object.assign(trace, { colorscale: scale.scale, zmin: scale.cmin, zmax: scale.cmax, showscale: true,
-                               colorbar: { thickness: 10, len: (y1 - y0) * 0.9, y: (y0 + y1) / 2, x: x1 + 0.005, tickfont: { size: 10 } },
+                               colorbar: { thickness: 10, len: (y1 - y0) * 0.9, y: (y0 + y1) / 2, x: x1 + 0.005, tickfont: { size: 12 } },
                                hovertemplate: `${o.row_title || "row"} %{y}, ${o.col_title || "column"} %{x}<br>V = %{z:.2f}<extra></extra>` });
       }
       data.push(trace);

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
@@ -74,6 +76,10 @@ def test_stream_sends_one_frame_per_value_then_done():
     r = client.get("/api/studies/stream?env=bandit&runs=20&steps=20&sweep=epsilon"
                    "&values=2^-3..2^-1&metric=optimal_action")
     assert r.text.count("event: frame") == 3 and "event: done" in r.text
+    # the axis reads the curve's own label and unit, not its field name
+    meta = json.loads(r.text.split("event: meta\ndata: ", 1)[1].split("\n", 1)[0])
+    assert meta["metric"] == "optimal_action" and meta["metric_label"] == "% optimal action"
+    assert meta["unit"] == "step" and meta["window"] == [1, 20]
 
 
 @pytest.mark.parametrize("query, param", [
@@ -193,3 +199,17 @@ def test_maximization_bias_is_viewed_as_each_states_action_values():
     for name, row in rows.items():
         s = row["state"]
         assert [a for a, ok in enumerate(env["allowed"][s]) if ok] == row["actions"], name
+
+
+@pytest.mark.parametrize("query", ["env=randomwalk&algorithm=td0",
+                                   "env=maximization_bias&algorithm=q_learning"])
+def test_curves_of_different_quantities_get_panels_of_their_own(query):
+    """A panel is one y axis: an RMS error beside a return, or a % of left actions beside a
+    number of steps, would be read on the wrong scale."""
+    meta = client.get(f"/api/runs/stream?{query}&episodes=2").text
+    meta = json.loads(meta.split("event: meta\ndata: ", 1)[1].split("\n", 1)[0])
+    curves = meta["algorithm"]["curves"]  # the environment's own (left_from_a) included
+    panels = {}
+    for c in curves:
+        panels.setdefault(c["panel"], []).append(c["label"])
+    assert all(len(labels) == 1 for labels in panels.values()), panels
