@@ -343,8 +343,9 @@ class GridWorldEnv(gym.Env):
                 self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
                 name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
                 cell_kinds=self.cell_kinds, cell_letters=tuple("".join(self.rows)),
-                column_labels=tuple(f"wind {w}" if i == 0 else str(w)
-                                    for i, w in enumerate(self.wind)) if any(self.wind) else None,
+                column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
+                # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
+                view_options={"column_title": "wind: cells up"} if any(self.wind) else {},
             )
         return self._mdp
 

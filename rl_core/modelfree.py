@@ -48,7 +48,7 @@ GRANULARITY = Param("granularity", "choice", "episode", "a snapshot per step or 
                     choices=("step", "episode"))
 BATCH = Param("batch", "bool", False, "batch updating (S&B 6.3): after each episode, V is what "
               "sweeping every episode so far with a small alpha converges to")
-POLICY = Param("policy", "text", "random", "the policy to evaluate: one the environment names "
+POLICY = Param("policy", "text", "random", "the policy to evaluate: one of the environment's "
                "(random: equiprobable; Blackjack: stick_20)")
 RUNS = Param("runs", "int", 1, "independent repetitions; curves are averaged", lo=1, hi=1000)
 

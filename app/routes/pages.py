@@ -138,16 +138,20 @@ def _grid_layout(spec: RunSpec, settings: Any) -> dict | None:
     the page's whole width and, for a grid, its rows and columns (the grid box takes the
     height that shape needs at once, so nothing below it moves when the run starts)."""
     try:  # the same problem the run builds (kept by problems)
-        view = problems.build(ENVIRONMENTS[spec.env], spec.values, settings).describe()
+        problem = problems.build(ENVIRONMENTS[spec.env], spec.values, settings)
     except SpecError:
         return None  # the stream says what is wrong
-    wide = bool((view.get("view_options") or {}).get("wide"))
+    view = problem.describe()
+    # curves of three panels or more get a taller box (its height is known before they draw)
+    curves = (*ALGORITHMS[spec.algorithm].curves, *getattr(problem, "curves", ()))
+    layout = {"wide": bool((view.get("view_options") or {}).get("wide")),
+              "panels": len({c.panel for c in curves})}
     shape = view.get("shape") if view.get("view") == "grid" else None
-    if not shape:
-        return {"wide": wide}
-    rows, cols = shape
-    return {"wide": wide or cols >= 1.6 * rows, "rows": rows, "cols": cols,
-            "fit": cols >= 1.6 * rows or rows > cols}
+    if shape:
+        rows, cols = shape
+        layout.update(wide=layout["wide"] or cols >= 1.6 * rows, rows=rows, cols=cols,
+                      fit=cols >= 1.6 * rows or rows > cols)
+    return layout
 
 
 @router.get("/lab/fields", response_class=HTMLResponse)
@@ -347,8 +351,9 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
         if preset and not specs[0].get("map"):
             env += f" {preset}"
         title = f"{' vs '.join(r['title'] for r in runs)} on {env}"
-    return _render(request, "compare.html", {"runs": runs, "error": error, "title": title},
-                   status=422 if error else 200)
+    layout = _grid_layout(specs[0], s) if specs else None
+    return _render(request, "compare.html", {"runs": runs, "error": error, "title": title,
+                                             "layout": layout}, status=422 if error else 200)
 
 
 def _title(spec: RunSpec, specs: list[RunSpec], given: set[str]) -> str:

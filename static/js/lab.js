@@ -320,7 +320,7 @@
             const upto = x.length ? x[x.length - 1] : 0;
             lines.forEach((line, k) => traces.push({
               x: line.slice(0, upto).map((_, e) => e + 1), y: line.slice(0, upto), yaxis: axis, type: "scatter",
-              mode: "lines", name: `run ${k + 1}`, showlegend: k === 0, legendgroup: "runs",
+              mode: "lines", name: `runs 1-${lines.length}, one line each`, showlegend: k === 0, legendgroup: "runs",
               line: { width: 1, color: OKABE_ITO[(k + 1) % OKABE_ITO.length] }, opacity: 0.7 }));
           }
           traces = traces.concat(bandTraces(x, y, se, r.color, name, axis,
@@ -410,9 +410,12 @@
         st.pi[s].forEach((p, a) => {
           const d = DIRS[labels[a]];
           if (!d || !(p > 1e-6)) return;
-          const len = reach * Math.max(p, 0.35) * (marked ? 0.75 : 1);  // a tie still shows an arrow one can see
+          const head = Math.max(7, Math.min(24, cell / 4.5)) * Math.sqrt(p);  // px
+          // a tie still shows an arrow one can see; the head's tip stays inside the cell
+          const start = d[0] * shift + d[1] * (shift - lift), room = 0.46 - start - 0.35 * head / cell;
+          const len = Math.max(0.05, Math.min(room, reach * Math.max(p, 0.35) * (marked ? 0.75 : 1)));
           t.x.push(c, c + d[0] * len, null); t.y.push(r, r + d[1] * len, null);
-          t.size.push(0, Math.max(7, Math.min(24, cell / 4.5)) * Math.sqrt(p), 0);
+          t.size.push(0, head, 0);
         });
       }
       for (const [ink, t] of Object.entries(inks)) {
@@ -457,7 +460,7 @@
         if (kinds[s] === "teleport") text = letters[s];
         if (kinds[s] === "teleport_target") text = letters[s].toUpperCase() + "\u2032";
         kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text);
-        ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.max(Math.min(6, cell * 0.5), cell * 0.16));
+        ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
       }
     }
     data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
@@ -479,16 +482,17 @@
     }
     const columnLabels = env.column_labels;
     const stateLabels = rows === 1 && env.states && env.states.every((x) => typeof x === "string") ? env.states : null;
-    const ticks = columnLabels || stateLabels;
+    const ticks = columnLabels || stateLabels, columnTitle = columnLabels && (env.view_options || {}).column_title;
     const layout = { width: box.width || undefined, height: box.height || undefined,
-                     margin: { l: 6, r: 6, t: small ? 30 : 34, b: ticks ? 34 : 6 }, showlegend: false, dragmode: false,
+                     margin: { l: 6, r: 6, t: small ? 30 : 34, b: ticks ? (columnTitle ? 54 : 34) : 6 }, showlegend: false, dragmode: false,
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
                      coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
                                   colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: !small },
                      xaxis: ticks
                        ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
                            tickvals: ticks.map((_, i) => i), ticktext: ticks,
-                           ticks: "", side: "bottom", tickfont: { size: Math.max(12, fontSize * 0.8) } }
+                           ticks: "", side: "bottom", tickfont: { size: Math.max(12, fontSize * 0.8) },
+                           title: columnTitle ? { text: columnTitle, font: { size: 13 } } : undefined }
                        : { visible: false, range: [-0.5, cols - 0.5], constrain: "domain" },
                      yaxis: { visible: false, range: [rows - 0.5, -0.5], scaleanchor: "x", constrain: "domain" } };
     return { data, layout };
@@ -503,6 +507,7 @@
     let ticktext = arms.map(String);
     // a narrow plot names the second tick line once, in the axis title, so labels stay level
     const narrow = box.width < 480, size = 12;
+    let tight = false;  // arms narrower than "0.00": pi in percent
     if (a && a.reward_sd && Array.isArray(a.q_star) && !Array.isArray(a.q_star[0])) {
       // Figure 2.1: each arm's reward distribution N(q*(a), sd^2) as a box: quartiles at
       // +-0.674 sd, whiskers at +-1.96 sd (95% of rewards), drawn behind the estimates
@@ -515,9 +520,9 @@
     }
     if (a && a.H) {  // preferences, with the soft-max probabilities
       data.push({ type: "bar", x: arms, y: a.H, name: "preference H (run 0)", marker: { color: "#56B4E9" } });
-      // under arms narrower than "0.00" (a compare's panel), ".05": the digits that differ
-      const tight = (box.width - 70) / k < 34;
-      ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "\u03c0 "}${tight ? a.pi[i - 1].toFixed(2).replace(/^0/, "") : a.pi[i - 1].toFixed(2)}</span>`);
+      // under arms narrower than "0.00" (a compare's panel), pi in percent: "5", "100"
+      tight = (box.width - 70) / k < 34;
+      ticktext = arms.map((i) => `${i}<br><span style="font-size:${size}px">${narrow ? "" : "\u03c0 "}${tight ? Math.round(100 * a.pi[i - 1]) : a.pi[i - 1].toFixed(2)}</span>`);
     } else if (a && a.Q) {
       const bar = { type: "bar", x: arms, y: a.Q, name: "estimate Q (run 0)", marker: { color: "#56B4E9" } };
       if (a.bonus) {  // an exploration bonus on top of each estimate
@@ -541,7 +546,7 @@
                              legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0 },
                              barmode: "overlay",
                              xaxis: { range: [0.5, k + 0.5], tickvals: arms, ticktext, fixedrange: true, tickangle: 0,
-                                      title: narrow && a ? { text: a.H ? "arm (\u03c0 below)" : "arm (N: times pulled)",
+                                      title: (narrow || tight) && a ? { text: a.H ? (tight ? "arm (\u03c0 below, in %)" : "arm (\u03c0 below)") : "arm (N: times pulled)",
                                                               font: { size: 12 } } : undefined },
                              yaxis: { title: { text: "value" }, tickformat: ",~r", hoverformat: ",.4~r" }, paper_bgcolor: "rgba(0,0,0,0)" } };
   }

@@ -231,8 +231,9 @@
       const span = (box.y1 - box.y0) * (y.domain[1] - y.domain[0]);
       y.titleText = y.title && y.title.text ? wrap(y.title.text, y.titleSize, Math.max(span, 120)) : "";
       y.titleLines = y.titleText ? lines(y.titleText).length : 0;
-      if (!y.ticks) y.ticks = (y.log ? logTicks(y.r[0], y.r[1], span / 40) : linearTicks(y.r[0], y.r[1], span / 40)).map((v) => [v, fmt(v)]);
-      const w = Math.max(0, ...y.ticks.map(([, t]) => textWidth(t, y.font))) + 10 + (y.titleLines ? y.titleLines * y.titleSize * 1.25 + 6 : 0);
+      // two ticks at least, however short the panel
+      if (!y.ticks) y.ticks = (y.log ? logTicks(y.r[0], y.r[1], Math.max(2, span / 40)) : linearTicks(y.r[0], y.r[1], Math.max(2, span / 40))).map((v) => [v, fmt(v)]);
+      const w = Math.max(0, ...y.ticks.map(([, t]) => textWidth(t, y.font))) + 10 + (y.titleLines ? y.titleLines * y.titleSize * 1.25 + 10 : 0);
       if (w > left) left = w;
     }
     box.x0 = left;
@@ -388,10 +389,10 @@
     }
     if (mode.includes("text") && t.text) {
       const f = t.textfont || {}, right = t.textposition === "middle right";
-      const offset = right ? (Math.max(...[].concat(m.size || 0)) / 2 || 0) + 3 : 0;
       for (let i = 0; i < n; i++) {
         const text = at(t.text, i);
         if (!ok(i) || text === "" || text === undefined || text === null) continue;
+        const offset = right ? (at(m.size, i) || 0) / 2 + 3 : 0;  // right of its own marker (a wall's is large)
         const size = at(f.size, i) || 12, x = px[i] + offset, w = textWidth(text, size) + 2;  // its box: about
         out.push({ t: text, x, y: py[i], size, fill: at(f.color, i) || "#000", anchor: right ? "start" : "middle",
                    cx: Math.round(t.x[i]), cy: Math.round(t.y[i]), bb: [right ? x - 1 : x - w / 2, py[i] - size * 0.7, right ? x + w : x + w / 2, py[i] + size * 0.7] });
@@ -456,7 +457,7 @@
       }
       if (y.titleLines) {
         const tw = Math.max(0, ...(y.ticks || []).map(([, t]) => textWidth(t, y.font)));
-        const cx = x.p0 - tw - 12 - (y.titleLines - 1) * y.titleSize * 1.2, cy = (y.p0 + y.p1) / 2;
+        const cx = x.p0 - tw - 16 - (y.titleLines - 1) * y.titleSize * 1.2, cy = (y.p0 + y.p1) / 2;
         out.push(`<g transform="translate(${f1(cx)},${f1(cy)}) rotate(-90)">${svgText(0, 0, y.titleText, y.titleSize, 'text-anchor="middle" fill="#333"')}</g>`);
       }
     }

@@ -21,17 +21,23 @@
       const order = s.x.map((_, i) => i).sort((a, b) => s.x[a] - s.x[b]);
       const x = order.map((i) => s.x[i]), y = order.map((i) => s.y[i]), e = order.map((i) => s.se[i]);
       data.push({ x: x.concat(x.slice().reverse()), y: y.map((v, i) => v + e[i]).concat(y.map((v, i) => v - e[i]).reverse()),
-                  fill: "toself", fillcolor: s.colour + "33", line: { width: 0 }, hoverinfo: "skip", showlegend: false, type: "scatter" });
+                  fill: "toself", fillcolor: s.colour + "33", line: { width: 0 }, hoverinfo: "skip", showlegend: false, type: "scatter",
+                  mode: "lines" });  // not Plotly's default markers for few points: dots on the band's edge
       data.push({ x, y, name: s.title, mode: "lines+markers", line: { color: s.colour, width: 2 }, type: "scatter" });
     }
     const meta = (studies.find((s) => s.meta) || {}).meta;
     const log2 = isLog2();
-    const ticks = log2 ? Array.from(new Set(studies.flatMap((s) => (s.meta ? s.meta.values : [])))).sort((a, b) => a - b) : undefined;
-    const layout = { margin: { l: 60, r: 10, t: 20, b: 110 }, font: { size: 14 },
+    let ticks = log2 ? Array.from(new Set(studies.flatMap((s) => (s.meta ? s.meta.values : [])))).sort((a, b) => a - b) : undefined;
+    // a phone: every other power of two (level labels, not rotated onto the axis title), and
+    // room below for a legend of one row per study
+    const narrow = plot.clientWidth < 600;
+    while (ticks && ticks.length > 2 && (plot.clientWidth - 80) / ticks.length < 44) ticks = ticks.filter((_, i) => i % 2 === 0);
+    const layout = { margin: { l: narrow ? 76 : 60, r: 10, t: 20, b: narrow ? 70 + 24 * studies.length : 110 }, font: { size: 14 },
                      legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom" },
-                     xaxis: { type: log2 ? "log" : "linear", tickvals: ticks, ticktext: ticks && ticks.map(label),
+                     xaxis: { type: log2 ? "log" : "linear", tickvals: ticks, ticktext: ticks && ticks.map(label), tickangle: 0,
                               title: { text: studies.map((s) => s.meta && s.meta.sweep).filter((v, i, a) => v && a.indexOf(v) === i).join(", ") } },
-                     yaxis: { title: { text: meta ? `${meta.metric_label || meta.metric}, mean over ${meta.unit ? meta.unit + "s " : ""}${meta.window[0]}\u2013${meta.window[1]}` : "" } },
+                     // on a phone in two lines: in one it is taller than the plot
+                     yaxis: { title: { text: meta ? `${meta.metric_label || meta.metric},${narrow ? "<br>" : " "}mean over ${meta.unit ? meta.unit + "s " : ""}${meta.window[0]}\u2013${meta.window[1]}` : "" } },
                      paper_bgcolor: "rgba(0,0,0,0)",
                      // drawn at the box's own size each time (a phone's first layout is stale)
                      width: plot.clientWidth || undefined, height: plot.clientHeight || undefined };

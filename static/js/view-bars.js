@@ -16,7 +16,7 @@
     const small = opts.small;
     const data = [], annotations = [];
     const layout = {
-      width: box.width || undefined, height: box.height || undefined, font: { size: small ? 11 : 14 },
+      width: box.width || undefined, height: box.height || undefined, font: { size: small ? 12 : 14 },
       margin: { l: 56, r: 12, t: small ? 20 : 34, b: small ? 40 : 64 }, showlegend: !small,
       barmode: "overlay", dragmode: false, paper_bgcolor: "rgba(0,0,0,0)", annotations,
       legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom", x: 0 },
@@ -41,7 +41,7 @@
       const best = known.length ? Math.max(...known) : null;
       const roomy = ((box.width || 600) - 70) / row.actions.length >= 42;  // room for pi
       const ticktext = row.actions.map((a, j) => row.labels[j] +
-        (pi && roomy ? `<br><span style="font-size:10px">\u03c0 ${pi[a].toFixed(2)}</span>` : ""));
+        (pi && roomy ? `<br><span style="font-size:12px">\u03c0 ${pi[a].toFixed(2)}</span>` : ""));
       layout["xaxis" + axis] = { anchor: "y" + axis, range: [-0.5, row.actions.length - 0.5],
                                  tickvals: x, ticktext, fixedrange: true, tickangle: 0 };
       layout["yaxis" + axis] = { domain: [Math.max(0, top - h), top], zeroline: true, fixedrange: true, range,

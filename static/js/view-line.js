@@ -78,9 +78,11 @@
     }
     const box = opts.box || { width: 600, height: 520 };
     const small = opts.small;
+    // a phone's box: room for the legend above and two panels tall enough for their titles
+    const narrow = !small && box.width < 600, height = narrow ? Math.max(box.height || 0, 540) : box.height;
     const layout = {
-      width: box.width || undefined, height: box.height || undefined, showlegend: !small,
-      margin: { l: 56, r: 10, t: small ? 8 : 30, b: 44 }, font: { size: small ? 11 : 13 },
+      width: box.width || undefined, height: height || undefined, showlegend: !small,
+      margin: { l: 56, r: 10, t: small ? 8 : narrow ? 84 : 30, b: narrow ? 52 : 44 }, font: { size: small ? 12 : 13 },
       legend: { orientation: "h", x: 0, y: 1.0, yanchor: "bottom", font: { size: 12 } },
       paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)", dragmode: false,
       xaxis: { title: { text: o.x_title || "state" }, anchor: "y2", zeroline: false,
@@ -89,6 +91,6 @@
                range: R && timeline.hi > timeline.lo ? [Math.min(0, timeline.lo), timeline.hi * 1.04] : undefined },
       yaxis2: { domain: [0, 0.38], title: { text: o.action_title || "action" }, zeroline: false, rangemode: "tozero" },
     };
-    return { data, layout };
+    return { data, layout, height: height > (box.height || 0) + 2 ? height : undefined };
   };
 })();

@@ -28,7 +28,7 @@
     const data = [], layout = {
       width: box.width || undefined, height: height || undefined, showlegend: false,
       dragmode: false, paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
-      margin: { l: 58, r: 8, t: 34, b: 48 }, annotations: [],
+      margin: { l: 58, r: 8, t: 34, b: stacked ? 58 : 48 }, annotations: [],
       coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax, showscale: !opts.small,
                    colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 } } },
     };

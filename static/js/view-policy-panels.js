@@ -63,12 +63,12 @@
     if (st.V) panels.push({ kind: "value", title: st.status ? `v of ${policies.length ? policies[policies.length - 1].title : "\u03c0"}` : "V (now)" });
     const ncols = phone ? 1 : Math.max(1, Math.min(panels.length, Math.floor(box.width / 240)));
     const nrows = Math.ceil(panels.length / ncols);
-    const pw = (box.width - 20) / ncols;  // px per panel
+    const pw = (box.width - 40) / ncols;  // px per panel
     const ph = pw - 6;  // square panels (cells) plus the title
     const height = Math.round(nrows * (ph + 34) + 46);
     const cell = (pw - 40) / cols;
     const layout = { width: box.width || undefined, height, showlegend: false, dragmode: false,
-                     margin: { l: 10, r: 10, t: 10, b: 36 }, font: { size: 12 },
+                     margin: { l: 30, r: 10, t: 10, b: 36 }, font: { size: 12 },  // l: the row title clear of 12 px ticks
                      paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)", annotations: [] };
     const data = [];
     const scale = R.valueScale(timeline.lo, timeline.hi);
@@ -100,7 +100,7 @@
         Object.assign(trace, { colorscale: ACTIONS, zmin: -span, zmax: span, showscale: false,
                                hovertemplate: `${o.row_title || "row"} %{y}, ${o.col_title || "column"} %{x}<br>${o.action_title || "action"}: %{z}<extra>${p.title}</extra>` });
         // the numbers only where they can be read (12 px at least)
-        if (cell >= 17) Object.assign(trace, { texttemplate: "%{z}", textfont: { size: Math.max(12, Math.min(14, cell * 0.6)) } });
+        if (cell >= 14) Object.assign(trace, { texttemplate: "%{z}", textfont: { size: Math.max(12, Math.min(14, cell * 0.6)) } });
       } else {
         Object.assign(trace, { colorscale: scale.scale, zmin: scale.cmin, zmax: scale.cmax, showscale: true,
                                colorbar: { thickness: 10, len: (y1 - y0) * 0.9, y: (y0 + y1) / 2, x: x1 + 0.005, tickfont: { size: 12 } },
