@@ -7,7 +7,10 @@ loopback port, opens a 10x10 grid's Q-learning run (one frame per episode, 2000 
 waits for the whole run, replays it from frame 0 at 20 frames/s and prints the page's
 main-thread busy time per second of wall time from the DevTools protocol
 (Performance.getMetrics TaskDuration, measured in thread ticks): 0.25 is a quarter of one
-core. The target is under 0.25 for a 10x10 grid at 20 frames/s.
+core. The target is under 0.25 for a 10x10 grid at 20 frames/s. It also prints the CPU of the
+page's renderer process (all its threads: the worker that paints the grids, raster and
+compositor threads) and of the whole browser, from /proc: work moved off the main thread
+still costs the machine.
 """
 
 from __future__ import annotations
