@@ -63,7 +63,8 @@
     paint(traces, geom) {
       const c = this.canvas, ctx = this.ctx, { W, H, dpr } = geom;
       const bw = Math.round(W * dpr), bh = Math.round(H * dpr);
-      if (c.width !== bw || c.height !== bh) { c.width = bw; c.height = bh; this.traces = null; }
+      const resized = c.width !== bw || c.height !== bh;  // a resized canvas is blank: paint it whole
+      if (resized) { c.width = bw; c.height = bh; }
       const axis = ([p0, p1, r0, r1]) => {
         const k = (p1 - p0) / (r1 - r0 || 1);
         return { px: (v) => p0 + (v - r0) * k, cell: (p) => Math.round(r0 + (p - p0) / k), n: Math.abs(r1 - r0) };
@@ -80,12 +81,12 @@
         return false;
       };
       const old = this.traces, place = [bw, bh, dpr, geom.x, geom.y].join(), dirty = new Set();
-      let whole = !old || this.place !== place || old.length !== traces.length;
+      let whole = !old || resized || this.place !== place || old.length !== traces.length;
       const mark = (it) => { if (cover(it, (k) => { dirty.add(k); })) whole = true; };
       for (let k = 0; k < traces.length && !whole; k++) {
         const a = old[k], b = traces[k];
         if (a.length === b.length) {  // mostly the same shapes in the same order
-          for (let i = 0; i < a.length; i++) if (!same(a[i], b[i])) { mark(a[i]); mark(b[i]); }
+          for (let i = 0; i < a.length; i++) if (a[i] !== b[i] && !same(a[i], b[i])) { mark(a[i]); mark(b[i]); }
           continue;
         }
         const byCell = (list) => {  // shapes came or went: compare cell by cell
@@ -131,16 +132,18 @@
   const inWorker = typeof WorkerGlobalScope !== "undefined" && g instanceof WorkerGlobalScope;
   if (inWorker) {  // the page's grids: {id, canvas} hands one over, {id, traces, geom} paints it
     const painters = new Map();
+    const patched = (list, changes) => { const out = list.slice(); for (const [i, it] of changes) out[i] = it; return out; };
     g.onmessage = (e) => {
       const m = e.data;
       if (m.canvas) painters.set(m.id, new Painter(m.canvas));
       const p = painters.get(m.id);
       if (!p) return;
-      if (m.traces) p.paint(m.traces, m.geom);
+      // a trace comes whole, or as the last one's shapes with some changed: [[index, shape], ...]
+      if (m.traces) p.paint(m.traces.map((t, k) => (t.patch ? patched(p.traces[k] || [], t.patch) : t)), m.geom);
       if (m.png !== undefined) p.canvas.convertToBlob().then((blob) => g.postMessage({ id: m.id, png: m.png, blob }));
       if (m.drop) painters.delete(m.id);
     };
   } else {
-    g.RLCPaint = { FONT, merge, paintShapes, Painter, url: document.currentScript ? document.currentScript.src : null };
+    g.RLCPaint = { FONT, merge, paintShapes, Painter, same, url: document.currentScript ? document.currentScript.src : null };
   }
 })(self);

@@ -604,12 +604,25 @@
     }
     // sharp on a phone's or a projector's pixels
     const geom = { W, H, dpr: window.devicePixelRatio || 1, x: [A.x.p0, A.x.p1, ...A.x.r], y: [ya.p0, ya.p1, ...ya.r] };
-    if (s.remote) s.remote.postMessage({ id: s.id, traces, geom });
-    else s.painter.paint(traces, geom);
+    if (s.remote) {
+      // to the worker only the shapes that changed since the last frame posted (a trace of
+      // another length goes whole): structured cloning hundreds of shapes costs both threads
+      const last = s.posted, same = window.RLCPaint.same;
+      const sent = traces.map((list, k) => {
+        const old = last && last[k];
+        if (!old || old.length !== list.length) return list;
+        const patch = [];
+        for (let i = 0; i < list.length; i++) if (!same(old[i], list[i])) patch.push([i, list[i]]);
+        return { patch };
+      });
+      s.posted = traces;
+      s.remote.postMessage({ id: s.id, traces: sent, geom });
+    } else s.painter.paint(traces, geom);
   }
   function dropCanvas(s) {
     if (!s.canvas) return;
     if (s.remote) s.remote.postMessage({ id: s.id, drop: true });
+    s.posted = null;
     s.canvas.remove(); s.canvas = s.remote = s.painter = null;
   }
   // The grid's pixels as something drawImage takes (null when the plot has no canvas).
