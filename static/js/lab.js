@@ -448,23 +448,25 @@
                                  textfont: { size: 12, color: tcol } });
     }
     // cell kinds
-    const kx = [], ky = [], kt = [], ksym = [], kcol = [], ksize = [];
+    const kx = [], ky = [], kt = [], ksym = [], kcol = [], ksize = [], kink = [];
     for (let s = 0; s < rows * cols; s++) {
       const mark = MARKS[kinds[s]];
       if (!mark) continue;
       const r = Math.floor(s / cols), c = s % cols;
       if (kinds[s] === "wall") {
-        kx.push(c); ky.push(r); kt.push(""); ksym.push("square"); kcol.push(mark.color); ksize.push(cell * 0.9);
+        kx.push(c); ky.push(r); kt.push(""); kink.push("#111"); ksym.push("square"); kcol.push(mark.color); ksize.push(cell * 0.9);
       } else {
         let text = mark.text;
         if (kinds[s] === "teleport") text = letters[s];
         if (kinds[s] === "teleport_target") text = letters[s].toUpperCase() + "\u2032";
-        kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text);
-        ksym.push(mark.symbol); kcol.push(mark.color); ksize.push(Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
+        // black or white by the cell's colour, like the cell's number (the cliff's start is dark)
+        const ink = st.V && st.V[s] !== null && st.V[s] !== undefined ? inkOn(colourOf(scale, st.V[s])) : "#111";
+        kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text); kink.push(ink);
+        ksym.push(mark.symbol); kcol.push(ink === "#fff" ? "#fff" : mark.color); ksize.push(Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
       }
     }
     data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
-                textposition: "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: "#111" },
+                textposition: "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: kink },
                 marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 1.5, color: kcol } } });
     // the agent and its last transition
     if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
