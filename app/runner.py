@@ -106,6 +106,12 @@ class Problems:
 problems = Problems()
 
 
+def curves_of(algorithm: str, problem: Any) -> tuple:
+    """The curves a run draws: its algorithm's, then its environment's own (a problem's
+    ``curves``, e.g. the maximization bias's % left from A)."""
+    return (*ALGORITHMS[algorithm].curves, *getattr(problem, "curves", ()))
+
+
 class RunTimeout(RuntimeError):
     """The run used up its computing time, or its frames (settings)."""
 
@@ -129,7 +135,7 @@ class Run:
         self.options = SimpleNamespace(**spec.values)
         self.env = self.problem.describe()
         # The algorithm's curves and those its environment adds (an indicator per episode).
-        self.curve_list = tuple(self.alg.curves) + tuple(getattr(self.problem, "curves", ()))
+        self.curve_list = curves_of(spec.algorithm, self.problem)
         # Blocks where the algorithm makes them (one snapshot for a block of episodes):
         # their curves are collected as lists, a frame made of one of their episodes only
         # when it is sent.

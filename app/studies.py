@@ -142,12 +142,12 @@ def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
                             f"{spec.env}", sweep)
         specs.append(spec)
     study = StudySpec(sweep, tuple(values), "", window, tuple(specs))
-    from app.catalog import ALGORITHMS, ENVIRONMENTS
+    from app.catalog import ENVIRONMENTS
+    from app.runner import curves_of, problems
 
     first = specs[0]
-    curves = [c.name for c in ALGORITHMS[first.algorithm].curves]
-    problem = ENVIRONMENTS[first.env].build(first.values, settings)
-    curves += [c.name for c in getattr(problem, "curves", ())]
+    problem = problems.build(ENVIRONMENTS[first.env], first.values, settings)
+    curves = [c.name for c in curves_of(first.algorithm, problem)]
     metric = str(raw.get("metric") or "").strip()
     if metric not in curves:
         raise SpecError("metric", f"metric must be a curve of the run: one of "
@@ -186,12 +186,11 @@ class Study:
     def meta(self) -> dict:
         s = self.spec
         first = s.specs[0]
-        from app.catalog import ALGORITHMS, ENVIRONMENTS
-        from app.runner import problems
+        from app.catalog import ENVIRONMENTS
+        from app.runner import curves_of, problems
 
         problem = problems.build(ENVIRONMENTS[first.env], first.values, self.settings)
-        curves = (*ALGORITHMS[first.algorithm].curves, *getattr(problem, "curves", ()))
-        curve = next(c for c in curves if c.name == s.metric)
+        curve = next(c for c in curves_of(first.algorithm, problem) if c.name == s.metric)
         return {"sweep": s.sweep, "values": list(s.values), "metric": s.metric,
                 "metric_label": curve.label, "unit": curve.x,  # "average reward", "step"
                 "window": self.window(), "runs": s.runs, "query": s.query(),

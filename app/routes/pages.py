@@ -32,7 +32,7 @@ from app.deps import SettingsDep, SlotDep
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
 from app.recordings import recordings
-from app.runner import RunTimeout, problems
+from app.runner import RunTimeout, curves_of, problems
 from app.spec import RunSpec, SpecError, parse, single_values
 from rl_core.explain import fmt
 from rl_core.protocol import Param
@@ -128,12 +128,12 @@ def lab(request: Request, s: SettingsDep) -> Response:
         if preset and not spec.get("map"):
             title += f" {preset}"
     context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
-               "title": title, "grid": _grid_layout(spec, s) if spec else None,
+               "title": title, "layout": _view_layout(spec, s) if spec else None,
                **_form(env, algorithm, values)}
     return _render(request, "lab.html", context, status=422 if error else 200)
 
 
-def _grid_layout(spec: RunSpec, settings: Any) -> dict | None:
+def _view_layout(spec: RunSpec, settings: Any) -> dict | None:
     """How the page lays out the run's view before its first frame arrives: whether it takes
     the page's whole width and, for a grid, its rows and columns (the grid box takes the
     height that shape needs at once, so nothing below it moves when the run starts)."""
@@ -143,9 +143,8 @@ def _grid_layout(spec: RunSpec, settings: Any) -> dict | None:
         return None  # the stream says what is wrong
     view = problem.describe()
     # curves of three panels or more get a taller box (its height is known before they draw)
-    curves = (*ALGORITHMS[spec.algorithm].curves, *getattr(problem, "curves", ()))
     layout = {"wide": bool((view.get("view_options") or {}).get("wide")),
-              "panels": len({c.panel for c in curves})}
+              "panels": len({c.panel for c in curves_of(spec.algorithm, problem)})}
     shape = view.get("shape") if view.get("view") == "grid" else None
     if shape:
         rows, cols = shape
@@ -351,7 +350,7 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
         if preset and not specs[0].get("map"):
             env += f" {preset}"
         title = f"{' vs '.join(r['title'] for r in runs)} on {env}"
-    layout = _grid_layout(specs[0], s) if specs else None
+    layout = _view_layout(specs[0], s) if specs else None
     return _render(request, "compare.html", {"runs": runs, "error": error, "title": title,
                                              "layout": layout}, status=422 if error else 200)
 

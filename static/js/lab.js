@@ -365,6 +365,8 @@
     const labels = env.actions;
     const big = rows * cols > 400;
     const scale = valueScale(timeline.lo, timeline.hi);
+    // black or white, whichever reads on cell s (none: the ink of a cell without a value)
+    const inkAt = (s, none) => (st.V && st.V[s] !== null && st.V[s] !== undefined ? inkOn(colourOf(scale, st.V[s])) : none);
     const z = [];
     for (let r = 0; r < rows; r++) {
       const row = [];
@@ -406,7 +408,7 @@
         // a cell with a letter in its top left corner (S, A...): the arrows start lower right of it
         const marked = MARKS[kinds[s]] && kinds[s] !== "wall", shift = marked ? 0.12 : 0;
         const r = Math.floor(s / cols) - lift + shift, c = s % cols + shift;
-        const t = inks[st.V && st.V[s] !== null ? inkOn(colourOf(scale, st.V[s])) : "#000"];
+        const t = inks[inkAt(s, "#000")];
         st.pi[s].forEach((p, a) => {
           const d = DIRS[labels[a]];
           if (!d || !(p > 1e-6)) return;
@@ -460,7 +462,7 @@
         if (kinds[s] === "teleport") text = letters[s];
         if (kinds[s] === "teleport_target") text = letters[s].toUpperCase() + "\u2032";
         // black or white by the cell's colour, like the cell's number (the cliff's start is dark)
-        const ink = st.V && st.V[s] !== null && st.V[s] !== undefined ? inkOn(colourOf(scale, st.V[s])) : "#111";
+        const ink = inkAt(s, "#111");
         kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text); kink.push(ink);
         ksym.push(mark.symbol); kcol.push(ink === "#fff" ? "#fff" : mark.color); ksize.push(Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
       }

@@ -21,12 +21,15 @@
     "triangle-left": "M.67,-1.15V1.15L-1.33,0Z", "triangle-right": "M-.67,-1.15V1.15L1.33,0Z",
     "x-thin-open": "M-1,-1L1,1M1,-1L-1,1", "line-ew-open": "M-1,0H1",
   };
-  // A symbol's path (about unit radius, absolute commands) drawn at x, y with radius r.
-  const PLACED = {};
+  // A symbol's path (about unit radius, absolute commands) as [command, numbers] pairs
+  const OPS = {};
+  function opsOf(d) {
+    return OPS[d] || (OPS[d] = [...d.matchAll(/([MLHVAZ])([^MLHVAZ]*)/g)].map(([, c, a]) => [c, a.match(/-?(?:\d+\.?\d*|\.\d+)/g) || []].map((v, k) => (k ? v.map(Number) : v))));
+  }
+  // ... drawn at x, y with radius r
   function place(d, x, y, r) {
-    const ops = PLACED[d] || (PLACED[d] = [...d.matchAll(/([MLHVAZ])([^MLHVAZ]*)/g)].map(([, c, a]) => [c, a.match(/-?(?:\d+\.?\d*|\.\d+)/g) || []].map((v, k) => (k ? v.map(Number) : v))));
     let out = "";
-    for (const [c, a] of ops) {
+    for (const [c, a] of opsOf(d)) {
       if (c === "H") out += "H" + f1(x + a[0] * r);
       else if (c === "V") out += "V" + f1(y + a[0] * r);
       else if (c === "A") out += `A${f1(a[0] * r)},${f1(a[1] * r)} ${a[2]} ${a[3]},${a[4]} ${f1(x + a[5] * r)},${f1(y + a[6] * r)}`;
@@ -40,8 +43,7 @@
   function symbolBox(sym) {
     if (BOXES[sym]) return BOXES[sym];
     const xs = [0], ys = [0];
-    for (const [, c, args] of (SYMBOLS[sym] || SYMBOLS.circle).matchAll(/([MLHVAZ])([^MLHVAZ]*)/g)) {
-      const a = (args.match(/-?(?:\d+\.?\d*|\.\d+)/g) || []).map(Number);
+    for (const [c, a] of opsOf(SYMBOLS[sym] || SYMBOLS.circle)) {
       if (c === "H") xs.push(a[0]);
       else if (c === "V") ys.push(a[0]);
       else if (c === "A") { xs.push(a[0], -a[0], a[5]); ys.push(a[1], -a[1], a[6]); }

@@ -54,6 +54,6 @@
                     marker: { symbol: "star", size: 16, color: "#000" } });
       }
     }
-    return { data, layout, height: height > (box.height || 0) + 2 ? height : undefined };
+    return { data, layout, height };  // the page resizes the box when it differs
   };
 })();

@@ -91,6 +91,6 @@
                range: R && timeline.hi > timeline.lo ? [Math.min(0, timeline.lo), timeline.hi * 1.04] : undefined },
       yaxis2: { domain: [0, 0.38], title: { text: o.action_title || "action" }, zeroline: false, rangemode: "tozero" },
     };
-    return { data, layout, height: height > (box.height || 0) + 2 ? height : undefined };
+    return { data, layout, height };  // the page resizes the box when it differs
   };
 })();

@@ -70,6 +70,6 @@
                                 xref: "x" + ax + " domain", yref: "y" + ax + " domain",
                                 x: 0.5, y: 1, yanchor: "bottom" });
     });
-    return { data, layout, height: height > (box.height || 0) + 2 ? height : undefined };
+    return { data, layout, height };  // the page resizes the box when it differs
   };
 })();
