@@ -1,6 +1,6 @@
 """What can run: rl_core's registry, with the parameters every run shares, as the app uses it.
 
-Nothing here names an environment or an algorithm: they come from ``rl_core.protocol`` with
+Nothing here names an environment or an algorithm: they come from ``rl_core.core.protocol`` with
 their parameters (default, range, help declared once, beside their code). The same
 declarations validate requests (app.spec, through pydantic), feed the OpenAPI schema,
 ``/api/environments``, ``/api/algorithms``, ``/reference``, the HTML forms and the CLI.
@@ -8,8 +8,8 @@ declarations validate requests (app.spec, through pydantic), feed the OpenAPI sc
 
 from __future__ import annotations
 
-from rl_core import protocol
-from rl_core.protocol import Algorithm, Environment, Param
+from rl_core.core import protocol
+from rl_core.core.protocol import Algorithm, Environment, Param
 
 ENVIRONMENTS: dict[str, Environment] = protocol.environments()
 ALGORITHMS: dict[str, Algorithm] = protocol.algorithms()

@@ -18,8 +18,8 @@ from app.catalog import ALGORITHMS, ENVIRONMENTS, fits, run_params
 from app.runner import Run, RunTimeout
 from app.settings import settings
 from app.spec import SpecError, parse
-from rl_core.explain import fmt
-from rl_core.protocol import number
+from rl_core.core.explain import fmt
+from rl_core.core.protocol import number
 
 ARROWS = {"up": "\u2191", "right": "\u2192", "down": "\u2193", "left": "\u2190"}
 DESCRIPTION = ("Run one algorithm headless. Every run parameter of the API is an option; "

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from rl_core.snapshot import Snapshot
+from rl_core.core.snapshot import Snapshot
 
 FULL = 17  # precision that means "no rounding"
 SIGNIFICANT = ("delta",)  # metrics that span orders of magnitude: significant digits

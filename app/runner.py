@@ -1,6 +1,6 @@
 """From a RunSpec to rl_core: the problem, the snapshot stream, frames and the result.
 
-Everything here goes through the protocol (``rl_core.protocol``): the environment builds the
+Everything here goes through the protocol (``rl_core.core.protocol``): the environment builds the
 problem, the algorithm runs on it and says what its curves, counters and result fields are.
 """
 
@@ -20,7 +20,7 @@ from app.catalog import ALGORITHMS, ENVIRONMENTS
 from app.presenters import FrameEncoder
 from app.settings import Settings
 from app.spec import RunSpec
-from rl_core.snapshot import Snapshot
+from rl_core.core.snapshot import Snapshot
 
 
 class _Reads(Mapping):

@@ -19,7 +19,7 @@ from pydantic import BeforeValidator, ConfigDict, Field, ValidationError, create
 
 from app.catalog import ALGORITHMS, ENV, ENVIRONMENTS, all_param_names, fits, run_params
 from app.settings import Settings
-from rl_core.protocol import Param, ParamError
+from rl_core.core.protocol import Param, ParamError
 
 SpecError = ParamError  # one error for a bad parameter, from rl_core's checks or from here
 MAX_TEXT = 50_000

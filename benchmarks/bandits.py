@@ -13,7 +13,7 @@ import numpy as np
 
 from rl_core.algorithms.epsilon_greedy import EpsilonGreedy
 from rl_core.bandits import Testbed, experiment
-from rl_core.protocol import algorithms, options
+from rl_core.core.protocol import algorithms, options
 
 RUNS, STEPS, EPSILONS = 2000, 1000, (0.0, 0.01, 0.1)
 

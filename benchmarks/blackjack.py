@@ -32,9 +32,9 @@ from app.runner import Run  # noqa: E402
 from app.settings import Settings  # noqa: E402
 from app.spec import parse  # noqa: E402
 from rl_core import modelfree  # noqa: E402
+from rl_core.core.mdp import Block, Sampler  # noqa: E402
+from rl_core.core.protocol import ALGORITHMS, load, options  # noqa: E402
 from rl_core.envs.blackjack import NATURAL0, blackjack, state_index  # noqa: E402
-from rl_core.mdp import Block, Sampler  # noqa: E402
-from rl_core.protocol import ALGORITHMS, load, options  # noqa: E402
 
 
 class GymnasiumSampler(Sampler):

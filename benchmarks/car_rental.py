@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's 
 import numpy as np  # noqa: E402
 
 from rl_core import dp  # noqa: E402
+from rl_core.core.protocol import ALGORITHMS, load, options  # noqa: E402
 from rl_core.envs.car_rental import car_rental  # noqa: E402
-from rl_core.protocol import ALGORITHMS, load, options  # noqa: E402
 
 GAMMA = 0.9
 

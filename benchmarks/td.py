@@ -21,10 +21,10 @@ import rl_core  # noqa: E402
 from rl_core import modelfree  # noqa: E402
 from rl_core.algorithms.q_learning import q_learning  # noqa: E402
 from rl_core.algorithms.sarsa import sarsa  # noqa: E402
+from rl_core.core.mdp import Sampler  # noqa: E402
+from rl_core.core.protocol import algorithms, options  # noqa: E402
 from rl_core.envs.frozenlake import frozenlake  # noqa: E402
-from rl_core.mdp import Sampler  # noqa: E402
 from rl_core.modelfree import repeated  # noqa: E402
-from rl_core.protocol import algorithms, options  # noqa: E402
 
 
 def ModelFreeParams(**given):  # noqa: N802 - the options of a TD control method

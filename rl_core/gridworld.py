@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rl_core.mdp import TabularMDP, from_model
+from rl_core.core.mdp import TabularMDP, from_model
 
 MAX_CELLS = 100 * 100
 

@@ -34,8 +34,8 @@ from app.paths import TEMPLATES_DIR
 from app.recordings import recordings
 from app.runner import RunTimeout, curves_of, problems
 from app.spec import RunSpec, SpecError, parse, single_values
-from rl_core.explain import fmt
-from rl_core.protocol import Param
+from rl_core.core.explain import fmt
+from rl_core.core.protocol import Param
 
 router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=str(TEMPLATES_DIR))

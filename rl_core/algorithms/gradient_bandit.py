@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from rl_core import bandits
-from rl_core.protocol import Algorithm, Param, register
+from rl_core.core.protocol import Algorithm, Param, register
 
 ALPHA = Param("alpha", "float", 0.1, "step size of the preferences", lo=0.0, hi=4.0,
               lo_open=True)

@@ -8,11 +8,11 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core import modelfree as mf
-from rl_core.algorithms._explain_update import explain_update
-from rl_core.algorithms._mc import backward, generate
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Algorithm, register
-from rl_core.snapshot import Snapshot
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Algorithm, register
+from rl_core.core.snapshot import Snapshot
+from rl_core.modelfree.explain import explain_update
+from rl_core.modelfree.mc import backward, generate
 
 
 def mc_control_es(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator

@@ -8,9 +8,9 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core import modelfree as mf
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Algorithm, register
-from rl_core.snapshot import Snapshot
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Algorithm, register
+from rl_core.core.snapshot import Snapshot
 
 
 def mc_off_policy_control(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator

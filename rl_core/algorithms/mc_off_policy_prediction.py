@@ -11,10 +11,10 @@ import numpy as np
 
 from rl_core import dp
 from rl_core import modelfree as mf
-from rl_core.explain import count
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Algorithm, Curve, Param, ParamError, register
-from rl_core.snapshot import Snapshot, readonly
+from rl_core.core.explain import count
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Algorithm, Curve, Param, ParamError, register
+from rl_core.core.snapshot import Snapshot, readonly
 
 SAMPLING = Param("sampling", "choice", "ordinary", "importance sampling: ordinary (the average of "
                  "rho G, eq. 5.5) or weighted (rho-weighted average, eq. 5.6)",

@@ -12,11 +12,11 @@ import numpy as np
 
 from rl_core import dp
 from rl_core import modelfree as mf
-from rl_core.algorithms._explain_update import explain_update
-from rl_core.algorithms._mc import backward, replay, returns
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Algorithm, register
-from rl_core.snapshot import Snapshot, readonly, units
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Algorithm, register
+from rl_core.core.snapshot import Snapshot, readonly, units
+from rl_core.modelfree.explain import explain_update
+from rl_core.modelfree.mc import backward, replay, returns
 
 
 def mc_prediction(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator,

@@ -9,10 +9,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core import dp
-from rl_core.algorithms._dp_explain import explain_dp
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Algorithm, register
-from rl_core.snapshot import Snapshot, readonly
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Algorithm, register
+from rl_core.core.snapshot import Snapshot, readonly
+from rl_core.dp.explain import explain_dp
 
 
 def policy_evaluation(mdp: TabularMDP, p: SimpleNamespace, pi: np.ndarray | None = None

@@ -8,10 +8,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core import modelfree as mf
-from rl_core.algorithms._explain_update import explain_update
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Algorithm, register
-from rl_core.snapshot import Snapshot
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Algorithm, register
+from rl_core.core.snapshot import Snapshot
+from rl_core.modelfree.explain import explain_update
 
 
 def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator

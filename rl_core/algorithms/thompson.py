@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from rl_core import bandits
-from rl_core.protocol import Algorithm, ParamError, register
+from rl_core.core.protocol import Algorithm, ParamError, register
 
 
 class Thompson(bandits.ArmAgent):

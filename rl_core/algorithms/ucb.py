@@ -6,7 +6,7 @@ import numpy as np
 
 from rl_core import bandits
 from rl_core.algorithms.epsilon_greedy import EpsilonGreedy
-from rl_core.protocol import Algorithm, Param, register
+from rl_core.core.protocol import Algorithm, Param, register
 
 C = Param("c", "float", 2.0, "degree of exploration", lo=0.0, hi=100.0)
 

@@ -1,1 +1,1 @@
-"""One environment per file; each module registers its :class:`rl_core.protocol.Environment`."""
+"""One environment per file; each registers its :class:`rl_core.core.protocol.Environment`."""

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from rl_core.bandits import Testbed
-from rl_core.protocol import Environment, Limits, Param, Values, register
+from rl_core.core.protocol import Environment, Limits, Param, Values, register
 
 
 def build(v: Values, limits: Limits) -> Testbed:

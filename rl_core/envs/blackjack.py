@@ -33,8 +33,8 @@ from functools import cache
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
 
 CARDS = tuple(range(1, 11))
 CARD_P = tuple([1 / 13] * 9 + [4 / 13])  # an infinite deck: a ten-valued card is 4 of 13

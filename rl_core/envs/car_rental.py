@@ -39,8 +39,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
 
 OUTCOMES_PER_CELL = 400  # the model may hold 400 x RLC_MAX_CELLS (state, action, outcome)s
 MAX_MEAN = 100.0  # Poisson means above this are not a car rental (and e^-mean underflows)

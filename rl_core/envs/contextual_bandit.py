@@ -16,7 +16,7 @@ References: S&B 2nd ed., section 2.9 and Exercise 2.10.
 from __future__ import annotations
 
 from rl_core.bandits import Testbed
-from rl_core.protocol import Environment, Limits, Param, Values, register
+from rl_core.core.protocol import Environment, Limits, Param, Values, register
 
 EXERCISE_2_10 = ((0.1, 0.2), (0.9, 0.8))  # tasks A and B, arms 1 and 2
 

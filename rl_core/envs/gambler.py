@@ -30,8 +30,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Environment, Limits, Param, Values, register
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Environment, Limits, Param, Values, register
 
 
 @lru_cache(maxsize=16)

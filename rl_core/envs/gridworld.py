@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
 from rl_core.gridworld import PRESETS, GridWorldEnv
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Environment, Limits, Param, ParamError, Values, register
 
 MAP_HELP = ("custom map, rows joined by '/' (overrides preset); legend S start, . empty, # wall, "
             "G goal, H hole, C cliff, X penalty, A/a and B/b teleports")

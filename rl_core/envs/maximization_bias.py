@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP, from_model
-from rl_core.protocol import Curve, Environment, Limits, Param, Values, register
+from rl_core.core.mdp import TabularMDP, from_model
+from rl_core.core.protocol import Curve, Environment, Limits, Param, Values, register
 
 LEFT_END, B, A, RIGHT_END = range(4)
 

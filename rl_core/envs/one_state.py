@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP, from_model
-from rl_core.protocol import Environment, Limits, Values, register
+from rl_core.core.mdp import TabularMDP, from_model
+from rl_core.core.protocol import Environment, Limits, Values, register
 
 LEFT, RIGHT = 0, 1
 

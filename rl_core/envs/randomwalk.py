@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP, from_model
-from rl_core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.core.mdp import TabularMDP, from_model
+from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
 
 
 def random_walk(n_states: int = 5) -> TabularMDP:

@@ -11,8 +11,8 @@ from fastapi.testclient import TestClient
 from app.main import app
 from app.studies import parse_values
 from rl_core import modelfree as mf
-from rl_core.mdp import Sampler
-from rl_core.protocol import ENVIRONMENTS, load
+from rl_core.core.mdp import Sampler
+from rl_core.core.protocol import ENVIRONMENTS, load
 
 client = TestClient(app)
 load()

@@ -11,7 +11,7 @@ from rl_core.algorithms.thompson import Thompson
 from rl_core.algorithms.ucb import UCB
 from rl_core.bandits import Testbed as Bandit  # not "Test...": pytest would collect it
 from rl_core.bandits import experiment
-from rl_core.protocol import ParamError, algorithms, options
+from rl_core.core.protocol import ParamError, algorithms, options
 
 ALGORITHMS = algorithms()
 CLASSES = {"epsilon_greedy": EpsilonGreedy, "ucb": UCB, "gradient_bandit": GradientBandit,

@@ -12,9 +12,9 @@ import pytest
 from gymnasium.envs.toy_text.blackjack import draw_card
 
 from rl_core import dp
+from rl_core.core.mdp import Sampler
+from rl_core.core.protocol import ALGORITHMS, ParamError, load, options
 from rl_core.envs.blackjack import END, HIT, NATURAL0, STICK, blackjack, labels, state_index
-from rl_core.mdp import Sampler
-from rl_core.protocol import ALGORITHMS, ParamError, load, options
 
 load()
 

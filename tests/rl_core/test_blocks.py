@@ -8,10 +8,10 @@ import pytest
 
 import rl_core
 from rl_core.algorithms.mc_prediction import _updates
+from rl_core.core.protocol import ALGORITHMS, load, options
+from rl_core.core.snapshot import Snapshot, units
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.randomwalk import random_walk
-from rl_core.protocol import ALGORITHMS, load, options
-from rl_core.snapshot import Snapshot, units
 
 load()
 MC = ALGORITHMS["mc_prediction"]

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from rl_core.core.protocol import ALGORITHMS, ParamError, load, options
 from rl_core.envs.car_rental import car_rental, poisson_means
-from rl_core.protocol import ALGORITHMS, ParamError, load, options
 
 load()
 N, MOVE = 20, 5

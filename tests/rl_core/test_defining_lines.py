@@ -32,9 +32,9 @@ from rl_core.algorithms.td0 import td0
 from rl_core.algorithms.thompson import Thompson
 from rl_core.algorithms.ucb import UCB
 from rl_core.algorithms.value_iteration import value_iteration
+from rl_core.core.mdp import from_model, to_model
+from rl_core.core.protocol import algorithms, options
 from rl_core.envs.frozenlake import frozenlake
-from rl_core.mdp import from_model, to_model
-from rl_core.protocol import algorithms, options
 
 ALGORITHMS = algorithms()
 GAMMA, ALPHA = 0.9, 0.5

@@ -11,10 +11,10 @@ from rl_core.algorithms.modified_policy_iteration import modified_policy_iterati
 from rl_core.algorithms.policy_evaluation import policy_evaluation
 from rl_core.algorithms.policy_iteration import policy_iteration
 from rl_core.algorithms.value_iteration import value_iteration
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import ParamError, algorithms, options
 from rl_core.dp import Backup, exact_values, greedy, uniform_policy
 from rl_core.envs.frozenlake import frozenlake
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import ParamError, algorithms, options
 
 RNG = np.random.default_rng(0)
 DP_PARAMS = dp.PARAMS + (dp.TIES, dp.K)  # every DP algorithm's options

@@ -6,8 +6,8 @@ import pytest
 
 import rl_core
 from rl_core import dp
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import algorithms, options
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import algorithms, options
 
 DP = ["policy_evaluation", "policy_iteration", "value_iteration", "modified_policy_iteration"]
 

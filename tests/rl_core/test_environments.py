@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 import rl_core
+from rl_core.core.mdp import from_gymnasium
 from rl_core.envs.frozenlake import frozenlake
 from rl_core.gridworld import GridWorldEnv, parse_map
-from rl_core.mdp import from_gymnasium
 
 
 def test_registered_with_gymnasium():
@@ -115,7 +115,7 @@ def test_random_walk_true_values_are_i_over_n_plus_1():
 def test_registered_environments_build_with_their_defaults():
     from types import SimpleNamespace
 
-    from rl_core.protocol import ParamError, environments, options
+    from rl_core.core.protocol import ParamError, environments, options
 
     limits = SimpleNamespace(max_cells=10_000, max_episodes=10**6, max_runs_x_steps=10**9,
                              max_sweeps=100_000)

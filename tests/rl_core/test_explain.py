@@ -1,8 +1,8 @@
 import numpy as np
 
 import rl_core
+from rl_core.core.explain import bellman_terms
 from rl_core.dp import uniform_policy
-from rl_core.explain import bellman_terms
 
 
 def test_example_4_1_first_backup_of_a_corner_neighbour():
@@ -27,7 +27,7 @@ def test_max_backup_names_the_best_actions():
 
 
 def test_only_allowed_actions_are_backed_up():
-    from rl_core.mdp import TabularMDP
+    from rl_core.core.mdp import TabularMDP
 
     # Two states, three actions; state 0 allows only a and c (b would pay 100).
     mdp = TabularMDP(next_state=np.array([[[1], [1], [1]], [[1], [1], [1]]]),

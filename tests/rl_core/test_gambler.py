@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rl_core import dp
+from rl_core.core.protocol import ALGORITHMS, load, options
 from rl_core.envs.gambler import gambler
-from rl_core.protocol import ALGORITHMS, load, options
 
 load()
 

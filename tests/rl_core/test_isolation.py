@@ -23,11 +23,11 @@ def test_rl_core_source_imports_nothing_from_the_app_side():
 
 def test_importing_rl_core_loads_no_web_modules():
     # Every module, the registry's environment and algorithm files included.
-    code = ("import importlib, sys, pkgutil, rl_core, rl_core.protocol\n"
+    code = ("import importlib, sys, pkgutil, rl_core, rl_core.core.protocol\n"
             "names = [m.name for m in pkgutil.walk_packages(rl_core.__path__, 'rl_core.')]\n"
             "assert 'rl_core.algorithms.sarsa' in names and 'rl_core.envs.frozenlake' in names\n"
             "[importlib.import_module(n) for n in names]\n"
-            "assert rl_core.protocol.algorithms() and rl_core.protocol.environments()\n"
+            "assert rl_core.core.protocol.algorithms() and rl_core.core.protocol.environments()\n"
             f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r}]\n"
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)

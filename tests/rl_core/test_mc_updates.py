@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rl_core.core.mdp import from_model
+from rl_core.core.protocol import algorithms, options
 from rl_core.envs.randomwalk import random_walk
-from rl_core.mdp import from_model
-from rl_core.protocol import algorithms, options
 
 ALGORITHMS = algorithms()
 MC = ALGORITHMS["mc_prediction"]
@@ -349,7 +349,7 @@ def test_off_policy_prediction_accepts_a_behaviour_that_covers_the_target(policy
 def test_off_policy_prediction_refuses_what_its_checks_name():
     """Coverage (naming the action and the state b never takes), unknown policy names, and
     runs x episodes over the limit, each a ParamError naming its parameter."""
-    from rl_core.protocol import ParamError
+    from rl_core.core.protocol import ParamError
 
     with pytest.raises(ParamError) as e:
         check_off_policy("random", "left")

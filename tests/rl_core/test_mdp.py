@@ -3,9 +3,7 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.envs.frozenlake import frozenlake
-from rl_core.envs.randomwalk import random_walk
-from rl_core.mdp import (
+from rl_core.core.mdp import (
     Block,
     Sampler,
     TabularMDP,
@@ -14,6 +12,8 @@ from rl_core.mdp import (
     from_model,
     to_model,
 )
+from rl_core.envs.frozenlake import frozenlake
+from rl_core.envs.randomwalk import random_walk
 
 
 def normalised(model):

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import rl_core
+from rl_core.core.explain import fmt, paren
+from rl_core.core.mdp import from_model
+from rl_core.core.protocol import algorithms, options
 from rl_core.envs.randomwalk import random_walk
-from rl_core.explain import fmt, paren
-from rl_core.mdp import from_model
-from rl_core.protocol import algorithms, options
 
 ALGORITHMS = algorithms()
 GAMMA, ALPHA, Q0 = 0.9, 0.5, 5.0

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from rl_core import dp
+from rl_core.core.protocol import ALGORITHMS, ParamError, load, options
 from rl_core.envs.blackjack import blackjack, state_index
 from rl_core.envs.one_state import one_state
-from rl_core.protocol import ALGORITHMS, ParamError, load, options
 
 load()
 PREDICTION = ALGORITHMS["mc_off_policy_prediction"]
@@ -136,7 +136,7 @@ def discounted_choice():
     (0.8, reward 3); a2 ends with reward -1. From 1 every action stays in 1 (0.5, reward 0)
     or ends with reward 4 (0.5), so episodes run several steps and later rewards are
     discounted more. Behaviour b = (0.2, 0.3, 0.5); target pi = (0.6, 0.4, 0)."""
-    from rl_core.mdp import from_model
+    from rl_core.core.mdp import from_model
 
     end = [(0.5, 1, 0.0, False), (0.5, 2, 4.0, True)]
     model = {0: {0: [(0.7, 1, 1.0, False), (0.3, 2, 0.0, True)],
@@ -175,7 +175,7 @@ def test_estimates_of_a_discounted_start_value_near_the_exact_one(sampling):
 def test_without_an_exact_value_there_is_no_squared_error():
     """A target policy that never ends (A <-> B for ever, gamma = 1) has no v_pi: the run
     reports estimates only, and its note has no exact value."""
-    from rl_core.mdp import from_model
+    from rl_core.core.mdp import from_model
 
     model = {0: {0: [(1.0, 1, 1.0, False)]}, 1: {0: [(1.0, 0, 2.0, False)]}}
     m = from_model(model, start=[1.0, 0.0], action_labels=("go",))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.mdp import to_model
-from rl_core.protocol import algorithms, options
+from rl_core.core.mdp import to_model
+from rl_core.core.protocol import algorithms, options
 
 PI = algorithms()["policy_iteration"]
 

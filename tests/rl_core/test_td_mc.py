@@ -15,12 +15,12 @@ from rl_core.algorithms.q_learning import q_learning
 from rl_core.algorithms.sarsa import sarsa
 from rl_core.algorithms.td0 import td0
 from rl_core.algorithms.value_iteration import value_iteration
+from rl_core.core.protocol import algorithms, options
 from rl_core.dp import PARAMS as DP_PARAMS
 from rl_core.dp import TIES
 from rl_core.envs.frozenlake import frozenlake
 from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import repeated
-from rl_core.protocol import algorithms, options
 
 ALGORITHMS = algorithms()
 CONTROL = [sarsa, q_learning, expected_sarsa, double_q_learning, mc_control, mc_control_es]

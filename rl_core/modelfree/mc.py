@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Generator
 
-from rl_core.explain import fmt
-from rl_core.mdp import Episode
+from rl_core.core.explain import fmt
+from rl_core.core.mdp import Episode
+from rl_core.core.snapshot import Snapshot
 from rl_core.modelfree import Learner
-from rl_core.snapshot import Snapshot
 
 Step = tuple[int, int, float]  # S_t, A_t, R_{t+1}
 

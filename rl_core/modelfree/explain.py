@@ -5,8 +5,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from rl_core import dp
-from rl_core.explain import fmt, paren
-from rl_core.mdp import TabularMDP
+from rl_core.core.explain import fmt, paren
+from rl_core.core.mdp import TabularMDP
 from rl_core.modelfree import replay_update
 
 

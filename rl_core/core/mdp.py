@@ -60,7 +60,7 @@ class TabularMDP:
     # Curves the environment adds to every model-free run, per episode: name -> (state,
     # action), 1 if the episode's first action in that state was that action, else 0.
     indicators: Mapping[str, tuple[int, int]] = field(default_factory=dict)
-    curves: tuple = ()  # their declarations (rl_core.protocol.Curve)
+    curves: tuple = ()  # their declarations (rl_core.core.protocol.Curve)
     # Named policies to evaluate, name -> (S, A) probabilities (the book's "stick on 20 or
     # 21"); "random", the equiprobable policy over the allowed actions, is always one of them.
     policies: Mapping[str, np.ndarray] = field(default_factory=dict)

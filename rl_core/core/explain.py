@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from rl_core.mdp import TabularMDP
+from rl_core.core.mdp import TabularMDP
 
 
 def count(n: int, noun: str) -> str:

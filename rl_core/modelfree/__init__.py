@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from rl_core.explain import count, fmt
-from rl_core.mdp import Sampler, TabularMDP
-from rl_core.protocol import Curve, Param, ParamError
-from rl_core.snapshot import Snapshot, WindowSums, readonly, units
+from rl_core.core.explain import count, fmt
+from rl_core.core.mdp import Sampler, TabularMDP
+from rl_core.core.protocol import Curve, Param, ParamError
+from rl_core.core.snapshot import Snapshot, WindowSums, readonly, units
 
 GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
 ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,

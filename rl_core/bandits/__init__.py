@@ -27,8 +27,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.protocol import Curve, Param, ParamError
-from rl_core.snapshot import Snapshot, WindowSums
+from rl_core.core.protocol import Curve, Param, ParamError
+from rl_core.core.snapshot import Snapshot, WindowSums
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
 EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0)

@@ -12,10 +12,10 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.explain import count, fmt
-from rl_core.mdp import TabularMDP
-from rl_core.protocol import Curve, Param
-from rl_core.snapshot import Snapshot, readonly
+from rl_core.core.explain import count, fmt
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import Curve, Param
+from rl_core.core.snapshot import Snapshot, readonly
 
 DIVERGED = 1e12  # |V| past this is reported as divergence, not a value
 

@@ -6,7 +6,7 @@ file under ``rl_core/envs/`` or ``rl_core/algorithms/``. It owns, declared once:
 - its parameters (:class:`Param`: type, default, range, one line of help) and its cross-field
   rules (``check``), from which the app builds its validation, forms, OpenAPI and CLI;
 - how it builds (an environment: a problem from parameter values) or runs (an algorithm: a
-  generator of :class:`~rl_core.snapshot.Snapshot` from a problem, values and a seed);
+  generator of :class:`~rl_core.core.snapshot.Snapshot` from a problem, values and a seed);
 - what it produces: an algorithm's curves (:class:`Curve`), counters and result; an
   environment's view (what a page draws, as data: ``problem.describe()``);
 - the terms of its update for a learner (``explain``), computed here, never in the app.
@@ -31,7 +31,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from rl_core.snapshot import Snapshot
+from rl_core.core.snapshot import Snapshot
 
 Values = Mapping[str, Any]
 
@@ -213,7 +213,7 @@ class Algorithm:
 
     ``run(problem, values, seed)`` yields snapshots; the last one has a status. ``explain(
     problem, values, seed, state, upto)`` replays the run to snapshot ``upto`` (1-based) and
-    returns the terms of ``state``'s last update as named numbers (see rl_core.explain).
+    returns the terms of ``state``'s last update as named numbers (see rl_core.core.explain).
     ``counters`` names the result's counters and the snapshot attribute each reads.
     ``blocks`` is ``run`` for a consumer that reads a block of moments as one snapshot.
     """

@@ -6,8 +6,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.explain import backup_table, bellman_terms, fmt
-from rl_core.mdp import TabularMDP
+from rl_core.core.explain import backup_table, bellman_terms, fmt
+from rl_core.core.mdp import TabularMDP
 
 EXPECTATION = "V(s) ← Σₐ π(a|s) Σ p(s′,r|s,a) [r + γ V(s′)]"
 MAX = "V(s) ← maxₐ Σ p(s′,r|s,a) [r + γ V(s′)]"
