@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from rl_core import dp  # noqa: E402
 from rl_core.algorithms.value_iteration import value_iteration  # noqa: E402
 from rl_core.core.protocol import options  # noqa: E402
-from rl_core.gridworld import GridWorldEnv  # noqa: E402
+from rl_core.envs.gridworld import GridWorldEnv  # noqa: E402
 
 GAMMA, TOL = 0.99, 1e-8
 

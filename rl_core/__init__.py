@@ -8,10 +8,10 @@ algorithms the app can run are in the registry (``rl_core.core.protocol``), one 
 import gymnasium as gym
 
 from rl_core.core.mdp import Sampler, TabularMDP, from_gymnasium, from_model, to_model
-from rl_core.gridworld import PRESETS, GridWorldEnv, make_gridworld
+from rl_core.envs.gridworld import PRESETS, GridWorldEnv, make_gridworld
 
 if "rl_core/GridWorld-v0" not in gym.registry:
-    gym.register(id="rl_core/GridWorld-v0", entry_point="rl_core.gridworld:GridWorldEnv")
+    gym.register(id="rl_core/GridWorld-v0", entry_point="rl_core.envs.gridworld:GridWorldEnv")
 
 __all__ = ["PRESETS", "GridWorldEnv", "Sampler", "TabularMDP", "from_gymnasium", "from_model",
            "make_gridworld", "to_model"]

@@ -9,7 +9,7 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS, generate_random_map
 
 from rl_core.core.mdp import TabularMDP, from_gymnasium
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
-from rl_core.gridworld import MAX_CELLS, read_map
+from rl_core.envs.gridworld import MAX_CELLS, read_map
 
 ACTIONS = ("left", "down", "right", "up")  # Gymnasium's FrozenLake order
 KINDS = {"S": "start", "F": "empty", "H": "hole", "G": "goal"}

@@ -1,10 +1,414 @@
-"""GridWorld (rl_core.gridworld.GridWorldEnv) in the registry: the book's grids and custom maps."""
+"""GridWorld: a Gymnasium environment described by a text map, with the book's presets, and its
+entry in the registry (the book's grids and custom maps)."""
 
 from __future__ import annotations
 
-from rl_core.core.mdp import TabularMDP
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
-from rl_core.gridworld import PRESETS, GridWorldEnv
+
+MAX_CELLS = 100 * 100
+
+UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
+ACTION_LABELS = ("up", "right", "down", "left")  # the order of Gymnasium's CliffWalking
+MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+
+LEGEND = {
+    "S": "start",
+    ".": "empty",
+    "#": "wall",
+    "G": "goal",
+    "H": "hole",
+    "C": "cliff",
+    "X": "penalty",
+}
+TELEPORT_SOURCES = "ABDEF"  # a source letter's destination is the same letter in lower case
+
+CELL_PIXELS = 16  # side of a cell in an rgb_array render
+COLOURS = {  # RGB per cell kind in an rgb_array render, then the agent's mark and grid lines
+    "empty": (240, 240, 240),
+    "start": (160, 200, 240),
+    "wall": (60, 60, 60),
+    "goal": (60, 170, 80),
+    "hole": (30, 50, 130),
+    "cliff": (130, 80, 40),
+    "penalty": (230, 120, 110),
+    "teleport": (240, 180, 40),
+    "teleport_target": (250, 230, 160),
+    "agent": (200, 0, 200),
+    "grid": (190, 190, 190),
+}
+
+
+@dataclass(frozen=True)
+class Preset:
+    rows: tuple[str, ...]
+    options: Mapping[str, object]
+    description: str
+
+
+PRESETS: dict[str, Preset] = {
+    "sb-4x4": Preset(
+        ("G...", "....", "....", "...G"),
+        {"step_reward": -1.0, "uniform_start": True},
+        "Example 4.1: terminal corners, reward -1 on every step (gamma = 1).",
+    ),
+    "sb-5x5": Preset(
+        (".A.B.", ".....", "...b.", ".....", ".a..."),
+        {"step_reward": 0.0, "bump_reward": -1.0, "uniform_start": True,
+         "teleport_rewards": {"A": 10.0, "B": 5.0}},
+        "Example 3.5: from A every action gives +10 and lands on A', from B +5 and B'; "
+        "-1 for trying to leave the grid; a continuing task (gamma = 0.9).",
+    ),
+    "cliff": Preset(
+        ("............", "............", "............", "SCCCCCCCCCCG"),
+        {"step_reward": -1.0, "cliff_reward": -100.0},
+        "Example 6.6: -1 per step; stepping into the cliff gives -100 and sends the agent back "
+        "to the start.",
+    ),
+    "windy": Preset(
+        ("..........", "..........", "..........", "S......G..", "..........",
+         "..........", ".........."),
+        {"step_reward": -1.0, "wind": (0, 0, 0, 1, 1, 1, 2, 2, 1, 0)},
+        "Example 6.5: -1 per step; the wind pushes the agent up by 0 0 0 1 1 1 2 2 1 0 cells.",
+    ),
+    "maze": Preset(
+        ("S...#.....", ".##.#.###.", ".#..#...#.", ".#.###X.#.", ".#.....#..",
+         ".####.##.#", "....#.X..#", "##.##.##..", "X..#...#.#", "..#..#...G"),
+        {"step_reward": -0.04, "goal_reward": 1.0, "penalty_reward": -1.0},
+        "A 10x10 maze: walls, one goal (+1), a few penalty cells (-1), -0.04 per step.",
+    ),
+}
+
+
+def read_map(rows: Sequence[str] | str, letters: Iterable[str], *,
+             max_cells: int = MAX_CELLS) -> tuple[str, ...]:
+    """A text map's rows (a list of rows, or rows joined by '/'), checked: rectangular, within
+    ``max_cells`` (the setting RLC_MAX_CELLS in the app), every letter in ``letters``."""
+    if isinstance(rows, str):
+        rows = rows.split("/")
+    rows = tuple(r.strip() for r in rows)
+    if not rows or not rows[0]:
+        raise ValueError("the map is empty")
+    width = len(rows[0])
+    if len(rows) * width > max_cells:
+        raise ValueError(
+            f"the map has {len(rows)}x{width} = {len(rows) * width} cells, over the limit of "
+            f"{max_cells} (RLC_MAX_CELLS)"
+        )
+    allowed = set(letters)
+    for i, row in enumerate(rows):
+        if len(row) != width:
+            raise ValueError(f"row {i} has {len(row)} cells, row 0 has {width} (ragged map)")
+        for j, ch in enumerate(row):
+            if ch not in allowed:
+                raise ValueError(
+                    f"unknown letter {ch!r} at (row {i}, column {j}); the legend is "
+                    f"{', '.join(sorted(allowed))}"
+                )
+    return rows
+
+
+def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple[str, ...]:
+    """Validate a GridWorld text map and return its rows."""
+    rows = read_map(rows, set(LEGEND) | set(TELEPORT_SOURCES) | set(TELEPORT_SOURCES.lower()),
+                    max_cells=max_cells)
+    text = "".join(rows)
+    for src in TELEPORT_SOURCES:
+        if src in text and text.count(src.lower()) != 1:
+            raise ValueError(
+                f"teleport {src!r} needs exactly one destination {src.lower()!r}, "
+                f"found {text.count(src.lower())}"
+            )
+    return rows
+
+
+class GridWorldEnv(gym.Env):
+    """A grid world described by a text map.
+
+    ## Description
+    The agent moves on a grid of cells. The map is a list of equally long strings (or one
+    string with rows joined by ``/``). Legend:
+
+    - ``S`` start (episodes start here; several ``S`` split the start evenly)
+    - ``.`` empty cell
+    - ``#`` wall: cannot be entered
+    - ``G`` terminal goal: entering it gives ``goal_reward`` and ends the episode
+    - ``H`` terminal hole: entering it gives ``hole_reward`` and ends the episode
+    - ``C`` cliff: entering it gives ``cliff_reward`` (instead of the step reward) and sends the
+      agent back to the start; the episode goes on (S&B Example 6.6)
+    - ``X`` penalty cell: entering it gives ``penalty_reward``; the episode goes on
+    - ``A``, ``B``, ``D``, ``E``, ``F`` teleports: every action taken *in* the cell gives
+      ``teleport_rewards[letter]`` and moves the agent to the cell marked with the same letter
+      in lower case (S&B Example 3.5)
+
+    The model is built once in ``__init__`` as ``P[s][a] = [(p, s', r, terminated), ...]``
+    (Gymnasium's toy_text convention); ``to_mdp()`` gives it as a :class:`TabularMDP`.
+
+    ## Action Space
+    ``Discrete(4)``: 0 up, 1 right, 2 down, 3 left (the order of Gymnasium's CliffWalking;
+    ``action_labels`` names them).
+
+    With ``slip`` the move goes in the intended direction with probability ``1 - slip`` and in
+    each perpendicular direction with probability ``slip / 2``.
+
+    ## Observation Space
+    ``Discrete(rows * cols)``: the cell index ``row * cols + col``, row-major. Walls are states
+    too (never entered), so values and policies map onto the grid one to one.
+
+    ## Starting State
+    The ``S`` cells, evenly; with ``uniform_start`` every cell that is not a wall, goal, hole or
+    cliff.
+
+    ## Rewards
+    ``step_reward`` on every move, plus ``bump_reward`` when a move would leave the grid or enter
+    a wall (the agent stays), plus the reward of the cell entered (goal, hole, penalty). A cliff's
+    reward replaces the step reward, as in the book. A teleport's reward replaces both.
+
+    ## Episode End
+    Terminated on entering a goal or a hole. There is no time limit in the environment itself;
+    wrap it or use the algorithms' step limit (a time-limit cut is truncation, not termination).
+    Stepping on after the end keeps the agent where it is: reward 0, terminated again.
+
+    ## Information
+    ``step()`` and ``reset()`` return ``{"prob": p}``: the model probability of the transition
+    taken (1.0 on reset), as Gymnasium's toy_text environments do.
+
+    ## Arguments
+    ``preset`` (one of ``PRESETS``) or ``map``; ``slip`` (probability of moving perpendicular
+    to the intended direction, split evenly), ``wind`` (upward push per column, applied from the
+    column the agent leaves), ``step_reward``, ``bump_reward``, ``goal_reward``, ``hole_reward``,
+    ``cliff_reward``, ``penalty_reward``, ``teleport_rewards``, ``uniform_start`` (a preset's
+    options, each overridable), ``max_cells`` (the largest map accepted), ``render_mode``:
+    ``None``, ``"ansi"`` (the map with the agent as ``@``) or ``"rgb_array"`` (``CELL_PIXELS``
+    pixels a cell, coloured by kind from ``COLOURS``, the agent a square).
+
+    ```python
+    import gymnasium as gym
+    import rl_core  # registers the id
+    env = gym.make("rl_core/GridWorld-v0", preset="maze", slip=0.2, render_mode="rgb_array")
+    ```
+
+    ## References
+    Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018): Examples 3.5
+    (``sb-5x5``), 4.1 (``sb-4x4``), 6.5 (``windy``), 6.6 (``cliff``). Gymnasium's toy_text
+    FrozenLake and CliffWalking for the model convention.
+
+    ## Version History
+    - v0: text maps and the book's presets, slip and wind; ``ansi`` and ``rgb_array``
+      rendering, ``info["prob"]``; steps sampled from the env's ``np_random``, so the env
+      pickles and copies with its generator's state.
+    """
+
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+    action_labels = ACTION_LABELS
+
+    def __init__(
+        self,
+        preset: str | None = None,
+        map: Sequence[str] | str | None = None,  # noqa: A002 - the env's documented argument
+        *,
+        slip: float = 0.0,
+        wind: Sequence[int] | None = None,
+        step_reward: float | None = None,
+        bump_reward: float | None = None,
+        goal_reward: float | None = None,
+        hole_reward: float | None = None,
+        cliff_reward: float | None = None,
+        penalty_reward: float | None = None,
+        teleport_rewards: Mapping[str, float] | None = None,
+        uniform_start: bool | None = None,
+        max_cells: int = MAX_CELLS,
+        render_mode: str | None = None,
+    ):
+        if (preset is None) == (map is None):
+            raise ValueError("give exactly one of preset or map")
+        opts: dict = {}
+        if preset is not None:
+            if preset not in PRESETS:
+                raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
+            rows = PRESETS[preset].rows
+            opts.update(PRESETS[preset].options)
+        else:
+            rows = parse_map(map, max_cells=max_cells)
+        given = dict(wind=wind, step_reward=step_reward, bump_reward=bump_reward,
+                     goal_reward=goal_reward, hole_reward=hole_reward, cliff_reward=cliff_reward,
+                     penalty_reward=penalty_reward, teleport_rewards=teleport_rewards,
+                     uniform_start=uniform_start)
+        opts.update({k: v for k, v in given.items() if v is not None})
+        if not 0.0 <= slip <= 1.0:
+            raise ValueError(f"slip must be in [0, 1], got {slip}")
+        self.rows = rows
+        self.preset = preset
+        self.nrow, self.ncol = len(rows), len(rows[0])
+        self.slip = float(slip)
+        self.wind = tuple(int(w) for w in opts.get("wind", (0,) * self.ncol))
+        if len(self.wind) != self.ncol:
+            raise ValueError(f"wind has {len(self.wind)} columns, the map has {self.ncol}")
+        self.step_reward = float(opts.get("step_reward", -1.0))
+        self.bump_reward = float(opts.get("bump_reward", 0.0))
+        self.goal_reward = float(opts.get("goal_reward", 0.0))
+        self.hole_reward = float(opts.get("hole_reward", -1.0))
+        self.cliff_reward = float(opts.get("cliff_reward", -100.0))
+        self.penalty_reward = float(opts.get("penalty_reward", -1.0))
+        self.teleport_rewards = {k: float(v) for k, v in
+                                 dict(opts.get("teleport_rewards", {})).items()}
+        self.uniform_start = bool(opts.get("uniform_start", False))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                             f"got {render_mode!r}")
+        self.render_mode = render_mode
+
+        self.cell_kinds = tuple(self._kind(ch) for row in rows for ch in row)
+        n = self.nrow * self.ncol
+        starts = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+        if self.uniform_start:
+            starts = [s for s, k in enumerate(self.cell_kinds)
+                      if k not in ("wall", "goal", "hole", "cliff")]
+        if not starts:
+            raise ValueError("the map has no start cell 'S'")
+        self.initial_state_distrib = np.zeros(n)
+        self.initial_state_distrib[starts] = 1.0 / len(starts)
+        marked = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+        self._cliff_return = marked[0] if marked else None
+        if "cliff" in self.cell_kinds and self._cliff_return is None:
+            raise ValueError("a map with cliff cells 'C' needs a start cell 'S' to return to")
+        self.P = {s: {a: self._transitions(s, a) for a in range(4)} for s in range(n)}
+        self.observation_space = spaces.Discrete(n)
+        self.action_space = spaces.Discrete(4)
+        self._mdp: TabularMDP | None = None
+        self._started = False
+        self.s = starts[0]
+
+    @staticmethod
+    def _kind(ch: str) -> str:
+        if ch in LEGEND:
+            return LEGEND[ch]
+        return "teleport" if ch in TELEPORT_SOURCES else "teleport_target"
+
+    def _cell(self, s: int) -> str:
+        return self.rows[s // self.ncol][s % self.ncol]
+
+    def _move(self, s: int, direction: int) -> tuple[int, bool]:
+        """Where a move in ``direction`` from ``s`` lands, and whether it bumped."""
+        r, c = divmod(s, self.ncol)
+        dr, dc = MOVES[direction]
+        nr, nc = r + dr - self.wind[c], c + dc
+        bumped = not (0 <= r + dr < self.nrow and 0 <= nc < self.ncol)
+        nr, nc = min(max(nr, 0), self.nrow - 1), min(max(nc, 0), self.ncol - 1)
+        if self.rows[nr][nc] == "#":
+            return s, True
+        return nr * self.ncol + nc, bumped
+
+    def _transitions(self, s: int, a: int) -> list[tuple[float, int, float, bool]]:
+        kind = self.cell_kinds[s]
+        if kind in ("wall", "goal", "hole"):
+            return [(1.0, s, 0.0, True)]  # absorbing: the episode has ended (or never starts)
+        ch = self._cell(s)
+        if kind == "teleport":
+            dest = "".join(self.rows).index(ch.lower())
+            return [(1.0, dest, self.teleport_rewards.get(ch, 0.0), False)]
+        if self.slip > 0:
+            branches = [(1.0 - self.slip, a), (self.slip / 2, (a + 1) % 4),
+                        (self.slip / 2, (a - 1) % 4)]
+            branches = [(p, d) for p, d in branches if p > 0]
+        else:
+            branches = [(1.0, a)]
+        out = []
+        for p, d in branches:
+            s_next, bumped = self._move(s, d)
+            nk = self.cell_kinds[s_next]
+            if nk == "cliff":
+                out.append((p, self._cliff_return, self.cliff_reward, False))
+                continue
+            r = self.step_reward + (self.bump_reward if bumped else 0.0)
+            if nk == "goal":
+                r += self.goal_reward
+            elif nk == "hole":
+                r += self.hole_reward
+            elif nk == "penalty":
+                r += self.penalty_reward
+            out.append((p, s_next, r, nk in ("goal", "hole")))
+        return out
+
+    # --- Gymnasium API -------------------------------------------------------------------
+    def to_mdp(self) -> TabularMDP:
+        """This environment's model as a :class:`TabularMDP` (built once)."""
+        if self._mdp is None:
+            self._mdp = from_model(
+                self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
+                name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
+                cell_kinds=self.cell_kinds, cell_letters=tuple("".join(self.rows)),
+                column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
+                # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
+                view_options={"column_title": "wind: cells up"} if any(self.wind) else {},
+            )
+        return self._mdp
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.s = _categorical(self.initial_state_distrib, self.np_random)
+        self._started = True
+        return self.s, {"prob": 1.0}
+
+    def step(self, a: int):
+        # Sampled from P with the env's own np_random (one draw per step, as toy_text does), not
+        # with a Sampler: the env then pickles and copies with its generator's exact state.
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        transitions = self.P[self.s][int(a)]
+        i = _categorical([t[0] for t in transitions], self.np_random)
+        p, s_next, r, terminated = transitions[i]
+        self.s = s_next
+        return s_next, r, terminated, False, {"prob": p}
+
+    def render(self) -> str | np.ndarray | None:
+        """The grid as text (``ansi``, the agent as ``@``) or as an RGB image (``rgb_array``)."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. You can "
+                "specify the render_mode at initialization, e.g. "
+                f'gym.make("{self.spec.id if self.spec else "rl_core/GridWorld-v0"}", '
+                'render_mode="rgb_array")'
+            )
+            return None
+        r, c = divmod(self.s, self.ncol)
+        if self.render_mode == "ansi":
+            rows = [list(row) for row in self.rows]
+            rows[r][c] = "@"
+            return "\n".join("".join(row) for row in rows)
+        return self._rgb_array(r, c)
+
+    def _rgb_array(self, r: int, c: int) -> np.ndarray:
+        k = CELL_PIXELS
+        palette = np.array(list(COLOURS.values()), dtype=np.uint8)
+        index = {kind: i for i, kind in enumerate(COLOURS)}
+        cells = np.array([index[kind] for kind in self.cell_kinds]).reshape(self.nrow, self.ncol)
+        img = palette[cells].repeat(k, axis=0).repeat(k, axis=1)
+        img[k - 1::k, :] = COLOURS["grid"]  # each cell's bottom and right edge
+        img[:, k - 1::k] = COLOURS["grid"]
+        m = k // 4
+        img[r * k + m:(r + 1) * k - m, c * k + m:(c + 1) * k - m] = COLOURS["agent"]
+        return img
+
+
+def _categorical(probs: Sequence[float] | np.ndarray, rng: np.random.Generator) -> int:
+    """An index drawn from ``probs`` with one uniform from ``rng``."""
+    cum = np.cumsum(probs)
+    # Round-off can leave the last cumulative probability just under 1: never index past it.
+    return int(np.searchsorted(cum[:-1], rng.random(), side="right"))
+
+
+def make_gridworld(preset: str | None = None, map: Sequence[str] | str | None = None,  # noqa: A002
+                   **options) -> TabularMDP:
+    """The :class:`TabularMDP` of a GridWorld preset or map."""
+    return GridWorldEnv(preset=preset, map=map, **options).to_mdp()
 
 MAP_HELP = ("custom map, rows joined by '/' (overrides preset); legend S start, . empty, # wall, "
             "G goal, H hole, C cliff, X penalty, A/a and B/b teleports")

@@ -5,7 +5,7 @@ import pytest
 import rl_core
 from rl_core.core.mdp import from_gymnasium
 from rl_core.envs.frozenlake import frozenlake
-from rl_core.gridworld import GridWorldEnv, parse_map
+from rl_core.envs.gridworld import GridWorldEnv, parse_map
 
 
 def test_registered_with_gymnasium():

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import rl_core  # noqa: F401 - registers rl_core/GridWorld-v0
-from rl_core.gridworld import CELL_PIXELS, COLOURS, PRESETS, GridWorldEnv
+from rl_core.envs.gridworld import CELL_PIXELS, COLOURS, PRESETS, GridWorldEnv
 
 ENV_ID = "rl_core/GridWorld-v0"
 CUSTOM_MAP = "S.A.X/C#..H/a...G"  # every kind of cell: start, teleport, penalty, cliff, hole, goal
