@@ -5,8 +5,9 @@ from contextlib import asynccontextmanager
 import anyio
 from fastapi import FastAPI
 
-from app import middleware, streaming
+from app import middleware
 from app.compression import Gzip
+from app.encoder import dumps
 from app.routes import api, health, pages, static, studies
 from app.runner import Run
 from app.settings import Settings
@@ -19,7 +20,7 @@ def warm_up() -> None:
     run = Run(parse({"max_sweeps": 2, "granularity": "state"}, Settings()), Settings())
     for _ in run.frames():
         pass
-    streaming.dumps(run.summary())
+    dumps(run.summary())
     run.result()
 
 

@@ -11,205 +11,32 @@ RLC_CACHE_MB, and touched only from the event loop's thread. A request for a run
 request is computing at that moment waits a little for its recording instead of computing it
 too. Recordings being made (a stream's frames so far) count against the same budget.
 
-With several workers (``rl-classroom --workers N``), the workers also share their recordings
-through files in one directory (RLC_RECORDINGS_DIR, made and removed by the command): a worker
-that has no recording in memory looks there before computing, so the run a student's request
-lands on worker 2 for is not computed again after worker 1 computed it for the teacher. Files
-are written whole (a temporary file, then renamed), the directory is bounded by the same
-RLC_CACHE_MB (least recently used files go first), and the request computing a run holds a
-lock on a file named after it, so a request on another worker waits for it as it would for one
-on its own (at most WAIT_SECONDS) instead of computing it too. Nothing depends on the
-directory: an entry missing, half gone or unreadable is computed as before.
-
 The LRU is this small class rather than cachetools' LRUCache with a getsizeof: the store also
 tracks what is being computed and the bytes reserved by recordings in progress, and a
 dependency for twenty lines is not worth it.
+The shared directory of several workers is app.shelf.
 """
 
 from __future__ import annotations
 
 import asyncio
-import fcntl
 import gzip
-import hashlib
-import json
-import os
-import struct
 import sys
-import tempfile
-from array import array
 from collections import OrderedDict
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from typing import Any
 
 import anyio
 from fastapi.responses import JSONResponse
 
 from app.compression import LEVEL  # as the responses it sends are compressed
-from app.presenters import dumps
+from app.recording import Recording
 from app.settings import Settings
+from app.shelf import Shelf
 
 WAIT_SECONDS = 3.0  # how long a request waits for another that is computing the same run
 POLL_SECONDS = 0.02  # how often a request looks whether another worker has finished
-
-
-class Recording:
-    """A finished run's frames (ids 1..n) as one block of JSON lines, and its summary: about
-    a third of the memory of a list of strings, and ``nbytes`` is what it really takes."""
-
-    def __init__(self, parts: list[bytes], ends: array, summary: dict):
-        self.blob = b"".join(parts)  # the frames' JSON, each followed by a newline
-        self.ends = ends  # where each frame's line ends in ``blob``
-        self.summary = summary
-        self.nbytes = (sys.getsizeof(self.blob) + sys.getsizeof(self.ends) +
-                       2 * sys.getsizeof(dumps(summary)))  # a small dict: about twice its JSON
-
-    def __len__(self) -> int:
-        return len(self.ends)
-
-    def chunk(self, start: int, stop: int) -> list[tuple[int, bytes]]:
-        """Frames start+1 .. stop (ids), as in a computed chunk."""
-        blob, ends = self.blob, self.ends
-        begin = ends[start - 1] if start else 0
-        out = []
-        for i in range(start, min(stop, len(ends))):
-            out.append((i + 1, blob[begin:ends[i] - 1]))  # without its newline
-            begin = ends[i]
-        return out
-
-    def to_bytes(self) -> bytes:
-        """The summary's JSON, the frames' line ends and the frames, each after its length."""
-        summary = dumps(self.summary).encode()
-        ends = self.ends.tobytes()
-        return struct.pack("<QQ", len(summary), len(ends)) + summary + ends + self.blob
-
-    @classmethod
-    def from_bytes(cls, data: bytes) -> Recording:
-        n_summary, n_ends = struct.unpack_from("<QQ", data)
-        at = struct.calcsize("<QQ")
-        summary = json.loads(data[at:at + n_summary])
-        ends = array("Q")
-        ends.frombytes(data[at + n_summary:at + n_summary + n_ends])
-        blob = data[at + n_summary + n_ends:]
-        if len(blob) != (ends[-1] if ends else 0):
-            raise ValueError("a truncated recording")
-        return cls([blob], ends, summary)
-
-
-def _encode(value: Any) -> bytes:
-    return b"B" + value if isinstance(value, bytes) else b"R" + value.to_bytes()
-
-
-def _decode(data: bytes) -> Any:
-    if data[:1] == b"B":
-        return data[1:]
-    if data[:1] == b"R":
-        return Recording.from_bytes(data[1:])
-    raise ValueError("not a recording")
-
-
-class Shelf:
-    """Recordings in files of one directory that the workers share (see the module's text).
-    Used from worker threads (reads and writes) and the event loop (locks: no waiting)."""
-
-    def __init__(self, root: str) -> None:
-        self.root = root
-        self.locks = os.path.join(root, "locks")
-        os.makedirs(self.locks, exist_ok=True)
-
-    @staticmethod
-    def name(settings: Settings, key: tuple) -> str:
-        # repr, not hash(): the same name in every worker process
-        return hashlib.sha256(repr((settings, key)).encode()).hexdigest()[:40]
-
-    def read(self, settings: Settings, key: tuple) -> Any:
-        path = os.path.join(self.root, self.name(settings, key))
-        try:
-            with open(path, "rb") as f:
-                value = _decode(f.read())
-            os.utime(path)  # the most recently used
-        except (OSError, ValueError, struct.error):
-            return None  # missing, dropped meanwhile or damaged: computed as before
-        return value
-
-    def write(self, settings: Settings, key: tuple, value: Any) -> None:
-        """Keep ``value`` under ``key`` (written whole, then renamed into place), then drop the
-        least recently used files while the directory holds more than the budget."""
-        budget = settings.cache_mb * 1_000_000
-        data = _encode(value)
-        if len(data) > budget // 4:
-            return
-        fd, part = tempfile.mkstemp(dir=self.root, prefix=".part-")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-            os.replace(part, os.path.join(self.root, self.name(settings, key)))
-        except OSError:
-            with suppress(OSError):
-                os.unlink(part)
-            return
-        self._trim(budget)
-
-    def _trim(self, budget: int) -> None:
-        entries = []
-        with os.scandir(self.root) as found:
-            for entry in found:
-                if entry.name.startswith(".") or not entry.is_file():
-                    continue
-                with suppress(OSError):
-                    st = entry.stat()
-                    entries.append((st.st_mtime, st.st_size, entry.path))
-        total = sum(size for _, size, _ in entries)
-        for _, size, path in sorted(entries):
-            if total <= budget:
-                break
-            with suppress(OSError):
-                os.unlink(path)
-            total -= size
-
-    def nbytes(self) -> int:
-        with os.scandir(self.root) as found:
-            return sum(e.stat().st_size for e in found
-                       if e.is_file() and not e.name.startswith("."))
-
-    def _lock_path(self, settings: Settings, key: tuple) -> str:
-        return os.path.join(self.locks, self.name(settings, key))
-
-    def lead(self, settings: Settings, key: tuple) -> int | None:
-        """Lock ``key`` for this process's computation; None if another process holds it
-        (or the lock cannot be had: then nobody waits for this one)."""
-        try:
-            fd = os.open(self._lock_path(settings, key), os.O_RDWR | os.O_CREAT, 0o600)
-        except OSError:
-            return None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            return None
-        return fd
-
-    @staticmethod
-    def unlock(fd: int) -> None:
-        os.close(fd)  # closing the file releases its lock
-
-    def busy(self, settings: Settings, key: tuple) -> bool:
-        """Whether another process is computing ``key`` now (holds its lock)."""
-        try:
-            fd = os.open(self._lock_path(settings, key), os.O_RDONLY)
-        except OSError:
-            return False
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        except OSError:
-            return False
-        finally:
-            os.close(fd)
-        return False
-
 
 class Recordings:
     def __init__(self) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from app.catalog import ALGORITHMS, ENVIRONMENTS
-from app.presenters import FrameEncoder
+from app.encoder import FrameEncoder
 from app.settings import Settings
 from app.spec import RunSpec
 from rl_core.core.snapshot import Snapshot
@@ -210,7 +210,7 @@ class Run:
 
     def frames(self, after: int = 0) -> Iterator[tuple[int, bytes]]:
         """Frames with ids 1, 2, ...: one snapshot in ``every`` and always the last one, each
-        as its id and its JSON (app.presenters).
+        as its id and its JSON (app.encoder).
 
         Frames up to ``after`` are computed (replay is deterministic) but not returned. At
         most RLC_MAX_FRAMES frames are returned; a frame beyond them raises RunTimeout.

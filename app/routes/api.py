@@ -12,9 +12,10 @@ from app.catalog import describe_algorithms, describe_environments, openapi_para
 from app.compression import accepts_gzip
 from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import RunDep
+from app.formats import event_stream, ndjson_stream, replayed_gzipped
 from app.recordings import GZIP_HEADERS, record_result, recordings
 from app.runner import RunTimeout
-from app.streaming import RunStream, event_stream, ndjson_stream, replayed_gzipped
+from app.stalls import RunStream
 
 # What every run endpoint may answer besides its success: a parameter that is not allowed
 # (422, naming it: FastAPI's own error shape) and a full worker (503 with Retry-After).

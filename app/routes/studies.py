@@ -12,17 +12,12 @@ from fastapi.responses import JSONResponse, Response
 
 from app.compute import ClientGone, off_loop
 from app.deps import SettingsDep, SlotDep, raw_params
+from app.encoder import dumps
+from app.formats import KEEPALIVE, RETRY_MS, sse_event, sse_frames
 from app.runner import RunTimeout
+from app.scheduling import computed_chunks
 from app.spec import SpecError
-from app.streaming import (
-    RETRY_MS,
-    RunStream,
-    _chunks,
-    _sse,
-    _sse_frames,
-    dumps,
-    format_sse_event,
-)
+from app.stalls import RunStream
 from app.studies import Study, parse_study
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
@@ -76,15 +71,15 @@ async def result_post(request: Request, study: StudyDep) -> Response:
 
 async def study_events(study: Study) -> AsyncIterator[bytes]:
     """``meta``, one ``frame`` per value as it finishes, then ``done`` (or ``error``)."""
-    yield _sse("meta", study.meta(), retry=RETRY_MS)
+    yield sse_event("meta", study.meta(), retry=RETRY_MS)
     try:
         frames = ((f["id"], dumps(f).encode()) for f in study.frames())
-        async for chunk in _chunks(frames):
-            yield (format_sse_event(comment="keep-alive") if chunk is None
-                   else _sse_frames(chunk))
-        yield _sse("done", study.summary())
+        async for chunk in computed_chunks(frames):
+            yield (KEEPALIVE if chunk is None
+                   else sse_frames(chunk))
+        yield sse_event("done", study.summary())
     except (RunTimeout, SpecError) as e:
-        yield _sse("error", {"message": str(e)})
+        yield sse_event("error", {"message": str(e)})
     finally:
         study.stop.set()  # a client that left stops the study at its next snapshot
 

@@ -319,7 +319,7 @@ def test_generated_requests_never_get_a_500(env, algorithm, extra):
 def test_slow_stream_gets_keepalive_comments(monkeypatch):
     import time
 
-    from app import streaming
+    from app import scheduling
     from app.runner import Run
 
     frames = Run.frames
@@ -329,7 +329,7 @@ def test_slow_stream_gets_keepalive_comments(monkeypatch):
             time.sleep(0.05)
             yield frame
 
-    monkeypatch.setattr(streaming, "KEEPALIVE_SECONDS", 0.01)
+    monkeypatch.setattr(scheduling, "KEEPALIVE_SECONDS", 0.01)
     monkeypatch.setattr(Run, "frames", slow_frames)
     r = client.get("/api/runs/stream", params={"algorithm": "policy_evaluation",
                                                "max_sweeps": 3})

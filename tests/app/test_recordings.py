@@ -234,7 +234,7 @@ def test_a_paced_stream_keeps_its_schedule_after_a_slow_start():
     import asyncio
     import time
 
-    from app.streaming import paced
+    from app.scheduling import paced
 
     async def slow_start():
         await asyncio.sleep(0.3)
@@ -297,7 +297,8 @@ def test_a_run_computed_by_one_worker_is_replayed_by_another(tmp_path):
 def test_the_shared_directory_keeps_to_the_budget_least_recently_used_first(tmp_path):
     import os
 
-    from app.recordings import Recording, Shelf
+    from app.recording import Recording
+    from app.shelf import Shelf
 
     s = Settings(cache_mb=1, recordings_dir=str(tmp_path))
     shelf = Shelf(str(tmp_path))

@@ -10,8 +10,8 @@ import sys
 import pytest
 import uvicorn
 
-from app import cli
 from app.cli import main
+from app.cli import serve as cli
 
 
 @pytest.fixture

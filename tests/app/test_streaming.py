@@ -113,7 +113,7 @@ def test_a_paced_stream_computes_its_short_run_before_its_first_frame_then_keeps
     import asyncio
     import time
 
-    from app.streaming import _ahead
+    from app.scheduling import _ahead
 
     computed: list[int] = []
 
@@ -142,9 +142,9 @@ def test_a_late_paced_stream_sends_the_frames_already_due_together_never_early(m
     import asyncio
     import time
 
-    from app.streaming import _ahead
+    from app.scheduling import _ahead
 
-    monkeypatch.setattr("app.streaming.START_SECONDS", 0.0)
+    monkeypatch.setattr("app.scheduling.START_SECONDS", 0.0)
     delay = 0.03
 
     def frames():
@@ -170,7 +170,7 @@ def test_paced_compute_runs_a_playing_stream_before_one_that_has_not_started():
     import asyncio
     import threading
 
-    from app.streaming import PacedCompute
+    from app.scheduling import PacedCompute
 
     compute, order, gate = PacedCompute(), [], threading.Event()
 

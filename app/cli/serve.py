@@ -1,4 +1,4 @@
-"""The ``rl-classroom`` command: start the server, or run an algorithm headless."""
+"""``rl-classroom`` (no subcommand): start the server, on one worker or several."""
 
 from __future__ import annotations
 
@@ -136,7 +136,8 @@ def serve(argv: list[str]) -> int:
         import rl_core
         from app.paths import STATIC_DIR, TEMPLATES_DIR
 
-        dirs = [Path(__file__).parent, Path(rl_core.__file__).parent, TEMPLATES_DIR, STATIC_DIR]
+        dirs = [Path(__file__).parent.parent, Path(rl_core.__file__).parent, TEMPLATES_DIR,
+                STATIC_DIR]
         reload = {"reload": True, "reload_dirs": [str(d) for d in dirs]}
     from app.serving import HeaderTimeoutH11Protocol  # a deadline for request headers
 
@@ -237,17 +238,3 @@ def serve_workers(host: str, port: int, workers: int) -> int:
             shutil.rmtree(shared, ignore_errors=True)
             del os.environ["RLC_RECORDINGS_DIR"]
     return failed
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] == "run":
-        from app.headless import run_cli
-
-        # -h as --help, as every argparse command takes it.
-        return run_cli(["--help" if a == "-h" else a for a in argv[1:]])
-    return serve(argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,4 +1,4 @@
-"""The frame encoder writes its JSON itself (app.presenters): the bytes must be what
+"""The frame encoder writes its JSON itself (app.encoder): the bytes must be what
 ``json.dumps`` makes of the same frame built as a dict, the straightforward way below."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from app.catalog import ALGORITHMS, ENVIRONMENTS, fits
-from app.presenters import FULL, SIGNIFICANT, FrameEncoder, _tables_bytes, rows_json
+from app.encoder import FULL, SIGNIFICANT, FrameEncoder, _tables_bytes, rows_json
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse

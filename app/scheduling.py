@@ -1,5 +1,7 @@
-"""A run's frames on the wire: chunks computed off the loop, pacing, keep-alive, resume,
-recording, the SSE and NDJSON formats, and a response that ends when its client stops reading.
+"""When a run's frames are computed and handed on: chunks computed off the loop, a paced
+stream's frames computed ahead of its schedule and sent on it, keep-alive gaps, resume, and the
+recording of a run once it is complete. The wire formats are app.formats; a client that stops
+reading is app.stalls'.
 
 A paced stream (``delay_ms`` > 0) computes its frames ahead of its schedule and only sends them
 on it: a class of hundreds of distinct runs then spends its CPU where it has room, and a
@@ -12,7 +14,7 @@ Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and on
 ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
 buffers at most its high-water mark (64 KiB) before a send waits; a recording in progress is
 counted against the recordings budget; and a send that waits longer than RLC_STALL_SECONDS
-ends the stream, so a client that never reads frees its slot.
+ends the stream (app.stalls), so a client that never reads frees its slot.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from __future__ import annotations
 import asyncio
 import heapq
 import itertools
-import logging
 import os
 import sys
 import threading
@@ -31,15 +32,10 @@ from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Any
 
 import anyio
-from fastapi.responses import Response, StreamingResponse
-from fastapi.sse import format_sse_event
 
-from app.compression import accepts_gzip
-from app.presenters import dumps
-from app.recordings import GZIP_HEADERS, Recording, record_result, recordings
+from app.recording import Recording
+from app.recordings import record_result, recordings
 from app.runner import Run, RunTimeout
-
-log = logging.getLogger("rl_classroom.streaming")
 
 CHUNK_SECONDS = 0.02  # compute at most this long off the loop before handing frames over
 CHUNK_FRAMES = 512
@@ -49,7 +45,6 @@ AHEAD_SECONDS = 10.0  # and at most this much of its schedule
 START_SECONDS = 0.5  # a paced stream starts once it has computed this long, whatever it has
 COMPUTE_NICE = 5  # the paced-compute thread's scheduling priority below the event loop's
 SWITCH_SECONDS = 0.0005  # how long a thread holding the GIL keeps it from one waiting for it
-RETRY_MS = 3000
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
 
 Frame = tuple[int, bytes]  # a frame's id and its JSON
@@ -79,7 +74,7 @@ def _taker(frames: Iterator[Frame]) -> Callable[[int], tuple[list[Frame], BaseEx
     return take
 
 
-async def _chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] | None]:
+async def computed_chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] | None]:
     """Frames in chunks computed in a worker thread, so the event loop stays free.
 
     The first chunk is one frame (a quick first paint); later ones grow to CHUNK_FRAMES, each
@@ -334,7 +329,7 @@ class Frames:
                     async for chunk in _ahead(run.frames(self.after), delay, record):
                         yield chunk
                 else:
-                    async for chunk in _chunks(run.frames(self.after)):
+                    async for chunk in computed_chunks(run.frames(self.after)):
                         if chunk is not None:
                             record(chunk)
                         yield chunk
@@ -380,123 +375,3 @@ async def paced(chunks: AsyncIterator[list[Frame] | None], delay: float
                 await asyncio.sleep(wait)
             n += 1
             yield [frame]
-
-
-def _sse(event: str, data: Any, **fields: Any) -> bytes:
-    return format_sse_event(event=event, data_str=dumps(data), **fields)
-
-
-def _sse_frames(chunk: list[Frame]) -> bytes:
-    # The SSE frame event written directly: compact JSON holds no line break, so it is one
-    # data line, exactly what format_sse_event makes of it.
-    return b"".join(b"event: frame\ndata: %s\nid: %d\n\n" % (js, fid) for fid, js in chunk)
-
-
-KEEPALIVE = format_sse_event(comment="keep-alive")
-
-
-async def sse_events(run: Run, after: int) -> AsyncIterator[bytes]:
-    """``meta``, ``frame``s (one computed chunk per write), ``done`` or ``error``."""
-    yield _sse("meta", run.meta(), retry=RETRY_MS)
-    try:
-        frames = Frames(run, after)
-        async for chunk in frames.chunks():
-            yield KEEPALIVE if chunk is None else _sse_frames(chunk)
-        yield _sse("done", frames.summary())
-    except RunTimeout as e:
-        yield _sse("error", {"message": str(e)})
-
-
-async def ndjson_lines(run: Run) -> AsyncIterator[bytes]:
-    """The same as lines of JSON: meta, frames, then done or error."""
-    yield (dumps({"event": "meta", **run.meta()}) + "\n").encode()
-    try:
-        frames = Frames(run, 0)
-        async for chunk in frames.chunks():
-            if chunk is not None:  # NDJSON has no comments: nothing to send while waiting
-                yield b"".join(js + b"\n" for _, js in chunk)
-        yield (dumps({"event": "done", **frames.summary()}) + "\n").encode()
-    except RunTimeout as e:
-        yield (dumps({"event": "error", "message": str(e)}) + "\n").encode()
-
-
-class RunStream(StreamingResponse):
-    """A streaming response that gives up on a client that stopped reading.
-
-    The server's ``send`` waits while the connection's write buffer is full (uvicorn's flow
-    control), so a send that has not completed after ``stall_seconds`` means the client has
-    read nothing for that long: the response ends there (the server closes the connection)
-    and the stream's generator is closed, which frees the run and its slot. A watch that
-    looks a few times per ``stall_seconds`` does that, not a timeout around each send (a
-    paced class makes thousands of sends a second).
-    """
-
-    def __init__(self, content: AsyncIterator[bytes], *, stall_seconds: float,
-                 media_type: str, headers: dict[str, str] | None = None):
-        super().__init__(content, media_type=media_type, headers=headers)
-        self.stall_seconds = stall_seconds
-
-    async def stream_response(self, send) -> None:
-        loop = asyncio.get_running_loop()
-        sending: list[float | None] = [None]  # when the send in progress began
-        stalled = False
-
-        async def watched(message) -> None:
-            sending[0] = loop.time()
-            await send(message)
-            sending[0] = None
-
-        def look() -> None:
-            nonlocal stalled, timer
-            began = sending[0]
-            if began is not None and loop.time() - began >= self.stall_seconds:
-                stalled = True
-                scope.cancel()
-            else:
-                timer = loop.call_later(every, look)
-
-        every = max(0.01, self.stall_seconds / 4)
-        try:
-            with anyio.CancelScope() as scope:
-                timer = loop.call_later(every, look)
-                try:
-                    await super().stream_response(watched)
-                finally:
-                    timer.cancel()
-            if stalled:
-                log.info("a client read nothing for %g s: its stream ends "
-                         "(RLC_STALL_SECONDS)", self.stall_seconds)
-        finally:
-            await self.body_iterator.aclose()
-
-
-async def replayed_gzipped(run: Run, after: int, accept_encoding: str) -> Response | None:
-    """A whole recorded run's stream (no pacing, no resume) for a client that takes gzip:
-    the same events as ``sse_events`` replaying it, compressed once per worker rather than
-    for every student (so the gzip middleware passes it on as it is). None if the run has no
-    recording at hand (this worker's or the shared one)."""
-    if after or run.spec["delay_ms"] or not accepts_gzip(accept_encoding):
-        return None
-    query = run.spec.query()
-    recording = await recordings.find(run.settings, ("frames", query), wait=False)
-    if recording is None:
-        return None
-
-    def body() -> bytes:
-        return b"".join([_sse("meta", run.meta(), retry=RETRY_MS),
-                         _sse_frames(recording.chunk(0, len(recording))),
-                         _sse("done", {**recording.summary, "recorded": True})])
-    packed = await recordings.gzipped(run.settings, ("sse.gz", query), body)
-    return Response(packed, media_type="text/event-stream",
-                    headers={**GZIP_HEADERS, "Cache-Control": "no-cache"})
-
-
-def event_stream(run: Run, after: int) -> RunStream:
-    return RunStream(sse_events(run, after), stall_seconds=run.settings.stall_seconds,
-                     media_type="text/event-stream",
-                     headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
-
-
-def ndjson_stream(run: Run) -> RunStream:
-    return RunStream(ndjson_lines(run), stall_seconds=run.settings.stall_seconds,
-                     media_type="application/x-ndjson")
