@@ -20,6 +20,7 @@ from app.catalog import ALGORITHMS, ENVIRONMENTS
 from app.encoder import FrameEncoder
 from app.settings import Settings
 from app.spec import RunSpec
+from app.titles import run_title
 from rl_core.core.snapshot import Snapshot
 
 
@@ -147,13 +148,8 @@ class Run:
         self.started = time.monotonic()
 
     def title(self) -> str:
-        """The run as a person names it: the algorithm's and the environment's titles and
-        the environment's parameters that differ from their defaults."""
-        shown = [p.name for p in self.environment.params
-                 if p.name in self.spec.differing() or p.name in ("preset",)]
-        detail = ", ".join(f"{k} {self.spec[k]}" for k in shown if self.spec[k] is not None)
-        return f"{self.alg.title} on {self.environment.title}" + (f" ({detail})" if detail
-                                                                  else "")
+        """The run as a person names it, with the environment's parameters that differ."""
+        return run_title(self.spec, detail=True)
 
     def meta(self) -> dict:
         a = self.alg

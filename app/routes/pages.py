@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import re
 from typing import Any
@@ -20,8 +18,6 @@ from app.catalog import (
     ENVIRONMENTS,
     STREAM,
     TOP,
-    all_param_names,
-    default_algorithm,
     describe_algorithms,
     describe_environments,
     fits,
@@ -29,11 +25,20 @@ from app.catalog import (
 )
 from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import SettingsDep, SlotDep
+from app.export import csv_of
 from app.lessons import LESSONS
 from app.paths import TEMPLATES_DIR
+from app.queries import (
+    compare_specs,
+    env_and_algorithm,
+    lenient_values,
+    page_value,
+    study_queries,
+)
 from app.recordings import recordings
 from app.runner import RunTimeout, curves_of, problems
 from app.spec import RunSpec, SpecError, parse, single_values
+from app.titles import compared_title, comparison_title, run_title
 from rl_core.core.explain import fmt
 from rl_core.core.protocol import Param
 
@@ -41,7 +46,6 @@ router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
 templates.env.globals["asset"] = assets.url
 templates.env.globals["fmt"] = fmt
-MAX_COMPARE = 4
 SUBMITTED = "submitted"  # the lab form's hidden field: this query is a pressed Run
 FRAME = Param("frame", "int", 1, "the frame whose update to explain", lo=1, hi=10**9)
 STATE = Param("state", "int", 0, "the state (cell index, row-major)", lo=0, hi=10**9)
@@ -67,26 +71,6 @@ def _form(env: str, algorithm: str, values: dict[str, Any]) -> dict:
     return {"env": env, "algorithm": algorithm, "params": params, "values": values,
             "stream_params": STREAM, "environments": ENVIRONMENTS,
             "algorithms": [ALGORITHMS[a] for a in fits(env)]}
-
-
-def _lenient_values(raw: dict, env: str, algorithm: str, s) -> dict:
-    """Values for the form from a raw query: good ones kept, others back to their default."""
-    out = {p.name: p.default for p in run_params(env, algorithm)}
-    for p in run_params(env, algorithm):
-        if p.name in raw and p.name not in ("env", "algorithm"):
-            try:
-                out[p.name] = parse({"env": env, "algorithm": algorithm, p.name: raw[p.name]},
-                                    s)[p.name]
-            except SpecError:
-                pass
-    return out
-
-
-def _env_and_algorithm(raw: dict) -> tuple[str, str]:
-    env = raw.get("env") if raw.get("env") in ENVIRONMENTS else next(iter(ENVIRONMENTS))
-    algorithm = raw.get("algorithm") if raw.get("algorithm") in fits(env) else \
-        default_algorithm(env)
-    return env, algorithm
 
 
 @router.get("/reference", response_class=HTMLResponse)
@@ -119,14 +103,9 @@ def lab(request: Request, s: SettingsDep) -> Response:
         error = e
     if spec and submitted:
         return RedirectResponse("/lab?" + spec.query(), status_code=303)
-    env, algorithm = (spec.env, spec.algorithm) if spec else _env_and_algorithm(raw)
-    values = dict(spec.values) if spec else _lenient_values(raw, env, algorithm, s)
-    title = None
-    if spec:
-        title = f"{ALGORITHMS[algorithm].title} on {ENVIRONMENTS[env].title}"
-        preset = spec.get("preset")
-        if preset and not spec.get("map"):
-            title += f" {preset}"
+    env, algorithm = (spec.env, spec.algorithm) if spec else env_and_algorithm(raw)
+    values = dict(spec.values) if spec else lenient_values(raw, env, algorithm, s)
+    title = run_title(spec) if spec else None
     context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
                "title": title, "layout": _view_layout(spec, s) if spec else None,
                **_form(env, algorithm, values)}
@@ -163,17 +142,17 @@ def lab_fields(request: Request, s: SettingsDep) -> HTMLResponse:
     empty, off).
     """
     raw = {k: v for k, v in request.query_params.items()}
-    env, algorithm = _env_and_algorithm(raw)
+    env, algorithm = env_and_algorithm(raw)
     old_env, old_alg = raw.pop("from_env", None), raw.pop("from_algorithm", None)
     if old_env in ENVIRONMENTS and old_alg in fits(old_env):
-        old = _lenient_values(raw, old_env, old_alg, s)
+        old = lenient_values(raw, old_env, old_alg, s)
         defaults = {p.name: p.default for p in run_params(old_env, old_alg)}
         raw = {k: v for k, v in raw.items() if k in ("env", "algorithm") or
                (k in old and old[k] != defaults[k])}
     if old_env is not None and raw.get("env") != old_env:  # another env: its own default
         raw.pop("algorithm", None)
-    env, algorithm = _env_and_algorithm(raw)
-    return _render(request, "lab.html", _form(env, algorithm, _lenient_values(raw, env,
+    env, algorithm = env_and_algorithm(raw)
+    return _render(request, "lab.html", _form(env, algorithm, lenient_values(raw, env,
                                                                                algorithm, s)),
                    block="run_fields")
 
@@ -183,8 +162,8 @@ async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLR
     """One state's update at one frame, term by term (an htmx partial)."""
     try:
         raw = single_values(request.query_params)
-        frame = _one(FRAME, raw.pop("frame", None))
-        state = _one(STATE, raw.pop("state", None))
+        frame = page_value(FRAME, raw.pop("frame", None))
+        state = page_value(STATE, raw.pop("state", None))
         spec = parse(raw, s)
         run = await anyio.to_thread.run_sync(StoppableRun, spec, s)
         info = {**await off_loop(request, run, lambda: run.explain(state, frame)),
@@ -204,7 +183,7 @@ async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Respon
                         choices=("values", "curves"))
     try:
         raw = single_values(request.query_params)
-        table = _one(table_param, raw.pop("table", None))
+        table = page_value(table_param, raw.pop("table", None))
         spec = parse(raw, s)
         recorded = recordings.get(s, ("result", spec.query()))  # the run the page just showed
         if recorded is not None:
@@ -219,106 +198,12 @@ async def lab_export(request: Request, s: SettingsDep, _slot: SlotDep) -> Respon
         return Response(status_code=499)  # nobody is listening: the work stopped
     except (SpecError, RunTimeout) as e:
         return Response(str(e), status_code=422, media_type="text/plain")
-    out = io.StringIO()
-    w = csv.writer(out)
-    if table == "values":
-        labels = result["env"]["action_labels"]
-        w.writerow(["state", "kind", "V"] + [f"pi({a})" for a in labels] +
-                   ([f"Q({a})" for a in labels] if "Q" in result else []))
-        kinds = result["env"].get("cell_kinds") or [""] * len(result["V"])
-        for i, v in enumerate(result["V"]):
-            w.writerow([i, kinds[i], repr(v)] + [repr(x) for x in result["policy"][i]] +
-                       ([repr(x) for x in result["Q"][i]] if "Q" in result else []))
-    else:
-        names = list(result["curves"])
-        w.writerow(["index"] + names)
-        for i in range(max((len(c) for c in result["curves"].values()), default=0)):
-            w.writerow([i + 1] + [repr(c[i]) if i < len(c) else "" for c in
-                                  result["curves"].values()])
+    text = csv_of(result, table)
     # Validated names only, and still reduced to [A-Za-z0-9_-]: nothing to close the quotes.
     name = "-".join(re.sub(r"[^A-Za-z0-9_]", "_", part)
                     for part in (spec.algorithm, spec.env, table))
-    return Response(out.getvalue(), media_type="text/csv",
+    return Response(text, media_type="text/csv",
                     headers={"Content-Disposition": f'attachment; filename="{name}.csv"'})
-
-
-def _one(p: Param, raw: Any) -> Any:
-    """A page's own parameter (not a run's: a frame, a state, a table), checked against its
-    declaration."""
-    if raw is None or str(raw).strip() == "":
-        return p.default
-    text = str(raw).strip()
-    try:
-        return p.check(int(text) if p.kind == "int" else text)
-    except ValueError:
-        raise SpecError(p.name, f"{p.name} must be {p.allowed()}; got {text[:60]!r}",
-                        text[:60]) from None
-
-
-def compare_specs(multi, s) -> list[RunSpec]:
-    """One run per value of the repeated parameters (zipped), the others shared."""
-    raw = single_values(multi, repeatable=tuple(multi.keys()))
-    repeated = {k: v for k, v in raw.items() if len(v) > 1}
-    shared = {k: v[0] for k, v in raw.items() if len(v) == 1}
-    counts = {len(v) for v in repeated.values()}
-    if len(counts) > 1:
-        k = max(repeated, key=lambda k: len(repeated[k]))
-        raise SpecError(k, "every repeated parameter must be given the same number of times "
-                        f"({', '.join(f'{k} {len(v)}' for k, v in repeated.items())})")
-    n = counts.pop() if counts else 1
-    if "env" in repeated and len(set(repeated["env"])) > 1:
-        raise SpecError("env", "the runs of a comparison share one environment; got "
-                        f"{', '.join(repeated['env'])}", repeated["env"])
-    if n > MAX_COMPARE:
-        raise SpecError(next(iter(repeated)), f"compare takes 2 to {MAX_COMPARE} runs, got {n}")
-    specs = []
-    names = all_param_names()
-    for i in range(n):
-        mine = {k: v[i] for k, v in repeated.items()}
-        env, algorithm = _env_and_algorithm({**shared, **mine})
-        applicable = {p.name for p in run_params(env, algorithm)}
-        for k in [k for k in mine if k in names and k not in applicable]:
-            # An empty value means "not for this run": epsilon=0&epsilon=0.1&epsilon= beside
-            # algorithm=a&algorithm=b&algorithm=c where c has no epsilon.
-            if mine[k] != "":
-                raise SpecError(k, f"{k} does not apply to {algorithm} on {env} (run {i + 1} "
-                                f"of the comparison); leave it empty for that run ({k}=)",
-                                mine[k])
-            del mine[k]
-        run_raw = {**{k: v for k, v in shared.items() if k in applicable or k not in names},
-                   **mine}
-        specs.append(parse(run_raw, s))
-    for key in shared:
-        if key in names and not any(key in spec.values for spec in specs):
-            parse({**shared}, s)  # raises the ordinary error naming the parameter
-    return specs
-
-
-def study_queries(multi, s) -> list[dict]:
-    """One study per value of the parameters given more than once (zipped, as /compare does);
-    each validated as the study API validates it."""
-    from app.studies import parse_study
-
-    raw = single_values(multi, repeatable=tuple(multi.keys()))
-    n = max((len(v) for v in raw.values()), default=1)
-    bad = [k for k, v in raw.items() if len(v) not in (1, n)]
-    if bad:
-        raise SpecError(bad[0], "every repeated parameter must be given the same number of "
-                        f"times ({', '.join(f'{k} {len(v)}' for k, v in raw.items())})")
-    if n > 8:
-        raise SpecError(next(iter(raw)), f"a study page takes up to 8 studies, got {n}")
-    out = []
-    for i in range(n):
-        mine = {k: (v[i] if len(v) == n else v[0]) for k, v in raw.items()}
-        mine = {k: v for k, v in mine.items() if v != ""}  # empty: not for this study
-        study = parse_study(mine, s)
-        first = study.specs[0]
-        differ = [k for k, v in raw.items() if len(v) == n and len(set(v)) > 1 and
-                  k not in ("sweep", "values", "metric", "window", "algorithm") and mine.get(k)]
-        title = ", ".join([ALGORITHMS[first.algorithm].title, f"over {study.sweep}"] +
-                          [f"{k} = {mine[k]}" for k in differ])
-        out.append({"query": study.query(), "title": title})
-    return out
 
 
 @router.get("/study", response_class=HTMLResponse)
@@ -341,29 +226,11 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
     except SpecError as e:
         specs, error = [], e
     given = set(request.query_params.keys())
-    runs = [{"spec": sp, "query": sp.query(), "title": _title(sp, specs, given)}
+    runs = [{"spec": sp, "query": sp.query(), "title": compared_title(sp, specs, given)}
             for sp in specs]
-    title = None
-    if specs:
-        env = ENVIRONMENTS[specs[0].env].title
-        preset = specs[0].get("preset")
-        if preset and not specs[0].get("map"):
-            env += f" {preset}"
-        title = f"{' vs '.join(r['title'] for r in runs)} on {env}"
+    title = comparison_title(specs, [r["title"] for r in runs]) if specs else None
     layout = _view_layout(specs[0], s) if specs else None
     return _render(request, "compare.html", {"runs": runs, "error": error, "title": title,
                                              "layout": layout}, status=422 if error else 200)
 
-
-def _title(spec: RunSpec, specs: list[RunSpec], given: set[str]) -> str:
-    """A run's name in a comparison: its algorithm and the parameters that tell it apart:
-    those that take more than one value among the runs that have them, and those given in
-    the URL that only some of the runs have (one method's c beside another's epsilon)."""
-    differ = [k for k in spec.values if k not in ("env", "algorithm") and (
-              len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1 or
-              (k in given and not all(k in sp.values for sp in specs)))]
-    parts = [ALGORITHMS[spec.algorithm].title]
-    parts += [f"{k} = {spec.values.get(k) if spec.values.get(k) is not None else 'average'}"
-              for k in differ if k in spec.values]
-    return ", ".join(parts)
 

@@ -64,6 +64,8 @@ class Param:
     lo_open: bool = False
     hi_open: bool = False
     limit: str | None = None  # a Limits attribute (a setting) that caps the value further
+    names: bool = False  # its value is part of the world's name (a preset: "GridWorld cliff")
+    overrides: tuple[str, ...] = ()  # given, it replaces these (a custom map, a preset)
 
     def allowed(self) -> str:
         """What is allowed, in words, for error messages and help."""
@@ -103,7 +105,8 @@ class Param:
     def describe(self) -> dict:
         return {"name": self.name, "kind": self.kind, "default": self.default, "help": self.help,
                 "min": self.lo, "max": self.hi, "choices": list(self.choices or []) or None,
-                "nullable": self.nullable, "allowed": self.allowed(), "limit": self.limit}
+                "nullable": self.nullable, "allowed": self.allowed(), "limit": self.limit,
+                "names": self.names, "overrides": list(self.overrides)}
 
     def schema(self) -> dict:
         """The parameter as JSON schema (OpenAPI, catalog endpoints)."""
@@ -205,6 +208,15 @@ class Environment:
     check: Callable[[Values, Limits], None] | None = field(default=None, repr=False)
     # Parameters of an algorithm whose default this environment changes (car rental: gamma 0.9).
     defaults: Mapping[str, Any] = field(default_factory=dict)
+
+    def world(self, values: Values) -> str:
+        """The world as a person names it: the title and the values of the parameters that
+        name it (a preset), unless a parameter that replaces them is given (a custom map)."""
+        replaced = {name for p in self.params if values.get(p.name) is not None
+                    for name in p.overrides}
+        named = [str(values[p.name]) for p in self.params
+                 if p.names and p.name not in replaced and values.get(p.name) is not None]
+        return " ".join([self.title, *named])
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ register(Environment(
     "bandit", (
         Param("preset", "choice", "exercise-2.10", "exercise-2.10: tasks A (0.1, 0.2) and B "
               "(0.9, 0.8), Bernoulli rewards; testbed: `contexts` Gaussian 10-armed testbeds",
-              choices=("exercise-2.10", "testbed")),
+              choices=("exercise-2.10", "testbed"), names=True),
         Param("contexts", "int", 2, "testbed preset: how many tasks", lo=2, hi=20),
         Param("show_context", "bool", True, "the agent is told the step's task (and keeps "
               "estimates per task)"),

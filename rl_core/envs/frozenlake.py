@@ -63,12 +63,12 @@ def build(v: Values, limits: Limits) -> TabularMDP:
 
 register(Environment(
     "frozenlake", "FrozenLake", "Gymnasium's FrozenLake-v1", "mdp", (
-        Param("preset", "choice", "4x4", "Gymnasium's map", choices=tuple(TIME_LIMIT)),
+        Param("preset", "choice", "4x4", "Gymnasium's map", choices=tuple(TIME_LIMIT), names=True),
         Param("map", "text", None, "custom map, rows joined by '/': S start, F frozen, H hole, "
-              "G goal", nullable=True),
+              "G goal", nullable=True, overrides=("preset",)),
         Param("random_size", "int", None, "a random valid map of this size, made from seed "
               "(Gymnasium's generate_random_map; overrides preset)", lo=2, hi=100,
-              nullable=True),
+              nullable=True, overrides=("preset",)),
         Param("slippery", "bool", True, "slippery ice: the intended move succeeds with "
               "probability success_rate, else a perpendicular one"),
         Param("success_rate", "float", 1.0 / 3.0, "probability of the intended move when "

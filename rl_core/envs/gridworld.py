@@ -433,8 +433,8 @@ register(Environment(
     "gridworld", "GridWorld", "Our grid world with the book's presets", "mdp", (
         Param("preset", "choice", "sb-4x4", "a book example: sb-4x4 (Ex. 4.1), sb-5x5 "
               "(Ex. 3.5), cliff (Ex. 6.6), windy (Ex. 6.5), maze (walls, penalties)",
-              choices=tuple(PRESETS)),
-        Param("map", "text", None, MAP_HELP, nullable=True),
+              choices=tuple(PRESETS), names=True),
+        Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",)),
         SLIP,
         Param("step_reward", "float", None, "reward per step (empty: the preset's own)",
               lo=-1000.0, hi=1000.0, nullable=True),

@@ -46,6 +46,9 @@ def test_tab_titles_name_the_runs():
                      "&algorithm=q_learning").text
     title = re.search(r"<title>(.*?)</title>", cmp).group(1)
     assert "Sarsa" in title and "Q-learning" in title and "cliff" in title
+    # a custom map replaces the preset: the title names no preset it does not use
+    custom = client.get("/lab?env=gridworld&map=S..G&algorithm=value_iteration").text
+    assert "<title>Value iteration on GridWorld · RL Classroom</title>" in custom
 
 
 def test_reference_tables_scroll_in_regions_the_keyboard_reaches():
