@@ -1,0 +1,82 @@
+"""Every lesson's runs stream the same bytes as when this file was written: a refactoring of
+rl_core or of the encoder that changes a frame fails here (regenerate the digests with
+``python tests/app/test_lesson_frames.py`` only for a change that is meant to alter frames,
+and say why in its commit).
+
+Each run a lesson link opens (a lab's run, each of a comparison's runs, each value of a
+study's first study) is streamed as the page asks for it, and the first FRAMES frames and
+the run's frame count up to then are digested with SHA-256.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import pathlib
+import sys
+
+import pytest
+from starlette.datastructures import QueryParams
+
+from app.lessons import LESSONS
+from app.queries import compare_specs, study_queries
+from app.runner import Run
+from app.settings import Settings
+from app.spec import parse, single_values
+from app.studies import parse_study
+
+FRAMES = 40  # enough to cover the first episodes or sweeps of every run; the CPU stays ~20 s
+DIGESTS = pathlib.Path(__file__).with_name("data") / "lesson_frames.json"
+SETTINGS = Settings()
+
+
+def lesson_runs() -> list[tuple[str, object]]:
+    """(a name, its RunSpec) for every run of every lesson link."""
+    out = []
+    for lesson in LESSONS:
+        for link in lesson.links:
+            query = QueryParams(link.url.split("?", 1)[1])
+            if link.page == "lab":
+                out.append((link.url, parse(single_values(query), SETTINGS)))
+            elif link.page == "compare":
+                out += [(f"{link.url} #{i}", spec)
+                        for i, spec in enumerate(compare_specs(query, SETTINGS))]
+            else:
+                first = study_queries(query, SETTINGS)[0]["query"]
+                study = parse_study(single_values(QueryParams(first)), SETTINGS)
+                out += [(f"{link.url} #{i}", spec) for i, spec in enumerate(study.specs)]
+    return out
+
+
+def digest(spec) -> str:
+    h = hashlib.sha256()
+    n = 0
+    for fid, js in itertools.islice(Run(spec, SETTINGS).frames(), FRAMES):
+        h.update(b"%d:" % fid + js + b"\n")
+        n += 1
+    return f"{n}:{h.hexdigest()}"
+
+
+RUNS = lesson_runs()
+
+
+@pytest.fixture(scope="module")
+def recorded() -> dict[str, str]:
+    return json.loads(DIGESTS.read_text())
+
+
+def test_every_lesson_run_is_recorded():
+    assert len(RUNS) > 30
+    assert sorted(json.loads(DIGESTS.read_text())) == sorted(name for name, _ in RUNS)
+
+
+@pytest.mark.parametrize("name,spec", RUNS, ids=[name for name, _ in RUNS])
+def test_a_lesson_run_streams_the_recorded_frames(name, spec, recorded):
+    assert digest(spec) == recorded[name]
+
+
+if __name__ == "__main__":
+    DIGESTS.parent.mkdir(exist_ok=True)
+    DIGESTS.write_text(json.dumps({name: digest(spec) for name, spec in RUNS}, indent=1) + "\n")
+    print(f"{len(RUNS)} runs written to {DIGESTS}", file=sys.stderr)
