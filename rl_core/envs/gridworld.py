@@ -6,12 +6,11 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.envs._gym import TabularEnv
 
 MAX_CELLS = 100 * 100
 
@@ -129,7 +128,10 @@ def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple
     return rows
 
 
-class GridWorldEnv(gym.Env):
+DEFAULT_PRESET = "sb-4x4"
+
+
+class GridWorldEnv(TabularEnv):
     """A grid world described by a text map.
 
     ## Description
@@ -181,7 +183,8 @@ class GridWorldEnv(gym.Env):
     taken (1.0 on reset), as Gymnasium's toy_text environments do.
 
     ## Arguments
-    ``preset`` (one of ``PRESETS``) or ``map``; ``slip`` (probability of moving perpendicular
+    ``preset`` (one of ``PRESETS``; ``sb-4x4`` when neither it nor a map is given) or ``map``;
+    ``slip`` (probability of moving perpendicular
     to the intended direction, split evenly), ``wind`` (upward push per column, applied from the
     column the agent leaves), ``step_reward``, ``bump_reward``, ``goal_reward``, ``hole_reward``,
     ``cliff_reward``, ``penalty_reward``, ``teleport_rewards``, ``uniform_start`` (a preset's
@@ -203,10 +206,12 @@ class GridWorldEnv(gym.Env):
     ## Version History
     - v0: text maps and the book's presets, slip and wind; ``ansi`` and ``rgb_array``
       rendering, ``info["prob"]``; steps sampled from the env's ``np_random``, so the env
-      pickles and copies with its generator's state.
+      pickles and copies with its generator's state; ``gymnasium.make(id)`` alone makes the
+      ``sb-4x4`` preset.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
+    gym_id = "rl_core/GridWorld-v0"
     action_labels = ACTION_LABELS
 
     def __init__(
@@ -227,8 +232,10 @@ class GridWorldEnv(gym.Env):
         max_cells: int = MAX_CELLS,
         render_mode: str | None = None,
     ):
-        if (preset is None) == (map is None):
-            raise ValueError("give exactly one of preset or map")
+        if preset is not None and map is not None:
+            raise ValueError("give one of preset or map, not both")
+        if map is None:
+            preset = preset or DEFAULT_PRESET
         opts: dict = {}
         if preset is not None:
             if preset not in PRESETS:
@@ -260,10 +267,6 @@ class GridWorldEnv(gym.Env):
         self.teleport_rewards = {k: float(v) for k, v in
                                  dict(opts.get("teleport_rewards", {})).items()}
         self.uniform_start = bool(opts.get("uniform_start", False))
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                             f"got {render_mode!r}")
-        self.render_mode = render_mode
 
         self.cell_kinds = tuple(self._kind(ch) for row in rows for ch in row)
         n = self.nrow * self.ncol
@@ -280,11 +283,7 @@ class GridWorldEnv(gym.Env):
         if "cliff" in self.cell_kinds and self._cliff_return is None:
             raise ValueError("a map with cliff cells 'C' needs a start cell 'S' to return to")
         self.P = {s: {a: self._transitions(s, a) for a in range(4)} for s in range(n)}
-        self.observation_space = spaces.Discrete(n)
-        self.action_space = spaces.Discrete(4)
-        self._mdp: TabularMDP | None = None
-        self._started = False
-        self.s = starts[0]
+        self._setup(render_mode)
 
     @staticmethod
     def _kind(ch: str) -> str:
@@ -337,53 +336,22 @@ class GridWorldEnv(gym.Env):
             out.append((p, s_next, r, nk in ("goal", "hole")))
         return out
 
-    # --- Gymnasium API -------------------------------------------------------------------
-    def to_mdp(self) -> TabularMDP:
-        """This environment's model as a :class:`TabularMDP` (built once)."""
-        if self._mdp is None:
-            self._mdp = from_model(
-                self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
-                name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
-                cell_kinds=self.cell_kinds, cell_letters=tuple("".join(self.rows)),
-                column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
-                # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
-                view_options={"column_title": "wind: cells up"} if any(self.wind) else {},
-            )
-        return self._mdp
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self.s = _categorical(self.initial_state_distrib, self.np_random)
-        self._started = True
-        return self.s, {"prob": 1.0}
-
-    def step(self, a: int):
-        # Sampled from P with the env's own np_random (one draw per step, as toy_text does), not
-        # with a Sampler: the env then pickles and copies with its generator's exact state.
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        transitions = self.P[self.s][int(a)]
-        i = _categorical([t[0] for t in transitions], self.np_random)
-        p, s_next, r, terminated = transitions[i]
-        self.s = s_next
-        return s_next, r, terminated, False, {"prob": p}
+    # --- Gymnasium API (reset and step: TabularEnv's, over to_mdp()) ----------------------
+    def _make_mdp(self) -> TabularMDP:
+        return from_model(
+            self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
+            name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
+            cell_kinds=self.cell_kinds, cell_letters=tuple("".join(self.rows)),
+            column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
+            # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
+            view_options={"column_title": "wind: cells up"} if any(self.wind) else {},
+        )
 
     def render(self) -> str | np.ndarray | None:
         """The grid as text (``ansi``, the agent as ``@``) or as an RGB image (``rgb_array``)."""
-        if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. You can "
-                "specify the render_mode at initialization, e.g. "
-                f'gym.make("{self.spec.id if self.spec else "rl_core/GridWorld-v0"}", '
-                'render_mode="rgb_array")'
-            )
-            return None
-        r, c = divmod(self.s, self.ncol)
-        if self.render_mode == "ansi":
-            rows = [list(row) for row in self.rows]
-            rows[r][c] = "@"
-            return "\n".join("".join(row) for row in rows)
-        return self._rgb_array(r, c)
+        if self.render_mode != "rgb_array":
+            return super().render()
+        return self._rgb_array(*divmod(self.s, self.ncol))
 
     def _rgb_array(self, r: int, c: int) -> np.ndarray:
         k = CELL_PIXELS
@@ -396,13 +364,6 @@ class GridWorldEnv(gym.Env):
         m = k // 4
         img[r * k + m:(r + 1) * k - m, c * k + m:(c + 1) * k - m] = COLOURS["agent"]
         return img
-
-
-def _categorical(probs: Sequence[float] | np.ndarray, rng: np.random.Generator) -> int:
-    """An index drawn from ``probs`` with one uniform from ``rng``."""
-    cum = np.cumsum(probs)
-    # Round-off can leave the last cumulative probability just under 1: never index past it.
-    return int(np.searchsorted(cum[:-1], rng.random(), side="right"))
 
 
 def make_gridworld(preset: str | None = None, map: Sequence[str] | str | None = None,  # noqa: A002
@@ -431,7 +392,7 @@ def build(v: Values, limits: Limits) -> TabularMDP:
 
 register(Environment(
     "gridworld", "GridWorld", "Our grid world with the book's presets", "mdp", (
-        Param("preset", "choice", "sb-4x4", "a book example: sb-4x4 (Ex. 4.1), sb-5x5 "
+        Param("preset", "choice", DEFAULT_PRESET, "a book example: sb-4x4 (Ex. 4.1), sb-5x5 "
               "(Ex. 3.5), cliff (Ex. 6.6), windy (Ex. 6.5), maze (walls, penalties)",
               choices=tuple(PRESETS), names=True),
         Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",)),
