@@ -38,6 +38,7 @@ class TabularEnv(gym.Env):
 
     metadata: ClassVar[dict] = {"render_modes": ["ansi"], "render_fps": 4}
     gym_id: ClassVar[str | None] = None
+    environment: ClassVar[str]  # the registry's name (rl_core.core.protocol.ENVIRONMENTS)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -123,8 +124,6 @@ class RegistryEnv(TabularEnv):
     (outcomes of probability 0 left out), read from the model's arrays when looked at, so a
     large model is not copied into Python lists.
     """
-
-    environment: ClassVar[str]  # the registry's name (rl_core.core.protocol.ENVIRONMENTS)
 
     def __init__(self, render_mode: str | None = None, **params: Any):
         self._values = _values(self.environment, params)

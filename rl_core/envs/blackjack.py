@@ -1,31 +1,6 @@
-"""Blackjack (S&B Example 5.1) with Gymnasium's ``Blackjack-v1`` rules (``sab=True``), as an
-exact finite MDP.
-
-Description: the player plays against a dealer with an infinite deck (cards drawn with
-replacement: A, 2-9 with probability 1/13 each, a ten-valued card with 4/13), so every draw is
-independent and the game is a finite MDP whose model can be written down exactly. Below 12 the
-player always hits (as in the book), so a decision starts at 12.
-
-Actions: 0 stick, 1 hit (Gymnasium's order).
-
-Observations: (player sum 12-21, dealer showing 1-10 with 1 the ace, usable ace), the book's 200
-states, labelled ``[13, 2, true]``; plus ten states "natural 21" (an ace and a ten dealt): with
-``sab=True`` a natural that sticks wins unless the dealer also has a natural, while any other 21
-draws against a dealer's 21, so the two are different states of the MDP (a natural that hits is
-a hard 12-21 like any soft 21); plus one terminal state, ``end``.
-
-Start: Gymnasium's deal (two cards each, one of the dealer's shown), hitting below 12; or, with
-``player_sum``, ``dealer`` and ``usable_ace`` together, every episode starts there (Example 5.4).
-
-Rewards: +1 win, 0 draw, -1 loss, at the end of the game. The dealer draws until 17 or more
-(a soft 17 stands). A bust loses at once.
-
-Episode end: on a stick or a bust.
-
-Arguments: ``player_sum``, ``dealer``, ``usable_ace`` (an optional start state).
-
-References: S&B Example 5.1, Figures 5.1-5.3; Gymnasium's toy_text/blackjack.py.
-"""
+"""Blackjack (S&B Example 5.1) with Gymnasium's ``Blackjack-v1`` rules (``sab=True``) as an exact
+finite MDP: its model, its Gymnasium env (``BlackjackEnv``, the sections of toy_text's
+docstrings) and its entry in the registry."""
 
 from __future__ import annotations
 
@@ -35,6 +10,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.envs._gym import RegistryEnv
 
 CARDS = tuple(range(1, 11))
 CARD_P = tuple([1 / 13] * 9 + [4 / 13])  # an infinite deck: a ten-valued card is 4 of 13
@@ -197,6 +173,66 @@ def blackjack(player_sum: int | None = None, dealer: int | None = None,
         start[state_index(player_sum, dealer, usable_ace)] = 1.0
     return TabularMDP(ns, p, r, t, start, ACTIONS, name="blackjack", state_labels=labels(),
                       view="panels", view_options=view_options(), policies=policies())
+
+
+class BlackjackEnv(RegistryEnv):
+    """Blackjack (S&B Example 5.1) with Gymnasium's ``Blackjack-v1`` rules (``sab=True``), as an
+    exact finite MDP.
+
+    ## Description
+    The player plays against a dealer with an infinite deck (cards drawn with replacement: A,
+    2-9 with probability 1/13 each, a ten-valued card with 4/13), so every draw is independent
+    and the game is a finite MDP whose model is written down exactly. The player's hand counts
+    from 12 on: below 12 the player always hits (as in the book), so the first decision is at
+    12 or more. Unlike ``Blackjack-v1`` the observation is one of the model's states, so the
+    env, DP and every tabular learner share one state space.
+
+    ## Action Space
+    ``Discrete(2)``: 0 stick, 1 hit (Gymnasium's order).
+
+    ## Observation Space
+    ``Discrete(211)``: the decision states (player sum 12-21, dealer showing 1-10 with 1 the
+    ace, usable ace) at ``usable_ace * 100 + (player_sum - 12) * 10 + dealer - 1`` (the book's
+    200 states; ``state_index`` computes it, ``labels()`` names each); 200-209 "natural 21" (an
+    ace and a ten dealt) against dealer 1-10 (with ``sab=True`` a natural that sticks wins
+    unless the dealer also has a natural, where any other 21 draws against a dealer's 21); 210
+    the end of the game.
+
+    ## Starting State
+    Gymnasium's deal (two cards each, one of the dealer's shown), hitting below 12: the exact
+    distribution of the first decision state. With ``player_sum``, ``dealer`` and
+    ``usable_ace`` together every episode starts there (Example 5.4).
+
+    ## Rewards
+    +1 win, 0 draw, -1 loss, at the end of the game. The dealer draws until 17 or more (a soft
+    17 stands). A bust loses at once.
+
+    ## Episode End
+    Terminated on a stick or a bust, in the end state 210. No time limit.
+
+    ## Information
+    ``{"prob": p}``: the model probability of the transition taken (a card's 1/13 or 4/13, a
+    stick's chance of that result; 1.0 on reset).
+
+    ## Arguments
+    ``player_sum`` (12-21), ``dealer`` (1-10) and ``usable_ace``: an optional start state, all
+    three or none.
+
+    ```python
+    gym.make("rl_core/Blackjack-v0", player_sum=13, dealer=2, usable_ace=True)
+    ```
+
+    ## References
+    Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018), Examples 5.1,
+    5.3 and 5.4, Figures 5.1-5.3; Gymnasium's ``toy_text/blackjack.py``.
+
+    ## Version History
+    - v0: the exact model of the registry's ``blackjack`` (``Blackjack-v1``'s rules with
+      ``sab=True``) and its 211 states, ``ansi`` rendering.
+    """
+
+    gym_id = "rl_core/Blackjack-v0"
+    environment = "blackjack"
 
 
 START = ("player_sum", "dealer", "usable_ace")

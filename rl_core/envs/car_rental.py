@@ -1,36 +1,5 @@
-"""Jack's car rental of S&B Example 4.2, as a TabularMDP.
-
-Description: Jack manages two locations of a car rental. Each day customers ask for cars at
-each location (Poisson, means ``requests``); a car that is there is rented for ``rent``
-dollars, otherwise the business is lost. Returned cars (Poisson, means ``returns``) can be
-rented from the next day. A location holds at most ``max_cars`` cars (extra cars go back to the
-nationwide company). Overnight Jack may move up to ``max_move`` cars between the locations at
-``move_cost`` dollars a car.
-
-Actions: the net number of cars moved from location 1 to location 2, -max_move .. max_move
-(negative: from 2 to 1). Only cars that are there can be moved: the other moves are masked
-(``TabularMDP.allowed``), never clipped. A move that overfills a location is allowed (the extra
-cars are lost), as in the book.
-
-Observations: (cars at location 1, cars at location 2) at the end of a day, 0 .. max_cars each;
-state ``n1 * (max_cars + 1) + n2``, labelled ``[n1, n2]``.
-
-Start: every state equally likely (DP sweeps them all).
-
-Rewards: rent per car rented minus the cost of moving (and, with ``exercise_4_7``, parking).
-An outcome is the next state; its reward is the expected income given that next state, so
-the expected reward of every (state, action) is exact (a sampled step's reward is that
-conditional mean, not one day's actual income).
-
-Episode end: never (a continuing task): use gamma < 1 (0.9, the book's, by default). With
-gamma = 1 the values grow without bound and a run ends at its sweep budget, saying so.
-
-Arguments: ``max_cars`` 20, ``max_move`` 5, ``rent`` 10, ``move_cost`` 2, ``requests`` "3,4",
-``returns`` "3,2", ``exercise_4_7`` (Exercise 4.7: one car moved from 1 to 2 each night is
-free, and a location with more than 10 cars overnight costs $4 of parking).
-
-References: S&B section 4.3, Example 4.2, Figure 4.2, Exercise 4.7.
-"""
+"""Jack's car rental of S&B Example 4.2: its model, its Gymnasium env (``CarRentalEnv``, the
+sections of toy_text's docstrings) and its entry in the registry."""
 
 from __future__ import annotations
 
@@ -41,6 +10,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.envs._gym import RegistryEnv
 
 OUTCOMES_PER_CELL = 400  # the model may hold 400 x RLC_MAX_CELLS (state, action, outcome)s
 MAX_MEAN = 100.0  # Poisson means above this are not a car rental (and e^-mean underflows)
@@ -142,6 +112,68 @@ def car_rental(max_cars: int = 20, max_move: int = 5, rent: float = 10.0,
         view_options={"rows": n, "cols": n, "row_title": "cars at location 1",
                       "col_title": "cars at location 2", "action_title": "cars moved 1 \u2192 2",
                       "action_numbers": True, "history": True, "wide": True})
+
+
+class CarRentalEnv(RegistryEnv):
+    """Jack's car rental of S&B Example 4.2.
+
+    ## Description
+    Jack manages two locations of a car rental. Each day customers ask for cars at each
+    location (Poisson, means ``requests``); a car that is there is rented for ``rent`` dollars,
+    otherwise the business is lost. Returned cars (Poisson, means ``returns``) can be rented
+    from the next day. A location holds at most ``max_cars`` cars (extra cars go back to the
+    nationwide company). Overnight Jack may move up to ``max_move`` cars between the locations
+    at ``move_cost`` dollars a car.
+
+    ## Action Space
+    ``Discrete(2 * max_move + 1)``: action ``a`` moves ``a - max_move`` cars from location 1
+    to location 2 (negative: from 2 to 1; ``action_labels`` are the numbers). Only cars that are
+    there can be moved: ``info["action_mask"]`` marks the moves allowed, and a move that is not
+    is taken as moving nothing (never clipped to a smaller move). A move that overfills a
+    location is allowed (the extra cars are lost), as in the book.
+
+    ## Observation Space
+    ``Discrete((max_cars + 1) ** 2)``: the cars at each location at the end of a day, state
+    ``n1 * (max_cars + 1) + n2``.
+
+    ## Starting State
+    Every state equally likely (DP sweeps them all).
+
+    ## Rewards
+    Rent per car rented minus the cost of moving (and, with ``exercise_4_7``, parking). An
+    outcome of the model is the next state; its reward is the expected income given that next
+    state, so the expected reward of every (state, action) is exact, and a sampled step's
+    reward is that conditional mean, not one day's actual income.
+
+    ## Episode End
+    Never: a continuing task (discount it; the book's gamma is 0.9). Wrap the env in a time
+    limit to cut episodes (``gym.make(id, max_episode_steps=n)``: truncation, not termination).
+
+    ## Information
+    ``{"prob": p, "action_mask": m}``: the model probability of the next state (1.0 on reset)
+    and the moves it allows (int8, 1 allowed).
+
+    ## Arguments
+    ``max_cars`` (20), ``max_move`` (5), ``rent`` (10), ``move_cost`` (2), ``requests``
+    ("3,4") and ``returns`` ("3,2"), the Poisson means at locations 1 and 2, and
+    ``exercise_4_7`` (False; Exercise 4.7: one car moved from 1 to 2 each night is free, and a
+    location with more than 10 cars overnight costs $4 of parking).
+
+    ```python
+    gym.make("rl_core/CarRental-v0", exercise_4_7=True, max_episode_steps=365)
+    ```
+
+    ## References
+    Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018), section 4.3,
+    Example 4.2, Figure 4.2, Exercise 4.7.
+
+    ## Version History
+    - v0: the model of the registry's ``car_rental``, ``info["action_mask"]``, ``ansi``
+      rendering.
+    """
+
+    gym_id = "rl_core/CarRental-v0"
+    environment = "car_rental"
 
 
 def outcomes(max_cars: int, max_move: int) -> int:

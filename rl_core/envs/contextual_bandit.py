@@ -1,16 +1,41 @@
 """Contextual bandits (S&B section 2.9, Exercise 2.10): several k-armed tasks, one per step.
 
-Description: on every step one of ``contexts`` k-armed tasks is drawn uniformly at random
-(independently per run). With ``show_context`` the agent is told which task it faces (a
-context, such as the colour of a slot machine) and keeps its estimates per task; without it,
-it sees one bandit whose rewards change from step to step.
+Like the k-armed testbed (``bandit.py``) it is not an MDP (the task drawn does not depend on
+the action), so it has no Gymnasium env; the sections follow toy_text's all the same.
 
-Presets: ``exercise-2.10``: two 2-armed tasks, A with true values (0.1, 0.2) and B with (0.9,
-0.8), Bernoulli rewards; ``testbed``: ``contexts`` Gaussian 10-armed testbeds (q*(a) ~ N(0, 1),
-R ~ N(q*(A), 1)), drawn per run from the seed.
+## Description
+On every step one of ``contexts`` k-armed tasks is drawn uniformly at random (independently
+per run). With ``show_context`` the agent is told which task it faces (a context, such as the
+colour of a slot machine) and keeps its estimates per task; without it, it sees one bandit
+whose rewards change from step to step.
 
-Actions: the k arms. Rewards: as the task's arm pays. Episode end: after ``steps`` steps.
-References: S&B 2nd ed., section 2.9 and Exercise 2.10.
+## Action Space
+The k arms of the task, labelled 1 .. k.
+
+## Observation Space
+The step's task, 0 .. contexts - 1, when ``show_context``; else nothing.
+
+## Starting State
+A task drawn uniformly. ``preset`` ``exercise-2.10``: two 2-armed tasks, A with true values
+(0.1, 0.2) and B with (0.9, 0.8); ``testbed``: ``contexts`` Gaussian 10-armed testbeds (q*(a)
+~ N(0, 1)), drawn per run from the seed.
+
+## Rewards
+As the task's arm pays: Bernoulli(q*(A)) in ``exercise-2.10``, N(q*(A), 1) in ``testbed``.
+
+## Episode End
+After ``steps`` steps.
+
+## Arguments
+``preset`` (``exercise-2.10`` or ``testbed``), ``contexts`` (2), ``show_context`` (true),
+``k`` (10), ``steps`` (1000).
+
+## References
+Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018), section 2.9 and
+Exercise 2.10.
+
+## Version History
+- Exercise 2.10's two tasks and a testbed of several Gaussian tasks.
 """
 
 from __future__ import annotations

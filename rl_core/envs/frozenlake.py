@@ -1,4 +1,41 @@
-"""Gymnasium's own FrozenLake-v1, as a TabularMDP."""
+"""Gymnasium's own ``FrozenLake-v1``, as a TabularMDP: made by ``gymnasium.make("FrozenLake-v1",
+...)`` and converted from its ``P`` (nothing of ours is registered for it).
+
+## Description
+Cross a frozen lake from the start to the goal without falling into a hole; on slippery ice
+the move may go perpendicular to the one intended. Gymnasium's ``FrozenLakeEnv`` docstring
+has the full story.
+
+## Action Space
+``Discrete(4)``: 0 left, 1 down, 2 right, 3 up (Gymnasium's order; ``ACTIONS``).
+
+## Observation Space
+``Discrete(rows * cols)``: the cell ``row * cols + col``.
+
+## Starting State
+The ``S`` cell.
+
+## Rewards
++1 on reaching the goal, 0 otherwise (Gymnasium's default ``reward_schedule``).
+
+## Episode End
+Terminated in a hole or at the goal. Gymnasium's registered time limit (100 steps on 4x4, 200
+on 8x8) is the model's ``time_limit``; a custom or random map has none.
+
+## Arguments
+``preset`` (``4x4`` or ``8x8``, Gymnasium's ``map_name``), ``map`` (custom rows joined by
+``/``: S start, F frozen, H hole, G goal; Gymnasium's ``desc``), ``random_size`` (a random
+valid map of that size from the run's seed, Gymnasium's ``generate_random_map``),
+``slippery`` (``is_slippery``), ``success_rate`` (the intended move's probability when
+slippery).
+
+## References
+Gymnasium's ``toy_text/frozen_lake.py``; Sutton & Barto, *Reinforcement Learning: An
+Introduction* (2nd ed., 2018), chapter 4 for the DP solved on it.
+
+## Version History
+- Gymnasium's ``FrozenLake-v1`` itself: its map, slip and model, unchanged.
+"""
 
 from __future__ import annotations
 

@@ -1,28 +1,5 @@
-"""The gambler's problem of S&B Example 4.3, as a TabularMDP.
-
-Description: a gambler bets on coin flips. Heads (probability ``p_h``) wins as many dollars as
-were staked, tails loses them. The episode ends when the gambler reaches the goal or runs out
-of money.
-
-Actions: a stake of 1 .. min(s, goal - s) dollars. Action ``a`` stakes ``a + 1``; the stakes a
-capital does not allow are masked (``TabularMDP.allowed``), never clipped. The two terminal
-capitals allow only the stake 1, a self-loop that ends the episode (the arrays stay
-rectangular; policies and views skip absorbing states).
-
-Observations: the capital 0 .. goal (a state's label is its capital, an int).
-
-Start: half the goal (rounded down), though DP sweeps every state.
-
-Rewards: +1 on reaching the goal, 0 otherwise; undiscounted (gamma 1), so v*(s) is the
-probability of reaching the goal from capital s.
-
-Episode end: capital 0 or goal.
-
-Arguments: ``p_h`` (0.4), ``goal`` (100). ``p_h`` 0 or 1 runs honestly: every stake then loses
-(v* = 0) or wins (v* = 1) for sure, so every allowed stake is optimal.
-
-References: S&B section 4.4, Example 4.3, Figure 4.3, Exercise 4.8.
-"""
+"""The gambler's problem of S&B Example 4.3: its model, its Gymnasium env (``GamblerEnv``, the
+sections of toy_text's docstrings) and its entry in the registry."""
 
 from __future__ import annotations
 
@@ -32,6 +9,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Environment, Limits, Param, Values, register
+from rl_core.envs._gym import RegistryEnv
 
 
 @lru_cache(maxsize=16)
@@ -63,6 +41,58 @@ def gambler(p_h: float = 0.4, goal: int = 100) -> TabularMDP:
         view_options={"x_title": "capital", "value_title": "value estimates",
                       "action_title": "stake (final policy)", "overlay": [1, 2, 3],
                       "action_numbers": True, "optimal_actions": "optimal_actions"})
+
+
+class GamblerEnv(RegistryEnv):
+    """The gambler's problem of S&B Example 4.3: stake on coin flips to reach a goal.
+
+    ## Description
+    A gambler bets on coin flips. Heads (probability ``p_h``) wins as many dollars as were
+    staked, tails loses them. The episode ends when the gambler reaches the goal or runs out of
+    money. Undiscounted, the value of a capital is the probability of reaching the goal from it.
+
+    ## Action Space
+    ``Discrete(goal // 2)``: action ``a`` stakes ``a + 1`` dollars. A capital ``s`` allows the
+    stakes 1 .. min(s, goal - s): ``info["action_mask"]`` marks them (as Gymnasium's Taxi
+    does). A stake the capital does not allow is not clipped: the capital stays as it is,
+    reward 0 (the model keeps a row for it, and policies never choose it). At 0 and at the goal
+    only the stake 1 is allowed.
+
+    ## Observation Space
+    ``Discrete(goal + 1)``: the capital 0 .. goal.
+
+    ## Starting State
+    Half the goal, rounded down (DP sweeps every capital).
+
+    ## Rewards
+    +1 on reaching the goal, 0 otherwise.
+
+    ## Episode End
+    Terminated on reaching capital 0 or the goal. No time limit.
+
+    ## Information
+    ``{"prob": p, "action_mask": m}``: the model probability of the flip's outcome (1.0 on
+    reset) and the stakes the new capital allows (int8, 1 allowed).
+
+    ## Arguments
+    ``p_h`` (0.4): the probability of heads; 0 or 1 runs honestly (every stake then loses or
+    wins for sure, so all are optimal). ``goal`` (100): the capital that wins.
+
+    ```python
+    gym.make("rl_core/Gambler-v0", p_h=0.25)
+    ```
+
+    ## References
+    Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018), section 4.4,
+    Example 4.3, Figure 4.3, Exercise 4.8.
+
+    ## Version History
+    - v0: the model of the registry's ``gambler``, ``info["action_mask"]``, ``ansi``
+      rendering.
+    """
+
+    gym_id = "rl_core/Gambler-v0"
+    environment = "gambler"
 
 
 def build(v: Values, limits: Limits) -> TabularMDP:

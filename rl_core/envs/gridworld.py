@@ -212,6 +212,7 @@ class GridWorldEnv(TabularEnv):
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
     gym_id = "rl_core/GridWorld-v0"
+    environment = "gridworld"
     action_labels = ACTION_LABELS
 
     def __init__(

@@ -1,22 +1,6 @@
-"""The maximization-bias MDP of S&B Example 6.7 (Figure 6.5).
-
-Description: episodes start in state A, which has two actions. ``right`` ends the episode with
-reward 0; ``left`` moves to state B with reward 0. B has ``n_b_actions`` actions, each ending the
-episode with a reward drawn from N(``b_mean``, 1). Every path through B is worth ``b_mean`` < 0
-on average, so left is the mistake; but some of B's sample means are positive early on, and a
-learner that maximises over them (Q-learning) is drawn left.
-
-Actions: A: left, right; B: its n_b_actions actions (all end the episode). The view (``bars``)
-draws each state's action values against the true ones, as a grid has no room for B's.
-Observations: the state (A, B, or one of the two ends). Start: A.
-Rewards: 0, except B's actions: N(b_mean, 1) each time (a TabularMDP keeps the expected reward
-b_mean for DP; the sampler adds the unit-variance noise).
-Episode end: after right from A, or any action in B.
-Curves: ``left_from_a``, 1 if the episode's action in A was left (its mean over runs is the
-fraction of left actions that Figure 6.5 plots; an epsilon-greedy optimal policy goes left
-epsilon / 2 = 5% of the time with epsilon 0.1).
-References: S&B 2nd ed., Example 6.7 and Figure 6.5.
-"""
+"""The maximization-bias MDP of S&B Example 6.7 (Figure 6.5): its model, its Gymnasium env
+(``MaximizationBiasEnv``, the sections of toy_text's docstrings) and its entry in the
+registry."""
 
 from __future__ import annotations
 
@@ -24,6 +8,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Curve, Environment, Limits, Param, Values, register
+from rl_core.envs._gym import RegistryEnv
 
 LEFT_END, B, A, RIGHT_END = range(4)
 
@@ -63,6 +48,60 @@ def maximization_bias(n_b_actions: int = 10, b_mean: float = -0.1,
                       "reference_title": "true value (\u03b3 = 1)"},
         curves=(Curve("left_from_a", "% left actions from A", "episode", panel="left",
                       percent=True, reference=fraction),))
+
+
+class MaximizationBiasEnv(RegistryEnv):
+    """The maximization-bias MDP of S&B Example 6.7 (Figure 6.5).
+
+    ## Description
+    Episodes start in state A, which has two actions. ``right`` ends the episode with reward
+    0; ``left`` moves to state B with reward 0. B has ``n_b_actions`` actions, each ending the
+    episode with a reward drawn from N(``b_mean``, 1). Every path through B is worth ``b_mean``
+    < 0 on average, so left is the mistake; but some of B's sample means are positive early on,
+    and a learner that maximises over them (Q-learning) is drawn left. The app adds the curve
+    ``left_from_a`` (the fraction of episodes going left from A, which Figure 6.5 plots).
+
+    ## Action Space
+    ``Discrete(max(2, n_b_actions))``: in A 0 left and 1 right; in B its ``n_b_actions``
+    actions. ``info["action_mask"]`` marks the actions the state allows; another action leaves
+    A where it is (reward 0) and ends the episode from B like B's own.
+
+    ## Observation Space
+    ``Discrete(4)``: 0 the left end, 1 B, 2 A, 3 the right end.
+
+    ## Starting State
+    A.
+
+    ## Rewards
+    0, except B's actions: a sample of N(b_mean, 1) each time (drawn from the env's
+    ``np_random``). ``P`` and the model hold the expected reward ``b_mean``, as DP sees it; the
+    model's ``reward_sd`` is the noise's sd.
+
+    ## Episode End
+    Terminated after right from A or any action in B.
+
+    ## Information
+    ``{"prob": p, "action_mask": m}``: the model probability of the transition taken (1.0 on
+    reset) and the actions the new state allows (int8, 1 allowed).
+
+    ## Arguments
+    ``n_b_actions`` (10): the actions in B. ``b_mean`` (-0.1): the mean reward of each.
+
+    ```python
+    gym.make("rl_core/MaximizationBias-v0", n_b_actions=100)
+    ```
+
+    ## References
+    Sutton & Barto, *Reinforcement Learning: An Introduction* (2nd ed., 2018), Example 6.7 and
+    Figure 6.5.
+
+    ## Version History
+    - v0: the model of the registry's ``maximization_bias``, the Gaussian rewards sampled,
+      ``info["action_mask"]``, ``ansi`` rendering.
+    """
+
+    gym_id = "rl_core/MaximizationBias-v0"
+    environment = "maximization_bias"
 
 
 def build(v: Values, limits: Limits) -> TabularMDP:
