@@ -51,6 +51,17 @@ def test_check_env_passes_without_warnings(env_id, render_mode):
     check_env_strictly(gym.make(env_id, render_mode=render_mode).unwrapped)
 
 
+@pytest.mark.parametrize(("env_id", "kwargs"), [
+    ("rl_core/Gambler-v0", {"goal": 2, "p_h": 0.0}), ("rl_core/Gambler-v0", {"p_h": 1.0}),
+    ("rl_core/Blackjack-v0", {"player_sum": 21, "dealer": 1, "usable_ace": True}),
+    ("rl_core/RandomWalk-v0", {"n_states": 1}),
+    ("rl_core/CarRental-v0", {"max_cars": 2, "max_move": 2}),
+    ("rl_core/MaximizationBias-v0", {"n_b_actions": 1}),
+    ("rl_core/GridWorld-v0", {"map": "S.A/#Ca/..G", "slip": 0.5})], ids=str)
+def test_check_env_passes_at_the_edges_of_the_arguments(env_id, kwargs):
+    check_env_strictly(gym.make(env_id, render_mode="ansi", **kwargs).unwrapped)
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_the_passive_checker_is_silent(env_id):
     """test_all_env_passive_env_checker: make, reset, one sampled step, no warning at all."""
