@@ -37,10 +37,11 @@ def test_every_environment_with_a_sampler_is_registered():
         assert gym.spec(env_id).entry_point.startswith("rl_core.envs.")
 
 
-def model_of(env_id: str):
-    """The registry's own TabularMDP of the environment behind ``env_id``, with its defaults."""
+def model_of(env_id: str, **params):
+    """The registry's own TabularMDP of the environment behind ``env_id``: its defaults, and
+    ``params`` over them."""
     env = ENVIRONMENTS[GYM_ENVS[env_id].environment]
-    return env.build({p.name: p.default for p in env.params}, LIMITS)
+    return env.build({p.name: p.default for p in env.params} | params, LIMITS)
 
 
 # --- Gymnasium's tests/envs/test_envs.py, for our ids -------------------------------------
@@ -139,10 +140,16 @@ def compacted(mdp) -> tuple[np.ndarray, ...]:
         mdp.next_state, mdp.prob, mdp.reward, mdp.terminated))
 
 
+# from_gymnasium reads P in Python: car rental's default model (2.1 million outcomes) takes
+# seconds, a smaller one the same code in a tenth of the time.
+SMALLER = {"rl_core/CarRental-v0": {"max_cars": 10}}
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_p_rebuilds_the_registrys_model(env_id):
     """from_gymnasium(gymnasium.make(id)) is the registry's build, outcome for outcome."""
-    built, rebuilt = model_of(env_id), from_gymnasium(gym.make(env_id))
+    kwargs = SMALLER.get(env_id, {})
+    built, rebuilt = model_of(env_id, **kwargs), from_gymnasium(gym.make(env_id, **kwargs))
     assert (rebuilt.n_states, rebuilt.n_actions) == (built.n_states, built.n_actions)
     assert rebuilt.action_labels == built.action_labels
     k = min(built.n_outcomes, rebuilt.n_outcomes)
