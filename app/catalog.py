@@ -8,14 +8,13 @@ declarations validate requests (app.spec, through pydantic), feed the OpenAPI sc
 
 from __future__ import annotations
 
+from rl_core.api import SEED, algorithm_params
 from rl_core.core import protocol
 from rl_core.core.protocol import Algorithm, Environment, Param
 
 ENVIRONMENTS: dict[str, Environment] = protocol.environments()
 ALGORITHMS: dict[str, Algorithm] = protocol.algorithms()
 
-SEED = Param("seed", "int", 0, "seed of the run's numpy Generator (runs use seed, seed+1, ...)",
-             lo=0, hi=2**32 - 1)
 EVERY = Param("every", "int", 1, "keep one frame in N (the last frame always comes)", lo=1,
               hi=1_000_000)
 DELAY = Param("delay_ms", "int", 0, "pause between frames, for watching", lo=0, hi=5000)
@@ -42,8 +41,7 @@ def run_params(env: str, algorithm: str) -> tuple[Param, ...]:
     """Every parameter a run of ``algorithm`` on ``env`` accepts, in form order; an
     environment may give an algorithm's parameter its own default (car rental's gamma)."""
     e, a = ENVIRONMENTS[env], ALGORITHMS[algorithm]
-    own = tuple(p.but(default=e.defaults[p.name]) if p.name in e.defaults else p
-                for p in a.params)
+    own = algorithm_params(e, a)
     runs = (a.runs,) if a.runs is not None else ()
     return (ENV, ALGORITHM.but(default=default_algorithm(env))) + e.params + own + (SEED,) \
         + runs + STREAM

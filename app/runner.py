@@ -1,7 +1,9 @@
 """From a RunSpec to rl_core: the problem, the snapshot stream, frames and the result.
 
-Everything here goes through the protocol (``rl_core.core.protocol``): the environment builds the
-problem, the algorithm runs on it and says what its curves, counters and result fields are.
+Everything here goes through rl_core's library functions (``rl_core.api``), the ones
+``rl_core.make`` and ``rl_core.run`` are made of: the environment builds the problem (through the
+cache below), the algorithm runs on it and says what its curves, counters and result fields are.
+So a script and the API give the same numbers for the same parameters.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from app.encoder import FrameEncoder
 from app.settings import Settings
 from app.spec import RunSpec
 from app.titles import run_title
+from rl_core import api
 from rl_core.core.snapshot import Snapshot
 
 
@@ -110,7 +113,7 @@ problems = Problems()
 def curves_of(algorithm: str, problem: Any) -> tuple:
     """The curves a run draws: its algorithm's, then its environment's own (a problem's
     ``curves``, e.g. the maximization bias's % left from A)."""
-    return (*ALGORITHMS[algorithm].curves, *getattr(problem, "curves", ()))
+    return api.curves(ALGORITHMS[algorithm], problem)
 
 
 class RunTimeout(RuntimeError):
@@ -128,23 +131,19 @@ class Run:
         self.spec, self.settings = spec, settings
         self.environment = ENVIRONMENTS[spec.env]
         self.alg = ALGORITHMS[spec.algorithm]
-        self.problem = problems.build(self.environment, spec.values, settings)
-        if self.environment.check is not None:
-            self.environment.check(spec.values, settings)
-        if self.alg.check is not None:
-            self.alg.check(spec.values, self.problem, settings)
+        self.problem = api.build(self.environment, spec.values, settings,
+                                 builder=problems.build)
         self.options = SimpleNamespace(**spec.values)
         self.env = self.problem.describe()
         # The algorithm's curves and those its environment adds (an indicator per episode).
         self.curve_list = curves_of(spec.algorithm, self.problem)
         # Blocks where the algorithm makes them (one snapshot for a block of episodes):
         # their curves are collected as lists, a frame made of one of their episodes only
-        # when it is sent.
-        self._snapshots = self.alg.blocks(self.problem, self.options, spec["seed"])
+        # when it is sent. The algorithm's rules are checked here.
+        self._snapshots = api.snapshots(self.alg, self.problem, self.options, spec["seed"],
+                                        settings, blocks=True)
         self.last: Snapshot | None = None
-        self._points: dict[str, list] = {}  # curve (or its _se) -> its points so far
-        self._keys = tuple(k for c in self.curve_list for k in (c.name, c.name + "_se"))
-        self._wanted = frozenset(self._keys)
+        self._curves = api.Curves(self.curve_list)
         self.started = time.monotonic()
 
     def title(self) -> str:
@@ -160,31 +159,18 @@ class Run:
                               "curves": [c.describe() for c in self.curve_list],
                               "counters": dict(a.counters)}}
 
-    def _track(self, snap: Snapshot) -> None:
-        """Collect the curves from every snapshot, whatever frames are kept (a run of
-        500,000 episodes makes as many snapshots: this loops over what each one has)."""
-        self.last = snap
-        points, block = self._points, snap.span > 1
-        for key, value in snap.metrics.items():
-            kept = points.get(key)
-            if kept is None:
-                if key not in self._wanted:
-                    continue
-                kept = points[key] = []
-            if block:
-                kept.extend(value)
-            else:
-                kept.append(value)
-
     @property
     def curves(self) -> dict[str, list]:
         """Each curve's points so far (and its SE's), in the order the curves are declared."""
-        return {k: self._points[k] for k in self._keys if k in self._points}
+        return self._curves.points()
 
     def __iter__(self) -> Iterator[Snapshot]:
-        """The run's snapshots, guarded, with its curves collected."""
+        """The run's snapshots, guarded, with its curves collected from every one, whatever
+        frames are kept."""
+        collect = self._curves.add
         for snap in self.guarded(self._snapshots):
-            self._track(snap)
+            self.last = snap
+            collect(snap)
             yield snap
 
     def guarded(self, snapshots: Iterator[Snapshot]) -> Iterator[Snapshot]:
@@ -244,11 +230,7 @@ class Run:
         return frame * self.spec["every"]
 
     def counters(self) -> dict:
-        last = self.last
-        out = {name: getattr(last, attr) for name, attr in self.alg.counters.items()}
-        if self.alg.runs is not None:
-            out["runs"] = self.spec[self.alg.runs.name]
-        return out
+        return api.counters(self.alg, self.last, self.spec.values)
 
     def summary(self) -> dict:
         """What the done event says: status, counters and the last value of each curve."""
@@ -262,19 +244,17 @@ class Run:
 
     def result(self) -> dict:
         """The finished run, full precision (call after iterating the run to its end)."""
-        last = self.last
-        out: dict[str, Any] = {"status": last.status, **self.counters(),
+        done = api.result(self.alg, self.last, self.curves, self.spec.values)
+        out: dict[str, Any] = {"status": done.status, **done.counters,
                                "spec": self.spec.normalised(), "env": self.env,
-                               "curves": self.curves}
-        for key, table in (("V", last.v), ("Q", last.q), ("policy", last.pi)):
+                               "curves": done.curves}
+        for key, table in (("V", done.V), ("Q", done.Q), ("policy", done.policy)):
             if table is not None:
                 a = np.asarray(table, dtype=np.float64)
                 # A masked action's value is -inf in a learner's Q: JSON says null.
                 out[key] = a.tolist() if np.all(np.isfinite(a)) else np.where(
                     np.isfinite(a), a, None).tolist()
-        if last.arms:
-            out.update(last.arms)
-        out.update(last.results)
+        out.update(done.results)
         return out
 
     def explain(self, state: int, frame: int) -> dict:

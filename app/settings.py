@@ -5,13 +5,13 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, fields
 
+from rl_core import Limits
+
 
 @dataclass(frozen=True)
-class Settings:
-    max_cells: int = 10_000  # RLC_MAX_CELLS: grid cells (100 x 100)
-    max_episodes: int = 1_000_000  # RLC_MAX_EPISODES: runs x episodes (Figure 5.3: 100 x 10,000)
-    max_runs_x_steps: int = 20_000_000  # RLC_MAX_RUNS_X_STEPS: runs x steps (arms)
-    max_sweeps: int = 100_000  # RLC_MAX_SWEEPS: the sweep budget
+class Settings(Limits):
+    # rl_core's limits (RLC_MAX_CELLS, RLC_MAX_EPISODES, RLC_MAX_RUNS_X_STEPS, RLC_MAX_SWEEPS)
+    # with their defaults, then the app's own:
     max_study_values: int = 32  # RLC_MAX_STUDY_VALUES: values one parameter study runs
     max_study_work: int = 60_000_000  # RLC_MAX_STUDY_WORK: runs x steps (or episodes) x values
     max_frames: int = 1_000_000  # RLC_MAX_FRAMES: frames one stream may send

@@ -19,6 +19,7 @@ from pydantic import BeforeValidator, ConfigDict, Field, ValidationError, create
 
 from app.catalog import ALGORITHMS, ENV, ENVIRONMENTS, all_param_names, fits, run_params
 from app.settings import Settings
+from rl_core.api import capped
 from rl_core.core.protocol import Param, ParamError
 
 SpecError = ParamError  # one error for a bad parameter, from rl_core's checks or from here
@@ -90,12 +91,9 @@ def _strict(p: Param):
     return BeforeValidator(check)
 
 
-def _field(p: Param, settings: Settings) -> tuple[Any, Any]:
-    """The pydantic type and Field of a parameter; a limit setting lowers its maximum."""
+def _field(p: Param) -> tuple[Any, Any]:
+    """The pydantic type and Field of a parameter (capped: its limit setting applied)."""
     hi = p.hi
-    if p.limit is not None:
-        hi = min(hi, getattr(settings, p.limit)) if hi is not None else getattr(settings,
-                                                                                p.limit)
     kinds = {"float": float, "int": int, "bool": bool, "text": str}
     kind = Literal[p.choices] if p.kind == "choice" else kinds[p.kind]
     if p.nullable or p.default is None:
@@ -110,20 +108,10 @@ def _field(p: Param, settings: Settings) -> tuple[Any, Any]:
     return Annotated[kind, _strict(p)], Field(default=None, description=p.help, **bounds)
 
 
-def capped(p: Param, settings: Settings) -> Param:
-    """``p`` with its maximum (and a default above it) lowered to its limit setting."""
-    if p.limit is None:
-        return p
-    cap = getattr(settings, p.limit)
-    hi = cap if p.hi is None else min(p.hi, cap)
-    default = p.default if p.default is None or p.default <= hi else hi
-    return p.but(hi=hi, default=default)
-
-
 @lru_cache(maxsize=256)
 def _model(env: str, algorithm: str, settings: Settings):
     params = [capped(p, settings) for p in run_params(env, algorithm)]
-    fields = {p.name: _field(p, settings) for p in params}
+    fields = {p.name: _field(p) for p in params}
     model = create_model(f"Run_{env}_{algorithm}", __config__=ConfigDict(extra="forbid"),
                          **fields)
     return model, {p.name: p for p in params}

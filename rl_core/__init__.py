@@ -1,12 +1,18 @@
 """rl_core: tabular reinforcement learning (Sutton & Barto, chapters 2-6) as step generators.
 
+``rl_core.make(env, **params)`` builds a world, ``rl_core.run(algorithm, world, seed=0,
+**params)`` runs an algorithm on it to a :class:`Result`, ``rl_core.stream(...)`` yields its
+snapshots (see ``rl_core.api``).
+
 Importing it registers every environment with a sampler with Gymnasium, as
 ``rl_core/<Name>-v0`` (``gymnasium.make("rl_core/Gambler-v0")``). The environments and
 algorithms the app can run are in the registry (``rl_core.core.protocol``), one file each under
 ``rl_core/envs/`` and ``rl_core/algorithms/``.
 """
 
+from rl_core.api import Result, World, make, run, stream
 from rl_core.core.mdp import Sampler, TabularMDP, from_gymnasium, from_model, to_model
+from rl_core.core.protocol import Limits
 from rl_core.envs._gym import register_all
 from rl_core.envs.gridworld import PRESETS, GridWorldEnv, make_gridworld
 
@@ -14,3 +20,4 @@ register_all()
 
 __all__ = ["PRESETS", "GridWorldEnv", "Sampler", "TabularMDP", "from_gymnasium", "from_model",
            "make_gridworld", "to_model"]
+__all__ += ["Limits", "Result", "World", "make", "run", "stream"]

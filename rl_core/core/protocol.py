@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import numbers
 import pkgutil
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -89,7 +90,8 @@ class Param:
         if self.kind == "choice":
             ok = value in self.choices
         elif self.kind in ("float", "int"):
-            ok = (isinstance(value, int | float) and not isinstance(value, bool)
+            ok = (isinstance(value, numbers.Integral if self.kind == "int" else numbers.Real)
+                  and not isinstance(value, bool)
                   and math.isfinite(value)
                   and (self.lo is None or value > self.lo or (value == self.lo
                                                               and not self.lo_open))
@@ -97,6 +99,8 @@ class Param:
                                                               and not self.hi_open)))
         elif self.kind == "bool":
             ok = isinstance(value, bool)
+        elif self.kind == "text":
+            ok = isinstance(value, str)
         if not ok:
             raise ParamError(self.name, f"{self.name} must be {self.allowed()}; got {value!r}",
                              value)
@@ -177,13 +181,15 @@ class Curve:
                 "log_x": self.log_x, "reference": self.reference, "runs": self.runs}
 
 
-class Limits(Protocol):
-    """The limits a run must keep (the app's settings have these attributes)."""
+@dataclass(frozen=True)
+class Limits:
+    """The limits a build and a run must keep; these defaults are the app's (its settings
+    extend them, each read from RLC_<NAME>)."""
 
-    max_cells: int
-    max_episodes: int
-    max_runs_x_steps: int
-    max_sweeps: int
+    max_cells: int = 10_000  # grid cells (100 x 100)
+    max_episodes: int = 1_000_000  # runs x episodes (Figure 5.3: 100 x 10,000)
+    max_runs_x_steps: int = 20_000_000  # runs x steps (arms)
+    max_sweeps: int = 100_000  # the sweep budget
 
 
 class Problem(Protocol):
