@@ -139,8 +139,9 @@ class Param:
 def options(params: tuple[Param, ...], values: Values | None = None, **given: Any
             ) -> SimpleNamespace:
     """An algorithm's options: ``values`` and ``given`` over the declared defaults, each
-    checked against its declaration (for use outside the app: ``options(PARAMS, gamma=0.9)``).
-    """
+    checked against its declaration; names not declared are kept as given (for tests that
+    call a generator with options of their own). A script uses ``rl_core.run``, which refuses
+    a name nothing declares."""
     merged = {**(values or {}), **given}
     known = {p.name for p in params}
     out = {p.name: p.check(merged.get(p.name, p.default)) for p in params}
