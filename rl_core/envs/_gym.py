@@ -12,15 +12,15 @@ Each environment file holds a thin subclass carrying its ``gym_id`` and its docs
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from types import SimpleNamespace
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rl_core.api import UnknownParam, build, settle
 from rl_core.core.mdp import TabularMDP, Transition, _cumulative
-from rl_core.core.protocol import ENVIRONMENTS, load
+from rl_core.core.protocol import ENVIRONMENTS, Limits, load
 
 GYM_ENVS: dict[str, type[TabularEnv]] = {}  # Gymnasium id -> the env class
 
@@ -130,13 +130,7 @@ class RegistryEnv(TabularEnv):
         self._setup(render_mode)
 
     def _make_mdp(self) -> TabularMDP:
-        from rl_core.envs.gridworld import MAX_CELLS  # the default limit (RLC_MAX_CELLS)
-
-        env = ENVIRONMENTS[self.environment]
-        limits = SimpleNamespace(max_cells=MAX_CELLS)
-        if env.check is not None:
-            env.check(self._values, limits)
-        return env.build(self._values, limits)
+        return build(ENVIRONMENTS[self.environment], self._values, Limits())  # as make's
 
     @property
     def P(self) -> Mapping[int, Mapping[int, list[Transition]]]:  # noqa: N802 - Gymnasium's
@@ -153,13 +147,12 @@ class RegistryEnv(TabularEnv):
 
 def _values(name: str, params: Mapping[str, Any]) -> dict[str, Any]:
     """The registry environment ``name``'s parameter values: ``params`` over the declared
-    defaults, each checked; an unknown one is a TypeError naming it and the valid ones."""
-    declared = {p.name: p for p in ENVIRONMENTS[name].params}
-    unknown = sorted(set(params) - set(declared))
-    if unknown:
-        valid = ", ".join(declared) or "none"
-        raise TypeError(f"unknown parameter {unknown[0]!r} of {name}; its parameters: {valid}")
-    return {key: p.check(params.get(key, p.default)) for key, p in declared.items()}
+    defaults, each checked; an unknown one is a TypeError naming it and the valid ones (as
+    ``rl_core.make``'s)."""
+    try:
+        return settle(ENVIRONMENTS[name].params, params, Limits(), whose=name)
+    except UnknownParam as e:  # gymnasium.make remakes a TypeError from its message alone
+        raise TypeError(str(e)) from None
 
 
 class _Model(Mapping):

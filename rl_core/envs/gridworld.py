@@ -12,7 +12,7 @@ from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
 from rl_core.envs._gym import TabularEnv
 
-MAX_CELLS = 100 * 100
+MAX_CELLS = Limits.max_cells  # the default limit (RLC_MAX_CELLS in the app)
 
 UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
 ACTION_LABELS = ("up", "right", "down", "left")  # the order of Gymnasium's CliffWalking

@@ -148,3 +148,14 @@ def test_a_result_says_what_it_has(cliff):
     with pytest.raises(AttributeError, match="its counters: episodes, steps, runs"):
         _ = result.iterations
     assert result.results["outcome"]
+
+
+def test_a_gymnasium_env_is_the_world_make_builds():
+    import gymnasium as gym
+
+    mdp = gym.make("rl_core/Gambler-v0", p_h=0.25, goal=20).unwrapped.to_mdp()
+    made = rl_core.make("gambler", p_h=0.25, goal=20).problem
+    for field in ("next_state", "prob", "reward", "terminated", "start"):
+        assert np.array_equal(getattr(mdp, field), getattr(made, field)), field
+    with pytest.raises(TypeError, match=r"'goa'.*did you mean goal"):
+        gym.make("rl_core/Gambler-v0", goa=10)
