@@ -171,7 +171,7 @@ def counters(alg: Algorithm, last: Snapshot, values: Values) -> dict[str, Any]:
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # a world is itself (its arrays have no one truth value)
 class World:
     """What :func:`make` returns: an environment, the values it was built with, the problem
     it built (``problem``: a TabularMDP, a Testbed, ...) and the limits it keeps."""
