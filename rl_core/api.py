@@ -9,8 +9,10 @@ defaults for an algorithm's parameters apply (car rental's gamma 0.9), every val
 against its declaration and the limits, the environment's and the algorithm's rules are
 checked, and a name nobody declares is an error naming it and listing the valid ones.
 
-The app runs through the same functions (:func:`build`, :func:`snapshots`, :class:`Curves`,
-:func:`counters`), so a script and the API give the same numbers for the same parameters.
+The app validates a query with pydantic models made of the same declarations
+(:func:`algorithm_params`, :func:`capped`, :data:`SEED`) and runs through the same functions
+(:func:`build`, :func:`snapshots`, :class:`Curves`, :func:`counters`, :func:`result`), so a
+script and the API give the same numbers for the same parameters.
 """
 
 from __future__ import annotations
