@@ -9,8 +9,11 @@ from rl_core import bandits
 from rl_core.core.protocol import Algorithm, register
 
 
-class EpsilonGreedy(bandits.ArmAgent):
-    """The book's box "A simple bandit algorithm", in every run at once."""
+class EpsilonGreedy(bandits.ActionValues):
+    """The book's box "A simple bandit algorithm", in every run at once: A is greedy in Q
+    (ties at random) or, with probability epsilon, a random arm; R <- bandit(A); then
+    N(A) <- N(A) + 1, Q(A) <- Q(A) + 1/N(A) [R - Q(A)] (``ActionValues.learn``; a constant
+    alpha if given)."""
 
     columns = ("epsilon", "alpha", "q0")
 
@@ -28,13 +31,6 @@ class EpsilonGreedy(bandits.ArmAgent):
         explore = explore < self.p.epsilon
         a[explore] = (arm[explore] * self.k).astype(np.intp)
         return a
-
-    def learn(self, a: np.ndarray, r: np.ndarray) -> None:
-        flat = self.count(a)  # N(A) <- N(A) + 1
-        q = self.q.reshape(-1)
-        step = 1.0 / self.n_a if self.p.alpha is None else self.p.alpha
-        q_a = q[flat]
-        q[flat] = q_a + step * (r - q_a)  # S&B eq. 2.3 (sample average) / 2.5 (constant alpha)
 
 
 register(Algorithm(

@@ -9,7 +9,6 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core import dp
-from rl_core.algorithms.policy_iteration import improvement
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Algorithm, register, rng
 from rl_core.core.snapshot import Snapshot, readonly
@@ -42,7 +41,7 @@ def modified_policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.rando
                 yield snap.finished("budget_exhausted", dp.no_convergence_note(p))
                 return
             yield snap
-        snap, pi, _ = improvement(mdp, p, gen, v, pi, n)
+        snap, pi, _ = dp.improvement(mdp, p, gen, v, pi, n)
         yield snap
 
 

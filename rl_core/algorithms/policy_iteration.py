@@ -14,21 +14,6 @@ from rl_core.core.snapshot import Snapshot, readonly
 from rl_core.dp.explain import explain_dp
 
 
-def improvement(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator, v: np.ndarray,
-                pi: np.ndarray, n: int) -> tuple[Snapshot, np.ndarray, bool]:
-    """Policy improvement (S&B eq. 4.9): pi'(s) = argmax_a q_pi(s, a), keeping a choice that
-    is still among the best, so that equally good policies do not alternate forever."""
-    q = dp.backup_for(mdp, p.gamma).q(v)
-    stable = dp.is_greedy(mdp, pi, q)
-    new_pi = dp.greedy(mdp, q, ties=p.ties, rng=gen, keep=pi if p.ties == "random" else None)
-    changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, axis=1))
-    note = (f"Improvement after sweep {n}: policy stable" if stable else
-            f"Improvement after sweep {n}: policy changed in {changed.size} states")
-    snap = Snapshot(kind="improvement", iteration=n, v=readonly(v), q=readonly(q, copy=False),
-                    pi=readonly(new_pi), updated=tuple(int(s) for s in changed), note=note)
-    return snap, new_pi, stable
-
-
 def policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator,
                      pi: np.ndarray | None = None) -> Iterator[Snapshot]:
     """Evaluate pi to theta, improve it, until it is stable (the book's box in section 4.3).
@@ -55,7 +40,7 @@ def policy_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generat
                 return
             yield snap
         # 3. Policy improvement.
-        snap, pi, stable = improvement(mdp, p, gen, v, pi, n)
+        snap, pi, stable = dp.improvement(mdp, p, gen, v, pi, n)
         if stable:
             snap = snap.replace(results=dp.optimal_actions(mdp, snap.q))
             yield snap.finished("policy_stable", "The greedy policy is optimal.")

@@ -5,13 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from rl_core import bandits
-from rl_core.algorithms.epsilon_greedy import EpsilonGreedy
 from rl_core.core.protocol import Algorithm, Param, register
 
 C = Param("c", "float", 2.0, "degree of exploration", lo=0.0, hi=100.0)
 
 
-class UCB(EpsilonGreedy):
+class UCB(bandits.ActionValues):
     """A_t = argmax_a [Q_t(a) + c sqrt(ln t / N_t(a))] (S&B eq. 2.10); it learns as
     epsilon-greedy does (sample averages unless alpha is given)."""
 

@@ -21,21 +21,14 @@ def value_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generato
     change is below theta; then the policy greedy in V is optimal."""
     backup = dp.backup_for(mdp, p.gamma)
     v = np.zeros(mdp.n_states)
-    made: list[np.ndarray] = []  # a whole sweep's action values, to draw its arrows
-
-    def whole(q: np.ndarray) -> np.ndarray:
-        made[:] = [q]
-        return backup.best(q)
-
     for n in range(1, p.max_sweeps + 1):
-        made.clear()
-        snap = yield from dp.sweep(mdp, p, v, n, lambda s, q_s: backup.best_state(q_s, s),
-                                 whole)
+        # q_sweep: the action values the sweep backed up from (None state by state)
+        snap, q_sweep = yield from dp.sweep(mdp, p, v, n, backup.best_state, backup.best)
         delta = snap.metrics["delta"]
         done = delta < p.theta or n == p.max_sweeps or dp.diverged(v)
         # While running, the arrows show the argmax of the backups just made; at the end,
         # the policy greedy in the final V.
-        q = backup.q(v) if done or not made else made[0]
+        q = backup.q(v) if done or q_sweep is None else q_sweep
         snap = snap.replace(pi=readonly(dp.greedy(mdp, q, ties=p.ties, rng=gen), copy=False))
         if dp.diverged(v):
             yield snap.finished("diverged", "The values diverged.")

@@ -178,6 +178,19 @@ class ArmAgent:
         return {"Q": self.q[:, 0].tolist(), "N": self.n[:, 0].tolist()}
 
 
+class ActionValues(ArmAgent):
+    """A method whose estimates are action values learnt incrementally, as epsilon-greedy and
+    UCB learn: N(A) <- N(A) + 1, Q(A) <- Q(A) + step [R - Q(A)], the step 1/N(A) (sample
+    averages, S&B eq. 2.3) or a constant alpha (eq. 2.5); the method chooses (``act``)."""
+
+    def learn(self, a: np.ndarray, r: np.ndarray) -> None:
+        flat = self.count(a)  # N(A) <- N(A) + 1
+        q = self.q.reshape(-1)
+        step = 1.0 / self.n_a if self.p.alpha is None else self.p.alpha
+        q_a = q[flat]
+        q[flat] = q_a + step * (r - q_a)  # S&B eq. 2.3 (sample average) / 2.5 (constant alpha)
+
+
 def mean_se(x: np.ndarray) -> tuple[float, float]:
     """Mean and standard error over runs, from two dot products."""
     n = x.size

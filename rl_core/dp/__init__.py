@@ -87,7 +87,7 @@ class Backup:
         """The same backup for one state: q(s, .)."""
         return self.mdp.expected_reward[s] + (self.w[s] * v[self.mdp.next_state[s]]).sum(axis=1)
 
-    def best_state(self, q_s: np.ndarray, s: int) -> float:
+    def best_state(self, s: int, q_s: np.ndarray) -> float:
         """max_a q(s, a) over the actions state ``s`` allows."""
         return float(np.max(q_s, where=self.mdp.allowed[s], initial=MASKED))
 
@@ -193,18 +193,22 @@ def no_convergence_note(p: SimpleNamespace) -> str:
 
 def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
           backup_of: Callable[[int, np.ndarray], float], whole: Callable[[np.ndarray], np.ndarray],
-          pi: np.ndarray | None = None) -> Generator[Snapshot, None, Snapshot]:
+          pi: np.ndarray | None = None
+          ) -> Generator[Snapshot, None, tuple[Snapshot, np.ndarray | None]]:
     """Sweep ``n``: back up every state once, updating ``v`` (when the sweep ends, or state by
     state with ``in_place``).
 
     ``backup_of(s, q_s)`` is the new value of ``s`` from its action values; ``whole(q)`` the
     same for every state at once (a vectorised sweep). At granularity ``state`` every backup
-    is yielded as a snapshot carrying only the value it changed; the sweep's own snapshot,
-    with the whole V (and ``pi``) and its largest change, is returned.
+    is yielded as a snapshot carrying only the value it changed. Returns the sweep's own
+    snapshot, with the whole V (and ``pi``) and its largest change, and the action values of
+    every state the sweep backed up from, where it made them at once (None state by state).
     """
     backup = backup_for(mdp, p.gamma)
+    q = None
     if p.granularity == "sweep" and not p.in_place:
-        new = whole(backup.q(v))  # absorbing states back up to 0: no special case
+        q = backup.q(v)
+        new = whole(q)  # absorbing states back up to 0: no special case
         change = np.abs(new - v)
         v[:] = new
     else:
@@ -226,15 +230,31 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
             f"{mdp.state_name(int(change.argmax()))}"
             if delta > 0 else f"Sweep {n}: no value changed")
     return Snapshot(kind="sweep", iteration=n, v=readonly(v), pi=pi, metrics={"delta": delta},
-                    note=note)
+                    note=note), q
 
 
 def evaluation_sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, pi: np.ndarray,
                      n: int) -> Generator[Snapshot, None, Snapshot]:
     """One sweep of iterative policy evaluation (S&B eq. 4.5):
     V(s) <- sum_a pi(a|s) sum_{s', r} p(s', r | s, a) [r + gamma V(s')]."""
-    return (yield from sweep(mdp, p, v, n, lambda s, q_s: float(pi[s] @ q_s),
-                             lambda q: np.einsum("sa,sa->s", pi, q), pi=pi))
+    snap, _ = yield from sweep(mdp, p, v, n, lambda s, q_s: float(pi[s] @ q_s),
+                               lambda q: np.einsum("sa,sa->s", pi, q), pi=pi)
+    return snap
+
+
+def improvement(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator, v: np.ndarray,
+                pi: np.ndarray, n: int) -> tuple[Snapshot, np.ndarray, bool]:
+    """Policy improvement (S&B eq. 4.9): pi'(s) = argmax_a q_pi(s, a), keeping a choice that
+    is still among the best, so that equally good policies do not alternate forever."""
+    q = backup_for(mdp, p.gamma).q(v)
+    stable = is_greedy(mdp, pi, q)
+    new_pi = greedy(mdp, q, ties=p.ties, rng=gen, keep=pi if p.ties == "random" else None)
+    changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, axis=1))
+    note = (f"Improvement after sweep {n}: policy stable" if stable else
+            f"Improvement after sweep {n}: policy changed in {changed.size} states")
+    snap = Snapshot(kind="improvement", iteration=n, v=readonly(v), q=readonly(q, copy=False),
+                    pi=readonly(new_pi), updated=tuple(int(s) for s in changed), note=note)
+    return snap, new_pi, stable
 
 
 EXACT_MAX_STATES = 3000  # a dense linear solve up to this many states (about a second)

@@ -31,3 +31,20 @@ def test_importing_rl_core_loads_no_web_modules():
             f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r}]\n"
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_no_algorithm_file_imports_another():
+    """What algorithms share lives in their family's package (rl_core/dp, modelfree, bandits):
+    an algorithm file is its box, read alone."""
+    root = pathlib.Path(rl_core.__file__).parent / "algorithms"
+    files = [p for p in root.glob("*.py") if p.name != "__init__.py"]
+    assert len(files) > 10
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            for name in names:
+                assert not name.startswith("rl_core.algorithms"), f"{path.name} imports {name}"
