@@ -35,6 +35,7 @@ from rl_core import modelfree  # noqa: E402
 from rl_core.core.mdp import Block, Sampler  # noqa: E402
 from rl_core.core.protocol import ALGORITHMS, load, options  # noqa: E402
 from rl_core.envs.blackjack import NATURAL0, blackjack, state_index  # noqa: E402
+from rl_core.modelfree import episodes as learner_episodes  # noqa: E402
 
 
 class GymnasiumSampler(Sampler):
@@ -135,12 +136,12 @@ def main() -> None:
     units_time, _ = timed(lambda: prediction(args.episodes, mc.run))
     print(f"  the same as a snapshot per episode (the registry's run): {units_time:.2f} s")
     ours_small, _ = timed(lambda: prediction(args.gym_episodes))
-    original = modelfree.Sampler
-    modelfree.Sampler = GymnasiumSampler
+    original = learner_episodes.Sampler
+    learner_episodes.Sampler = GymnasiumSampler
     try:
         theirs, _ = timed(lambda: prediction(args.gym_episodes))
     finally:
-        modelfree.Sampler = original
+        learner_episodes.Sampler = original
     print(f"same learner, {args.gym_episodes:,} episodes: ours {ours_small:.2f} s, stepping "
           f"Gymnasium's Blackjack-v1 {theirs:.2f} s: {theirs / ours_small:.1f}x faster "
           "(target >= 10x)")

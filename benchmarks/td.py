@@ -18,12 +18,12 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import rl_core  # noqa: E402
-from rl_core import modelfree  # noqa: E402
 from rl_core.algorithms.q_learning import q_learning  # noqa: E402
 from rl_core.algorithms.sarsa import sarsa  # noqa: E402
 from rl_core.core.mdp import Sampler  # noqa: E402
 from rl_core.core.protocol import algorithms, options  # noqa: E402
 from rl_core.envs.frozenlake import frozenlake  # noqa: E402
+from rl_core.modelfree import episodes as learner_episodes  # noqa: E402
 from rl_core.modelfree import repeated  # noqa: E402
 
 
@@ -70,11 +70,11 @@ def main() -> None:
         return list(q_learning(mdp, p, np.random.default_rng(0)))[-1].step
 
     ours_time, ours_steps = best_of(3, run)
-    modelfree.Sampler = GymnasiumSampler  # the same learner code, Gymnasium's transitions
+    learner_episodes.Sampler = GymnasiumSampler  # the same learner code, Gymnasium's transitions
     try:
         gym_time, gym_steps = best_of(3, run)
     finally:
-        modelfree.Sampler = Sampler
+        learner_episodes.Sampler = Sampler
     ours_rate, gym_rate = ours_steps / ours_time, gym_steps / gym_time
     print(f"Q-learning, FrozenLake 8x8, {EPISODES} episodes (a snapshot per episode), best of 3")
     print(f"  rl_core sampler: {ours_steps:>8} steps in {ours_time:6.2f} s = "

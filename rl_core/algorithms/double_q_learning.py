@@ -42,10 +42,9 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
             shown[s][a] = (q1[s][a] + q2[s][a]) / 2
             if watch:
                 mine = 1 if first else 2
-                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
-                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
-                                 of_next=f"Q{3 - mine}(S′, argmaxₐ Q{mine}(S′, a))",
-                                 updated_estimate=mine, epsilon=epsilon)
+                yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
+                                      alpha, bootstrap, updated_estimate=mine, epsilon=epsilon,
+                                      of_next=f"Q{3 - mine}(S′, argmaxₐ Q{mine}(S′, a))")
             s = s_next
             if terminated:
                 break

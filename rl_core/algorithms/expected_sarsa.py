@@ -18,7 +18,7 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
                    ) -> Iterator[Snapshot]:
     """Q-learning's loop with the max replaced by the expectation of Q(S', .) under the
     epsilon-greedy policy (S&B eq. 6.9); the action is chosen at the top of the loop."""
-    agent = mf.Learner(mdp, p, gen)
+    agent = mf.Learner(mdp, p, gen, of_next="Σₐ π(a|S′) Q(S′, a)")
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
     for episode in range(1, p.episodes + 1):
         epsilon = mf.epsilon_at(p, episode)
@@ -34,9 +34,8 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
             alpha, old = agent.alpha(s, a), q[s][a]
             q[s][a] = old + alpha * (target - old)  # S&B eq. 6.9
             if watch:
-                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
-                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
-                                 of_next="Σₐ π(a|S′) Q(S′, a)", epsilon=epsilon)
+                yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
+                                      alpha, bootstrap, epsilon=epsilon)
             s = s_next
             if terminated:
                 break

@@ -19,22 +19,16 @@ def mc_off_policy_control(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Ge
     greedy in Q; each episode follows b, epsilon-greedy in Q at the episode's start (soft,
     so it covers pi); backwards, C(S, A) <- C + W, Q(S, A) <- Q + W / C [G - Q], and the pass
     stops at the first action the greedy policy would not take (its weight would be 0)."""
-    # the step size is W / C, not a parameter (the Learner's own step sizes are unused)
-    agent = mf.Learner(mdp, SimpleNamespace(**{**vars(p), "alpha": 1.0,
-                                               "alpha_schedule": "1/n"}), gen)
-    q, uniform, actions = agent.q, agent.uniform, agent.actions
+    agent = mf.Learner(mdp, p, gen)  # its step sizes unused: the step size is W / C
+    q = agent.q
+    behave = mf.soft_behaviour(q, agent.actions, agent.uniform)  # b, epsilon-greedy in Q
     c = [[0.0] * mdp.n_actions for _ in range(mdp.n_states)]
     for episode in range(1, p.episodes + 1):
         epsilon = mf.epsilon_at(p, episode)
         # Generate an episode using b (epsilon-greedy), keeping b(A_t|S_t) of each step
         s, steps, terminated = agent.start(), [], False
         while len(steps) < agent.limit:
-            row, mine = q[s], actions[s]
-            best = max(row)
-            ties = [a for a in mine if row[a] == best]
-            a = (mine[int(uniform() * len(mine))] if uniform() < epsilon
-                 else ties[int(uniform() * len(ties))])
-            b_prob = epsilon / len(mine) + ((1 - epsilon) / len(ties) if a in ties else 0.0)
+            a, b_prob = behave(s, epsilon)
             s_next, r, terminated = agent.env_step(s, a)
             steps.append((s, a, r, b_prob))
             if terminated:

@@ -21,7 +21,7 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
     The action is chosen at the top of the loop, from the Q that includes the update just
     made (it differs from choosing it before the update whenever S' = S, a bump into a wall).
     """
-    agent = mf.Learner(mdp, p, gen)
+    agent = mf.Learner(mdp, p, gen, of_next="maxₐ Q(S′, a)")
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
     for episode in range(1, p.episodes + 1):  # Loop for each episode:
         epsilon = mf.epsilon_at(p, episode)
@@ -36,9 +36,8 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
             alpha, old = agent.alpha(s, a), q[s][a]
             q[s][a] = old + alpha * (target - old)  # S&B eq. 6.8
             if watch:
-                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
-                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
-                                 of_next="maxₐ Q(S′, a)", epsilon=epsilon)
+                yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
+                                      alpha, bootstrap, epsilon=epsilon)
             s = s_next  # S <- S'
             if terminated:
                 break

@@ -16,7 +16,7 @@ from rl_core.modelfree.explain import explain_update
 
 def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
     """The book's box "Sarsa (on-policy TD control) for estimating Q ≈ q*"."""
-    agent = mf.Learner(mdp, p, gen)
+    agent = mf.Learner(mdp, p, gen, of_next="Q(S′, A′)")
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
     for episode in range(1, p.episodes + 1):  # Loop for each episode:
         epsilon = mf.epsilon_at(p, episode)
@@ -32,9 +32,8 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
             alpha, old = agent.alpha(s, a), q[s][a]
             q[s][a] = old + alpha * (target - old)  # S&B eq. 6.7
             if watch:
-                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
-                                 error=target - old, old=old, alpha=alpha, bootstrap=bootstrap,
-                                 of_next="Q(S′, A′)", a_next=a_next, epsilon=epsilon)
+                yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
+                                      alpha, bootstrap, a_next=a_next, epsilon=epsilon)
             s, a = s_next, a_next  # S <- S'; A <- A'
             if terminated:
                 break
@@ -44,5 +43,4 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
 register(Algorithm(
     "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(sarsa),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
-    check=mf.check_budget,
-    granularities=("step", "episode")))
+    check=mf.check_budget, granularities=("step", "episode")))

@@ -1,4 +1,5 @@
-"""Tabular TD(0) prediction (S&B section 6.1), of the equiprobable random policy."""
+"""Tabular TD(0) prediction (S&B section 6.1) of a named policy (the equiprobable random one,
+or an environment's own: Blackjack's stick_20)."""
 
 from __future__ import annotations
 
@@ -16,10 +17,10 @@ from rl_core.modelfree.explain import explain_update
 
 
 def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
-    """The book's box "Tabular TD(0) for estimating v_pi", with pi equiprobable. Each episode
+    """The book's box "Tabular TD(0) for estimating v_pi", pi the named policy. Each episode
     reports its RMS error against the exact v_pi, where that exists."""
     pi = readonly(mdp.policy(p.policy))
-    agent = mf.Learner(mdp, p, gen, evaluating=pi)
+    agent = mf.Learner(mdp, p, gen, evaluating=pi, of_next="V(S′)")
     v = agent.v  # V(s), starting at q0 (terminal states at 0)
     exact = dp.exact_values(mdp, pi, p.gamma)
     live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
@@ -28,7 +29,7 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
         s = agent.start()  # Initialize S
         g, t, terminated = 0.0, 0, False
         while t < agent.limit:  # Loop for each step of episode
-            a = agent.random_action(s)  # A <- action given by pi for S
+            a = agent.policy_action(s)  # A <- action given by pi for S
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
             t += 1
             g += r
@@ -40,9 +41,8 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
             else:
                 batch.transition(s, r, s_next, terminated)  # learnt from after the episode
             if p.granularity == "step":
-                yield agent.emit(episode, t, s, a, r, s_next, terminated, target=target,
-                                 error=target - old, old=old, alpha=alpha,
-                                 bootstrap=bootstrap, of_next="V(S′)", table="V")
+                yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
+                                      alpha, bootstrap)
             s = s_next  # S <- S'
             if terminated:
                 break

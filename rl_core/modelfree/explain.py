@@ -1,4 +1,5 @@
-"""Explaining one model-free update (TD or Monte Carlo) term by term, from its snapshot."""
+"""Explaining one model-free update (TD or Monte Carlo) term by term, from its snapshot: the
+run replayed to the update, then its terms."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from types import SimpleNamespace
 from rl_core import dp
 from rl_core.core.explain import fmt, paren
 from rl_core.core.mdp import TabularMDP
-from rl_core.modelfree import replay_update
+from rl_core.core.snapshot import Snapshot
 
 
 def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto: int
@@ -62,3 +63,31 @@ def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, 
                and not isinstance(v, bool)}
     return {**out, "lines": lines, "value": {"name": f"new {table}", "value": new},
             "numbers": numbers, "update": u}
+
+
+def replay_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto: int
+                   ) -> tuple[Snapshot, dict | None]:
+    """Snapshot ``upto`` of the run, and the last update of state ``s`` up to it (its terms).
+
+    At granularity ``episode`` the run is replayed step by step to the end of the episode the
+    snapshot shows, so that its updates can be read one by one.
+    """
+    shown, last = None, None
+    for i, snap in enumerate(alg.run(mdp, p, seed), 1):
+        shown, last = snap, _update_of(snap, s) or last
+        if i >= upto:
+            break
+    if p.granularity != "step":
+        last = None
+        for snap in alg.run(mdp, SimpleNamespace(**{**vars(p), "granularity": "step"}), seed):
+            if snap.iteration > shown.iteration:
+                break
+            last = _update_of(snap, s) or last
+    return shown, last
+
+
+def _update_of(snap: Snapshot, s: int) -> dict | None:
+    t = snap.terms
+    if snap.kind == "step" and t is not None and t.get("s") == s and "target" in t:
+        return {"episode": snap.iteration, "step": snap.step, **t}
+    return None

@@ -8,7 +8,7 @@ from collections.abc import Callable, Generator
 from rl_core.core.explain import fmt
 from rl_core.core.mdp import Episode
 from rl_core.core.snapshot import Snapshot
-from rl_core.modelfree import Learner
+from rl_core.modelfree.learner import Learner
 
 Step = tuple[int, int, float]  # S_t, A_t, R_{t+1}
 

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.algorithms.mc_prediction import _updates
 from rl_core.core.protocol import ALGORITHMS, load, options
 from rl_core.core.snapshot import Snapshot, units
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.randomwalk import random_walk
+from rl_core.modelfree.blocks import updates
 
 load()
 MC = ALGORITHMS["mc_prediction"]
@@ -94,7 +94,7 @@ def test_all_states_kth_updates_at_once_are_the_box_one_by_one(alpha, dense):
     expected_v, expected_n, expected_sums = start.copy(), counts.copy(), sums.copy()
     old0, new0 = box(s, g, expected_v, expected_n, expected_sums, alpha)
     v, n, returns = start.copy(), counts.copy(), sums.copy()
-    old, new = _updates(s, g, v, n, returns, alpha, dense=dense)
+    old, new = updates(s, g, v, n, returns, alpha, dense=dense)
     assert np.array_equal(old, old0) and np.array_equal(new, new0)
     assert np.array_equal(v, expected_v) and np.array_equal(n, expected_n)
     if alpha is None:
@@ -125,6 +125,6 @@ def test_a_block_is_its_last_moment_with_the_curves_of_all():
 
 def test_a_block_without_updates_changes_nothing():
     v, n, returns = np.ones(3), np.ones(3, dtype=np.int64), np.ones(3)
-    old, new = _updates(np.zeros(0, dtype=np.int64), np.zeros(0), v, n, returns, None)
+    old, new = updates(np.zeros(0, dtype=np.int64), np.zeros(0), v, n, returns, None)
     assert old.size == new.size == 0
     assert v.tolist() == n.tolist() == returns.tolist() == [1, 1, 1]

@@ -1,0 +1,99 @@
+"""Repetitions of a model-free run (``runs``), each episode's metrics averaged over them, and
+the RMS error of an estimate against the exact v_pi."""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Callable, Iterator
+from types import SimpleNamespace
+
+import numpy as np
+
+from rl_core.core.mdp import TabularMDP
+from rl_core.core.snapshot import Snapshot, WindowSums, units
+
+
+def mean_and_se(values: list[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (0 for a single run)."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.size < 2:
+        return float(x.mean()), 0.0
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size))
+
+
+def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs: int,
+             seed: int, window: tuple[int, int | None] | None = None, blocks: bool = False
+             ) -> Iterator[Snapshot]:
+    """Run 0's snapshots (seed ``seed``), each episode's metrics averaged over ``runs`` runs.
+
+    Run i uses ``numpy.random.default_rng(seed + i)``, so algorithms compared with one seed
+    face the same sequence of generators. The other runs advance one episode each time run 0
+    finishes one; only run 0 is shown step by step. With ``window`` (first, last episode,
+    1-based inclusive; last None: the end), the last snapshot's ``results["per_run"]`` has
+    each curve's mean over the window, run by run (what a parameter study averages).
+    A run's blocks (Snapshot.block) are kept as they are with ``blocks`` and a single run
+    (nothing to average), else taken apart.
+    """
+    sums = WindowSums(window) if window else None
+    main = make_run(np.random.default_rng(seed))
+    if runs == 1 and sums is None:
+        yield from (main if blocks else units(main))  # nothing to average
+        return
+    main = units(main)
+    others = [units(make_run(np.random.default_rng(seed + i))) for i in range(1, runs)]
+    for snap in main:
+        if snap.kind != "episode":
+            yield snap
+            continue
+        episodes = [snap] + [next(s for s in run if s.kind == "episode") for run in others]
+        if sums is not None:
+            sums.add(snap.iteration, {k: [e.metrics[k] for e in episodes]
+                                      for k in snap.metrics})
+            if snap.status is not None:
+                snap = snap.replace(results={**snap.results, "per_run": sums.means()})
+        if runs == 1:
+            yield snap
+            continue
+        metrics = {}
+        for key in snap.metrics:
+            metrics[key], metrics[f"{key}_se"] = mean_and_se([e.metrics[key] for e in episodes])
+        yield snap.replace(metrics=metrics)
+
+
+def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False) -> Callable:
+    """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
+    ``run_blocks`` with ``blocks``)."""
+    def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
+        # A generator: the options are read when the run starts (a study sets its window).
+        yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
+                            getattr(p, "per_run_window", None), blocks)
+    return run
+
+
+def rms_error(v: list[float] | np.ndarray, exact: np.ndarray | None, live: np.ndarray
+              ) -> dict[str, float]:
+    """{"rms_error": ...} over the non-terminal states, or nothing without exact values."""
+    if exact is None:
+        return {}
+    getter, target, root_n = _live_values(exact, live)
+    # math.dist and itemgetter run in C: this is called once per episode of every run
+    return {"rms_error": math.dist(getter(v), target) / root_n}
+
+
+_LIVE: dict = {}  # (id(exact), id(live)) -> (exact, live, getter, exact's live values, root n)
+
+
+def _live_values(exact: np.ndarray, live: np.ndarray) -> tuple:
+    """(a getter of V's live entries, exact's live entries, sqrt of their number), built once
+    per run (the run keeps ``exact`` and ``live``; they are kept here to keep their ids)."""
+    key = (id(exact), id(live))
+    hit = _LIVE.get(key)
+    if hit is None or hit[0] is not exact or hit[1] is not live:
+        idx = [int(i) for i in live] or [0]
+        getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda v, i=idx[0]: (v[i],))
+        hit = _LIVE[key] = (exact, live, getter, tuple(float(exact[i]) for i in idx),
+                            math.sqrt(len(idx)))
+        while len(_LIVE) > 16:
+            _LIVE.pop(next(iter(_LIVE)))
+    return hit[2:]
