@@ -206,9 +206,9 @@ class Study:
         settings = self.settings
         if values > 1:
             settings = replace(settings, max_seconds=settings.max_seconds * values)
-        run = StoppableRun(spec, settings)
+        run = StoppableRun(replace(spec, values={**spec.values,
+                                                 "per_run_window": self.spec.window}), settings)
         run.stop = self.stop
-        run.options.per_run_window = self.spec.window
         for key, value in options.items():
             setattr(run.options, key, value)
         for _ in run:

@@ -54,5 +54,6 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
 register(Algorithm(
     "double_q_learning", "Double Q-learning", "two estimates, no maximisation bias", "S&B 6.7",
     "mdp", mf.CONTROL, mf.repeat(double_q_learning), curves=mf.RETURN_CURVES,
-    counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS, check=mf.check_budget,
+    counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
+    hidden=mf.HIDDEN, check=mf.check_budget,
     granularities=("step", "episode")))

@@ -37,4 +37,4 @@ register(Algorithm(
     "epsilon_greedy", "epsilon-greedy", "sample averages unless alpha is given", "S&B 2.3",
     "bandit", (bandits.EPSILON, bandits.ALPHA, bandits.Q0), bandits.bandit_run(EpsilonGreedy),
     curves=bandits.CURVES, counters=bandits.COUNTERS,
-    runs=bandits.RUNS, check=bandits.check_budget))
+    runs=bandits.RUNS, hidden=bandits.HIDDEN, check=bandits.check_budget))

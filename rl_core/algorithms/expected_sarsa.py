@@ -45,5 +45,6 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
 register(Algorithm(
     "expected_sarsa", "Expected Sarsa", "the expectation under epsilon-greedy", "S&B 6.6",
     "mdp", mf.CONTROL, mf.repeat(expected_sarsa), curves=mf.RETURN_CURVES,
-    counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS, check=mf.check_budget,
+    counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
+    hidden=mf.HIDDEN, check=mf.check_budget,
     granularities=("step", "episode")))

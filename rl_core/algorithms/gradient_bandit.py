@@ -76,4 +76,5 @@ class GradientBandit(bandits.ArmAgent):
 register(Algorithm(
     "gradient_bandit", "Gradient bandit", "soft-max preferences", "S&B 2.8", "bandit",
     (ALPHA, BASELINE), bandits.bandit_run(GradientBandit), curves=bandits.CURVES,
-    counters=bandits.COUNTERS, runs=bandits.RUNS, check=bandits.check_budget))
+    counters=bandits.COUNTERS, runs=bandits.RUNS,
+    hidden=bandits.HIDDEN, check=bandits.check_budget))

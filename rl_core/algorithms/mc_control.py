@@ -38,4 +38,5 @@ register(Algorithm(
     (mf.GAMMA, mf.ALPHA, mf.MC_ALPHA_SCHEDULE, mf.EPSILON, mf.EPSILON_SCHEDULE, mf.EPSILON_MIN,
      mf.EPSILON_DECAY, mf.Q0, mf.EPISODES, mf.MAX_STEPS, mf.GRANULARITY, mf.FIRST_VISIT),
     mf.repeat(mc_control), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
-    explain=explain_update, runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))
+    explain=explain_update, runs=mf.RUNS,
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

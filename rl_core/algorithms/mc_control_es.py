@@ -42,4 +42,5 @@ register(Algorithm(
     (mf.GAMMA, mf.ALPHA, mf.MC_ALPHA_SCHEDULE, mf.Q0, mf.EPISODES, mf.MAX_STEPS,
      mf.FIRST_VISIT, mf.GRANULARITY),
     mf.repeat(mc_control_es), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
-    explain=explain_update, runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))
+    explain=explain_update, runs=mf.RUNS,
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

@@ -52,4 +52,4 @@ register(Algorithm(
     (mf.GAMMA, mf.EPSILON, mf.EPSILON_SCHEDULE, mf.EPSILON_MIN, mf.EPSILON_DECAY, mf.Q0,
      mf.EPISODES, mf.MAX_STEPS),
     mf.repeat(mc_off_policy_control), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
-    runs=mf.RUNS, check=mf.check_budget, granularities=("episode",)))
+    runs=mf.RUNS, hidden=mf.HIDDEN, check=mf.check_budget, granularities=("episode",)))

@@ -47,4 +47,5 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
 register(Algorithm(
     "q_learning", "Q-learning", "off-policy TD control", "S&B 6.5", "mdp", mf.CONTROL,
     mf.repeat(q_learning), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
-    explain=explain_update, runs=mf.RUNS, check=mf.check_budget, granularities=("step", "episode")))
+    explain=explain_update, runs=mf.RUNS,
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

@@ -43,4 +43,4 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
 register(Algorithm(
     "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(sarsa),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
-    check=mf.check_budget, granularities=("step", "episode")))
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

@@ -55,4 +55,5 @@ register(Algorithm(
     "td0", "TD(0)", "TD prediction of a named policy", "S&B 6.1", "mdp",
     mf.PREDICTION, mf.repeat(td0),
     curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update,
-    prediction=True, runs=mf.RUNS, check=mf.check_prediction, granularities=("step", "episode")))
+    prediction=True, runs=mf.RUNS,
+    hidden=mf.HIDDEN, check=mf.check_prediction, granularities=("step", "episode")))

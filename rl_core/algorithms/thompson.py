@@ -41,4 +41,4 @@ def needs_bernoulli(values, testbed, limits) -> None:
 register(Algorithm(
     "thompson", "Thompson sampling", "Beta posteriors, Bernoulli testbed only (beyond the book)",
     "beyond the book", "bandit", (), bandits.bandit_run(Thompson), curves=bandits.CURVES,
-    counters=bandits.COUNTERS, check=needs_bernoulli, runs=bandits.RUNS))
+    counters=bandits.COUNTERS, check=needs_bernoulli, runs=bandits.RUNS, hidden=bandits.HIDDEN))

@@ -47,4 +47,5 @@ class UCB(bandits.ActionValues):
 register(Algorithm(
     "ucb", "UCB", "upper-confidence-bound action selection", "S&B 2.7", "bandit",
     (C, bandits.ALPHA, bandits.Q0), bandits.bandit_run(UCB), curves=bandits.CURVES,
-    counters=bandits.COUNTERS, runs=bandits.RUNS, check=bandits.check_budget))
+    counters=bandits.COUNTERS, runs=bandits.RUNS,
+    hidden=bandits.HIDDEN, check=bandits.check_budget))

@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.protocol import Curve, Param, ParamError
+from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError
 from rl_core.core.snapshot import Snapshot, WindowSums
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
@@ -38,6 +38,7 @@ Q0 = Param("q0", "float", 0.0, "initial estimate Q1(a) (optimistic if high)", lo
 CURVES = (Curve("average_reward", "average reward", "step"),
           Curve("optimal_action", "% optimal action", "step", panel="lower", percent=True))
 COUNTERS = {"steps": "step"}
+HIDDEN = (PER_RUN_WINDOW,)  # a study's window: each run's means over it (see ``bandit_run``)
 
 
 def check_budget(v, testbed, limits) -> None:
@@ -387,13 +388,14 @@ def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespac
     """The registry's ``run`` for a bandit method: one agent, ``p.runs`` runs, a snapshot per
     step (its curves' points and run 0's arms).
 
-    A study sets ``p.per_run_window`` (the last results then hold ``per_run``: each run's
-    mean of every curve over that window) and may set ``p.per_value = (name, values)``: if
+    A study passes ``per_run_window`` (PER_RUN_WINDOW: the last results then hold ``per_run``,
+    each run's mean of every curve over that window) and may set ``p.per_value = (name,
+    values)``: if
     ``name`` is one of the method's ``columns``, every value runs at once (:func:`study_run`)
     and the last results hold ``per_value`` instead, one ``per_run`` per value."""
 
     def run(testbed: Testbed, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        window = getattr(p, "per_run_window", None)  # a study asks for per-run means
+        window = getattr(p, PER_RUN_WINDOW.name, PER_RUN_WINDOW.default)  # a study's
         sweep = getattr(p, "per_value", None)
         if window and sweep is not None and sweep[0] in agent_class.columns:
             yield from study_run(agent_class, testbed, p, seed, window, *sweep)

@@ -149,6 +149,13 @@ def options(params: tuple[Param, ...], values: Values | None = None, **given: An
     return SimpleNamespace(**out)
 
 
+# A parameter study's window over a run's episodes or steps, (first, last): 1-based, inclusive,
+# last None for the end. A run given one adds ``per_run`` to its last results: each run's mean
+# of every curve over the window. A program passes it (a study); no form shows it.
+PER_RUN_WINDOW = Param("per_run_window", "text", None, "a study's window (first, last) of "
+                       "per-run means", nullable=True)
+
+
 def number(x: float) -> str:
     """A number as a person writes it: 4294967295, 0.001, 1e-06; no 4.29497e+09."""
     if float(x).is_integer() and abs(x) < 1e16:
@@ -251,6 +258,8 @@ class Algorithm:
                                                                           repr=False)
     prediction: bool = False  # it evaluates a given policy (its result's policy is that one)
     runs: Param | None = None  # independent repetitions, if it averages over runs
+    # Parameters a program passes and no form shows (PER_RUN_WINDOW, if it reports per run).
+    hidden: tuple[Param, ...] = ()
     granularities: tuple[str, ...] = ()  # what one snapshot can be (state, sweep, step, ...)
     # ``run`` for a consumer that takes blocks (Snapshot.block: one snapshot for many
     # episodes), whose moments are run's snapshots exactly; None: run's own snapshots.

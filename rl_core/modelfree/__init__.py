@@ -29,6 +29,7 @@ from rl_core.modelfree.params import (
     FIRST_VISIT,
     GAMMA,
     GRANULARITY,
+    HIDDEN,
     MAX_STEPS,
     MC_ALPHA_SCHEDULE,
     POLICY,
@@ -49,7 +50,7 @@ from rl_core.modelfree.snapshots import greedy_tables
 __all__ = [
     "ALPHA", "ALPHA_SCHEDULE", "BATCH", "CONTROL", "COUNTERS", "DEFAULT_MAX_STEPS", "EPISODES",
     "EPSILON", "EPSILON_DECAY", "EPSILON_MIN", "EPSILON_SCHEDULE", "ERROR_CURVES",
-    "FIRST_VISIT", "GAMMA", "GRANULARITY", "MAX_STEPS", "MC_ALPHA_SCHEDULE", "POLICY",
+    "FIRST_VISIT", "GAMMA", "GRANULARITY", "HIDDEN", "MAX_STEPS", "MC_ALPHA_SCHEDULE", "POLICY",
     "PREDICTION", "Q0", "RETURN_CURVES", "RUNS", "V0", "Batch", "Learner", "check_budget",
     "check_policy", "check_prediction", "epsilon_at", "greedy_tables", "mean_and_se",
     "policy_sampler", "repeat", "repeated", "rms_error", "soft_behaviour",

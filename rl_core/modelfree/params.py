@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from rl_core.core.protocol import Curve, Param, ParamError
+from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError
 
 GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
 ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,
@@ -35,6 +35,7 @@ BATCH = Param("batch", "bool", False, "batch updating (S&B 6.3): after each epis
 POLICY = Param("policy", "text", "random", "the policy to evaluate: one of the environment's "
                "(random: equiprobable; Blackjack: stick_20)")
 RUNS = Param("runs", "int", 1, "independent repetitions; curves are averaged", lo=1, hi=1000)
+HIDDEN = (PER_RUN_WINDOW,)  # a study's window: each run's means over it (see ``repeat``)
 
 CONTROL = (GAMMA, ALPHA, ALPHA_SCHEDULE, EPSILON, EPSILON_SCHEDULE, EPSILON_MIN, EPSILON_DECAY,
            Q0, EPISODES, MAX_STEPS, GRANULARITY)

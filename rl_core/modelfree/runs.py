@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core.core.mdp import TabularMDP
+from rl_core.core.protocol import PER_RUN_WINDOW
 from rl_core.core.snapshot import Snapshot, WindowSums, units
 
 
@@ -65,9 +66,8 @@ def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False) -
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``)."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        # A generator: the options are read when the run starts (a study sets its window).
-        yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
-                            getattr(p, "per_run_window", None), blocks)
+        window = getattr(p, PER_RUN_WINDOW.name, PER_RUN_WINDOW.default)  # a study's
+        yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed, window, blocks)
     return run
 
 
