@@ -3,7 +3,7 @@
 Run:   pip install mutmut            (3.x; tested with 3.10.0)
        python benchmarks/mutation.py                    # the algorithm files, fast tests
        python benchmarks/mutation.py --before    # only FAST_TESTS (without NEW_TESTS)
-       python benchmarks/mutation.py --files rl_core/dp.py rl_core/bandits.py
+       python benchmarks/mutation.py --files rl_core/algorithms/sarsa.py rl_core/dp/__init__.py
 
 It copies the repository into a temporary directory, adds a ``[tool.mutmut]`` table to the
 copy's pyproject.toml (so nothing changes how ``pytest`` runs here), runs ``mutmut run`` there
@@ -32,10 +32,11 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-# The algorithm files: every module of rl_core/algorithms except the explain panels' helpers.
+# The algorithm files: every module of rl_core/algorithms, each an algorithm's box (what the
+# families share, their fast paths and explanations, is in rl_core/dp, modelfree, bandits).
 ALGORITHM_FILES = sorted(
     str(p.relative_to(ROOT)) for p in (ROOT / "rl_core" / "algorithms").glob("*.py")
-    if p.name not in ("__init__.py", "_dp_explain.py", "_explain_update.py"))
+    if p.name != "__init__.py")
 FAST_TESTS = ["tests/rl_core/test_dp.py", "tests/rl_core/test_td_mc.py",
               "tests/rl_core/test_bandits.py", "tests/rl_core/test_explain.py"]
 NEW_TESTS = ["tests/rl_core/test_defining_lines.py", "tests/rl_core/test_dp_statuses.py",
