@@ -25,9 +25,7 @@ class GradientBandit(bandits.ArmAgent):
         self.r_bar = np.zeros(runs)
         self.t = np.zeros(runs)  # steps so far, per run (per task with several)
         self.z = self.s = None  # this step's exp(H) (shifted) and its sum: pi = z / s
-        self._z = np.empty((k, runs))  # scratch arrays, kept from step to step
-        self._total = np.empty((k - 1, runs))
-        self._below = np.empty((k - 1, runs), dtype=bool)
+        self._z = np.empty((k, runs))  # scratch array, kept from step to step
 
     @property
     def label(self) -> str:
@@ -44,15 +42,7 @@ class GradientBandit(bandits.ArmAgent):
         np.exp(z, out=z)
         s = z.sum(axis=0)
         self.z, self.s = z, s
-        u = self.uniform() * s
-        # An inverse-CDF draw: A is the number of arms whose cumulative weight is below u s
-        # (summed arm by arm: numpy's cumsum along the arms is slow on (k, runs) arrays).
-        total = self._total
-        total[0] = z[0]
-        for i in range(1, self.k - 1):
-            np.add(total[i - 1], z[i], out=total[i])
-        below = np.less(total, u, out=self._below)
-        return below.view(np.uint8).sum(axis=0, dtype=np.intp)
+        return self.draw(z, s)  # A ~ pi, one uniform per run
 
     def learn(self, a: np.ndarray, r: np.ndarray) -> None:
         flat = self.count(a)

@@ -126,6 +126,7 @@ class ArmAgent:
         # more than the arithmetic on them (the allocator hands their pages back and forth).
         self._best = np.empty((k, runs), dtype=bool)
         self._ranked = np.empty((k, runs), dtype=rank)
+        self._cumulative: np.ndarray | None = None  # draw's, made on its first call
 
     def uniform(self, rows: int | None = None) -> np.ndarray:
         """Uniform draws on [0, 1): one per run, or ``(rows, runs)``; with several copies the
@@ -155,6 +156,22 @@ class ArmAgent:
             # of best arms is at most j.
             a[tied] = np.count_nonzero(np.cumsum(best[:, tied], axis=0) <= j, axis=0)
         return a
+
+    def draw(self, weights: np.ndarray, total: np.ndarray) -> np.ndarray:
+        """An arm of every run, drawn with probability ``weights / total`` (one uniform per
+        run): by the inverse CDF, A is the number of arms whose cumulative weight is below
+        u total (summed arm by arm: numpy's cumsum along the arms is slow on (k, runs)
+        arrays)."""
+        u = self.uniform() * total
+        if self._cumulative is None:  # scratch arrays, kept from step to step
+            self._cumulative = np.empty((self.k - 1, self.runs))
+            self._below = np.empty((self.k - 1, self.runs), dtype=bool)
+        cumulative = self._cumulative
+        cumulative[0] = weights[0]
+        for i in range(1, self.k - 1):
+            np.add(cumulative[i - 1], weights[i], out=cumulative[i])
+        below = np.less(cumulative, u, out=self._below)
+        return below.view(np.uint8).sum(axis=0, dtype=np.intp)
 
     def flat(self, a: np.ndarray) -> np.ndarray:
         """Indexes of (a, run) in the flattened (k, runs) arrays."""
