@@ -42,7 +42,8 @@ FAST_TESTS = ["tests/rl_core/test_dp.py", "tests/rl_core/test_td_mc.py",
 NEW_TESTS = ["tests/rl_core/test_defining_lines.py", "tests/rl_core/test_dp_statuses.py",
              "tests/rl_core/test_off_policy.py", "tests/rl_core/test_mc_updates.py",
              "tests/rl_core/test_model_free_updates.py",
-             "tests/rl_core/test_policy_iteration_steps.py", "tests/rl_core/test_blocks.py"]
+             "tests/rl_core/test_policy_iteration_steps.py", "tests/rl_core/test_blocks.py",
+             "tests/rl_core/test_learner.py", "tests/rl_core/test_study_window.py"]
 SLOW = [  # each takes several seconds; mutmut would run them for every mutant they cover
     "tests/rl_core/test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
     "tests/rl_core/test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
