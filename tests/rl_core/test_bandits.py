@@ -259,3 +259,27 @@ def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeyp
     for a, b in zip(together, grouped, strict=True):
         assert np.array_equal(a["average_reward"], b["average_reward"])
         assert np.array_equal(a["optimal_action"], b["optimal_action"])
+
+
+def test_thompson_refuses_a_testbed_without_bernoulli_rewards_and_a_budget_past_the_limit():
+    """Kills: the check skipping the budget or naming another parameter or value."""
+    check = ALGORITHMS["thompson"].check
+    limits = SimpleNamespace(max_runs_x_steps=1000)
+    check({"runs": 10}, Bandit(kind="bernoulli", steps=100), limits)  # within: no error
+    with pytest.raises(ParamError) as e:
+        check({"runs": 10}, Bandit(kind="gaussian", steps=10), limits)
+    assert (e.value.param, e.value.value) == ("testbed", "gaussian")
+    assert str(e.value) == "thompson needs testbed=bernoulli (Beta posteriors)"
+    with pytest.raises(ParamError) as e:
+        check({"runs": 11}, Bandit(kind="bernoulli", steps=100), limits)
+    assert (e.value.param, e.value.value) == ("steps", 100)
+
+
+def test_the_gradient_bandit_shows_run_0s_counts_preferences_and_soft_max_policy():
+    alg = ALGORITHMS["gradient_bandit"]
+    last = list(alg.run(Bandit(k=4, steps=25), options(alg.params + (alg.runs,), runs=3),
+                        1))[-1]
+    arms = last.arms
+    h = np.asarray(arms["H"])
+    assert sum(arms["N"]) == 25 and len(arms["N"]) == 4 and np.ptp(h) > 0
+    np.testing.assert_allclose(arms["pi"], np.exp(h) / np.exp(h).sum(), rtol=1e-12)

@@ -81,3 +81,68 @@ def test_greedy_ties_split_or_break_at_random(name):
     live = ~mdp.absorbing  # (policy iteration keeps a terminal state's first policy)
     assert np.any((split[live] > 0) & (split[live] < 1))
     assert set(np.unique(chosen[live])) <= {0.0, 1.0}
+
+
+@pytest.mark.parametrize("name, outcome", [
+    ("policy_evaluation", "Converged: change below theta = 1e-06."),
+    ("policy_iteration", "The greedy policy is optimal."),
+    ("value_iteration", "Converged: the greedy policy is optimal."),
+    ("modified_policy_iteration", "Converged: the greedy policy is optimal.")])
+def test_a_converged_run_says_so_and_reports_q_its_greedy_policy_and_every_optimal_action(
+        name, outcome):
+    """Kills: an outcome note lost or changed, the last snapshot without its action values or
+    with another policy, the optimal actions (Exercise 4.8's every way to act) not reported."""
+    mdp = rl_core.make_gridworld("sb-5x5")
+    last = run(name, mdp, gamma=0.9)[-1]
+    assert last.status in ("converged", "policy_stable") and last.results["outcome"] == outcome
+    assert last.note.endswith(". " + outcome)
+    q = dp.Backup(mdp, 0.9).q(np.asarray(last.v))
+    np.testing.assert_allclose(last.q, q, atol=1e-6)
+    if name != "policy_evaluation":
+        assert last.results["optimal_actions"] == dp.optimal_actions(mdp, last.q)[
+            "optimal_actions"]
+        assert dp.is_greedy(mdp, last.pi, last.q)
+        assert any(len(a) > 1 for a in last.results["optimal_actions"])  # 5x5 has ties
+
+
+def test_value_iteration_out_of_sweeps_still_reports_the_optimal_actions_of_its_last_v():
+    mdp = rl_core.make_gridworld("sb-5x5")
+    last = run("value_iteration", mdp, gamma=0.9, max_sweeps=5)[-1]
+    assert last.status == "budget_exhausted"
+    assert last.results["optimal_actions"] == dp.optimal_actions(mdp, last.q)["optimal_actions"]
+
+
+@pytest.mark.parametrize("granularity", ["sweep", "state"])
+def test_value_iterations_arrows_while_running_are_greedy_in_the_backups_just_made(granularity):
+    """Kills: the arrows of a whole sweep drawn from the V it wrote instead of the action
+    values it backed up from (what the sweep computed), or the reverse state by state."""
+    mdp = rl_core.make_gridworld("sb-4x4")
+    backup = dp.Backup(mdp, 1.0)
+    sweeps = [s for s in run("value_iteration", mdp, gamma=1.0, granularity=granularity)
+              if s.kind == "sweep"]
+    differs = 0
+    for before, after in zip(sweeps, sweeps[1:-1], strict=False):
+        read = dp.greedy(mdp, backup.q(np.asarray(before.v)))  # from the V the sweep read
+        written = dp.greedy(mdp, backup.q(np.asarray(after.v)))
+        expected = read if granularity == "sweep" else written
+        assert np.array_equal(after.pi, expected), after.iteration
+        differs += not np.array_equal(read, written)
+    assert differs  # the two readings do differ on this grid
+
+
+def test_modified_policy_iteration_starts_from_a_policy_greedy_with_its_ties_rule():
+    mdp = rl_core.make_gridworld("sb-4x4")
+    live = ~mdp.absorbing
+    first = {ties: run("modified_policy_iteration", mdp, gamma=1.0, ties=ties)[0].pi[live]
+             for ties in ("split", "random")}
+    assert np.allclose(first["split"], 0.25)  # V = 0: every action ties
+    assert set(np.unique(first["random"])) == {0.0, 1.0}
+
+
+@pytest.mark.parametrize("name", ["policy_iteration", "modified_policy_iteration"])
+def test_an_improvement_names_the_sweep_it_follows(name):
+    mdp = rl_core.make_gridworld("sb-4x4")
+    improvements = [s for s in run(name, mdp, gamma=1.0) if s.kind == "improvement"]
+    assert improvements
+    for snap in improvements:
+        assert snap.note.startswith(f"Improvement after sweep {snap.iteration}: policy ")
