@@ -206,8 +206,9 @@ class Study:
         settings = self.settings
         if values > 1:
             settings = replace(settings, max_seconds=settings.max_seconds * values)
-        run = StoppableRun(replace(spec, values={**spec.values,
-                                                 "per_run_window": self.spec.window}), settings)
+        first, last = self.spec.window
+        run = StoppableRun(replace(spec, values={
+            **spec.values, "per_run_window": f"{first}:{last or ''}"}), settings)
         run.stop = self.stop
         for key, value in options.items():
             setattr(run.options, key, value)

@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError
+from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError, per_run_window
 from rl_core.core.snapshot import Snapshot, WindowSums
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
@@ -405,14 +405,14 @@ def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespac
     """The registry's ``run`` for a bandit method: one agent, ``p.runs`` runs, a snapshot per
     step (its curves' points and run 0's arms).
 
-    A study passes ``per_run_window`` (PER_RUN_WINDOW: the last results then hold ``per_run``,
-    each run's mean of every curve over that window) and may set ``p.per_value = (name,
-    values)``: if
-    ``name`` is one of the method's ``columns``, every value runs at once (:func:`study_run`)
-    and the last results hold ``per_value`` instead, one ``per_run`` per value."""
+    A study passes ``per_run_window`` (PER_RUN_WINDOW, "first:last": the last results then
+    hold ``per_run``, each run's mean of every curve over that window) and may set
+    ``p.per_value = (name, values)``: if ``name`` is one of the method's ``columns``, every
+    value runs at once (:func:`study_run`) and the last results hold ``per_value`` instead,
+    one ``per_run`` per value."""
 
     def run(testbed: Testbed, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        window = getattr(p, PER_RUN_WINDOW.name, PER_RUN_WINDOW.default)  # a study's
+        window = per_run_window(p)  # a study's
         sweep = getattr(p, "per_value", None)
         if window and sweep is not None and sweep[0] in agent_class.columns:
             yield from study_run(agent_class, testbed, p, seed, window, *sweep)

@@ -149,11 +149,21 @@ def options(params: tuple[Param, ...], values: Values | None = None, **given: An
     return SimpleNamespace(**out)
 
 
-# A parameter study's window over a run's episodes or steps, (first, last): 1-based, inclusive,
-# last None for the end. A run given one adds ``per_run`` to its last results: each run's mean
-# of every curve over the window. A program passes it (a study); no form shows it.
-PER_RUN_WINDOW = Param("per_run_window", "text", None, "a study's window (first, last) of "
-                       "per-run means", nullable=True)
+# A parameter study's window over a run's episodes or steps, "first:last" as the study's own
+# window is written (1-based, inclusive; "first:" to the end). A run given one adds ``per_run``
+# to its last results: each run's mean of every curve over it. A study passes it; no form
+# shows it.
+PER_RUN_WINDOW = Param("per_run_window", "text", None, "a study's window first:last of per-run "
+                       "means", nullable=True)
+
+
+def per_run_window(p: SimpleNamespace) -> tuple[int, int | None] | None:
+    """The window a run was given (PER_RUN_WINDOW) as (first, last or None), or None."""
+    text = PER_RUN_WINDOW.check(getattr(p, PER_RUN_WINDOW.name, PER_RUN_WINDOW.default))
+    if text is None:
+        return None
+    first, _, last = text.partition(":")
+    return int(first), int(last) if last else None
 
 
 def number(x: float) -> str:

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core.core.mdp import TabularMDP
-from rl_core.core.protocol import PER_RUN_WINDOW
+from rl_core.core.protocol import per_run_window
 from rl_core.core.snapshot import Snapshot, WindowSums, units
 
 
@@ -66,8 +66,8 @@ def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False) -
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``)."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        window = getattr(p, PER_RUN_WINDOW.name, PER_RUN_WINDOW.default)  # a study's
-        yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed, window, blocks)
+        yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
+                            per_run_window(p), blocks)
     return run
 
 

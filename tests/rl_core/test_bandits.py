@@ -223,13 +223,13 @@ def test_a_study_side_by_side_is_exactly_each_value_alone(method, name, values, 
     value's per-run window means equal, bit for bit, those of its own run with the seed."""
     alg = ALGORITHMS[method]
     p = options(alg.params + (alg.runs,), runs=40)
-    p.per_run_window = (5, 50)
+    p.per_run_window = "5:50"
     p.per_value = (name, values)
     last = list(alg.run(testbed, p, 3))[-1]
     assert last.status == "budget_exhausted" and len(last.results["per_value"]) == len(values)
     for x, together in zip(values, last.results["per_value"], strict=True):
         alone = options(alg.params + (alg.runs,), runs=40, **{name: x})
-        alone.per_run_window = (5, 50)
+        alone.per_run_window = "5:50"
         per_run = list(alg.run(testbed, alone, 3))[-1].results["per_run"]
         for key in ("average_reward", "optimal_action"):
             assert np.array_equal(together[key], per_run[key]), (x, key)
@@ -246,7 +246,7 @@ def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeyp
 
     def per_value():
         p = options(alg.params + (alg.runs,), runs=40)
-        p.per_run_window, p.per_value = (1, None), ("epsilon", values)
+        p.per_run_window, p.per_value = "1:", ("epsilon", values)
         snaps = list(alg.run(Bandit(steps=30), p, 9))
         return len(snaps), snaps[-1].results["per_value"]
 

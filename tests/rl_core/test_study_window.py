@@ -29,7 +29,7 @@ def test_a_window_gives_per_run_means_where_it_is_declared(name):
     runs = (alg.runs,) if alg.runs is not None else ()
     p = options(alg.params + runs + alg.hidden, **({"runs": 3} if runs else {}),
                 **({"episodes": 12} if alg.problem == "mdp" and alg.runs else {}),
-                **({"per_run_window": (2, 9)} if declared else {}))
+                **({"per_run_window": "2:9"} if declared else {}))
     last = list(alg.run(problem_for(alg), p, 4))[-1]
     assert ("per_run" in last.results) == declared
     if declared:
@@ -37,7 +37,7 @@ def test_a_window_gives_per_run_means_where_it_is_declared(name):
         assert means and all(len(np.asarray(x)) == 3 for x in means.values())
         # each run's mean over episodes (or steps) 2..9, not over the whole run
         whole = options(alg.params + runs + alg.hidden, runs=3, **(
-            {"episodes": 12} if alg.problem == "mdp" else {}), per_run_window=(1, None))
+            {"episodes": 12} if alg.problem == "mdp" else {}), per_run_window="1:")
         assert not all(np.array_equal(means[k], list(alg.run(problem_for(alg), whole, 4))[-1]
                                       .results["per_run"][k]) for k in means)
 
