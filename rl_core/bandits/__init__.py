@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.protocol import Curve, Param, ParamError
+from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError, per_run_window
 from rl_core.core.snapshot import Snapshot, WindowSums
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
@@ -38,6 +38,7 @@ Q0 = Param("q0", "float", 0.0, "initial estimate Q1(a) (optimistic if high)", lo
 CURVES = (Curve("average_reward", "average reward", "step"),
           Curve("optimal_action", "% optimal action", "step", panel="lower", percent=True))
 COUNTERS = {"steps": "step"}
+HIDDEN = (PER_RUN_WINDOW,)  # a study's window: each run's means over it (see ``bandit_run``)
 
 
 def check_budget(v, testbed, limits) -> None:
@@ -125,6 +126,7 @@ class ArmAgent:
         # more than the arithmetic on them (the allocator hands their pages back and forth).
         self._best = np.empty((k, runs), dtype=bool)
         self._ranked = np.empty((k, runs), dtype=rank)
+        self._cumulative: np.ndarray | None = None  # draw's, made on its first call
 
     def uniform(self, rows: int | None = None) -> np.ndarray:
         """Uniform draws on [0, 1): one per run, or ``(rows, runs)``; with several copies the
@@ -155,6 +157,22 @@ class ArmAgent:
             a[tied] = np.count_nonzero(np.cumsum(best[:, tied], axis=0) <= j, axis=0)
         return a
 
+    def draw(self, weights: np.ndarray, total: np.ndarray) -> np.ndarray:
+        """An arm of every run, drawn with probability ``weights / total`` (one uniform per
+        run): by the inverse CDF, A is the number of arms whose cumulative weight is below
+        u total (summed arm by arm: numpy's cumsum along the arms is slow on (k, runs)
+        arrays)."""
+        u = self.uniform() * total
+        if self._cumulative is None:  # scratch arrays, kept from step to step
+            self._cumulative = np.empty((self.k - 1, self.runs))
+            self._below = np.empty((self.k - 1, self.runs), dtype=bool)
+        cumulative = self._cumulative
+        cumulative[0] = weights[0]
+        for i in range(1, self.k - 1):
+            np.add(cumulative[i - 1], weights[i], out=cumulative[i])
+        below = np.less(cumulative, u, out=self._below)
+        return below.view(np.uint8).sum(axis=0, dtype=np.intp)
+
     def flat(self, a: np.ndarray) -> np.ndarray:
         """Indexes of (a, run) in the flattened (k, runs) arrays."""
         return a * self.runs + self.cols
@@ -176,6 +194,19 @@ class ArmAgent:
 
     def arms(self) -> dict:
         return {"Q": self.q[:, 0].tolist(), "N": self.n[:, 0].tolist()}
+
+
+class ActionValues(ArmAgent):
+    """A method whose estimates are action values learnt incrementally, as epsilon-greedy and
+    UCB learn: N(A) <- N(A) + 1, Q(A) <- Q(A) + step [R - Q(A)], the step 1/N(A) (sample
+    averages, S&B eq. 2.3) or a constant alpha (eq. 2.5); the method chooses (``act``)."""
+
+    def learn(self, a: np.ndarray, r: np.ndarray) -> None:
+        flat = self.count(a)  # N(A) <- N(A) + 1
+        q = self.q.reshape(-1)
+        step = 1.0 / self.n_a if self.p.alpha is None else self.p.alpha
+        q_a = q[flat]
+        q[flat] = q_a + step * (r - q_a)  # S&B eq. 2.3 (sample average) / 2.5 (constant alpha)
 
 
 def mean_se(x: np.ndarray) -> tuple[float, float]:
@@ -374,13 +405,14 @@ def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespac
     """The registry's ``run`` for a bandit method: one agent, ``p.runs`` runs, a snapshot per
     step (its curves' points and run 0's arms).
 
-    A study sets ``p.per_run_window`` (the last results then hold ``per_run``: each run's
-    mean of every curve over that window) and may set ``p.per_value = (name, values)``: if
-    ``name`` is one of the method's ``columns``, every value runs at once (:func:`study_run`)
-    and the last results hold ``per_value`` instead, one ``per_run`` per value."""
+    A study passes ``per_run_window`` (PER_RUN_WINDOW, "first:last": the last results then
+    hold ``per_run``, each run's mean of every curve over that window) and may set
+    ``p.per_value = (name, values)``: if ``name`` is one of the method's ``columns``, every
+    value runs at once (:func:`study_run`) and the last results hold ``per_value`` instead,
+    one ``per_run`` per value."""
 
     def run(testbed: Testbed, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        window = getattr(p, "per_run_window", None)  # a study asks for per-run means
+        window = per_run_window(p)  # a study's
         sweep = getattr(p, "per_value", None)
         if window and sweep is not None and sweep[0] in agent_class.columns:
             yield from study_run(agent_class, testbed, p, seed, window, *sweep)

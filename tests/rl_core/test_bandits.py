@@ -223,13 +223,13 @@ def test_a_study_side_by_side_is_exactly_each_value_alone(method, name, values, 
     value's per-run window means equal, bit for bit, those of its own run with the seed."""
     alg = ALGORITHMS[method]
     p = options(alg.params + (alg.runs,), runs=40)
-    p.per_run_window = (5, 50)
+    p.per_run_window = "5:50"
     p.per_value = (name, values)
     last = list(alg.run(testbed, p, 3))[-1]
     assert last.status == "budget_exhausted" and len(last.results["per_value"]) == len(values)
     for x, together in zip(values, last.results["per_value"], strict=True):
         alone = options(alg.params + (alg.runs,), runs=40, **{name: x})
-        alone.per_run_window = (5, 50)
+        alone.per_run_window = "5:50"
         per_run = list(alg.run(testbed, alone, 3))[-1].results["per_run"]
         for key in ("average_reward", "optimal_action"):
             assert np.array_equal(together[key], per_run[key]), (x, key)
@@ -246,7 +246,7 @@ def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeyp
 
     def per_value():
         p = options(alg.params + (alg.runs,), runs=40)
-        p.per_run_window, p.per_value = (1, None), ("epsilon", values)
+        p.per_run_window, p.per_value = "1:", ("epsilon", values)
         snaps = list(alg.run(Bandit(steps=30), p, 9))
         return len(snaps), snaps[-1].results["per_value"]
 
@@ -259,3 +259,27 @@ def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeyp
     for a, b in zip(together, grouped, strict=True):
         assert np.array_equal(a["average_reward"], b["average_reward"])
         assert np.array_equal(a["optimal_action"], b["optimal_action"])
+
+
+def test_thompson_refuses_a_testbed_without_bernoulli_rewards_and_a_budget_past_the_limit():
+    """Kills: the check skipping the budget or naming another parameter or value."""
+    check = ALGORITHMS["thompson"].check
+    limits = SimpleNamespace(max_runs_x_steps=1000)
+    check({"runs": 10}, Bandit(kind="bernoulli", steps=100), limits)  # within: no error
+    with pytest.raises(ParamError) as e:
+        check({"runs": 10}, Bandit(kind="gaussian", steps=10), limits)
+    assert (e.value.param, e.value.value) == ("testbed", "gaussian")
+    assert str(e.value) == "thompson needs testbed=bernoulli (Beta posteriors)"
+    with pytest.raises(ParamError) as e:
+        check({"runs": 11}, Bandit(kind="bernoulli", steps=100), limits)
+    assert (e.value.param, e.value.value) == ("steps", 100)
+
+
+def test_the_gradient_bandit_shows_run_0s_counts_preferences_and_soft_max_policy():
+    alg = ALGORITHMS["gradient_bandit"]
+    last = list(alg.run(Bandit(k=4, steps=25), options(alg.params + (alg.runs,), runs=3),
+                        1))[-1]
+    arms = last.arms
+    h = np.asarray(arms["H"])
+    assert sum(arms["N"]) == 25 and len(arms["N"]) == 4 and np.ptp(h) > 0
+    np.testing.assert_allclose(arms["pi"], np.exp(h) / np.exp(h).sum(), rtol=1e-12)
