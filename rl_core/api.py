@@ -214,7 +214,8 @@ def _start(algorithm: str, world: World, seed: int, params: Mapping[str, Any],
     alg = algorithm_of(algorithm, world.environment)
     elsewhere = dict.fromkeys((p.name for p in world.environment.params),
                               f"it is {world.environment.name}'s: give it to rl_core.make")
-    declared = (*algorithm_params(world.environment, alg), *filter(None, (alg.runs,)))
+    declared = (*algorithm_params(world.environment, alg), *filter(None, (alg.runs,)),
+                *alg.hidden)
     values = settle(declared, params, world.limits,
                     whose=f"{algorithm} on {world.environment.name}", elsewhere=elsewhere)
     options = SimpleNamespace(**{**world.values, **values, "seed": SEED.check(seed)})

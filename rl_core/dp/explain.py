@@ -1,4 +1,5 @@
-"""Explaining a dynamic-programming backup: the V it read, then the backup term by term."""
+"""Explaining a dynamic-programming backup: the V it read, then the backup term by term (every
+action, every outcome, every product: S&B eqs. 4.5 and 4.10), as a table."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.explain import backup_table, bellman_terms, fmt
+from rl_core.core.explain import fmt
 from rl_core.core.mdp import TabularMDP
 
 EXPECTATION = "V(s) ← Σₐ π(a|s) Σ p(s′,r|s,a) [r + γ V(s′)]"
@@ -68,3 +69,70 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
     name = "max over actions" if terms["mode"] == "max" else "Σₐ π(a|s) q(s,a)"
     return {**out, "table": backup_table(terms), "lines": [],
             "value": {"name": name, "value": terms["value"]}}
+
+
+def bellman_terms(mdp: TabularMDP, v: np.ndarray, pi: np.ndarray | None, s: int, gamma: float
+                  ) -> dict:
+    """The backup of ``s`` from values ``v``: every allowed action, every outcome, every
+    product.
+
+    With ``pi`` the result is the expectation sum_a pi(a|s) q(s, a) (policy evaluation, S&B
+    eq. 4.5); without it the maximum over actions (value iteration, eq. 4.10).
+    """
+    actions = []
+    for a in np.flatnonzero(mdp.allowed[s]):
+        outcomes, q = [], 0.0
+        for k in np.flatnonzero(mdp.prob[s, a] > 0):
+            s_next, p, r = int(mdp.next_state[s, a, k]), float(mdp.prob[s, a, k]), \
+                float(mdp.reward[s, a, k])
+            terminated = bool(mdp.terminated[s, a, k])
+            future = 0.0 if terminated else gamma * float(v[s_next])  # terminal: no bootstrap
+            outcomes.append({"s_next": s_next, "name": mdp.state_name(s_next), "p": p, "r": r,
+                             "terminated": terminated, "v_next": float(v[s_next]),
+                             "target": r + future, "product": p * (r + future)})
+            q += p * (r + future)
+        actions.append({"a": int(a), "label": mdp.action_labels[a],
+                        "pi": None if pi is None else float(pi[s, a]), "outcomes": outcomes,
+                        "q": q})
+    qs = [row["q"] for row in actions]
+    if pi is None:
+        top = max(qs)
+        value, best = top, [row["a"] for row in actions if row["q"] >= top - 1e-12]
+    else:
+        value, best = float(sum(row["pi"] * row["q"] for row in actions)), []
+    return {"state": s, "name": mdp.state_name(s), "gamma": gamma, "actions": actions,
+            "value": value, "mode": "expectation" if pi is not None else "max", "best": best,
+            "absorbing": bool(mdp.absorbing[s])}
+
+
+MANY_OUTCOMES = 12  # an action with more outcomes is shown as one row of expectations
+
+
+def backup_table(terms: dict) -> dict:
+    """A Bellman backup as a table: one row per outcome, the action's q on its first row; an
+    action with many outcomes as one row: its expected reward and expected V(s′)."""
+    expectation = terms["mode"] == "expectation"
+    columns = ["a"] + (["π(a|s)"] if expectation else []) + ["p", "s′", "r", "V(s′)",
+                                                            "r + γV(s′)", "q(s,a)"]
+    rows, best = [], []
+    for row in terms["actions"]:
+        if len(row["outcomes"]) > MANY_OUTCOMES:  # one row of expectations (car rental's 441)
+            outs = row["outcomes"]
+            if row["a"] in terms["best"]:
+                best.append(len(rows))
+            r = sum(o["p"] * o["r"] for o in outs)
+            v_next = sum(o["p"] * o["v_next"] for o in outs if not o["terminated"])
+            rows.append([row["label"]] + ([fmt(row["pi"], 3)] if expectation else [])
+                        + ["Σ = 1", f"any of {len(outs)} (expected)", f"E[r] = {fmt(r)}",
+                           f"E[V] = {fmt(v_next)}", fmt(row["q"]), fmt(row["q"])])
+            continue
+        for j, o in enumerate(row["outcomes"]):
+            first = j == 0
+            if first and row["a"] in terms["best"]:
+                best.append(len(rows))
+            rows.append([row["label"] if first else ""]
+                        + ([fmt(row["pi"], 3) if first else ""] if expectation else [])
+                        + [fmt(o["p"], 3), o["name"] + (" (end)" if o["terminated"] else ""),
+                           fmt(o["r"]), "—" if o["terminated"] else fmt(o["v_next"]),
+                           fmt(o["target"]), fmt(row["q"]) if first else ""])
+    return {"columns": columns, "rows": rows, "best": best}

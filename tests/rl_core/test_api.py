@@ -69,7 +69,8 @@ def test_an_unknown_keywords_message_lists_the_names_and_guesses_the_misspelt_on
     with pytest.raises(TypeError, match=r"did you mean alpha\?") as caught:
         rl_core.run("sarsa", cliff, alpah=0.5)
     listed = str(caught.value).split("its parameters: ")[1]
-    assert {p.name for p in protocol.algorithms()["sarsa"].params} | {"runs"} == set(
+    sarsa = protocol.algorithms()["sarsa"]
+    assert {p.name for p in (*sarsa.params, *sarsa.hidden)} | {"runs"} == set(
         listed.rstrip(")").split(", "))
     with pytest.raises(TypeError, match="give it to rl_core.make"):
         rl_core.run("sarsa", cliff, preset="cliff")
@@ -159,3 +160,11 @@ def test_a_gymnasium_env_is_the_world_make_builds():
         assert np.array_equal(getattr(mdp, field), getattr(made, field)), field
     with pytest.raises(TypeError, match=r"'goa'.*did you mean goal"):
         gym.make("rl_core/Gambler-v0", goa=10)
+
+
+def test_a_studys_window_is_a_parameter_a_script_may_pass(cliff):
+    # per_run_window is declared (hidden from forms): a script asks for per-run means as a
+    # study does, and gets them
+    plain = rl_core.run("sarsa", cliff, episodes=20, runs=3)
+    windowed = rl_core.run("sarsa", cliff, episodes=20, runs=3, per_run_window="10:20")
+    assert "per_run" not in plain.results and "per_run" in windowed.results

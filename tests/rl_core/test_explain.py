@@ -1,8 +1,8 @@
 import numpy as np
 
 import rl_core
-from rl_core.core.explain import bellman_terms
 from rl_core.dp import uniform_policy
+from rl_core.dp.explain import bellman_terms
 
 
 def test_example_4_1_first_backup_of_a_corner_neighbour():
