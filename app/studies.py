@@ -28,11 +28,13 @@ import numpy as np
 
 from app.compute import ClientGone, StoppableRun
 from app.settings import Settings
-from app.spec import RunSpec, SpecError, parse
+from app.spec import NUMBER, RunSpec, SpecError, parse
 
 KEYS = ("sweep", "values", "metric", "window")
-POWERS = re.compile(r"\s*2\^(-?\d+)\s*\.\.\s*2\^(-?\d+)\s*")
-POWER = re.compile(r"\s*2\^(-?\d+)\s*")
+# ASCII digits only (as a run's numbers and Last-Event-ID): \d would take other scripts' digits,
+# and an exponent is bounded before int() sees it (int() refuses over 4,300 digits).
+POWERS = re.compile(r"\s*2\^(-?[0-9]{1,4})\s*\.\.\s*2\^(-?[0-9]{1,4})\s*")
+POWER = re.compile(r"\s*2\^(-?[0-9]{1,4})\s*")
 
 
 def parse_values(text: Any) -> list[float]:
@@ -44,22 +46,26 @@ def parse_values(text: Any) -> list[float]:
     for part in str(text).split(","):
         if m := POWERS.fullmatch(part):
             lo, hi = int(m[1]), int(m[2])
-            if hi < lo or hi - lo > 64:
+            if hi < lo or hi - lo > 64 or max(abs(lo), abs(hi)) > 64:
                 raise SpecError("values", f"{part.strip()}: the powers must rise, at most 64 "
-                                "of them", part)
+                                "of them, between 2^-64 and 2^64, e.g. 2^-7..2^-2", part)
             out += [2.0 ** e for e in range(lo, hi + 1)]
         elif m := POWER.fullmatch(part):
             if abs(int(m[1])) > 64:
-                raise SpecError("values", f"{part.strip()}: a power of two up to 2^64", part)
+                raise SpecError("values", f"{part.strip()}: a power of two between 2^-64 and "
+                                "2^64, such as 2^-3", part)
             out.append(2.0 ** int(m[1]))
+        elif part.strip().startswith("2^"):
+            raise SpecError("values", f"{part.strip()[:40]}: a power of two between 2^-64 and "
+                            "2^64, such as 2^-3, or a range such as 2^-7..2^-2", part[:40])
         else:
-            try:
-                x = float(part)
-            except ValueError:
-                raise SpecError("values", f"values must be numbers or powers of two such as "
-                                f"2^-3; got {part.strip()[:40]!r}", part[:40]) from None
+            if not NUMBER.fullmatch(part.strip()):
+                raise SpecError("values", f"values must be numbers (ASCII digits) or powers "
+                                f"of two such as 2^-3; got {part.strip()[:40]!r}", part[:40])
+            x = float(part)
             if not math.isfinite(x):
-                raise SpecError("values", f"values must be finite; got {part.strip()!r}", part)
+                raise SpecError("values", f"values must be finite numbers; got "
+                                f"{part.strip()[:40]!r}", part[:40])
             out.append(x)
     return out
 
@@ -67,7 +73,7 @@ def parse_values(text: Any) -> list[float]:
 def parse_window(text: Any) -> tuple[int, int | None]:
     if text is None or str(text).strip() == "":
         return 1, None
-    m = re.fullmatch(r"\s*(\d{1,9})\s*:\s*(\d{1,9})?\s*", str(text))
+    m = re.fullmatch(r"\s*([0-9]{1,9})\s*:\s*([0-9]{1,9})?\s*", str(text))
     if not m or int(m[1]) < 1 or (m[2] and int(m[2]) < int(m[1])):
         raise SpecError("window", "window must be first:last (1-based, inclusive, first <= "
                         f"last), e.g. 1:100; got {str(text)[:40]!r}", str(text)[:40])
@@ -89,6 +95,14 @@ def length_of(spec: RunSpec, run: StoppableRun | None = None) -> int:
     return 1
 
 
+def runs_of(spec: RunSpec) -> int:
+    """How many independent runs the run averages over (1 if the algorithm has no ``runs``)."""
+    from app.catalog import ALGORITHMS
+
+    alg = ALGORITHMS[spec.algorithm]
+    return spec[alg.runs.name] if alg.runs is not None else 1
+
+
 @dataclass(frozen=True)
 class StudySpec:
     """A validated study: one RunSpec per value, the metric and the window."""
@@ -101,10 +115,7 @@ class StudySpec:
 
     @property
     def runs(self) -> int:
-        from app.catalog import ALGORITHMS
-
-        alg = ALGORITHMS[self.specs[0].algorithm]
-        return self.specs[0][alg.runs.name] if alg.runs is not None else 1
+        return runs_of(self.specs[0])
 
     def query(self) -> str:
         from urllib.parse import urlencode
@@ -117,6 +128,28 @@ class StudySpec:
         from app.spec import encode
 
         return encode(base) + "&" + urlencode(study)
+
+
+def _check_numeric(sweep: str, base: Mapping[str, Any]) -> None:
+    """A sweep goes over numbers: refuse a parameter that is not one (a boolean, a choice),
+    before its values are read as that parameter's. An unknown env or algorithm is left to
+    ``parse`` to name."""
+    from app.catalog import ENV, ENVIRONMENTS, fits, run_params
+
+    env = str(base.get("env") or "").strip() or ENV.default
+    if env not in ENVIRONMENTS:
+        return
+    algorithm = str(base.get("algorithm") or "").strip() or fits(env)[0]
+    if algorithm not in fits(env):
+        return
+    param = next((p for p in run_params(env, algorithm) if p.name == sweep), None)
+    if param is None:
+        raise SpecError("sweep", f"{sweep} is not a parameter of {algorithm} on {env}; sweep "
+                        "one of its numeric parameters", sweep)
+    if param.kind not in ("int", "float"):
+        raise SpecError("sweep", f"sweep must be a numeric parameter; {sweep} is "
+                        f"{param.allowed()}: compare its settings side by side on /compare "
+                        "instead", sweep)
 
 
 def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
@@ -134,14 +167,10 @@ def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
                         f"{settings.max_study_values} (RLC_MAX_STUDY_VALUES)", len(values))
     window = parse_window(raw.get("window"))
     base = {k: v for k, v in raw.items() if k not in KEYS}
+    _check_numeric(sweep, base)
     specs = []
     for x in values:
-        spec = parse({**base, sweep: _value_text(x)}, settings)
-        if sweep not in spec.values:
-            raise SpecError("sweep", f"{sweep} is not a parameter of {spec.algorithm} on "
-                            f"{spec.env}", sweep)
-        specs.append(spec)
-    study = StudySpec(sweep, tuple(values), "", window, tuple(specs))
+        specs.append(parse({**base, sweep: _value_text(x)}, settings))
     from app.catalog import ENVIRONMENTS
     from app.runner import curves_of, problems
 
@@ -156,11 +185,13 @@ def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
     if window[0] > length or (window[1] is not None and window[1] > length):
         raise SpecError("window", f"window {window[0]}:{window[1] or ''} reaches past the "
                         f"run's {length}", f"{window[0]}:{window[1] or ''}")
-    work = study.runs * length * len(values)
+    # Every value's own runs x length: a swept runs or steps makes each value's work its own.
+    work = sum(runs_of(spec) * length_of(spec) for spec in specs)
     if work > settings.max_study_work:
-        raise SpecError("values", f"runs x length x values = {study.runs} x {length} x "
-                        f"{len(values)} = {work} is over the limit of {settings.max_study_work}"
-                        " (RLC_MAX_STUDY_WORK)", len(values))
+        raise SpecError("values", f"the study asks for {work:,} steps (or episodes) in all, "
+                        "runs x length summed over its values, over this server's limit of "
+                        f"{settings.max_study_work:,} (RLC_MAX_STUDY_WORK): use fewer values, "
+                        "runs or steps", len(values))
     return StudySpec(sweep, tuple(values), metric, window, tuple(specs))
 
 

@@ -9,7 +9,8 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.main import app
-from app.studies import parse_values
+from app.spec import SpecError
+from app.studies import parse_values, parse_window
 from rl_core import modelfree as mf
 from rl_core.core.mdp import Sampler
 from rl_core.core.protocol import ENVIRONMENTS, load
@@ -93,6 +94,70 @@ def test_bad_studies_are_422s_naming_the_parameter(query, param):
     r = client.get("/api/studies/result?env=bandit&" + query)
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"][-1] == param
+
+
+@pytest.mark.parametrize("path", ["/api/studies/result", "/api/studies/stream"])
+@pytest.mark.parametrize("values", ["2^" + "9" * 5000, "2^-" + "9" * 5000 + "..2^1",
+                                    "2^1000..2^1001", "2^99999", "2^x"],
+                         ids=["5000-digit", "5000-digit-range", "overflow", "5-digit", "x"])
+def test_a_huge_or_malformed_exponent_is_a_422_naming_values(path, values):
+    # int() refuses strings over 4,300 digits, and 2.0 ** 1000 overflows: neither is a 500.
+    r = client.get(path, params={"env": "bandit", "algorithm": "epsilon_greedy",
+                                 "metric": "average_reward", "sweep": "epsilon",
+                                 "values": values})
+    assert r.status_code == 422, r.text[:200]
+    assert r.json()["detail"][0]["loc"][-1] == "values"
+    assert "2^-64 and 2^64" in r.json()["detail"][0]["msg"]
+
+
+@pytest.mark.parametrize("values", ["\u0660.\u0661", "0.1,\u0661", "2^-\u0663",
+                                    "2^\u0661..2^\u0663", "1_0", "0x10"])
+def test_values_take_ascii_numbers_only_as_last_event_id_does(values):
+    with pytest.raises(SpecError) as e:
+        parse_values(values)
+    assert e.value.param == "values"
+
+
+def test_window_takes_ascii_digits_only():
+    with pytest.raises(SpecError) as e:
+        parse_window("\u0661:\u0663")
+    assert e.value.param == "window"
+
+
+@pytest.mark.parametrize("order", [1, -1])
+def test_the_work_limit_counts_every_values_own_length(order):
+    # 200 runs x (1 + 31 x 100,000) steps is 620 million steps, whichever value comes first.
+    # (Parsed, not requested: before the fix the request would start them all.)
+    from app.settings import Settings
+    from app.studies import parse_study
+
+    values = ",".join((["1"] + ["100000"] * 31)[::order])
+    with pytest.raises(SpecError) as e:
+        parse_study({"env": "bandit", "algorithm": "epsilon_greedy", "metric": "average_reward",
+                     "runs": 200, "sweep": "steps", "values": values}, Settings())
+    assert e.value.param == "values" and "620,000,200" in e.value.message
+
+
+def test_the_work_limit_counts_swept_runs_too():
+    from app.settings import Settings
+    from app.studies import parse_study
+
+    raw = {"env": "bandit", "algorithm": "epsilon_greedy", "metric": "average_reward",
+           "steps": 1000, "sweep": "runs", "values": "1,1000,1000"}
+    with pytest.raises(SpecError) as e:
+        parse_study(raw, Settings(max_study_work=2_000_000))  # 2,001,000 steps in all
+    assert e.value.param == "values"
+    parse_study(raw, Settings(max_study_work=2_001_000))  # exactly at the limit
+
+
+@pytest.mark.parametrize("query", [
+    "algorithm=gradient_bandit&sweep=baseline&values=0,1",
+    "algorithm=epsilon_greedy&sweep=granularity&values=1,2",
+    "algorithm=epsilon_greedy&sweep=testbed&values=1"])
+def test_only_a_numeric_parameter_can_be_swept(query):
+    r = client.get("/api/studies/result?env=bandit&metric=average_reward&" + query)
+    assert r.status_code == 422, r.text[:200]
+    assert r.json()["detail"][0]["loc"][-1] == "sweep"
 
 
 def test_study_page_and_lessons_open():
