@@ -6,7 +6,10 @@ are written whole (a temporary file, then renamed), the directory is bounded by 
 RLC_CACHE_MB (least recently used files go first), and the request computing a run holds a
 lock on a file named after it, so a request on another worker waits for it as it would for one
 on its own (at most WAIT_SECONDS) instead of computing it too. Nothing depends on the
-directory: an entry missing, half gone or unreadable is computed as before.
+directory: an entry missing, half gone or unreadable is computed as before (and written
+again). A file is served only if it says it holds this run (its name inside), is as long as
+it says, and its content has the SHA-256 digest it carries: a file cut short by a full disk,
+overwritten with other bytes or copied from another run's fails one of the three.
 """
 
 from __future__ import annotations
@@ -22,16 +25,33 @@ from typing import Any
 from app.recording import Recording
 from app.settings import Settings
 
+MAGIC = b"rl-classroom shelf 1\n"
+HEADER = struct.Struct("<40sQ32s")  # the entry's name, its content's length and SHA-256
 
-def _encode(value: Any) -> bytes:
-    return b"B" + value if isinstance(value, bytes) else b"R" + value.to_bytes()
+
+def _encode(name: str, value: Any) -> bytes:
+    """The file of ``value`` kept under ``name``: a header (the name, the content's length and
+    digest), then the content: ``B`` and bytes (a JSON body) or ``R`` and a Recording."""
+    content = b"B" + value if isinstance(value, bytes) else b"R" + value.to_bytes()
+    return MAGIC + HEADER.pack(name.encode(), len(content),
+                               hashlib.sha256(content).digest()) + content
 
 
-def _decode(data: bytes) -> Any:
-    if data[:1] == b"B":
-        return data[1:]
-    if data[:1] == b"R":
-        return Recording.from_bytes(data[1:])
+def _decode(name: str, data: bytes) -> Any:
+    """The value in a file made by ``_encode(name, ...)``; ValueError if it is not one whole
+    (another run's, cut short, or other bytes)."""
+    if not data.startswith(MAGIC) or len(data) < len(MAGIC) + HEADER.size:
+        raise ValueError("not a recording")
+    own, length, digest = HEADER.unpack_from(data, len(MAGIC))
+    content = memoryview(data)[len(MAGIC) + HEADER.size:]
+    if own != name.encode() or len(content) != length:
+        raise ValueError("another run's recording, or one cut short")
+    if hashlib.sha256(content).digest() != digest:
+        raise ValueError("a damaged recording")
+    if content[:1] == b"B":
+        return bytes(content[1:])
+    if content[:1] == b"R":
+        return Recording.from_bytes(bytes(content[1:]))
     raise ValueError("not a recording")
 
 
@@ -50,27 +70,29 @@ class Shelf:
         return hashlib.sha256(repr((settings, key)).encode()).hexdigest()[:40]
 
     def read(self, settings: Settings, key: tuple) -> Any:
-        path = os.path.join(self.root, self.name(settings, key))
+        name = self.name(settings, key)
+        path = os.path.join(self.root, name)
         try:
             with open(path, "rb") as f:
-                value = _decode(f.read())
+                value = _decode(name, f.read())
             os.utime(path)  # the most recently used
         except (OSError, ValueError, struct.error):
-            return None  # missing, dropped meanwhile or damaged: computed as before
+            return None  # missing, dropped meanwhile or damaged: computed (and written) again
         return value
 
     def write(self, settings: Settings, key: tuple, value: Any) -> None:
         """Keep ``value`` under ``key`` (written whole, then renamed into place), then drop the
         least recently used files while the directory holds more than the budget."""
         budget = settings.cache_mb * 1_000_000
-        data = _encode(value)
+        name = self.name(settings, key)
+        data = _encode(name, value)
         if len(data) > budget // 4:
             return
         fd, part = tempfile.mkstemp(dir=self.root, prefix=".part-")
         try:
             with os.fdopen(fd, "wb") as f:
                 f.write(data)
-            os.replace(part, os.path.join(self.root, self.name(settings, key)))
+            os.replace(part, os.path.join(self.root, name))
         except OSError:
             with suppress(OSError):
                 os.unlink(part)

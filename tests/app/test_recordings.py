@@ -321,6 +321,79 @@ def test_the_shared_directory_keeps_to_the_budget_least_recently_used_first(tmp_
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".part-")]
 
 
+def _damages(data: bytes, other: bytes) -> dict[str, bytes]:
+    """Ways a shared file goes wrong: cut short, overwritten, or another run's file."""
+    import gzip as gz
+    import random
+
+    noise = random.Random(0).randbytes(len(data))
+    return {"half": data[:len(data) // 2], "last byte": data[:-1],
+            "B and noise": b"B" + noise, "R and noise": b"R" + noise,
+            "noise": noise, "gzip": gz.compress(data), "other JSON": b'B{"status": "ok"}',
+            "one bit": data[:-5] + bytes([data[-5] ^ 1]) + data[-4:],
+            "another run's": other, "empty": b""}
+
+
+@pytest.mark.parametrize("value", ["result", "recording"])
+def test_a_damaged_shared_file_is_never_read_and_is_written_again(tmp_path, value):
+    from app.recording import Recording
+    from app.shelf import Shelf
+
+    s = Settings(recordings_dir=str(tmp_path))
+    shelf = Shelf(str(tmp_path))
+    good = (b'{"status": "converged", "V": [0.5, 1.0]}' if value == "result" else
+            Recording([b'{"a":1}\n', b'{"b":2}\n'], array("Q", [8, 16]), {"status": "ok"}))
+    shelf.write(s, ("other",), good)
+    shelf.write(s, ("run",), good)
+    path = tmp_path / shelf.name(s, ("run",))
+    data, other = path.read_bytes(), (tmp_path / shelf.name(s, ("other",))).read_bytes()
+    for how, damaged in _damages(data, other).items():
+        path.write_bytes(damaged)
+        assert shelf.read(s, ("run",)) is None, how
+        shelf.write(s, ("run",), good)  # computed again, written again
+        back = shelf.read(s, ("run",))
+        assert back == good if value == "result" else back.chunk(0, 2) == good.chunk(0, 2)
+
+
+def test_a_damaged_shared_file_is_computed_again_by_every_worker(tmp_path):
+    # `rl-classroom --workers 2` on its own directory: a recording cut to half its length, or
+    # replaced by other bytes, is answered with the run (computed again), never with the file;
+    # a worker keeps no damaged value in memory, so the rewritten file is served after.
+    import os
+    import random
+
+    import httpx
+
+    from .live import process
+
+    def the_file() -> str:
+        (name,) = [n for n in os.listdir(tmp_path) if len(n) == 40]
+        return str(tmp_path / name)
+
+    env = {"RLC_RECORDINGS_DIR": str(tmp_path)}
+    with process("app.cli", "--port", "{port}", "--workers", "2", env=env) as (_, port):
+        url = f"http://127.0.0.1:{port}/api/runs/result"
+        for seed, damage in enumerate([lambda d: d[:len(d) // 2],
+                                       lambda d: b"B" + random.Random(1).randbytes(len(d))]):
+            query = {**CLIFF, "seed": seed}
+            truth = httpx.get(url, params=query, timeout=30)
+            assert truth.status_code == 200
+            path = the_file()
+            with open(path, "rb") as f:
+                data = f.read()
+            with open(path, "wb") as f:
+                f.write(damage(data))
+            for i in range(40):  # on both workers (the kernel spreads new connections)
+                r = httpx.get(url, params=query, timeout=30)
+                assert r.status_code == 200 and r.content == truth.content
+                with open(path, "rb") as f:
+                    again = f.read()
+                if i >= 7 and again == data:
+                    break
+            assert again == data  # written again, whole, by the worker that had no copy
+            os.rename(path, str(tmp_path / f"seed{seed}"))  # out of the next round's way
+
+
 def test_a_replay_to_a_client_taking_gzip_is_compressed_once_and_the_same(monkeypatch):
     import gzip as gz
 
