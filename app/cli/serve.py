@@ -12,6 +12,7 @@ import socket
 import sys
 import tempfile
 import time
+from contextlib import suppress
 
 ALL_INTERFACES = ("0.0.0.0", "::", "")
 
@@ -126,6 +127,7 @@ def serve(argv: list[str]) -> int:
     if problem:
         print(f"rl-classroom: error: {problem}", file=sys.stderr)
         return 1
+    remove_stale_recordings()  # of a command killed before it could remove its own
     import uvicorn
 
     print(where_to_open(args.host, args.port), flush=True)
@@ -164,8 +166,34 @@ def listening_socket(host: str, port: int) -> socket.socket:
     return sock
 
 
-def run_worker(sock: socket.socket, host: str, port: int) -> None:
-    """One worker process: uvicorn serving on its own listening socket."""
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+ORPHAN_GRACE_SECONDS = 5.0  # an orphaned worker's time to close its connections, then it exits
+
+
+def end_with_parent(parent: int) -> None:
+    """End this worker when ``parent`` (the command) dies, even by SIGKILL, rather than go on
+    serving with nobody to restart or stop it: on Linux the kernel sends SIGTERM at once
+    (PR_SET_PDEATHSIG); everywhere, a thread that sees the parent gone sends it too and, if
+    the worker has not ended ORPHAN_GRACE_SECONDS later, ends it."""
+    import ctypes
+    import threading
+
+    with suppress(OSError, AttributeError):  # not Linux: the thread alone
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)  # uvicorn's own shutdown
+        time.sleep(ORPHAN_GRACE_SECONDS)
+        os._exit(1)
+    threading.Thread(target=watch, name="rl-parent-watch", daemon=True).start()
+
+
+def run_worker(sock: socket.socket, host: str, port: int, parent: int) -> None:
+    """One worker process: uvicorn serving on its own listening socket, while ``parent``
+    lives."""
+    end_with_parent(parent)
     import uvicorn
 
     from app.serving import HeaderTimeoutH11Protocol
@@ -173,6 +201,36 @@ def run_worker(sock: socket.socket, host: str, port: int) -> None:
     config = uvicorn.Config("app.main:app", host=host, port=port,
                             http=HeaderTimeoutH11Protocol, log_level="info")
     uvicorn.Server(config).run(sockets=[sock])
+
+
+RECORDINGS_PREFIX = "rl-classroom-recordings-"  # then the command's PID: its owner
+
+
+def remove_stale_recordings(root: str | None = None) -> None:
+    """Remove the recordings directories (in ``root``, the temporary directory by default)
+    that this user's commands left when they were killed: those whose owner PID is gone. (A
+    PID taken again by another process keeps its directory: nothing depends on it.)"""
+    root = root or tempfile.gettempdir()
+    try:
+        found = list(os.scandir(root))
+    except OSError:
+        return
+    for entry in found:
+        owner = entry.name.removeprefix(RECORDINGS_PREFIX).split("-", 1)[0]
+        if not (entry.name.startswith(RECORDINGS_PREFIX) and owner.isascii()
+                and owner.isdigit()):
+            continue
+        with suppress(OSError):
+            if (not entry.is_dir(follow_symlinks=False)
+                    or entry.stat(follow_symlinks=False).st_uid != os.getuid()):
+                continue
+            try:
+                os.kill(int(owner), 0)
+                continue  # alive (a process of ours)
+            except PermissionError:
+                continue  # alive (another user's)
+            except ProcessLookupError:
+                shutil.rmtree(entry.path, ignore_errors=True)
 
 
 STARTING_SECONDS = 10.0  # a worker that dies sooner than this after starting is not restarted
@@ -190,7 +248,7 @@ def serve_workers(host: str, port: int, workers: int) -> int:
     spawn = multiprocessing.get_context("spawn")  # the workers import this same code afresh
     shared = None
     if not os.environ.get("RLC_RECORDINGS_DIR"):
-        shared = tempfile.mkdtemp(prefix="rl-classroom-recordings-")
+        shared = tempfile.mkdtemp(prefix=f"{RECORDINGS_PREFIX}{os.getpid()}-")
         os.environ["RLC_RECORDINGS_DIR"] = shared  # inherited by the workers
     sockets = [listening_socket(host, port) for _ in range(workers)]
     stopping: list[int] = []
@@ -202,7 +260,8 @@ def serve_workers(host: str, port: int, workers: int) -> int:
     signal.signal(signal.SIGTERM, stop)
 
     def start(sock: socket.socket):
-        proc = spawn.Process(target=run_worker, args=(sock, host, port), name="rl-worker")
+        proc = spawn.Process(target=run_worker, args=(sock, host, port, os.getpid()),
+                             name="rl-worker")
         proc.start()
         proc.started = time.monotonic()
         return proc

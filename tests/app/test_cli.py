@@ -80,3 +80,51 @@ def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
         assert not any(os.path.exists(f"/proc/{w}") and
                        "zombie" not in open(f"/proc/{w}/status").read() for w in workers)
         assert not os.path.exists(shared)  # the recordings directory is removed
+
+
+def alive(pid):
+    """Whether ``pid`` runs (a zombie, ended but not yet reaped, does not)."""
+
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return "zombie" not in f.read()
+    except OSError:
+        return False
+
+
+def test_killing_the_command_ends_its_workers_and_the_next_start_cleans_up():
+    # kill -9 of `rl-classroom --workers 2`: its workers (and multiprocessing's resource
+    # tracker) end within seconds rather than go on serving unwatched, the port is free, and
+    # the next start removes the recordings directory the killed command left.
+    import glob
+    import os
+    import signal
+    import subprocess
+    import time
+
+    import httpx
+
+    from app.cli.serve import check_bind
+
+    from .live import process
+
+    with process("app.cli", "--port", "{port}", "--workers", "2") as (proc, port):
+        children = [int(p) for p in subprocess.run(["pgrep", "-P", str(proc.pid)],
+                                                   capture_output=True, text=True).stdout.split()]
+        try:
+            assert len(children) >= 2  # the workers (and the resource tracker, if any)
+            (left,) = glob.glob(f"/tmp/rl-classroom-recordings-{proc.pid}-*")
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=5)
+            deadline = time.monotonic() + 8
+            while any(map(alive, children)) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert not [pid for pid in children if alive(pid)]
+            assert check_bind("127.0.0.1", port) is None  # nobody listens on it any more
+        finally:
+            os.killpg(proc.pid, signal.SIGKILL)  # (what was left: before the fix, everything)
+    assert os.path.isdir(left)  # the killed command could not remove it
+    with process("app.cli", "--port", str(port), "--workers", "2", port=port) as (again, _):
+        assert httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=5).status_code == 200
+        assert not os.path.exists(left)
+        assert glob.glob(f"/tmp/rl-classroom-recordings-{again.pid}-*")  # its own
