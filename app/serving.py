@@ -5,16 +5,27 @@ that sends its headers a byte at a time (slowloris), or connects and sends nothi
 forever. Here the headers of each request must be complete within HEADER_SECONDS of the
 connection opening or of the previous response ending; else the connection is closed.
 (The body and the response are not timed here: streams are long by design.)
+
+Each connection also keeps at most NOTSENT_BYTES in the kernel that its client has not been
+sent yet (TCP_NOTSENT_LOWAT). The kernel would otherwise take megabytes (its send buffer
+grows to 4 MB) from a stream whose client reads nothing, so the server's sends would go on
+completing and the stall watch (app.stalls) would see a stream moving for a long while after
+its client stopped. Bytes on their way (within the client's window) are not bounded by it, so
+a fast, distant client is not slowed.
 """
 
 from __future__ import annotations
 
 import asyncio
+import socket
+from contextlib import suppress
 
 import h11
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 HEADER_SECONDS = 10.0
+NOTSENT_BYTES = 64 * 1024
+TCP_NOTSENT_LOWAT = getattr(socket, "TCP_NOTSENT_LOWAT", 25)  # Linux's number (3.12 and later)
 
 
 class HeaderTimeoutH11Protocol(H11Protocol):
@@ -37,6 +48,10 @@ class HeaderTimeoutH11Protocol(H11Protocol):
 
     def connection_made(self, transport) -> None:  # type: ignore[override]
         super().connection_made(transport)
+        sock = transport.get_extra_info("socket")
+        if sock is not None and sock.family in (socket.AF_INET, socket.AF_INET6):
+            with suppress(OSError):  # a system without it: the kernel's own buffer, as before
+                sock.setsockopt(socket.IPPROTO_TCP, TCP_NOTSENT_LOWAT, NOTSENT_BYTES)
         self._arm_header_timer()
 
     def handle_events(self) -> None:

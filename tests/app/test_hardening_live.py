@@ -81,3 +81,34 @@ def test_a_slow_reader_is_not_cut_off(base_url, stall_after_one_second):
     with httpx.stream("GET", base_url + "/api/runs/stream", params=query, timeout=10) as r:
         text = "".join(r.iter_text())
     assert "event: done" in text and "event: error" not in text
+
+
+def test_clients_that_never_read_free_their_slots_within_the_stall_time(tmp_path):
+    # The real command: its kernel would take megabytes of each stream into a send buffer
+    # (so the sends go on completing and the stall watch sees progress for many seconds,
+    # while every other request gets a 503); bounded, a stream whose client reads nothing
+    # ends RLC_STALL_SECONDS after its buffers fill, which takes a moment.
+    from .live import process
+
+    streams, stall = 8, 2.0
+    env = {"RLC_MAX_STREAMS": str(streams), "RLC_STALL_SECONDS": str(stall)}
+    with process("app.cli", "--port", "{port}", env=env) as (_, port):
+        url = f"http://127.0.0.1:{port}"
+        query = "?env=gridworld&preset=cliff&algorithm=sarsa&episodes=20000"
+        socks = [open_and_never_read(url, ["/api/runs/stream", "/api/runs/frames"][i % 2] +
+                                     query + f"&seed={i}") for i in range(streams)]
+        try:
+            deadline = time.monotonic() + 10
+            while active_runs(url) < streams and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert active_runs(url) == streams
+            full = httpx.get(url + "/api/runs/result", params={"env": "gridworld"}, timeout=5)
+            assert full.status_code == 503  # every slot is held
+            began = time.monotonic()
+            assert wait_idle(url, seconds=15) == 0
+            assert time.monotonic() - began < stall + 2  # (before the fix: over 10 s)
+            ok = httpx.get(url + "/api/runs/result", params={"env": "gridworld"}, timeout=5)
+            assert ok.status_code == 200
+        finally:
+            for sock in socks:
+                sock.close()
