@@ -27,17 +27,37 @@ ERRORS = {422: {"description": "a parameter is not allowed: detail[0].loc names 
                             "loc": {"type": "array", "items": {"type": "string"}},
                             "msg": {"type": "string"}, "type": {"type": "string"}}}}}}}}},
           503: {"description": "this worker runs RLC_MAX_STREAMS runs already; retry after "
-                               "the Retry-After header's seconds"}}
-router = APIRouter(prefix="/api", tags=["runs"], responses=ERRORS)
+                               "the Retry-After header's seconds",
+                "headers": {"Retry-After": {"schema": {"type": "integer"},
+                                            "description": "seconds"}},
+                "content": {"application/json": {"schema": {
+                    "type": "object", "properties": {"detail": {"type": "string"}}}}}}}
+router = APIRouter(prefix="/api", tags=["runs"])
 
 
-def _openapi(summary: str) -> dict:
+def run_doc(summary: str, method: str, extra: tuple[dict, ...] = ()) -> dict:
     """Every run parameter (which apply depends on env and algorithm: /api/algorithms and
-    /api/environments say), as query parameters and as a JSON body."""
-    props = {p["name"]: p["schema"] for p in openapi_parameters()}
-    return {"parameters": openapi_parameters(), "summary": summary,
-            "requestBody": {"required": False, "content": {"application/json": {
-                "schema": {"type": "object", "properties": props}}}}}
+    /api/environments say) and ``extra`` ones, as query parameters, and on POST also as a
+    JSON body (which, when given, is read instead of the query)."""
+    params = [*extra, *openapi_parameters()]
+    doc = {"parameters": params, "summary": summary}
+    if method == "POST":  # what the query requires, the body may give instead
+        doc["parameters"] = [{**p, "required": False} for p in params]
+        props = {p["name"]: p["schema"] for p in params}
+        doc["requestBody"] = {"required": False, "content": {"application/json": {
+            "schema": {"type": "object", "properties": props}}}}
+    return doc
+
+
+def sse_doc(events: tuple[str, ...]) -> dict:
+    """A text/event-stream's events, as FastAPI describes its own (OpenAPI's itemSchema):
+    each has an ``event`` name, JSON ``data`` and, for frames, an ``id``."""
+    return {"text/event-stream": {"itemSchema": {
+        "type": "object", "required": ["event", "data"], "properties": {
+            "event": {"type": "string", "enum": list(events)},
+            "data": {"type": "string", "contentMediaType": "application/json"},
+            "id": {"type": "string", "pattern": "^[0-9]+$"},
+            "retry": {"type": "integer", "minimum": 0}}}}}
 
 
 def last_event_id(last_event_id: Annotated[str | None, Header()] = None) -> int:
@@ -93,23 +113,25 @@ async def _computed_result(request: Request, run: StoppableRun, query: str) -> R
     return Response(await record_result(run, query), media_type="application/json")
 
 
-@router.get("/runs/result", openapi_extra=_openapi("The finished run as JSON"))
+@router.get("/runs/result", responses=ERRORS,
+            openapi_extra=run_doc("The finished run as JSON", "GET"))
 async def result(request: Request, run: RunDep) -> Response:
     """The finished run: status, counters, V, Q, policy, curves and env, full precision."""
     return await _result(request, run)
 
 
-@router.post("/runs/result", openapi_extra=_openapi("The finished run as JSON"))
+@router.post("/runs/result", responses=ERRORS,
+             openapi_extra=run_doc("The finished run as JSON", "POST"))
 async def result_post(request: Request, run: RunDep) -> Response:
     return await _result(request, run)
 
 
-SSE_DOC = {200: {"description": "text/event-stream: meta, frame..., done | error",
-                 "content": {"text/event-stream": {"schema": {"type": "string"}}}}}
+SSE_DOC = {**ERRORS, 200: {"description": "text/event-stream: meta, frame..., done | error",
+                           "content": sse_doc(("meta", "frame", "done", "error"))}}
 
 
-@router.get("/runs/stream", responses=SSE_DOC,
-            openapi_extra=_openapi("The run as Server-Sent Events"))
+@router.get("/runs/stream", response_class=StreamingResponse, responses=SSE_DOC,
+            openapi_extra=run_doc("The run as Server-Sent Events", "GET"))
 async def stream(request: Request, run: RunDep, after: AfterDep) -> Response:
     """``meta``, then ``frame`` events (ids 1, 2, ...), then ``done`` or ``error``.
 
@@ -118,8 +140,8 @@ async def stream(request: Request, run: RunDep, after: AfterDep) -> Response:
     return await _stream(request, run, after)
 
 
-@router.post("/runs/stream", responses=SSE_DOC,
-             openapi_extra=_openapi("The run as Server-Sent Events"))
+@router.post("/runs/stream", response_class=StreamingResponse, responses=SSE_DOC,
+             openapi_extra=run_doc("The run as Server-Sent Events", "POST"))
 async def stream_post(request: Request, run: RunDep, after: AfterDep) -> Response:
     return await _stream(request, run, after)
 
@@ -129,18 +151,19 @@ async def _stream(request: Request, run: StoppableRun, after: int) -> Response:
     return packed or event_stream(run, after)
 
 
-NDJSON_DOC = {200: {"description": "application/x-ndjson: meta, frame..., done | error",
-                    "content": {"application/x-ndjson": {"schema": {"type": "string"}}}}}
+NDJSON_DOC = {**ERRORS, 200: {
+    "description": "application/x-ndjson: meta, frame..., done | error",
+    "content": {"application/x-ndjson": {"itemSchema": {"type": "object"}}}}}
 
 
 @router.get("/runs/frames", response_class=StreamingResponse, responses=NDJSON_DOC,
-            openapi_extra=_openapi("The run's frames as NDJSON"))
+            openapi_extra=run_doc("The run's frames as NDJSON", "GET"))
 async def frames(run: RunDep) -> RunStream:
     """The same frames as the stream, one JSON object per line (first meta, last done)."""
     return ndjson_stream(run)
 
 
 @router.post("/runs/frames", response_class=StreamingResponse, responses=NDJSON_DOC,
-             openapi_extra=_openapi("The run's frames as NDJSON"))
+             openapi_extra=run_doc("The run's frames as NDJSON", "POST"))
 async def frames_post(run: RunDep) -> RunStream:
     return ndjson_stream(run)

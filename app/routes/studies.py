@@ -8,12 +8,13 @@ from typing import Annotated
 import anyio
 from fastapi import APIRouter, Depends, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import JSONResponse, Response, StreamingResponse
 
 from app.compute import ClientGone, off_loop
 from app.deps import SettingsDep, SlotDep, raw_params
 from app.encoder import dumps
 from app.formats import KEEPALIVE, RETRY_MS, sse_event, sse_frames
+from app.routes.api import ERRORS, run_doc, sse_doc
 from app.runner import RunTimeout
 from app.scheduling import computed_chunks
 from app.spec import SpecError
@@ -22,16 +23,19 @@ from app.studies import Study, parse_study
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
 
-DOC = {"parameters": [
+STUDY = (
     {"name": "sweep", "in": "query", "required": True, "schema": {"type": "string"},
-     "description": "the parameter to vary"},
+     "description": "the numeric parameter to vary"},
     {"name": "values", "in": "query", "required": True, "schema": {"type": "string"},
      "description": "comma list of values; 2^-7..2^-2 is every integer power of two between"},
     {"name": "metric", "in": "query", "required": True, "schema": {"type": "string"},
      "description": "the curve to average (its mean over the window, per run)"},
     {"name": "window", "in": "query", "required": False, "schema": {"type": "string"},
-     "description": "first:last step or episode, 1-based inclusive (default: the whole run)"}],
-    "summary": "A parameter study (plus every run parameter, shared by its values)"}
+     "description": "first:last step or episode, 1-based inclusive (default: the whole run)"})
+SUMMARY = "A parameter study (every run parameter is shared by its values)"
+STREAM_DOC = {**ERRORS, 200: {"description": "text/event-stream: meta, frame... (one per "
+                                             "value), done | error",
+                              "content": sse_doc(("meta", "frame", "done", "error"))}}
 
 
 async def open_study(raw: Annotated[dict, Depends(raw_params)], s: SettingsDep,
@@ -58,13 +62,13 @@ async def _result(request: Request, study: Study) -> Response:
     return JSONResponse(body)
 
 
-@router.get("/result", openapi_extra=DOC)
+@router.get("/result", responses=ERRORS, openapi_extra=run_doc(SUMMARY, "GET", STUDY))
 async def result(request: Request, study: StudyDep) -> Response:
     """{sweep, values, metric, window, mean, se, runs, status}: one mean (and SE) per value."""
     return await _result(request, study)
 
 
-@router.post("/result", openapi_extra=DOC)
+@router.post("/result", responses=ERRORS, openapi_extra=run_doc(SUMMARY, "POST", STUDY))
 async def result_post(request: Request, study: StudyDep) -> Response:
     return await _result(request, study)
 
@@ -90,12 +94,14 @@ def _stream(study: Study) -> RunStream:
                      headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 
 
-@router.get("/stream", openapi_extra=DOC)
+@router.get("/stream", response_class=StreamingResponse, responses=STREAM_DOC,
+            openapi_extra=run_doc(SUMMARY, "GET", STUDY))
 async def stream(study: StudyDep) -> RunStream:
     """The study as Server-Sent Events: the progress of a long study, value by value."""
     return _stream(study)
 
 
-@router.post("/stream", openapi_extra=DOC)
+@router.post("/stream", response_class=StreamingResponse, responses=STREAM_DOC,
+             openapi_extra=run_doc(SUMMARY, "POST", STUDY))
 async def stream_post(study: StudyDep) -> RunStream:
     return _stream(study)

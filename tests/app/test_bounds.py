@@ -112,11 +112,30 @@ def test_a_lower_sweep_limit_lowers_the_default_and_names_itself():
         app.dependency_overrides.clear()
 
 
-def test_openapi_documents_the_422_and_503_of_every_run_operation():
+def test_openapi_documents_the_422_and_503_of_every_run_and_study_operation():
     paths = client.get("/openapi.json").json()["paths"]
     for path, ops in paths.items():
-        if path.startswith("/api/runs/"):
+        if path.startswith(("/api/runs/", "/api/studies/")):
             for method, op in ops.items():
                 assert {"422", "503"} <= set(op["responses"]), (path, method)
                 schema = op["responses"]["422"]["content"]["application/json"]["schema"]
                 assert "detail" in schema["properties"]
+                # a GET takes no body; a POST takes the parameters as a JSON object
+                assert ("requestBody" in op) == (method == "post"), (path, method)
+                names = {p["name"] for p in op["parameters"]}
+                assert {"env", "algorithm", "seed"} <= names, (path, method)
+        elif path in ("/api/environments", "/api/algorithms"):
+            assert set(ops["get"]["responses"]) == {"200"}  # they refuse nothing, never full
+
+
+def test_openapi_describes_the_streams_events_not_a_string():
+    paths = client.get("/openapi.json").json()["paths"]
+    for path in ("/api/runs/stream", "/api/studies/stream"):
+        for method in ("get", "post"):
+            content = paths[path][method]["responses"]["200"]["content"]
+            assert list(content) == ["text/event-stream"], (path, method)
+            item = content["text/event-stream"]["itemSchema"]
+            assert item["properties"]["event"]["enum"] == ["meta", "frame", "done", "error"]
+            assert item["properties"]["data"]["contentMediaType"] == "application/json"
+    sweep = {p["name"]: p for p in paths["/api/studies/result"]["get"]["parameters"]}
+    assert all(sweep[n]["required"] for n in ("sweep", "values", "metric"))
