@@ -37,16 +37,16 @@ router = APIRouter(prefix="/api", tags=["runs"])
 
 def run_doc(summary: str, method: str, extra: tuple[dict, ...] = ()) -> dict:
     """Every run parameter (which apply depends on env and algorithm: /api/algorithms and
-    /api/environments say) and ``extra`` ones, as query parameters, and on POST also as a
-    JSON body (which, when given, is read instead of the query)."""
+    /api/environments say) and ``extra`` ones: as query parameters on GET, as a JSON object
+    on POST (a POST without a body reads the query string instead, as a GET)."""
     params = [*extra, *openapi_parameters()]
-    doc = {"parameters": params, "summary": summary}
-    if method == "POST":  # what the query requires, the body may give instead
-        doc["parameters"] = [{**p, "required": False} for p in params]
-        props = {p["name"]: p["schema"] for p in params}
-        doc["requestBody"] = {"required": False, "content": {"application/json": {
-            "schema": {"type": "object", "properties": props}}}}
-    return doc
+    if method != "POST":
+        return {"parameters": params, "summary": summary}
+    required = [p["name"] for p in params if p.get("required")]
+    body = {"type": "object", "properties": {p["name"]: p["schema"] for p in params},
+            "additionalProperties": False, **({"required": required} if required else {})}
+    return {"summary": summary, "requestBody": {"required": bool(required), "content": {
+        "application/json": {"schema": body}}}}
 
 
 def sse_doc(events: tuple[str, ...]) -> dict:
@@ -60,7 +60,8 @@ def sse_doc(events: tuple[str, ...]) -> dict:
             "retry": {"type": "integer", "minimum": 0}}}}}
 
 
-def last_event_id(last_event_id: Annotated[str | None, Header()] = None) -> int:
+def last_event_id(last_event_id: Annotated[str | None, Header(json_schema_extra={
+        "pattern": r"^\s*[0-9]{0,18}\s*$"})] = None) -> int:
     """The frame a reconnecting client already has (0: none), checked before streaming."""
     if last_event_id is None or not last_event_id.strip():
         return 0

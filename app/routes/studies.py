@@ -10,6 +10,7 @@ from fastapi import APIRouter, Depends, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 
+from app.catalog import every_param
 from app.compute import ClientGone, off_loop
 from app.deps import SettingsDep, SlotDep, raw_params
 from app.encoder import dumps
@@ -23,14 +24,24 @@ from app.studies import Study, parse_study
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
 
+# The grammar of each (what parse_study accepts); which sweep, values and metric apply to a
+# run depends on its env and algorithm, as a run parameter's does.
+NUMBER = r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?"
+POWER = r"2\^-?([0-9]|[1-5][0-9]|6[0-4])"  # 2^-64 to 2^64
+VALUE = rf"\s*({POWER}(\s*\.\.\s*{POWER})?|{NUMBER})\s*"
 STUDY = (
-    {"name": "sweep", "in": "query", "required": True, "schema": {"type": "string"},
-     "description": "the numeric parameter to vary"},
-    {"name": "values", "in": "query", "required": True, "schema": {"type": "string"},
+    {"name": "sweep", "in": "query", "required": True, "description": "the numeric parameter "
+     "to vary", "schema": {"type": "string", "enum": sorted(
+         p.name for p in every_param().values() if p.kind in ("int", "float")
+         and p.name != "seed")}},
+    {"name": "values", "in": "query", "required": True,
+     "schema": {"type": "string", "pattern": rf"^{VALUE}(,{VALUE})*$"},
      "description": "comma list of values; 2^-7..2^-2 is every integer power of two between"},
-    {"name": "metric", "in": "query", "required": True, "schema": {"type": "string"},
+    {"name": "metric", "in": "query", "required": True,
+     "schema": {"type": "string", "pattern": r"^\s*[a-z][a-z0-9_]*\s*$"},
      "description": "the curve to average (its mean over the window, per run)"},
-    {"name": "window", "in": "query", "required": False, "schema": {"type": "string"},
+    {"name": "window", "in": "query", "required": False,
+     "schema": {"type": "string", "pattern": r"^\s*([0-9]{1,9}\s*:\s*([0-9]{1,9})?)?\s*$"},
      "description": "first:last step or episode, 1-based inclusive (default: the whole run)"})
 SUMMARY = "A parameter study (every run parameter is shared by its values)"
 STREAM_DOC = {**ERRORS, 200: {"description": "text/event-stream: meta, frame... (one per "

@@ -120,9 +120,14 @@ def test_openapi_documents_the_422_and_503_of_every_run_and_study_operation():
                 assert {"422", "503"} <= set(op["responses"]), (path, method)
                 schema = op["responses"]["422"]["content"]["application/json"]["schema"]
                 assert "detail" in schema["properties"]
-                # a GET takes no body; a POST takes the parameters as a JSON object
-                assert ("requestBody" in op) == (method == "post"), (path, method)
-                names = {p["name"] for p in op["parameters"]}
+                # a GET takes the parameters in its query, a POST as a JSON object
+                if method == "get":
+                    assert "requestBody" not in op
+                    names = {p["name"] for p in op["parameters"] if p["in"] == "query"}
+                else:
+                    body = op["requestBody"]["content"]["application/json"]["schema"]
+                    assert body["additionalProperties"] is False  # an unknown name is a 422
+                    names = set(body["properties"])
                 assert {"env", "algorithm", "seed"} <= names, (path, method)
         elif path in ("/api/environments", "/api/algorithms"):
             assert set(ops["get"]["responses"]) == {"200"}  # they refuse nothing, never full
@@ -137,5 +142,9 @@ def test_openapi_describes_the_streams_events_not_a_string():
             item = content["text/event-stream"]["itemSchema"]
             assert item["properties"]["event"]["enum"] == ["meta", "frame", "done", "error"]
             assert item["properties"]["data"]["contentMediaType"] == "application/json"
-    sweep = {p["name"]: p for p in paths["/api/studies/result"]["get"]["parameters"]}
-    assert all(sweep[n]["required"] for n in ("sweep", "values", "metric"))
+    study = {p["name"]: p for p in paths["/api/studies/result"]["get"]["parameters"]}
+    assert all(study[n]["required"] for n in ("sweep", "values", "metric"))
+    assert "baseline" not in study["sweep"]["schema"]["enum"]  # a boolean is not swept
+    body = paths["/api/studies/result"]["post"]["requestBody"]
+    assert body["required"] and body["content"]["application/json"]["schema"]["required"] == [
+        "sweep", "values", "metric"]
