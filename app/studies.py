@@ -163,8 +163,9 @@ def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
                         sweep)
     values = parse_values(raw.get("values"))
     if len(values) > settings.max_study_values:
-        raise SpecError("values", f"{len(values)} values is over the limit of "
-                        f"{settings.max_study_values} (RLC_MAX_STUDY_VALUES)", len(values))
+        raise SpecError("values", f"{len(values)} values is over this server's limit of "
+                        f"{settings.max_study_values} (RLC_MAX_STUDY_VALUES): use fewer values, "
+                        "or a coarser range", len(values))
     window = parse_window(raw.get("window"))
     base = {k: v for k, v in raw.items() if k not in KEYS}
     _check_numeric(sweep, base)
