@@ -49,8 +49,8 @@ class HeaderTimeoutH11Protocol(H11Protocol):
     def connection_made(self, transport) -> None:  # type: ignore[override]
         super().connection_made(transport)
         sock = transport.get_extra_info("socket")
-        if sock is not None and sock.family in (socket.AF_INET, socket.AF_INET6):
-            with suppress(OSError):  # a system without it: the kernel's own buffer, as before
+        if sock is not None:
+            with suppress(OSError):  # not TCP, or a system without it: the kernel's buffer
                 sock.setsockopt(socket.IPPROTO_TCP, TCP_NOTSENT_LOWAT, NOTSENT_BYTES)
         self._arm_header_timer()
 
