@@ -11,7 +11,9 @@ sent yet (TCP_NOTSENT_LOWAT). The kernel would otherwise take megabytes (its sen
 grows to 4 MB) from a stream whose client reads nothing, so the server's sends would go on
 completing and the stall watch (app.stalls) would see a stream moving for a long while after
 its client stopped. Bytes on their way (within the client's window) are not bounded by it, so
-a fast, distant client is not slowed.
+a fast, distant client is not slowed. The connection's socket is put in each request's scope
+(``extensions["rl_classroom.socket"]``), for the stall watch to ask the kernel whether the
+client has acknowledged anything lately.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from uvicorn.protocols.http.h11_impl import H11Protocol
 
 HEADER_SECONDS = 10.0
 NOTSENT_BYTES = 64 * 1024
+SOCKET = "rl_classroom.socket"  # the scope's extension holding the connection's socket
 TCP_NOTSENT_LOWAT = getattr(socket, "TCP_NOTSENT_LOWAT", 25)  # Linux's number (3.12 and later)
 
 
@@ -58,6 +61,9 @@ class HeaderTimeoutH11Protocol(H11Protocol):
         super().handle_events()
         if self.conn.their_state is not h11.IDLE:
             self._cancel_header_timer()  # the headers are in
+        if self.cycle is not None:  # (its task is made, and starts once this returns)
+            extensions = self.cycle.scope.setdefault("extensions", {})
+            extensions.setdefault(SOCKET, self.transport.get_extra_info("socket"))
 
     def on_response_complete(self) -> None:
         super().on_response_complete()

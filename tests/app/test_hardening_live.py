@@ -84,13 +84,12 @@ def test_a_slow_reader_is_not_cut_off(base_url, stall_after_one_second):
 
 
 def test_clients_that_never_read_free_their_slots_within_the_stall_time(tmp_path):
-    # The real command: its kernel would take megabytes of each stream into a send buffer
-    # (so the sends go on completing and the stall watch sees progress for many seconds,
-    # while every other request gets a 503); bounded, a stream whose client reads nothing
-    # ends RLC_STALL_SECONDS after its buffers fill, which takes a moment.
+    # The real command, sixteen clients that never read: what the kernel takes of each stream
+    # is bounded, and what the client acknowledged is watched, so each ends RLC_STALL_SECONDS
+    # after its client's own buffer filled (a moment), while every other request gets a 503.
     from .live import process
 
-    streams, stall = 8, 2.0
+    streams, stall = 16, 2.0
     env = {"RLC_MAX_STREAMS": str(streams), "RLC_STALL_SECONDS": str(stall)}
     with process("app.cli", "--port", "{port}", env=env) as (_, port):
         url = f"http://127.0.0.1:{port}"
@@ -106,9 +105,34 @@ def test_clients_that_never_read_free_their_slots_within_the_stall_time(tmp_path
             assert full.status_code == 503  # every slot is held
             began = time.monotonic()
             assert wait_idle(url, seconds=15) == 0
-            assert time.monotonic() - began < stall + 2  # (before the fix: over 10 s)
+            assert time.monotonic() - began < stall + 2  # (before: 3 to 13 s, by the load)
             ok = httpx.get(url + "/api/runs/result", params={"env": "gridworld"}, timeout=5)
             assert ok.status_code == 200
         finally:
             for sock in socks:
                 sock.close()
+
+
+def test_a_paced_stream_whose_client_never_reads_ends_in_the_stall_time_too():
+    # 50 frames a second would take most of a minute to fill even a bounded send buffer
+    # (the server's sends go on completing meanwhile); the kernel's count of what the client
+    # acknowledged says it has taken nothing for RLC_STALL_SECONDS.
+    from .live import process
+
+    stall = 2.0
+    with process("app.cli", "--port", "{port}",
+                 env={"RLC_STALL_SECONDS": str(stall)}) as (_, port):
+        url = f"http://127.0.0.1:{port}"
+        sock = open_and_never_read(url, "/api/runs/stream?env=gridworld&preset=sb-4x4&algorithm="
+                                   "policy_evaluation&granularity=state&delay_ms=20&max_sweeps=400")
+        try:
+            began = time.monotonic()
+            deadline = began + 3
+            while active_runs(url) < 1 and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert active_runs(url) == 1
+            # the client's own 4 KB take a second of frames; then 2 s of nothing (before: 18 s)
+            assert wait_idle(url, seconds=15) == 0
+            assert time.monotonic() - began < stall + 3
+        finally:
+            sock.close()
