@@ -5,16 +5,30 @@ that sends its headers a byte at a time (slowloris), or connects and sends nothi
 forever. Here the headers of each request must be complete within HEADER_SECONDS of the
 connection opening or of the previous response ending; else the connection is closed.
 (The body and the response are not timed here: streams are long by design.)
+
+Each connection also keeps at most NOTSENT_BYTES in the kernel that its client has not been
+sent yet (TCP_NOTSENT_LOWAT). The kernel would otherwise take megabytes (its send buffer
+grows to 4 MB) from a stream whose client reads nothing, so the server's sends would go on
+completing and the stall watch (app.stalls) would see a stream moving for a long while after
+its client stopped. Bytes on their way (within the client's window) are not bounded by it, so
+a fast, distant client is not slowed. The connection's socket is put in each request's scope
+(``extensions["rl_classroom.socket"]``), for the stall watch to ask the kernel whether the
+client has acknowledged anything lately.
 """
 
 from __future__ import annotations
 
 import asyncio
+import socket
+from contextlib import suppress
 
 import h11
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 HEADER_SECONDS = 10.0
+NOTSENT_BYTES = 64 * 1024
+SOCKET = "rl_classroom.socket"  # the scope's extension holding the connection's socket
+TCP_NOTSENT_LOWAT = getattr(socket, "TCP_NOTSENT_LOWAT", 25)  # Linux's number (3.12 and later)
 
 
 class HeaderTimeoutH11Protocol(H11Protocol):
@@ -37,12 +51,19 @@ class HeaderTimeoutH11Protocol(H11Protocol):
 
     def connection_made(self, transport) -> None:  # type: ignore[override]
         super().connection_made(transport)
+        sock = transport.get_extra_info("socket")
+        if sock is not None:
+            with suppress(OSError):  # not TCP, or a system without it: the kernel's buffer
+                sock.setsockopt(socket.IPPROTO_TCP, TCP_NOTSENT_LOWAT, NOTSENT_BYTES)
         self._arm_header_timer()
 
     def handle_events(self) -> None:
         super().handle_events()
         if self.conn.their_state is not h11.IDLE:
             self._cancel_header_timer()  # the headers are in
+        if self.cycle is not None:  # (its task is made, and starts once this returns)
+            extensions = self.cycle.scope.setdefault("extensions", {})
+            extensions.setdefault(SOCKET, self.transport.get_extra_info("socket"))
 
     def on_response_complete(self) -> None:
         super().on_response_complete()

@@ -81,3 +81,58 @@ def test_a_slow_reader_is_not_cut_off(base_url, stall_after_one_second):
     with httpx.stream("GET", base_url + "/api/runs/stream", params=query, timeout=10) as r:
         text = "".join(r.iter_text())
     assert "event: done" in text and "event: error" not in text
+
+
+def test_clients_that_never_read_free_their_slots_within_the_stall_time(tmp_path):
+    # The real command, sixteen clients that never read: what the kernel takes of each stream
+    # is bounded, and what the client acknowledged is watched, so each ends RLC_STALL_SECONDS
+    # after its client's own buffer filled (a moment), while every other request gets a 503.
+    from .live import process
+
+    streams, stall = 16, 2.0
+    env = {"RLC_MAX_STREAMS": str(streams), "RLC_STALL_SECONDS": str(stall)}
+    with process("app.cli", "--port", "{port}", env=env) as (_, port):
+        url = f"http://127.0.0.1:{port}"
+        query = "?env=gridworld&preset=cliff&algorithm=sarsa&episodes=20000"
+        socks = [open_and_never_read(url, ["/api/runs/stream", "/api/runs/frames"][i % 2] +
+                                     query + f"&seed={i}") for i in range(streams)]
+        try:
+            deadline = time.monotonic() + 10
+            while active_runs(url) < streams and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert active_runs(url) == streams
+            full = httpx.get(url + "/api/runs/result", params={"env": "gridworld"}, timeout=5)
+            assert full.status_code == 503  # every slot is held
+            began = time.monotonic()
+            assert wait_idle(url, seconds=15) == 0
+            assert time.monotonic() - began < stall + 2  # (before: 3 to 13 s, by the load)
+            ok = httpx.get(url + "/api/runs/result", params={"env": "gridworld"}, timeout=5)
+            assert ok.status_code == 200
+        finally:
+            for sock in socks:
+                sock.close()
+
+
+def test_a_paced_stream_whose_client_never_reads_ends_in_the_stall_time_too():
+    # 50 frames a second would take most of a minute to fill even a bounded send buffer
+    # (the server's sends go on completing meanwhile); the kernel's count of what the client
+    # acknowledged says it has taken nothing for RLC_STALL_SECONDS.
+    from .live import process
+
+    stall = 2.0
+    with process("app.cli", "--port", "{port}",
+                 env={"RLC_STALL_SECONDS": str(stall)}) as (_, port):
+        url = f"http://127.0.0.1:{port}"
+        sock = open_and_never_read(url, "/api/runs/stream?env=gridworld&preset=sb-4x4&algorithm="
+                                   "policy_evaluation&granularity=state&delay_ms=20&max_sweeps=400")
+        try:
+            began = time.monotonic()
+            deadline = began + 3
+            while active_runs(url) < 1 and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert active_runs(url) == 1
+            # the client's own 4 KB take a second of frames; then 2 s of nothing (before: 18 s)
+            assert wait_idle(url, seconds=15) == 0
+            assert time.monotonic() - began < stall + 3
+        finally:
+            sock.close()
