@@ -67,7 +67,10 @@ def render_grid(result: dict, full: bool = False) -> str:
     env = result["env"]
     rows, cols = env["shape"]
     v = np.array(result["V"]).reshape(rows, cols)
-    kinds = env.get("cell_kinds") or ["empty"] * v.size
+    # each cell's declared kind (rl_core.core.view): one without arrows shows its letter
+    declared = {k["name"]: k for k in env.get("kinds") or []}
+    kinds = [declared.get(k, {}) for k in env.get("cell_kinds") or [None] * v.size]
+    marks = env.get("cell_marks") or [""] * v.size
     labels = env["actions"]
     pi = np.array(result["policy"]) if "policy" in result else None
     width = max(7, max(len(f"{x:.2f}") for x in v.ravel()) + 1)
@@ -85,8 +88,10 @@ def render_grid(result: dict, full: bool = False) -> str:
         cells = []
         for c in range(cols):
             s = r * cols + c
-            if kinds[s] in ("wall", "goal", "hole", "cliff", "terminal") or s in absorbing:
-                mark = {"wall": "#", "hole": "H", "cliff": "C"}.get(kinds[s], "G")
+            if not kinds[s].get("arrows", True) or s in absorbing:
+                # a filled cell (a block) as its map character; an absorbing one without a
+                # letter of its own as the goal it is
+                mark = kinds[s]["char"] if kinds[s].get("role") == "block" else marks[s] or "G"
                 cells.append(mark.center(width))
                 continue
             best = np.flatnonzero(pi[s] >= pi[s].max() - 1e-9)

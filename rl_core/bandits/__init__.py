@@ -29,6 +29,7 @@ import numpy as np
 
 from rl_core.core.protocol import Curve, Param, ParamError
 from rl_core.core.snapshot import Snapshot, WindowSums
+from rl_core.core.view import layout
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
 EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0)
@@ -76,6 +77,7 @@ class Testbed:
             out.update(view="contexts", contexts=self.contexts,
                        show_context=self.show_context,
                        view_options={"k": self.k, "contexts": self.contexts})
+        out["layout"] = layout(out["view"], None)
         return out
 
     @property

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rl_core.core.view import describe_cells, layout
+
 PROB_TOLERANCE = 1e-9
 
 
@@ -40,7 +42,9 @@ class TabularMDP:
     action_labels: tuple[str, ...]
     name: str = "mdp"
     shape: tuple[int, int] | None = None  # (rows, cols) for grids
-    cell_kinds: tuple[str, ...] | None = None  # per state: start, empty, wall, goal, hole, ...
+    cell_kinds: tuple[str, ...] | None = None  # per state: the name of its kind of cell
+    # the declarations of those kinds (rl_core.core.view.CellKind), in the legend's order
+    declared_kinds: tuple = ()
     state_labels: tuple[str, ...] | None = None
     cell_letters: tuple[str, ...] | None = None  # the map's letter per cell, for drawing
     column_labels: tuple[str, ...] | None = None  # e.g. the wind of each column
@@ -110,6 +114,10 @@ class TabularMDP:
             raise ValueError(f"grid shape {self.shape} does not hold {n_states} states")
         if self.cell_kinds is not None and len(self.cell_kinds) != n_states:
             raise ValueError(f"{len(self.cell_kinds)} cell kinds for {n_states} states")
+        if self.cell_kinds is not None:
+            undeclared = sorted(set(self.cell_kinds) - {k.name for k in self.declared_kinds})
+            if undeclared:
+                raise ValueError(f"cell kinds {undeclared} are not declared (declared_kinds)")
         set_ = object.__setattr__
         set_(self, "next_state", _readonly(ns))
         set_(self, "prob", _readonly(p))
@@ -204,15 +212,18 @@ class TabularMDP:
     def describe(self) -> dict:
         """What a client needs to draw this MDP: its view and its states and actions.
 
-        ``view`` says how: ``grid`` (a heatmap over ``shape`` with policy arrows, cell kinds
-        and letters), ``line`` (values over a one-dimensional state such as a capital), or
-        ``panels`` (small grids side by side, ``view_options`` says how states map onto them).
-        ``states`` and ``actions`` label V's and pi's rows and columns.
+        ``view`` names the view kind that draws it (rl_core.core.view): ``grid`` (a heatmap
+        over ``shape`` with policy arrows and the declared cell ``kinds``, ``cell_marks`` the
+        letter on each cell), ``line`` (values over a one-dimensional state such as a
+        capital), ``panels``, ...; ``view_options`` is what that kind reads besides, and
+        ``layout`` how a page lays it out. ``states`` and ``actions`` label V's and pi's rows
+        and columns.
         """
         masked = not bool(self.allowed.all())
-        return {
+        out = {
             "view": self.view,
             "view_options": dict(self.view_options),
+            "layout": layout(self.view, self.shape, bool(self.view_options.get("wide"))),
             "states": [self.state_label(s) for s in range(self.n_states)],
             "actions": list(self.action_labels),
             "allowed": self.allowed.astype(int).tolist() if masked else None,
@@ -229,6 +240,9 @@ class TabularMDP:
             "terminal": [int(s) for s in np.flatnonzero(self.terminal)],
             "start": [int(s) for s in np.flatnonzero(self.start)],
         }
+        if self.cell_kinds:
+            out.update(describe_cells(self.declared_kinds, self.cell_kinds, self.cell_letters))
+        return out
 
 
 Transition = tuple[float, int, float, bool]

@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, WALL, CellKind
 
 MAX_CELLS = 100 * 100
 
@@ -29,6 +30,11 @@ LEGEND = {
     "X": "penalty",
 }
 TELEPORT_SOURCES = "ABDEF"  # a source letter's destination is the same letter in lower case
+# What a page draws of each kind of cell, in the legend's order (rl_core.core.view).
+KINDS = (START, GOAL, HOLE, CLIFF, PENALTY, WALL,
+         CellKind("teleport", "A", "{map}", "mark", "circle-dot",
+                  "every action from here jumps to {teleport_target}"),
+         CellKind("teleport_target", "a", "{MAP}\u2032", "mark", "circle-open-dot"), EMPTY)
 
 CELL_PIXELS = 16  # side of a cell in an rgb_array render
 COLOURS = {  # RGB per cell kind in an rgb_array render, then the agent's mark and grid lines
@@ -344,7 +350,8 @@ class GridWorldEnv(gym.Env):
             self._mdp = from_model(
                 self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
                 name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
-                cell_kinds=self.cell_kinds, cell_letters=tuple("".join(self.rows)),
+                cell_kinds=self.cell_kinds, declared_kinds=KINDS,
+                cell_letters=tuple("".join(self.rows)),
                 column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
                 # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
                 view_options={"column_title": "wind: cells up"} if any(self.wind) else {},

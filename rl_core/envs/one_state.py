@@ -15,6 +15,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Values, register
+from rl_core.core.view import GOAL, START
 
 LEFT, RIGHT = 0, 1
 
@@ -28,6 +29,7 @@ def one_state() -> TabularMDP:
     left.setflags(write=False)
     return from_model(model, start=np.array([1.0, 0.0]), action_labels=("left", "right"),
                       name="one_state", shape=(1, 2), cell_kinds=("start", "goal"),
+                      declared_kinds=(START, GOAL),
                       cell_letters=("s", "T"), state_labels=("s", "terminal"),
                       policies={"left": left})
 

@@ -6,6 +6,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.core.view import EMPTY, GOAL, START, TERMINAL
 
 
 def random_walk(n_states: int = 5) -> TabularMDP:
@@ -29,6 +30,7 @@ def random_walk(n_states: int = 5) -> TabularMDP:
     kinds = kinds[: n // 2] + ("start",) + kinds[n // 2 + 1:]
     return from_model(model, start=start, action_labels=("walk",), name="randomwalk",
                       shape=(1, n), cell_kinds=kinds,
+                      declared_kinds=(START, GOAL, TERMINAL, EMPTY),
                       cell_letters=("0",) + letters + ("1",),
                       state_labels=("left end",) + letters + ("right end",))
 
