@@ -46,6 +46,13 @@ router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
 templates.env.globals["asset"] = assets.url
 templates.env.globals["fmt"] = fmt
+templates.env.globals["preloads"] = assets.preloads
+templates.env.globals["views"] = assets.modules("js/views")  # view kind -> its module's URL
+# The lessons' first comparison and first study: the navigation's and the error pages' examples
+templates.env.globals["examples"] = {
+    page: next({"url": link.url, "title": lesson.title, "book": lesson.book}
+               for lesson in LESSONS for link in lesson.links if link.page == page)
+    for page in ("compare", "study")}
 SUBMITTED = "submitted"  # the lab form's hidden field: this query is a pressed Run
 FRAME = Param("frame", "int", 1, "the frame whose update to explain", lo=1, hi=10**9)
 STATE = Param("state", "int", 0, "the state (cell index, row-major)", lo=0, hi=10**9)
@@ -91,7 +98,7 @@ def lab(request: Request, s: SettingsDep) -> Response:
     """One live run; the query string is the run."""
     error, spec = None, None
     # The form marks its submissions (a hidden field): pressing Run sends every field, most
-    # at their defaults (map=&slip=0.0...), and such a query is sent on to the short form of
+    # at their defaults (name=&other=0.0...), and such a query is sent on to the short form of
     # its run, so a shared URL says only what differs. Lesson links are served as they are.
     params = [(k, v) for k, v in request.query_params.multi_items() if k != SUBMITTED]
     submitted = len(params) != len(request.query_params.multi_items())
@@ -121,15 +128,11 @@ def _view_layout(spec: RunSpec, settings: Any) -> dict | None:
     except SpecError:
         return None  # the stream says what is wrong
     view = problem.describe()
+    shape = view["layout"]["shape"]
     # curves of three panels or more get a taller box (its height is known before they draw)
-    layout = {"wide": bool((view.get("view_options") or {}).get("wide")),
-              "panels": len({c.panel for c in curves_of(spec.algorithm, problem)})}
-    shape = view.get("shape") if view.get("view") == "grid" else None
-    if shape:
-        rows, cols = shape
-        layout.update(wide=layout["wide"] or cols >= 1.6 * rows, rows=rows, cols=cols,
-                      fit=cols >= 1.6 * rows or rows > cols)
-    return layout
+    return {**view["layout"], "view": view["view"], "rows": shape[0] if shape else None,
+            "cols": shape[1] if shape else None,
+            "panels": len({c.panel for c in curves_of(spec.algorithm, problem)})}
 
 
 @router.get("/lab/fields", response_class=HTMLResponse)
@@ -138,8 +141,8 @@ def lab_fields(request: Request, s: SettingsDep) -> HTMLResponse:
 
     ``from_env``/``from_algorithm`` name the fields the values came from: a value the user
     changed from that form's default carries over; one left at its default takes the new
-    default (one method's default alpha 0.1 must not turn another's sample averages, alpha
-    empty, off).
+    default (one method's default step size 0.1 must not turn another's sample averages, a
+    step size left empty, off).
     """
     raw = {k: v for k, v in request.query_params.items()}
     env, algorithm = env_and_algorithm(raw)
@@ -159,7 +162,7 @@ def lab_fields(request: Request, s: SettingsDep) -> HTMLResponse:
 
 @router.get("/lab/explain", response_class=HTMLResponse)
 async def lab_explain(request: Request, s: SettingsDep, _slot: SlotDep) -> HTMLResponse:
-    """One state's update at one frame, term by term (an htmx partial)."""
+    """The update of a state at one frame, term by term (an htmx partial)."""
     try:
         raw = single_values(request.query_params)
         frame = page_value(FRAME, raw.pop("frame", None))

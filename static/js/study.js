@@ -1,6 +1,5 @@
 // The study page: one stream per study (/api/studies/stream), one line per study with a band
 // of one standard error; a log2 x axis when the values span powers of two (Figure 2.6).
-"use strict";
 (function () {
   const COLOURS = ["#E69F00", "#56B4E9", "#009E73", "#D55E00", "#0072B2", "#CC79A7", "#000000", "#F0E442"];
   const plot = document.getElementById("study-plot");

@@ -59,5 +59,8 @@ def test_lessons_open_both_examples_and_the_views_are_loaded():
     page = client.get("/").text
     assert "Example 4.2" in page and "Example 4.3" in page
     assert "env=car_rental" in page and "env=gambler" in page
-    lab = client.get("/lab", params={"env": "gambler"}).text
-    assert "view-line" in lab and "view-policy-panels" in lab
+    # the page names every view module (view kind -> URL) and preloads its run's own
+    for env, kind in (("gambler", "line"), ("car_rental", "policy_panels")):
+        lab = client.get("/lab", params={"env": env}).text
+        assert f'"{kind}": "/static/js/views/{kind}.' in lab
+        assert f'<link rel="modulepreload" href="/static/js/views/{kind}.' in lab

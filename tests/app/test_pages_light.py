@@ -16,9 +16,10 @@ CLIFF = "env=gridworld&preset=cliff&algorithm=q_learning&alpha=0.5&episodes=30"
 
 
 def script(page: str, name: str) -> str:
-    """The text of the versioned script ``name`` (e.g. "js/plot") the page loads."""
+    """The text of the versioned module ``name`` (e.g. "js/plot") the page loads: its script,
+    or a module the page preloads because its script imports it."""
     html = client.get(page).text
-    url = re.search(rf'src="(/static/{name}\.[0-9a-f]{{12}}\.js)"', html)
+    url = re.search(rf'(?:src|href)="(/static/{name}\.[0-9a-f]{{12}}\.js)"', html)
     assert url, f"{page} does not load {name}.js"
     r = client.get(url.group(1))
     assert r.status_code == 200
@@ -40,7 +41,15 @@ def test_grid_pages_draw_cells_on_a_canvas_with_a_table_for_screen_readers(page)
     assert "devicePixelRatio" in plot  # sharp on phones and projectors
     # painted in a worker where the browser can hand the canvas over, on the page elsewhere
     assert "transferControlToOffscreen" in plot and "new Worker(" in plot
-    assert "WorkerGlobalScope" in paint and "new window.RLCPaint.Painter" in plot
+    assert "new Painter(c)" in plot
+    assert "export { FONT, merge, paintShapes, Painter, same }" in paint
+    # the worker is a module that imports the very paint.js the page has (versioned URLs)
+    worker_url = re.search(r'new Worker\(new URL\("(/static/js/paint-worker\.[0-9a-f]{12}\.js)", '
+                           r'import\.meta\.url\), \{ type: "module" \}\)', plot).group(1)
+    worker = client.get(worker_url).text
+    paint_url = re.search(r'href="(/static/js/paint\.[0-9a-f]{12}\.js)"', client.get(page).text)
+    assert f'import {{ Painter }} from "{paint_url.group(1)}"' in worker
+    assert "self.onmessage" in worker and "convertToBlob" in worker
     # the text alternative: a visually hidden table of the cells' values
     assert 'className = "visually-hidden"' in plot and "createCaption()" in plot
     css = stylesheet(page)
@@ -51,9 +60,11 @@ def test_grid_pages_draw_cells_on_a_canvas_with_a_table_for_screen_readers(page)
 
 
 def test_pages_read_the_stream_with_fetch_and_resume_where_it_stopped():
-    lab = script(f"/lab?{CLIFF}", "js/lab")
-    assert "new EventSource" not in lab  # one DOM event per frame is what made the page heavy
-    assert 'fetch("/api/runs/stream?"' in lab and '"Last-Event-ID"' in lab
+    stream, run = script(f"/lab?{CLIFF}", "js/stream"), script(f"/lab?{CLIFF}", "js/run")
+    # one DOM event per frame is what made the page heavy
+    assert "new EventSource" not in stream + run
+    assert "fetch(url, " in stream and '"Last-Event-ID"' in stream
+    assert 'readEvents("/api/runs/stream?" + this.streamQuery, this.timeline.count' in run
     # what the page sends is what the server resumes from
     whole = client.get(f"/api/runs/stream?{CLIFF}").text
     resumed = client.get(f"/api/runs/stream?{CLIFF}", headers={"Last-Event-ID": "20"}).text
@@ -69,8 +80,8 @@ def test_compare_asks_each_run_for_one_frame_in_ten_and_its_curves_whole_from_th
     html = client.get(page + "&episodes=40&runs=2").text
     queries = [q.replace("&amp;", "&") for q in re.findall(r'data-query="([^"]+)"', html)]
     assert len(queries) == 2 and not any("every=" in q for q in queries)
-    lab = script(page, "js/lab")
-    assert "every: 10" in lab and "&every=${this.opts.every}" in lab
+    assert "every: 10" in script(page, "js/compare")
+    assert "&every=${this.opts.every}" in script(page, "js/run")
     for q in queries:
         thin = client.get(f"/api/runs/stream?{q}&every=10").text
         assert re.findall(r"^id: (\d+)$", thin, re.M) == [str(i) for i in range(1, 5)]
@@ -95,12 +106,13 @@ def test_a_named_plot_box_has_a_role_that_may_be_named(page):
 
 
 def test_compare_loads_no_htmx_and_the_lab_still_does():
-    # compare swaps nothing; its runs start on DOMContentLoaded (lab.js's boot without htmx)
+    # compare swaps nothing; its module starts its runs once the page is parsed
     compare = client.get("/compare?algorithm=sarsa&algorithm=td0").text
-    assert "vendor/htmx" not in compare and "js/lab." in compare
+    assert "vendor/htmx" not in compare and "js/compare." in compare and "js/lab." not in compare
     assert "vendor/htmx" in client.get("/lab").text
-    lab = script("/lab", "js/lab")
-    assert 'document.addEventListener("DOMContentLoaded", () => boot(document))' in lab
+    assert 'document.querySelectorAll("[data-compare]").forEach(initCompare)' in script(
+        "/compare?algorithm=sarsa&algorithm=td0", "js/compare")
+    assert "if (window.htmx) window.htmx.onLoad(boot);" in script("/lab", "js/lab")
 
 
 def test_a_grid_has_its_height_before_its_first_frame():
