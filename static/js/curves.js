@@ -2,7 +2,6 @@
 // standard error, moving averages, a reference line; several runs overlaid on /compare.
 import { OKABE_ITO } from "./colour.js";
 
-// --- curves ----------------------------------------------------------------------------
 function curvePoint(curves, f) {  // the frame's contribution to the curves, or null
   if (!f.m) return null;
   const p = { frame: f.id, iteration: f.iteration, step: f.step };

@@ -3,7 +3,7 @@
 // layer and, on a grid, its cell. Where the browser can, a page's grids are painted here in a
 // worker (the page hands its canvases over with transferControlToOffscreen), so a playing run
 // costs the page's main thread only the building of its shapes; elsewhere the page paints
-// The same Painter paints on the page where it cannot (paint-worker.js is the worker).
+// with the same Painter itself. paint-worker.js is the worker.
 const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif';
 const ANCHOR = { start: "left", middle: "center", end: "right" };
 

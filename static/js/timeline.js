@@ -4,7 +4,6 @@ import { curvePoint } from "./curves.js";
 
 const CHECKPOINT = 64;
 
-// --- frames -> state -------------------------------------------------------------------
 function patch(rows, changes) {  // a copy of rows with [[index, value], ...] applied
   const out = rows ? rows.slice() : [];
   for (const [i, x] of changes) out[i] = x;
