@@ -25,7 +25,7 @@ function initCompare(el) {
       // a run or the curves drawn again only when they changed
       const keyOf = (r) => {
         const box = r.gridEl ? sizeOf(r.gridEl) : {};
-        return [r.timeline.frames.length, r.timeline.lo, r.timeline.hi, box.width, box.height, r.done, r.failure, r.busy, Boolean(r.env), Boolean(r.view)].join();
+        return [r.timeline.frames.length, r.timeline.lo, r.timeline.hi, box.width, box.height, r.done, r.failure, r.busy, r.ready].join();
       };
       const ready = runs.filter((r) => r.meta);
       const box = sizeOf(curvesEl);

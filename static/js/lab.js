@@ -51,7 +51,7 @@ function initLab(el) {
         if (note) note.setAttribute("aria-live", playing ? "off" : "polite");
       }
       const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
-      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy, Boolean(run.view)].join();
+      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy, run.ready].join();
       const key = shown + [run.timeline.lo, run.timeline.hi].join();
       if (key !== drawnGrid) {
         // the same frame in a colour scale widened by frames still arriving: twice a second
@@ -88,7 +88,7 @@ function initLab(el) {
       if (run.done && pos >= total()) playing = false, dirty = true;  // the end: Play replays
     }
     if (dirty) {
-      if (!run.env) { dirty = false; run.render(0, view()); }
+      if (!run.ready) { dirty = false; run.render(0, view()); }
       else dirty = !draw(now);
     }
     requestAnimationFrame(tick);

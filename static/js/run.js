@@ -64,7 +64,8 @@ class RunView {
   onMeta(meta) {
     this.env = meta.env; this.meta = meta;
     this.timeline.curves = meta.algorithm.curves;
-    viewModule(meta.env.view).then((m) => { this.view = m; this.changed(); }, () => {});
+    // nothing is drawn until the view's module is here (null: none), so all appears at once
+    viewModule(meta.env.view).then((m) => m, () => null).then((m) => { this.view = m; this.changed(); });
     this.el.querySelectorAll("[data-view-option]").forEach((x) => {
       const want = x.dataset.viewOption;
       const show = want === meta.env.view || (want === "states" && meta.env.states);
@@ -135,6 +136,7 @@ class RunView {
     };
     setTimeout(step, 0);
   }
+  get ready() { return Boolean(this.env) && this.view !== undefined; }  // its meta and its view module
   stateAt(n) { return this.timeline.stateAt(n); }
   pointsUpTo(n) {
     if (this.fullPoints) {  // whole curves, cut where frame n is: a frame with metrics closes its point
@@ -147,7 +149,7 @@ class RunView {
     return this.timeline.points.filter((p) => p.frame <= n);
   }
   render(n, view) {
-    if (!this.env) {  // nothing to draw yet: say why
+    if (!this.ready) {  // nothing to draw yet: say why
       if (this.noteEl) this.noteEl.textContent = this.failure ? "Error: " + this.failure : this.busy || "Connecting…";
       return;
     }
