@@ -7,6 +7,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Values, register
+from rl_core.core.view import GOAL, START
 from rl_core.envs._gym import RegistryEnv
 
 LEFT, RIGHT = 0, 1
@@ -21,6 +22,7 @@ def one_state() -> TabularMDP:
     left.setflags(write=False)
     return from_model(model, start=np.array([1.0, 0.0]), action_labels=("left", "right"),
                       name="one_state", shape=(1, 2), cell_kinds=("start", "goal"),
+                      declared_kinds=(START, GOAL),
                       cell_letters=("s", "T"), state_labels=("s", "terminal"),
                       policies={"left": left})
 
