@@ -39,7 +39,7 @@ def default_algorithm(env: str) -> str:
 
 def run_params(env: str, algorithm: str) -> tuple[Param, ...]:
     """Every parameter a run of ``algorithm`` on ``env`` accepts, in form order; an
-    environment may give an algorithm's parameter its own default (car rental's gamma)."""
+    environment may give an algorithm's parameter its own default (a discount of its own, say)."""
     e, a = ENVIRONMENTS[env], ALGORITHMS[algorithm]
     own = algorithm_params(e, a)
     runs = (a.runs,) if a.runs is not None else ()

@@ -1,7 +1,7 @@
 """Gzip for pages, JSON, NDJSON and the event stream, flushed per message so streams stay live.
 
 Starlette's ``GZipMiddleware`` leaves ``text/event-stream`` alone and buffers small bodies;
-a run's stream is most of what a class downloads (the cliff compare page's two streams are
+a run's stream is most of what a class downloads (a comparison page's two streams are
 1.5 MB), so it is compressed here too, with a sync flush after every ASGI body message: each
 frame the app sends reaches the browser as soon as it is sent, decodable on its own.
 """

@@ -17,7 +17,7 @@ from app.spec import parse
 def warm_up() -> None:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
     that the first student's request does not pay for first-use imports and set-up."""
-    run = Run(parse({"max_sweeps": 2, "granularity": "state"}, Settings()), Settings())
+    run = Run(parse({}, Settings()), Settings())  # the default run: a few frames
     for _ in run.frames():
         pass
     dumps(run.summary())

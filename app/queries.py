@@ -76,8 +76,8 @@ def compare_specs(multi, s) -> list[RunSpec]:
         env, algorithm = env_and_algorithm({**shared, **mine})
         applicable = {p.name for p in run_params(env, algorithm)}
         for k in [k for k in mine if k in names and k not in applicable]:
-            # An empty value means "not for this run": epsilon=0&epsilon=0.1&epsilon= beside
-            # algorithm=a&algorithm=b&algorithm=c where c has no epsilon.
+            # An empty value means "not for this run": p=0&p=0.1&p= beside
+            # algorithm=a&algorithm=b&algorithm=c where c has no parameter p.
             if mine[k] != "":
                 raise SpecError(k, f"{k} does not apply to {algorithm} on {env} (run {i + 1} "
                                 f"of the comparison); leave it empty for that run ({k}=)",

@@ -112,7 +112,7 @@ problems = Problems()
 
 def curves_of(algorithm: str, problem: Any) -> tuple:
     """The curves a run draws: its algorithm's, then its environment's own (a problem's
-    ``curves``, e.g. the maximization bias's % left from A)."""
+    ``curves``, such as a share of episodes it counts itself)."""
     return api.curves(ALGORITHMS[algorithm], problem)
 
 

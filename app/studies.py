@@ -156,7 +156,8 @@ def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
     """Validate a study's raw parameters (one value per name) into a StudySpec."""
     sweep = raw.get("sweep")
     if not sweep or not str(sweep).strip():
-        raise SpecError("sweep", "sweep is required: the parameter to vary, e.g. sweep=alpha")
+        raise SpecError("sweep", "sweep is required: the name of the run's numeric "
+                        "parameter to vary (its parameters are listed on /reference)")
     sweep = str(sweep).strip()
     if sweep in KEYS or sweep in ("env", "algorithm", "seed"):
         raise SpecError("sweep", f"sweep must be a numeric parameter of the run; got {sweep!r}",

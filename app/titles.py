@@ -1,6 +1,6 @@
 """A run as a person names it, in one place: the lab's and the CLI's title, a comparison's
 run and the whole comparison. The environment says how its world is named (its parameters
-that name it, such as a preset; rl_core's ``Environment.world``)."""
+that name it, unless a parameter that replaces them is given; rl_core's ``Environment.world``)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def run_title(spec: RunSpec, *, detail: bool = False) -> str:
 def compared_title(spec: RunSpec, specs: list[RunSpec], given: set[str]) -> str:
     """A run's name in a comparison: its algorithm and the parameters that tell it apart:
     those that take more than one value among the runs that have them, and those given in
-    the URL that only some of the runs have (one method's c beside another's epsilon)."""
+    the URL that only some of the runs have (one method's parameter beside another's)."""
     differ = [k for k in spec.values if k not in ("env", "algorithm") and (
               len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1 or
               (k in given and not all(k in sp.values for sp in specs)))]

@@ -27,13 +27,6 @@ TITLE_WORDS = {"One state"}  # a title that is a phrase of plain words ("one sta
 # Names in comments, docstrings and one warm-up query of files that other branches of this
 # session rewrite (app/ by job, the library API): listed here, each to go when its file is
 # next touched. The test fails if one is no longer there (the list only shrinks).
-ELSEWHERE = {
-    ("app/catalog.py", "gamma"), ("app/compression.py", "cliff"),
-    ("app/main.py", "max_sweeps"), ("app/main.py", "granularity"),
-    ("app/queries.py", "epsilon"), ("app/runner.py", "maximization bias"),
-    ("app/settings.py", "max_sweeps"), ("app/studies.py", "alpha"), ("app/titles.py", "preset"),
-    ("app/titles.py", "epsilon"),
-}
 
 
 def problems():
@@ -95,11 +88,6 @@ def test_no_name_of_an_environment_algorithm_family_cell_kind_or_parameter_outsi
     lines = [(f"{path.relative_to(ROOT)}:{n}", line) for path in sources()
              for n, line in enumerate(path.read_text().splitlines(), 1)]
     found = found_in(lines, patterns)
-    left = {(where.rsplit(":", 1)[0], name.lower()) for where, name in
-            (f.rsplit(": ", 1) for f in found)}
-    assert left >= {(path, name.lower()) for path, name in ELSEWHERE}, "cleaned: drop it here"
-    found = [f for f in found
-             if (f.split(":")[0], f.rsplit(": ", 1)[1].lower()) not in ELSEWHERE]
     assert not found, "\n".join(found)
 
 
