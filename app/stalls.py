@@ -52,8 +52,8 @@ class RunStream(StreamingResponse):
     control), so a send that has not completed after ``stall_seconds`` means the client has
     read nothing for that long: the response ends there (the server closes the connection)
     and the stream's generator is closed, which frees the run and its slot. A watch that
-    looks a few times per ``stall_seconds`` does that, not a timeout around each send (a
-    paced class makes thousands of sends a second).
+    looks a few times per ``stall_seconds`` (and at least twice a second) does that, not a
+    timeout around each send (a paced class makes thousands of sends a second).
 
     A send completes once the kernel has the bytes, so a paced stream (a few kB a second)
     would take minutes to fill even a bounded buffer (app.serving) of a client that reads
@@ -92,7 +92,9 @@ class RunStream(StreamingResponse):
             else:
                 timer = loop.call_later(every, look)
 
-        every = max(0.01, self.stall_seconds / 4)
+        # Each look dates the kernel's progress: looking at least twice a second keeps a
+        # stall's end within half a second of its RLC_STALL_SECONDS.
+        every = max(0.01, min(self.stall_seconds / 4, 0.5))
         try:
             with anyio.CancelScope() as scope:
                 timer = loop.call_later(every, look)
