@@ -50,10 +50,28 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
                 break
         yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
 
+def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> None:
+    """The box's update for many runs at once (modelfree/lockstep.py): each run's coin
+    picks the estimate to update, which picks the action the other one evaluates."""
+    q1, q2 = L.estimates
+    first = L.uniform(rows) < 0.5  # With probability 0.5: update Q1, else Q2
+    bootstrap = np.zeros(len(rows))
+    for mine, qa, qb in ((first, q1, q2), (~first, q2, q1)):
+        live = mine & ~terminated  # terminal: no bootstrap
+        if live.any():
+            a_star = L.argmax(rows[live], qa[rows[live], s_next[live]])
+            bootstrap[live] = qb[rows[live], s_next[live], a_star]
+    target, alpha = r + L.p.gamma * bootstrap, L.alpha(rows, s, a)
+    for mine, qa in ((first, q1), (~first, q2)):
+        L.update(qa, rows[mine], s[mine], a[mine], target[mine], alpha[mine])
+    L.q[rows, s, a] = (q1[rows, s, a] + q2[rows, s, a]) / 2
+
 
 register(Algorithm(
     "double_q_learning", "Double Q-learning", "two estimates, no maximisation bias", "S&B 6.7",
-    "mdp", mf.CONTROL, mf.repeat(double_q_learning), curves=mf.RETURN_CURVES,
+    "mdp", mf.CONTROL, mf.repeat(double_q_learning,
+                                  lockstep=mf.Update(lockstep_update, estimates=2)),
+    curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget,
     granularities=("step", "episode")))

@@ -41,10 +41,17 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
                 break
         yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
 
+def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> None:
+    """The box's update for many runs at once (modelfree/lockstep.py): target
+    R + gamma sum_a pi(a|S') Q(S', a), no bootstrap at a terminal state."""
+    bootstrap = np.where(terminated, 0.0, L.expected(rows, s_next, epsilon))
+    L.update(L.q, rows, s, a, r + L.p.gamma * bootstrap, L.alpha(rows, s, a))
+
 
 register(Algorithm(
     "expected_sarsa", "Expected Sarsa", "the expectation under epsilon-greedy", "S&B 6.6",
-    "mdp", mf.CONTROL, mf.repeat(expected_sarsa), curves=mf.RETURN_CURVES,
+    "mdp", mf.CONTROL, mf.repeat(expected_sarsa, lockstep=mf.Update(lockstep_update)),
+    curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget,
     granularities=("step", "episode")))

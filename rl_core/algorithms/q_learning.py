@@ -43,9 +43,16 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
                 break
         yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
 
+def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> None:
+    """The box's update for many runs at once (modelfree/lockstep.py): target
+    R + gamma max_a Q(S', a), no bootstrap at a terminal state."""
+    bootstrap = np.where(terminated, 0.0, L.q[rows, s_next].max(axis=1))
+    L.update(L.q, rows, s, a, r + L.p.gamma * bootstrap, L.alpha(rows, s, a))
+
 
 register(Algorithm(
     "q_learning", "Q-learning", "off-policy TD control", "S&B 6.5", "mdp", mf.CONTROL,
-    mf.repeat(q_learning), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
+    mf.repeat(q_learning, lockstep=mf.Update(lockstep_update)), curves=mf.RETURN_CURVES,
+    counters=mf.COUNTERS,
     explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

@@ -39,8 +39,15 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
                 break
         yield agent.episode_end(episode, g, t, terminated, epsilon=epsilon)
 
+def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> None:
+    """The box's update for many runs at once (modelfree/lockstep.py): target
+    R + gamma Q(S', A'), A' chosen before it; no bootstrap at a terminal state."""
+    bootstrap = np.where(terminated, 0.0, L.q[rows, s_next, a_next])
+    L.update(L.q, rows, s, a, r + L.p.gamma * bootstrap, L.alpha(rows, s, a))
+
 
 register(Algorithm(
-    "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(sarsa),
+    "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(
+        sarsa, lockstep=mf.Update(lockstep_update, on_policy=True)),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

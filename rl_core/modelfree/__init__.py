@@ -6,13 +6,15 @@
 - ``mc``: generating an episode and the Monte Carlo backward pass; ``batch``: batch updating;
 - ``blocks``, ``importance``: vectorised fast paths of MC prediction (on- and off-policy),
   each tested bit for bit against its box;
-- ``runs``: repetitions over runs, RMS error; ``explain``: one update, term by term.
+- ``runs``: repetitions over runs, RMS error; ``lockstep``: TD control over many runs at
+  once, the same numbers; ``explain``: one update, term by term.
 
 Each algorithm is its own file in ``rl_core/algorithms/``; this package has none.
 """
 
 from rl_core.modelfree.batch import Batch
 from rl_core.modelfree.learner import Learner
+from rl_core.modelfree.lockstep import Update
 from rl_core.modelfree.params import (
     ALPHA,
     ALPHA_SCHEDULE,
@@ -51,7 +53,7 @@ __all__ = [
     "ALPHA", "ALPHA_SCHEDULE", "BATCH", "CONTROL", "COUNTERS", "DEFAULT_MAX_STEPS", "EPISODES",
     "EPSILON", "EPSILON_DECAY", "EPSILON_MIN", "EPSILON_SCHEDULE", "ERROR_CURVES",
     "FIRST_VISIT", "GAMMA", "GRANULARITY", "HIDDEN", "MAX_STEPS", "MC_ALPHA_SCHEDULE", "POLICY",
-    "PREDICTION", "Q0", "RETURN_CURVES", "RUNS", "V0", "Batch", "Learner", "check_budget",
+    "PREDICTION", "Q0", "RETURN_CURVES", "RUNS", "V0", "Batch", "Learner", "Update", "check_budget",
     "check_policy", "check_prediction", "epsilon_at", "greedy_tables", "mean_and_se",
     "policy_sampler", "repeat", "repeated", "rms_error", "soft_behaviour",
 ]

@@ -13,6 +13,8 @@ import numpy as np
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import per_run_window
 from rl_core.core.snapshot import Snapshot, WindowSums, units
+from rl_core.modelfree.lockstep import Update
+from rl_core.modelfree.lockstep import lockstep as engine
 
 
 def mean_and_se(values: list[float]) -> tuple[float, float]:
@@ -62,10 +64,16 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
         yield snap.replace(metrics=metrics)
 
 
-def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False) -> Callable:
+def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
+           lockstep: Update | None = None) -> Callable:
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
-    ``run_blocks`` with ``blocks``)."""
+    ``run_blocks`` with ``blocks``). With ``lockstep`` (the method's update for the lockstep
+    engine), several runs shown episode by episode are advanced together (lockstep.py): the
+    same numbers, one numpy operation per step across the runs."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
+        if lockstep is not None and p.runs > 1 and p.granularity == "episode":
+            yield from engine(mdp, p, seed, lockstep, per_run_window(p))
+            return
         yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
                             per_run_window(p), blocks)
     return run

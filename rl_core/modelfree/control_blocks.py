@@ -1,0 +1,97 @@
+"""A control method's long run (Figure 5.2 asks for 500,000 episodes) as blocks of episodes
+(Snapshot.block): the box's own episodes, one after another, with no snapshot and no copy of Q
+per episode. Each episode's changes to Q are journaled (the pairs it visited, their values
+after it), so the Q of any episode of a block is rebuilt only if its snapshot is read: a frame
+shown, an episode replayed. The box with its snapshot per episode stays the reference
+(tests/rl_core/test_control_blocks.py compares them bit for bit)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator, Iterator
+from typing import Any
+
+import numpy as np
+
+from rl_core.core.snapshot import Snapshot
+from rl_core.modelfree.learner import Learner
+from rl_core.modelfree.snapshots import greedy_tables
+
+LARGEST = 4096  # episodes in a block; blocks grow 1, 2, 4, ... so the first frame is at once
+
+
+def finished(steps: Generator[Any, None, Any]) -> Any:
+    """The value ``steps`` returns; it must yield nothing (an episode not watched)."""
+    try:
+        next(steps)
+    except StopIteration as stop:
+        return stop.value
+    raise ValueError("an episode played in a block yielded a snapshot")
+
+
+def episode_blocks(agent: Learner, episodes: int,
+                   play: Callable[[int], tuple[list[tuple], bool]],
+                   metrics: Callable[[int], dict[str, float]] | None = None
+                   ) -> Iterator[Snapshot]:
+    """The run of ``episodes`` episodes, ``play(episode)`` playing each (its steps, each
+    starting (S, A, R), and whether it terminated; it updates ``agent.q``), as blocks: each
+    episode's return, length and ``metrics(episode)`` as the box's ``episode_end`` gives
+    them, its tables when read. Not for an environment with indicators (their marks are
+    taken at each episode's end): those runs go episode by episode."""
+    if agent.mark is not None:
+        raise ValueError("episode_blocks takes no indicators; run the box")
+    q, mdp, n_actions = agent.q, agent.mdp, agent.mdp.n_actions
+    episode, size = 0, 1
+    while episode < episodes:
+        take = min(size, episodes - episode)
+        size = min(2 * size, LARGEST)
+        base = np.array([x for row in q for x in row])  # Q at the block's start
+        where: list[int] = []
+        values: list[float] = []
+        ends: list[int] = []
+        points: dict[str, list] = {"episode_return": [], "episode_length": []}
+        done, totals = [], []
+        for i in range(take):
+            steps, terminated = play(episode + i + 1)
+            g = sum(x[2] for x in steps)
+            for key, value in (metrics(episode + i + 1) if metrics else {}).items():
+                points.setdefault(key, []).append(value)
+            points["episode_return"].append(g)
+            points["episode_length"].append(len(steps))
+            for x in steps:  # the pairs it may have changed, and their values now
+                where.append(x[0] * n_actions + x[1])
+                values.append(q[x[0]][x[1]])
+            ends.append(len(where))
+            done.append(terminated)
+            agent.total += len(steps)
+            totals.append(agent.total)
+        at, changed = np.array(where, dtype=np.int64), np.array(values)
+
+        def tables_after(i: int, base=base, at=at, changed=changed, ends=ends):
+            """Q, pi and V after the block's episode i: each pair's last value by then."""
+            upto = ends[i]
+            pairs, last = np.unique(at[:upto][::-1], return_index=True)
+            flat = base.copy()
+            flat[pairs] = changed[:upto][::-1][last]
+            return greedy_tables(flat, mdp)
+
+        def unit(i: int, first=episode, points=points, done=done, totals=totals,
+                 tables_after=tables_after) -> Snapshot:
+            made: list = []
+
+            def tables():
+                if not made:
+                    made.append(tables_after(i))
+                return made[0]
+
+            return agent.episode_snapshot(
+                first + i + 1, points["episode_return"][i], points["episode_length"][i],
+                done[i], totals[i], {k: x[i] for k, x in points.items()},
+                {"q": lambda: tables()[0], "pi": lambda: tables()[1],
+                 "v": lambda: tables()[2]})
+
+        episode += take
+        last = unit(take - 1)
+        yield last if take == 1 else Snapshot.block(last, points, unit)
+
+
+__all__ = ["episode_blocks", "finished"]

@@ -1,0 +1,199 @@
+"""The lockstep engine (modelfree/lockstep.py) and the control blocks (modelfree/control_blocks.py)
+against the books' boxes, bit for bit: the boxes are the reference."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+import rl_core
+from rl_core.core.mdp import Sampler
+from rl_core.core.protocol import ALGORITHMS, load, options
+from rl_core.core.snapshot import units
+from rl_core.envs.blackjack import blackjack
+from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.modelfree import lockstep as engine
+from rl_core.modelfree.control_blocks import episode_blocks, finished
+from rl_core.modelfree.runs import repeated
+
+load()
+
+CONSTANT = {"alpha_schedule": "constant"}
+
+
+def same_run(a, b) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert (x.kind, x.iteration, x.step, x.status, x.note) == (
+            y.kind, y.iteration, y.step, y.status, y.note)
+        assert dict(x.metrics) == dict(y.metrics)
+        assert dict(x.results).keys() == dict(y.results).keys()
+        for key, value in x.results.items():
+            if key == "per_run":
+                assert value.keys() == y.results[key].keys()
+                for k in value:
+                    assert np.array_equal(value[k], y.results[key][k])
+            else:
+                assert value == y.results[key]
+        assert np.array_equal(x.q, y.q) and np.array_equal(x.pi, y.pi)
+        assert np.array_equal(x.v, y.v)
+
+
+def box_and_update(name: str):
+    module = importlib.import_module(f"rl_core.algorithms.{name}")
+    closure = [c.cell_contents for c in ALGORITHMS[name].run.__closure__]
+    update = next(c for c in closure if isinstance(c, engine.Update))
+    return getattr(module, name), update
+
+
+CASES = [
+    # the terminal mask and ties at the start (every Q equal): the cliff's edge
+    ("sarsa", lambda: rl_core.make_gridworld("cliff"), dict(alpha=0.5, episodes=40, **CONSTANT)),
+    ("q_learning", lambda: rl_core.make_gridworld("cliff"),
+     dict(alpha=0.5, episodes=40, **CONSTANT)),
+    ("expected_sarsa", lambda: rl_core.make_gridworld("cliff"),
+     dict(alpha=0.5, episodes=40, **CONSTANT)),
+    ("double_q_learning", lambda: rl_core.make_gridworld("cliff"),
+     dict(alpha=0.5, episodes=30, **CONSTANT)),
+    # reward noise (normals drawn beside the uniforms) and the % left indicator
+    ("q_learning", maximization_bias, dict(alpha=0.1, episodes=150, **CONSTANT)),
+    ("double_q_learning", maximization_bias, dict(alpha=0.1, episodes=150, **CONSTANT)),
+    ("sarsa", maximization_bias, dict(alpha=0.1, episodes=100, **CONSTANT)),
+    ("expected_sarsa", maximization_bias, dict(alpha=0.1, episodes=100, **CONSTANT)),
+    # 1/n step sizes (a visit counted once, before its update), an epsilon schedule
+    ("q_learning", lambda: rl_core.make_gridworld("windy"),
+     dict(episodes=15, alpha_schedule="1/n", epsilon_schedule="linear", epsilon=0.3,
+          epsilon_min=0.01, epsilon_decay=0.5)),
+    ("double_q_learning", lambda: rl_core.make_gridworld("windy"),
+     dict(episodes=15, alpha_schedule="1/n")),
+    ("sarsa", lambda: rl_core.make_gridworld("windy"),
+     dict(episodes=15, alpha_schedule="1/n", epsilon_schedule="exponential",
+          epsilon_decay=0.5)),
+    # stochastic transitions and several start states; episodes cut at max_steps
+    ("q_learning", blackjack, dict(episodes=300, epsilon=0.2, **CONSTANT)),
+    ("sarsa", blackjack, dict(episodes=300, alpha_schedule="1/n")),
+    ("expected_sarsa", lambda: rl_core.make_gridworld("cliff"),
+     dict(alpha=0.5, episodes=20, max_steps=7, **CONSTANT)),
+    ("sarsa", lambda: rl_core.make_gridworld("sb-4x4"),
+     dict(alpha=0.1, episodes=20, max_steps=5, q0=1.0, **CONSTANT)),
+]
+
+
+@pytest.mark.parametrize("runs", [1, 4])
+@pytest.mark.parametrize("name, make, given", CASES)
+def test_lockstep_is_the_box_run_by_run(name, make, given, runs):
+    mdp = make()
+    box, update = box_and_update(name)
+    p = options(ALGORITHMS[name].params, runs=runs, **given)
+    expected = list(repeated(lambda gen: box(mdp, p, gen), runs, 11))
+    same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
+
+
+def test_lockstep_per_run_window_is_the_box_s(monkeypatch):
+    """A study's per-run means over a window, and run 0 held back while it is ahead."""
+    monkeypatch.setattr(engine, "AHEAD", 2)
+    mdp = rl_core.make_gridworld("cliff")
+    box, update = box_and_update("q_learning")
+    for runs in (1, 6):
+        p = options(ALGORITHMS["q_learning"].params, runs=runs, alpha=0.5, episodes=25,
+                    **CONSTANT)
+        expected = list(repeated(lambda gen, p=p: box(mdp, p, gen), runs, 3, (5, 20)))
+        got = list(engine.lockstep(mdp, p, 3, update, (5, 20)))
+        assert "per_run" in got[-1].results
+        same_run(got, expected)
+
+
+def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box():
+    mdp = maximization_bias()
+    alg = ALGORITHMS["double_q_learning"]
+    box, _ = box_and_update("double_q_learning")
+    p = options(alg.params, runs=30, alpha=0.1, episodes=50, **CONSTANT)
+    same_run(list(alg.run(mdp, p, 2)), list(repeated(lambda gen: box(mdp, p, gen), 30, 2)))
+    # the book's value: Q-learning goes left far more often than Double Q-learning early
+    left = [np.mean([s.metrics["left_from_a"] for s in
+                     list(ALGORITHMS[a].run(mdp, options(ALGORITHMS[a].params, runs=200,
+                                                         alpha=0.1, episodes=20, **CONSTANT),
+                                            0))])
+            for a in ("q_learning", "double_q_learning")]
+    assert left[0] > left[1] + 0.1
+
+
+def test_draws_are_each_run_s_sampler_uniforms_across_blocks():
+    draws = engine.Draws([8, 9, 10])
+    samplers = [Sampler(blackjack(), np.random.default_rng(seed)) for seed in (8, 9, 10)]
+    for i in range(2 * engine.BLOCK + 50):
+        rows = np.array([0, 2]) if i % 3 else np.array([1, 2])  # each run at its own pace
+        assert draws.uniform(rows).tolist() == [samplers[r].uniform() for r in rows]
+
+
+@pytest.mark.parametrize("make", [blackjack, maximization_bias])
+def test_world_steps_as_the_sampler_steps(make):
+    """Stochastic outcomes, several start states, reward noise drawn beside the uniforms."""
+    mdp = make()
+    world = engine.World(mdp, engine.Draws([5]), 1)
+    sampler = Sampler(mdp, np.random.default_rng(5))
+    rows = np.array([0])
+    for _ in range(3000):
+        s = int(world.reset(rows)[0])
+        assert s == sampler.reset()
+        for _ in range(10):
+            a = int(np.random.default_rng(s).integers(mdp.n_actions))
+            s_next, r, terminated = world.step(rows, np.array([s]), np.array([a]))
+            assert (int(s_next[0]), float(r[0]), bool(terminated[0])) == sampler.step(s, a)
+            if terminated[0]:
+                break
+            s = int(s_next[0])
+
+
+def test_ties_pick_the_kth_best_as_the_box_does():
+    ties = np.array([[True, False, True, True], [False, True, False, False]])
+    count = ties.sum(axis=1)
+    picks = [engine.Learners._pick(ties, count, np.array([u, u]))[0]
+             for u in (0.0, 0.34, 0.67, 0.999)]
+    assert picks == [0, 2, 3, 3]
+    assert engine.Learners._pick(ties, count, np.array([0.5, 0.5]))[1] == 1
+
+
+# -- control blocks: Monte Carlo ES and off-policy control ---------------------------------
+
+
+@pytest.mark.parametrize("name, make, given", [
+    ("mc_control_es", blackjack, {"episodes": 5000}),
+    ("mc_control_es", blackjack, {"episodes": 3000, "alpha_schedule": "constant",
+                                  "alpha": 0.05, "first_visit": False}),
+    ("mc_control_es", lambda: rl_core.make_gridworld("sb-4x4"),
+     {"episodes": 300, "max_steps": 12, "first_visit": False}),
+    ("mc_off_policy_control", blackjack, {"episodes": 5000}),
+    ("mc_off_policy_control", lambda: rl_core.make_gridworld("sb-4x4"),
+     {"episodes": 200, "max_steps": 30, "epsilon": 0.3, "epsilon_schedule": "linear"}),
+])
+def test_control_blocks_are_the_box_episode_by_episode(name, make, given):
+    mdp, alg = make(), ALGORITHMS[name]
+    p = options(alg.params, runs=1, **given)
+    blocks = list(alg.blocks(mdp, p, 7))
+    assert any(b.span > 1 for b in blocks) and blocks[0].span == 1  # the first frame at once
+    assert sum(b.span for b in blocks) == given["episodes"]
+    same_run(list(units(blocks)), list(alg.run(mdp, p, 7)))
+    # the run's end is the box's end, read from the block itself
+    assert blocks[-1].status == "budget_exhausted"
+
+
+def test_control_blocks_refuse_indicators_and_watched_episodes():
+    mdp = maximization_bias()
+    agent = rl_core.modelfree.Learner(mdp, options(ALGORITHMS["mc_control_es"].params),
+                                      np.random.default_rng(0))
+    with pytest.raises(ValueError, match="indicators"):
+        next(episode_blocks(agent, 3, lambda e: ([], True)))
+
+    def watched():
+        yield "a snapshot"
+        return [], True
+
+    with pytest.raises(ValueError, match="yielded"):
+        finished(watched())
+    # with indicators the blocks path is the box
+    alg = ALGORITHMS["mc_control_es"]
+    p = options(alg.params, runs=1, episodes=50)
+    same_run(list(alg.blocks(mdp, p, 1)), list(alg.run(mdp, p, 1)))
