@@ -159,13 +159,15 @@ class Learners:
     step sizes, and the choices in them, drawing as ``policies.greedy_choices`` does."""
 
     def __init__(self, mdp: TabularMDP, p: SimpleNamespace, runs: int, draws: Draws,
-                 estimates: int = 0):
+                 estimates: int = 0, alphas: np.ndarray | None = None):
         self.p, self.draws = p, draws
         one = np.array(Table(mdp, p.q0, None).q, dtype=np.float64)
         self.q = np.repeat(one[None], runs, axis=0)
         self.estimates = [self.q.copy() for _ in range(estimates)]
-        self.constant_alpha = constant_alpha(p)
-        self.n = None if self.constant_alpha else np.zeros(self.q.shape, dtype=np.int64)
+        # each run's constant alpha (a study's runs at several values side by side)
+        self.alphas = (alphas if alphas is not None or not constant_alpha(p)
+                       else np.full(runs, float(constant_alpha(p))))
+        self.n = None if self.alphas is not None else np.zeros(self.q.shape, dtype=np.int64)
         self.allowed = mdp.allowed
         self.n_allowed = mdp.allowed.sum(axis=1)
         # each state's allowed actions first, in order (the box's actions[s])
@@ -224,7 +226,7 @@ class Learners:
     def alpha(self, rows: np.ndarray, s: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Each run's step size for this visit of (s, a): alpha, or 1/n(s, a) counting it."""
         if self.n is None:
-            return np.full(len(rows), float(self.constant_alpha))
+            return self.alphas[rows]
         self.n[rows, s, a] += 1
         return 1.0 / self.n[rows, s, a]
 
@@ -240,32 +242,88 @@ def lockstep(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
     """``p.runs`` runs of a TD control method from ``seed`` in lockstep: the snapshots
     ``repeated`` makes of the same runs stepped one by one (see the module's docstring)."""
     runs, episodes = p.runs, p.episodes
-    draws = Draws([seed + i for i in range(runs)])
-    world = World(mdp, draws, runs)
-    L = Learners(mdp, p, runs, draws, update.estimates)
-    limit = p.max_steps or mdp.time_limit or DEFAULT_MAX_STEPS
-    eps_of = np.array([0.0] + [epsilon_at(p, e) for e in range(1, episodes + 1)])
     snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)
-    names = ("episode_return", "episode_length", "epsilon", *world.marks)
-    done = {name: np.zeros((runs, episodes)) for name in names}
     sums = WindowSums(window) if window else None
+    total0 = 0
+    for shown, columns, (flat, length, term) in _advance(mdp, [p] * runs, seed, update):
+        total0 += length
+        yield _shown(snaps, mdp, shown, flat, length, term, total0, columns, sums, runs)
 
-    everyone = np.arange(runs)
-    episode = np.ones(runs, dtype=np.int64)  # each run's episode (1-based)
-    t, g = np.zeros(runs, dtype=np.int64), np.zeros(runs)
+
+SIDE_BY_SIDE = ("alpha", "epsilon")  # what a study may vary across the runs of one engine
+LANES = 1000  # runs one engine takes in a study (each keeps a block of uniforms: 32 kB)
+
+
+def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
+          window: tuple[int, int | None], name: str, values: list[float]
+          ) -> Iterator[Snapshot]:
+    """A parameter study of ``name`` (one of SIDE_BY_SIDE) over ``values`` in lockstep:
+    ``p.runs`` runs per value, each exactly the run ``lockstep`` (and the box) makes of that
+    value with this seed, as many values at a time as keep within LANES runs. A snapshot per
+    episode of the slowest run (for the caller's stop and time checks); the last one's
+    results hold ``per_value``: per value, each run's mean of every curve over ``window``,
+    as ``repeated`` gives it in ``per_run``."""
+    runs, per_value = p.runs, []
+    group = max(1, LANES // runs)
+    for at in range(0, len(values), group):
+        chunk = values[at:at + group]
+        lanes = [SimpleNamespace(**{**vars(p), name: x}) for x in chunk for _ in range(runs)]
+        sums = WindowSums(window)
+        shown = ", ".join(f"{x:g}" for x in chunk)
+        for episode, columns, _ in _advance(mdp, lanes, seed, update, keep=False):
+            sums.add(episode, columns)
+            done = episode == p.episodes
+            if done:
+                means = sums.means()
+                per_value += [{k: v[i * runs:(i + 1) * runs] for k, v in means.items()}
+                              for i in range(len(chunk))]
+            final = done and len(per_value) == len(values)
+            results = ({"outcome": f"finished: {episode:,} episodes at each of "
+                                   f"{len(values)} values", "per_value": per_value}
+                       if final else {})
+            yield Snapshot(kind="step", iteration=episode, step=episode,
+                           status="budget_exhausted" if final else None, results=results,
+                           note=f"Episode {episode} at {name} = {shown}")
+
+
+def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: Update,
+             keep: bool = True) -> Iterator[tuple[int, dict[str, np.ndarray], tuple]]:
+    """The engine: one run per entry of ``lanes`` (its options: they differ at most in
+    alpha and epsilon), run i of each value from ``default_rng(seed + i % runs)``. Yields,
+    for each episode every run has finished, its number, each metric's column over the runs
+    and (with ``keep``) run 0's (flat Q, length, terminated) at its end."""
+    p, n = lanes[0], len(lanes)
+    runs, episodes = p.runs, p.episodes
+    draws = Draws([seed + i % runs for i in range(n)])
+    world = World(mdp, draws, n)
+    alphas = (np.array([float(constant_alpha(x)) for x in lanes]) if constant_alpha(p)
+              else None)
+    L = Learners(mdp, p, n, draws, update.estimates, alphas)
+    limit = p.max_steps or mdp.time_limit or DEFAULT_MAX_STEPS
+    schedules: dict[float, list[float]] = {}  # each epsilon's, by episode (from 1)
+    for x in lanes:
+        if x.epsilon not in schedules:
+            schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e in range(1, episodes + 1)]
+    eps_of = np.array([schedules[x.epsilon] for x in lanes])
+    names = ("episode_return", "episode_length", "epsilon", *world.marks)
+    done = {name: np.zeros((n, episodes)) for name in names}
+
+    everyone = np.arange(n)
+    episode = np.ones(n, dtype=np.int64)  # each run's episode (1-based)
+    t, g = np.zeros(n, dtype=np.int64), np.zeros(n)
     s = world.reset(everyone)
-    a = (L.epsilon_greedy(everyone, s, eps_of[episode]) if update.on_policy
-         else np.zeros(runs, dtype=np.intp))
+    a = (L.epsilon_greedy(everyone, s, eps_of[everyone, episode]) if update.on_policy
+         else np.zeros(n, dtype=np.intp))
     waiting: collections.deque = collections.deque()  # run 0's (q, steps, terminated)
-    shown, total0 = 0, 0
+    shown = 0
     while True:
         rows = everyone[episode <= episodes]
-        if len(waiting) >= AHEAD and rows.size and rows[0] == 0:
+        if keep and len(waiting) >= AHEAD and rows.size and rows[0] == 0:
             rows = rows[1:]  # run 0 waits for the others
         if rows.size == 0 and not waiting:
             break
         if rows.size:
-            s_now, eps = s[rows], eps_of[episode[rows]]
+            s_now, eps = s[rows], eps_of[rows, episode[rows]]
             a_now = a[rows] if update.on_policy else L.epsilon_greedy(rows, s_now, eps)
             s_next, r, terminated = world.step(rows, s_now, a_now)
             t[rows] += 1
@@ -280,11 +338,11 @@ def lockstep(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
                 fin = rows[ends]
                 k = episode[fin] - 1
                 for name, value in (("episode_return", g[fin]), ("episode_length", t[fin]),
-                                    ("epsilon", eps_of[episode[fin]])):
+                                    ("epsilon", eps[ends])):
                     done[name][fin, k] = value
                 for name, marks in world.marks.items():
                     done[name][fin, k] = marks[fin]
-                if fin[0] == 0:
+                if keep and fin[0] == 0:
                     waiting.append((L.q[0].ravel().tolist(), int(t[0]), bool(terminated[0])))
                 episode[fin] += 1
                 t[fin], g[fin] = 0, 0.0
@@ -292,14 +350,13 @@ def lockstep(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
                 if again.size:
                     s[again] = world.reset(again)
                     if update.on_policy:
-                        a[again] = L.epsilon_greedy(again, s[again], eps_of[episode[again]])
+                        a[again] = L.epsilon_greedy(again, s[again],
+                                                    eps_of[again, episode[again]])
         ready = int(episode.min()) - 1  # episodes every run has finished
         while shown < ready:
             shown += 1
-            flat, length, term = waiting.popleft()
-            total0 += length
-            yield _shown(snaps, mdp, shown, flat, length, term, total0,
-                         {name: done[name][:, shown - 1] for name in names}, sums, runs)
+            yield (shown, {name: done[name][:, shown - 1] for name in names},
+                   waiting.popleft() if keep else None)
 
 
 def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], length: int,

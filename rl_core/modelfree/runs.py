@@ -13,7 +13,7 @@ import numpy as np
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import per_run_window
 from rl_core.core.snapshot import Snapshot, WindowSums, units
-from rl_core.modelfree.lockstep import Update
+from rl_core.modelfree.lockstep import SIDE_BY_SIDE, Update, study
 from rl_core.modelfree.lockstep import lockstep as engine
 
 
@@ -64,16 +64,29 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
         yield snap.replace(metrics=metrics)
 
 
+LOCKSTEP_RUNS = 100  # from this many runs the lockstep engine is faster (cliff: 50 runs, 1.0 s
+# in lockstep against 0.5 s one by one; the maximization bias, 1000 runs: 1.7 s against 34 s)
+
+
 def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
            lockstep: Update | None = None) -> Callable:
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``). With ``lockstep`` (the method's update for the lockstep
-    engine), several runs shown episode by episode are advanced together (lockstep.py): the
-    same numbers, one numpy operation per step across the runs."""
+    engine), ``LOCKSTEP_RUNS`` runs or more shown episode by episode are advanced together
+    (lockstep.py): the same numbers, one numpy operation per step across the runs. Fewer go
+    one by one: a numpy step costs about as much as 30 to 50 steps of a box. A parameter
+    study of alpha or epsilon (``p.per_value``, with a window) runs all its values side by
+    side in lockstep (lockstep.study) and its last results hold ``per_value``."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
-        if lockstep is not None and p.runs > 1 and p.granularity == "episode":
-            yield from engine(mdp, p, seed, lockstep, per_run_window(p))
-            return
+        window, sweep = per_run_window(p), getattr(p, "per_value", None)
+        if lockstep is not None and p.granularity == "episode":
+            if (window and sweep is not None and sweep[0] in SIDE_BY_SIDE
+                    and p.runs * len(sweep[1]) >= LOCKSTEP_RUNS):
+                yield from study(mdp, p, seed, lockstep, window, sweep[0], list(sweep[1]))
+                return
+            if p.runs >= LOCKSTEP_RUNS:
+                yield from engine(mdp, p, seed, lockstep, window)
+                return
         yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
                             per_run_window(p), blocks)
     return run

@@ -16,7 +16,7 @@ from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.control_blocks import episode_blocks, finished
-from rl_core.modelfree.runs import repeated
+from rl_core.modelfree.runs import LOCKSTEP_RUNS, repeated
 
 load()
 
@@ -109,8 +109,10 @@ def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box():
     mdp = maximization_bias()
     alg = ALGORITHMS["double_q_learning"]
     box, _ = box_and_update("double_q_learning")
-    p = options(alg.params, runs=30, alpha=0.1, episodes=50, **CONSTANT)
-    same_run(list(alg.run(mdp, p, 2)), list(repeated(lambda gen: box(mdp, p, gen), 30, 2)))
+    for runs in (LOCKSTEP_RUNS - 1, LOCKSTEP_RUNS):
+        p = options(alg.params, runs=runs, alpha=0.1, episodes=20, **CONSTANT)
+        same_run(list(alg.run(mdp, p, 2)),
+                 list(repeated(lambda gen, p=p: box(mdp, p, gen), runs, 2)))
     # the book's value: Q-learning goes left far more often than Double Q-learning early
     left = [np.mean([s.metrics["left_from_a"] for s in
                      list(ALGORITHMS[a].run(mdp, options(ALGORITHMS[a].params, runs=200,
@@ -197,3 +199,29 @@ def test_control_blocks_refuse_indicators_and_watched_episodes():
     alg = ALGORITHMS["mc_control_es"]
     p = options(alg.params, runs=1, episodes=50)
     same_run(list(alg.blocks(mdp, p, 1)), list(alg.run(mdp, p, 1)))
+
+
+@pytest.mark.parametrize("name, sweep, values, given", [
+    ("sarsa", "alpha", [0.2, 0.5, 0.9], dict(episodes=30, **CONSTANT)),
+    ("expected_sarsa", "epsilon", [0.0, 0.1, 0.3], dict(alpha=0.5, episodes=30, **CONSTANT)),
+    ("double_q_learning", "alpha", [0.1, 0.4], dict(episodes=12, max_steps=40, **CONSTANT)),
+])
+def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values, given):
+    """Every value's per-run window means are those of its own run (the box's), also when
+    the values go a few at a time (LANES)."""
+    monkeypatch.setattr(engine, "LANES", 7)  # 3 runs a value: 2 values per engine
+    mdp = rl_core.make_gridworld("cliff")
+    box, update = box_and_update(name)
+    p = options(ALGORITHMS[name].params, runs=3, **given)
+    snaps = list(engine.study(mdp, p, 4, update, (3, 10), sweep, values))
+    assert [s.status for s in snaps].count("budget_exhausted") == 1 == (
+        snaps[-1].status == "budget_exhausted")
+    per_value = snaps[-1].results["per_value"]
+    assert len(per_value) == len(values)
+    for x, got in zip(values, per_value, strict=True):
+        q = options(ALGORITHMS[name].params, runs=3, **{**given, sweep: x})
+        want = list(repeated(lambda gen, q=q: box(mdp, q, gen), 3, 4, (3, 10)))
+        want = want[-1].results["per_run"]
+        assert got.keys() == want.keys()
+        for key in want:
+            assert np.array_equal(got[key], want[key]), (x, key)
