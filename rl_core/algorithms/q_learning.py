@@ -46,7 +46,7 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
 def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> None:
     """The box's update for many runs at once (modelfree/lockstep.py): target
     R + gamma max_a Q(S', a), no bootstrap at a terminal state."""
-    bootstrap = np.where(terminated, 0.0, L.q[rows, s_next].max(axis=1))
+    bootstrap = np.where(terminated, 0.0, L.rows_of(L.q, rows, s_next).max(axis=1))
     L.update(L.q, rows, s, a, r + L.p.gamma * bootstrap, L.alpha(rows, s, a))
 
 

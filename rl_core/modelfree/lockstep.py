@@ -198,25 +198,27 @@ class Learners:
                        ) -> np.ndarray:
         """An allowed action at random with probability epsilon, else a greedy one in Q."""
         explore = self.uniform(rows) < epsilon
-        values = self.q[rows, s]
-        best = values.max(axis=1, keepdims=True)
-        ties = values == best
+        values = self.rows_of(self.q, rows, s)
+        ties = values == values.max(axis=1, keepdims=True)
         count = ties.sum(axis=1)
         out = ties.argmax(axis=1)
-        second = explore | (count > 1)  # a random action, or a tie broken: one more draw
-        if second.any():
+        second = np.flatnonzero(explore | (count > 1))  # a random action or a tie: a draw
+        if second.size:
             u = self.uniform(rows[second])
-            x = explore[second]
-            chosen = np.empty(len(u), dtype=np.intp)
-            ss = s[second][x]
-            chosen[x] = self.actions[ss, (u[x] * self.n_allowed[ss]).astype(np.intp)]
-            chosen[~x] = self._pick(ties[second][~x], count[second][~x], u[~x])
-            out[second] = chosen
+            ss = s[second]
+            random = self.actions[ss, (u * self.n_allowed[ss]).astype(np.intp)]
+            out[second] = np.where(explore[second], random,
+                                   self._pick(ties[second], count[second], u))
         return out
+
+    def rows_of(self, q: np.ndarray, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Q(s, .) of each run in ``rows`` (``q[rows, s]``, gathered along one axis)."""
+        n, states, actions = q.shape
+        return q.reshape(n * states, actions).take(rows * states + s, axis=0)
 
     def expected(self, rows: np.ndarray, s: np.ndarray, epsilon: np.ndarray) -> np.ndarray:
         """sum_a pi(a|s) Q(s, a) under epsilon-greedy, summed as ``Table.expected`` sums."""
-        values = self.q[rows, s]
+        values = self.rows_of(self.q, rows, s)
         allowed = self.allowed[s]
         total = np.zeros(len(rows))
         for j in range(values.shape[1]):  # in order, as Python's sum
@@ -233,8 +235,10 @@ class Learners:
     def update(self, q: np.ndarray, rows: np.ndarray, s: np.ndarray, a: np.ndarray,
                target: np.ndarray, alpha: np.ndarray) -> None:
         """Q(S, A) <- Q(S, A) + alpha (target - Q(S, A)) in table ``q``."""
-        old = q[rows, s, a]
-        q[rows, s, a] = old + alpha * (target - old)
+        _, states, actions = q.shape
+        at, flat = (rows * states + s) * actions + a, q.reshape(-1)
+        old = flat[at]
+        flat[at] = old + alpha * (target - old)
 
 
 def lockstep(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
