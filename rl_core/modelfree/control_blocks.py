@@ -45,25 +45,31 @@ def episode_blocks(agent: Learner, episodes: int,
         take = min(size, episodes - episode)
         size = min(2 * size, LARGEST)
         base = np.array([x for row in q for x in row])  # Q at the block's start
-        where: list[int] = []
-        values: list[float] = []
+        where: list[int] = []  # the pairs each episode may have changed, their values
+        values: list[float] = []  # after it (journaled: the box's Q itself is not copied)
         ends: list[int] = []
-        points: dict[str, list] = {"episode_return": [], "episode_length": []}
-        done, totals = [], []
-        for i in range(take):
-            steps, terminated = play(episode + i + 1)
-            g = sum(x[2] for x in steps)
-            for key, value in (metrics(episode + i + 1) if metrics else {}).items():
-                points.setdefault(key, []).append(value)
-            points["episode_return"].append(g)
-            points["episode_length"].append(len(steps))
-            for x in steps:  # the pairs it may have changed, and their values now
-                where.append(x[0] * n_actions + x[1])
-                values.append(q[x[0]][x[1]])
-            ends.append(len(where))
+        returns: list[float] = []
+        lengths: list[int] = []
+        points: dict[str, list] = {"episode_return": returns, "episode_length": lengths}
+        done: list[bool] = []
+        totals: list[int] = []
+        note_w, note_v, end, total = where.append, values.append, ends.append, agent.total
+        for e in range(episode + 1, episode + take + 1):
+            steps, terminated = play(e)
+            returns.append(sum([x[2] for x in steps]))  # as the box sums them
+            lengths.append(len(steps))
+            for x in steps:
+                note_w(x[0] * n_actions + x[1])
+                note_v(q[x[0]][x[1]])
+            end(len(where))
             done.append(terminated)
-            agent.total += len(steps)
-            totals.append(agent.total)
+            total += len(steps)
+            totals.append(total)
+        agent.total = total
+        if metrics is not None:
+            for e in range(episode + 1, episode + take + 1):
+                for key, value in metrics(e).items():
+                    points.setdefault(key, []).append(value)
         at, changed = np.array(where, dtype=np.int64), np.array(values)
 
         def tables_after(i: int, base=base, at=at, changed=changed, ends=ends):
