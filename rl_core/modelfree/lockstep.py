@@ -18,6 +18,12 @@ Shown, as ``repeated`` shows it: run 0's tables at the end of each of its episod
 episode's metrics averaged over the runs once every run has finished that episode. Run 0 is
 held while it is more than ``AHEAD`` episodes ahead of the slowest run, so the copies of its
 table waiting to be shown stay bounded.
+
+Memory: every run's table at once, runs x S x A floats, and as many counts for 1/n step sizes
+(the largest run allowed, 1000 runs on a 100x100 grid, peaked at 388 MB resident with a
+constant alpha and 691 MB with 1/n; the same runs one by one as Python lists peaked at 9.8 GB).
+Below ``runs.LOCKSTEP_RUNS`` runs the box goes one run after another: a numpy step costs about
+as much as 30 to 50 of its steps.
 """
 
 from __future__ import annotations
