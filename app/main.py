@@ -8,7 +8,7 @@ from fastapi import FastAPI
 from app import middleware
 from app.compression import Gzip
 from app.encoder import dumps
-from app.routes import api, health, pages, static, studies
+from app.routes import api, classes, health, pages, static, studies
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse
@@ -28,6 +28,7 @@ def warm_up() -> None:
 async def lifespan(_app: FastAPI):
     await anyio.to_thread.run_sync(warm_up)  # also starts the worker threads
     yield
+    classes.shutdown()  # the class stores' watches and writer threads
 
 
 # No /docs or /redoc: FastAPI's pages load Swagger UI and ReDoc from a CDN, and a classroom must
@@ -42,5 +43,6 @@ app.add_middleware(Gzip)  # outermost: it compresses what the others answer
 app.include_router(health.router)
 app.include_router(api.router)
 app.include_router(studies.router)
+app.include_router(classes.router)
 app.include_router(pages.router)
 app.include_router(static.router)

@@ -21,6 +21,13 @@ class Settings(Limits):
     cache_mb: int = 64  # RLC_CACHE_MB: memory for recordings of finished runs (0: none)
     stall_seconds: float = 30.0  # RLC_STALL_SECONDS: a stream whose client read nothing ends
     recordings_dir: str = ""  # RLC_RECORDINGS_DIR: recordings shared by workers (set by --workers)
+    # Classroom mode (app.classes)
+    data_dir: str = ""  # RLC_DATA_DIR: the class database ("": ~/.local/share/rl-classroom)
+    class_store: str = ""  # RLC_CLASS_STORE: "" (SQLite in RLC_DATA_DIR) or redis://host:port/db
+    max_classes: int = 100  # RLC_MAX_CLASSES: live classes in the store
+    max_students: int = 500  # RLC_MAX_STUDENTS: students who may join one class
+    max_questions: int = 200  # RLC_MAX_QUESTIONS: questions one class may ask
+    class_idle_seconds: float = 14_400.0  # RLC_CLASS_IDLE_SECONDS: a class with no activity ends
 
     @classmethod
     def from_env(cls) -> Settings:
