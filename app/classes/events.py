@@ -11,6 +11,7 @@ students' streams are open (the teacher's connected and following counts).
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import time
 from collections.abc import AsyncIterator
@@ -119,8 +120,15 @@ class Hub:
                     continue
 
 
+@functools.lru_cache(maxsize=64)
+def wire(e: Event) -> bytes:
+    """An event as SSE, written once for all the class's streams on this worker."""
+    return format_sse_event(event=e.kind, data_str=e.data, id=str(e.id))
+
+
 def sse(e: Event, **fields) -> bytes:
-    return format_sse_event(event=e.kind, data_str=e.data, id=str(e.id), **fields)
+    return format_sse_event(event=e.kind, data_str=e.data, id=str(e.id), **fields) if fields \
+        else wire(e)
 
 
 PING = format_sse_event(comment="ping")
