@@ -137,13 +137,19 @@ class RedisStore(Store):
             students, seen = pipe.execute()
         return {t: {**json.loads(v), "seen": float(seen.get(t, 0))} for t, v in students.items()}
 
-    def set_following(self, code: str, token: str, following: bool) -> bool:
+    def _update(self, code: str, token: str, **changes: Any) -> bool:
         key = f"rlc:{code}:students"
         raw = self.r.hget(key, token)
         if raw is None:
             return False
-        self.r.hset(key, token, json.dumps({**json.loads(raw), "following": following}))
+        self.r.hset(key, token, json.dumps({**json.loads(raw), **changes}))
         return True
+
+    def set_following(self, code: str, token: str, following: bool) -> bool:
+        return self._update(code, token, following=following)
+
+    def rename(self, code: str, token: str, name: str | None) -> bool:
+        return self._update(code, token, name=name)
 
     def seen(self, code: str, tokens: list[str], at: float) -> None:
         if tokens:

@@ -150,13 +150,25 @@ class Classes:
         return {"student": token}
 
     def follow(self, code: str, body: Any) -> dict:
+        """A student follows the teacher or wanders (``following``), or gives a name."""
         found = self.find(code)
-        if not isinstance(body, dict) or not isinstance(body.get("following"), bool):
-            raise ClassError("following", "following must be true or false")
-        if not isinstance(body.get("student"), str) or not self.store.set_following(
-                found["code"], body["student"], body["following"]):
+        if not isinstance(body, dict) or not isinstance(body.get("student"), str):
             raise ClassError("student", "student must be a token from POST .../students")
-        return {"following": body["following"]}
+        token, out = body["student"], {}
+        if "following" in body:
+            if not isinstance(body["following"], bool):
+                raise ClassError("following", "following must be true or false")
+            if not self.store.set_following(found["code"], token, body["following"]):
+                raise ClassError("student", "student must be a token from POST .../students")
+            out["following"] = body["following"]
+        if "name" in body:
+            name = checked_name(body["name"])
+            if not self.store.rename(found["code"], token, name):
+                raise ClassError("student", "student must be a token from POST .../students")
+            out["name"] = name
+        if not out:
+            raise ClassError("following", "give following (true or false) or name")
+        return out
 
     # -- questions ------------------------------------------------------------------------------
 

@@ -245,6 +245,11 @@ class SQLiteStore(Store):
             "UPDATE students SET following = ? WHERE code = ? AND token = ?",
             (int(following), code, token)).rowcount == 1)
 
+    def rename(self, code: str, token: str, name: str | None) -> bool:
+        return self._write(lambda conn: conn.execute(
+            "UPDATE students SET name = ? WHERE code = ? AND token = ?",
+            (name, code, token)).rowcount == 1)
+
     def seen(self, code: str, tokens: list[str], at: float) -> None:
         def job(conn: sqlite3.Connection) -> None:
             conn.executemany("UPDATE students SET seen = ? WHERE code = ? AND token = ?",

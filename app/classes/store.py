@@ -79,6 +79,10 @@ class Store(ABC):
         """False if there is no such student."""
 
     @abstractmethod
+    def rename(self, code: str, token: str, name: str | None) -> bool:
+        """A student's display name; False if there is no such student."""
+
+    @abstractmethod
     def seen(self, code: str, tokens: list[str], at: float) -> None:
         """These students' streams are open at ``at`` (0: they closed)."""
 

@@ -138,7 +138,8 @@ async def join(classes: ClassesDep, code: str, body: BodyDep) -> dict:
 
 @router.post("/{code}/presence")
 async def presence(classes: ClassesDep, code: str, body: BodyDep) -> dict:
-    """A student follows the teacher or wanders: ``{"student", "following": bool}``."""
+    """A student follows the teacher or wanders (``{"student", "following": bool}``), or
+    gives a display name (``{"student", "name"}``)."""
     return await call(classes.follow, code, body)
 
 

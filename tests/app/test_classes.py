@@ -328,6 +328,13 @@ def test_a_name_is_kept_as_given_and_escaped_only_where_shown(base):
     post(base, made, f"/questions/{qid}/answers", {"student": student, "answer": "a"}, key=False)
     data = httpx.get(f"{base}/api/classes/{made['code']}/export", headers=teacher(made)).json()
     assert data["questions"][0]["answers"][0]["name"] == "<b>Ann</b> & =1+1"
+    # a name given later (a student joins anonymously, then names themself)
+    r = post(base, made, "/presence", {"student": student, "name": "  Ann\tB  "}, key=False)
+    assert r.json() == {"name": "Ann B"}
+    r = post(base, made, "/presence", {"student": student, "name": "y" * 41}, key=False)
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "name"
+    data = httpx.get(f"{base}/api/classes/{made['code']}/export", headers=teacher(made)).json()
+    assert data["questions"][0]["answers"][0]["name"] == "Ann B"
 
 
 def test_the_value_answer_is_the_next_frames_v_and_the_mistakes_are_named(base):
