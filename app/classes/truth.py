@@ -44,9 +44,11 @@ def checked_query(page: str, query: str, settings: Settings) -> str:
     query = query.lstrip("?")
     if any(ord(c) < 32 for c in query):
         raise ClassError("query", "query must not hold control characters")
-    if page == "lab":
+    if page == "lab":  # its canonical form: the same run, and no form's marks
         try:
-            run_spec(query, settings)
+            raw = {k: v for k, v in single_values(QueryParams(query)).items()
+                   if k != "submitted"}
+            return parse(raw, settings).query()
         except SpecError as e:
             raise ClassError("query", f"query: {e.detail()[0]['msg']}") from None
     else:

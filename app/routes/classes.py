@@ -11,13 +11,16 @@ from typing import Annotated, Any
 import anyio
 from fastapi import APIRouter, Depends, Header, HTTPException, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
 
 from app.classes.events import Hub, class_events
-from app.classes.model import ClassError
+from app.classes.model import ALPHABET, ClassError, normal_code
+from app.classes.qr import encode as qr_encode
+from app.classes.qr import svg_path
 from app.classes.service import Classes, Forbidden, NotFound
 from app.classes.store import Full
 from app.deps import SettingsDep
+from app.routes import pages
 from app.routes.api import last_event_id
 from app.settings import Settings
 from app.stalls import RunStream
@@ -195,3 +198,69 @@ async def export(classes: ClassesDep, code: str, key: KeyDep = None,
         return Response(Classes.export_csv(data), media_type="text/csv; charset=utf-8",
                         headers=headers)
     return JSONResponse(data, headers=headers)
+
+
+# -- the pages: /class/CODE (students), /class/CODE/teach, /class/CODE/projector -------------
+
+pages_router = APIRouter(include_in_schema=False)
+ROLES = {"": "student", "/teach": "teacher", "/projector": "projector"}
+ASKED = {"lab": [("value", "V(s) after the next backup"), ("action", "the greedy action"),
+                 ("yes_no", "reaches the goal?")]}
+
+
+def student_url(request: Request, code: str) -> str:
+    """The address students open: this one, or, when the teacher's browser is on this machine
+    (localhost), this machine's address on its network (what a phone can reach)."""
+    host = request.url.hostname or "localhost"
+    port = request.url.port
+    if host in ("localhost", "127.0.0.1", "::1"):
+        from app.cli.serve import lan_addresses
+
+        found = lan_addresses()
+        host = found[0] if found else host
+    netloc = f"[{host}]" if ":" in host else host
+    return f"{request.url.scheme}://{netloc}{f':{port}' if port else ''}/class/{code}"
+
+
+@pages_router.get("/class", response_class=HTMLResponse)
+async def find(request: Request, s: SettingsDep, code: str = "") -> Response:
+    """The form of the 404 page: a typed code, to its class."""
+    typed = normal_code(code)
+    if typed and all(c.isalnum() for c in typed):
+        return RedirectResponse(f"/class/{typed}", status_code=303)
+    return missing(request, s, code)
+
+
+def missing(request: Request, s: Settings, code: str) -> HTMLResponse:
+    hours = s.class_idle_seconds / 3600
+    idle = f"{hours:g} hours" if hours >= 1 else f"{s.class_idle_seconds / 60:g} minutes"
+    return pages.templates.TemplateResponse(request, "class_missing.html", {
+        "code": code[:12], "alphabet": " ".join(ALPHABET), "idle": idle}, status_code=404)
+
+
+@pages_router.get("/class/{code}{role:path}", response_class=HTMLResponse)
+async def class_page(request: Request, s: SettingsDep, code: str, role: str) -> Response:
+    """The class's page: its lab (compare, study) page with the class bar, for a student, the
+    teacher or the projector."""
+    if role not in ROLES:
+        raise HTTPException(404)
+    classes = served(s)[0]
+    try:
+        found = await anyio.to_thread.run_sync(classes.find, code)
+    except NotFound:
+        return missing(request, s, code)
+    if found["code"] != code:  # as typed (lower case, spaces): the class's own address
+        return RedirectResponse(f"/class/{found['code']}{role}", status_code=303)
+    url = student_url(request, found["code"])
+    width, path = svg_path(qr_encode(url))
+    scope = {**request.scope, "query_string": found["query"].encode(), "state": {}}
+    page = Request(scope, request.receive)
+    page.state.classroom = {
+        "code": found["code"], "role": ROLES[role], "student_url": url,
+        "projector_path": f"/class/{found['code']}/projector",
+        "qr": {"width": width, "path": path}, "kinds": ASKED.get(found["page"], [])}
+    handler = {"lab": pages.lab, "compare": pages.compare, "study": pages.study}[found["page"]]
+    response = await anyio.to_thread.run_sync(handler, page, s)
+    response.headers["Cache-Control"] = "no-store"  # a class's page follows its class
+    response.headers["Referrer-Policy"] = "no-referrer"
+    return response
