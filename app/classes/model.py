@@ -67,7 +67,7 @@ class Cursor:
 
     frame: int = 0
     playing: bool = False
-    speed: float = 1.0
+    speed: float = 20.0  # frames a second (0: live, the newest frame), as the lab's timeline
     overlays: list[str] = field(default_factory=list)
     pacing: str = "follow"  # "follow": students snap to the teacher; "free": they roam
 
@@ -92,8 +92,9 @@ class Cursor:
             raise ClassError("playing", "playing must be true or false")
         speed = values["speed"]
         if isinstance(speed, bool) or not isinstance(speed, int | float) or not (
-                math.isfinite(speed) and 0 < speed <= 1000):
-            raise ClassError("speed", "speed must be a number above 0, at most 1000")
+                math.isfinite(speed) and 0 <= speed <= 1000):
+            raise ClassError("speed", "speed must be frames a second, 0 (live: the newest "
+                             "frame) to 1000")
         overlays = values["overlays"]
         if not isinstance(overlays, list) or len(overlays) > MAX_OVERLAYS or not all(
                 isinstance(o, str) and 0 < len(o) <= 40 for o in overlays):

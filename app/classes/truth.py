@@ -158,10 +158,10 @@ def _value(run: Run, frame: int, s: int) -> dict:
     update = explained.get("update")
     loose = 0.5 * 10.0 ** -precision + 1e-9  # the frame rounds V to ``precision`` decimals
     if terms and not terms.get("absorbing") and abs(terms["value"] - true) <= loose:
-        wrong = _dp_mistakes(terms)
+        wrong = _backup_mistakes(terms)
         inputs += [o["v_next"] for a in terms["actions"] for o in a["outcomes"]]
     elif update and _explains(update, after, s, true, loose):
-        wrong = _td_mistakes(update, after, s, run.spec["gamma"])
+        wrong = _sample_mistakes(update, after, s, run.spec["gamma"])
         inputs += [update.get("bootstrap", 0.0)]
     tolerance = value_tolerance(inputs, precision)
     if old is not None:
@@ -187,7 +187,7 @@ def _explains(u: dict, after: Tables, s: int, true: float, loose: float) -> bool
     return abs(new - row[u["a"]]) <= loose and abs(max(row) - true) <= loose
 
 
-def _dp_mistakes(terms: dict) -> list[dict]:
+def _backup_mistakes(terms: dict) -> list[dict]:
     """The backup recomputed with a mistake: gamma forgotten, the other way of combining
     the actions (max for an evaluation, the equiprobable mean for a control backup)."""
     actions = terms["actions"]
@@ -210,8 +210,8 @@ def _dp_mistakes(terms: dict) -> list[dict]:
     return out
 
 
-def _td_mistakes(u: dict, after: Tables, s: int, gamma: float) -> list[dict]:
-    """A TD update with gamma forgotten (R + V(S') for R + gamma V(S')), as V(s) shows it."""
+def _sample_mistakes(u: dict, after: Tables, s: int, gamma: float) -> list[dict]:
+    """A sampled update with gamma forgotten (R + V(S') for R + gamma V(S')), as V(s) shows it."""
     if u["terminated"] or gamma == 1 or "g" in u:
         return []
     new = u["old"] + u["alpha"] * (u["r"] + u["bootstrap"] - u["old"])

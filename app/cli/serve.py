@@ -15,6 +15,9 @@ import time
 from contextlib import suppress
 
 ALL_INTERFACES = ("0.0.0.0", "::", "")
+# A class's event streams never end by themselves: on Ctrl-C a server gives open requests this
+# long, then closes them (rather than waiting for every student to leave).
+GRACE_SECONDS = 3
 
 
 def port_number(text: str) -> int:
@@ -145,7 +148,8 @@ def serve(argv: list[str]) -> int:
 
     if args.reload or args.workers == 1:
         uvicorn.run("app.main:app", host=args.host, port=args.port,
-                    http=HeaderTimeoutH11Protocol, log_level="info", **reload)
+                    http=HeaderTimeoutH11Protocol, log_level="info",
+                    timeout_graceful_shutdown=GRACE_SECONDS, **reload)
         return 0
     return serve_workers(args.host, args.port, args.workers)
 
@@ -199,7 +203,8 @@ def run_worker(sock: socket.socket, host: str, port: int, parent: int) -> None:
     from app.serving import HeaderTimeoutH11Protocol
 
     config = uvicorn.Config("app.main:app", host=host, port=port,
-                            http=HeaderTimeoutH11Protocol, log_level="info")
+                            http=HeaderTimeoutH11Protocol, log_level="info",
+                            timeout_graceful_shutdown=GRACE_SECONDS)
     uvicorn.Server(config).run(sockets=[sock])
 
 

@@ -163,9 +163,11 @@ function initClass(bar) {
     here = e.detail;
     if (seeking) return;
     if (teacher) {
-      // a user's move goes at once (at most 5 a second); playing, the frame every second
-      clearTimeout(postTimer);
-      postTimer = setTimeout(() => postCursor(here), e.detail.user ? 200 : 1000);
+      // a move of the teacher's goes at once (at most 6 a second); playing, the frame every
+      // second, so a student's page that plays on its own does not drift
+      const send = () => { postTimer = null; postCursor(here); };
+      if (e.detail.user) { clearTimeout(postTimer); postTimer = setTimeout(send, 150); }
+      else if (!postTimer) postTimer = setTimeout(send, 1000);
     } else if (e.detail.user && cursor && cursor.pacing !== "free") setFollowing(false);
   });
   if (runView) runView.addEventListener("run:cell", (e) => {

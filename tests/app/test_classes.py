@@ -526,3 +526,27 @@ def test_the_teacher_key_is_in_no_public_answer(base):
         r = httpx.get(f"{base}/class/{made['code']}{page}")
         public.append(r.text)
     assert all(key not in text for text in public)
+
+
+def test_a_dropped_redis_subscription_loses_no_event(redis_url):
+    """Redis drops a subscriber past its output-buffer limit (here: killed outright); the
+    worker's watch reconnects and re-reads the class's log, so its students miss nothing."""
+    import redis
+
+    s = Settings(class_store=redis_url)
+    app.dependency_overrides[get_settings] = lambda: s
+    try:
+        with serving(app) as port:
+            base = f"http://127.0.0.1:{port}"
+            made = make(base)
+            events = Events(base, made["code"])
+            try:
+                events.next()
+                redis.Redis.from_url(redis_url).client_kill_filter(_type="pubsub")
+                advance(base, made, 5)  # published while nobody of this worker listens
+                e = events.next()
+                assert e["event"] == "state" and e["data"]["cursor"]["frame"] == 5
+            finally:
+                events.close()
+    finally:
+        app.dependency_overrides.clear()
