@@ -65,7 +65,7 @@ def new_token() -> str:
 class Cursor:
     """What every page of the class shows: the frame, playing or not, speed, overlays."""
 
-    frame: int = 0
+    frame: int = 1  # the frame a lab opens on (0: before the first)
     playing: bool = False
     speed: float = 20.0  # frames a second (0: live, the newest frame), as the lab's timeline
     overlays: list[str] = field(default_factory=list)

@@ -22,8 +22,8 @@ from app.runner import Run, RunTimeout
 from app.settings import Settings
 from app.spec import RunSpec, SpecError, parse, single_values
 
-PROMPTS = {"value": "What will V({state}) be after the next backup?",
-           "action": "Which action will the greedy policy take in {state}?",
+PROMPTS = {"value": "What will V(s) be after the next backup, for s = {state}?",
+           "action": "Which action will the greedy policy take in s = {state}?",
            "yes_no": "Will this episode reach the goal?",
            "choice": "Which one?"}
 

@@ -114,7 +114,7 @@ function histogram(box, q) {
 function truthText(q) {
   const a = q.answer;
   if (!a || a.value === null || a.value === undefined) return "This question has no single right answer.";
-  if (q.kind === "value") return `V(${q.state_name}) at frame ${a.frame} is ${Number(a.value).toFixed(4).replace(/0+$/, "").replace(/\.$/, "")} (answers within ±${a.tolerance} count).`;
+  if (q.kind === "value") return `V(s) for s = ${q.state_name} at frame ${a.frame} is ${Number(a.value).toFixed(4).replace(/0+$/, "").replace(/\.$/, "")} (answers within ±${a.tolerance} count).`;
   if (q.kind === "action") return `The greedy policy in ${q.state_name} takes ${a.value}.`;
   if (q.kind === "yes_no") return `Episode ${a.episode} ${a.value === "yes" ? "reaches the goal" : "does not reach the goal"}${a.ends_in ? ` (it ends in ${a.ends_in})` : ""}.`;
   return `The answer is ${a.value}.`;
@@ -297,7 +297,7 @@ function initClass(bar) {
       showCounts(data);
       if (!teacher && following && cursor.pacing !== "free") seek(cursor);
       if (!teacher && cursor.pacing === "free" && followBtn) followBtn.hidden = true;
-      if (teacher && !here) seek(cursor);  // the teacher's page reopened: where the class is
+      if (teacher && !here && cursor.frame > 0) seek(cursor);  // reopened: where the class is
       if (data.question && (!question || data.question.id !== question.id || data.question.status !== question.status)) showQuestion(data.question);
     } else if (kind === "question" || kind === "reveal") showQuestion(data);
   }

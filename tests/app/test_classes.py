@@ -201,7 +201,7 @@ def test_students_follow_the_teacher_and_a_late_joiner_lands_on_the_current_fram
     early = Events(base, made["code"])
     try:
         first = early.next()
-        assert first["event"] == "state" and first["data"]["cursor"]["frame"] == 0
+        assert first["event"] == "state" and first["data"]["cursor"]["frame"] == 1
         advance(base, made, 3)
         moved = early.next()
         assert moved["event"] == "state" and moved["data"]["cursor"]["frame"] == 3

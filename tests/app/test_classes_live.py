@@ -72,7 +72,7 @@ def follow_everywhere(bases: list[str], made: dict, n: int) -> None:
     streams = [Events(bases[i % len(bases)], made["code"]) for i in range(n)]
     try:
         for s in streams:
-            assert s.next()["data"]["cursor"]["frame"] == 0
+            assert s.next()["data"]["cursor"]["frame"] == 1
         post(bases[0], made, "/cursor", {"frame": 7})
         for s in streams:
             e = s.next()
