@@ -5,8 +5,8 @@ Run:  python benchmarks/classroom.py [--students 300] [--moves 10] [--only NAME]
 
 For each setting (one worker; ``--workers 2`` sharing SQLite; two server processes sharing a
 redis-server started here; ten classes of 30 at once; ``--workers 2`` with a worker killed
-mid-question): every student registers, opens the class's event stream over a raw socket,
-and reads it; the teacher moves the cursor ``--moves`` times and each student's delay is the
+mid-question): every student registers, opens the class's event stream over a raw socket
+(asking for gzip, as a browser does: the app compresses streams), and reads it; the teacher moves the cursor ``--moves`` times and each student's delay is the
 arrival of that state event minus the moment the teacher's request was sent. Then the teacher
 asks a question and every student answers at a random moment within 5 s (a client retries an
 answer that got no acknowledgement, as a page does); the answers are then counted in the store
@@ -45,6 +45,7 @@ TIMEOUT = 20.0
 QUERY = "env=gridworld&preset=sb-4x4&algorithm=policy_evaluation&granularity=state"
 ANSWER_WINDOW = 5.0
 TEACHER_POLL = 0.5
+ENCODING = "Accept-Encoding: gzip, deflate, br\r\n"  # as a browser asks
 
 
 async def request(port: int, method: str, path: str, body: dict | None = None,
@@ -100,7 +101,7 @@ class Student:
             try:
                 resume = f"Last-Event-ID: {last}\r\n" if last is not None else ""
                 writer.write((f"GET /api/classes/{self.code}/events?student={self.token} "
-                              f"HTTP/1.1\r\nHost: {HOST}\r\n{resume}\r\n").encode())
+                              f"HTTP/1.1\r\nHost: {HOST}\r\n{resume}{ENCODING}\r\n").encode())
                 head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), TIMEOUT)
                 body, text = Body(head), b""
                 while True:

@@ -550,3 +550,39 @@ def test_a_dropped_redis_subscription_loses_no_event(redis_url):
                 events.close()
     finally:
         app.dependency_overrides.clear()
+
+
+def test_the_class_pages(base):
+    made = make(base)
+    code = made["code"]
+    student = httpx.get(f"{base}/class/{code}")
+    assert student.status_code == 200 and student.headers["cache-control"] == "no-store"
+    assert f'data-class-code="{code}"' in student.text
+    assert 'data-class-role="student"' in student.text
+    assert 'data-run-view' in student.text and "class-qr" not in student.text
+    teach = httpx.get(f"{base}/class/{code}/teach").text
+    assert 'data-class-role="teacher"' in teach and "data-ask=" in teach
+    projector = httpx.get(f"{base}/class/{code}/projector").text
+    assert 'class="classroom projector"' in projector and "class-qr" in projector
+    assert f"/class/{code}</a>" in projector  # the address students open, beside its QR code
+    for page in (student.text, teach, projector):
+        assert made["teacher_key"] not in page
+    assert httpx.get(f"{base}/class/{code.lower()}", follow_redirects=True).url.path == \
+        f"/class/{code}"
+    missing = httpx.get(f"{base}/class/QQQQQ/teach")
+    assert missing.status_code == 404 and "There is no class QQQQQ" in missing.text
+    found = httpx.get(f"{base}/class", params={"code": code.lower()}, follow_redirects=True)
+    assert found.url.path == f"/class/{code}"
+    bad = httpx.get(f"{base}/class/%3Cscript%3E")
+    assert bad.status_code == 404 and "<script>" not in bad.text  # escaped
+
+
+def test_teach_this_is_on_the_lab_compare_and_study_pages(base):
+    pages = {"lab": "/lab?env=gridworld&preset=sb-4x4",
+             "compare": "/compare?env=gridworld&preset=cliff&algorithm=sarsa&algorithm=q_learning",
+             "study": "/study?env=bandit&algorithm=epsilon_greedy&sweep=epsilon"
+                      "&values=2^-7..2^-2&metric=average_reward"}
+    for page, url in pages.items():
+        html = httpx.get(base + url).text
+        assert f'data-teach="{page}"' in html, page
+        assert "js/class" in html  # its module
