@@ -6,12 +6,13 @@ Run:  python benchmarks/classroom.py [--students 300] [--moves 10] [--only NAME]
 For each setting (one worker; ``--workers 2`` sharing SQLite; two server processes sharing a
 redis-server started here; ten classes of 30 at once; ``--workers 2`` with a worker killed
 mid-question): every student registers, opens the class's event stream over a raw socket
-(asking for gzip, as a browser does: the app compresses streams), and reads it; the teacher moves the cursor ``--moves`` times and each student's delay is the
-arrival of that state event minus the moment the teacher's request was sent. Then the teacher
-asks a question and every student answers at a random moment within 5 s (a client retries an
-answer that got no acknowledgement, as a page does); the answers are then counted in the store
-itself (the SQLite file, or Redis), and the teacher, polling the question every 0.5 s as the
-teacher's page does, must see the count within 1 s of the last answer. Printed: a table, the
+(asking for gzip, as a browser does: the app compresses streams) and reads it; the teacher
+moves the cursor ``--moves`` times, and each student's delay is the arrival of that state
+event minus the moment the teacher's request was sent. Then the teacher asks a question and
+every student answers at a random moment within 5 s (a client retries an answer that got no
+acknowledgement, as a page does); the answers are then counted in the store itself (the
+SQLite file, or Redis), and the teacher, polling the question every 0.5 s as the teacher's
+page does, must see the count within 1 s of the last answer. Printed: a table, the
 load average beside each figure. Bounded: at most 1000 students, loopback only, every read
 has a timeout, the servers (and Redis) are stopped at the end.
 """
