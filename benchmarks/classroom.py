@@ -38,7 +38,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 from load import Body, children  # noqa: E402  (same folder)
-from stream import Server, free_port  # noqa: E402
+from stream import Server, cpu_seconds, free_port  # noqa: E402
 
 HOST = "127.0.0.1"  # loopback only, by design
 MAX_STUDENTS = 1000
@@ -125,7 +125,8 @@ class Student:
             await asyncio.sleep(0.2)
 
 
-async def one_class(ports: list[int], n: int, moves: int, kill=None) -> dict:
+async def one_class(ports: list[int], n: int, moves: int, together: asyncio.Barrier,
+                    kill=None, cpu=lambda: 0.0) -> dict:
     """A class of ``n`` students spread over ``ports``: delays of the state events, answers
     recorded, the teacher's view of the count."""
     def port_of(i=[0]) -> int:  # noqa: B006 (round robin over the servers)
@@ -139,7 +140,8 @@ async def one_class(ports: list[int], n: int, moves: int, kill=None) -> dict:
               ["student"] for _ in range(n)]
     students = [Student(ports[i % len(ports)], code, t) for i, t in enumerate(tokens)]
     await asyncio.wait_for(asyncio.gather(*(s.ready.wait() for s in students)), 60)
-    delays = []
+    await together.wait()  # every class set up: they are taught at the same time
+    delays, cpu0 = [], cpu()
     for move in range(1, moves + 1):
         t0 = time.perf_counter()
         status, state = await retried(port_of, "POST", f"/api/classes/{code}/cursor",
@@ -151,6 +153,7 @@ async def one_class(ports: list[int], n: int, moves: int, kill=None) -> dict:
             await asyncio.sleep(0.01)
         delays += [s.arrived.get(version, float("inf")) - t0 for s in students]
         await asyncio.sleep(0.3)
+    moving_cpu = cpu() - cpu0  # the servers' CPU while the cursor moved (all classes')
     status, q = await retried(port_of, "POST", f"/api/classes/{code}/questions",
                               {"kind": "choice", "choices": ["a", "b", "c"]}, key)
     qid = q["id"]
@@ -182,7 +185,7 @@ async def one_class(ports: list[int], n: int, moves: int, kill=None) -> dict:
     for s in students:
         s.task.cancel()
     await asyncio.gather(*(s.task for s in students), return_exceptions=True)
-    return {"code": code, "qid": qid, "delays": delays, "acked": len(acked),
+    return {"code": code, "qid": qid, "delays": delays, "acked": len(acked), "cpu": moving_cpu,
             "teacher": seen_at - max(acked) if acked else float("nan")}
 
 
@@ -217,12 +220,15 @@ def row(name: str, results: list[dict], stored: list[int], n: int) -> dict:
             "p50": np.percentile(delays, 50), "p99": np.percentile(delays, 99),
             "max": delays.max(), "acked": sum(r["acked"] for r in results),
             "stored": sum(stored), "teacher": max(r["teacher"] for r in results),
+            # CPU of the servers per state event handed to a student, while the cursor moved
+            "cpu_us": max(r["cpu"] for r in results) / len(delays) * 1e6,
             "load": os.getloadavg()[0]}
 
 
-async def classes_at_once(ports, count, n, moves, kill=None):
-    return await asyncio.gather(*(one_class(ports, n, moves, kill if i == 0 else None)
-                                  for i in range(count)))
+async def classes_at_once(ports, count, n, moves, kill=None, cpu=lambda: 0.0):
+    together = asyncio.Barrier(count)
+    return await asyncio.gather(*(one_class(ports, n, moves, together, kill if i == 0 else None,
+                                            cpu) for i in range(count)))
 
 
 def run(name: str, students: int, moves: int, data: str) -> dict:
@@ -252,7 +258,18 @@ def run(name: str, students: int, moves: int, data: str) -> dict:
                 os.kill(workers[0], signal.SIGKILL)
                 print(f"  killed worker {workers[0]} mid-question", flush=True)
         ports = [s.port for s in servers]
-        results = asyncio.run(classes_at_once(ports, count, n, moves, kill))
+
+        def cpu() -> float:  # every server process (and its workers)
+            pids = [s.proc.pid for s in servers]
+            pids += [c for p in pids for c in children(p)]
+            total = 0.0
+            for p in pids:
+                try:
+                    total += cpu_seconds(p)
+                except OSError:  # a worker killed meanwhile
+                    pass
+            return total
+        results = asyncio.run(classes_at_once(ports, count, n, moves, kill, cpu))
         if "RLC_CLASS_STORE" in env:
             stored = [stored_redis(env["RLC_CLASS_STORE"], r["code"], r["qid"]) for r in results]
         else:
@@ -283,12 +300,14 @@ def main() -> None:
           f"answers sent within {ANSWER_WINDOW:g} s; the teacher polls every "
           f"{TEACHER_POLL:g} s; load = 1-min load average when the figure was taken "
           f"({os.cpu_count()} cores)\n")
-    print(f"{'setting':26} {'students':>8} {'p50':>7} {'p99':>7} {'max':>7} {'acked':>6} "
-          f"{'stored':>6} {'teacher s':>9} {'load':>5}")
+    print(f"{'setting':26} {'students':>8} {'p50':>7} {'p99':>7} {'max':>7} {'cpu us':>7} "
+          f"{'acked':>6} {'stored':>6} {'teacher s':>9} {'load':>5}")
     for r in rows:
         print(f"{r['setting']:26} {r['students']:8d} {r['p50']:7.1f} {r['p99']:7.1f} "
-              f"{r['max']:7.1f} {r['acked']:6d} {r['stored']:6d} {r['teacher']:9.2f} "
-              f"{r['load']:5.2f}")
+              f"{r['max']:7.1f} {r['cpu_us']:7.0f} {r['acked']:6d} {r['stored']:6d} "
+              f"{r['teacher']:9.2f} {r['load']:5.2f}")
+    print("\ncpu us: the servers' CPU per state event handed to one student while the cursor "
+          "moved (10 moves apart by 0.3 s: also what idle streams cost meanwhile)")
 
 
 if __name__ == "__main__":

@@ -67,6 +67,7 @@ class Hub:
                 return
             loop.call_soon_threadsafe(self._dispatch, events)
         self._stop = self.classes.store.watch(on_events)
+        self.classes.published = lambda event: on_events([event])
         self._presence = loop.create_task(self._present())
 
     def stop(self) -> None:
@@ -95,8 +96,14 @@ class Hub:
             for code in list(self.subs):
                 self.loop.create_task(self._reread(code))
             return
+        gaps = set()
         for e in events:
-            if e.id <= self.last.get(e.code, 0) and e.code in self.last:
+            last = self.last.get(e.code)
+            if e.code in gaps or (last is not None and e.id <= last):
+                continue  # handed on already (this worker's own, then its watch's copy)
+            if last is not None and e.id > last + 1 and e.code in self.subs:
+                gaps.add(e.code)  # another worker's event is not here yet: read the log,
+                self.loop.create_task(self._reread(e.code))  # so they go out in order
                 continue
             self.last[e.code] = e.id
             for sub in self.subs.get(e.code, ()):

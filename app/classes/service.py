@@ -9,6 +9,7 @@ import io
 import json
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from typing import Any
 
@@ -47,6 +48,9 @@ class Classes:
         self.settings = settings
         self._store: Store | None = None
         self._lock = threading.Lock()
+        # Called (from a worker thread) with each event this process writes: its own students
+        # get it at once, not at the store's next look (the other workers' watches see it).
+        self.published: Callable[[Event], None] = lambda event: None
 
     @property
     def store(self) -> Store:
@@ -127,6 +131,7 @@ class Classes:
         cursor = asdict(Cursor.checked(body, Cursor(**found["cursor"])))
         event = self.store.append(found["code"], "state", lambda eid: self.public_state(
             {**found, "cursor": cursor}, eid), cursor=cursor)
+        self.published(event)
         return json.loads(event.data)
 
     def state_event(self, code: str) -> Event:
@@ -203,10 +208,11 @@ class Classes:
                                                        else None)
         default = truth.PROMPTS[kind].format(state=question.get("state_name") or "s")
         question["prompt"] = checked_prompt(body.get("prompt"), default)
-        qid, _ = self.store.add_question(
+        qid, event = self.store.add_question(
             found["code"], question, self.settings.max_questions,
             lambda qid, eid: self._public({**question, "id": qid, "status": "open"},
                                           found["code"], None, answered=0))
+        self.published(event)
         return {"id": qid}
 
     def _question(self, code: str, qid: int) -> dict:
@@ -222,8 +228,8 @@ class Classes:
             return self._public(q, found["code"], None)
         kind = "reveal" if status == "revealed" else "question"
         revealed = {**q, "status": status}
-        self.store.set_status(found["code"], qid, status, lambda eid: (
-            kind, self._public(revealed, found["code"], None)))
+        self.published(self.store.set_status(found["code"], qid, status, lambda eid: (
+            kind, self._public(revealed, found["code"], None))))
         return self._public(revealed, found["code"], None)
 
     def answer(self, code: str, qid: int, body: Any) -> dict:
