@@ -152,12 +152,13 @@ function initClass(bar) {
   if (followBtn) followBtn.addEventListener("click", () => setFollowing(true));
 
   // -- the teacher's cursor ------------------------------------------------------------------
+  let postedAt = 0;
+  const cursorText = (c) => JSON.stringify({ frame: c.frame, playing: c.playing, speed: c.speed });
   function postCursor(c) {
-    const body = { frame: c.frame, playing: c.playing, speed: c.speed };
-    const text = JSON.stringify(body);
+    const text = cursorText(c);
     if (text === lastPosted) return;
-    lastPosted = text;
-    api(`/api/classes/${code}/cursor`, { method: "POST", body, key });
+    lastPosted = text; postedAt = Date.now();
+    api(`/api/classes/${code}/cursor`, { method: "POST", body: JSON.parse(text), key });
   }
   if (runView) runView.addEventListener("lab:frame", (e) => {
     here = e.detail;
@@ -297,7 +298,10 @@ function initClass(bar) {
       showCounts(data);
       if (!teacher && following && cursor.pacing !== "free") seek(cursor);
       if (!teacher && cursor.pacing === "free" && followBtn) followBtn.hidden = true;
-      if (teacher && !here && cursor.frame > 0) seek(cursor);  // reopened: where the class is
+      // The teacher's other page (the projector beside the teacher's tab, or a tab reopened)
+      // follows the class too; its own moves' echoes, the last 1.5 s, are not followed.
+      if (teacher && cursorText(cursor) !== lastPosted && Date.now() - postedAt > 1500 &&
+          cursor.frame > 0) { lastPosted = cursorText(cursor); seek(cursor); }
       if (data.question && (!question || data.question.id !== question.id || data.question.status !== question.status)) showQuestion(data.question);
     } else if (kind === "question" || kind === "reveal") showQuestion(data);
   }
