@@ -1,5 +1,6 @@
 """A small QR code encoder (ISO/IEC 18004: byte mode, error correction level M, versions 1 to
-10, the mask of least penalty), so the class's address is drawn by the app itself, offline.
+10, the mask that scores best by the standard's four rules), so the class's address is drawn
+by the app itself, offline.
 
 A student URL is some 40 bytes (version 3 or 4); version 10 takes 213. Written here rather
 than a dependency: the project allows few, and this is one page of well-specified arithmetic.

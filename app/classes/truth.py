@@ -21,6 +21,7 @@ from app.classes.model import ClassError
 from app.runner import Run, RunTimeout
 from app.settings import Settings
 from app.spec import RunSpec, SpecError, parse, single_values
+from rl_core.core import mistakes
 
 PROMPTS = {"value": "What will V(s) be after the next backup, for s = {state}?",
            "action": "Which action will the greedy policy take in s = {state}?",
@@ -107,8 +108,8 @@ def shown_decimals(magnitude: float) -> int:
 def value_tolerance(values: list[float], precision: int) -> float:
     """How far an answer may be from the true V(s): a student works from values the grid shows
     rounded to d decimals (each input off by up to half a unit; a backup's weights sum to at
-    most 1, gamma <= 1) and rounds the result to d decimals: one unit of the d-th decimal. Never
-    finer than the frame's own rounding."""
+    most 1, and the discount is at most 1) and rounds the result to d decimals: one unit of
+    the d-th decimal. Never finer than the frame's own rounding."""
     magnitude = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
     return max(10.0 ** -shown_decimals(magnitude), 0.5 * 10.0 ** -precision)
 
@@ -123,7 +124,7 @@ def state_name(run: Run, state: int) -> str:
 
 
 def checked_state(run: Run, raw: Any) -> int:
-    n = run.env.get("n_states")
+    n = len(run.env.get("states") or ())  # the states' labels, in V's order
     if not n:
         raise ClassError("kind", "this run has no states to ask about (ask a choice question)")
     if isinstance(raw, bool) or not isinstance(raw, int) or not 0 <= raw < n:
@@ -153,16 +154,12 @@ def _value(run: Run, frame: int, s: int) -> dict:
     old = None if before.V is None else float(before.V[s])
     precision = run.spec["precision"]
     wrong, inputs = [], [true] + ([old] if old is not None else [])
-    explained = Run(run.spec, run.settings).explain(s, frame + 1)
-    terms = explained.get("terms")
-    update = explained.get("update")
+    update = mistakes.of_update(Run(run.spec, run.settings).explain(s, frame + 1))
     loose = 0.5 * 10.0 ** -precision + 1e-9  # the frame rounds V to ``precision`` decimals
-    if terms and not terms.get("absorbing") and abs(terms["value"] - true) <= loose:
-        wrong = _backup_mistakes(terms)
-        inputs += [o["v_next"] for a in terms["actions"] for o in a["outcomes"]]
-    elif update and _explains(update, after, s, true, loose):
-        wrong = _sample_mistakes(update, after, s, run.spec["gamma"])
-        inputs += [update.get("bootstrap", 0.0)]
+    if update and (shown := _as_v(update, after, s, loose)) is not None and \
+            abs(shown(update["new"]) - true) <= loose:  # this update made the next V(s)
+        wrong = [{**m, "value": shown(m["value"])} for m in update["mistakes"]]
+        inputs += update["read"]
     tolerance = value_tolerance(inputs, precision)
     if old is not None:
         wrong.append({"name": "used the old value", "value": old})
@@ -175,51 +172,21 @@ def _value(run: Run, frame: int, s: int) -> dict:
             "state_name": state_name(run, s)}
 
 
-def _explains(u: dict, after: Tables, s: int, true: float, loose: float) -> bool:
-    """Whether this update is the one that made the next frame's V(s): its new value is
-    V(s), or Q(s, a) when V(s) is the greedy max of Q's row."""
-    new = u["old"] + u["alpha"] * u["error"]
-    if u.get("table") == "V":
-        return abs(new - true) <= loose
+def _as_v(update: dict, after: Tables, s: int, loose: float):
+    """How a value the update writes shows as V(s): itself (it writes V), or the greedy max
+    of Q's row with it in the update's action (it writes Q). None if the next frame's Q does
+    not hold the update's value (it is another update)."""
+    if update["table"] == "V":
+        return lambda value: value
     if after.Q is None:
-        return False
+        return None
     row = [_number(q) for q in after.Q[s]]
-    return abs(new - row[u["a"]]) <= loose and abs(max(row) - true) <= loose
+    if abs(row[update["action"]] - update["new"]) > loose:
+        return None
 
-
-def _backup_mistakes(terms: dict) -> list[dict]:
-    """The backup recomputed with a mistake: gamma forgotten, the other way of combining
-    the actions (max for an evaluation, the equiprobable mean for a control backup)."""
-    actions = terms["actions"]
-    qs = [a["q"] for a in actions]
-    weights = [a["pi"] for a in actions] if terms["mode"] != "max" else None
-
-    def combine(values: list[float]) -> float:
-        return max(values) if weights is None else sum(w * q for w, q in zip(weights, values,
-                                                                               strict=True))
-    out = []
-    if terms["gamma"] != 1:
-        no_gamma = [sum(o["p"] * (o["r"] + (0.0 if o["terminated"] else o["v_next"]))
-                        for o in a["outcomes"]) for a in actions]
-        out.append({"name": "forgot gamma", "value": combine(no_gamma)})
-    if weights is not None:
-        out.append({"name": "took the max instead of the expectation", "value": max(qs)})
-    elif qs:
-        out.append({"name": "took the expectation instead of the max",
-                    "value": sum(qs) / len(qs)})
-    return out
-
-
-def _sample_mistakes(u: dict, after: Tables, s: int, gamma: float) -> list[dict]:
-    """A sampled update with gamma forgotten (R + V(S') for R + gamma V(S')), as V(s) shows it."""
-    if u["terminated"] or gamma == 1 or "g" in u:
-        return []
-    new = u["old"] + u["alpha"] * (u["r"] + u["bootstrap"] - u["old"])
-    if u.get("table") != "V" and after.Q is not None:
-        row = [_number(q) for q in after.Q[s]]
-        row[u["a"]] = new
-        new = max(row)
-    return [{"name": "forgot gamma", "value": new}]
+    def shown(value: float) -> float:
+        return max(value if a == update["action"] else q for a, q in enumerate(row))
+    return shown
 
 
 def _action(run: Run, frame: int, s: int) -> dict:
@@ -250,10 +217,12 @@ def _reaches_goal(query: str, run: Run, frame: int, settings: Settings) -> dict:
             break
     if episode is None:
         raise ClassError("frame", "the run ends before this frame")
-    try:  # the same run, step by step (its draws do not depend on the frames kept)
-        steps = Run(run_spec(query, settings, granularity="step", every=1), settings)
-    except SpecError:
-        raise ClassError("kind", "this run has no episodes to ask about") from None
+    # The same run, step by step (its draws do not depend on the snapshots kept): through
+    # the algorithm's own parameter that can make a snapshot of every step.
+    per_step = next((p.name for p in run.alg.params if p.choices and "step" in p.choices), None)
+    if per_step is None:
+        raise ClassError("kind", "this run has no episodes to ask about")
+    steps = Run(run_spec(query, settings, **{per_step: "step", "every": 1}), settings)
     for _, js in steps.frames():
         f = json.loads(js)
         if f["iteration"] < episode:
