@@ -22,6 +22,7 @@ from app.runner import Run, RunTimeout
 from app.settings import Settings
 from app.spec import RunSpec, SpecError, parse, single_values
 from rl_core.core import mistakes
+from rl_core.core.view import GOAL
 
 PROMPTS = {"value": "What will V(s) be after the next backup, for s = {state}?",
            "action": "Which action will the greedy policy take in s = {state}?",
@@ -206,7 +207,7 @@ def _action(run: Run, frame: int, s: int) -> dict:
 
 def _reaches_goal(query: str, run: Run, frame: int, settings: Settings) -> dict:
     kinds = run.env.get("cell_kinds") or []
-    if "goal" not in kinds:
+    if GOAL.name not in kinds:  # the goal cells rl_core's view contract declares
         raise ClassError("kind", "this environment has no goal to reach")
     episode = None
     for fid, js in run.frames():
@@ -229,7 +230,7 @@ def _reaches_goal(query: str, run: Run, frame: int, settings: Settings) -> dict:
             continue
         tr = f.get("tr")
         if f["kind"] == "step" and tr and tr.get("terminated"):
-            reached = kinds[tr["s_next"]] == "goal"
+            reached = kinds[tr["s_next"]] == GOAL.name
             return {"answer": "yes" if reached else "no", "wrong": [], "frame": None,
                     "episode": episode, "ends_in": state_name(steps, tr["s_next"])}
         if f["kind"] == "episode" and f["iteration"] >= episode:

@@ -54,10 +54,31 @@ function plotFig(el, fig, config) {
   return Plotly.restyle(el, update, which);
 }
 
+// A box whose CSS sets --plot-font-scale (the class's projector view, where text is 24 px or
+// more) gets its figures' axis and title fonts scaled by it, and their data's text (a grid's
+// values) at least 12 px times it; on a copy, since a caller may reuse its figure.
+function scaled(el, fig) {
+  const scale = Number(getComputedStyle(el).getPropertyValue("--plot-font-scale")) || 1;
+  if (scale === 1) return fig;
+  const grow = (x, size) => {
+    if (Array.isArray(x)) return x.map((v) => grow(v, size));
+    if (!x || typeof x !== "object") return x;
+    const out = {};
+    for (const [k, v] of Object.entries(x)) {
+      out[k] = /font$/i.test(k) && v && typeof v === "object" && !Array.isArray(v)
+        ? { ...v, size: size(typeof v.size === "number" ? v.size : 12) } : grow(v, size);
+    }
+    return out;
+  };
+  const layout = grow({ font: { size: 12 }, ...fig.layout }, (s) => s * scale);
+  return { ...fig, layout, data: grow(fig.data, (s) => Math.max(s, 12 * scale)) };
+}
+
 // Draw fig in el: with this app's SVG plotter when it can (plot.js), else with Plotly, loaded
 // the first time a figure needs it. A figure asked for while Plotly loads waits for it; the
 // last one asked for is drawn.
 function show(el, fig, config) {
+  fig = scaled(el, fig);
   if (supports(fig)) {
     if (el._rlcPlotly) { Plotly.purge(el); el._rlcPlotly = false; el._rlcDrawn = null; }
     el._rlcWant = null;

@@ -30,6 +30,29 @@ function initLab(el) {
   const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
   const total = () => run.timeline.count;
   function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; moved = true; }
+  // Classroom mode (class.js) moves this timeline with a lab:seek event ({frame, playing,
+  // speed}; a frame not computed yet is gone to when it arrives) and hears it through
+  // lab:frame ({frame, playing, speed, user}: user is true for a move made on this page).
+  let wanted = null, told = "";
+  function tell(user) {
+    const detail = { frame: pos, playing, speed: Number(speedSel.value), user };
+    const key = [pos, playing, speedSel.value].join();
+    if (!user && key === told) return;
+    told = key;
+    el.dispatchEvent(new CustomEvent("lab:frame", { bubbles: true, detail }));
+  }
+  el.addEventListener("lab:seek", (e) => {
+    const d = e.detail || {};
+    if (typeof d.speed === "number") {  // the nearest speed this page offers
+      const options = [...speedSel.options].map((o) => Number(o.value));
+      const near = options.reduce((a, b) => (Math.abs(b - d.speed) < Math.abs(a - d.speed) ? b : a), options[0]);
+      speedSel.value = String(near);
+    }
+    if (typeof d.playing === "boolean") playing = d.playing;
+    if (Number.isInteger(d.frame)) { wanted = d.frame; setPos(d.frame); }
+    told = [pos, playing, speedSel.value].join();
+    dirty = true;
+  });
   // The grid and the curves are drawn in different ticks when both changed: two short
   // tasks rather than one long one keep the page answering clicks and keys.
   function draw(now) {  // false: something was left for a later tick
@@ -78,6 +101,7 @@ function initLab(el) {
     const dt = (now - last) / 1000; last = now;
     const speed = Number(speedSel.value);
     if (!playing && !moved && pos === 0 && total() > 0) { pos = 1; dirty = true; }  // the first frame
+    if (wanted !== null && (total() >= wanted || run.done)) { setPos(wanted); wanted = null; }
     if (playing) {
       if (speed === 0) { if (pos !== total()) setPos(total()); }
       else {
@@ -86,6 +110,7 @@ function initLab(el) {
         if (steps > 0) { carry -= steps; if (pos < total()) setPos(pos + steps); }
       }
       if (run.done && pos >= total()) playing = false, dirty = true;  // the end: Play replays
+      tell(false);
     }
     if (dirty) {
       if (!run.ready) { dirty = false; run.render(0, view()); }
@@ -123,23 +148,26 @@ function initLab(el) {
   el.addEventListener("run:cell", (e) => {
     explainState = e.detail.state; clearTimeout(explainTimer); requestExplain();
   });
-  el.querySelector("[data-action=back]").addEventListener("click", () => { playing = false; setPos(pos - 1); });
-  el.querySelector("[data-action=forward]").addEventListener("click", () => { playing = false; setPos(pos + 1); });
+  el.querySelector("[data-action=back]").addEventListener("click", () => { playing = false; wanted = null; setPos(pos - 1); tell(true); });
+  el.querySelector("[data-action=forward]").addEventListener("click", () => { playing = false; wanted = null; setPos(pos + 1); tell(true); });
   playBtn.addEventListener("click", () => {
     playing = !playing;
     if (playing && pos >= total() && run.done) {  // replay from the start, at a speed one can follow
       setPos(0);
       if (speedSel.value === "0") speedSel.value = "20";
     }
+    wanted = null;
     dirty = true;
+    tell(true);
   });
-  scrub.addEventListener("input", () => { playing = false; setPos(Number(scrub.value)); });
+  scrub.addEventListener("input", () => { playing = false; wanted = null; setPos(Number(scrub.value)); tell(true); });
+  speedSel.addEventListener("change", () => tell(true));
   [valuesBox, qBox, speedSel].forEach((x) => x && x.addEventListener("change", () => { dirty = true; }));
   document.addEventListener("keydown", (e) => {
     if (e.target.closest("input, select, textarea")) return;
     if (e.key === " ") { e.preventDefault(); playBtn.click(); }
-    else if (e.key === "ArrowLeft") { e.preventDefault(); playing = false; setPos(pos - 1); }
-    else if (e.key === "ArrowRight") { e.preventDefault(); playing = false; setPos(pos + 1); }
+    else if (e.key === "ArrowLeft") { e.preventDefault(); playing = false; wanted = null; setPos(pos - 1); tell(true); }
+    else if (e.key === "ArrowRight") { e.preventDefault(); playing = false; wanted = null; setPos(pos + 1); tell(true); }
   });
   requestAnimationFrame(tick);
 }
