@@ -184,8 +184,10 @@ def test_teacher_actions_need_the_key(base):
     for path, body in [("/cursor", {"frame": 1}), ("/questions", {"kind": "value",
                                                                   "state": 5})]:
         assert post(base, made, path, body, key=False).status_code == 403
+        key = made["teacher_key"]
+        wrong = key[:-1] + ("x" if key[-1] != "x" else "y")  # one character off
         r = httpx.post(f"{base}/api/classes/{made['code']}{path}", json=body,
-                       headers={"X-Teacher-Key": made["teacher_key"][:-1] + "x"})
+                       headers={"X-Teacher-Key": wrong})
         assert r.status_code == 403
     qid = post(base, made, "/questions", {"kind": "value", "state": 5}).json()["id"]
     for action in ("close", "reveal"):
