@@ -153,7 +153,7 @@ function initClass(bar) {
 
   // -- the teacher's cursor ------------------------------------------------------------------
   let postedAt = 0;
-  const cursorText = (c) => JSON.stringify({ frame: c.frame, playing: c.playing, speed: c.speed });
+  const cursorText = (c) => JSON.stringify({ frame: c.frame, playing: c.playing, speed: c.speed, overlays: c.overlays || [] });
   function postCursor(c) {
     const text = cursorText(c);
     if (text === lastPosted) return;

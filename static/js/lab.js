@@ -31,12 +31,15 @@ function initLab(el) {
   const total = () => run.timeline.count;
   function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; moved = true; }
   // Classroom mode (class.js) moves this timeline with a lab:seek event ({frame, playing,
-  // speed}; a frame not computed yet is gone to when it arrives) and hears it through
-  // lab:frame ({frame, playing, speed, user}: user is true for a move made on this page).
+  // speed, overlays}; a frame not computed yet is gone to when it arrives) and hears it through
+  // lab:frame ({frame, playing, speed, overlays, user}: user is true for a move made here).
   let wanted = null, told = "";
+  // The overlays a class shares: each toggle's data-overlay name, listed when it is on.
+  const toggles = [...el.querySelectorAll("input[data-overlay]")];
+  const overlays = () => toggles.filter((t) => t.checked).map((t) => t.dataset.overlay);
   function tell(user) {
-    const detail = { frame: pos, playing, speed: Number(speedSel.value), user };
-    const key = [pos, playing, speedSel.value].join();
+    const detail = { frame: pos, playing, speed: Number(speedSel.value), overlays: overlays(), user };
+    const key = [pos, playing, speedSel.value, detail.overlays].join();
     if (!user && key === told) return;
     told = key;
     el.dispatchEvent(new CustomEvent("lab:frame", { bubbles: true, detail }));
@@ -50,7 +53,8 @@ function initLab(el) {
     }
     if (typeof d.playing === "boolean") playing = d.playing;
     if (Number.isInteger(d.frame)) { wanted = d.frame; setPos(d.frame); }
-    told = [pos, playing, speedSel.value].join();
+    if (Array.isArray(d.overlays)) for (const t of toggles) t.checked = d.overlays.includes(t.dataset.overlay);
+    told = [pos, playing, speedSel.value, overlays()].join();
     dirty = true;
   });
   // The grid and the curves are drawn in different ticks when both changed: two short
@@ -163,6 +167,7 @@ function initLab(el) {
   scrub.addEventListener("input", () => { playing = false; wanted = null; setPos(Number(scrub.value)); tell(true); });
   speedSel.addEventListener("change", () => tell(true));
   [valuesBox, qBox, speedSel].forEach((x) => x && x.addEventListener("change", () => { dirty = true; }));
+  toggles.forEach((t) => t.addEventListener("change", () => tell(true)));
   document.addEventListener("keydown", (e) => {
     if (e.target.closest("input, select, textarea")) return;
     if (e.key === " ") { e.preventDefault(); playBtn.click(); }
