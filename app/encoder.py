@@ -20,6 +20,7 @@ the two to the same bytes).
 from __future__ import annotations
 
 import json
+import math
 import operator
 from typing import Any
 
@@ -31,6 +32,25 @@ FULL = 17  # precision that means "no rounding"
 SIGNIFICANT = ("delta",)  # metrics that span orders of magnitude: significant digits
 
 dumps = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
+_string = json.encoder.encode_basestring_ascii  # what ``dumps`` writes for a str
+
+
+def _scalar(x: Any) -> str:
+    """What ``dumps`` writes for ``x``: a str or an int written here (a frame has a few, and
+    ``dumps`` costs more in its call than in them), anything else by ``dumps``."""
+    kind = type(x)
+    if kind is str:
+        return _string(x)
+    if kind is int:
+        return int.__repr__(x)
+    return dumps(x)
+
+
+def _ints(xs: Any) -> str:
+    """What ``dumps`` writes for the list of ``xs`` (ints, as ``updated`` has them)."""
+    if all(type(x) is int for x in xs):
+        return "[" + ",".join(map(int.__repr__, xs)) + "]"
+    return dumps(list(xs))
 
 # Written from lookup tables for 1 to FAST_DECIMALS decimals, integer parts below HEADS: a
 # number rounded to p decimals is k / 10**p for a whole k, and the shortest repr of that double
@@ -199,10 +219,11 @@ class Table:
             return
         if not self.a.flags.writeable:
             self.a = self.a.copy()  # a snapshot's array, read-only
+        text = encoder.text
         for s, row in rows.items():
             self.a[s] = row
-        out[self] = f'"d{self.name}":' + dumps([[int(s), encoder.row(row)]
-                                                 for s, row in rows.items()])
+        out[self] = f'"d{self.name}":[' + ",".join(
+            f"[{int(s)},{text(row)}]" for s, row in rows.items()) + "]"
 
     def other(self, out: dict, a: np.ndarray, precision: int) -> None:
         """A table that is not rows of numbers or of lists (a number, a 3-D array): plainly."""
@@ -224,7 +245,8 @@ class FrameEncoder:
 
     def __init__(self, precision: int):
         self.precision = precision
-        self.tables = [(Table("V"), "v"), (Table("pi"), "pi"), (Table("Q"), "q")]
+        self.tables = [(Table("V"), "v", "v_rows"), (Table("pi"), "pi", "pi_rows"),
+                       (Table("Q"), "q", "q_rows")]
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -249,6 +271,15 @@ class FrameEncoder:
         """A row of a partial update: a list (Q, pi) or one number (V)."""
         return self.arr(x) if np.ndim(x) else self.num(x)
 
+    def text(self, x: Any) -> str:
+        """The JSON of ``row(x)``; a Python float (one state's V) written here, as
+        ``dumps`` would."""
+        if type(x) is float:
+            if not math.isfinite(x):
+                return "null"
+            return float.__repr__(x if self.precision >= FULL else round(x, self.precision))
+        return dumps(self.row(x))
+
     def obj(self, d: Any) -> Any:
         if isinstance(d, dict):
             return {k: self.obj(v) for k, v in d.items()}
@@ -258,29 +289,30 @@ class FrameEncoder:
 
     def encode(self, snap: Snapshot, fid: int) -> bytes:
         """The frame's JSON (UTF-8), members in the order the module docstring gives."""
-        head: dict[str, Any] = {"id": fid, "kind": snap.kind, "iteration": snap.iteration,
-                                "note": snap.note}
+        parts = ['{"id":' + _scalar(fid), '"kind":' + _scalar(snap.kind),
+                 '"iteration":' + _scalar(snap.iteration), '"note":' + _scalar(snap.note)]
         if snap.step is not None:
-            head["step"] = snap.step
+            parts.append('"step":' + _scalar(snap.step))
         if snap.updated:
-            head["updated"] = list(snap.updated)
+            parts.append('"updated":' + _ints(snap.updated))
         if snap.terms is not None:
-            head["tr"] = self.obj(dict(snap.terms))
+            parts.append('"tr":' + dumps(self.obj(dict(snap.terms))))
         members: dict[Table, str] = {}
         whole: list[tuple[Table, np.ndarray]] = []
-        for table, attr in self.tables:
+        for table, attr, rows in self.tables:
             a = getattr(snap, attr)
             if a is None:
-                table.rows(members, getattr(snap, attr + "_rows"), self)
+                table.rows(members, getattr(snap, rows), self)
                 continue
             a = np.asarray(a, dtype=np.float64)
             if a.ndim in (1, 2) and a.size:
                 whole.append((table, a))
             else:
                 table.other(members, a, self.precision)
-        self._whole(members, whole)
-        parts = [dumps(head)[:-1]]
-        parts += [members[t] for t, _ in self.tables if t in members]
+        if whole:
+            self._whole(members, whole)
+        if members:
+            parts += [members[t] for t, _, _ in self.tables if t in members]
         tail: dict[str, Any] = {}
         if snap.metrics:
             tail["m"] = {k: self.significant(v) if k in SIGNIFICANT else self.num(v)

@@ -120,6 +120,20 @@ class Snapshot:
             d[_HOW[name]] = value
         return out
 
+    @classmethod
+    def backup(cls, iteration: int, s: int, value: float, v: np.ndarray | None,
+               note: str) -> Snapshot:
+        """The snapshot of one state's backup (DP at granularity ``state``): ``s``'s new
+        ``value`` as its only row of V (and the whole ``v`` where given), made without
+        __init__'s checks, as ``episode`` is: a sweep makes one per state."""
+        out = object.__new__(cls)
+        d = out.__dict__
+        d["kind"], d["iteration"], d["_note"] = "backup", iteration, note
+        d["v_rows"], d["updated"] = MappingProxyType({s: value}), (s,)
+        if v is not None:
+            d["_v"] = v
+        return out
+
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError(f"a Snapshot is immutable; use replace() for a changed copy "
                              f"(setting {name!r})")

@@ -7,7 +7,7 @@ Each algorithm is its own file in ``rl_core/algorithms/``; this module has no al
 from __future__ import annotations
 
 from collections.abc import Callable, Generator
-from functools import lru_cache
+from functools import lru_cache, partial
 from types import SimpleNamespace
 
 import numpy as np
@@ -72,6 +72,23 @@ class Backup:
             self._ns_t, self._w_t = self._ns_t[:, 0, :], self._w_t[:, 0, :]
         self._r_t = np.ascontiguousarray(mdp.expected_reward.T)
 
+    @property
+    def live(self) -> list[int]:
+        """The states a sweep backs up (those not absorbing), in order."""
+        live = self.__dict__.get("_live")
+        if live is None:
+            live = self.__dict__["_live"] = np.flatnonzero(~self.mdp.absorbing).tolist()
+        return live
+
+    @property
+    def names(self) -> list[str]:
+        """Each state's name for a note (``TabularMDP.state_name``)."""
+        names = self.__dict__.get("_names")
+        if names is None:
+            names = self.__dict__["_names"] = [self.mdp.state_name(s)
+                                               for s in range(self.mdp.n_states)]
+        return names
+
     def q(self, v: np.ndarray) -> np.ndarray:
         """q(s, a) for every state and action, as an (S, A) array (a transposed view)."""
         if self._dense is not None:
@@ -87,8 +104,20 @@ class Backup:
         """The same backup for one state: q(s, .)."""
         return self.mdp.expected_reward[s] + (self.w[s] * v[self.mdp.next_state[s]]).sum(axis=1)
 
+    STATES_AT_ONCE = 2_000_000  # q_states for every state at once up to this many outcomes
+
+    def q_states(self, v: np.ndarray) -> np.ndarray | None:
+        """q_state(v, s) for every state s as rows of one (S, A) array, bit for bit (the same
+        products summed over the same axis in the same order), or None where the model is
+        too large to read at once (then state by state)."""
+        if self.w.size > self.STATES_AT_ONCE:
+            return None
+        return self.mdp.expected_reward + (self.w * v[self.mdp.next_state]).sum(axis=2)
+
     def best_state(self, s: int, q_s: np.ndarray) -> float:
         """max_a q(s, a) over the actions state ``s`` allows."""
+        if self.masked is None:
+            return float(q_s.max())
         return float(np.max(q_s, where=self.mdp.allowed[s], initial=MASKED))
 
     def best(self, q: np.ndarray) -> np.ndarray:
@@ -213,16 +242,22 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
         v[:] = new
     else:
         old = v.copy()
-        source = v if p.in_place else old  # in place: later states read earlier updates
-        first = True
-        for s in np.flatnonzero(~mdp.absorbing):
-            v[s] = backup_of(s, backup.q_state(source, s))
-            if p.granularity == "state":
+        # In place, later states read earlier updates; else every backup reads the old V,
+        # so the sweep's action values are made at once (the same numbers as state by state).
+        q_rows = None if p.in_place else backup.q_states(old)
+        source = v if p.in_place else old
+        source_q = partial(backup.q_state, source)
+        names, olds = backup.names, old.tolist()
+        state = p.granularity == "state"
+        first = n == 1
+        for s in backup.live:
+            v[s] = backup_of(s, source_q(s) if q_rows is None else q_rows[s])
+            if state:
                 # Only the value that changed; the run's first snapshot has the whole V.
-                yield Snapshot(kind="backup", iteration=n, v_rows={int(s): float(v[s])},
-                               v=readonly(v) if n == 1 and first else None, updated=(int(s),),
-                               note=f"Sweep {n}, state {mdp.state_name(s)}: "
-                                    f"V {fmt(old[s])} \u2192 {fmt(v[s])}")
+                value = float(v[s])
+                yield Snapshot.backup(
+                    n, s, value, readonly(v) if first else None,
+                    f"Sweep {n}, state {names[s]}: V {fmt(olds[s])} \u2192 {fmt(value)}")
                 first = False
         change = np.abs(v - old)
     delta = float(change.max()) if change.size else 0.0
