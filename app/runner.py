@@ -8,6 +8,7 @@ So a script and the API give the same numbers for the same parameters.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections import OrderedDict
@@ -116,8 +117,18 @@ def curves_of(algorithm: str, problem: Any) -> tuple:
     return api.curves(ALGORITHMS[algorithm], problem)
 
 
+log = logging.getLogger("rl_classroom.runs")
+
+
 class RunTimeout(RuntimeError):
-    """The run used up its computing time, or its frames (settings)."""
+    """The run used up its computing time, or its frames (settings). Its message is for the
+    person who asked (what happened, what to do); the setting it hit goes to the server's
+    log, for whoever runs the server."""
+
+    def __init__(self, message: str, setting: str = ""):
+        super().__init__(message)
+        self.setting = setting
+        log.info("a run stopped at its limit %s: %s", setting, message)
 
 
 class Run:
@@ -187,8 +198,11 @@ class Run:
             spent += time.monotonic() - t0
             yield snap
             if spent > budget:
-                raise RunTimeout(f"the run computed for longer than {budget:g} s "
-                                 "(limit RLC_MAX_SECONDS)")
+                raise RunTimeout(
+                    f"this run stopped after {budget:g} s of computing, the most the server "
+                    "gives one run: ask for a shorter run (fewer episodes, runs, steps or "
+                    "sweeps), or ask whoever runs the server for a longer limit",
+                    "RLC_MAX_SECONDS")
 
     def frames(self, after: int = 0) -> Iterator[tuple[int, bytes]]:
         """Frames with ids 1, 2, ...: one snapshot in ``every`` and always the last one, each
@@ -204,8 +218,10 @@ class Run:
         for fid, snap in enumerate(self._shown(every), 1):
             js = encoder.encode(snap, fid)  # encoded even if not returned: it sends changes
             if fid - after > limit:
-                raise RunTimeout(f"the stream reached {limit} frames (limit "
-                                 "RLC_MAX_FRAMES); use every= to thin it")
+                raise RunTimeout(
+                    f"this stream stopped at {limit:,} frames, the most the server sends in "
+                    "one stream: show one frame in several (a larger 'every') or ask for a "
+                    "shorter run", "RLC_MAX_FRAMES")
             if fid > after:
                 yield fid, js
         self.frame_count = fid

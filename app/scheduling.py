@@ -6,9 +6,12 @@ reading is app.stalls'.
 A paced stream (``delay_ms`` > 0) computes its frames ahead of its schedule and only sends them
 on it: a class of hundreds of distinct runs then spends its CPU where it has room, and a
 stream that has started is not held up by the runs of students who have just arrived. Its
-frames are computed by one thread per worker (:class:`PacedCompute`), most urgent first, at a
-lower scheduling priority than the event loop that sends them; the stream starts when it has
-its whole run or AHEAD_SECONDS of its schedule at hand (or has computed for START_SECONDS).
+frames are computed by one thread per worker (:class:`PacedCompute`) in deadline order across
+streams, at a lower scheduling priority than the event loop that sends them: a frame's deadline
+is when its stream's schedule needs it, so the first frame of a stream that has just arrived
+(due at once) comes before any frame computed ahead of a schedule, and a class arriving
+together sees its first frames first. A stream starts with its first frame; each job computes
+at most LEAD_SECONDS of its schedule, then goes back in line under its next deadline.
 
 Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and one computed
 ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
@@ -29,6 +32,7 @@ import time
 from array import array
 from collections import deque
 from collections.abc import AsyncIterator, Callable, Iterator
+from functools import partial
 from typing import Any
 
 import anyio
@@ -42,7 +46,7 @@ CHUNK_FRAMES = 512
 CHUNK_BYTES = 256_000  # and at most this much JSON: what a stream holds beyond the socket's
 AHEAD_BYTES = 512_000  # a paced stream's frames computed ahead of the schedule, at most
 AHEAD_SECONDS = 10.0  # and at most this much of its schedule
-START_SECONDS = 0.5  # a paced stream starts once it has computed this long, whatever it has
+LEAD_SECONDS = 0.5  # of its schedule a paced stream's job computes at most, then others go
 COMPUTE_NICE = 5  # the paced-compute thread's scheduling priority below the event loop's
 SWITCH_SECONDS = 0.0005  # how long a thread holding the GIL keeps it from one waiting for it
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
@@ -112,12 +116,12 @@ async def computed_chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] 
 
 class PacedCompute:
     """The worker's thread for paced streams' frames. Jobs (chunks) run one at a time, the
-    most urgent first: a stream already playing before one that has not started, among those
-    the one whose frames run out first, and among the others the first to arrive (so that a
-    class arriving at once starts one after another, each then on its schedule). The thread
-    runs COMPUTE_NICE below the event loop's priority, where the system allows it, and the
-    process's GIL switch interval is SWITCH_SECONDS, so that sending on time comes before
-    computing ahead."""
+    earliest deadline first (the time its stream's schedule needs the job's first frame; the
+    first to arrive among equal ones): a new stream's first frame, due on arrival, before
+    frames computed ahead of a schedule, and a stream that is late before one that is not.
+    The thread runs COMPUTE_NICE below the event loop's priority, where the system allows it,
+    and the process's GIL switch interval is SWITCH_SECONDS, so that sending on time comes
+    before computing ahead."""
 
     def __init__(self) -> None:
         self._heap: list = []
@@ -125,11 +129,11 @@ class PacedCompute:
         self._cv = threading.Condition()
         self._thread: threading.Thread | None = None
 
-    def submit(self, key: tuple, fn: Callable[[], Any]) -> asyncio.Future:
+    def submit(self, deadline: float, fn: Callable[[], Any]) -> asyncio.Future:
         loop = asyncio.get_running_loop()
         future = loop.create_future()
         with self._cv:
-            heapq.heappush(self._heap, (key, next(self._seq), fn, future, loop))
+            heapq.heappush(self._heap, (deadline, next(self._seq), fn, future, loop))
             if self._thread is None:
                 self._thread = threading.Thread(target=self._work, name="paced-compute",
                                                 daemon=True)
@@ -175,12 +179,13 @@ paced_compute = PacedCompute()
 
 async def _ahead(frames: Iterator[Frame], delay: float,
                  computed: Callable[[list[Frame]], None]) -> AsyncIterator[list[Frame] | None]:
-    """A paced stream's frames on its schedule (one per ``delay`` seconds from the first; a
-    frame late for it goes with the others already due, in one chunk), computed ahead by
-    ``paced_compute``: at most AHEAD_BYTES and
-    AHEAD_SECONDS of the schedule ahead. ``computed`` sees each chunk as it is made (the
-    recording). ``None`` comes instead of a frame while nothing was sent for
-    KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
+    """A paced stream's frames on its schedule (one per ``delay`` seconds from the first,
+    which goes out as soon as it is computed; a frame late for it goes with the others
+    already due, in one chunk), computed by ``paced_compute`` in deadline order: the first
+    frame alone, then jobs of at most LEAD_SECONDS of the schedule, up to AHEAD_BYTES and
+    AHEAD_SECONDS ahead. ``computed`` sees each chunk as it is made (the recording). ``None``
+    comes instead of a frame while nothing was sent for KEEPALIVE_SECONDS. An error (a limit
+    reached) comes after the frames made before it."""
     take = _taker(frames)
     loop = asyncio.get_running_loop()
     buffer: deque[Frame] = deque()
@@ -188,41 +193,34 @@ async def _ahead(frames: Iterator[Frame], delay: float,
     arrived = time.perf_counter()
     start: float | None = None  # when the first frame went out
     sent = 0
-    spent = 0.0  # computing time so far
     done, failed = False, None  # no more frames; the error that ended them
     job: asyncio.Future | None = None
     waiter: asyncio.Future | None = None
     closed = False
+    lead = max(1, min(CHUNK_FRAMES, int(LEAD_SECONDS / delay)))  # frames a job computes
 
     def room() -> bool:
         return (not done and failed is None and held < AHEAD_BYTES
                 and len(buffer) * delay < AHEAD_SECONDS)
 
-    def priority() -> tuple:
-        if start is None:
-            return (1, arrived)
-        return (0, start + (sent + len(buffer)) * delay)  # when its frames run out
-
-    def timed() -> tuple[list[Frame], BaseException | None, float]:
-        t0 = time.thread_time()
-        chunk, error = take(CHUNK_FRAMES)
-        return chunk, error, time.thread_time() - t0
+    def deadline() -> float:
+        """When the schedule needs the next frame to compute (the first: on arrival)."""
+        return (arrived if start is None else start) + (sent + len(buffer)) * delay
 
     def submit() -> None:
         nonlocal job
-        job = paced_compute.submit(priority(), timed)
+        job = paced_compute.submit(deadline(), partial(take, lead if sent or buffer else 1))
         job.add_done_callback(finished)
 
     def finished(future: asyncio.Future) -> None:
-        nonlocal job, held, spent, done, failed, waiter
+        nonlocal job, held, done, failed, waiter
         job = None
         if closed or future.cancelled():
             return
         try:
-            chunk, error, seconds = future.result()
+            chunk, error = future.result()
         except BaseException as e:
-            chunk, error, seconds = [], e, 0.0
-        spent += seconds
+            chunk, error = [], e
         if chunk:
             buffer.extend(chunk)
             held += sum(len(js) for _, js in chunk)
@@ -244,10 +242,6 @@ async def _ahead(frames: Iterator[Frame], delay: float,
 
     try:
         submit()
-        # Start with the whole run, or enough of it (or after computing START_SECONDS).
-        while room() and spent < START_SECONDS:
-            if not await wake():
-                yield None
         while True:
             if not buffer:
                 if done or failed is not None:

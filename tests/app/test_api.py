@@ -266,9 +266,13 @@ def test_time_limit_ends_stream_with_error_event():
     app.dependency_overrides[get_settings] = lambda: Settings(max_seconds=0.0)
     try:
         evs = events({"algorithm": "policy_evaluation", "max_sweeps": 50})
-        assert evs[-1]["event"] == "error" and "RLC_MAX_SECONDS" in evs[-1]["data"]["message"]
+        # Said for a student: what happened and what to do, no setting's name.
+        message = evs[-1]["data"]["message"]
+        assert evs[-1]["event"] == "error" and "s of computing" in message
+        assert "shorter run" in message and "RLC_" not in message
         r = client.get("/api/runs/result", params={"algorithm": "policy_evaluation"})
-        assert r.status_code == 422 and "RLC_MAX_SECONDS" in r.json()["detail"][0]["msg"]
+        assert r.status_code == 422 and "s of computing" in r.json()["detail"][0]["msg"]
+        assert "RLC_" not in r.json()["detail"][0]["msg"]
     finally:
         app.dependency_overrides.clear()
 

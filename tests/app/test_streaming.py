@@ -107,9 +107,9 @@ def test_a_waiting_request_wakes_when_the_computation_ends(monkeypatch):
     assert asyncio.run(scenario()) < 0.01
 
 
-def test_a_paced_stream_computes_its_short_run_before_its_first_frame_then_keeps_time():
-    # The whole run (well under AHEAD_SECONDS of schedule) is at hand before frame 1, so
-    # frames already playing never wait for computing; then one frame per delay.
+def test_a_paced_stream_sends_its_first_frame_once_computed_then_keeps_time():
+    # Frame 1 goes out as soon as it is computed (not after the rest of the run), then one
+    # frame per delay: computing (10 ms a frame) keeps ahead of the schedule (30 ms).
     import asyncio
     import time
 
@@ -130,21 +130,20 @@ def test_a_paced_stream_computes_its_short_run_before_its_first_frame_then_keeps
 
     out = asyncio.run(scenario())
     assert [fid for _, fid, _ in out] == [1, 2, 3, 4, 5, 6]
-    assert out[0][2] == 6  # all six computed before the first went out
+    assert out[0][2] == 1  # only the first computed before the first went out
     gaps = [b[0] - a[0] for a, b in zip(out, out[1:], strict=False)]
     assert min(gaps) >= 0.025
 
 
 def test_a_late_paced_stream_sends_the_frames_already_due_together_never_early(monkeypatch):
-    # Started at once (START_SECONDS 0) with frames 1-3 (frame 3 ends the first chunk), frame
-    # 4 takes 0.3 s to compute: frames 5 to 8 are then past due and go out together (one
+    # Started with frame 1, then frames 2-3 (frame 3 ends a chunk: CHUNK_SECONDS), frame 4
+    # takes 0.3 s to compute: frames 5 to 8 are then past due and go out together (one
     # write), not one send each; none goes before its time.
     import asyncio
     import time
 
     from app.scheduling import _ahead
 
-    monkeypatch.setattr("app.scheduling.START_SECONDS", 0.0)
     delay = 0.03
 
     def frames():
@@ -166,7 +165,9 @@ def test_a_late_paced_stream_sends_the_frames_already_due_together_never_early(m
         assert at >= start + (ids[-1] - 1) * delay - 0.002  # the last of a chunk is due too
 
 
-def test_paced_compute_runs_a_playing_stream_before_one_that_has_not_started():
+def test_paced_compute_runs_the_earliest_deadline_first():
+    # A new stream's first frame (due on its arrival, 1.0) before frames a playing stream
+    # computes ahead of its schedule (due at 5.0); a late stream's (0.5) before both.
     import asyncio
     import threading
 
@@ -175,11 +176,62 @@ def test_paced_compute_runs_a_playing_stream_before_one_that_has_not_started():
     compute, order, gate = PacedCompute(), [], threading.Event()
 
     async def scenario():
-        first = compute.submit((1, 0.0), gate.wait)  # holds the thread while the rest queue
-        waiting = compute.submit((1, 1.0), lambda: order.append("new"))
-        playing = compute.submit((0, 5.0), lambda: order.append("playing"))
+        first = compute.submit(0.0, gate.wait)  # holds the thread while the rest queue
+        ahead = compute.submit(5.0, lambda: order.append("ahead"))
+        new = compute.submit(1.0, lambda: order.append("new"))
+        late = compute.submit(0.5, lambda: order.append("late"))
         gate.set()
-        await asyncio.gather(first, waiting, playing)
+        await asyncio.gather(first, ahead, new, late)
 
     asyncio.run(scenario())
-    assert order == ["playing", "new"]
+    assert order == ["late", "new", "ahead"]
+
+
+def test_a_class_starting_at_once_sees_every_first_frame_before_any_stream_runs_ahead():
+    # 40 paced streams (40 frames each, 2 ms to compute a frame, 50 ms apart) start
+    # together. Each one's first frame goes out before any stream has computed more than
+    # one job (LEAD_SECONDS) ahead of its schedule; before, each computed its whole run
+    # first, so the last student waited for everyone's.
+    import asyncio
+    import time
+
+    from app.scheduling import LEAD_SECONDS, _ahead
+
+    n, length, delay = 40, 40, 0.05
+    lead = int(LEAD_SECONDS / delay)
+    computed = [0] * n
+    starts: list[float | None] = [None] * n
+    most_ahead = [0] * n  # frames computed beyond those due, the most before every start
+
+    def frames():
+        for i in range(1, length + 1):
+            time.sleep(0.002)
+            yield i, b"{}"
+
+    def noted(i):
+        def note(chunk):
+            computed[i] += len(chunk)
+            if None in starts:  # not every stream has its first frame yet
+                now = time.perf_counter()
+                due = 1 if starts[i] is None else int((now - starts[i]) / delay) + 1
+                most_ahead[i] = max(most_ahead[i], computed[i] - due)
+        return note
+
+    async def one(i):
+        got = 0
+        async for chunk in _ahead(frames(), delay, noted(i)):
+            if chunk is not None:
+                if starts[i] is None:
+                    starts[i] = time.perf_counter()
+                got += len(chunk)
+        return got
+
+    async def scenario():
+        t0 = time.perf_counter()
+        got = await asyncio.wait_for(asyncio.gather(*(one(i) for i in range(n))), 60)
+        return t0, got
+
+    t0, got = asyncio.run(scenario())
+    assert got == [length] * n
+    assert max(starts) - t0 < 0.5  # 40 first frames of 2 ms each, not 40 whole runs
+    assert max(most_ahead) <= lead + 1
