@@ -47,6 +47,7 @@ CHUNK_BYTES = 256_000  # and at most this much JSON: what a stream holds beyond 
 AHEAD_BYTES = 512_000  # a paced stream's frames computed ahead of the schedule, at most
 AHEAD_SECONDS = 10.0  # and at most this much of its schedule
 LEAD_SECONDS = 0.5  # of its schedule a paced stream's job computes at most, then others go
+FIRST_SECONDS = 0.005  # and its first job at most this long: a cushion, not a queue
 COMPUTE_NICE = 5  # the paced-compute thread's scheduling priority below the event loop's
 SWITCH_SECONDS = 0.0005  # how long a thread holding the GIL keeps it from one waiting for it
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
@@ -56,10 +57,11 @@ Frame = tuple[int, bytes]  # a frame's id and its JSON
 
 def _taker(frames: Iterator[Frame]) -> Callable[[int], tuple[list[Frame], BaseException | None]]:
     """A function that computes the next chunk of ``frames`` (in a worker thread): at most
-    ``limit`` frames, CHUNK_SECONDS of work and CHUNK_BYTES of JSON. A limit reached
+    ``limit`` frames, ``seconds`` (CHUNK_SECONDS) of work and CHUNK_BYTES of JSON. A limit reached
     (RunTimeout) after some frames comes back beside them, to be raised after they are sent."""
 
-    def take(limit: int) -> tuple[list[Frame], BaseException | None]:
+    def take(limit: int, seconds: float = CHUNK_SECONDS
+             ) -> tuple[list[Frame], BaseException | None]:
         out: list[Frame] = []
         t0, size = time.perf_counter(), 0
         try:
@@ -67,7 +69,7 @@ def _taker(frames: Iterator[Frame]) -> Callable[[int], tuple[list[Frame], BaseEx
                 out.append(frame)
                 size += len(frame[1])
                 if (len(out) >= limit or size > CHUNK_BYTES
-                        or time.perf_counter() - t0 > CHUNK_SECONDS):
+                        or time.perf_counter() - t0 > seconds):
                     break
         except RunTimeout as e:
             if not out:
@@ -181,11 +183,11 @@ async def _ahead(frames: Iterator[Frame], delay: float,
                  computed: Callable[[list[Frame]], None]) -> AsyncIterator[list[Frame] | None]:
     """A paced stream's frames on its schedule (one per ``delay`` seconds from the first,
     which goes out as soon as it is computed; a frame late for it goes with the others
-    already due, in one chunk), computed by ``paced_compute`` in deadline order: the first
-    frame alone, then jobs of at most LEAD_SECONDS of the schedule, up to AHEAD_BYTES and
-    AHEAD_SECONDS ahead. ``computed`` sees each chunk as it is made (the recording). ``None``
-    comes instead of a frame while nothing was sent for KEEPALIVE_SECONDS. An error (a limit
-    reached) comes after the frames made before it."""
+    already due, in one chunk), computed by ``paced_compute`` in deadline order: jobs of at
+    most LEAD_SECONDS of the schedule (the first: at most FIRST_SECONDS of work, a cushion),
+    up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each chunk as it is made
+    (the recording). ``None`` comes instead of a frame while nothing was sent for
+    KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
     take = _taker(frames)
     loop = asyncio.get_running_loop()
     buffer: deque[Frame] = deque()
@@ -209,7 +211,9 @@ async def _ahead(frames: Iterator[Frame], delay: float,
 
     def submit() -> None:
         nonlocal job
-        job = paced_compute.submit(deadline(), partial(take, lead if sent or buffer else 1))
+        started = sent or buffer
+        job = paced_compute.submit(deadline(), partial(take, lead, CHUNK_SECONDS if started
+                                                       else FIRST_SECONDS))
         job.add_done_callback(finished)
 
     def finished(future: asyncio.Future) -> None:

@@ -8,10 +8,13 @@ The server is the real command, ``python -m app.cli --workers N`` (what a teache
 client opens its own run (cliff Sarsa, episodes=60, delay_ms=50, a distinct seed) and reads
 it to the end over a raw socket, asking for gzip as a browser does (and un-chunking and
 decompressing the stream to count its frames); the lag of frame i is its arrival minus (arrival of
-frame 1 + i x 50 ms). Printed: p50/p99 lag (median over repeats), median time to the first
-frame, 503 answers, the server's CPU and this client's own CPU (a saturated client would look
-like a slow server). Bounded: at most 1000 clients, 127.0.0.1 only, every read has a timeout,
-the servers are killed at the end.
+frame 1 + i x 50 ms). Printed: p50/p99 lag (median over repeats; target p99 under 100 ms), the
+time to the first frame (median, p99: target under 1 s, and the last), 503 answers, the
+server's CPU a student (target under 25 ms) and this client's own CPU (a saturated client would
+look like a slow server). The machine may be shared: each repeat prints the load average and
+the plain reference of benchmarks/stream.py (``reference()``) measured before it, and each
+figure's ratio to that reference. Bounded: at most 1000 clients, 127.0.0.1 only, every read has a
+timeout, the servers are killed at the end.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import zlib
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from stream import Server, cpu_seconds  # noqa: E402  (same folder: the server helper)
+from stream import Server, cpu_seconds, load, reference  # noqa: E402  (same folder)
 
 HOST = "127.0.0.1"  # loopback only, by design
 MAX_CLIENTS = 1000
@@ -116,6 +119,7 @@ async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dic
     return {"p50": np.percentile(lags, 50) * 1e3 if lags else float("nan"),
             "p99": np.percentile(lags, 99) * 1e3 if lags else float("nan"),
             "first": statistics.median(firsts) * 1e3 if firsts else float("nan"),
+            "first_p99": np.percentile(firsts, 99) * 1e3 if firsts else float("nan"),
             "last": max(firsts) * 1e3 if firsts else float("nan"),
             "refused": refused, "wall": wall, "own": own}
 
@@ -144,29 +148,41 @@ def paced(args: argparse.Namespace) -> None:
     # Distinct seeds: nothing to replay anyway. --same: one run for all, replayed from the
     # recording (what is left is the cost of serving frames).
     env = {} if args.same else {"RLC_CACHE_MB": "0"}
-    load_before = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    load_before = load()
     if args.max_streams:
         env["RLC_MAX_STREAMS"] = str(args.max_streams)
     with Server(workers=args.workers, **env) as server:
         port = server.port
         asyncio.run(one_class(port, 10, DELAY_MS, args.same))  # warm-up (and the recording)
         rows, shares = [], []
-        for _ in range(args.repeat):
+        for i in range(args.repeat):
+            ref, now = reference(), load()
             cpu0, each0 = server_cpu(server.proc.pid), worker_cpu(server.proc.pid)
             row = asyncio.run(one_class(port, args.clients, DELAY_MS, args.same))
             row["cpu"] = server_cpu(server.proc.pid) - cpu0
+            row["ref"] = ref * 1e3
             shares.append([round(b - a, 1) for a, b in zip(each0, worker_cpu(server.proc.pid),
                                                             strict=False)])
             rows.append(row)
+            student = 1000 * row["cpu"] / args.clients
+            print(f"  repeat {i + 1}: first frame p99 {row['first_p99']:.0f} ms (/ reference "
+                  f"{row['first_p99'] / row['ref']:.1f}), lag p99 {row['p99']:.0f} ms (/ "
+                  f"reference {row['p99'] / row['ref']:.2f}), server CPU {student:.1f} ms a "
+                  f"student (/ reference {student / row['ref']:.2f}), 503s {row['refused']}; "
+                  f"reference {row['ref']:.1f} ms; {now}", flush=True)
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
+    student = 1000 * med["cpu"] / args.clients
     print(f"{args.clients} clients{' (one run: replayed)' if args.same else ''}, "
           f"{args.workers} worker(s), RLC_MAX_STREAMS={args.max_streams or 'default'}: p99 lag "
-          f"{med['p99']:.0f} ms (p50 {med['p50']:.0f} ms, median of {args.repeat}), first "
-          f"frame {med['first']:.0f} ms (last {med['last']:.0f} ms), 503s "
-          f"{[r['refused'] for r in rows]}, server CPU {100 * med['cpu'] / med['wall']:.0f}% of "
-          f"one core = {1000 * med['cpu'] / args.clients:.1f} ms a student, this client "
-          f"{100 * med['own'] / med['wall']:.0f}%; CPU s by worker {shares}; p99 lag by run "
-          f"{[round(r['p99']) for r in rows]} ms; load average before {load_before}")
+          f"{med['p99']:.0f} ms (p50 {med['p50']:.0f} ms, median of {args.repeat}; target 100), "
+          f"first frame p99 {med['first_p99']:.0f} ms (target 1000; median {med['first']:.0f} "
+          f"ms, last {med['last']:.0f} ms), 503s {[r['refused'] for r in rows]}, server CPU "
+          f"{100 * med['cpu'] / med['wall']:.0f}% of one core = {student:.1f} ms a student "
+          f"(target 25), this client {100 * med['own'] / med['wall']:.0f}%; CPU s by worker "
+          f"{shares}; p99 lag by run {[round(r['p99']) for r in rows]} ms; reference "
+          f"{med['ref']:.1f} ms (ratios: first frame p99 {med['first_p99'] / med['ref']:.1f}, "
+          f"lag p99 {med['p99'] / med['ref']:.2f}, CPU a student {student / med['ref']:.2f}); "
+          f"load average before {load_before}, after {load()}")
 
 
 # The Figure 2.2 lesson's compare page: three runs, each a stream and (every > 1) a result.

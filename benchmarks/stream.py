@@ -1,16 +1,23 @@
 """Streaming speed against the real server on 127.0.0.1 (started and stopped by this script).
 
 Run: python benchmarks/stream.py
-Prints: frames/s for one client (10x10 value iteration, granularity state, no pacing), time to
-first frame, /healthz latency while a large run computes, and 100 concurrent paced clients
+Run: python benchmarks/stream.py [--one]   (--one: only the one-client figures)
+Prints: frames/s for one client (10x10 value iteration, granularity state, no pacing, every=1;
+target 40k) and the server's CPU a frame, time to first frame (target 10 ms), /healthz latency
+while a large run computes, and 100 concurrent paced clients
 (delay 50 ms) with the p50/p99 lag of frames behind their schedule and the server's CPU, all
 with recordings off (every run computed); then a class of 30 opening the Figure 2.2 lesson
 after the teacher, with recordings off and on. Every loop is bounded; servers are killed.
+
+The machine is shared: beside each figure, the load average then and the figure's ratio to a
+plain reference measured just before it in this process (``reference()``: json of a small
+frame, a fixed number of times), so a slow phase of the machine shows as a slow reference.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import socket
 import subprocess
@@ -19,6 +26,27 @@ import time
 
 import httpx
 import numpy as np
+
+REFERENCE_FRAME = {"id": 1, "kind": "backup", "iteration": 1, "updated": [5],
+                   "note": "Sweep 1, state (0, 5): V 0 \u2192 \u22120.04", "dV": [[5, -0.04]]}
+
+
+def reference(times: int = 20_000) -> float:
+    """Seconds this process takes now for a plain unit of work (json of a small frame,
+    ``times`` times): about 40 ms on a quiet core, more when the machine is busy."""
+    dumps = json.JSONEncoder(separators=(",", ":")).encode
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(times):
+            dumps(REFERENCE_FRAME)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def load() -> str:
+    """The load average (1, 5, 15 minutes), as printed beside a figure."""
+    return "load " + " ".join(f"{x:.1f}" for x in os.getloadavg())
 
 # The 10x10 maze with slip, so values converge geometrically: ~10,000 state-backup frames.
 TEN_BY_TEN = {"env": "gridworld", "preset": "maze", "slip": 0.2, "algorithm": "value_iteration",
@@ -39,20 +67,29 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def one_client(base: str) -> None:
+async def one_client(base: str, pid: int) -> None:
+    """One unpaced client reading the stream as fast as it comes (counting frames in the
+    bytes, not parsing lines: the client must not be what is measured), asking for gzip as a
+    browser does."""
+    ref = reference()
     async with httpx.AsyncClient(timeout=60) as client:
-        t0 = time.perf_counter()
-        first, frames = None, 0
+        cpu0, t0 = cpu_seconds(pid), time.perf_counter()
+        first, frames, tail = None, 0, b""
         async with client.stream("GET", base + "/api/runs/stream", params=TEN_BY_TEN) as r:
-            async for line in r.aiter_lines():
-                if line.startswith("event: frame"):
-                    frames += 1
-                    if first is None:
-                        first = time.perf_counter() - t0
-        total = time.perf_counter() - t0
+            async for data in r.aiter_bytes():
+                text = tail + data
+                found = text.count(b"event: frame\n")
+                if found and first is None:
+                    first = time.perf_counter() - t0
+                frames += found
+                tail = text[-12:]  # a marker cut in two; shorter than one, so none twice
+        total, cpu = time.perf_counter() - t0, cpu_seconds(pid) - cpu0
+    rate = frames / total
     print(f"one client, 10x10 value iteration per state backup: {frames} frames in "
-          f"{total:.2f} s = {frames / total:,.0f} frames/s; first frame after "
-          f"{first * 1e3:.1f} ms")
+          f"{total:.2f} s = {rate:,.0f} frames/s (target 40,000; per reference "
+          f"{rate * ref:,.0f}), server CPU {1e6 * cpu / frames:.1f} us a frame; first frame "
+          f"after {first * 1e3:.1f} ms (target 10; / reference {first / ref:.2f}); reference "
+          f"{ref * 1e3:.1f} ms; {load()}")
 
 
 async def healthz_during_big_run(base: str) -> None:
@@ -183,9 +220,14 @@ class Server:
 
 def main() -> None:
     # Recordings off: every stream below is computed, as a new run's would be.
+    one = "--one" in sys.argv[1:]
     with Server(RLC_CACHE_MB="0") as server:
-        asyncio.run(one_client(server.base))
-        asyncio.run(one_client(server.base))
+        print(f"plain reference (json of a small frame x 20,000): {reference() * 1e3:.1f} ms; "
+              f"{load()}")
+        for _ in range(3):
+            asyncio.run(one_client(server.base, server.proc.pid))
+        if one:
+            return
         asyncio.run(healthz_during_big_run(server.base))
         asyncio.run(paced_clients(server.base, server.proc.pid))
     for label, mb in (("recordings off", "0"), ("recordings on (default)", "64")):
