@@ -7,11 +7,12 @@ A paced stream (``delay_ms`` > 0) computes its frames ahead of its schedule and 
 on it: a class of hundreds of distinct runs then spends its CPU where it has room, and a
 stream that has started is not held up by the runs of students who have just arrived. Its
 frames are computed by one thread per worker (:class:`PacedCompute`) in deadline order across
-streams, at a lower scheduling priority than the event loop that sends them: a frame's deadline
-is when its stream's schedule needs it, so the first frame of a stream that has just arrived
-(due at once) comes before any frame computed ahead of a schedule, and a class arriving
-together sees its first frames first. A stream starts with its first frame; each job computes
-at most LEAD_SECONDS of its schedule, then goes back in line under its next deadline.
+streams (the event loop that sends them taking the GIL back quickly, SWITCH_SECONDS): a frame's
+deadline is when its stream's schedule needs it, so the first frame of a stream that has just
+arrived (due at once) comes before any frame computed ahead of a schedule, and a class arriving
+together sees its first frames first. A stream starts with its first frame (and a small
+cushion, FIRST_SECONDS of work); each job computes at most LEAD_SECONDS of its schedule, then
+goes back in line under its next deadline.
 
 Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and one computed
 ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
@@ -48,7 +49,10 @@ AHEAD_BYTES = 512_000  # a paced stream's frames computed ahead of the schedule,
 AHEAD_SECONDS = 10.0  # and at most this much of its schedule
 LEAD_SECONDS = 0.5  # of its schedule a paced stream's job computes at most, then others go
 FIRST_SECONDS = 0.005  # and its first job at most this long: a cushion, not a queue
-COMPUTE_NICE = 5  # the paced-compute thread's scheduling priority below the event loop's
+# The paced-compute thread's scheduling priority below the event loop's: none, since first
+# frames are computed there too, and on a machine shared with other work a niced thread
+# loses its core to that work (the deadline order and SWITCH_SECONDS keep sends on time).
+COMPUTE_NICE = 0
 SWITCH_SECONDS = 0.0005  # how long a thread holding the GIL keeps it from one waiting for it
 KEEPALIVE_SECONDS = 15.0  # a comment line when nothing else was sent for this long
 
@@ -121,9 +125,9 @@ class PacedCompute:
     earliest deadline first (the time its stream's schedule needs the job's first frame; the
     first to arrive among equal ones): a new stream's first frame, due on arrival, before
     frames computed ahead of a schedule, and a stream that is late before one that is not.
-    The thread runs COMPUTE_NICE below the event loop's priority, where the system allows it,
-    and the process's GIL switch interval is SWITCH_SECONDS, so that sending on time comes
-    before computing ahead."""
+    The thread runs COMPUTE_NICE below the event loop's priority, where the system allows it
+    (see there), and the process's GIL switch interval is SWITCH_SECONDS, so that sending on
+    time comes before computing ahead."""
 
     def __init__(self) -> None:
         self._heap: list = []

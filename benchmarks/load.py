@@ -182,7 +182,7 @@ def paced(args: argparse.Namespace) -> None:
           f"{shares}; p99 lag by run {[round(r['p99']) for r in rows]} ms; reference "
           f"{med['ref']:.1f} ms (ratios: first frame p99 {med['first_p99'] / med['ref']:.1f}, "
           f"lag p99 {med['p99'] / med['ref']:.2f}, CPU a student {student / med['ref']:.2f}); "
-          f"load average before {load_before}, after {load()}")
+          f"before: {load_before}, after: {load()}")
 
 
 # The Figure 2.2 lesson's compare page: three runs, each a stream and (every > 1) a result.
