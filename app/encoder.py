@@ -302,7 +302,9 @@ class FrameEncoder:
         for table, attr, rows in self.tables:
             a = getattr(snap, attr)
             if a is None:
-                table.rows(members, getattr(snap, rows), self)
+                changed = getattr(snap, rows)
+                if changed:
+                    table.rows(members, changed, self)
                 continue
             a = np.asarray(a, dtype=np.float64)
             if a.ndim in (1, 2) and a.size:

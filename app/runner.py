@@ -230,6 +230,13 @@ class Run:
         """The snapshots that are frames: number ``index`` (from 1) if ``every`` divides it or
         it is the run's last. A block's moments are numbered one by one and made only when
         shown."""
+        if every == 1:  # every moment is a frame, each as soon as it is made
+            for snap in self:
+                if snap.span == 1:
+                    yield snap
+                else:
+                    yield from snap.units()
+            return
         pending, index = None, 0
         for snap in self:
             if pending is not None and index % every == 0:  # the last is not the run's last

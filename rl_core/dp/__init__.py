@@ -80,6 +80,22 @@ class Backup:
             live = self.__dict__["_live"] = np.flatnonzero(~self.mdp.absorbing).tolist()
         return live
 
+    TEXTS = 20_000  # values whose text text() keeps, at most
+
+    def text(self, x: float) -> str:
+        """``fmt(x)`` for a note, kept for the values met (a sweep's old values are the
+        previous sweep's new ones, and a state's note says both). A pure function of ``x``,
+        so runs sharing this backup share it; zero is not kept (0.0 and -0.0 are one key)."""
+        texts = self.__dict__.setdefault("_texts", {})
+        found = texts.get(x) if x else None
+        if found is None:
+            found = fmt(x)
+            if x:
+                if len(texts) >= self.TEXTS:
+                    texts.clear()
+                texts[x] = found
+        return found
+
     @property
     def names(self) -> list[str]:
         """Each state's name for a note (``TabularMDP.state_name``)."""
@@ -247,7 +263,7 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
         q_rows = None if p.in_place else backup.q_states(old)
         source = v if p.in_place else old
         source_q = partial(backup.q_state, source)
-        names, olds = backup.names, old.tolist()
+        names, olds, text = backup.names, old.tolist(), backup.text
         state = p.granularity == "state"
         first = n == 1
         for s in backup.live:
@@ -257,7 +273,7 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
                 value = float(v[s])
                 yield Snapshot.backup(
                     n, s, value, readonly(v) if first else None,
-                    f"Sweep {n}, state {names[s]}: V {fmt(olds[s])} \u2192 {fmt(value)}")
+                    f"Sweep {n}, state {names[s]}: V {text(olds[s])} \u2192 {text(value)}")
                 first = False
         change = np.abs(v - old)
     delta = float(change.max()) if change.size else 0.0
