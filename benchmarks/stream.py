@@ -33,7 +33,7 @@ REFERENCE_FRAME = {"id": 1, "kind": "backup", "iteration": 1, "updated": [5],
 
 def reference(times: int = 20_000) -> float:
     """Seconds this process takes now for a plain unit of work (json of a small frame,
-    ``times`` times): about 40 ms on a quiet core, more when the machine is busy."""
+    ``times`` times, the best of three): longer when the machine is busy."""
     dumps = json.JSONEncoder(separators=(",", ":")).encode
     best = float("inf")
     for _ in range(3):
