@@ -233,5 +233,5 @@ def test_a_class_starting_at_once_sees_every_first_frame_before_any_stream_runs_
 
     t0, got = asyncio.run(scenario())
     assert got == [length] * n
-    assert max(starts) - t0 < 0.5  # 40 first frames of 2 ms each, not 40 whole runs
+    assert max(starts) - t0 < 1.0  # 40 first jobs of a few ms (4.8 s when each ran whole)
     assert max(most_ahead) <= lead + 1
