@@ -121,9 +121,9 @@ def rows_json(a: np.ndarray, precision: int) -> list[str]:
         return numbers_json(a, precision)
     if a.ndim != 2 or not a.size:
         return [dumps(x) for x in _plain(a, precision)]
-    fast = _tables_bytes(list(a), precision)  # each row a table
+    fast = _tables_bytes([a], precision)  # "[..],[..]": its rows, split where they meet
     if fast is not None:
-        return ["[" + text.decode() + "]" for text in fast]
+        return ["[" + text + "]" for text in fast[0].decode()[1:-1].split("],[")]
     return _grouped(numbers_json(a.ravel(), precision), a.shape[1], a.shape[0])
 
 
