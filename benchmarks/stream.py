@@ -2,6 +2,7 @@
 
 Run: python benchmarks/stream.py
 Run: python benchmarks/stream.py [--one]   (--one: only the one-client figures)
+Prints first the same run's frames computed in this process (no server).
 Prints: frames/s for one client (10x10 value iteration, granularity state, no pacing, every=1;
 target 40k) and the server's CPU a frame, time to first frame (target 10 ms), /healthz latency
 while a large run computes, and 100 concurrent paced clients
@@ -65,6 +66,26 @@ def cpu_seconds(pid: int) -> float:
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def in_process() -> None:
+    """The same run's frames (compute and encode) in this process, the server's own cost
+    of a frame without the server: its ratio to the reference is what a regression moves."""
+    sys.path.insert(0, ROOT)
+    from app.runner import Run
+    from app.settings import Settings
+    from app.spec import parse
+
+    settings = Settings()
+    ref, best, frames = reference(), float("inf"), 0
+    for _ in range(3):
+        run = Run(parse({k: str(v) for k, v in TEN_BY_TEN.items()}, settings), settings)
+        t0 = time.process_time()
+        frames = sum(1 for _ in run.frames())
+        best = min(best, time.process_time() - t0)
+    print(f"in process, the same run's frames (compute and encode): {frames} frames, "
+          f"{1e6 * best / frames:.1f} us a frame = {frames / best:,.0f} frames/s of CPU "
+          f"(per reference {frames / best * ref:,.0f}); reference {ref * 1e3:.1f} ms; {load()}")
 
 
 async def one_client(base: str, pid: int) -> None:
@@ -221,6 +242,7 @@ class Server:
 def main() -> None:
     # Recordings off: every stream below is computed, as a new run's would be.
     one = "--one" in sys.argv[1:]
+    in_process()
     with Server(RLC_CACHE_MB="0") as server:
         print(f"plain reference (json of a small frame x 20,000): {reference() * 1e3:.1f} ms; "
               f"{load()}")
