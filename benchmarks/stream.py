@@ -33,15 +33,16 @@ REFERENCE_FRAME = {"id": 1, "kind": "backup", "iteration": 1, "updated": [5],
 
 
 def reference(times: int = 20_000) -> float:
-    """Seconds this process takes now for a plain unit of work (json of a small frame,
-    ``times`` times, the best of three): longer when the machine is busy."""
+    """CPU seconds this process takes now for a plain unit of work (json of a small frame,
+    ``times`` times, the best of three): longer when the machine's cores are slowed by other
+    work (the load average beside a figure says how much waiting for a core there is)."""
     dumps = json.JSONEncoder(separators=(",", ":")).encode
     best = float("inf")
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # its CPU: being descheduled does not count, a slow core does
         for _ in range(times):
             dumps(REFERENCE_FRAME)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 
