@@ -111,6 +111,12 @@ class Problems:
 problems = Problems()
 
 
+def build_problem(spec: RunSpec, settings: Settings) -> Any:
+    """The problem ``spec``'s environment builds, its rules checked (rl_core.api.build), from
+    the shared cache: the one way the app builds a run's problem."""
+    return api.build(ENVIRONMENTS[spec.env], spec.values, settings, builder=problems.build)
+
+
 def curves_of(algorithm: str, problem: Any) -> tuple:
     """The curves a run draws: its algorithm's, then its environment's own (a problem's
     ``curves``, such as a share of episodes it counts itself)."""
@@ -142,8 +148,7 @@ class Run:
         self.spec, self.settings = spec, settings
         self.environment = ENVIRONMENTS[spec.env]
         self.alg = ALGORITHMS[spec.algorithm]
-        self.problem = api.build(self.environment, spec.values, settings,
-                                 builder=problems.build)
+        self.problem = build_problem(spec, settings)
         self.options = SimpleNamespace(**spec.values)
         self.env = self.problem.describe()
         # The algorithm's curves and those its environment adds (an indicator per episode).

@@ -173,11 +173,10 @@ def parse_study(raw: Mapping[str, Any], settings: Settings) -> StudySpec:
     specs = []
     for x in values:
         specs.append(parse({**base, sweep: _value_text(x)}, settings))
-    from app.catalog import ENVIRONMENTS
-    from app.runner import curves_of, problems
+    from app.runner import build_problem, curves_of
 
     first = specs[0]
-    problem = problems.build(ENVIRONMENTS[first.env], first.values, settings)
+    problem = build_problem(first, settings)
     curves = [c.name for c in curves_of(first.algorithm, problem)]
     metric = str(raw.get("metric") or "").strip()
     if metric not in curves:
@@ -219,10 +218,9 @@ class Study:
     def meta(self) -> dict:
         s = self.spec
         first = s.specs[0]
-        from app.catalog import ENVIRONMENTS
-        from app.runner import curves_of, problems
+        from app.runner import build_problem, curves_of
 
-        problem = problems.build(ENVIRONMENTS[first.env], first.values, self.settings)
+        problem = build_problem(first, self.settings)
         curve = next(c for c in curves_of(first.algorithm, problem) if c.name == s.metric)
         return {"sweep": s.sweep, "values": list(s.values), "metric": s.metric,
                 "metric_label": curve.label, "unit": curve.x,  # "average reward", "step"

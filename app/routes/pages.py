@@ -36,7 +36,7 @@ from app.queries import (
     study_queries,
 )
 from app.recordings import recordings
-from app.runner import RunTimeout, curves_of, problems
+from app.runner import RunTimeout, build_problem, curves_of
 from app.spec import RunSpec, SpecError, parse, single_values
 from app.titles import compared_title, comparison_title, run_title
 from rl_core.core.explain import fmt
@@ -123,8 +123,8 @@ def _view_layout(spec: RunSpec, settings: Any) -> dict | None:
     """How the page lays out the run's view before its first frame arrives: whether it takes
     the page's whole width and, for a grid, its rows and columns (the grid box takes the
     height that shape needs at once, so nothing below it moves when the run starts)."""
-    try:  # the same problem the run builds (kept by problems)
-        problem = problems.build(ENVIRONMENTS[spec.env], spec.values, settings)
+    try:  # the same problem the run builds (kept by the shared cache)
+        problem = build_problem(spec, settings)
     except SpecError:
         return None  # the stream says what is wrong
     view = problem.describe()
