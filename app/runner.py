@@ -171,7 +171,7 @@ class Run:
         return {"spec": self.spec.normalised(), "query": self.spec.query(), "env": self.env,
                 "title": self.title(),
                 "algorithm": {"name": a.name, "title": a.title, "book": a.book,
-                              "prediction": a.prediction,
+                              "prediction": a.prediction, "plans": a.plans,
                               "curves": [c.describe() for c in self.curve_list],
                               "counters": dict(a.counters)}}
 

@@ -115,6 +115,7 @@ def lab(request: Request, s: SettingsDep) -> Response:
     title = run_title(spec) if spec else None
     context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
                "title": title, "layout": _view_layout(spec, s) if spec else None,
+               "max_cells": s.max_cells,  # the world editor's limit
                **_form(env, algorithm, values)}
     return _render(request, "lab.html", context, status=422 if error else 200)
 

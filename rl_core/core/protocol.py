@@ -267,6 +267,7 @@ class Algorithm:
     check: Callable[[Values, Problem | None, Limits], None] | None = field(default=None,
                                                                           repr=False)
     prediction: bool = False  # it evaluates a given policy (its result's policy is that one)
+    plans: bool = False  # it computes from the model alone (no sampling): a what-if re-solves it
     runs: Param | None = None  # independent repetitions, if it averages over runs
     # Parameters a program passes and no form shows (PER_RUN_WINDOW, if it reports per run).
     hidden: tuple[Param, ...] = ()

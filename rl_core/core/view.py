@@ -5,7 +5,7 @@ An environment's problem says which *view kind* draws it (``grid``, ``line``, ``
 reads (axis titles and labels, panel layout), and, for a grid, its *cell kinds*: each one's
 map character, the letter drawn in the cell, its colour role, its mark and its legend. The
 page and the CLI read this declaration and name no cell kind; the world editor paints with the
-declared kinds.
+declared kinds, through the parameters an environment's :class:`Editing` names.
 
 The layout rule lives here once: a grid at least 1.6 times as wide as it is tall takes the
 page's whole width (:func:`layout`).
@@ -13,7 +13,7 @@ page's whole width (:func:`layout`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 WIDE = 1.6  # a grid whose columns are at least this many times its rows takes the whole width
@@ -67,6 +67,45 @@ TERMINAL = CellKind("terminal", "T", "T", "mark", "square-open", "terminal: the 
 CLIFF = CellKind("cliff", "C", "C", "mark", "triangle-down", "cliff", values=False,
                  arrows=False)
 PENALTY = CellKind("penalty", "X", "\u2212", "mark", "x-thin-open", "penalty cell")
+
+
+@dataclass(frozen=True)
+class Editing:
+    """How a world editor changes a grid, in the environment's own parameters.
+
+    ``map`` names the parameter that holds the map (rows joined by ``/``) and ``replaces``
+    the parameters an edited map makes void (a preset). ``paint`` is the palette: the kinds a
+    student paints, each made by its ``char``. ``pairs`` are kinds painted two at a time: a
+    source kind, its target kind and the source characters (a source's target is the same
+    character in lower case). ``columns`` names a parameter of one whole number per column,
+    comma separated (``column_title`` says what a column's number does), ``cells`` one of a
+    cell's own number, ``row,col:value`` joined by ``;``. ``numbers`` are the environment's
+    parameters a what-if drags, each as (name, low, high, step) of its slider.
+    """
+
+    map: str
+    paint: tuple[CellKind, ...]
+    replaces: tuple[str, ...] = ()
+    pairs: tuple[tuple[str, str, str], ...] = ()
+    columns: str = ""
+    column_title: str = ""
+    cells: str = ""
+    cells_title: str = ""
+    numbers: tuple[tuple[str, float, float, float], ...] = ()
+
+    def describe(self, world: Mapping[str, object]) -> dict:
+        """The declaration as a page reads it; ``world`` holds the current values of the
+        parameters that, beside the map, make this world (a preset's own rewards): an editor
+        writes them out when it turns a preset into a map, so the world stays the same."""
+        return {"map": self.map, "replaces": list(self.replaces),
+                "paint": [k.describe() for k in self.paint],
+                "pairs": [{"source": s, "target": t, "chars": chars}
+                          for s, t, chars in self.pairs],
+                "columns": self.columns, "column_title": self.column_title,
+                "cells": self.cells, "cells_title": self.cells_title,
+                "numbers": [{"name": n, "min": lo, "max": hi, "step": step}
+                            for n, lo, hi, step in self.numbers],
+                "world": dict(world)}
 
 
 def layout(view: str, shape: Sequence[int] | None, wide: bool = False) -> dict:

@@ -46,12 +46,14 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS, generate_random_map
 
 from rl_core.core.mdp import TabularMDP, from_gymnasium
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
-from rl_core.core.view import GOAL, HOLE, START, CellKind
+from rl_core.core.view import GOAL, HOLE, START, CellKind, Editing
 from rl_core.envs.gridworld import MAX_CELLS, read_map
 
 ACTIONS = ("left", "down", "right", "up")  # Gymnasium's FrozenLake order
 KINDS = {"S": "start", "F": "empty", "H": "hole", "G": "goal"}
 DRAWN = (START, GOAL, HOLE, CellKind("empty", "F"))  # what a page draws of each kind
+EDITING = Editing("map", (DRAWN[3], START, HOLE, GOAL), replaces=("preset", "random_size"),
+                  numbers=(("success_rate", 0.0, 1.0, 0.01),))  # the lab's world editor
 TIME_LIMIT = {"4x4": 100, "8x8": 200}  # Gymnasium's registered max_episode_steps
 
 
@@ -88,7 +90,8 @@ def frozenlake(preset: str | None = "4x4", map: Sequence[str] | str | None = Non
                           shape=(len(rows), len(rows[0])),
                           cell_kinds=tuple(KINDS[ch] for row in rows for ch in row),
                           declared_kinds=DRAWN,
-                          cell_letters=tuple("".join(rows)), time_limit=TIME_LIMIT.get(kind))
+                          cell_letters=tuple("".join(rows)), time_limit=TIME_LIMIT.get(kind),
+                          view_options={"editor": EDITING.describe({})})
 
 
 def build(v: Values, limits: Limits) -> TabularMDP:

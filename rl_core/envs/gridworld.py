@@ -10,7 +10,7 @@ import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
-from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, WALL, CellKind
+from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, WALL, CellKind, Editing
 from rl_core.envs._gym import TabularEnv
 
 MAX_CELLS = Limits.max_cells  # the default limit (RLC_MAX_CELLS in the app)
@@ -34,6 +34,15 @@ KINDS = (START, GOAL, HOLE, CLIFF, PENALTY, WALL,
          CellKind("teleport", "A", "{map}", "mark", "circle-dot",
                   "every action from here jumps to {teleport_target}"),
          CellKind("teleport_target", "a", "{MAP}\u2032", "mark", "circle-open-dot"), EMPTY)
+# What the lab's world editor paints and the parameters it writes (rl_core.core.view.Editing);
+# WORLD are the parameters that, beside the map, make a world (a preset's own rewards).
+WORLD = ("step_reward", "bump_reward", "goal_reward", "hole_reward", "cliff_reward",
+         "penalty_reward", "wind")
+EDITING = Editing("map", (EMPTY, WALL, START, GOAL, HOLE, CLIFF, PENALTY, KINDS[6], KINDS[7]),
+                  replaces=("preset",), pairs=(("teleport", "teleport_target", TELEPORT_SOURCES),),
+                  columns="wind", column_title="wind: cells up", cells="rewards",
+                  cells_title="the cell's own reward (replaces its kind's when entered)",
+                  numbers=(("slip", 0.0, 1.0, 0.01), ("step_reward", -2.0, 2.0, 0.01)))
 
 CELL_PIXELS = 16  # side of a cell in an rgb_array render
 COLOURS = {  # RGB per cell kind in an rgb_array render, then the agent's mark and grid lines
@@ -352,8 +361,14 @@ class GridWorldEnv(TabularEnv):
             cell_letters=tuple("".join(self.rows)),
             column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
             # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
-            view_options={"column_title": "wind: cells up"} if any(self.wind) else {},
+            view_options={**({"column_title": "wind: cells up"} if any(self.wind) else {}),
+                          "editor": EDITING.describe(self._world())},
         )
+
+    def _world(self) -> dict:
+        """The values of WORLD that make this world beside its map (the wind as text)."""
+        return {name: ",".join(map(str, self.wind)) if name == "wind" else getattr(self, name)
+                for name in WORLD}
 
     def render(self) -> str | np.ndarray | None:
         """The grid as text (``ansi``, the agent as ``@``) or as an RGB image (``rgb_array``)."""

@@ -5,7 +5,9 @@
 import { OKABE_ITO } from "./colour.js";
 import { curveFigure, thousands } from "./curves.js";
 import { show, sized, sizeOf } from "./figure.js";
+import { initEditor } from "./editor.js";
 import { RunView } from "./run.js";
+import { initWhatIf } from "./whatif.js";
 
 function initLab(el) {
   const run = new RunView(el);
@@ -78,7 +80,7 @@ function initLab(el) {
         if (note) note.setAttribute("aria-live", playing ? "off" : "polite");
       }
       const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
-      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy, run.ready].join();
+      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy, run.ready, run.overrides].join();
       const key = shown + [run.timeline.lo, run.timeline.hi].join();
       if (key !== drawnGrid) {
         // the same frame in a colour scale widened by frames still arriving: twice a second
@@ -174,6 +176,15 @@ function initLab(el) {
     else if (e.key === "ArrowLeft") { e.preventDefault(); playing = false; wanted = null; setPos(pos - 1); tell(true); }
     else if (e.key === "ArrowRight") { e.preventDefault(); playing = false; wanted = null; setPos(pos + 1); tell(true); }
   });
+  // What-if and the world editor (whatif.js, editor.js) draw at once through drawNow; a run
+  // they restart starts this timeline again (at its end: a re-solved plan; playing: a run that samples).
+  el.addEventListener("run:restarted", (e) => {
+    const d = e.detail || {};
+    pos = 0; moved = false; drawnGrid = null; drawnPoints = -1; playing = Boolean(d.play) && !still;
+    wanted = d.end ? Number.MAX_SAFE_INTEGER : null; dirty = true;
+  });
+  const lab = { run, view, drawNow: () => { gridAt = -Infinity; dirty = !draw(performance.now()); } };
+  initEditor(el, lab, initWhatIf(el, lab));
   requestAnimationFrame(tick);
 }
 function boot(root) {

@@ -34,11 +34,28 @@ class RunView {
   // frame received; a busy server (503) is asked again.
   connect() {
     const resume = () => { if (!this.done && !this.failure) this.retry(); };
+    // a restarted run's old stream is cut and heard no more
+    const gen = this.generation = (this.generation || 0) + 1, mine = (f) => (...a) => { if (gen === this.generation) f(...a); };
+    this.abort = new AbortController();
     readEvents("/api/runs/stream?" + this.streamQuery, this.timeline.count, {
-      events: (list) => this.events(list), refused: (message) => this.fail(message),
-      busy: () => this.retry(), cut: resume,
+      events: mine((list) => this.events(list)), refused: mine((message) => this.fail(message)),
+      busy: mine(() => this.retry()), cut: mine(resume), signal: this.abort.signal,
     });
   }
+  // The same view on another run (an edited world, a dragged parameter): opts.end shows its
+  // last frame when it has come, opts.play plays it from its start (lab.js: run:restarted).
+  restart(query, opts) {
+    if (this.abort) this.abort.abort();
+    const thin = this.streamQuery.slice(this.query.length);  // "&every=N" of a view that asked for it
+    this.query = query; this.streamQuery = query + thin; this.el.dataset.query = query;
+    this.timeline = new Timeline(this.timeline.curves);
+    Object.assign(this, { done: false, failure: null, summary: null, fullPoints: null, runCurves: null, retries: 0 });
+    this.connect();
+    this.el.dispatchEvent(new CustomEvent("run:restarted", { bubbles: true, detail: Object.assign({ query }, opts) }));
+  }
+  // A state drawn instead of the timeline's ({env, st, timeline, marks}: a what-if's answer,
+  // an edited world), until set to null.
+  setOverride(o) { this.override = o; this.overrides = (this.overrides || 0) + 1; }
   events(list) {  // complete events: meta, frames, done or error
     let frames = false;
     for (const { event, data, id } of list) {
@@ -153,14 +170,16 @@ class RunView {
       if (this.noteEl) this.noteEl.textContent = this.failure ? "Error: " + this.failure : this.busy || "Connecting…";
       return;
     }
-    const st = this.stateAt(n);
+    const o = this.override, env = o ? o.env : this.env, st = o ? o.st : this.stateAt(n);
     const draw = this.view && this.view.default;
+    this.shown = { env, st };
     if (this.gridEl && draw) {
       const box = Object.assign({}, sizeOf(this.gridEl));
-      const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
+      const fig = draw(env, st, { values: view.values, q: view.q, small: this.opts.small, box, marks: o && o.marks }, o ? o.timeline : this.timeline);
       // a view may ask for the height it needs (panels that wrap onto more rows)
       if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
       show(this.gridEl, fig);
+      this.gridEl.dispatchEvent(new CustomEvent("drawn", { detail: st }));  // scripts and audits wait for it
       if (!this.clickBound && this.env.states) {
         this.clickBound = true;
         this.gridEl.addEventListener("plot:click", (ev) => {
@@ -173,7 +192,7 @@ class RunView {
         });
       }
     }
-    const html = this.legendEl && this.view && this.view.legend && this.view.legend(this.env, st, this.timeline);
+    const html = this.legendEl && this.view && this.view.legend && this.view.legend(env, st, o ? o.timeline : this.timeline);
     if (html) {
       if (html !== this.legendHtml) { this.legendHtml = html; this.legendEl.innerHTML = html; this.legendEl.hidden = false; }
     }

@@ -3,7 +3,8 @@
 // event per frame. Resumed after the event `after` (Last-Event-ID, as an EventSource would).
 // on.events([{event, data, id}]) for each delivery of complete events; on.refused(message)
 // when the server refuses the query; on.busy() when it is busy (503) or failing; on.cut()
-// when the stream ends or breaks (before its last event or after it: the caller knows).
+// when the stream ends or breaks (before its last event or after it: the caller knows);
+// on.signal (an AbortSignal) cuts it.
 
 // Complete events (text ending before a blank line) as [{event, data, id}].
 function parse(text) {
@@ -23,7 +24,7 @@ function parse(text) {
 function readEvents(url, after, on) {
   const headers = after ? { "Last-Event-ID": String(after) } : {};
   let ended = false;
-  fetch(url, { headers, cache: "no-store" }).then((res) => {
+  fetch(url, { headers, cache: "no-store", signal: on.signal }).then((res) => {
     if (!res.ok || !res.body) {
       ended = true;
       if (res.status === 503 || res.status >= 500) { on.busy(); return null; }

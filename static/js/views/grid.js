@@ -148,6 +148,16 @@ function gridFigure(env, st, opts, timeline) {
                 x: st.updated.map((s) => s % cols), y: st.updated.map((s) => Math.floor(s / cols)),
                 marker: { symbol: "square-open", size: cell * 0.95, color: "#E69F00", line: { width: 4 } } });
   }
+  // cells marked by the page (opts.marks: [{cells, color, width, size, text?}]): the editor's
+  // cursor and problems, the cells a what-if changed
+  for (const m of opts.marks || []) {
+    if (!m.cells.length) continue;
+    const x = m.cells.map((s) => s % cols), y = m.cells.map((s) => Math.floor(s / cols));
+    data.push({ type: "scatter", mode: "markers", x, y, hoverinfo: "skip",
+                marker: { symbol: "square-open", size: cell * (m.size || 0.95), color: m.color, line: { width: m.width || 3 } } });
+    if (m.text) data.push({ type: "scatter", mode: "text", x: x.map((v) => v + 0.2), y: y.map((v) => v - 0.3), text: m.text,
+                            hoverinfo: "skip", textfont: { size: Math.max(12, fontSize * 0.6), color: m.color } });
+  }
   const columnLabels = env.column_labels;
   const stateLabels = rows === 1 && env.states && env.states.every((x) => typeof x === "string") ? env.states : null;
   const ticks = columnLabels || stateLabels, columnTitle = columnLabels && (env.view_options || {}).column_title;
