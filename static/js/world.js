@@ -37,13 +37,13 @@ function localEnv(spec, env, world) {
   const kinds = flat.map((ch) => kindOf(spec, ch) || spec.paint[0]);
   const present = new Set(kinds.map((k) => k.name));
   const mark = (k, ch) => (k.letter || "").replace("{map}", ch).replace("{MAP}", ch.toUpperCase());
-  const windy = world.columns && world.columns.some((x) => x);
+  const pushed = world.columns && world.columns.some((x) => x);
   return Object.assign({}, env, {
     shape: [rows, cols], cell_kinds: kinds.map((k) => k.name), cell_letters: flat,
     cell_marks: kinds.map((k, s) => mark(k, flat[s])), kinds: spec.paint.filter((k) => present.has(k.name)),
     absorbing: [], states: null, layout: Object.assign({}, env.layout, { shape: [rows, cols] }),
-    column_labels: windy ? world.columns.map(String) : null,
-    view_options: Object.assign({}, env.view_options, windy ? { column_title: spec.column_title } : {}),
+    column_labels: pushed ? world.columns.map(String) : null,
+    view_options: Object.assign({}, env.view_options, pushed ? { column_title: spec.column_title } : {}),
   });
 }
 // The editor's controls: the palette (a pair's source stands for the pair), the tools.
