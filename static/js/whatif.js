@@ -9,6 +9,7 @@
 import { thousands } from "./curves.js";
 
 const GESTURE_MS = 700;  // changes closer than this are one drag: "before" is the state at its start
+const STALE_MS = 300;  // a request this old is cancelled when a newer change waits
 const OUTLINE = "#E69F00", PROBLEM = "#D55E00";
 
 function finite(xs) { return (xs || []).filter((v) => typeof v === "number" && Number.isFinite(v)); }
@@ -75,22 +76,37 @@ class Live {
     this.run.restart(this.query(), { end: this.plans, play: !this.plans });
     if (!this.plans) this.clear();
   }
+  // One request in flight: the newest change waits for its answer (drawn, as a step of the
+  // drag) and then goes; a request that has taken STALE_MS while a newer change waits is
+  // cancelled (the server stops its work) and the newest sent instead.
   solve(t0) {
-    if (this.ctl) this.ctl.abort();  // a stale answer is not wanted
-    const ctl = this.ctl = new AbortController(), q = this.query();
-    fetch("/api/runs/result?" + q, { signal: ctl.signal })
+    this.want = { q: this.query(), t0 };
+    const job = this.inflight;
+    if (job) {
+      if (performance.now() - job.at < STALE_MS) return;
+      job.ctl.abort();
+    }
+    this.send();
+  }
+  send() {
+    const want = this.want, ctl = new AbortController(), job = this.inflight = { ctl, at: performance.now() };
+    this.want = null;
+    fetch("/api/runs/result?" + want.q, { signal: ctl.signal })
       .then((r) => r.json().then((body) => ({ ok: r.ok, body })))
       .then(({ ok, body }) => {
-        if (ctl !== this.ctl) return;
-        this.ctl = null;
-        if (!ok) { this.el.dispatchEvent(new CustomEvent("lab:refused", { bubbles: true, detail: body })); return; }
-        this.el.dispatchEvent(new CustomEvent("lab:solved", { bubbles: true, detail: body }));
-        this.answer(body, q, t0);
+        if (this.inflight !== job) return;
+        this.inflight = null;
+        if (!ok && !this.want) this.el.dispatchEvent(new CustomEvent("lab:refused", { bubbles: true, detail: body }));
+        if (ok) {
+          this.el.dispatchEvent(new CustomEvent("lab:solved", { bubbles: true, detail: body }));
+          this.answer(body, want.q, want.t0);
+        }
+        if (this.want && !this.blocked) this.send();
       })
-      .catch(() => {});
+      .catch(() => { if (this.inflight === job) { this.inflight = null; if (this.want && !this.blocked) this.send(); } });
   }
   answer(body, q, t0) {
-    const st = { id: null, V: body.V, pi: body.policy, Q: body.Q, whatif: q, t0 };
+    const st = { id: null, V: body.V, pi: body.policy, Q: body.Q, whatif: q, t0, answered: performance.now() };
     const counter = Object.keys((this.run.meta && this.run.meta.algorithm.counters) || {})[0];
     const before = this.before && this.before.st, n = (body.V || []).length;
     const same = before && before.pi && before.pi.length === n && String(body.env.shape) === String(this.before.env.shape);
