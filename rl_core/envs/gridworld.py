@@ -366,9 +366,10 @@ class GridWorldEnv(TabularEnv):
         )
 
     def _world(self) -> dict:
-        """The values of WORLD that make this world beside its map (the wind as text)."""
+        """The values of WORLD that make this world beside its map and differ from a map's
+        own (the wind as text)."""
         return {name: ",".join(map(str, self.wind)) if name == "wind" else getattr(self, name)
-                for name in WORLD}
+                for name in WORLD if _PLAIN is None or getattr(self, name) != getattr(_PLAIN, name)}
 
     def render(self) -> str | np.ndarray | None:
         """The grid as text (``ansi``, the agent as ``@``) or as an RGB image (``rgb_array``)."""
@@ -387,6 +388,10 @@ class GridWorldEnv(TabularEnv):
         m = k // 4
         img[r * k + m:(r + 1) * k - m, c * k + m:(c + 1) * k - m] = COLOURS["agent"]
         return img
+
+
+_PLAIN = None  # a map's own values (the defaults a preset's options replace)
+_PLAIN = GridWorldEnv(map="SG")
 
 
 def make_gridworld(preset: str | None = None, map: Sequence[str] | str | None = None,  # noqa: A002

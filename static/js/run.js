@@ -53,9 +53,11 @@ class RunView {
     this.connect();
     this.el.dispatchEvent(new CustomEvent("run:restarted", { bubbles: true, detail: Object.assign({ query }, opts) }));
   }
-  // A state drawn instead of the timeline's ({env, st, timeline, marks}: a what-if's answer,
+  // A state drawn instead of the timeline's ({env, st, timeline}: a what-if's answer,
   // an edited world), until set to null.
   setOverride(o) { this.override = o; this.overrides = (this.overrides || 0) + 1; }
+  // Cells the page marks on every frame drawn ([{cells, color, width, size, text?}], views/grid.js).
+  setMarks(marks) { this.marks = marks; this.overrides = (this.overrides || 0) + 1; }
   events(list) {  // complete events: meta, frames, done or error
     let frames = false;
     for (const { event, data, id } of list) {
@@ -175,7 +177,7 @@ class RunView {
     this.shown = { env, st };
     if (this.gridEl && draw) {
       const box = Object.assign({}, sizeOf(this.gridEl));
-      const fig = draw(env, st, { values: view.values, q: view.q, small: this.opts.small, box, marks: o && o.marks }, o ? o.timeline : this.timeline);
+      const fig = draw(env, st, { values: view.values, q: view.q, small: this.opts.small, box, marks: this.marks }, o ? o.timeline : this.timeline);
       // a view may ask for the height it needs (panels that wrap onto more rows)
       if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
       show(this.gridEl, fig);

@@ -19,6 +19,8 @@ function greedy(row) {  // the actions a policy row takes (a tie: all of them), 
   return best > 0 ? row.map((p, a) => (p > best - 1e-9 ? a : -1)).filter((a) => a >= 0).join() : "";
 }
 
+const shortly = (v) => String(Number(Number(v).toPrecision(4)));  // 0.3333333333333333 -> 0.3333
+
 class Live {
   constructor(el, lab) {
     this.el = el; this.lab = lab; this.run = lab.run;
@@ -123,7 +125,8 @@ class Live {
   // Draw the what-if's answer (or V's change from before the drag) with every layer of marks.
   redraw(preview) {
     const r = preview || this.result;
-    if (!r) { if (this.run.override) { this.run.setOverride(Object.assign({}, this.run.override, { marks: this.allMarks() })); this.lab.drawNow(); } return; }
+    this.run.setMarks(this.allMarks());
+    if (!r) { this.lab.drawNow(); return; }
     let st = r.st, V = finite(st.V);
     if (!preview && this.diffBox && this.diffBox.checked && r.before && r.before.V) {
       const d = st.V.map((v, s) => (v === null || r.before.V[s] === null || r.before.V[s] === undefined ? null : v - r.before.V[s]));
@@ -132,11 +135,11 @@ class Live {
       V = [-m, m];
     }
     const timeline = { lo: V.length ? Math.min(...V) : 0, hi: V.length ? Math.max(...V) : 1 };
-    this.run.setOverride({ env: r.env, st, timeline, marks: this.allMarks() });
+    this.run.setOverride({ env: r.env, st, timeline });
     this.lab.drawNow();
   }
   allMarks() { return Object.values(this.marks).flat(); }
-  clear() { this.result = null; this.marks.whatif = []; this.run.setOverride(null); this.lab.drawNow(); }
+  clear() { this.result = null; this.marks.whatif = []; this.run.setOverride(null); this.run.setMarks(this.allMarks()); this.lab.drawNow(); }
 }
 
 // The sliders: each form number whose range is [0, 1], and the environment's declared ones.
@@ -163,11 +166,11 @@ function initWhatIf(el, lab) {
     box.innerHTML = `<p class="what-if-title">What if? Drag a value: ${live.plans ? "the run is solved again at once" : "the run starts again, same seed"}</p>` +
       rows.map((r, i) => `<label class="what-if-row" title="${r.help.replace(/"/g, "&quot;")}"><span class="name">${r.name}</span>` +
         `<input type="range" id="what-if-${i}" data-param="${r.name}" min="${r.lo}" max="${r.hi}" step="${r.step}" value="${r.value}">` +
-        `<output for="what-if-${i}">${r.value}</output></label>`).join("");
+        `<output for="what-if-${i}">${shortly(r.value)}</output></label>`).join("");
     box.hidden = false;
     for (const input of box.querySelectorAll("input[type=range]")) {
       const out = input.nextElementSibling;
-      input.addEventListener("input", (ev) => { out.textContent = input.value; live.set({ [input.dataset.param]: input.value }, ev.timeStamp); });
+      input.addEventListener("input", (ev) => { out.textContent = shortly(input.value); live.set({ [input.dataset.param]: input.value }, ev.timeStamp); });
       input.addEventListener("change", () => live.settle());
     }
   });
