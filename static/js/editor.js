@@ -132,7 +132,7 @@ class Editor {
     const own = Object.keys(this.world.cells).map((k) => k.split(",").map(Number));
     if (own.length) out.push({ cells: own.map(at), color: OWN, width: 2, size: 0.7, text: own.map(([r, c]) => String(this.world.cells[`${r},${c}`])), label: "a cell's own reward" });
     const bad = this.problems.filter((p) => Array.isArray(p.cell)).map((p) => at(p.cell));
-    if (bad.length) out.push({ cells: bad, color: PROBLEM, width: 4, size: 0.96, dash: true, label: "a problem" });
+    if (bad.length) out.push({ cells: bad, color: PROBLEM, width: 4, size: 0.96, label: "a problem" });
     if (this.editing) out.push({ cells: [at(this.cursor)], color: CURSOR, width: 3, size: 0.8, label: "the cursor" });
     return out;
   }

@@ -78,7 +78,8 @@ const s = spec, sources = new Set(s.pairs.map((p) => p.source)), targets = new S
     ${s.columns ? `<fieldset class="editor-columns"><legend>${esc(s.column_title)}, per column</legend><div class="columns-inputs"></div></fieldset>` : ""}
     <p id="editor-cursor" class="hint" aria-live="polite"></p>
     <p id="editor-note" class="hint" aria-live="polite">Click or drag on the grid to paint; on the grid, arrow keys move the cursor, a kind's key picks it and Enter paints.</p>
-    <ul id="editor-problems" class="editor-problems" aria-live="polite" aria-label="problems of this world" hidden></ul>` };
+    <p class="hint editor-key"><span class="key-box cursor" aria-hidden="true"></span> the cursor · <span class="key-box problem" aria-hidden="true"></span> a problem's cell · <span class="key-box changed" aria-hidden="true"></span> greedy action changed by the last edit or drag${s.cells ? ' · <span class="key-box own" aria-hidden="true"></span> a cell\'s own reward' : ""}</p>
+  <ul id="editor-problems" class="editor-problems" aria-live="polite" aria-label="problems of this world" hidden></ul>` };
 }
 
 export { esc, kindOf, localEnv, parseCells, parseColumns, partner, toolsHTML };
