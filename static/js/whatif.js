@@ -51,12 +51,18 @@ class Live {
     const hash = flags.size ? "#" + [...flags].join("+") : "";
     history.replaceState(history.state, "", window.location.pathname + window.location.search + hash);
   }
-  // The state drawn now (the what-if's or the run's frame), kept as "before" when a drag starts.
-  shown() { return this.run.shown || null; }
+  // What a drag is compared with: the last what-if's answer, or a planning run's own answer
+  // (its last frame, whichever frame is shown), or the frame shown.
+  answerNow() {
+    if (this.result) return { env: this.result.env, st: this.result.st };
+    const run = this.run;
+    if (this.plans && run.done && !run.override) return { env: run.env, st: run.stateAt(run.timeline.count) };
+    return run.shown || null;
+  }
   // changes: {name: value, or null to drop it}; t0: when the input that made them happened
   set(changes, t0) {
     const now = performance.now();
-    if (now - this.lastSet > GESTURE_MS) this.before = this.result ? { env: this.result.env, st: this.result.st } : this.shown();
+    if (now - this.lastSet > GESTURE_MS) this.before = this.answerNow();
     this.lastSet = now;
     for (const [k, v] of Object.entries(changes)) {
       if (v === null || v === undefined || v === "") this.params.delete(k); else this.params.set(k, String(v));
