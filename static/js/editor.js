@@ -120,9 +120,12 @@ class Editor {
   redo() { if (!this.redos.length) return; this.undos.push(this.copy()); this.restore(this.redos.pop()); }
   reset() { this.begin(); this.changed(); this.restore(this.opening); }
   // --- what the grid shows while editing ---------------------------------------------------
+  // The edited world as its declaration draws it, before the server's answer (a world that
+  // cannot run keeps no values: they were another world's).
   preview() {
     const env = localEnv(this.spec, this.env, this.world), same = String(env.shape) === String(this.env.shape) && this.run.shown;
-    const st = same && this.run.shown.st.V ? { V: this.run.shown.st.V, note: "Editing the world…" } : { note: "Editing the world…" };
+    const note = this.problems.length ? `This world cannot run: ${this.problems.map((p) => p.message).join("; ")}` : "Editing the world…";
+    const st = same && this.run.shown.st.V && !this.problems.length ? { V: this.run.shown.st.V, note } : { note };
     const V = (st.V || []).filter((v) => typeof v === "number");
     this.env = env;
     this.live.redraw({ env, st, timeline: { lo: V.length ? Math.min(...V) : 0, hi: V.length ? Math.max(...V) : 1 } });
@@ -182,6 +185,7 @@ class Editor {
   setProblems(list) {
     this.problems = list;
     this.live.blocked = list.length > 0;
+    if (list.length) { this.live.result = null; this.preview(); }  // the last answer was another world's
     const ul = this.box.querySelector("#editor-problems"), blocked = document.getElementById("run-blocked");
     const button = document.getElementById("run-button");
     ul.innerHTML = list.map((p) => `<li>${Array.isArray(p.cell) ? `<b>row ${p.cell[0]}, column ${p.cell[1]}</b>: ` : ""}${esc(p.message)}</li>`).join("");

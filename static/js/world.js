@@ -53,7 +53,8 @@ const s = spec, sources = new Set(s.pairs.map((p) => p.source)), targets = new S
   const swatch = (k) => `<span class="kind-swatch role-${esc(k.role)}" aria-hidden="true">${esc(k.role === "block" ? "" : (k.letter || "").replace("{map}", (s.pairs.find((p) => p.source === k.name) || { chars: "?" }).chars[0]))}</span>`;
   const name = (k) => (sources.has(k.name) ? `${k.name.replace(/_/g, " ")} pair` : k.legend ? k.legend.replace(/\{\w+\}/g, "…") : k.name);
   return { kinds, html: `
-    <fieldset class="palette"><legend>Paint</legend>
+    <ul id="editor-problems" class="editor-problems" aria-live="polite" aria-label="problems of this world" hidden></ul>
+  <fieldset class="palette"><legend>Paint</legend>
       ${kinds.map((k, i) => `<label class="kind" title="key ${esc(k.char)}"><input type="radio" name="editor-kind" value="${i}"${i === 0 ? " checked" : ""}>${swatch(k)}<span>${esc(name(k))}</span> <kbd>${esc(k.char)}</kbd></label>`).join("")}
       ${s.cells ? `<label class="kind" title="key $"><input type="radio" name="editor-kind" value="reward"><span class="kind-swatch own" aria-hidden="true">r</span><span>own reward</span> <kbd>$</kbd></label>` : ""}
     </fieldset>
@@ -79,7 +80,7 @@ const s = spec, sources = new Set(s.pairs.map((p) => p.source)), targets = new S
     <p id="editor-cursor" class="hint" aria-live="polite"></p>
     <p id="editor-note" class="hint" aria-live="polite">Click or drag on the grid to paint; on the grid, arrow keys move the cursor, a kind's key picks it and Enter paints.</p>
     <p class="hint editor-key"><span class="key-box cursor" aria-hidden="true"></span> the cursor · <span class="key-box problem" aria-hidden="true"></span> a problem's cell · <span class="key-box changed" aria-hidden="true"></span> greedy action changed by the last edit or drag${s.cells ? ' · <span class="key-box own" aria-hidden="true"></span> a cell\'s own reward' : ""}</p>
-  <ul id="editor-problems" class="editor-problems" aria-live="polite" aria-label="problems of this world" hidden></ul>` };
+` };
 }
 
 export { esc, kindOf, localEnv, parseCells, parseColumns, partner, toolsHTML };
