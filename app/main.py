@@ -8,7 +8,7 @@ from fastapi import FastAPI
 from app import middleware
 from app.compression import Gzip
 from app.encoder import dumps
-from app.routes import api, classes, health, pages, static, studies
+from app.routes import api, classes, health, pages, static, studies, worlds
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse
@@ -43,6 +43,7 @@ app.add_middleware(Gzip)  # outermost: it compresses what the others answer
 app.include_router(health.router)
 app.include_router(api.router)
 app.include_router(studies.router)
+app.include_router(worlds.router)
 app.include_router(classes.router)
 app.include_router(classes.pages_router)
 app.include_router(pages.router)

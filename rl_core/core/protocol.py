@@ -40,14 +40,44 @@ Values = Mapping[str, Any]
 class ParamError(ValueError):
     """A parameter value that is not allowed: ``param`` names it, the message says why."""
 
-    def __init__(self, param: str, message: str, value: Any = None):
+    def __init__(self, param: str, message: str, value: Any = None,
+                 cell: tuple[int, int] | None = None):
         super().__init__(message)
         self.param, self.message, self.value = param, message, value
+        self.cell = None if cell is None else (int(cell[0]), int(cell[1]))  # (row, col)
 
     def detail(self) -> list[dict]:
-        """The error in the shape of a FastAPI validation error (loc names the parameter)."""
-        return [{"type": "value_error", "loc": ["query", self.param], "msg": self.message,
-                 "input": self.value}]
+        """The error in the shape of a FastAPI validation error (loc names the parameter;
+        ``cell`` the grid cell, when the error is about one)."""
+        entry = {"type": "value_error", "loc": ["query", self.param], "msg": self.message,
+                 "input": self.value}
+        return [entry if self.cell is None else {**entry, "cell": list(self.cell)}]
+
+    def problems(self) -> list[dict]:
+        """The error as a world's problems: parameter, cell ([row, col] or None), message."""
+        return [{"parameter": self.param, "cell": None if self.cell is None else
+                 list(self.cell), "message": self.message}]
+
+
+class WorldProblems(ParamError):
+    """Everything wrong with a world at once (a map, its rewards, its wind), each problem a
+    ParamError naming its parameter and, where there is one, its cell."""
+
+    def __init__(self, errors: list[ParamError]):
+        if not errors:
+            raise ValueError("WorldProblems needs at least one problem")
+        first = errors[0]
+        super().__init__(first.param, "; ".join(e.message for e in errors), first.value,
+                         first.cell)
+        self.errors = tuple(errors)
+
+    def detail(self) -> list[dict]:
+        return [{"type": "value_error", "loc": ["query", e.param], "msg": e.message,
+                 "input": e.value, "cell": None if e.cell is None else list(e.cell)}
+                for e in self.errors]
+
+    def problems(self) -> list[dict]:
+        return [p for e in self.errors for p in e.problems()]
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,9 @@ on 8x8) is the model's ``time_limit``; a custom or random map has none.
 
 ## Arguments
 ``preset`` (``4x4`` or ``8x8``, Gymnasium's ``map_name``), ``map`` (custom rows joined by
-``/``: S start, F frozen, H hole, G goal; Gymnasium's ``desc``), ``random_size`` (a random
+``/``: S start, F frozen, H hole, G goal; Gymnasium's ``desc``; one start and a goal that
+can be reached from it without crossing a hole, Gymnasium's own test of a valid map: every
+problem is raised at once, as one ``WorldProblems`` naming each cell), ``random_size`` (a random
 valid map of that size from the run's seed, Gymnasium's ``generate_random_map``),
 ``slippery`` (``is_slippery``), ``success_rate`` (the intended move's probability when
 slippery).
@@ -47,7 +49,7 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS, generate_random_map
 from rl_core.core.mdp import TabularMDP, from_gymnasium
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
 from rl_core.core.view import GOAL, HOLE, START, CellKind
-from rl_core.envs.gridworld import MAX_CELLS, read_map
+from rl_core.envs.gridworld import MAX_CELLS, Findings, at, read_map
 
 ACTIONS = ("left", "down", "right", "up")  # Gymnasium's FrozenLake order
 KINDS = {"S": "start", "F": "empty", "H": "hole", "G": "goal"}
@@ -66,9 +68,7 @@ def frozenlake(preset: str | None = "4x4", map: Sequence[str] | str | None = Non
     asks Gymnasium for a random valid map made from ``seed``.
     """
     if map is not None:
-        rows = read_map(map, KINDS, max_cells=max_cells)
-        if "S" not in "".join(rows):
-            raise ValueError("the map has no start cell 'S'")
+        rows = check_map(map, max_cells)
         kwargs = {"desc": list(rows)}
     elif random_size is not None:
         if random_size ** 2 > max_cells:
@@ -91,11 +91,54 @@ def frozenlake(preset: str | None = "4x4", map: Sequence[str] | str | None = Non
                           cell_letters=tuple("".join(rows)), time_limit=TIME_LIMIT.get(kind))
 
 
+def check_map(map: Sequence[str] | str, max_cells: int) -> tuple[str, ...]:  # noqa: A002
+    """A custom map's rows, or every problem with it at once (WorldProblems): its letters,
+    one start, at least one goal, and a goal that can be reached from the start without
+    crossing a hole (Gymnasium's own test of a valid map, ``is_valid``)."""
+    found = Findings()
+    rows = read_map(map, KINDS, max_cells=max_cells, found=found)
+    if rows is None:
+        found.raise_any()
+    cells = {ch: [(i, j) for i, row in enumerate(rows) for j, c in enumerate(row) if c == ch]
+             for ch in KINDS}
+    if not cells["S"]:
+        found.add("map", "the map has no start cell 'S'")
+    for cell in cells["S"][1:]:
+        found.add("map", f"a second start 'S' at {at(*cell)}: FrozenLake starts from one "
+                  f"cell (the first is at {at(*cells['S'][0])})", cell)
+    if not cells["G"]:
+        found.add("map", "the map has no goal cell 'G'")
+    if len(found) == 0 and not _goal_reachable(rows, cells["S"][0]):
+        found.add("map", f"no goal 'G' can be reached from the start at "
+                  f"{at(*cells['S'][0])} without crossing a hole 'H'", cells["S"][0])
+    found.raise_any()
+    return rows
+
+
+def _goal_reachable(rows: tuple[str, ...], start: tuple[int, int]) -> bool:
+    """Whether a path of moves between neighbouring cells leads from ``start`` to a goal
+    without entering a hole (on slippery ice too: the intended move is always possible)."""
+    seen, stack = {start}, [start]
+    while stack:
+        i, j = stack.pop()
+        if rows[i][j] == "G":
+            return True
+        for di, dj in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            ni, nj = i + di, j + dj
+            if (0 <= ni < len(rows) and 0 <= nj < len(rows[0]) and (ni, nj) not in seen
+                    and rows[ni][nj] != "H"):
+                seen.add((ni, nj))
+                stack.append((ni, nj))
+    return False
+
+
 def build(v: Values, limits: Limits) -> TabularMDP:
     try:
         return frozenlake(v["preset"], v["map"] or None, slippery=v["slippery"],
                           success_rate=v["success_rate"], random_size=v["random_size"],
                           seed=v.get("seed"), max_cells=limits.max_cells)
+    except ParamError:
+        raise
     except ValueError as e:
         name = "map" if v["map"] else "random_size" if v["random_size"] else "preset"
         raise ParamError(name, str(e), v.get(name)) from None

@@ -9,7 +9,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
-from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
+from rl_core.core.protocol import (
+    Environment,
+    Limits,
+    Param,
+    ParamError,
+    Values,
+    WorldProblems,
+    register,
+)
+from rl_core.core.rollout import can_end
 from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, WALL, CellKind
 from rl_core.envs._gym import TabularEnv
 
@@ -92,46 +101,172 @@ PRESETS: dict[str, Preset] = {
 }
 
 
+MAX_LISTED = 50  # a world's problems listed at most; one more says how many were left out
+REWARD_LIMIT = 1000.0  # |reward| allowed for a kind's or a cell's reward
+
+
+def at(i: int, j: int) -> str:
+    """A cell as a message names it."""
+    return f"(row {i}, column {j})"
+
+
+class Findings:
+    """The problems found in a world so far, each naming its parameter and, where there is
+    one, its cell; :meth:`raise_any` raises them all at once (``WorldProblems``)."""
+
+    def __init__(self) -> None:
+        self.errors: list[ParamError] = []
+        self.left_out = 0
+
+    def add(self, param: str, message: str, cell: tuple[int, int] | None = None,
+            value: object = None) -> None:
+        if len(self.errors) < MAX_LISTED:
+            self.errors.append(ParamError(param, message, value, cell))
+        else:
+            self.left_out += 1
+
+    def __len__(self) -> int:
+        return len(self.errors) + self.left_out
+
+    def raise_any(self) -> None:
+        if not self.errors:
+            return
+        errors = list(self.errors)
+        if self.left_out:
+            errors.append(ParamError(errors[-1].param, f"and {self.left_out} more problems "
+                                     "like these"))
+        raise WorldProblems(errors)
+
+
 def read_map(rows: Sequence[str] | str, letters: Iterable[str], *,
-             max_cells: int = MAX_CELLS) -> tuple[str, ...]:
+             max_cells: int = MAX_CELLS, found: Findings | None = None
+             ) -> tuple[str, ...] | None:
     """A text map's rows (a list of rows, or rows joined by '/'), checked: rectangular, within
-    ``max_cells`` (the setting RLC_MAX_CELLS in the app), every letter in ``letters``."""
+    ``max_cells`` (the setting RLC_MAX_CELLS in the app), every letter in ``letters``. Its
+    problems go to ``found`` (None: raised at once, WorldProblems); with problems the rows
+    are None."""
+    own = found is None
+    found = Findings() if found is None else found
+    before = len(found)
     if isinstance(rows, str):
         rows = rows.split("/")
     rows = tuple(r.strip() for r in rows)
     if not rows or not rows[0]:
-        raise ValueError("the map is empty")
-    width = len(rows[0])
-    if len(rows) * width > max_cells:
-        raise ValueError(
-            f"the map has {len(rows)}x{width} = {len(rows) * width} cells, over the limit of "
-            f"{max_cells} (RLC_MAX_CELLS)"
-        )
-    allowed = set(letters)
-    for i, row in enumerate(rows):
-        if len(row) != width:
-            raise ValueError(f"row {i} has {len(row)} cells, row 0 has {width} (ragged map)")
-        for j, ch in enumerate(row):
-            if ch not in allowed:
-                raise ValueError(
-                    f"unknown letter {ch!r} at (row {i}, column {j}); the legend is "
-                    f"{', '.join(sorted(allowed))}"
-                )
-    return rows
+        found.add("map", "the map is empty")
+    elif len(rows) * len(rows[0]) > max_cells:
+        found.add("map", f"the map has {len(rows)}x{len(rows[0])} = "
+                  f"{len(rows) * len(rows[0])} cells, over the limit of {max_cells} "
+                  "(RLC_MAX_CELLS)")
+    else:
+        width, allowed = len(rows[0]), set(letters)
+        legend = ", ".join(sorted(allowed))
+        for i, row in enumerate(rows):
+            if len(row) != width:
+                found.add("map", f"row {i} has {len(row)} cells, row 0 has {width} (ragged map)")
+                continue
+            for j, ch in enumerate(row):
+                if ch not in allowed:
+                    found.add("map", f"unknown letter {ch!r} at {at(i, j)}; the legend is "
+                              f"{legend}", (i, j), ch)
+    if own:
+        found.raise_any()
+    return rows if len(found) == before else None
 
 
-def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS) -> tuple[str, ...]:
-    """Validate a GridWorld text map and return its rows."""
+def parse_map(rows: Sequence[str] | str, *, max_cells: int = MAX_CELLS,
+              found: Findings | None = None) -> tuple[str, ...] | None:
+    """Validate a GridWorld text map and return its rows (problems as in :func:`read_map`;
+    a teleport needs exactly one destination, a destination its teleport)."""
+    own = found is None
+    found = Findings() if found is None else found
+    before = len(found)
     rows = read_map(rows, set(LEGEND) | set(TELEPORT_SOURCES) | set(TELEPORT_SOURCES.lower()),
-                    max_cells=max_cells)
-    text = "".join(rows)
-    for src in TELEPORT_SOURCES:
-        if src in text and text.count(src.lower()) != 1:
-            raise ValueError(
-                f"teleport {src!r} needs exactly one destination {src.lower()!r}, "
-                f"found {text.count(src.lower())}"
-            )
-    return rows
+                    max_cells=max_cells, found=found)
+    if rows is not None:
+        cells = [(ch, i, j) for i, row in enumerate(rows) for j, ch in enumerate(row)]
+        for src in TELEPORT_SOURCES:
+            sources = [(i, j) for ch, i, j in cells if ch == src]
+            targets = [(i, j) for ch, i, j in cells if ch == src.lower()]
+            if sources and len(targets) != 1:
+                for cell in (sources if not targets else targets[1:]):
+                    found.add("map", f"teleport {src!r} needs exactly one destination "
+                              f"{src.lower()!r}, found {len(targets)}: see {at(*cell)}", cell)
+            if targets and not sources:
+                for cell in targets:
+                    found.add("map", f"the teleport destination {src.lower()!r} at "
+                              f"{at(*cell)} has no teleport {src!r} to jump from", cell)
+    if own:
+        found.raise_any()
+    return rows if len(found) == before else None
+
+
+def read_wind(wind: Sequence[int] | str | None, nrow: int, ncol: int, found: Findings
+              ) -> tuple[int, ...] | None:
+    """Wind per column (a sequence, or text of whole numbers joined by ','), checked: one
+    per column, each at most the number of rows either way; None with problems."""
+    if wind is None:
+        return (0,) * ncol
+    before = len(found)
+    parts = wind.split(",") if isinstance(wind, str) else list(wind)
+    pushes = []
+    for j, part in enumerate(parts):
+        text = part.strip() if isinstance(part, str) else part
+        try:
+            w = int(text)
+            if w != float(text):
+                raise ValueError
+        except (TypeError, ValueError):
+            found.add("wind", f"wind in column {j} is {text!r}, not a whole number", None, part)
+            continue
+        if abs(w) > nrow:
+            found.add("wind", f"wind in column {j} is {w}; it can push at most {nrow} "
+                      "(the number of rows) either way", None, part)
+        pushes.append(w)
+    if len(parts) != ncol:
+        found.add("wind", f"wind has {len(parts)} columns, the map has {ncol}", None,
+                  wind if isinstance(wind, str) else ",".join(map(str, wind)))
+    return tuple(pushes) if len(found) == before else None
+
+
+def read_rewards(rewards: Mapping[tuple[int, int], float] | str | None,
+                 rows: tuple[str, ...], found: Findings) -> dict[tuple[int, int], float]:
+    """Cells' own rewards: a mapping (row, col) -> reward, or text ``row,col:value`` joined
+    by ';'; each cell on the map, not a wall, given once, the reward within REWARD_LIMIT."""
+    if rewards is None:
+        return {}
+    if isinstance(rewards, str):
+        items = []
+        for part in (p.strip() for p in rewards.split(";")):
+            if not part:
+                continue
+            where, colon, value = part.partition(":")
+            coords = where.split(",")
+            try:
+                if not colon or len(coords) != 2:
+                    raise ValueError
+                items.append(((int(coords[0]), int(coords[1])), float(value), part))
+            except ValueError:
+                found.add("rewards", f"rewards: {part!r} is not row,col:value (e.g. 1,4:10)",
+                          None, part)
+    else:
+        items = [((int(i), int(j)), float(v), f"{i},{j}:{v}") for (i, j), v in rewards.items()]
+    out: dict[tuple[int, int], float] = {}
+    nrow, ncol = len(rows), len(rows[0])
+    for (i, j), value, text in items:
+        if not (0 <= i < nrow and 0 <= j < ncol):
+            found.add("rewards", f"rewards: {at(i, j)} is outside the {nrow}x{ncol} map", None,
+                      text)
+        elif not (np.isfinite(value) and abs(value) <= REWARD_LIMIT):
+            found.add("rewards", f"rewards: the reward at {at(i, j)} must be a number between "
+                      f"-{REWARD_LIMIT:g} and {REWARD_LIMIT:g}; got {value}", (i, j), text)
+        elif (i, j) in out:
+            found.add("rewards", f"rewards: {at(i, j)} is given twice", (i, j), text)
+        elif rows[i][j] == "#":
+            found.add("rewards", f"rewards: {at(i, j)} is a wall, never entered, so its "
+                      f"reward {value:g} could never be given", (i, j), text)
+        else:
+            out[(i, j)] = value
+    return out
 
 
 DEFAULT_PRESET = "sb-4x4"
@@ -176,8 +311,10 @@ class GridWorldEnv(TabularEnv):
 
     ## Rewards
     ``step_reward`` on every move, plus ``bump_reward`` when a move would leave the grid or enter
-    a wall (the agent stays), plus the reward of the cell entered (goal, hole, penalty). A cliff's
-    reward replaces the step reward, as in the book. A teleport's reward replaces both.
+    a wall (the agent stays), plus the reward of the cell entered (``goal_reward``,
+    ``hole_reward``, ``penalty_reward``). A cliff's reward replaces the step reward, as in the
+    book. A teleport's reward replaces both. A cell's own reward (``rewards``) replaces its
+    kind's when the cell is entered (a cliff cell's replaces ``cliff_reward``).
 
     ## Episode End
     Terminated on entering a goal or a hole. There is no time limit in the environment itself;
@@ -189,14 +326,28 @@ class GridWorldEnv(TabularEnv):
     taken (1.0 on reset), as Gymnasium's toy_text environments do.
 
     ## Arguments
-    ``preset`` (one of ``PRESETS``; ``sb-4x4`` when neither it nor a map is given) or ``map``;
-    ``slip`` (probability of moving perpendicular
-    to the intended direction, split evenly), ``wind`` (upward push per column, applied from the
-    column the agent leaves), ``step_reward``, ``bump_reward``, ``goal_reward``, ``hole_reward``,
-    ``cliff_reward``, ``penalty_reward``, ``teleport_rewards``, ``uniform_start`` (a preset's
-    options, each overridable), ``max_cells`` (the largest map accepted), ``render_mode``:
-    ``None``, ``"ansi"`` (the map with the agent as ``@``) or ``"rgb_array"`` (``CELL_PIXELS``
-    pixels a cell, coloured by kind from ``COLOURS``, the agent a square).
+    - ``preset``: one of ``PRESETS`` (``sb-4x4`` when neither it nor a map is given); or
+    - ``map``: rows of the legend's letters, a list or one string joined by ``/``.
+    - ``slip``: probability of moving perpendicular to the intended direction (split evenly).
+    - ``wind``: the upward push of each column, applied from the column the agent leaves
+      (negative pushes down): a sequence of whole numbers or text joined by ``,``
+      (``"0,0,0,1,1,1,2,2,1,0"``), one per column, each at most the number of rows either way.
+    - ``step_reward``, ``bump_reward``, ``goal_reward``, ``hole_reward``, ``cliff_reward``,
+      ``penalty_reward``, ``teleport_rewards`` (letter -> reward), ``uniform_start``: a
+      preset's options, each overridable (None: the preset's own, else -1, 0, 0, -1, -100,
+      -1, none, False).
+    - ``rewards``: cells' own rewards, ``{(row, col): reward}`` or text ``row,col:value``
+      joined by ``;`` (``"1,4:10;3,4:1"``); not on a wall (never entered).
+    - ``require_end``: refuse a world in which a start cannot reach a goal or a hole (the
+      registry's build asks for it; an env made directly may be a continuing task).
+    - ``max_cells``: the largest map accepted.
+    - ``render_mode``: ``None``, ``"ansi"`` (the map with the agent as ``@``) or
+      ``"rgb_array"`` (``CELL_PIXELS`` pixels a cell, coloured by kind from ``COLOURS``, the
+      agent a square).
+
+    Every problem with the map, ``wind`` and ``rewards`` is raised at once, as one
+    :class:`~rl_core.core.protocol.WorldProblems` (a ``ValueError``) that lists each with its
+    parameter and, where there is one, its cell.
 
     ```python
     import gymnasium as gym
@@ -210,6 +361,8 @@ class GridWorldEnv(TabularEnv):
     FrozenLake and CliffWalking for the model convention.
 
     ## Version History
+    - v0 (playground): ``wind`` as text, the kinds' rewards and cells' own ``rewards`` through
+      the registry; every problem of a world at once.
     - v0: text maps and the book's presets, slip and wind; ``ansi`` and ``rgb_array``
       rendering, ``info["prob"]``; steps sampled from the env's ``np_random``, so the env
       pickles and copies with its generator's state; ``gymnasium.make(id)`` alone makes the
@@ -227,15 +380,17 @@ class GridWorldEnv(TabularEnv):
         map: Sequence[str] | str | None = None,  # noqa: A002 - the env's documented argument
         *,
         slip: float = 0.0,
-        wind: Sequence[int] | None = None,
+        wind: Sequence[int] | str | None = None,
         step_reward: float | None = None,
         bump_reward: float | None = None,
         goal_reward: float | None = None,
         hole_reward: float | None = None,
         cliff_reward: float | None = None,
         penalty_reward: float | None = None,
+        rewards: Mapping[tuple[int, int], float] | str | None = None,
         teleport_rewards: Mapping[str, float] | None = None,
         uniform_start: bool | None = None,
+        require_end: bool = False,
         max_cells: int = MAX_CELLS,
         render_mode: str | None = None,
     ):
@@ -243,28 +398,31 @@ class GridWorldEnv(TabularEnv):
             raise ValueError("give one of preset or map, not both")
         if map is None:
             preset = preset or DEFAULT_PRESET
+        if not 0.0 <= slip <= 1.0:
+            raise ParamError("slip", f"slip must be in [0, 1], got {slip}", slip)
+        found = Findings()
         opts: dict = {}
         if preset is not None:
             if preset not in PRESETS:
-                raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
+                raise ParamError("preset", f"unknown preset {preset!r}; choose from "
+                                 f"{', '.join(PRESETS)}", preset)
             rows = PRESETS[preset].rows
             opts.update(PRESETS[preset].options)
         else:
-            rows = parse_map(map, max_cells=max_cells)
+            rows = parse_map(map, max_cells=max_cells, found=found)
+            if rows is None:
+                found.raise_any()  # the rest cannot be checked against a broken map
         given = dict(wind=wind, step_reward=step_reward, bump_reward=bump_reward,
                      goal_reward=goal_reward, hole_reward=hole_reward, cliff_reward=cliff_reward,
                      penalty_reward=penalty_reward, teleport_rewards=teleport_rewards,
                      uniform_start=uniform_start)
         opts.update({k: v for k, v in given.items() if v is not None})
-        if not 0.0 <= slip <= 1.0:
-            raise ValueError(f"slip must be in [0, 1], got {slip}")
         self.rows = rows
         self.preset = preset
         self.nrow, self.ncol = len(rows), len(rows[0])
         self.slip = float(slip)
-        self.wind = tuple(int(w) for w in opts.get("wind", (0,) * self.ncol))
-        if len(self.wind) != self.ncol:
-            raise ValueError(f"wind has {len(self.wind)} columns, the map has {self.ncol}")
+        self.wind = read_wind(opts.get("wind"), self.nrow, self.ncol, found)
+        self.cell_rewards = read_rewards(rewards, rows, found)
         self.step_reward = float(opts.get("step_reward", -1.0))
         self.bump_reward = float(opts.get("bump_reward", 0.0))
         self.goal_reward = float(opts.get("goal_reward", 0.0))
@@ -277,19 +435,28 @@ class GridWorldEnv(TabularEnv):
 
         self.cell_kinds = tuple(self._kind(ch) for row in rows for ch in row)
         n = self.nrow * self.ncol
-        starts = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+        marked = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+        starts = marked
         if self.uniform_start:
             starts = [s for s, k in enumerate(self.cell_kinds)
                       if k not in ("wall", "goal", "hole", "cliff")]
         if not starts:
-            raise ValueError("the map has no start cell 'S'")
-        self.initial_state_distrib = np.zeros(n)
-        self.initial_state_distrib[starts] = 1.0 / len(starts)
-        marked = [s for s, k in enumerate(self.cell_kinds) if k == "start"]
+            found.add("map", "the map has no start cell 'S'")
         self._cliff_return = marked[0] if marked else None
         if "cliff" in self.cell_kinds and self._cliff_return is None:
-            raise ValueError("a map with cliff cells 'C' needs a start cell 'S' to return to")
+            found.add("map", "a map with cliff cells 'C' needs a start cell 'S' to return to")
+        found.raise_any()
+        self.initial_state_distrib = np.zeros(n)
+        self.initial_state_distrib[starts] = 1.0 / len(starts)
         self.P = {s: {a: self._transitions(s, a) for a in range(4)} for s in range(n)}
+        if require_end and not self.uniform_start:
+            ending = can_end(self.to_mdp())
+            for s in starts:
+                if not ending[s]:
+                    found.add("map", f"no episode can end from the start at "
+                              f"{at(*divmod(s, self.ncol))}: no goal 'G' or hole 'H' can be "
+                              "reached from it", divmod(s, self.ncol))
+            found.raise_any()
         self._setup(render_mode)
 
     @staticmethod
@@ -330,11 +497,15 @@ class GridWorldEnv(TabularEnv):
         for p, d in branches:
             s_next, bumped = self._move(s, d)
             nk = self.cell_kinds[s_next]
+            own = self.cell_rewards.get(divmod(s_next, self.ncol))
             if nk == "cliff":
-                out.append((p, self._cliff_return, self.cliff_reward, False))
+                out.append((p, self._cliff_return,
+                            self.cliff_reward if own is None else own, False))
                 continue
             r = self.step_reward + (self.bump_reward if bumped else 0.0)
-            if nk == "goal":
+            if own is not None:
+                r += own  # the cell's own reward, instead of its kind's
+            elif nk == "goal":
                 r += self.goal_reward
             elif nk == "hole":
                 r += self.hole_reward
@@ -385,16 +556,31 @@ SLIP = Param("slip", "float", 0.0, "probability of moving perpendicular to the i
              "direction", lo=0.0, hi=1.0)
 
 
+def _reward(name: str, what: str) -> Param:
+    return Param(name, "float", None, f"{what} (empty: the preset's own)", lo=-REWARD_LIMIT,
+                 hi=REWARD_LIMIT, nullable=True)
+
+
+# The world's values besides preset and map, as GridWorldEnv takes them.
+OPTIONS = (
+    SLIP,
+    _reward("step_reward", "reward per step"),
+    Param("wind", "text", None, "upward push per column, whole numbers joined by ',' (one per "
+          "column, e.g. 0,0,0,1,1,1,2,2,1,0; empty: the preset's own)", nullable=True),
+    _reward("goal_reward", "reward for entering a goal G, besides the step's"),
+    _reward("hole_reward", "reward for entering a hole H, besides the step's"),
+    _reward("cliff_reward", "reward for stepping into the cliff C, instead of the step's"),
+    _reward("penalty_reward", "reward for entering a penalty cell X, besides the step's"),
+    _reward("bump_reward", "reward for bumping into the edge or a wall, besides the step's"),
+    Param("rewards", "text", None, "cells' own rewards, row,col:value joined by ';' (e.g. "
+          "1,4:10;3,4:1), given on entering the cell instead of its kind's", nullable=True),
+)
+
+
 def build(v: Values, limits: Limits) -> TabularMDP:
-    rewards = {} if v["step_reward"] is None else {"step_reward": v["step_reward"]}
-    try:
-        if v["map"]:
-            env = GridWorldEnv(map=v["map"], slip=v["slip"], max_cells=limits.max_cells,
-                               **rewards)
-        else:
-            env = GridWorldEnv(preset=v["preset"], slip=v["slip"], **rewards)
-    except ValueError as e:
-        raise ParamError("map" if v["map"] else "preset", str(e), v["map"]) from None
+    given = {p.name: v[p.name] for p in OPTIONS if v[p.name] is not None}
+    world = {"map": v["map"]} if v["map"] else {"preset": v["preset"]}
+    env = GridWorldEnv(**world, **given, require_end=True, max_cells=limits.max_cells)
     return env.to_mdp()
 
 
@@ -404,8 +590,6 @@ register(Environment(
               "(Ex. 3.5), cliff (Ex. 6.6), windy (Ex. 6.5), maze (walls, penalties)",
               choices=tuple(PRESETS), names=True),
         Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",)),
-        SLIP,
-        Param("step_reward", "float", None, "reward per step (empty: the preset's own)",
-              lo=-1000.0, hi=1000.0, nullable=True),
+        *OPTIONS,
     ), build, book="S&B Examples 3.5, 4.1, 6.5, 6.6", order=10,
     default_algorithm="value_iteration"))

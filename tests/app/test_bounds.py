@@ -16,7 +16,9 @@ from app.settings import Settings
 from app.spec import parse
 
 client = TestClient(app)
-OPEN_50 = "/".join(["S" + "." * 49] + ["." * 50] * 49)  # no terminal: v_pi has no value
+# A start beside its goal (a world must let its start end an episode), and 2,400 open cells
+# behind a wall with no terminal: v_pi has no value there.
+OPEN_50 = "/".join(["SG" + "." * 48, "#" * 50] + ["." * 50] * 48)
 
 
 def test_prediction_without_exact_values_is_quick_and_says_so():

@@ -15,10 +15,10 @@ FAMILIES = ("dp", "mc", "td", "bandit", "bandits", "family")
 # match says nothing: Array.map, a run's policy, the steps, episodes and runs every page
 # counts and the runs it averages over (declared once, shown as "mean of 10 runs"), the mean
 # it plots, loop letters k and c, a cell's goal, the "contexts" view kind, HTTP requests,
-# returns of episodes, tied actions, batches of frames. Every other declared parameter name
-# is checked.
+# returns of episodes, rewards of steps, tied actions, batches of frames. Every other declared
+# parameter name is checked.
 WORDS = {"map", "policy", "steps", "episodes", "runs", "mean", "k", "c", "goal", "contexts",
-         "requests", "returns", "ties", "batch"}
+         "requests", "returns", "rewards", "ties", "batch"}
 # Cell kinds whose names are words a page uses in their own sense (the start of a run, an
 # empty list, a terminal, a goal): looked for as quoted names ("goal"), as code would test
 # them; SVG's text-anchor "start" is not one.
