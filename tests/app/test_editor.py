@@ -81,22 +81,26 @@ def test_a_presets_map_and_world_values_make_the_same_world(preset):
     assert (edited.initial_state_distrib == original.initial_state_distrib).all()
 
 
-def test_an_edited_world_through_the_api_is_the_world_drawn():
-    # the cliff's world values beside its map are the defaults of a map: the API already
-    # takes every one the editor would write for it
-    rows, world = world_of("cliff")
+@pytest.mark.parametrize("preset", [p for p, v in PRESETS.items() if not UNSAID & set(v.options)])
+def test_an_edited_world_through_the_api_is_the_world_drawn(preset):
+    # what the editor writes when a preset becomes a map: the map, the world values the env
+    # declares as parameters, the wind only where some column has one
+    rows, world = world_of(preset)
     params = declared("gridworld")
+    wind = world.pop("wind")
     query = {"env": "gridworld", "map": rows, "algorithm": "value_iteration", "gamma": 0.9,
-             **{k: v for k, v in world.items() if k in params and k != "wind"}}
-    edited, preset = result(urlencode(query)), result(
-        "env=gridworld&preset=cliff&algorithm=value_iteration&gamma=0.9")
-    assert edited["V"] == preset["V"] and edited["policy"] == preset["policy"]
+             **{k: v for k, v in world.items() if k in params}}
+    if any(int(w) for w in wind.split(",")):
+        query["wind"] = wind
+    edited, original = result(urlencode(query)), result(
+        f"env=gridworld&preset={preset}&algorithm=value_iteration&gamma=0.9")
+    assert edited["V"] == original["V"] and edited["policy"] == original["policy"]
 
 
 def test_the_lab_of_an_edited_world_renders_the_editor_and_runs_its_own_parameters():
     rows = "S..#/.#.G/...."
     query = urlencode({"env": "gridworld", "map": rows, "algorithm": "value_iteration",
-                       "gamma": 0.8})
+                       "gamma": 0.8, "wind": "0,1,0,0", "rewards": "2,1:5"})
     page = client.get("/lab?" + query)
     assert page.status_code == 200
     text = page.text
@@ -108,7 +112,11 @@ def test_the_lab_of_an_edited_world_renders_the_editor_and_runs_its_own_paramete
     body = result(shown)
     assert "/".join("".join(body["env"]["cell_letters"][r * 4:(r + 1) * 4])
                     for r in range(3)) == rows
-    assert body["spec"]["gamma"] == 0.8
+    assert (body["spec"]["gamma"], body["spec"]["wind"], body["spec"]["rewards"]) == (
+        0.8, "0,1,0,0", "2,1:5")
+    # the cell's own reward is in the world solved: entering (2, 1) pays 5, not the step's -1
+    plain = result(shown.replace("rewards=2%2C1%3A5", ""))
+    assert body["V"] != plain["V"] and body["V"][2 * 4 + 1] > plain["V"][2 * 4 + 1]
     # the run's stream says it plans (a what-if re-solves it); a learning run does not
     for algorithm, extra, plans in (("value_iteration", "", True),
                                     ("q_learning", "&episodes=2", False)):
