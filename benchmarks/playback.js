@@ -3,7 +3,7 @@
 // Called by benchmarks/playback.py; needs puppeteer-core (NODE_PATH) and a Chromium.
 // usage: node playback.js URL SECONDS [WIDTHxHEIGHT]
 "use strict";
-const puppeteer = require("puppeteer-core");
+const { open } = require("./chromium.js");
 
 // CPU seconds so far of the browser's processes (Linux /proc): all of them, and the page's
 // renderer (its main thread, the worker that paints its grids, its raster and compositor
@@ -31,16 +31,8 @@ function cpu(root) {
 
 (async () => {
   const [url, seconds = "10", size = "1280x800"] = process.argv.slice(2);
-  const [width, height] = size.split("x").map(Number);
-  const browser = await puppeteer.launch({
-    executablePath: process.env.CHROME_PATH || "/usr/bin/chromium",
-    headless: true,
-    args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-           "--disable-component-update", "--no-first-run", `--window-size=${width},${height}`],
-  });
+  const { browser, page } = await open(size);
   try {
-    const page = await browser.newPage();
-    await page.setViewport({ width, height });
     const cdp = await page.createCDPSession();
     await cdp.send("Performance.enable", { timeDomain: "threadTicks" });
     await page.goto(url, { waitUntil: "load" });

@@ -6,20 +6,12 @@
 // answered); "fast" sends an input every 16 ms, as a quick drag does (stale requests are
 // cancelled; the latency of an input is until the first redraw showing it or a later one).
 "use strict";
-const puppeteer = require("puppeteer-core");
+const { open } = require("./chromium.js");
 
 (async () => {
   const [url, size = "1280x800"] = process.argv.slice(2);
-  const [width, height] = size.split("x").map(Number);
-  const browser = await puppeteer.launch({
-    executablePath: process.env.CHROME_PATH || "/usr/bin/chromium",
-    headless: true,
-    args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-           "--disable-component-update", "--no-first-run", `--window-size=${width},${height}`],
-  });
+  const { browser, page } = await open(size);
   try {
-    const page = await browser.newPage();
-    await page.setViewport({ width, height });
     const errors = [];
     page.on("pageerror", (e) => errors.push(e.message));
     await page.goto(url, { waitUntil: "load" });
