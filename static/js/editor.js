@@ -38,8 +38,8 @@ class Editor {
   copy() { return JSON.parse(JSON.stringify(this.world)); }
   get shape() { return [this.world.rows.length, this.world.rows[0].length]; }
   // The parameters of the world edited: the map, the per-column and per-cell values, and the
-  // values that made the opening world beside its map (the named world's own rewards) where the run
-  // does not give them yet.
+  // values that made the opening world beside its map (the named world's own rewards) where
+  // the run does not give them yet.
   changes() {
     const s = this.spec, out = { [s.map]: this.world.rows.map((r) => r.join("")).join("/") };
     for (const name of s.replaces) out[name] = null;
@@ -69,11 +69,11 @@ class Editor {
     this.askProblems();
     this.refresh();
   }
-  paintAt(r, c, t0) {
+  paintAt(r, c) {
     const [rows, cols] = this.shape;
     if (r < 0 || c < 0 || r >= rows || c >= cols) return false;
     const row = this.world.rows[r], old = row[c];
-    if (this.tool === "reward") return this.rewardAt(r, c, t0);
+    if (this.tool === "reward") return this.rewardAt(r, c);
     let ch = this.kind.char;
     const pair = this.targets.get(this.kind.name);
     if (this.pending) { ch = this.pending; this.pending = null; }
@@ -91,7 +91,7 @@ class Editor {
     if (this.pending) this.say(`Now click (or press Enter on) the cell ${ch} leads to.`);
     return true;
   }
-  rewardAt(r, c, t0) {
+  rewardAt(r, c) {
     const input = this.box.querySelector("#editor-reward"), key = `${r},${c}`;
     this.selected = [r, c];
     this.changed();
@@ -168,9 +168,10 @@ class Editor {
     this.problemTimer = setTimeout(() => this.fetchProblems(), 250);
   }
   fetchProblems() {
+    if (!this.envParams) { this.problemTimer = setTimeout(() => this.fetchProblems(), 200); return; }  // its names first
     if (this.problemCtl) this.problemCtl.abort();
     const ctl = this.problemCtl = new AbortController();
-    const names = this.envParams || new Set();
+    const names = this.envParams;
     const q = new URLSearchParams([...this.live.params].filter(([k]) => k === "env" || names.has(k)));
     fetch("/api/worlds/problems?" + q, { signal: ctl.signal }).then((r) => {
       if (r.status === 404) return { problems: null };  // no such endpoint: the run's answer says
@@ -277,14 +278,14 @@ class Editor {
       try { g.setPointerCapture(e.pointerId); } catch (err) { /* a synthetic event */ }
       this.cursor = cell;
       const pairing = this.pending || this.targets.has(this.kind.name);
-      if (this.paintAt(cell[0], cell[1], e.timeStamp)) this.commit(e.timeStamp); else this.refresh();
+      if (this.paintAt(cell[0], cell[1])) this.commit(e.timeStamp); else this.refresh();
       if (pairing || this.tool === "reward") this.down = false;  // one cell a click
     });
     g.addEventListener("pointermove", (e) => {
       if (!this.editing || !this.down) return;
       const cell = this.cellAt(e); if (!cell || (cell[0] === this.cursor[0] && cell[1] === this.cursor[1])) return;
       this.cursor = cell;
-      if (this.paintAt(cell[0], cell[1], e.timeStamp)) this.commit(e.timeStamp); else this.refresh();
+      if (this.paintAt(cell[0], cell[1])) this.commit(e.timeStamp); else this.refresh();
     });
     const up = () => { this.down = false; };
     g.addEventListener("pointerup", up); g.addEventListener("pointercancel", up);
@@ -299,7 +300,7 @@ class Editor {
         this.refresh();
       } else if (e.key === "Enter" || e.key === " ") {
         this.begin();
-        if (this.paintAt(r, c, e.timeStamp)) this.commit(e.timeStamp); else this.refresh();
+        if (this.paintAt(r, c)) this.commit(e.timeStamp); else this.refresh();
       } else if ((e.ctrlKey || e.metaKey) && e.key.toLowerCase() === "z") { if (e.shiftKey) this.redo(); else this.undo(); }
       else if ((e.ctrlKey || e.metaKey) && e.key.toLowerCase() === "y") this.redo();
       else if (e.key === "$" && this.spec.cells) this.pick("reward");
