@@ -93,17 +93,18 @@ class Editing:
     cells_title: str = ""
     numbers: tuple[tuple[str, float, float, float], ...] = ()
 
-    def describe(self, world: Mapping[str, object]) -> dict:
-        """The declaration as a page reads it; ``world`` holds the current values of the
-        parameters that, beside the map, make this world (a preset's own rewards): an editor
-        writes them out when it turns a preset into a map, so the world stays the same."""
+    def describe(self, world: Mapping[str, object], now: Mapping[str, float]) -> dict:
+        """The declaration as a page reads it; ``world`` holds the values of the parameters
+        that, beside the map, make this world (a preset's own rewards): an editor writes them
+        out when it turns a preset into a map, so the world stays the same. ``now`` holds the
+        current value of each of ``numbers`` (where its slider starts)."""
         return {"map": self.map, "replaces": list(self.replaces),
                 "paint": [k.describe() for k in self.paint],
                 "pairs": [{"source": s, "target": t, "chars": chars}
                           for s, t, chars in self.pairs],
                 "columns": self.columns, "column_title": self.column_title,
                 "cells": self.cells, "cells_title": self.cells_title,
-                "numbers": [{"name": n, "min": lo, "max": hi, "step": step}
+                "numbers": [{"name": n, "min": lo, "max": hi, "step": step, "value": now.get(n)}
                             for n, lo, hi, step in self.numbers],
                 "world": dict(world)}
 

@@ -164,8 +164,8 @@ function initWhatIf(el, lab) {
       const name = input.name, d = declared.get(name);
       const lo = d ? d.min : Number(input.min), hi = d ? d.max : Number(input.max);
       if (!d && !(input.min !== "" && input.max !== "" && lo === 0 && hi === 1)) continue;
-      const world = (editing.world || {})[name];
-      const value = input.value !== "" ? Number(input.value) : typeof world === "number" ? world : (lo + hi) / 2;
+      const now = d && typeof d.value === "number" ? d.value : (lo + hi) / 2;  // an empty field: the world's own
+      const value = input.value !== "" ? Number(input.value) : now;
       rows.push({ name, lo, hi, step: d ? d.step : 0.01, value, help: input.closest("label") ? input.closest("label").title : "" });
     }
     if (!rows.length) return;

@@ -45,6 +45,7 @@ def test_an_editable_world_names_its_own_parameters_and_paints_its_own_letters(e
         p = params[n["name"]]
         assert p["kind"] == "float" and n["min"] < n["max"] and n["step"] > 0
         assert p["min"] <= n["min"] and n["max"] <= p["max"]
+        assert n["min"] <= n["value"] <= n["max"]  # where the slider starts: the world's own
     # every letter of the default world is one the palette (or a pair) paints
     letters = set(result(f"env={env}&algorithm=value_iteration")["env"]["cell_letters"])
     pairs = "".join(p["chars"] + p["chars"].lower() for p in spec["pairs"])
