@@ -52,11 +52,11 @@ class Live {
     history.replaceState(history.state, "", window.location.pathname + window.location.search + hash);
   }
   // What a drag is compared with: the last what-if's answer, or a planning run's own answer
-  // (its last frame, whichever frame is shown), or the frame shown.
+  // (its last frame, whichever frame or edited world's preview is shown), or the frame shown.
   answerNow() {
     if (this.result) return { env: this.result.env, st: this.result.st };
     const run = this.run;
-    if (this.plans && run.done && !run.override) return { env: run.env, st: run.stateAt(run.timeline.count) };
+    if (this.plans && run.done) return { env: run.env, st: run.stateAt(run.timeline.count) };
     return run.shown || null;
   }
   // changes: {name: value, or null to drop it}; t0: when the input that made them happened
