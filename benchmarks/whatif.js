@@ -26,6 +26,13 @@ const { open } = require("./chromium.js");
       new PerformanceObserver((list) => {
         for (const e of list.getEntries()) if (e.name.includes("/api/runs/result")) server.push(e.duration), entries.push(e);
       }).observe({ type: "resource", buffered: false });
+      // The page's round trip for nothing (GET /healthz): what the browser and the machine
+      // cost before any run is computed.
+      const empty = [];
+      for (let i = 0; i < 20; i++) {
+        const t0 = performance.now(); await (await fetch("/healthz", { cache: "no-store" })).text();
+        empty.push(performance.now() - t0);
+      }
       // The values dragged: every input a new query (no answer from a cache).
       const moves = [];
       for (let i = 0; i < 50; i++) moves.push(["gamma", (0.5 + i / 100).toFixed(2)]);
@@ -66,7 +73,7 @@ const { open } = require("./chromium.js");
       }
       await new Promise((r) => setTimeout(r, 3000));
       grid.removeEventListener("drawn", seen);
-      return { steady, drawing, answered, split, server, fast, fast_sent: sent.length, fast_answered: fast.length };
+      return { steady, drawing, answered, split, empty, server, fast, fast_sent: sent.length, fast_answered: fast.length };
     });
     out.errors = errors;
     console.log(JSON.stringify(out));

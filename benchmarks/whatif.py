@@ -8,7 +8,8 @@ loopback port (recordings off: every answer is computed), opens value iteration 
 new query, each waited for until the grid's ``drawn`` event and the next animation frame.
 The target is p95 under 100 ms. It also prints the server's part (the result request's
 duration in the page), a fast drag (an input every 16 ms: stale requests cancelled, latency
-until the first redraw showing that input or a later one) and the load average.
+until the first redraw showing that input or a later one), an empty request's round trip
+from the page (GET /healthz: the browser's and the machine's own cost) and the load average.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ def main() -> None:
                   f"request p50 {pct(r, 50):.1f} ms, p95 {pct(r, 95):.1f} ms; fast drag (an input "
                   f"every 16 ms) p50 {pct(f, 50):.1f} ms, p95 {pct(f, 95):.1f} ms over "
                   f"{m['fast_answered']}/{m['fast_sent']} inputs; {before} before, {load()} after"
+                  + f"; an empty request from the page (GET /healthz) p50 "
+                  f"{pct(m['empty'], 50):.1f} ms"
                   + f"; split p50: to the request {parts[0]:.1f} ms, the request {parts[1]:.1f} "
                   f"ms, from its response to the answer {parts[2]:.1f} ms"
                   + (f"; page errors: {m['errors']}" if m["errors"] else ""))
