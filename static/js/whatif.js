@@ -46,6 +46,7 @@ class Live {
   get plans() { return Boolean(this.run.meta && this.run.meta.algorithm.plans); }
   query() { return this.params.toString(); }
   fragment(flag, on) {  // a toggle's state in the URL fragment, beside the others
+    if (this.urlTimer) { clearTimeout(this.urlTimer); this.writeUrl(); }
     const flags = new Set(window.location.hash.slice(1).split("+").filter(Boolean));
     if (on) flags.add(flag); else flags.delete(flag);
     const hash = flags.size ? "#" + [...flags].join("+") : "";
@@ -66,15 +67,22 @@ class Live {
     this.lastSet = now;
     for (const [k, v] of Object.entries(changes)) {
       if (v === null || v === undefined || v === "") this.params.delete(k); else this.params.set(k, String(v));
+    }
+    if (this.plans && !this.blocked) this.solve(t0);  // the request first, the page's own updates after it
+    for (const [k, v] of Object.entries(changes)) {
       const field = this.form && this.form.elements.namedItem(k);
       if (field && field.tagName) field.value = v === null || v === undefined ? "" : String(v);
     }
-    history.replaceState(history.state, "", "/lab?" + this.query() + window.location.hash);
+    // the URL follows at most 100 ms later (history.replaceState waits on the browser's own process)
+    if (!this.urlTimer) this.urlTimer = setTimeout(() => this.writeUrl(), 100);
     this.el.dispatchEvent(new CustomEvent("lab:params", { bubbles: true, detail: { query: this.query(), changes } }));
     clearTimeout(this.settleTimer);
     if (this.blocked) return;
-    if (this.plans) this.solve(t0);
     this.settleTimer = setTimeout(() => this.settle(), this.plans ? GESTURE_MS : 350);
+  }
+  writeUrl() {
+    this.urlTimer = null;
+    history.replaceState(history.state, "", "/lab?" + this.query() + window.location.hash);
   }
   // The drag is over: the page's run becomes the new one (a planning run's timeline ends on
   // the answer already drawn; a run drawing samples plays from its start, same seed).
