@@ -1,5 +1,6 @@
 """The ASGI app: assembles routers, the middleware (app.middleware) and a warm-up."""
 
+import threading
 from contextlib import asynccontextmanager
 
 import anyio
@@ -12,11 +13,14 @@ from app.routes import api, classes, health, pages, static, studies
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse
+from rl_core.modelfree import lockstep
 
 
 def warm_up() -> None:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
-    that the first student's request does not pay for first-use imports and set-up."""
+    that the first student's request does not pay for first-use imports and set-up; the
+    compiled kernel of runs in lockstep is loaded beside (a first install compiles it)."""
+    threading.Thread(target=lockstep.warm, name="warm-kernel", daemon=True).start()
     run = Run(parse({}, Settings()), Settings())  # the default run: a few frames
     for _ in run.frames():
         pass

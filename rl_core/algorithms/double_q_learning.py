@@ -70,7 +70,8 @@ def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> No
 register(Algorithm(
     "double_q_learning", "Double Q-learning", "two estimates, no maximisation bias", "S&B 6.7",
     "mdp", mf.CONTROL, mf.repeat(double_q_learning,
-                                  lockstep=mf.Update(lockstep_update, estimates=2)),
+                                  lockstep=mf.Update(lockstep_update, estimates=2,
+                                                    target="double")),
     curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget,

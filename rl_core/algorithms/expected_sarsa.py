@@ -50,7 +50,8 @@ def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> No
 
 register(Algorithm(
     "expected_sarsa", "Expected Sarsa", "the expectation under epsilon-greedy", "S&B 6.6",
-    "mdp", mf.CONTROL, mf.repeat(expected_sarsa, lockstep=mf.Update(lockstep_update)),
+    "mdp", mf.CONTROL, mf.repeat(expected_sarsa,
+                                  lockstep=mf.Update(lockstep_update, target="expected")),
     curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget,

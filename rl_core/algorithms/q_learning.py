@@ -52,7 +52,8 @@ def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> No
 
 register(Algorithm(
     "q_learning", "Q-learning", "off-policy TD control", "S&B 6.5", "mdp", mf.CONTROL,
-    mf.repeat(q_learning, lockstep=mf.Update(lockstep_update)), curves=mf.RETURN_CURVES,
+    mf.repeat(q_learning, lockstep=mf.Update(lockstep_update, target="max")),
+    curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS,
     explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

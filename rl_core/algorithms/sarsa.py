@@ -48,6 +48,6 @@ def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> No
 
 register(Algorithm(
     "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(
-        sarsa, lockstep=mf.Update(lockstep_update, on_policy=True)),
+        sarsa, lockstep=mf.Update(lockstep_update, on_policy=True, target="next_action")),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))

@@ -37,6 +37,7 @@ import numpy as np
 
 from rl_core.core.mdp import Sampler, TabularMDP
 from rl_core.core.snapshot import Snapshot, WindowSums
+from rl_core.modelfree import compiled
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
 from rl_core.modelfree.snapshots import Snapshots, greedy_tables
 from rl_core.modelfree.table import Table, constant_alpha
@@ -51,11 +52,14 @@ class Update:
     epsilon, a_next)`` updates ``L.q`` (and ``L.estimates``) for the runs ``rows`` after each
     took A in S and saw R, S'; ``on_policy``: A' is chosen from S' before the update (Sarsa)
     and taken next, else A is chosen at the top of each step; ``estimates``: how many extra
-    copies of Q the method keeps (Double Q-learning's Q1 and Q2), in ``L.estimates``."""
+    copies of Q the method keeps (Double Q-learning's Q1 and Q2), in ``L.estimates``;
+    ``target``: the same update by name for the compiled kernel (compiled.TARGETS:
+    ``next_action``, ``max``, ``expected``, ``double``), None if it has none."""
 
     step: Callable[..., None]
     on_policy: bool = False
     estimates: int = 0
+    target: str | None = None
 
 
 class Draws:
@@ -296,12 +300,17 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
                            note=f"Episode {episode} at {name} = {shown}")
 
 
+COMPILED = True  # the compiled kernel where numba is there and the method declares a target
+CHUNK = 16  # the most episodes the kernel runs in one call (blocks grow 1, 2, 4, ...)
+
+
 def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: Update,
              keep: bool = True) -> Iterator[tuple[int, dict[str, np.ndarray], tuple]]:
     """The engine: one run per entry of ``lanes`` (its options: they differ at most in
     alpha and epsilon), run i of each value from ``default_rng(seed + i % runs)``. Yields,
     for each episode every run has finished, its number, each metric's column over the runs
-    and (with ``keep``) run 0's (flat Q, length, terminated) at its end."""
+    and (with ``keep``) run 0's (flat Q, length, terminated) at its end. The compiled kernel
+    (compiled.py) makes the same numbers where it can, else one numpy step across runs."""
     p, n = lanes[0], len(lanes)
     runs, episodes = p.runs, p.episodes
     draws = Draws([seed + i % runs for i in range(n)])
@@ -316,6 +325,11 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
             schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e in range(1, episodes + 1)]
     eps_of = np.array([schedules[x.epsilon] for x in lanes])
     names = ("episode_return", "episode_length", "epsilon", *world.marks)
+    if COMPILED and compiled.available and update.target is not None:
+        lanes_ = compiled.Lanes(world, L, update, eps_of, limit, episodes, p.gamma,
+                                draws.rngs)
+        yield from _compiled(lanes_, names, episodes, keep)
+        return
     done = {name: np.zeros((n, episodes)) for name in names}
 
     everyone = np.arange(n)
@@ -367,6 +381,51 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
             shown += 1
             yield (shown, {name: done[name][:, shown - 1] for name in names},
                    waiting.popleft() if keep else None)
+
+
+def warm() -> float:
+    """Load the compiled kernel (from numba's cache, or compile it once) with a tiny run of
+    2 runs, so that no student's run pays for it; its seconds (0 without numba)."""
+    import time
+
+    import rl_core
+    from rl_core.core.protocol import ALGORITHMS, load, options
+
+    if not compiled.available:
+        return 0.0
+    t0 = time.perf_counter()
+    load()
+    alg = ALGORITHMS["q_learning"]
+    for _ in alg.run(rl_core.make_gridworld("cliff"), options(alg.params, runs=2, episodes=1),
+                     0):
+        pass
+    return time.perf_counter() - t0
+
+
+def _compiled(lanes: compiled.Lanes, names: tuple[str, ...], episodes: int, keep: bool
+              ) -> Iterator[tuple[int, dict[str, np.ndarray], tuple]]:
+    """``_advance``'s yields from the compiled kernel: every run through a chunk of
+    episodes (run 0 one episode at a time with ``keep``, its Q copied at each end), then the
+    chunk's episodes one by one."""
+    n = lanes.q.shape[0]
+    columns = {"episode_return": lanes.out_return, "episode_length": lanes.out_length,
+               "epsilon": lanes.out_epsilon,
+               **{name: lanes.out_marks[i] for i, name in enumerate(lanes.mark_names)}}
+    shown, size = 0, 1
+    while shown < episodes:
+        until = min(episodes, shown + size)
+        size = min(2 * size, CHUNK)
+        ends = []
+        if keep:
+            for e in range(shown + 1, until + 1):
+                lanes.run(0, 1, e)
+                ends.append((lanes.q[0].ravel().tolist(), int(lanes.out_length[0, e - 1]),
+                             bool(lanes.out_terminated[0, e - 1])))
+        lanes.run(1 if keep else 0, n, until)
+        for e in range(shown + 1, until + 1):
+            yield (e, {name: columns[name][:, e - 1] for name in names},
+                   ends[e - shown - 1] if keep else None)
+        shown = until
 
 
 def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], length: int,

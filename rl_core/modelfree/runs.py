@@ -64,8 +64,18 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
         yield snap.replace(metrics=metrics)
 
 
-LOCKSTEP_RUNS = 100  # from this many runs the lockstep engine is faster (cliff: 50 runs, 1.0 s
-# in lockstep against 0.5 s one by one; the maximization bias, 1000 runs: 1.7 s against 34 s)
+LOCKSTEP_RUNS = 100  # from this many runs the numpy lockstep engine is faster (cliff: 50 runs,
+# 1.0 s in lockstep against 0.5 s one by one; the maximization bias, 1000 runs: 1.7 s against 34 s)
+COMPILED_RUNS = 2  # from this many the compiled kernel (one run is the box itself: its frames)
+
+
+def lockstep_from(update: Update) -> int:
+    """How many runs (all values' runs, in a study) go to the lockstep engine: from 2 where
+    the compiled kernel makes them (lockstep.compiled), else from LOCKSTEP_RUNS."""
+    from rl_core.modelfree import lockstep as ls
+
+    fast = ls.COMPILED and ls.compiled.available and update.target is not None
+    return COMPILED_RUNS if fast else LOCKSTEP_RUNS
 
 
 def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
@@ -73,18 +83,20 @@ def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``). With ``lockstep`` (the method's update for the lockstep
     engine), ``LOCKSTEP_RUNS`` runs or more shown episode by episode are advanced together
-    (lockstep.py): the same numbers, one numpy operation per step across the runs. Fewer go
-    one by one: a numpy step costs about as much as 30 to 50 steps of a box. A parameter
+    (lockstep.py): the same numbers, one numpy operation per step across the runs, or from 2
+    runs the compiled kernel's run by run (``lockstep_from``). Fewer go one by one: a numpy
+    step costs about as much as 30 to 50 steps of a box. A parameter
     study of alpha or epsilon (``p.per_value``, with a window) runs all its values side by
     side in lockstep (lockstep.study) and its last results hold ``per_value``."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
         window, sweep = per_run_window(p), getattr(p, "per_value", None)
         if lockstep is not None and p.granularity == "episode":
+            least = lockstep_from(lockstep)
             if (window and sweep is not None and sweep[0] in SIDE_BY_SIDE
-                    and p.runs * len(sweep[1]) >= LOCKSTEP_RUNS):
+                    and p.runs * len(sweep[1]) >= least):
                 yield from study(mdp, p, seed, lockstep, window, sweep[0], list(sweep[1]))
                 return
-            if p.runs >= LOCKSTEP_RUNS:
+            if p.runs >= least:
                 yield from engine(mdp, p, seed, lockstep, window)
                 return
         yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,

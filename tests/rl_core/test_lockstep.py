@@ -16,11 +16,20 @@ from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.control_blocks import episode_blocks, finished
-from rl_core.modelfree.runs import LOCKSTEP_RUNS, repeated
+from rl_core.modelfree.runs import COMPILED_RUNS, LOCKSTEP_RUNS, lockstep_from, repeated
 
 load()
 
 CONSTANT = {"alpha_schedule": "constant"}
+ENGINES = ["numpy"] + (["compiled"] if engine.compiled.available else [])
+
+
+@pytest.fixture(params=ENGINES)
+def kind(request, monkeypatch) -> str:
+    """Each test of the lockstep engine runs with both: one numpy step across runs, and the
+    compiled kernel (compiled.py) run by run."""
+    monkeypatch.setattr(engine, "COMPILED", request.param == "compiled")
+    return request.param
 
 
 def same_run(a, b) -> None:
@@ -83,7 +92,7 @@ CASES = [
 
 @pytest.mark.parametrize("runs", [1, 4])
 @pytest.mark.parametrize("name, make, given", CASES)
-def test_lockstep_is_the_box_run_by_run(name, make, given, runs):
+def test_lockstep_is_the_box_run_by_run(name, make, given, runs, kind):
     mdp = make()
     box, update = box_and_update(name)
     p = options(ALGORITHMS[name].params, runs=runs, **given)
@@ -91,7 +100,28 @@ def test_lockstep_is_the_box_run_by_run(name, make, given, runs):
     same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
 
 
-def test_lockstep_per_run_window_is_the_box_s(monkeypatch):
+@pytest.mark.parametrize("name, make, given", [
+    ("q_learning", maximization_bias, dict(alpha=0.1, episodes=400, **CONSTANT)),
+    ("double_q_learning", maximization_bias, dict(alpha=0.1, episodes=400, **CONSTANT)),
+    ("sarsa", blackjack, dict(episodes=400, alpha_schedule="1/n")),
+    ("expected_sarsa", lambda: rl_core.make_gridworld("cliff"),
+     dict(alpha=0.5, episodes=10, **CONSTANT)),
+])
+def test_lockstep_across_many_blocks_of_draws(monkeypatch, name, make, given, kind):
+    """Blocks of 8 draws: every run refills its uniforms and normals in the middle of its
+    steps again and again, as its Sampler does."""
+    from rl_core.modelfree import compiled
+
+    for where in (Sampler, engine, compiled):
+        monkeypatch.setattr(where, "BLOCK", 8)
+    mdp = make()
+    box, update = box_and_update(name)
+    p = options(ALGORITHMS[name].params, runs=3, **given)
+    expected = list(repeated(lambda gen: box(mdp, p, gen), 3, 5))
+    same_run(list(engine.lockstep(mdp, p, 5, update)), expected)
+
+
+def test_lockstep_per_run_window_is_the_box_s(monkeypatch, kind):
     """A study's per-run means over a window, and run 0 held back while it is ahead."""
     monkeypatch.setattr(engine, "AHEAD", 2)
     mdp = rl_core.make_gridworld("cliff")
@@ -105,11 +135,13 @@ def test_lockstep_per_run_window_is_the_box_s(monkeypatch):
         same_run(got, expected)
 
 
-def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box():
+def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box(kind):
     mdp = maximization_bias()
     alg = ALGORITHMS["double_q_learning"]
-    box, _ = box_and_update("double_q_learning")
-    for runs in (LOCKSTEP_RUNS - 1, LOCKSTEP_RUNS):
+    box, update = box_and_update("double_q_learning")
+    least = lockstep_from(update)
+    assert least == (COMPILED_RUNS if kind == "compiled" else LOCKSTEP_RUNS)
+    for runs in (1, least - 1, least):
         p = options(alg.params, runs=runs, alpha=0.1, episodes=20, **CONSTANT)
         same_run(list(alg.run(mdp, p, 2)),
                  list(repeated(lambda gen, p=p: box(mdp, p, gen), runs, 2)))
@@ -206,7 +238,8 @@ def test_control_blocks_refuse_indicators_and_watched_episodes():
     ("expected_sarsa", "epsilon", [0.0, 0.1, 0.3], dict(alpha=0.5, episodes=30, **CONSTANT)),
     ("double_q_learning", "alpha", [0.1, 0.4], dict(episodes=12, max_steps=40, **CONSTANT)),
 ])
-def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values, given):
+def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values, given,
+                                                       kind):
     """Every value's per-run window means are those of its own run (the box's), also when
     the values go a few at a time (LANES)."""
     monkeypatch.setattr(engine, "LANES", 7)  # 3 runs a value: 2 values per engine
