@@ -232,8 +232,8 @@ class Study:
         return [first, last or length_of(self.spec.specs[0])]
 
     def _run(self, spec: RunSpec, values: int = 1, **options: Any) -> StoppableRun:
-        """The run of ``spec`` to its end, asked for per-run window means (and ``options``);
-        its computing time may be that of ``values`` runs."""
+        """The run of ``spec`` (not started), asked for per-run window means (and
+        ``options``); its computing time may be that of ``values`` runs."""
         settings = self.settings
         if values > 1:
             settings = replace(settings, max_seconds=settings.max_seconds * values)
@@ -243,6 +243,11 @@ class Study:
         run.stop = self.stop
         for key, value in options.items():
             setattr(run.options, key, value)
+        return run
+
+    def _finished(self, spec: RunSpec) -> StoppableRun:
+        """The run of ``spec`` to its end."""
+        run = self._run(spec)
         for _ in run:
             pass
         return run
@@ -260,21 +265,27 @@ class Study:
         return float(np.mean(curve)), 0.0  # one run: no spread to take
 
     def points(self) -> Iterator[tuple[float, float]]:
-        """Each value's (mean, SE) in order: all from one run if the algorithm runs them side
-        by side, else one run per value, each yielded as it finishes."""
+        """Each value's (mean, SE) in order, each yielded as it finishes: all from one run
+        if the algorithm runs them side by side (its snapshots' ``per_value`` lists those
+        finished so far), else one run per value."""
         s = self.spec
         values = [spec[s.sweep] for spec in s.specs]
         run = self._run(s.specs[0], len(values), per_value=(s.sweep, values))
-        per_value = run.last.results.get("per_value")
-        if per_value is not None and len(per_value) == len(values):
-            for per_run in per_value:
+        done = 0
+        for snap in run:
+            per_value = snap.results.get("per_value") or ()
+            for per_run in per_value[done:len(values)]:
                 yield self._point(run, per_run)
+            done = max(done, min(len(per_value), len(values)))
+        if done == len(values):
             return
-        yield self._point(run, run.last.results.get("per_run"))  # the first value only
-        for spec in s.specs[1:]:
+        if done == 0:
+            yield self._point(run, run.last.results.get("per_run"))  # the first value only
+            done = 1
+        for spec in s.specs[done:]:
             if self.stop.is_set():
                 raise ClientGone
-            run = self._run(spec)
+            run = self._finished(spec)
             yield self._point(run, run.last.results.get("per_run"))
 
     def frames(self) -> Iterator[dict]:

@@ -8,7 +8,8 @@ from the start of that run, its build included) and its total compute time; besi
 load average when it finished and its ratio to a plain reference loop (a fixed numpy and
 Python loop) timed just before it in the same run, so a slow phase of the machine shows as a
 slow reference, not as a slow lesson. The target (issue 22): every link under 5 s total and
-under 0.5 s to its first frame on this 2-core machine.
+under 0.5 s to its first frame on this 2-core machine. The compiled kernel of runs in
+lockstep is loaded first, as a server loads it at its start (its seconds are printed).
 
     python benchmarks/lessons.py [substring of a lesson id or label ...]
 """
@@ -32,6 +33,7 @@ from app.runner import Run, problems  # noqa: E402
 from app.settings import Settings  # noqa: E402
 from app.spec import parse  # noqa: E402
 from app.studies import Study, parse_study  # noqa: E402
+from rl_core.modelfree import lockstep  # noqa: E402
 
 TOTAL, FIRST = 5.0, 0.5
 
@@ -97,6 +99,8 @@ def main() -> None:
     wanted = sys.argv[1:]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
           f"target: total < {TOTAL:g} s, first frame < {FIRST:g} s", flush=True)
+    print(f"compiled kernel loaded in {lockstep.warm():.2f} s (as a server does at its start)",
+          flush=True)
     print(f"{'lesson link':62s} {'first s':>8s} {'total s':>8s} {'ref ms':>7s} "
           f"{'total/ref':>9s} {'load':>5s}  ")
     missed = []

@@ -27,7 +27,14 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError, per_run_window
+from rl_core.core.protocol import (
+    PER_RUN_WINDOW,
+    Curve,
+    Param,
+    ParamError,
+    first_alone,
+    per_run_window,
+)
 from rl_core.core.snapshot import Snapshot, WindowSums
 from rl_core.core.view import layout
 
@@ -367,15 +374,15 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
               ) -> Iterator[Snapshot]:
     """A parameter study of ``name`` over ``values`` in lockstep: one agent whose columns are
     ``p.runs`` runs per value (copies sharing the problems, the noise and the agent's draws,
-    so each value's runs are exactly those of its own run with this seed); values go as many
-    at a time as keep its arrays within ``STUDY_BLOCK`` elements (all of Figure 2.6's).
-    A snapshot per step (for the caller's stop and time checks); the last one's results
-    hold ``per_value``: per value, each run's mean of every curve over ``window``."""
+    so each value's runs are exactly those of its own run with this seed); the first value
+    alone (its point comes at once), then as many at a time as keep its arrays within
+    ``STUDY_BLOCK`` elements. A snapshot per step (for the caller's stop and time checks);
+    the last one's results hold ``per_value``: per value, each run's mean of every curve
+    over ``window``; the last snapshot of each group of values holds those finished so far."""
     runs, first, last = p.runs, *window
     group = max(1, STUDY_BLOCK // (runs * testbed.k))
     per_value: list[dict] = []
-    for g in range(0, len(values), group):
-        chunk = values[g:g + group]
+    for chunk in first_alone(list(values), group):
         copies, shown = len(chunk), ", ".join(f"{x:g}" for x in chunk)
         side_by_side = SimpleNamespace(**{**vars(p), name: np.repeat(np.asarray(
             chunk, dtype=np.float64), runs)})
@@ -395,8 +402,9 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
                                for key, s in sums.items()} if count else {}
                               for i in range(copies)]
             final = done and len(per_value) == len(values)
-            results = {"outcome": f"finished: {t:,} steps at each of {len(values)} values",
-                       "per_value": per_value} if final else {}
+            results = ({"outcome": f"finished: {t:,} steps at each of {len(values)} values",
+                        "per_value": per_value} if final
+                       else {"per_value": list(per_value)} if done else {})
             yield Snapshot(kind="step", iteration=t, step=t, status="budget_exhausted" if final
                            else None, results=results,
                            note=f"Step {t} at {name} = {shown}")

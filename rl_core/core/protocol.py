@@ -166,6 +166,14 @@ def per_run_window(p: SimpleNamespace) -> tuple[int, int | None] | None:
     return int(first), int(last) if last else None
 
 
+def first_alone(values: list, group: int) -> Iterator[list]:
+    """A study's values in groups of at most ``group`` to run side by side, the first value
+    in a group of its own (its point is shown while the others compute)."""
+    yield values[:1]
+    for at in range(1, len(values), group):
+        yield values[at:at + group]
+
+
 def number(x: float) -> str:
     """A number as a person writes it: 4294967295, 0.001, 1e-06; no 4.29497e+09."""
     if float(x).is_integer() and abs(x) < 1e16:

@@ -36,6 +36,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core.core.mdp import Sampler, TabularMDP
+from rl_core.core.protocol import first_alone
 from rl_core.core.snapshot import Snapshot, WindowSums
 from rl_core.modelfree import compiled
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
@@ -273,14 +274,13 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
           ) -> Iterator[Snapshot]:
     """A parameter study of ``name`` (one of SIDE_BY_SIDE) over ``values`` in lockstep:
     ``p.runs`` runs per value, each exactly the run ``lockstep`` (and the box) makes of that
-    value with this seed, as many values at a time as keep within LANES runs. A snapshot per
-    episode of the slowest run (for the caller's stop and time checks); the last one's
-    results hold ``per_value``: per value, each run's mean of every curve over ``window``,
-    as ``repeated`` gives it in ``per_run``."""
+    value with this seed: the first value alone (its point comes at once), then as many at a
+    time as keep within LANES runs. A snapshot per episode of the slowest run (for the
+    caller's stop and time checks); the last one's results hold ``per_value``: per value,
+    each run's mean of every curve over ``window``, as ``repeated`` gives it in
+    ``per_run``; the last snapshot of each group of values holds those finished so far."""
     runs, per_value = p.runs, []
-    group = max(1, LANES // runs)
-    for at in range(0, len(values), group):
-        chunk = values[at:at + group]
+    for chunk in first_alone(values, max(1, LANES // runs)):
         lanes = [SimpleNamespace(**{**vars(p), name: x}) for x in chunk for _ in range(runs)]
         sums = WindowSums(window)
         shown = ", ".join(f"{x:g}" for x in chunk)
@@ -294,7 +294,7 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
             final = done and len(per_value) == len(values)
             results = ({"outcome": f"finished: {episode:,} episodes at each of "
                                    f"{len(values)} values", "per_value": per_value}
-                       if final else {})
+                       if final else {"per_value": list(per_value)} if done else {})
             yield Snapshot(kind="step", iteration=episode, step=episode,
                            status="budget_exhausted" if final else None, results=results,
                            note=f"Episode {episode} at {name} = {shown}")

@@ -240,7 +240,8 @@ def test_a_study_side_by_side_is_exactly_each_value_alone(method, name, values, 
 
 def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeypatch):
     """Kills: a group of values after the first on other problems, or its values misplaced.
-    With room for two values of 40 runs x 10 arms at a time, five values go as 2 + 2 + 1."""
+    The first value goes alone (its point at once), the others together, or with room for
+    two values of 40 runs x 10 arms at a time, as 1 + 2 + 2."""
     alg = ALGORITHMS["epsilon_greedy"]
     values = (0.0, 0.05, 0.1, 0.2, 0.4)
 
@@ -248,6 +249,8 @@ def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeyp
         p = options(alg.params + (alg.runs,), runs=40)
         p.per_run_window, p.per_value = "1:", ("epsilon", values)
         snaps = list(alg.run(Bandit(steps=30), p, 9))
+        # the first value's point is there after its own 30 steps, before the others run
+        assert [len(s.results.get("per_value", ())) for s in snaps[28:31]] == [0, 1, 0]
         return len(snaps), snaps[-1].results["per_value"]
 
     n_all, together = per_value()
@@ -255,7 +258,7 @@ def test_a_large_study_goes_a_few_values_at_a_time_with_the_same_numbers(monkeyp
 
     monkeypatch.setattr(bandits, "STUDY_BLOCK", 2 * 40 * 10)
     n_groups, grouped = per_value()
-    assert (n_all, n_groups) == (30, 90) and len(grouped) == 5
+    assert (n_all, n_groups) == (60, 90) and len(grouped) == 5
     for a, b in zip(together, grouped, strict=True):
         assert np.array_equal(a["average_reward"], b["average_reward"])
         assert np.array_equal(a["optimal_action"], b["optimal_action"])

@@ -251,6 +251,9 @@ def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, 
         snaps[-1].status == "budget_exhausted")
     per_value = snaps[-1].results["per_value"]
     assert len(per_value) == len(values)
+    # the first value alone, its point at the end of its own episodes
+    partial = [len(s.results.get("per_value", ())) for s in snaps]
+    assert partial[given["episodes"] - 1] == 1 and partial[given["episodes"]] == 0
     for x, got in zip(values, per_value, strict=True):
         q = options(ALGORITHMS[name].params, runs=3, **{**given, sweep: x})
         want = list(repeated(lambda gen, q=q: box(mdp, q, gen), 3, 4, (3, 10)))
