@@ -14,6 +14,7 @@ from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Algorithm, register
 from rl_core.core.snapshot import Snapshot, readonly
 from rl_core.modelfree.explain import explain_update
+from rl_core.modelfree.lockstep import td_prediction
 
 
 def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
@@ -53,7 +54,7 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
 
 register(Algorithm(
     "td0", "TD(0)", "TD prediction of a named policy", "S&B 6.1", "mdp",
-    mf.PREDICTION, mf.repeat(td0),
+    mf.PREDICTION, mf.repeat(td0, many=td_prediction),
     curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update,
     prediction=True, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_prediction, granularities=("step", "episode")))

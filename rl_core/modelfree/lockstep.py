@@ -1,6 +1,8 @@
-"""TD control over many runs in lockstep: every run advanced together, one numpy operation per
-time step across runs (each run in its own episode; a run that ends an episode starts its
-next one at once), as the bandit testbed does.
+"""TD control, and TD(0) prediction (with batch updating), over many runs in lockstep: every
+run advanced together, one numpy operation per time step across runs (each run in its own
+episode; a run that ends an episode starts its next one at once), as the bandit testbed does;
+for control, the compiled kernel (compiled.py) makes the same numbers run by run where numba
+is installed.
 
 The one-run box (``rl_core/algorithms/*.py``) stays the reference. Each algorithm declares its
 update for this engine in a few lines (a :class:`Update`, given to ``modelfree.repeat``); the
@@ -23,12 +25,13 @@ Memory: every run's table at once, runs x S x A floats, and as many counts for 1
 (the largest run allowed, 1000 runs on a 100x100 grid, peaked at 388 MB resident with a
 constant alpha and 691 MB with 1/n; the same runs one by one as Python lists peaked at 9.8 GB).
 Below ``runs.LOCKSTEP_RUNS`` runs the box goes one run after another: a numpy step costs about
-as much as 30 to 50 of its steps.
+as much as 30 to 50 of its steps (with the compiled kernel, control goes in lockstep from 2).
 """
 
 from __future__ import annotations
 
 import collections
+import functools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -37,7 +40,7 @@ import numpy as np
 
 from rl_core.core.mdp import Sampler, TabularMDP
 from rl_core.core.protocol import first_alone
-from rl_core.core.snapshot import Snapshot, WindowSums
+from rl_core.core.snapshot import Snapshot, WindowSums, readonly
 from rl_core.modelfree import compiled
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
 from rl_core.modelfree.snapshots import Snapshots, greedy_tables
@@ -433,8 +436,6 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], l
            sums: WindowSums | None, runs: int) -> Snapshot:
     """Episode ``episode``'s snapshot: run 0's tables then, the metrics over the runs (as
     ``repeated`` averages them)."""
-    from rl_core.modelfree.runs import mean_and_se
-
     made: list = []
 
     def tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -443,6 +444,17 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], l
         return made[0]
 
     fields = {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
+    return _episode_of_runs(snaps, episode, columns, length, terminated, total, fields, sums,
+                            runs)
+
+
+def _episode_of_runs(snaps: Snapshots, episode: int, columns: dict[str, np.ndarray],
+                     length: int, terminated: bool, total: int, fields: dict,
+                     sums: WindowSums | None, runs: int) -> Snapshot:
+    """Run 0's snapshot of episode ``episode`` (its ``fields``, ``length`` steps, ``total``
+    in all), the metrics' ``columns`` averaged over the runs, as ``repeated`` makes it."""
+    from rl_core.modelfree.runs import mean_and_se
+
     lists = {name: col.astype(np.int64).tolist() if name == "episode_length" else col.tolist()
              for name, col in columns.items()}
     mine = {name: values[0] for name, values in lists.items()}
@@ -458,3 +470,129 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], l
     for key, values in lists.items():
         metrics[key], metrics[f"{key}_se"] = mean_and_se(values)
     return snap.replace(metrics=metrics)
+
+
+class Following:
+    """The action of pi, the policy a prediction method evaluates, for many runs at once,
+    drawing as ``policies.following`` does: the equiprobable policy's k-th allowed action,
+    k = int(u n) (no draw where one action is allowed), else pi's own outcome whose
+    cumulative probability bisects u (no draw where pi is deterministic)."""
+
+    def __init__(self, mdp: TabularMDP, pi: np.ndarray, draws: Draws):
+        self.draws = draws
+        self.equiprobable = np.array_equal(pi, mdp.policy("random"))
+        if self.equiprobable:
+            self.actions = np.argsort(~mdp.allowed, axis=1, kind="stable")
+            self.count = mdp.allowed.sum(axis=1)
+            self.drawn = self.count > 1
+        else:
+            keep = pi > 0
+            self.actions = np.argsort(~keep, axis=1, kind="stable")
+            n = keep.sum(axis=1)
+            cum = np.take_along_axis(np.cumsum(np.where(keep, pi, 0.0), axis=1),
+                                     self.actions, 1)
+            cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf
+            self.cum, self.drawn = cum, n > 1
+
+    def __call__(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        k = np.zeros(len(rows), dtype=np.intp)
+        drawn = self.drawn[s]
+        if drawn.any():
+            u, ss = self.draws.uniform(rows[drawn]), s[drawn]
+            k[drawn] = ((u * self.count[ss]).astype(np.intp) if self.equiprobable
+                        else (self.cum[ss] <= u[:, None]).sum(axis=1))
+        return self.actions[s, k]
+
+
+def td_prediction(mdp: TabularMDP, p: SimpleNamespace, seed: int,
+                  window: tuple[int, int | None] | None = None) -> Iterator[Snapshot]:
+    """``p.runs`` runs of TD(0) prediction (S&B 6.1; batch updating, 6.3, with ``p.batch``)
+    from ``seed`` in lockstep: run i draws from ``default_rng(seed + i)`` exactly what its box
+    (algorithms/td0.py) draws, so it is that run number for number; shown as ``repeated``
+    shows them (run 0's V after each of its episodes, the metrics over the runs)."""
+    from rl_core import dp
+    from rl_core.modelfree.batch import Batch
+    from rl_core.modelfree.runs import rms_error
+
+    runs, episodes, gamma = p.runs, p.episodes, p.gamma
+    pi = readonly(mdp.policy(p.policy))
+    draws = Draws([seed + i for i in range(runs)])
+    world = World(mdp, draws, runs)
+    follow = Following(mdp, pi, draws)
+    table = Table(mdp, p.q0, constant_alpha(p))
+    v = np.repeat(np.array(table.v, dtype=np.float64)[None], runs, axis=0)
+    alpha = constant_alpha(p)
+    counts = None if alpha else np.zeros((runs, mdp.n_states), dtype=np.int64)
+    batches = [Batch(mdp.n_states, gamma) for _ in range(runs)] if p.batch else None
+    exact = dp.exact_values(mdp, pi, gamma)
+    live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
+    limit = p.max_steps or mdp.time_limit or DEFAULT_MAX_STEPS
+    names = ("episode_return", "episode_length",
+             *(("rms_error",) if exact is not None else ()), *world.marks)
+    done = {name: np.zeros((runs, episodes)) for name in names}
+    snaps = Snapshots(mdp, table, episodes, pi, None)
+    sums = WindowSums(window) if window else None
+    waiting: collections.deque = collections.deque()  # run 0's (V, length, terminated)
+
+    everyone = np.arange(runs)
+    episode = np.ones(runs, dtype=np.int64)
+    t, g = np.zeros(runs, dtype=np.int64), np.zeros(runs)
+    s = world.reset(everyone)
+    shown, total0 = 0, 0
+    while True:
+        rows = everyone[episode <= episodes]
+        if len(waiting) >= AHEAD and rows.size and rows[0] == 0:
+            rows = rows[1:]  # run 0 waits for the others
+        if rows.size == 0 and not waiting:
+            break
+        if rows.size:
+            s_now = s[rows]
+            a = follow(rows, s_now)  # A <- action given by pi for S
+            s_next, r, terminated = world.step(rows, s_now, a)  # Take A, observe R, S'
+            t[rows] += 1
+            g[rows] += r
+            if batches is None:
+                bootstrap = np.where(terminated, 0.0, v[rows, s_next])  # terminal: none
+                target = r + gamma * bootstrap
+                if counts is None:
+                    step = alpha
+                else:
+                    counts[rows, s_now] += 1
+                    step = 1.0 / counts[rows, s_now]
+                old = v[rows, s_now]
+                v[rows, s_now] = old + step * (target - old)  # S&B eq. 6.2
+            else:
+                for i, (x, rr, y, end) in zip(rows.tolist(), zip(
+                        s_now.tolist(), r.tolist(), s_next.tolist(), terminated.tolist(),
+                        strict=True), strict=True):
+                    batches[i].transition(x, rr, y, end)
+            s[rows] = s_next
+            ends = terminated | (t[rows] >= limit)
+            if ends.any():
+                fin = rows[ends]
+                k = episode[fin] - 1
+                for i in fin.tolist() if batches is not None else ():
+                    batches[i].td_values(v[i])  # the batch swept to its fixed point
+                done["episode_return"][fin, k] = g[fin]
+                done["episode_length"][fin, k] = t[fin]
+                if exact is not None:
+                    done["rms_error"][fin, k] = [rms_error(v[i].tolist(), exact, live)
+                                                 ["rms_error"] for i in fin.tolist()]
+                for name, marks in world.marks.items():
+                    done[name][fin, k] = marks[fin]
+                if fin[0] == 0:
+                    waiting.append((v[0].tolist(), int(t[0]), bool(terminated[ends][0])))
+                episode[fin] += 1
+                t[fin], g[fin] = 0, 0.0
+                again = fin[episode[fin] <= episodes]
+                if again.size:
+                    s[again] = world.reset(again)
+        ready = int(episode.min()) - 1
+        while shown < ready:
+            shown += 1
+            values, length, term = waiting.popleft()
+            total0 += length
+            columns = {name: done[name][:, shown - 1] for name in names}
+            fields = {"v": functools.partial(readonly, values), "pi": pi}
+            yield _episode_of_runs(snaps, shown, columns, length, term, total0, fields, sums,
+                                   runs)

@@ -79,7 +79,8 @@ def lockstep_from(update: Update) -> int:
 
 
 def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
-           lockstep: Update | None = None) -> Callable:
+           lockstep: Update | None = None, many: Callable[..., Iterator[Snapshot]] | None = None
+           ) -> Callable:
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``). With ``lockstep`` (the method's update for the lockstep
     engine), ``LOCKSTEP_RUNS`` runs or more shown episode by episode are advanced together
@@ -87,7 +88,9 @@ def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
     runs the compiled kernel's run by run (``lockstep_from``). Fewer go one by one: a numpy
     step costs about as much as 30 to 50 steps of a box. A parameter
     study of alpha or epsilon (``p.per_value``, with a window) runs all its values side by
-    side in lockstep (lockstep.study) and its last results hold ``per_value``."""
+    side in lockstep (lockstep.study) and its last results hold ``per_value``. ``many``
+    (mdp, p, seed, window): a method's own lockstep engine for ``LOCKSTEP_RUNS`` runs or
+    more shown episode by episode (lockstep.td_prediction)."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
         window, sweep = per_run_window(p), getattr(p, "per_value", None)
         if lockstep is not None and p.granularity == "episode":
@@ -99,6 +102,9 @@ def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
             if p.runs >= least:
                 yield from engine(mdp, p, seed, lockstep, window)
                 return
+        if many is not None and p.granularity == "episode" and p.runs >= LOCKSTEP_RUNS:
+            yield from many(mdp, p, seed, window)
+            return
         yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
                             per_run_window(p), blocks)
     return run
@@ -114,19 +120,19 @@ def rms_error(v: list[float] | np.ndarray, exact: np.ndarray | None, live: np.nd
     return {"rms_error": math.dist(getter(v), target) / root_n}
 
 
-_LIVE: dict = {}  # (id(exact), id(live)) -> (exact, live, getter, exact's live values, root n)
+_LIVE: dict = {}  # (exact's bytes, live's bytes) -> (getter, exact's live values, root n)
 
 
 def _live_values(exact: np.ndarray, live: np.ndarray) -> tuple:
     """(a getter of V's live entries, exact's live entries, sqrt of their number), built once
-    per run (the run keeps ``exact`` and ``live``; they are kept here to keep their ids)."""
-    key = (id(exact), id(live))
+    per problem: keyed by the arrays' contents, so the runs of a comparison, each with arrays
+    of its own and advanced episode by episode in turn, share one entry."""
+    key = (exact.tobytes(), live.tobytes())
     hit = _LIVE.get(key)
-    if hit is None or hit[0] is not exact or hit[1] is not live:
+    if hit is None:
         idx = [int(i) for i in live] or [0]
         getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda v, i=idx[0]: (v[i],))
-        hit = _LIVE[key] = (exact, live, getter, tuple(float(exact[i]) for i in idx),
-                            math.sqrt(len(idx)))
+        hit = _LIVE[key] = (getter, tuple(float(exact[i]) for i in idx), math.sqrt(len(idx)))
         while len(_LIVE) > 16:
             _LIVE.pop(next(iter(_LIVE)))
-    return hit[2:]
+    return hit

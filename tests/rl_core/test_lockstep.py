@@ -14,6 +14,7 @@ from rl_core.core.protocol import ALGORITHMS, load, options
 from rl_core.core.snapshot import units
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.control_blocks import episode_blocks, finished
 from rl_core.modelfree.runs import COMPILED_RUNS, LOCKSTEP_RUNS, lockstep_from, repeated
@@ -152,6 +153,38 @@ def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box(kind):
                                             0))])
             for a in ("q_learning", "double_q_learning")]
     assert left[0] > left[1] + 0.1
+
+
+@pytest.mark.parametrize("make, given", [
+    (random_walk, dict(alpha=0.1, q0=0.5, episodes=100, **CONSTANT)),
+    # batch updating (S&B 6.3): each run's batch swept to its fixed point after each episode
+    (random_walk, dict(alpha=0.001, q0=0.5, episodes=40, batch=True, **CONSTANT)),
+    (random_walk, dict(q0=0.5, episodes=40)),  # 1/n step sizes
+    (blackjack, dict(episodes=300, policy="stick_20")),  # pi's own draws, several starts
+    (maximization_bias, dict(alpha=0.1, episodes=100, **CONSTANT)),  # noise, indicators
+    (lambda: rl_core.make_gridworld("cliff"), dict(alpha=0.5, episodes=5, max_steps=30,
+                                                   **CONSTANT)),  # cut at max_steps
+])
+@pytest.mark.parametrize("runs", [2, 5])
+def test_td_prediction_in_lockstep_is_the_box_run_by_run(make, given, runs, monkeypatch):
+    from rl_core.algorithms.td0 import td0
+
+    monkeypatch.setattr(engine, "AHEAD", 3)  # run 0 held back while it is ahead
+    mdp = make()
+    p = options(ALGORITHMS["td0"].params, runs=runs, **given)
+    expected = list(repeated(lambda gen: td0(mdp, p, gen), runs, 3, (2, 30)))
+    same_run(list(engine.td_prediction(mdp, p, 3, (2, 30))), expected)
+
+
+def test_td_prediction_goes_in_lockstep_from_lockstep_runs():
+    from rl_core.algorithms.td0 import td0
+
+    mdp, alg = random_walk(), ALGORITHMS["td0"]
+    p = options(alg.params, runs=LOCKSTEP_RUNS, alpha=0.1, q0=0.5, episodes=10, **CONSTANT)
+    got = list(alg.run(mdp, p, 1))
+    same_run(got, list(repeated(lambda gen: td0(mdp, p, gen), LOCKSTEP_RUNS, 1)))
+    # the book's value (Example 6.2): TD's RMS error falls from its start at alpha 0.1
+    assert got[-1].metrics["rms_error"] < got[0].metrics["rms_error"]
 
 
 def test_draws_are_each_run_s_sampler_uniforms_across_blocks():
