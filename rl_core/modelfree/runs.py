@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from types import SimpleNamespace
 
 import numpy as np
@@ -44,15 +44,15 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
         yield from (main if blocks else units(main))  # nothing to average
         return
     main = units(main)
-    others = [units(make_run(np.random.default_rng(seed + i))) for i in range(1, runs)]
+    others = [episode_metrics(make_run(np.random.default_rng(seed + i)))
+              for i in range(1, runs)]
     for snap in main:
         if snap.kind != "episode":
             yield snap
             continue
-        episodes = [snap] + [next(s for s in run if s.kind == "episode") for run in others]
+        episodes = [snap.metrics] + [next(run) for run in others]
         if sums is not None:
-            sums.add(snap.iteration, {k: [e.metrics[k] for e in episodes]
-                                      for k in snap.metrics})
+            sums.add(snap.iteration, {k: [e[k] for e in episodes] for k in snap.metrics})
             if snap.status is not None:
                 snap = snap.replace(results={**snap.results, "per_run": sums.means()})
         if runs == 1:
@@ -60,8 +60,22 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
             continue
         metrics = {}
         for key in snap.metrics:
-            metrics[key], metrics[f"{key}_se"] = mean_and_se([e.metrics[key] for e in episodes])
+            metrics[key], metrics[f"{key}_se"] = mean_and_se([e[key] for e in episodes])
         yield snap.replace(metrics=metrics)
+
+
+def episode_metrics(snapshots: Iterator[Snapshot]) -> Iterator[Mapping[str, float]]:
+    """Each episode's metrics of a run that is averaged, not shown: a block's (Snapshot.block)
+    read off its curves' points, with no snapshot made per episode."""
+    for snap in snapshots:
+        if snap.kind != "episode":
+            continue
+        if snap.span == 1:
+            yield snap.metrics
+            continue
+        points = snap.metrics
+        for i in range(snap.span):
+            yield {k: x[i] for k, x in points.items()}
 
 
 LOCKSTEP_RUNS = 100  # from this many runs the numpy lockstep engine is faster (cliff: 50 runs,
