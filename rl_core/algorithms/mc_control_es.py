@@ -11,7 +11,11 @@ from rl_core import modelfree as mf
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Algorithm, register
 from rl_core.core.snapshot import Snapshot
-from rl_core.modelfree.control_blocks import episode_blocks, finished
+from rl_core.modelfree.control_blocks import (
+    compiled_exploring_starts,
+    episode_blocks,
+    finished,
+)
 from rl_core.modelfree.explain import explain_update
 from rl_core.modelfree.mc import backward, generate
 
@@ -59,7 +63,8 @@ def mc_control_es_blocks(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Gen
         return
     agent = mf.Learner(mdp, p, gen)
     play = exploring_starts(agent, watch=False)
-    yield from episode_blocks(agent, p.episodes, lambda episode: finished(play(episode)))
+    yield from episode_blocks(agent, p.episodes, lambda episode: finished(play(episode)),
+                              compiled=compiled_exploring_starts(agent))
 
 
 register(Algorithm(

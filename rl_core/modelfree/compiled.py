@@ -398,3 +398,129 @@ class Lanes:
 
 
 __all__ = ["BLOCK", "Lanes", "available", "kernel"]
+
+
+NEED_ROOM = 3  # the journal of a block is full (the kernel's status)
+
+
+def _es_kernel(until, gamma, limit, first_visit, alpha,
+               cum, order, next_state, reward, terminal, stochastic, sd, es_starts,
+               q, counts, actions, n_allowed, ubuf, zbuf, st, ep_s, ep_a, ep_r, first_t,
+               where, values, ends, out_return, out_length, out_done):
+    """Monte Carlo ES (S&B 5.3) of one run, episode after episode until episode ``until``,
+    as ``algorithms/mc_control_es.py``'s box plays them unwatched: S0 and A0 at random,
+    then greedy in Q, and the backward pass; each episode's pairs and their values after
+    it journaled (``where``, ``values``, up to ``ends[i]`` for the block's episode i).
+    ``st``: positions (uniforms, their end, normals, their end), the next episode, the
+    phase (0 start, 1 stepping, 2 its backward pass due), its steps so far, S, A, the
+    journal's length, whether it terminated, the block's first episode. Returns 0, or
+    NEED_U / NEED_Z (a buffer ran out: the step is made again), or NEED_ROOM."""
+    n_actions = q.shape[1]
+    n_outcomes = cum.shape[1]
+    while st[4] <= until:
+        pu, eu, pz, ez = st[0], st[1], st[2], st[3]
+        if st[5] == 0:  # Choose S0 and A0 randomly
+            if pu == eu:
+                return NEED_U
+            s = es_starts[int(ubuf[pu] * es_starts.shape[0])]
+            pu += 1
+            if n_allowed[s] > 1:
+                if pu == eu:
+                    return NEED_U
+                a = actions[s, int(ubuf[pu] * n_allowed[s])]
+                pu += 1
+            else:
+                a = actions[s, 0]
+            st[0], st[5], st[6], st[7], st[8] = pu, 1, 0, s, a
+            continue
+        if st[5] == 1:  # one step: A taken, then the greedy A' (unless it terminated)
+            s, a = st[7], st[8]
+            row = s * n_actions + a
+            j = 0
+            if stochastic[row]:
+                if pu == eu:
+                    return NEED_U
+                u = ubuf[pu]
+                pu += 1
+                while j < n_outcomes and cum[row, j] <= u:
+                    j += 1
+            kk = order[row, j]
+            s_next = next_state[row, kk]
+            r = reward[row, kk]
+            done = terminal[row, kk]
+            if sd.shape[0] > 0 and sd[row] != 0.0:
+                if pz == ez:
+                    return NEED_Z
+                r = r + sd[row] * zbuf[pz]
+                pz += 1
+            a_next = 0
+            if not done:  # argmax_a Q(S', a), ties at random
+                best = q[s_next, 0]
+                for b in range(1, n_actions):
+                    if q[s_next, b] > best:
+                        best = q[s_next, b]
+                ties = 0
+                for b in range(n_actions):
+                    if q[s_next, b] == best:
+                        ties += 1
+                if ties == 1:
+                    for b in range(n_actions):
+                        if q[s_next, b] == best:
+                            a_next = b
+                            break
+                else:
+                    if pu == eu:
+                        return NEED_U
+                    k = int(ubuf[pu] * ties)
+                    pu += 1
+                    for b in range(n_actions):
+                        if q[s_next, b] == best:
+                            if k == 0:
+                                a_next = b
+                                break
+                            k -= 1
+            t = st[6]
+            ep_s[t], ep_a[t], ep_r[t] = s, a, r
+            t += 1
+            st[0], st[2], st[6], st[7], st[8] = pu, pz, t, s_next, a_next
+            if done or t >= limit:
+                st[5], st[10] = 2, 1 if done else 0
+            continue
+        # the backward pass, t = T-1, ..., 0, and the episode's journal
+        t, jpos = st[6], st[9]
+        if jpos + t > where.shape[0]:
+            return NEED_ROOM
+        if first_visit:
+            for i in range(t):
+                pair = ep_s[i] * n_actions + ep_a[i]
+                if first_t[pair] < 0:
+                    first_t[pair] = i
+        g = 0.0
+        for i in range(t - 1, -1, -1):
+            s, a = ep_s[i], ep_a[i]
+            g = gamma * g + ep_r[i]
+            if first_visit and first_t[s * n_actions + a] != i:
+                continue  # not the first visit of this episode
+            counts[s, a] += 1
+            step = alpha if alpha > 0.0 else 1.0 / counts[s, a]
+            old = q[s, a]
+            q[s, a] = old + step * (g - old)
+        total = 0.0
+        for i in range(t):
+            s, a = ep_s[i], ep_a[i]
+            first_t[s * n_actions + a] = -1
+            where[jpos], values[jpos] = s * n_actions + a, q[s, a]
+            jpos += 1
+            total = total + ep_r[i]
+        e = st[4] - st[11]
+        ends[e], out_return[e], out_length[e], out_done[e] = jpos, total, t, st[10] == 1
+        st[9], st[4], st[5] = jpos, st[4] + 1, 0
+    return 0
+
+
+@functools.cache
+def es_kernel():
+    """The compiled Monte Carlo ES kernel."""
+    import numba
+
+    return numba.njit(cache=True, nogil=True)(_es_kernel)

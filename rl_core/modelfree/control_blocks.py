@@ -30,47 +30,36 @@ def finished(steps: Generator[Any, None, Any]) -> Any:
 
 def episode_blocks(agent: Learner, episodes: int,
                    play: Callable[[int], tuple[list[tuple], bool]],
-                   metrics: Callable[[int], dict[str, float]] | None = None
-                   ) -> Iterator[Snapshot]:
+                   metrics: Callable[[int], dict[str, float]] | None = None,
+                   compiled: ExploringStarts | None = None) -> Iterator[Snapshot]:
     """The run of ``episodes`` episodes, ``play(episode)`` playing each (its steps, each
     starting (S, A, R), and whether it terminated; it updates ``agent.q``), as blocks: each
     episode's return, length and ``metrics(episode)`` as the box's ``episode_end`` gives
     them, its tables when read. Not for an environment with indicators (their marks are
-    taken at each episode's end): those runs go episode by episode."""
+    taken at each episode's end): those runs go episode by episode. With ``compiled``, its
+    kernel plays the episodes instead, the same numbers (Q is then its array)."""
     if agent.mark is not None:
         raise ValueError("episode_blocks takes no indicators; run the box")
-    q, mdp, n_actions = agent.q, agent.mdp, agent.mdp.n_actions
+    q, mdp = agent.q, agent.mdp
     episode, size = 0, 1
     while episode < episodes:
         take = min(size, episodes - episode)
         size = min(2 * size, LARGEST)
-        base = np.array([x for row in q for x in row])  # Q at the block's start
-        where: list[int] = []  # the pairs each episode may have changed, their values
-        values: list[float] = []  # after it (journaled: the box's Q itself is not copied)
-        ends: list[int] = []
-        returns: list[float] = []
-        lengths: list[int] = []
-        points: dict[str, list] = {"episode_return": returns, "episode_length": lengths}
-        done: list[bool] = []
-        totals: list[int] = []
-        note_w, note_v, end, total = where.append, values.append, ends.append, agent.total
-        for e in range(episode + 1, episode + take + 1):
-            steps, terminated = play(e)
-            returns.append(sum([x[2] for x in steps]))  # as the box sums them
-            lengths.append(len(steps))
-            for x in steps:
-                note_w(x[0] * n_actions + x[1])
-                note_v(q[x[0]][x[1]])
-            end(len(where))
-            done.append(terminated)
-            total += len(steps)
-            totals.append(total)
-        agent.total = total
+        if compiled is not None:
+            base = compiled.q.ravel().copy()  # Q at the block's start
+            where, values, ends, returns, lengths, done = compiled.block(episode + 1,
+                                                                         episode + take)
+            points: dict[str, list] = {"episode_return": returns, "episode_length": lengths}
+            totals = (agent.total + np.cumsum(lengths)).tolist()
+            agent.total = totals[-1]
+        else:
+            base = np.array([x for row in q for x in row])  # Q at the block's start
+            where, values, ends, points, done, totals = _journal(agent, play, episode, take)
         if metrics is not None:
             for e in range(episode + 1, episode + take + 1):
                 for key, value in metrics(e).items():
                     points.setdefault(key, []).append(value)
-        at, changed = np.array(where, dtype=np.int64), np.array(values)
+        at, changed = np.asarray(where, dtype=np.int64), np.asarray(values)
 
         def tables_after(i: int, base=base, at=at, changed=changed, ends=ends):
             """Q, pi and V after the block's episode i: each pair's last value by then."""
@@ -100,4 +89,113 @@ def episode_blocks(agent: Learner, episodes: int,
         yield last if take == 1 else Snapshot.block(last, points, unit)
 
 
-__all__ = ["episode_blocks", "finished"]
+def _journal(agent: Learner, play: Callable[[int], tuple[list[tuple], bool]], episode: int,
+             take: int) -> tuple:
+    """The box's episodes ``episode + 1 .. episode + take``, each played by ``play`` and
+    journaled: the pairs each visited and their values after it (Q itself is not copied),
+    where each ends, their curves' points, whether each terminated, the run's steps after
+    each."""
+    q, n_actions = agent.q, agent.mdp.n_actions
+    where: list[int] = []
+    values: list[float] = []
+    ends: list[int] = []
+    returns: list[float] = []
+    lengths: list[int] = []
+    done: list[bool] = []
+    totals: list[int] = []
+    note_w, note_v, end, total = where.append, values.append, ends.append, agent.total
+    for e in range(episode + 1, episode + take + 1):
+        steps, terminated = play(e)
+        returns.append(sum([x[2] for x in steps]))  # as the box sums them
+        lengths.append(len(steps))
+        for x in steps:
+            note_w(x[0] * n_actions + x[1])
+            note_v(q[x[0]][x[1]])
+        end(len(where))
+        done.append(terminated)
+        total += len(steps)
+        totals.append(total)
+    agent.total = total
+    return where, values, ends, {"episode_return": returns, "episode_length": lengths}, \
+        done, totals
+
+
+class ExploringStarts:
+    """Monte Carlo ES's episodes (algorithms/mc_control_es.py, unwatched) played by the
+    compiled kernel (compiled.py) on the run's own generator, a block at a time: the box's
+    numbers, its draws taken from the run's Sampler blocks as the box takes them."""
+
+    def __init__(self, agent: Learner):
+        from rl_core.modelfree import compiled
+        from rl_core.modelfree.lockstep import Draws, World
+
+        mdp, p = agent.mdp, agent.p
+        self.agent, self.compiled = agent, compiled
+        world = World(mdp, Draws([0]), 1)
+        f64, i64 = np.float64, np.int64
+
+        def c(x, dtype):
+            return np.ascontiguousarray(x, dtype=dtype)
+
+        self.world = (c(world.cum, f64), c(world.order, i64), c(world.next_state, i64),
+                      c(world.reward, f64), c(world.terminated, bool),
+                      c(world.stochastic, bool),
+                      np.zeros(0) if world.sd is None else c(world.sd, f64))
+        self.es_starts = np.flatnonzero(~mdp.absorbing & ~mdp.terminal).astype(i64)
+        self.q = np.array(agent.q, dtype=f64)
+        self.counts = np.array(agent.n, dtype=i64)
+        self.actions = c(np.argsort(~mdp.allowed, axis=1, kind="stable"), i64)
+        self.n_allowed = c(mdp.allowed.sum(axis=1), i64)
+        self.alpha = float(agent.constant_alpha or 0.0)
+        self.gamma, self.limit, self.first_visit = float(p.gamma), int(agent.limit), \
+            bool(p.first_visit)
+        self.rng = agent.sampler.rng
+        block = compiled.BLOCK + compiled.SLACK
+        self.ubuf, self.zbuf = np.empty(block), np.empty(block if world.sd is not None else 1)
+        self.st = np.zeros(12, dtype=i64)
+        self.st[4] = 1
+        self.ep_s, self.ep_a = np.zeros(self.limit, dtype=i64), np.zeros(self.limit, dtype=i64)
+        self.ep_r = np.zeros(self.limit)
+        self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=i64)
+        self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1024)
+
+    def block(self, first: int, last: int) -> tuple:
+        """Episodes ``first .. last``: the journal (pairs, values, ends) and each episode's
+        return, length and whether it terminated, as lists."""
+        compiled, st, n = self.compiled, self.st, last - first + 1
+        ends, returns = np.zeros(n, dtype=np.int64), np.zeros(n)
+        lengths, done = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
+        st[9], st[11] = 0, first
+        kernel = compiled.es_kernel()
+        while True:
+            status = kernel(last, self.gamma, self.limit, self.first_visit, self.alpha,
+                            *self.world, self.es_starts, self.q, self.counts, self.actions,
+                            self.n_allowed, self.ubuf, self.zbuf, st, self.ep_s, self.ep_a,
+                            self.ep_r, self.first_t, self.where, self.values, ends, returns,
+                            lengths, done)
+            if status == 0:
+                break
+            if status == compiled.NEED_ROOM:
+                self.where = np.concatenate((self.where, np.zeros_like(self.where)))
+                self.values = np.concatenate((self.values, np.zeros_like(self.values)))
+                continue
+            u = status == compiled.NEED_U
+            buf, at = (self.ubuf, 0) if u else (self.zbuf, 2)
+            left = int(st[at + 1] - st[at])  # the draws of the unfinished step, kept
+            buf[:left] = buf[st[at]:st[at + 1]]
+            buf[left:left + compiled.BLOCK] = (self.rng.random(compiled.BLOCK) if u else
+                                               self.rng.standard_normal(compiled.BLOCK))
+            st[at], st[at + 1] = 0, left + compiled.BLOCK
+        used = int(st[9])
+        return (self.where[:used].copy(), self.values[:used].copy(), ends.tolist(),
+                returns.tolist(), lengths.tolist(), done.tolist())
+
+
+def compiled_exploring_starts(agent: Learner) -> ExploringStarts | None:
+    """The compiled player of Monte Carlo ES's episodes, where numba is installed."""
+    from rl_core.modelfree import compiled
+
+    return ExploringStarts(agent) if compiled.available else None
+
+
+__all__ = ["ExploringStarts", "compiled_exploring_starts", "episode_blocks", "finished"]

@@ -387,8 +387,8 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
 
 
 def warm() -> float:
-    """Load the compiled kernel (from numba's cache, or compile it once) with a tiny run of
-    2 runs, so that no student's run pays for it; its seconds (0 without numba)."""
+    """Load the compiled kernels (from numba's cache, or compile them once) with tiny runs,
+    so that no student's run pays for it; its seconds (0 without numba)."""
     import time
 
     import rl_core
@@ -398,9 +398,12 @@ def warm() -> float:
         return 0.0
     t0 = time.perf_counter()
     load()
+    world = rl_core.make_gridworld("cliff")
     alg = ALGORITHMS["q_learning"]
-    for _ in alg.run(rl_core.make_gridworld("cliff"), options(alg.params, runs=2, episodes=1),
-                     0):
+    for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):
+        pass
+    alg = ALGORITHMS["mc_control_es"]  # and Monte Carlo ES's (control_blocks.py)
+    for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):
         pass
     return time.perf_counter() - t0
 

@@ -236,7 +236,11 @@ def test_ties_pick_the_kth_best_as_the_box_does():
     ("mc_off_policy_control", lambda: rl_core.make_gridworld("sb-4x4"),
      {"episodes": 200, "max_steps": 30, "epsilon": 0.3, "epsilon_schedule": "linear"}),
 ])
-def test_control_blocks_are_the_box_episode_by_episode(name, make, given):
+@pytest.mark.parametrize("compiled", [False] + ([True] if engine.compiled.available else []))
+def test_control_blocks_are_the_box_episode_by_episode(name, make, given, compiled,
+                                                       monkeypatch):
+    """In Python, and (Monte Carlo ES) played by the compiled kernel."""
+    monkeypatch.setattr(engine.compiled, "available", compiled)
     mdp, alg = make(), ALGORITHMS[name]
     p = options(alg.params, runs=1, **given)
     blocks = list(alg.blocks(mdp, p, 7))
