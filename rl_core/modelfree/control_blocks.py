@@ -122,37 +122,31 @@ def _journal(agent: Learner, play: Callable[[int], tuple[list[tuple], bool]], ep
 
 class ExploringStarts:
     """Monte Carlo ES's episodes (algorithms/mc_control_es.py, unwatched) played by the
-    compiled kernel (compiled.py) on the run's own generator, a block at a time: the box's
-    numbers, its draws taken from the run's Sampler blocks as the box takes them."""
+    compiled kernel (compiled.es_kernel) on the run's own generator, a block at a time: the
+    box's numbers, its draws taken from the run's Sampler blocks as the box takes them."""
 
     def __init__(self, agent: Learner):
         from rl_core.modelfree import compiled
         from rl_core.modelfree.lockstep import Draws, World
 
         mdp, p = agent.mdp, agent.p
-        self.agent, self.compiled = agent, compiled
+        self.compiled = compiled
         world = World(mdp, Draws([0]), 1)
-        f64, i64 = np.float64, np.int64
-
-        def c(x, dtype):
-            return np.ascontiguousarray(x, dtype=dtype)
-
-        self.world = (c(world.cum, f64), c(world.order, i64), c(world.next_state, i64),
-                      c(world.reward, f64), c(world.terminated, bool),
-                      c(world.stochastic, bool),
-                      np.zeros(0) if world.sd is None else c(world.sd, f64))
+        self.world = compiled.world_arrays(world)
+        i64 = np.int64
         self.es_starts = np.flatnonzero(~mdp.absorbing & ~mdp.terminal).astype(i64)
-        self.q = np.array(agent.q, dtype=f64)
+        self.q = np.array(agent.q, dtype=np.float64)  # the box's Q from here on
         self.counts = np.array(agent.n, dtype=i64)
-        self.actions = c(np.argsort(~mdp.allowed, axis=1, kind="stable"), i64)
-        self.n_allowed = c(mdp.allowed.sum(axis=1), i64)
-        self.alpha = float(agent.constant_alpha or 0.0)
-        self.gamma, self.limit, self.first_visit = float(p.gamma), int(agent.limit), \
-            bool(p.first_visit)
+        self.actions = np.ascontiguousarray(np.argsort(~mdp.allowed, axis=1, kind="stable"),
+                                            dtype=i64)
+        self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), dtype=i64)
+        self.alpha = float(agent.constant_alpha or 0.0)  # 0: 1/n
+        self.gamma, self.limit = float(p.gamma), int(agent.limit)
+        self.first_visit = bool(p.first_visit)
         self.rng = agent.sampler.rng
-        block = compiled.BLOCK + compiled.SLACK
-        self.ubuf, self.zbuf = np.empty(block), np.empty(block if world.sd is not None else 1)
-        self.st = np.zeros(12, dtype=i64)
+        size = compiled.BLOCK + compiled.SLACK
+        self.ubuf, self.zbuf = np.empty(size), np.empty(size if world.sd is not None else 1)
+        self.st = np.zeros(12, dtype=i64)  # positions, episode, phase, ... (see es_kernel)
         self.st[4] = 1
         self.ep_s, self.ep_a = np.zeros(self.limit, dtype=i64), np.zeros(self.limit, dtype=i64)
         self.ep_r = np.zeros(self.limit)
@@ -166,26 +160,22 @@ class ExploringStarts:
         ends, returns = np.zeros(n, dtype=np.int64), np.zeros(n)
         lengths, done = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
         st[9], st[11] = 0, first
-        kernel = compiled.es_kernel()
         while True:
-            status = kernel(last, self.gamma, self.limit, self.first_visit, self.alpha,
-                            *self.world, self.es_starts, self.q, self.counts, self.actions,
-                            self.n_allowed, self.ubuf, self.zbuf, st, self.ep_s, self.ep_a,
-                            self.ep_r, self.first_t, self.where, self.values, ends, returns,
-                            lengths, done)
+            status = compiled.es_kernel(
+                last, self.gamma, self.limit, self.first_visit, self.alpha, *self.world,
+                self.es_starts, self.q, self.counts, self.actions, self.n_allowed, self.ubuf,
+                self.zbuf, st, self.ep_s, self.ep_a, self.ep_r, self.first_t, self.where,
+                self.values, ends, returns, lengths, done)
             if status == 0:
                 break
-            if status == compiled.NEED_ROOM:
+            if status == compiled.NEED_ROOM:  # a longer journal
                 self.where = np.concatenate((self.where, np.zeros_like(self.where)))
                 self.values = np.concatenate((self.values, np.zeros_like(self.values)))
                 continue
-            u = status == compiled.NEED_U
-            buf, at = (self.ubuf, 0) if u else (self.zbuf, 2)
-            left = int(st[at + 1] - st[at])  # the draws of the unfinished step, kept
-            buf[:left] = buf[st[at]:st[at + 1]]
-            buf[left:left + compiled.BLOCK] = (self.rng.random(compiled.BLOCK) if u else
-                                               self.rng.standard_normal(compiled.BLOCK))
-            st[at], st[at + 1] = 0, left + compiled.BLOCK
+            buf, at, draw = ((self.ubuf, 0, self.rng.random) if status == compiled.NEED_U
+                             else (self.zbuf, 2, self.rng.standard_normal))
+            st[at + 1] = compiled.next_block(buf, int(st[at]), int(st[at + 1]), draw)
+            st[at] = 0
         used = int(st[9])
         return (self.where[:used].copy(), self.values[:used].copy(), ends.tolist(),
                 returns.tolist(), lengths.tolist(), done.tolist())
@@ -193,9 +183,9 @@ class ExploringStarts:
 
 def compiled_exploring_starts(agent: Learner) -> ExploringStarts | None:
     """The compiled player of Monte Carlo ES's episodes, where numba is installed."""
-    from rl_core.modelfree import compiled
+    from rl_core.modelfree import lockstep
 
-    return ExploringStarts(agent) if compiled.available else None
+    return ExploringStarts(agent) if lockstep.COMPILED else None
 
 
 __all__ = ["ExploringStarts", "compiled_exploring_starts", "episode_blocks", "finished"]

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import collections
 import functools
+import importlib.util
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -41,7 +42,6 @@ import numpy as np
 from rl_core.core.mdp import Sampler, TabularMDP
 from rl_core.core.protocol import first_alone
 from rl_core.core.snapshot import Snapshot, WindowSums, readonly
-from rl_core.modelfree import compiled
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
 from rl_core.modelfree.snapshots import Snapshots, greedy_tables
 from rl_core.modelfree.table import Table, constant_alpha
@@ -303,7 +303,8 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
                            note=f"Episode {episode} at {name} = {shown}")
 
 
-COMPILED = True  # the compiled kernel where numba is there and the method declares a target
+# The compiled kernels (compiled.py) where numba is installed and the method declares a target
+COMPILED = importlib.util.find_spec("numba") is not None
 CHUNK = 16  # the most episodes the kernel runs in one call (blocks grow 1, 2, 4, ...)
 
 
@@ -328,9 +329,10 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
             schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e in range(1, episodes + 1)]
     eps_of = np.array([schedules[x.epsilon] for x in lanes])
     names = ("episode_return", "episode_length", "epsilon", *world.marks)
-    if COMPILED and compiled.available and update.target is not None:
-        lanes_ = compiled.Lanes(world, L, update, eps_of, limit, episodes, p.gamma,
-                                draws.rngs)
+    if COMPILED and update.target is not None:
+        from rl_core.modelfree.compiled import Lanes  # imports numba: not with rl_core
+
+        lanes_ = Lanes(world, L, update, eps_of, limit, episodes, p.gamma, draws.rngs)
         yield from _compiled(lanes_, names, episodes, keep)
         return
     done = {name: np.zeros((n, episodes)) for name in names}
@@ -394,7 +396,7 @@ def warm() -> float:
     import rl_core
     from rl_core.core.protocol import ALGORITHMS, load, options
 
-    if not compiled.available:
+    if not COMPILED:
         return 0.0
     t0 = time.perf_counter()
     load()
@@ -408,9 +410,10 @@ def warm() -> float:
     return time.perf_counter() - t0
 
 
-def _compiled(lanes: compiled.Lanes, names: tuple[str, ...], episodes: int, keep: bool
+def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
               ) -> Iterator[tuple[int, dict[str, np.ndarray], tuple]]:
-    """``_advance``'s yields from the compiled kernel: every run through a chunk of
+    """``_advance``'s yields from the compiled kernel (``lanes``, a compiled.Lanes): every
+    run through a chunk of
     episodes (run 0 one episode at a time with ``keep``, its Q copied at each end), then the
     chunk's episodes one by one."""
     n = lanes.q.shape[0]

@@ -88,7 +88,7 @@ def lockstep_from(update: Update) -> int:
     the compiled kernel makes them (lockstep.compiled), else from LOCKSTEP_RUNS."""
     from rl_core.modelfree import lockstep as ls
 
-    fast = ls.COMPILED and ls.compiled.available and update.target is not None
+    fast = ls.COMPILED and update.target is not None
     return COMPILED_RUNS if fast else LOCKSTEP_RUNS
 
 

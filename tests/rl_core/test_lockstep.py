@@ -22,7 +22,7 @@ from rl_core.modelfree.runs import COMPILED_RUNS, LOCKSTEP_RUNS, lockstep_from, 
 load()
 
 CONSTANT = {"alpha_schedule": "constant"}
-ENGINES = ["numpy"] + (["compiled"] if engine.compiled.available else [])
+ENGINES = ["numpy"] + (["compiled"] if engine.COMPILED else [])
 
 
 @pytest.fixture(params=ENGINES)
@@ -111,9 +111,12 @@ def test_lockstep_is_the_box_run_by_run(name, make, given, runs, kind):
 def test_lockstep_across_many_blocks_of_draws(monkeypatch, name, make, given, kind):
     """Blocks of 8 draws: every run refills its uniforms and normals in the middle of its
     steps again and again, as its Sampler does."""
-    from rl_core.modelfree import compiled
+    wheres = [Sampler, engine]
+    if engine.COMPILED:
+        from rl_core.modelfree import compiled
 
-    for where in (Sampler, engine, compiled):
+        wheres.append(compiled)
+    for where in wheres:
         monkeypatch.setattr(where, "BLOCK", 8)
     mdp = make()
     box, update = box_and_update(name)
@@ -236,11 +239,11 @@ def test_ties_pick_the_kth_best_as_the_box_does():
     ("mc_off_policy_control", lambda: rl_core.make_gridworld("sb-4x4"),
      {"episodes": 200, "max_steps": 30, "epsilon": 0.3, "epsilon_schedule": "linear"}),
 ])
-@pytest.mark.parametrize("compiled", [False] + ([True] if engine.compiled.available else []))
+@pytest.mark.parametrize("compiled", [False] + ([True] if engine.COMPILED else []))
 def test_control_blocks_are_the_box_episode_by_episode(name, make, given, compiled,
                                                        monkeypatch):
     """In Python, and (Monte Carlo ES) played by the compiled kernel."""
-    monkeypatch.setattr(engine.compiled, "available", compiled)
+    monkeypatch.setattr(engine, "COMPILED", compiled)
     mdp, alg = make(), ALGORITHMS[name]
     p = options(alg.params, runs=1, **given)
     blocks = list(alg.blocks(mdp, p, 7))
