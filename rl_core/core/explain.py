@@ -43,3 +43,37 @@ def fmt(x: float | None, digits: int = 4) -> str:
 def paren(x: float) -> str:
     """``x`` as a factor: negative numbers in parentheses."""
     return f"({fmt(x)})" if x < 0 else fmt(x)
+
+
+def fixed(x: float, places: int) -> str:
+    """``x`` to ``places`` decimals, with thousands separators and the minus sign U+2212; a
+    number that is exactly what fewer digits say (R = −1, γ = 0.9) is written short, so
+    "−5.3010" is a rounded value and "−7" an exact one."""
+    x = float(x)
+    text = f"{x:,.{places}f}"
+    if "." in text and abs(x - round(x, places)) <= 1e-12 * max(1.0, abs(x)):
+        text = text.rstrip("0").rstrip(".")
+    if text.lstrip("-").strip("0.,") == "":
+        text = "0"
+    return text.replace("-", "\u2212")
+
+
+def agreeing(checks, *, digits: int = 4, most: int = 12) -> int:
+    """The decimals at which every check reads visibly right: for each ``(compute, inputs,
+    result)``, the inputs as shown, put through ``compute``, give the result as shown to its
+    last digit.
+
+    At least enough decimals for ``digits`` significant digits of each result (of its largest
+    input when the result is 0), so −7.0000967 − (−7) is not shown as −7 − (−7) = −9.7e−05.
+    """
+    places = 0
+    for _, inputs, result in checks:
+        scale = abs(result) or max((abs(x) for x in inputs), default=0.0)
+        if scale:
+            places = max(places, digits - 1 - math.floor(math.log10(scale)))
+    for d in range(min(places, most), most + 1):
+        tol = 0.5 * 10.0 ** -d * (1 + 1e-9)
+        if all(abs(compute(*[round(x, d) for x in inputs]) - round(result, d)) <= tol
+               for compute, inputs, result in checks):
+            return d
+    return most

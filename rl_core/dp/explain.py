@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.explain import fmt
+from rl_core.core.explain import agreeing, fixed, fmt
 from rl_core.core.mdp import TabularMDP
 
 EXPECTATION = "V(s) ← Σₐ π(a|s) Σ p(s′,r|s,a) [r + γ V(s′)]"
@@ -67,8 +67,9 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
         return {**out, "message": "A terminal state: nothing follows, so its value stays 0.",
                 "table": None, "lines": [], "value": None}
     name = "max over actions" if terms["mode"] == "max" else "Σₐ π(a|s) q(s,a)"
-    return {**out, "table": backup_table(terms), "lines": [],
-            "value": {"name": name, "value": terms["value"]}}
+    d = table_decimals(terms)
+    return {**out, "table": backup_table(terms, d), "lines": [], "shown_text": fixed(shown, d),
+            "value": {"name": name, "value": terms["value"], "text": fixed(terms["value"], d)}}
 
 
 def bellman_terms(mdp: TabularMDP, v: np.ndarray, pi: np.ndarray | None, s: int, gamma: float
@@ -108,9 +109,44 @@ def bellman_terms(mdp: TabularMDP, v: np.ndarray, pi: np.ndarray | None, s: int,
 MANY_OUTCOMES = 12  # an action with more outcomes is shown as one row of expectations
 
 
-def backup_table(terms: dict) -> dict:
+def _expected(outs: list[dict]) -> tuple[float, float]:
+    """An action's expected reward and expected V(s′) over its outcomes."""
+    return (sum(o["p"] * o["r"] for o in outs),
+            sum(o["p"] * o["v_next"] for o in outs if not o["terminated"]))
+
+
+def table_decimals(terms: dict) -> int:
+    """One number of decimals for a backup's table, enough for every row to add up as shown:
+    r + γ V(s′), each q(s,a) from its rows, and the backup's value from the q's."""
+    g, checks = terms["gamma"], []
+    for row in terms["actions"]:
+        outs = row["outcomes"]
+        if len(outs) > MANY_OUTCOMES:
+            r, v = _expected(outs)
+            checks.append((lambda r, v: r + g * v, [r, v], row["q"]))
+            continue
+        for o in outs:
+            if not o["terminated"]:
+                checks.append((lambda r, v: r + g * v, [o["r"], o["v_next"]], o["target"]))
+        n = len(outs)
+        checks.append((lambda *t, n=n: sum(t[i] * t[n + i] for i in range(n)),
+                       [o["p"] for o in outs] + [o["target"] for o in outs], row["q"]))
+    qs = [row["q"] for row in terms["actions"]]
+    if terms["mode"] == "max":
+        checks.append((lambda *q: max(q), qs, terms["value"]))
+    else:
+        n = len(qs)
+        checks.append((lambda *t: sum(t[i] * t[n + i] for i in range(n)),
+                       [row["pi"] for row in terms["actions"]] + qs, terms["value"]))
+    return agreeing(checks)
+
+
+def backup_table(terms: dict, d: int | None = None) -> dict:
     """A Bellman backup as a table: one row per outcome, the action's q on its first row; an
-    action with many outcomes as one row: its expected reward and expected V(s′)."""
+    action with many outcomes as one row: its expected reward and expected V(s′). Numbers to
+    ``d`` decimals (by default as many as make every row add up as shown)."""
+    d = table_decimals(terms) if d is None else d
+    num = lambda x: fixed(x, d)  # noqa: E731
     expectation = terms["mode"] == "expectation"
     columns = ["a"] + (["π(a|s)"] if expectation else []) + ["p", "s′", "r", "V(s′)",
                                                             "r + γV(s′)", "q(s,a)"]
@@ -120,19 +156,18 @@ def backup_table(terms: dict) -> dict:
             outs = row["outcomes"]
             if row["a"] in terms["best"]:
                 best.append(len(rows))
-            r = sum(o["p"] * o["r"] for o in outs)
-            v_next = sum(o["p"] * o["v_next"] for o in outs if not o["terminated"])
-            rows.append([row["label"]] + ([fmt(row["pi"], 3)] if expectation else [])
-                        + ["Σ = 1", f"any of {len(outs)} (expected)", f"E[r] = {fmt(r)}",
-                           f"E[V] = {fmt(v_next)}", fmt(row["q"]), fmt(row["q"])])
+            r, v_next = _expected(outs)
+            rows.append([row["label"]] + ([num(row["pi"])] if expectation else [])
+                        + ["Σ = 1", f"any of {len(outs)} (expected)", f"E[r] = {num(r)}",
+                           f"E[V] = {num(v_next)}", num(row["q"]), num(row["q"])])
             continue
         for j, o in enumerate(row["outcomes"]):
             first = j == 0
             if first and row["a"] in terms["best"]:
                 best.append(len(rows))
             rows.append([row["label"] if first else ""]
-                        + ([fmt(row["pi"], 3) if first else ""] if expectation else [])
-                        + [fmt(o["p"], 3), o["name"] + (" (end)" if o["terminated"] else ""),
-                           fmt(o["r"]), "—" if o["terminated"] else fmt(o["v_next"]),
-                           fmt(o["target"]), fmt(row["q"]) if first else ""])
+                        + ([num(row["pi"]) if first else ""] if expectation else [])
+                        + [num(o["p"]), o["name"] + (" (end)" if o["terminated"] else ""),
+                           num(o["r"]), "—" if o["terminated"] else num(o["v_next"]),
+                           num(o["target"]), num(row["q"]) if first else ""])
     return {"columns": columns, "rows": rows, "best": best}

@@ -6,7 +6,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from rl_core import dp
-from rl_core.core.explain import fmt, paren
+from rl_core.core.explain import agreeing, fixed, fmt
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.snapshot import Snapshot
 
@@ -25,35 +25,50 @@ def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, 
     names = mdp.action_labels
     table = "V(S)" if u.get("table") == "V" else f"Q(S, {names[u['a']]})"
     new = u["old"] + u["alpha"] * u["error"]
+    r, gamma, alpha, old, error, target = (u.get("r"), p.gamma, u["alpha"], u["old"],
+                                           u["error"], u["target"])
+    # one number of decimals for every term, enough for each line's sum to read right
+    checks = [(lambda a, b: a - b, [target, old], error),
+              (lambda a, b, c: a + b * c, [old, alpha, error], new)]
+    bootstraps = "g" not in u and not u["terminated"]
+    if bootstraps:
+        checks.append((lambda a, b, c: a + b * c, [r, gamma, u["bootstrap"]], target))
+    d = agreeing(checks)
+    num = lambda x: fixed(x, d)  # noqa: E731
+    par = lambda x: f"({num(x)})" if round(x, d) < 0 else num(x)  # noqa: E731
     lines = []
     if "g" in u:  # Monte Carlo: the target is the return that followed the visit
         out["equation"] = f"{table} ← {table} + α [G − {table}]"
         out["context"] = (f"In episode {u['episode']} the return from this visit of "
-                          f"{mdp.state_name(s)} was G = {fmt(u['g'])}"
+                          f"{mdp.state_name(s)} was G = {num(u['g'])}"
                           + (f" (visit {u['n']}; with α = 1/n this is the running average of "
                              "returns)" if u.get("n") else "") + ".")
         lines.append({"name": "return G", "expression": "G ← γG + R, backwards",
-                      "value": u["g"]})
+                      "value": u["g"], "text": num(u["g"])})
     else:
         a_next = f" (a′ = {names[u['a_next']]})" if u.get("a_next") is not None else ""
         out["equation"] = f"{table} ← {table} + α [R + γ {u['of_next']} − {table}]"
         out["context"] = (f"In {mdp.state_name(s)} the agent took {names[u['a']]}, got "
-                          f"R = {fmt(u['r'])} and landed in {mdp.state_name(u['s_next'])}"
+                          f"R = {num(r)} and landed in {mdp.state_name(u['s_next'])}"
                           + (", which ends the episode (no bootstrap)" if u["terminated"]
-                             else "") + f" (episode {u['episode']}, step {u['step']}).")
+                             else "") + f" (episode {u['episode']:,}, step {u['step']:,}).")
         if u["terminated"]:
             expression = "R"
         else:
-            expression = (f"R + γ × {u['of_next']}{a_next} = {fmt(u['r'])} + {fmt(p.gamma)} × "
-                          f"{paren(u['bootstrap'])}")
-        lines.append({"name": "TD target", "expression": expression, "value": u["target"]})
+            expression = (f"R + γ × {u['of_next']}{a_next} = {num(r)} + {num(gamma)} × "
+                          f"{par(u['bootstrap'])}")
+        lines.append({"name": "TD target", "expression": expression, "value": target,
+                      "text": num(target)})
     lines.append({"name": "TD error δ" if "g" not in u else "error",
-                  "expression": f"target − {table} = {fmt(u['target'])} − {paren(u['old'])}",
-                  "value": u["error"]})
-    lines.append({"name": "step size α", "expression": "1/n" if p.alpha_schedule == "1/n"
-                  else "constant", "value": u["alpha"]})
-    lines.append({"name": f"new {table}", "expression": f"{fmt(u['old'])} + {fmt(u['alpha'], 3)} "
-                  f"× {paren(u['error'])}", "value": new})
+                  "expression": f"target − {table} = {num(target)} − {par(old)}",
+                  "value": error, "text": num(error)})
+    # 1/n: the n this update was the n-th of (α = 1/n exactly)
+    schedule = (f"1/n = 1/{round(1 / alpha):,}" if p.alpha_schedule == "1/n" and alpha > 0
+                else "constant")
+    lines.append({"name": "step size α", "expression": schedule, "value": alpha,
+                  "text": num(alpha)})
+    lines.append({"name": f"new {table}", "expression": f"{num(old)} + {num(alpha)} "
+                  f"× {par(error)}", "value": new, "text": num(new)})
     if u.get("table") == "V" and alg.prediction and getattr(p, "policy", None):
         exact = dp.exact_values(mdp, mdp.policy(p.policy), p.gamma)  # the model's own answer
         if exact is not None:
@@ -61,7 +76,8 @@ def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, 
                           f"model; error {fmt(new - float(exact[s]))}", "value": float(exact[s])})
     numbers = {k: float(v) for k, v in u.items() if isinstance(v, int | float)
                and not isinstance(v, bool)}
-    return {**out, "lines": lines, "value": {"name": f"new {table}", "value": new},
+    return {**out, "lines": lines, "value": {"name": f"new {table}", "value": new,
+                                             "text": num(new)},
             "numbers": numbers, "update": u}
 
 

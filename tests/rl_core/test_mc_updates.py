@@ -177,7 +177,7 @@ def test_the_explain_panel_reads_a_monte_carlo_update():
     assert lines["new V(S)"] == pytest.approx(1.9375)
     assert lines["exact v_π(S)"] == pytest.approx(8 / 3)
     assert out["equation"] == "V(S) ← V(S) + α [G − V(S)]"
-    assert "G = 2.562 (visit 3; with α = 1/n this is the running average" in out["context"]
+    assert "G = 2.5625 (visit 3; with α = 1/n this is the running average" in out["context"]
 
 
 # --- off-policy Monte Carlo control (S&B 5.7) ------------------------------------------------
