@@ -27,6 +27,12 @@ function valueScale(lo, hi) {
   const m = Math.max(-lo, hi);
   return { scale: DIVERGING, cmin: -m, cmax: m };
 }
+// One number format for every cell of a grid, from the run's scale (not each cell's size, so
+// -10.00 is never beside -11.0): 2 decimals below 10, 1 below 100, none above; U+2212 minus.
+function cellFormat(scale) {
+  const m = Math.max(Math.abs(scale.cmin), Math.abs(scale.cmax)), d = m >= 100 ? 0 : m >= 10 ? 1 : 2;
+  return (v) => (v === null || v === undefined ? "" : (Math.abs(v) < 0.5 * 10 ** -d ? 0 : v).toFixed(d).replace("-", "\u2212"));
+}
 function colourOf(scale, v) { return colourAt(scale.scale, (v - scale.cmin) / (scale.cmax - scale.cmin || 1)); }
 
-export { OKABE_ITO, DIVERGING, inkOn, valueScale, colourOf };
+export { OKABE_ITO, DIVERGING, cellFormat, inkOn, valueScale, colourOf };

@@ -1,6 +1,6 @@
 // A figure's axes (ranges, ticks, margins grown to fit, equal units for a grid), its colour
 // bar and its legend.
-import { at, esc, f1, fmt, linearTicks, lines, logTicks, svgText, textWidth, wrap } from "./plot-basics.js";
+import { at, esc, f1, fmt, linearTicks, lines, logTicks, powerLabel, svgText, textWidth, wrap } from "./plot-basics.js";
 import { DASH, SYMBOLS } from "./plot-shapes.js";
 
 // --- axes ----------------------------------------------------------------------------------
@@ -15,6 +15,13 @@ function dataRange(values, log) {
   if (lo === Infinity) return log ? [0, 1] : [0, 1];
   if (lo === hi) return [lo - 1, hi + 1];
   return [lo, hi];
+}
+// whole numbers only (episodes, sweeps, an integer return): no tick at 2.5 of them
+const whole = (values) => values.length > 0 && values.every((v) => v === null || v === undefined || Number.isInteger(v));
+// an axis's ticks: powers of ten on a log axis, whole numbers where the data are
+function ticksOf(a, n, integer) {
+  if (a.log) return logTicks(a.r[0], a.r[1], n).map((v) => [v, powerLabel(v)]);
+  return linearTicks(a.r[0], a.r[1], n, integer).map((v) => [v, fmt(v)]);
 }
 function traceX(t) { return t.type === "heatmap" ? t.z[0].map((_, i) => i) : t.x || []; }
 function traceY(t) {
@@ -43,6 +50,7 @@ function axes(fig, W, H) {
     y.log = y.type === "log";
     if (y.range) { y.r = y.range.slice(); continue; }
     const vals = fig.data.filter((t) => axisKey(t.yaxis) === k).flatMap(traceY);
+    y.whole = whole(vals);
     const r = dataRange(vals, y.log), pad = 0.05 * (r[1] - r[0]);
     y.r = [r[0] - pad, r[1] + pad];
     if (y.autorange === "reversed") y.r.reverse();
@@ -64,7 +72,7 @@ function axes(fig, W, H) {
     y.titleText = y.title && y.title.text ? wrap(y.title.text, y.titleSize, Math.max(span, 120)) : "";
     y.titleLines = y.titleText ? lines(y.titleText).length : 0;
     // two ticks at least, however short the panel
-    if (!y.ticks) y.ticks = (y.log ? logTicks(y.r[0], y.r[1], Math.max(2, span / 40)) : linearTicks(y.r[0], y.r[1], Math.max(2, span / 40))).map((v) => [v, fmt(v)]);
+    if (!y.ticks) y.ticks = ticksOf(y, Math.max(2, span / 40), y.whole);
     const w = Math.max(0, ...y.ticks.map(([, t]) => textWidth(t, y.font))) + 10 + (y.titleLines ? y.titleLines * y.titleSize * 1.25 + 10 : 0);
     if (w > left) left = w;
   }
@@ -94,7 +102,7 @@ function axes(fig, W, H) {
   }
   x.p0 = px.x0; x.p1 = px.x1;
   if (x.visible !== false && !x.tickvals) {
-    x.ticks = (x.log ? logTicks(x.r[0], x.r[1], (x.p1 - x.p0) / 90) : linearTicks(x.r[0], x.r[1], (x.p1 - x.p0) / 90)).map((v) => [v, fmt(v)]);
+    x.ticks = ticksOf(x, (x.p1 - x.p0) / 90, whole(xs));
   } else if (x.tickvals) x.ticks = x.tickvals.map((v, i) => [v, x.ticktext ? x.ticktext[i] : fmt(v)]);
   const map = (a) => {
     const f = a.log ? (v) => (v > 0 ? Math.log10(v) : NaN) : (v) => v, k = (a.p1 - a.p0) / (a.r[1] - a.r[0] || 1);

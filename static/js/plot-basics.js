@@ -5,19 +5,19 @@ function fmt(v, digits) {  // 10,000 and 0.0001, never 10k or 1e-4
   if (v === null || v === undefined || Number.isNaN(v)) return "";
   if (v === 0) return "0";
   const a = Math.abs(v);
-  if (a < 1e-6 || a >= 1e15) return Number(v).toLocaleString("en", { maximumSignificantDigits: digits || 6 });
+  if (a < 1e-6 || a >= 1e15) return minus(Number(v).toLocaleString("en", { maximumSignificantDigits: digits || 6 }));
   const text = String(Number(Number(v).toPrecision(digits || 6)));  // 0.1 + 0.2 -> "0.3"
   const [whole, part] = (text.includes("e") ? Number(text).toFixed(12).replace(/\.?0+$/, "") : text).split(".");
-  return whole.replace(/\B(?=(\d{3})+(?!\d))/g, ",") + (part ? "." + part : "");
+  return minus(whole.replace(/\B(?=(\d{3})+(?!\d))/g, ",") + (part ? "." + part : ""));
 }
 function niceStep(span, n) {
   const raw = span / Math.max(1, n), mag = 10 ** Math.floor(Math.log10(raw)), r = raw / mag;
   return mag * (r <= 1 ? 1 : r <= 2 ? 2 : r <= 2.5 ? 2.5 : r <= 5 ? 5 : 10);
 }
-function linearTicks(lo, hi, n) {
+function linearTicks(lo, hi, n, integer) {  // integer: whole numbers only (episodes, sweeps)
   const a = Math.min(lo, hi), b = Math.max(lo, hi);
   if (!(b > a)) return [a];
-  const step = niceStep(b - a, n), out = [];
+  const step = integer ? Math.max(1, niceStep(b - a, n)) : niceStep(b - a, n), out = [];
   for (let v = Math.ceil(a / step - 1e-9) * step; v <= b + step * 1e-9; v += step) out.push(Math.abs(v) < step * 1e-9 ? 0 : +v.toPrecision(12));
   return out;
 }
@@ -30,6 +30,16 @@ function logTicks(lo, hi, n) {  // lo, hi in log10 units
   }
   return out.sort((x, y) => x - y);
 }
+// A log axis's tick: 0.01 to 1,000 as numbers, beyond as a power of ten (10⁻⁹, 2×10⁵)
+const SUP = { "-": "\u207b", 0: "\u2070", 1: "\u00b9", 2: "\u00b2", 3: "\u00b3", 4: "\u2074", 5: "\u2075", 6: "\u2076", 7: "\u2077", 8: "\u2078", 9: "\u2079" };
+function powerLabel(v) {
+  const k = Math.floor(Math.log10(v) + 1e-9), m = Math.round(v / 10 ** k);
+  if (k >= -2 && k <= 3) return fmt(v);
+  const power = "10" + String(k).split("").map((c) => SUP[c]).join("");
+  return m === 1 ? power : `${m}\u00d7${power}`;
+}
+// a minus sign, not a hyphen, as everywhere on the pages (U+2212)
+const minus = (text) => String(text).replace(/^-/, "\u2212");
 const esc = (x) => String(x).replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/"/g, "&quot;");
 const at = (v, i) => (Array.isArray(v) ? v[i] : v);
 const f1 = (x) => (Math.round(x * 10) / 10).toString();
@@ -98,4 +108,4 @@ function painter(ca) {
   return fn;
 }
 
-export { fmt, linearTicks, logTicks, esc, at, f1, lines, textWidth, wrap, svgText, colourAt, painter };
+export { fmt, minus, powerLabel, linearTicks, logTicks, esc, at, f1, lines, textWidth, wrap, svgText, colourAt, painter };

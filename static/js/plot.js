@@ -8,6 +8,7 @@
 // Hover shows a tooltip; a click on a cell or point sends "plot:click" with Plotly's event
 // shape ({points: [{x, y, customdata}]}); the PNG button downloads the figure.
 import { FONT, merge, Painter, same } from "./paint.js";
+import { cellFormat } from "./colour.js";
 import { at, esc, f1, fmt, painter } from "./plot-basics.js";
 import { axes, axesSVG, axisKey, colorbarSVG, legendSVG } from "./plot-axes.js";
 import { barSVG, boxSVG, heatmapShapes, scatterShapes, shapeSVG } from "./plot-shapes.js";
@@ -71,10 +72,16 @@ function draw(el, fig) {
   const onCanvas = A.anchored && CANVAS, shapes = [];
   const parts = [];
   parts.push(axesSVG(A, fig));
-  const clip = `${s.id}c`;
-  parts.push(`<defs><clipPath id="${clip}"><rect x="${f1(A.x.p0 - 1)}" y="${f1(A.box.y0 - 1)}" width="${f1(A.x.p1 - A.x.p0 + 2)}" height="${f1(A.box.y1 - A.box.y0 + 2)}"/></clipPath></defs>`);
+  // each panel its own clip: a curve stays inside its panel, never drops through the next
+  const clips = Object.keys(A.ys).map((k, i) => {
+    const y = A.ys[k], top = Math.min(y.p0, y.p1), h = Math.abs(y.p0 - y.p1);
+    return [k, `${s.id}c${i}`, `<clipPath id="${s.id}c${i}"><rect x="${f1(A.x.p0 - 1)}" y="${f1(top - 1)}" width="${f1(A.x.p1 - A.x.p0 + 2)}" height="${f1(h + 2)}"/></clipPath>`];
+  });
+  const clipOf = Object.fromEntries(clips.map(([k, id]) => [k, id]));
+  parts.push(`<defs>${clips.map((c) => c[2]).join("")}</defs>`);
   for (const t of fig.data) {
-    const ax = { x: A.x, y: A.ys[axisKey(t.yaxis)] || A.ys.yaxis };
+    const key = A.ys[axisKey(t.yaxis)] ? axisKey(t.yaxis) : "yaxis", clip = clipOf[key];
+    const ax = { x: A.x, y: A.ys[key] };
     const type = t.type || "scatter";
     if (type === "bar") { parts.push(barSVG(t, ax, paint)); continue; }
     if (type === "box") { parts.push(boxSVG(t, ax)); continue; }
@@ -185,7 +192,7 @@ function writeTable(el, s) {
   if (!t || cells > 400) { if (s.table) { s.table.remove(); s.table = null; s.tableKey = null; } return; }
   const cols = t.z[0].length, label = s.svg.getAttribute("aria-label");
   // as the cells' numbers read (toLocaleString, whose first call loads a locale, is not needed)
-  const num = (v) => (v === null || v === undefined ? "" : Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
+  const ca = s.fig.layout.coloraxis || {}, num = cellFormat({ cmin: ca.cmin || 0, cmax: ca.cmax || 0 });
   const text = t.z.map((row) => row.map(num));
   const key = label + JSON.stringify(text);
   if (key === s.tableKey) return;

@@ -1,7 +1,7 @@
 // The "grid" view: a heatmap of V with the policy's arrows (or Q triangles), the cells
 // marked as the environment declares its cell kinds (env.kinds: letter, colour role, mark,
 // legend; env.cell_marks: the letter of each cell), the agent and its last move.
-import { DIVERGING, colourOf, inkOn, valueScale } from "../colour.js";
+import { DIVERGING, cellFormat, colourOf, inkOn, valueScale } from "../colour.js";
 
 const DIRS = { up: [0, -1], right: [1, 0], down: [0, 1], left: [-1, 0] };
 const TRIANGLES = { up: "triangle-up", right: "triangle-right", down: "triangle-down",
@@ -30,7 +30,7 @@ function gridFigure(env, st, opts, timeline) {
   const absorbing = new Set(env.absorbing || []);
   const labels = env.actions;
   const big = rows * cols > 400;
-  const scale = valueScale(timeline.lo, timeline.hi);
+  const scale = valueScale(timeline.lo, timeline.hi), num = cellFormat(scale);
   // black or white, whichever reads on cell s (none: the ink of a cell without a value)
   const inkAt = (s, none) => (st.V && st.V[s] !== null && st.V[s] !== undefined ? inkOn(colourOf(scale, st.V[s])) : none);
   const z = [];
@@ -57,7 +57,7 @@ function gridFigure(env, st, opts, timeline) {
       const v = st.V[s];
       if (v === null || v === undefined) continue;
       tx.push(s % cols); ty.push(Math.floor(s / cols) + 0.27);
-      tt.push(Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
+      tt.push(num(v));
       tc.push(inkOn(colourOf(scale, v)));
     }
     data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: tt, hoverinfo: "skip",
@@ -105,7 +105,7 @@ function gridFigure(env, st, opts, timeline) {
         // inside the cell, outline and all (a canvas then repaints a changed cell alone)
         qx.push(c + d[0] * 0.25); qy.push(r + d[1] * 0.25); qc.push(q); qs.push(TRIANGLES[labels[a]]);
         ql.push(q === best ? "#000" : "#777"); lw.push(q === best ? 2.5 : 0.5);
-        if (cell >= 90) { tx.push(c + d[0] * 0.25); ty.push(r + d[1] * 0.25); qt.push(q.toFixed(1)); tcol.push(inkOn(colourOf(scale, q))); }
+        if (cell >= 90) { tx.push(c + d[0] * 0.25); ty.push(r + d[1] * 0.25); qt.push(num(q)); tcol.push(inkOn(colourOf(scale, q))); }
       });
     }
     data.push({ type: "scatter", mode: "markers", x: qx, y: qy,
