@@ -145,12 +145,17 @@ function initLab(el) {
     clearTimeout(explainTimer);
     explainTimer = setTimeout(requestExplain, 400);
   }
+  let clicked = false;  // a click's answer is brought into view; one that follows the frame is not
   if (explainEl) explainEl.addEventListener("htmx:afterSwap", () => {
     explainEl.classList.remove("stale");
     if (staleEl) staleEl.hidden = true;
+    if (clicked) explainEl.scrollIntoView({ block: "nearest", behavior: still ? "auto" : "smooth" });
+    clicked = false;
   });
   el.addEventListener("run:cell", (e) => {
-    explainState = e.detail.state; clearTimeout(explainTimer); requestExplain();
+    explainState = e.detail.state; clearTimeout(explainTimer); clicked = true;
+    const plots = el.querySelector(".plots"); if (plots) plots.classList.add("explaining");
+    requestExplain();
   });
   el.querySelector("[data-action=back]").addEventListener("click", () => { playing = false; wanted = null; setPos(pos - 1); tell(true); });
   el.querySelector("[data-action=forward]").addEventListener("click", () => { playing = false; wanted = null; setPos(pos + 1); tell(true); });
