@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from urllib.parse import urlencode
+from urllib.parse import parse_qsl, urlencode
 
 
 @dataclass(frozen=True)
@@ -11,6 +11,7 @@ class Link:
     label: str
     page: str  # lab, compare or study
     query: tuple[tuple[str, object], ...]
+    names: tuple[str, ...] = ()  # the runs' (or studies') names as the book's figure has them
 
     @property
     def url(self) -> str:
@@ -27,6 +28,17 @@ class Lesson:
     links: tuple[Link, ...]
 
 
+def lesson_of(page: str, items: list[tuple[str, str]]) -> tuple[Lesson, Link] | None:
+    """The lesson whose link opens exactly this page with these query items (the page then
+    names its figure, and its runs as the figure does), or None."""
+    for lesson in LESSONS:
+        for link in lesson.links:
+            if link.page == page and parse_qsl(link.url.split("?", 1)[1],
+                                               keep_blank_values=True) == list(items):
+                return lesson, link
+    return None
+
+
 def _q(**kw: object) -> tuple[tuple[str, object], ...]:
     return tuple(kw.items())
 
@@ -39,21 +51,21 @@ BLACKJACK = _q(env="blackjack", algorithm="mc_prediction", policy="stick_20")
 TESTBED = (("env", "bandit"), ("runs", 2000), ("steps", 1000), ("every", 5))
 
 LESSONS: tuple[Lesson, ...] = (
-    Lesson("example-3-5", "Example 3.5", "The 5x5 gridworld: v_pi and v*",
+    Lesson("example-3-5", "Example 3.5", "The 5x5 gridworld: v_π and v*",
            "Jumps from A and B pay off, so even the random policy values the cells near A; "
            "the optimal values show where it pays to head.",
-           (Link("v of the random policy", "lab", GRID_55 + _q(algorithm="policy_evaluation")),
+           (Link("v_π of the random policy", "lab", GRID_55 + _q(algorithm="policy_evaluation")),
             Link("v* by value iteration", "lab", GRID_55 + _q(algorithm="value_iteration")))),
     Lesson("example-4-1", "Example 4.1", "Policy evaluation, sweep by sweep",
-           "Watch -1 per step spread out from the two terminal corners until v_pi settles at "
-           "-14, -18, -20, -22; the greedy arrows are optimal long before the values are.",
+           "Watch −1 per step spread out from the two terminal corners until v_π settles at "
+           "−14, −18, −20, −22; the greedy arrows are optimal long before the values are.",
            (Link("every state backup", "lab", _q(env="gridworld", preset="sb-4x4",
                                                   algorithm="policy_evaluation", gamma=1,
                                                   granularity="state", max_sweeps=10)),
             Link("sweep by sweep", "lab", _q(env="gridworld", preset="sb-4x4",
                                              algorithm="policy_evaluation", gamma=1)))),
     Lesson("example-4-2", "Example 4.2, Figure 4.2", "Jack's car rental: policy iteration",
-           "From moving no cars (pi_0), four improvements reach the stable pi_4: move cars to "
+           "From moving no cars (π₀), four improvements reach the stable π₄: move cars to "
            "the second location when the first is full, and back when it is empty.",
            (Link("policy iteration", "lab", _q(env="car_rental", algorithm="policy_iteration",
                                                gamma=0.9)),
@@ -61,12 +73,12 @@ LESSONS: tuple[Lesson, ...] = (
                 env="car_rental", algorithm="policy_iteration", gamma=0.9,
                 exercise_4_7=True)))),
     Lesson("example-4-3", "Example 4.3, Figure 4.3", "The gambler's problem: value iteration",
-           "With p_h = 0.4 the values after sweeps 1, 2 and 3 climb towards v*; the optimal "
+           "With pₕ = 0.4 the values after sweeps 1, 2 and 3 climb towards v*; the optimal "
            "stakes are not unique, and the dots show every one of them (Exercise 4.8).",
-           (Link("value iteration, p_h 0.4", "lab", _q(env="gambler", p_h=0.4,
+           (Link("value iteration, pₕ = 0.4", "lab", _q(env="gambler", p_h=0.4,
                                                         algorithm="value_iteration",
                                                         theta=1e-9)),
-            Link("p_h 0.25", "lab", _q(env="gambler", p_h=0.25, algorithm="value_iteration",
+            Link("pₕ = 0.25", "lab", _q(env="gambler", p_h=0.25, algorithm="value_iteration",
                                        theta=1e-9)))),
     Lesson("frozenlake-4x4", "Gymnasium FrozenLake", "FrozenLake 4x4: planning, then learning",
            "Value iteration knows the slippery ice exactly; Q-learning has to find the same "
@@ -94,16 +106,17 @@ LESSONS: tuple[Lesson, ...] = (
            "book's strategy (value iteration on the exact model gives it at once).",
            (Link("Monte Carlo ES, 500,000 episodes", "lab", _q(
                env="blackjack", algorithm="mc_control_es", episodes=500000, every=1000)),
-            Link("v* and pi* by value iteration", "lab", _q(env="blackjack",
+            Link("v* and π* by value iteration", "lab", _q(env="blackjack",
                                                              algorithm="value_iteration")))),
     Lesson("figure-5-3", "Example 5.4, Figure 5.3", "Ordinary against weighted importance "
            "sampling",
            "Player 13, dealer 2, usable ace: the random policy's episodes estimate the value "
-           "(-0.27726) of sticking on 20; weighted importance sampling has far lower error early.",
+           "(−0.27726) of sticking on 20; weighted importance sampling has far lower error early.",
            (Link("compare, 100 runs", "compare", (
                ("env", "blackjack"), ("player_sum", 13), ("dealer", 2), ("usable_ace", True),
                ("algorithm", "mc_off_policy_prediction"), ("sampling", "ordinary"),
-               ("sampling", "weighted"), ("episodes", 10000), ("runs", 100), ("every", 10))),)),
+               ("sampling", "weighted"), ("episodes", 10000), ("runs", 100), ("every", 10)),
+                 names=("Ordinary importance sampling", "Weighted importance sampling")),)),
     Lesson("figure-5-4", "Example 5.5, Figure 5.4", "Infinite variance: ordinary importance "
            "sampling on one state",
            "Always going left is worth 1; ten runs of ordinary importance sampling from random "
@@ -128,21 +141,21 @@ LESSONS: tuple[Lesson, ...] = (
                ("episodes", 100), ("runs", 100))),
             Link("TD(0) step by step", "lab", _q(env="randomwalk", algorithm="td0", alpha=0.1,
                                                  q0=0.5, episodes=100, granularity="step")))),
-    Lesson("figure-2-2", "Figure 2.2", "The 10-armed testbed: greedy against epsilon-greedy",
+    Lesson("figure-2-2", "Figure 2.2", "The 10-armed testbed: greedy against ε-greedy",
            "Greedy locks onto a good-looking arm and finds the best one in about a third of the "
            "runs; a little exploration wins in the long run.",
            (Link("compare, 2000 runs", "compare", TESTBED + (
                ("algorithm", "epsilon_greedy"), ("epsilon", 0), ("epsilon", 0.01),
                ("epsilon", 0.1))),)),
     Lesson("figure-2-3", "Figure 2.3", "Optimistic initial values",
-           "Q1 = 5 makes a greedy learner try every arm; it starts badly and ends better than "
-           "realistic epsilon-greedy.",
+           "Q₁ = 5 makes a greedy learner try every arm; it starts badly and ends better than "
+           "realistic ε-greedy.",
            (Link("compare", "compare", TESTBED + (
                ("algorithm", "epsilon_greedy"), ("q0", 5), ("q0", 0), ("epsilon", 0),
                ("epsilon", 0.1), ("alpha", 0.1))),)),
     Lesson("figure-2-4", "Figure 2.4", "Upper-confidence-bound action selection",
            "UCB spikes at step 11, when every arm has been tried once, and then beats "
-           "epsilon-greedy.",
+           "ε-greedy.",
            (Link("compare", "compare", TESTBED + (
                ("algorithm", "ucb"), ("algorithm", "epsilon_greedy"), ("c", 2),
                ("epsilon", 0.1))),)),
@@ -159,7 +172,7 @@ LESSONS: tuple[Lesson, ...] = (
            (Link("the arms, one run", "lab", _q(env="bandit", runs=1, steps=200,
                                                  algorithm="epsilon_greedy")),)),
     Lesson("figure-2-5", "Figure 2.5", "Gradient bandit with and without a baseline",
-           "On a testbed with q*(a) ~ N(+4, 1) the average-reward baseline matters: without it, "
+           "On a testbed with q*(a) ~ N(4, 1) the average-reward baseline matters: without it, "
            "every reward looks good and the preferences learn far more slowly.",
            (Link("compare", "compare", (
                ("env", "bandit"), ("mean", 4), ("runs", 2000), ("steps", 1000), ("every", 5),
@@ -178,7 +191,9 @@ LESSONS: tuple[Lesson, ...] = (
                ("values", "2^-7..2^-2"), ("values", "2^-5..2^2"), ("values", "2^-4..2^2"),
                ("values", "2^-2..2^2"),
                ("epsilon", ""), ("epsilon", ""), ("epsilon", ""), ("epsilon", 0),
-               ("alpha", ""), ("alpha", ""), ("alpha", ""), ("alpha", 0.1))),)),
+               ("alpha", ""), ("alpha", ""), ("alpha", ""), ("alpha", 0.1)),
+                 names=("ε-greedy", "gradient bandit", "UCB",
+                        "greedy with optimistic initialization α = 0.1")),)),
     Lesson("contextual-bandits", "Section 2.9, Exercise 2.10", "Contextual bandits",
            "Two 2-armed tasks, A (0.1, 0.2) and B (0.9, 0.8), one per step at random. Not told "
            "which, every arm is worth 0.5 on average, so 0.5 per step is the best there is; "
@@ -198,9 +213,9 @@ LESSONS: tuple[Lesson, ...] = (
                ("env", "randomwalk"), ("algorithm", "td0"), ("algorithm", "mc_prediction"),
                ("batch", True), ("alpha", 0.001), ("alpha_schedule", "constant"),
                ("q0", 0.5), ("episodes", 100), ("runs", 100))),)),
-    Lesson("figure-6-3", "Figure 6.3", "Sarsa, Expected Sarsa and Q-learning over alpha",
+    Lesson("figure-6-3", "Figure 6.3", "Sarsa, Expected Sarsa and Q-learning over α",
            "Cliff walking: the return per episode over the first 100 episodes (interim) and "
-           "over a long run (asymptotic); Expected Sarsa keeps its performance at every alpha.",
+           "over a long run (asymptotic); Expected Sarsa keeps its performance at every α.",
            (Link("study", "study", (
                ("env", "gridworld"), ("preset", "cliff"), ("metric", "episode_return"),
                ("sweep", "alpha"), ("values", "0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0"),
@@ -214,7 +229,7 @@ LESSONS: tuple[Lesson, ...] = (
     Lesson("figure-6-5", "Figure 6.5, Example 6.7", "Maximization bias: Q-learning against "
            "Double Q-learning",
            "Some of B's noisy actions look good early, so Q-learning goes left from A far more "
-           "often than the 5% an epsilon-greedy optimal policy would; Double Q-learning is "
+           "often than the 5% an ε-greedy optimal policy would; Double Q-learning is "
            "hardly fooled.",
            (Link("compare, 1000 runs", "compare", (
                ("env", "maximization_bias"), ("algorithm", "q_learning"),

@@ -15,6 +15,7 @@ from app.catalog import (
 )
 from app.spec import RunSpec, SpecError, parse, single_values
 from app.studies import parse_study
+from app.titles import symbol
 from rl_core.core.protocol import Param
 
 MAX_COMPARE = 4
@@ -111,7 +112,8 @@ def study_queries(multi, s) -> list[dict]:
         first = study.specs[0]
         differ = [k for k, v in raw.items() if len(v) == n and len(set(v)) > 1 and
                   k not in ("sweep", "values", "metric", "window", "algorithm") and mine.get(k)]
-        title = ", ".join([ALGORITHMS[first.algorithm].title, f"over {study.sweep}"] +
-                          [f"{k} = {mine[k]}" for k in differ])
+        title = ", ".join([ALGORITHMS[first.algorithm].title,
+                           f"over {symbol(first, study.sweep)}"] +
+                          [f"{symbol(first, k)} = {mine[k]}" for k in differ])
         out.append({"query": study.query(), "title": title})
     return out

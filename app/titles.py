@@ -4,7 +4,7 @@ that name it, unless a parameter that replaces them is given; rl_core's ``Enviro
 
 from __future__ import annotations
 
-from app.catalog import ALGORITHMS, ENVIRONMENTS
+from app.catalog import ALGORITHMS, ENVIRONMENTS, run_params
 from app.spec import RunSpec
 
 
@@ -35,9 +35,15 @@ def compared_title(spec: RunSpec, specs: list[RunSpec], given: set[str]) -> str:
               len({str(sp.values[k]) for sp in specs if k in sp.values}) > 1 or
               (k in given and not all(k in sp.values for sp in specs)))]
     parts = [ALGORITHMS[spec.algorithm].title]
-    parts += [f"{k} = {spec.values.get(k) if spec.values.get(k) is not None else 'average'}"
-              for k in differ if k in spec.values]
+    given_value = lambda k: spec.values.get(k) if spec.values.get(k) is not None else "average"  # noqa: E731
+    parts += [f"{symbol(spec, k)} = {given_value(k)}" for k in differ if k in spec.values]
     return ", ".join(parts)
+
+
+def symbol(spec: RunSpec, name: str) -> str:
+    """A parameter as the book writes it (ε, α), else its name."""
+    p = next((p for p in run_params(spec.env, spec.algorithm) if p.name == name), None)
+    return p.symbol if p is not None and p.symbol else name
 
 
 def comparison_title(specs: list[RunSpec], titles: list[str]) -> str:

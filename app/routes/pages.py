@@ -26,7 +26,7 @@ from app.catalog import (
 from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import SettingsDep, SlotDep
 from app.export import csv_of
-from app.lessons import LESSONS
+from app.lessons import LESSONS, lesson_of
 from app.paths import TEMPLATES_DIR
 from app.queries import (
     compare_specs,
@@ -216,8 +216,21 @@ def study(request: Request, s: SettingsDep) -> HTMLResponse:
         studies, error = study_queries(request.query_params, s), None
     except SpecError as e:
         studies, error = [], e
-    return _render(request, "study.html", {"studies": studies, "error": error},
-                   status=422 if error else 200)
+    lesson, names = _lesson(request, "study", len(studies))
+    for st, name in zip(studies, names, strict=False):
+        st["title"] = name
+    return _render(request, "study.html", {"studies": studies, "error": error,
+                                           "lesson": lesson}, status=422 if error else 200)
+
+
+def _lesson(request: Request, page: str, n: int):
+    """The lesson this page is (its figure's number and title), and its runs' names as the
+    figure has them when it names all ``n`` (else none)."""
+    found = lesson_of(page, request.query_params.multi_items())
+    if found is None:
+        return None, ()
+    lesson, link = found
+    return lesson, link.names if len(link.names) == n else ()
 
 
 @router.get("/compare", response_class=HTMLResponse)
@@ -229,11 +242,15 @@ def compare(request: Request, s: SettingsDep) -> HTMLResponse:
     except SpecError as e:
         specs, error = [], e
     given = set(request.query_params.keys())
+    lesson, names = _lesson(request, "compare", len(specs))
     runs = [{"spec": sp, "query": sp.query(), "title": compared_title(sp, specs, given)}
             for sp in specs]
+    for run, name in zip(runs, names, strict=False):
+        run["title"] = name
     title = comparison_title(specs, [r["title"] for r in runs]) if specs else None
     layout = _view_layout(specs[0], s) if specs else None
     return _render(request, "compare.html", {"runs": runs, "error": error, "title": title,
-                                             "layout": layout}, status=422 if error else 200)
+                                             "layout": layout, "lesson": lesson},
+                   status=422 if error else 200)
 
 

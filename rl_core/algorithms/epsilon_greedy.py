@@ -34,7 +34,7 @@ class EpsilonGreedy(bandits.ActionValues):
 
 
 register(Algorithm(
-    "epsilon_greedy", "epsilon-greedy", "sample averages unless alpha is given", "S&B 2.3",
+    "epsilon_greedy", "ε-greedy", "sample averages unless α is given", "S&B 2.3",
     "bandit", (bandits.EPSILON, bandits.ALPHA, bandits.Q0), bandits.bandit_run(EpsilonGreedy),
     curves=bandits.CURVES, counters=bandits.COUNTERS,
     runs=bandits.RUNS, hidden=bandits.HIDDEN, check=bandits.check_budget))

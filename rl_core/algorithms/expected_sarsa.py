@@ -49,7 +49,7 @@ def lockstep_update(L, rows, s, a, r, s_next, terminated, epsilon, a_next) -> No
 
 
 register(Algorithm(
-    "expected_sarsa", "Expected Sarsa", "the expectation under epsilon-greedy", "S&B 6.6",
+    "expected_sarsa", "Expected Sarsa", "the expectation under ε-greedy", "S&B 6.6",
     "mdp", mf.CONTROL, mf.repeat(expected_sarsa, lockstep=mf.Update(lockstep_update)),
     curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,

@@ -8,7 +8,7 @@ from rl_core import bandits
 from rl_core.core.protocol import Algorithm, Param, register
 
 ALPHA = Param("alpha", "float", 0.1, "step size of the preferences", lo=0.0, hi=4.0,
-              lo_open=True)
+              lo_open=True, symbol="α")
 BASELINE = Param("baseline", "bool", True, "use the average reward as the baseline")
 
 

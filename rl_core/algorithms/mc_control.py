@@ -34,7 +34,7 @@ def mc_control(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
 
 
 register(Algorithm(
-    "mc_control", "On-policy MC control", "first-visit, epsilon-soft", "S&B 5.4", "mdp",
+    "mc_control", "On-policy MC control", "first-visit, ε-soft", "S&B 5.4", "mdp",
     (mf.GAMMA, mf.ALPHA, mf.MC_ALPHA_SCHEDULE, mf.EPSILON, mf.EPSILON_SCHEDULE, mf.EPSILON_MIN,
      mf.EPSILON_DECAY, mf.Q0, mf.EPISODES, mf.MAX_STEPS, mf.GRANULARITY, mf.FIRST_VISIT),
     mf.repeat(mc_control), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,

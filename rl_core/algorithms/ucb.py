@@ -7,7 +7,7 @@ import numpy as np
 from rl_core import bandits
 from rl_core.core.protocol import Algorithm, Param, register
 
-C = Param("c", "float", 2.0, "degree of exploration", lo=0.0, hi=100.0)
+C = Param("c", "float", 2.0, "degree of exploration", lo=0.0, hi=100.0, symbol="c")
 
 
 class UCB(bandits.ActionValues):

@@ -46,7 +46,7 @@ def value_iteration(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generato
 
 
 register(Algorithm(
-    "value_iteration", "Value iteration", "V(s) <- max_a of the backup", "S&B 4.4", "mdp",
+    "value_iteration", "Value iteration", "V(s) ← maxₐ of the backup", "S&B 4.4", "mdp",
     dp.PARAMS + (dp.TIES,), lambda mdp, p, seed: value_iteration(mdp, p, rng(seed)),
     curves=dp.CURVES, counters=dp.COUNTERS, explain=partial(explain_dp, rule="max"),
     granularities=("state", "sweep")))

@@ -32,10 +32,12 @@ from rl_core.core.snapshot import Snapshot, WindowSums
 from rl_core.core.view import layout
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
-EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0)
+EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0,
+                symbol="ε")
 ALPHA = Param("alpha", "float", None, "step size; empty means sample averages", lo=0.0, hi=1.0,
-              lo_open=True, nullable=True)
-Q0 = Param("q0", "float", 0.0, "initial estimate Q1(a) (optimistic if high)", lo=-1e3, hi=1e3)
+              lo_open=True, nullable=True, symbol="α")
+Q0 = Param("q0", "float", 0.0, "initial estimate Q₁(a) (optimistic if high)", lo=-1e3, hi=1e3,
+           symbol="Q₁")
 CURVES = (Curve("average_reward", "average reward", "step"),
           Curve("optimal_action", "% optimal action", "step", panel="lower", percent=True))
 COUNTERS = {"steps": "step"}

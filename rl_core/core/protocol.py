@@ -67,6 +67,7 @@ class Param:
     limit: str | None = None  # a Limits attribute (a setting) that caps the value further
     names: bool = False  # its value is part of the world's name (a preset: "GridWorld cliff")
     overrides: tuple[str, ...] = ()  # given, it replaces these (a custom map, a preset)
+    symbol: str = ""  # the book's symbol, for labels and legends ("ε = 0.1"); else the name
 
     def allowed(self) -> str:
         """What is allowed, in words, for error messages and help."""

@@ -19,9 +19,9 @@ from rl_core.core.snapshot import Snapshot, readonly
 
 DIVERGED = 1e12  # |V| past this is reported as divergence, not a value
 
-GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
-THETA = Param("theta", "float", 1e-6, "stop when the largest change in a sweep is below theta",
-              lo=0.0, hi=1e3, lo_open=True)
+GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0, symbol="γ")
+THETA = Param("theta", "float", 1e-6, "stop when the largest change in a sweep is below θ",
+              lo=0.0, hi=1e3, lo_open=True, symbol="θ")
 MAX_SWEEPS = Param("max_sweeps", "int", 1000, "budget: the most sweeps the run may make",
                    lo=1, hi=100_000, limit="max_sweeps")
 IN_PLACE = Param("in_place", "bool", False, "update V in place (one array) instead of two")
@@ -32,7 +32,7 @@ TIES = Param("ties", "choice", "split", "greedy ties: split probability evenly o
 K = Param("k", "int", 3, "evaluation sweeps between improvements", lo=1, hi=1000)
 
 PARAMS = (GAMMA, THETA, MAX_SWEEPS, IN_PLACE, GRANULARITY)
-CURVES = (Curve("delta", "largest change in V (delta)", "sweep", log=True),)
+CURVES = (Curve("delta", "largest change in V (Δ)", "sweep", log=True),)
 COUNTERS = {"iterations": "iteration"}
 MASKED = -np.inf  # the value of an action a state does not allow, in a max
 

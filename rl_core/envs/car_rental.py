@@ -200,10 +200,9 @@ def build(v: Values, limits: Limits) -> TabularMDP:
 register(Environment(
     "car_rental", "Jack's car rental", "Example 4.2: move cars between two locations overnight",
     "mdp", (
-        Param("max_cars", "int", 20, "most cars a location holds (states 0 .. max_cars each); "
-              f"the model has (max_cars + 1)^4 x (2 max_move + 1) entries, at most "
-              f"{OUTCOMES_PER_CELL} x RLC_MAX_CELLS (max_cars 20 with max_move 5 is 2.1 "
-              "million; 24 is the most at the default limit)", lo=1, hi=60),
+        Param("max_cars", "int", 20, "most cars a location holds (states 0 .. max_cars each; "
+              "the book's 20 makes 441 states, and the model grows as max_cars to the fourth "
+              "power: 24 is the most at the usual limit)", lo=1, hi=60),
         Param("max_move", "int", 5, "most cars moved overnight, either way", lo=0, hi=20),
         Param("rent", "float", 10.0, "dollars earned per car rented", lo=0.0, hi=1000.0),
         Param("move_cost", "float", 2.0, "dollars per car moved", lo=0.0, hi=1000.0),

@@ -103,7 +103,7 @@ register(Environment(
     "gambler", "Gambler's problem", "Example 4.3: stake on coin flips to reach a goal", "mdp",
     (Param("p_h", "float", 0.4, "probability that a flip comes up heads (the gambler wins "
            "the stake); 0 or 1 is degenerate but runs: every stake then loses or wins for sure, "
-           "so all are optimal", lo=0.0, hi=1.0),
+           "so all are optimal", lo=0.0, hi=1.0, symbol="pₕ"),
      Param("goal", "int", 100, "the capital that wins (states 0 .. goal, stakes 1 .. goal/2)",
            lo=2, hi=1000)),
     build, book="S&B Example 4.3", order=40, default_algorithm="value_iteration"))

@@ -7,13 +7,13 @@ from types import SimpleNamespace
 
 from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError
 
-GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
-ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,
-              lo_open=True)
+GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0, symbol="γ")
+ALPHA = Param("alpha", "float", 0.1, "step size with the constant schedule (1/n ignores it)",
+              lo=0.0, hi=1.0, lo_open=True, symbol="α")
 ALPHA_SCHEDULE = Param("alpha_schedule", "choice", "constant", "step size: constant alpha, or "
                        "1/n per (s, a) (sample averages)", choices=("constant", "1/n"))
 EPSILON = Param("epsilon", "float", 0.1, "exploration: probability of a random action",
-                lo=0.0, hi=1.0)
+                lo=0.0, hi=1.0, symbol="ε")
 EPSILON_SCHEDULE = Param("epsilon_schedule", "choice", "constant", "epsilon over episodes: "
                          "constant, linear or exponential decay down to epsilon_min",
                          choices=("constant", "linear", "exponential"))
@@ -22,7 +22,7 @@ EPSILON_DECAY = Param("epsilon_decay", "float", 0.5, "linear: fraction of the ep
                       "the floor; exponential: factor per episode is (1 - epsilon_decay / 100)",
                       lo=0.0, hi=1.0, lo_open=True)
 Q0 = Param("q0", "float", 0.0, "initial value of every Q(s, a): optimistic if high",
-           lo=-1e6, hi=1e6)
+           lo=-1e6, hi=1e6, symbol="Q₁")
 V0 = Q0.but(help="initial value of every V(s)")
 EPISODES = Param("episodes", "int", 200, "episodes to run", lo=1, hi=1_000_000)
 MAX_STEPS = Param("max_steps", "int", None, "step limit per episode (a cut is truncation); "
@@ -47,7 +47,7 @@ MC_ALPHA_SCHEDULE = ALPHA_SCHEDULE.but(default="1/n", help="step size: constant 
 RETURN_CURVES = (Curve("episode_return", "return", "episode", smooth=True),
                  Curve("episode_length", "steps", "episode", panel="lower"))
 # its own panel: an error and a return are not read on one axis
-ERROR_CURVES = (Curve("rms_error", "RMS error (vs exact v_pi)", "episode", panel="error"),)
+ERROR_CURVES = (Curve("rms_error", "RMS error (vs exact v_π)", "episode", panel="error"),)
 COUNTERS = {"episodes": "iteration", "steps": "step"}
 DEFAULT_MAX_STEPS = 10_000
 

@@ -11,6 +11,12 @@ function curvePoint(curves, f) {  // the frame's contribution to the curves, or 
   }
   return any ? p : null;
 }
+// lowest and highest of many numbers (a spread into Math.min overflows the stack past ~100,000)
+function extent(values) {
+  let lo = Infinity, hi = -Infinity;
+  for (const v of values) { if (v < lo) lo = v; if (v > hi) hi = v; }
+  return [lo, hi];
+}
 function xOf(curve, p) { return curve.x === "step" ? p.step : p.iteration; }
 
 function movingAverage(y, w) {
@@ -24,6 +30,19 @@ function movingAverage(y, w) {
   return out;
 }
 
+// At most about MAX_POINTS points a curve: each point the mean of a bin of episodes (or steps),
+// its standard error combined.
+const MAX_POINTS = 500;
+function binned(x, y, se, bin) {
+  const bx = [], by = [], bs = [];
+  for (let i = 0; i < y.length; i += bin) {
+    const end = Math.min(y.length, i + bin), k = end - i;
+    let sum = 0, sq = 0;
+    for (let j = i; j < end; j++) { sum += y[j]; sq += (se[j] || 0) ** 2; }
+    bx.push(x[end - 1]); by.push(sum / k); bs.push(Math.sqrt(sq) / k);
+  }
+  return [bx, by, bs];
+}
 function bandTraces(x, y, se, color, name, yaxis, opts) {
   const k = opts.percent ? 100 : 1;
   const traces = [];
@@ -65,10 +84,17 @@ function curveFigure(runs) {
     const axis = i === 0 ? "y" : "y" + (i + 1), key = i === 0 ? "yaxis" : "yaxis" + (i + 1);
     const first = have.find((c) => c.panel === panel);
     let title = first.label;
-    const n = Math.max(0, ...runs.map((r) => r.points.length));
-    const w = first.smooth && n > 100 && many ? Math.round(n / 50) : 1;  // compare: smooth, and say so
+    const n = runs.reduce((m, r) => Math.max(m, r.points.length), 0);
+    const bin = n > 2 * MAX_POINTS ? Math.ceil(n / MAX_POINTS) : 1;  // 500,000 episodes: bins of 500
+    const w = first.smooth && n > 100 && many && bin === 1 ? Math.round(n / 50) : 1;  // compare: smooth, and say so
     if (i === 0 && nRuns > 1) title += `, mean of ${runsText(nRuns)}`;
     if (w > 1) title += `<br>(moving average of ${w} ${first.x}s)`;
+    // say what the points are: the mean of each bin, or the one episode in N a stream keeps
+    if (bin > 1) title += `<br>(mean of each ${thousands(bin)} ${first.x}s)`;
+    const every = meta.spec.every || 1;
+    if (bin === 1 && every > 1 && runs.some((r) => r.points.length && r.points[0].frame !== undefined)) {
+      title += `<br>(one ${first.x} in ${thousands(every)})`;
+    }
     layout[key] = { title: { text: title, font: { size: 13 } }, domain: shares[i],
                     type: first.log ? "log" : "linear", exponentformat: "power", automargin: true,
                     hoverformat: ",.4~r" };
@@ -81,8 +107,10 @@ function curveFigure(runs) {
         const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
         const x = pts.map((p) => xOf(c, p));
         let y = pts.map((p) => p[c.name]), se = pts.map((p) => p[c.name + "_se"]);
+        let x2 = x;
+        if (bin > 1) [x2, y, se] = binned(x, y, se, bin);
         if (w > 1) { y = movingAverage(y, w); se = movingAverage(se.map((v) => v || 0), w); }
-        const faint = !many && c.smooth && y.length > 300;
+        const faint = !many && c.smooth && y.length > 300 && bin === 1;
         const name = many ? r.name : c.label;
         const lines = r.runCurves && r.runCurves[c.name];
         if (lines && !many) {  // one thin line per run (the first runs), not averaged
@@ -92,9 +120,9 @@ function curveFigure(runs) {
             mode: "lines", name: `runs 1-${lines.length}, one line each`, showlegend: k === 0, legendgroup: "runs",
             line: { width: 1, color: OKABE_ITO[(k + 1) % OKABE_ITO.length] }, opacity: 0.7 }));
         }
-        traces = traces.concat(bandTraces(x, y, se, r.color, name, axis,
+        traces = traces.concat(bandTraces(x2, y, se, r.color, name, axis,
                                           { percent: c.percent, faint, legend: i === 0 || !many }));
-        if (!many && c.smooth && y.length > 10) {
+        if (!many && c.smooth && y.length > 10 && bin === 1) {
           const mw = Math.max(5, Math.round(y.length / 20));
           traces.push({ x, y: movingAverage(y, mw), name: `moving average of ${mw}`, yaxis: axis,
                         line: { color: "#000", width: 2, dash: "dot" }, type: "scatter", mode: "lines" });
@@ -102,16 +130,16 @@ function curveFigure(runs) {
       }
       if (c.reference !== null && c.reference !== undefined) {
         const xs = runs.flatMap((r) => r.points.map((p) => xOf(c, p)));
-        if (xs.length) traces.push({ x: [Math.min(...xs), Math.max(...xs)], y: [c.reference * (c.percent ? 100 : 1), c.reference * (c.percent ? 100 : 1)],
+        if (xs.length) traces.push({ x: extent(xs), y: [c.reference * (c.percent ? 100 : 1), c.reference * (c.percent ? 100 : 1)],
                                      yaxis: axis, name: "optimal", mode: "lines", type: "scatter",
                                      line: { color: "#555", dash: "dash", width: 1.5 } });
       }
     });
-    if (first.smooth) {  // zoom on what follows the first tenth (the book's figures do); autoscale shows all
+    if (first.smooth && bin === 1) {  // zoom on what follows the first tenth (the book's figures do); autoscale shows all
       const late = runs.flatMap((r) => r.points.slice(Math.floor(r.points.length / 10)).map((p) => p[first.name]))
         .filter((v) => v !== null && v !== undefined);
       if (late.length > 10) {
-        const lo = Math.min(...late), hi = Math.max(...late), pad = 0.08 * (hi - lo || 1);
+        const [lo, hi] = extent(late), pad = 0.08 * (hi - lo || 1);
         layout[key].range = [lo - pad, hi + pad];
       }
     }

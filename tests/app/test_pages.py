@@ -172,11 +172,11 @@ def test_compare_page_and_its_errors():
     ok = client.get(mixed.format(""))
     assert ok.status_code == 200 and "compare-run-2" in ids(ok.text)
     assert re.findall(r'data-title="([^"]*)"', ok.text) == [
-        "epsilon-greedy, epsilon = 0.0", "epsilon-greedy, epsilon = 0.1", "UCB"]
+        "ε-greedy, ε = 0.0", "ε-greedy, ε = 0.1", "UCB"]
     ucb = client.get("/compare?env=bandit&runs=5&steps=10&algorithm=ucb"
                      "&algorithm=epsilon_greedy&c=2&epsilon=0.1")  # Figure 2.4's legend
     assert re.findall(r'data-title="([^"]*)"', ucb.text) == [
-        "UCB, c = 2.0", "epsilon-greedy, epsilon = 0.1"]
+        "UCB, c = 2.0", "ε-greedy, ε = 0.1"]
     wrong = client.get(mixed.format("0.2"))
     assert wrong.status_code == 422 and "epsilon does not apply to ucb" in wrong.text
     assert "run 3" in wrong.text

@@ -84,7 +84,7 @@ export default function (env, st, opts, timeline) {
     legend: { orientation: "h", x: 0, y: 1.0, yanchor: "bottom", font: { size: 12 } },
     paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)", dragmode: false,
     xaxis: { title: { text: o.x_title || "state" }, anchor: "y2", zeroline: false,
-             range: [Math.min(...x) - 0.5, Math.max(...x) + 0.5] },
+             range: [x.reduce((a, b) => Math.min(a, b), Infinity) - 0.5, x.reduce((a, b) => Math.max(a, b), -Infinity) + 0.5] },
     yaxis: { domain: [0.46, 1], title: { text: o.value_title || "V" }, zeroline: false,
              range: timeline.hi > timeline.lo ? [Math.min(0, timeline.lo), timeline.hi * 1.04] : undefined },
     yaxis2: { domain: [0, 0.38], title: { text: o.action_title || "action" }, zeroline: false, rangemode: "tozero" },

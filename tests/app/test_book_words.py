@@ -1,0 +1,67 @@
+"""The book's words and symbols on the pages a student reads: figure numbers, legends as the
+figures have them, ε and α rather than their spellings, no developer notes in help."""
+
+import re
+
+from fastapi.testclient import TestClient
+
+from app.lessons import LESSONS
+from app.main import app
+
+client = TestClient(app)
+
+
+def link(book: str):
+    return next(lesson for lesson in LESSONS if lesson.book == book).links[0]
+
+
+def titles(html: str) -> list[str]:
+    return re.findall(r'data-title="([^"]*)"', html)
+
+
+def test_figure_5_3_is_named_and_its_legend_reads_as_the_book():
+    html = client.get(link("Example 5.4, Figure 5.3").url).text
+    assert '<p class="book-ref">Example 5.4, Figure 5.3</p>' in html
+    assert "<h1>Ordinary against weighted importance sampling</h1>" in html
+    assert titles(html) == ["Ordinary importance sampling", "Weighted importance sampling"]
+
+
+def test_figure_2_6_names_the_optimistic_greedy_line_as_the_book():
+    html = client.get(link("Figure 2.6").url).text
+    assert '<p class="book-ref">Figure 2.6</p>' in html
+    assert titles(html)[-1] == "greedy with optimistic initialization α = 0.1"
+
+
+def test_a_compare_page_not_a_lesson_names_runs_by_symbols():
+    html = client.get("/compare?env=bandit&runs=5&steps=20&algorithm=epsilon_greedy"
+                      "&algorithm=epsilon_greedy&epsilon=0&epsilon=0.1").text
+    assert "<h1>Compare</h1>" in html and "book-ref" not in html
+    assert titles(html) == ["ε-greedy, ε = 0.0", "ε-greedy, ε = 0.1"]
+
+
+def test_every_compare_and_study_lesson_says_its_figure_or_example():
+    for lesson in LESSONS:
+        for ln in lesson.links:
+            if ln.page in ("compare", "study"):
+                html = client.get(ln.url).text
+                assert f'<p class="book-ref">{lesson.book}</p>' in html, ln.url
+
+
+def test_the_form_and_the_lessons_write_the_books_symbols():
+    form = client.get("/lab?env=gridworld&preset=cliff&algorithm=q_learning").text
+    assert '<span class="symbol">ε</span> epsilon' in form
+    assert '<span class="symbol">α</span> alpha' in form
+    index = client.get("/").text
+    for spelled in ("v_pi", "pi_4", "p_h ", "epsilon-greedy", "alpha."):
+        assert spelled not in index, spelled
+    for symbol in ("v_π", "π₄", "pₕ = 0.4", "ε-greedy"):
+        assert symbol in index, symbol
+
+
+def test_no_developer_notes_in_a_students_help():
+    for path in ("/lab?env=car_rental&algorithm=policy_iteration",
+                 "/lab?env=gridworld&preset=cliff&algorithm=q_learning",
+                 "/lab?env=frozenlake&algorithm=value_iteration"):
+        help_text = " ".join(re.findall(r'<small class="help">(.*?)</small>',
+                                        client.get(path).text, re.S))
+        assert help_text and "RLC_" not in help_text, path
