@@ -44,7 +44,8 @@ function gridFigure(env, st, opts, timeline) {
   }
   const small = opts.small;
   const box = opts.box || { width: small ? 260 : 600, height: small ? 260 : 520 };
-  const cell = Math.min((box.width - (small ? 10 : 70)) / cols, (box.height - 12) / rows);  // px
+  // every grid keeps room for its colour scale, whose numbers let two runs' V be compared
+  const cell = Math.min((box.width - 70) / cols, (box.height - 12) / rows);  // px
   const fontSize = Math.max(12, Math.min(26, Math.round(cell / 3.4)));
   const data = [{ type: "heatmap", z, coloraxis: "coloraxis", xgap: 1, ygap: 1,
                   hovertemplate: "row %{y}, col %{x}<br>V = %{z:.4f}<extra></extra>" }];
@@ -155,7 +156,7 @@ function gridFigure(env, st, opts, timeline) {
                    margin: { l: 6, r: 6, t: small ? 30 : 34, b: ticks ? (columnTitle ? 54 : 34) : 6 }, showlegend: false, dragmode: false,
                    paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
                    coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
-                                colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: !small },
+                                colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: true },
                    xaxis: ticks
                      ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
                          tickvals: ticks.map((_, i) => i), ticktext: ticks,

@@ -6,7 +6,8 @@
 // panel per improvement). A wide screen shows every panel; a phone one policy at a time (the
 // one at the frame shown: the timeline steps through them) above V.
 // A run's page draws it when the run's env says view "policy_panels".
-import { valueScale } from "../colour.js";
+import { colourAt } from "../plot-basics.js";
+import { inkOn, valueScale } from "../colour.js";
 // ColorBrewer PuOr (colour-blind safe): negative actions orange, positive purple
 const ACTIONS = [[0, "#b35806"], [0.17, "#f1a340"], [0.33, "#fee0b6"], [0.5, "#f7f7f7"],
                  [0.67, "#d8daeb"], [0.83, "#998ec3"], [1, "#542788"]];
@@ -21,6 +22,13 @@ function policyFrames(timeline) {
   return c.at;
 }
 
+const SUB = "\u2080\u2081\u2082\u2083\u2084\u2085\u2086\u2087\u2088\u2089";
+const pi = (k) => "\u03c0" + String(k).split("").map((d) => SUB[Number(d)]).join("");  // π₄
+function spanOf(env) {
+  const o = env.view_options || {};
+  const num = (a) => (o.action_numbers ? Number(env.actions[a]) : a);
+  return env.actions.reduce((m, _, a) => Math.max(m, Math.abs(num(a))), 0) || 1;
+}
 function chosen(env, row, s) {  // the most probable allowed action (the first of ties)
   if (!row) return null;
   let best = -1;
@@ -31,13 +39,13 @@ function chosen(env, row, s) {  // the most probable allowed action (the first o
   return best;
 }
 
-export default function (env, st, opts, timeline) {
+// The policies so far, as the action number per state: π₀, then each improvement's that
+// changed it, then the one at the frame shown.
+function policiesAt(env, st, timeline) {
   const o = env.view_options || {};
   const rows = o.rows, cols = o.cols;
   const num = (a) => (o.action_numbers ? Number(env.actions[a]) : a);
-  const span = Math.max(...env.actions.map((_, a) => Math.abs(num(a)))) || 1;
   const same = (p, q) => p.length === q.length && p.every((x, i) => x === q[i]);
-  // the policies so far, as the action number per state
   const policies = [];
   const add = (pi, title) => {
     if (!pi) return;
@@ -50,10 +58,18 @@ export default function (env, st, opts, timeline) {
   const now = st.id || 0;
   if (o.history) {
     policyFrames(timeline).filter((n) => n <= now).forEach((n) => {
-      add(timeline.stateAt(n).pi, `\u03c0${policies.length}`);
+      add(timeline.stateAt(n).pi, pi(policies.length));
     });
   }
-  add(st.pi, `\u03c0${policies.length}`);
+  add(st.pi, pi(policies.length));
+  return policies;
+}
+
+export default function (env, st, opts, timeline) {
+  const o = env.view_options || {};
+  const rows = o.rows, cols = o.cols;
+  const span = spanOf(env);
+  const policies = policiesAt(env, st, timeline);
   const box = opts.box || { width: 600, height: 520 };
   const phone = opts.small || box.width < 560;
   const shown = phone ? policies.slice(-1) : policies;
@@ -107,4 +123,27 @@ export default function (env, st, opts, timeline) {
     data.push(trace);
   });
   return { data, layout, height };
+}
+
+// The key of the policy panels' colours: one swatch per action, as the book labels its
+// regions (5 ... −4), and what the numbers are (view_options.action_title).
+export function legend(env) {
+  const o = env.view_options || {};
+  const num = (a) => (o.action_numbers ? Number(env.actions[a]) : a), span = spanOf(env);
+  const order = env.actions.map((_, a) => a).sort((a, b) => num(b) - num(a));
+  const swatches = order.map((a) => {
+    const c = colourAt(ACTIONS, (num(a) + span) / (2 * span)).map(Math.round);
+    const label = String(env.actions[a]).replace("-", "\u2212");
+    return `<span class="key-swatch" style="background: rgb(${c.join(",")}); color: ${inkOn(c)}">${label}</span>`;
+  }).join("");
+  return `<li><span class="key" role="img" aria-label="colours of the actions, ${order.map((a) => env.actions[a]).join(", ")}">${swatches}</span>` +
+         ` ${o.action_title || "action"} (negative: the other way)</li>` +
+         "<li>one panel per policy: \u03c0\u2080, then one after each improvement</li>";
+}
+
+// What the counter says: the policy shown (how many improvements so far), then the sweep.
+export function counter(env, st, timeline) {
+  if (!(env.view_options || {}).history) return null;
+  const k = policiesAt(env, st, timeline).length - 1;
+  return k >= 0 ? `${pi(k)}: ${k} improvement${k === 1 ? "" : "s"}` : null;
 }
