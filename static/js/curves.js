@@ -145,6 +145,13 @@ function curveFigure(runs) {
     }
   });
   const xKind = (have[0] || curves[0] || { x: "step" }).x;
+  if (!have.length && curves.length) {  // nothing yet (a state-by-state sweep): say when a point comes
+    const c = curves[0];
+    layout.yaxis = { title: { text: c.label, font: { size: 13 } }, type: c.log ? "log" : "linear", range: c.log ? [-2, 1] : [0, 1] };
+    layout.xaxis = { title: { text: `${c.x}: the first point comes when ${c.x} 1 ends`, font: { size: 13 } },
+                     range: [0, 2], tickvals: [0, 1, 2], ticktext: ["0", "1", "2"] };
+    return { data: [], layout };
+  }
   const bottom = panels.length > 1 ? "y" + panels.length : "y";
   const logX = have.some((c) => c.log_x);
   layout.xaxis = { title: { text: xKind, font: { size: 13 } }, anchor: bottom, exponentformat: "power",
