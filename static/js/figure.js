@@ -57,8 +57,22 @@ function plotFig(el, fig, config) {
 // A box whose CSS sets --plot-font-scale (the class's projector view, where text is 24 px or
 // more) gets its figures' axis and title fonts scaled by it, and their data's text (a grid's
 // values) at least 12 px times it; on a copy, since a caller may reuse its figure.
+// The scale is read once per box and again when the box changes size: a computed style read
+// after a frame changed the page is a style recalculation on every frame.
+const fontScales = new WeakMap();
+function fontScale(el) {
+  let scale = fontScales.get(el);
+  if (scale === undefined) {
+    scale = Number(getComputedStyle(el).getPropertyValue("--plot-font-scale")) || 1;
+    fontScales.set(el, scale);
+  }
+  return scale;
+}
+window.addEventListener("resize", () => { for (const el of scaledBoxes) fontScales.delete(el); });
+const scaledBoxes = new Set();
 function scaled(el, fig) {
-  const scale = Number(getComputedStyle(el).getPropertyValue("--plot-font-scale")) || 1;
+  scaledBoxes.add(el);
+  const scale = fontScale(el);
   if (scale === 1) return fig;
   const grow = (x, size) => {
     if (Array.isArray(x)) return x.map((v) => grow(v, size));
@@ -115,6 +129,7 @@ const observer = window.ResizeObserver && new ResizeObserver((entries) => {
   for (const e of entries) {
     const box = { width: Math.round(e.contentRect.width), height: Math.round(e.contentRect.height) }, old = sizes.get(e.target);
     sizes.set(e.target, box);
+    if (!old || old.width !== box.width || old.height !== box.height) fontScales.delete(e.target);
     if (!old || old.width !== box.width || old.height !== box.height) e.target.dispatchEvent(new CustomEvent("plot:resized", { bubbles: true }));
   }
 });

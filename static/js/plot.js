@@ -140,10 +140,11 @@ function draw(el, fig) {
   s.orig = fig;
   const curves = !fig.data.some((t) => t.type === "heatmap") && fig.data.some((t) => (t.type || "scatter") === "scatter") &&
                  !(fig.layout.xaxis && (fig.layout.xaxis.tickvals || fig.layout.xaxis.type === "log"));
-  s.zoomBar.hidden = !curves;
+  // (touched only when they change: a same-value write still invalidates the box's style)
+  if (s.zoomBar.hidden !== !curves) s.zoomBar.hidden = !curves;
   if (!curves) s.zoom = null;
   if (s.zoom) fig = zoomed(fig, s.zoom);
-  if (s.resetButton) s.resetButton.disabled = !s.zoom;
+  if (s.resetButton.disabled !== !s.zoom) s.resetButton.disabled = !s.zoom;
   const W = fig.layout.width || el.clientWidth || 600, H = fig.layout.height || el.clientHeight || 400;
   const A = axes(fig, W, H);
   const ca = fig.layout.coloraxis, paint = painter(ca);

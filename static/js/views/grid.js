@@ -128,12 +128,15 @@ function gridFigure(env, st, opts, timeline) {
       const text = marks[s] || "";
       // black or white by the cell's colour, like the cell's number (a start on a dark value)
       const ink = inkAt(s, "#111");
-      kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text); kink.push(ink);
-      ksym.push(kind.symbol); kcol.push(ink === "#fff" ? "#fff" : ROLE_COLOURS.mark); ksize.push(Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
+      // a small cell (a phone) keeps its letter alone, in its corner: symbol and letter crowded it
+      const tight = cell < 36 && text;
+      kx.push(c - (tight ? 0.3 : 0.34)); ky.push(r - (tight ? 0.28 : 0.34)); kt.push(cell < 16 ? "" : text); kink.push(ink);
+      ksym.push(kind.symbol); kcol.push(ink === "#fff" ? "#fff" : ROLE_COLOURS.mark);
+      ksize.push(tight ? 0.01 : Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
     }
   }
   data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
-              textposition: "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: kink },
+              textposition: cell < 36 ? "middle center" : "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: kink },
               marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 1.5, color: kcol } } });
   // the agent and its last transition
   if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
