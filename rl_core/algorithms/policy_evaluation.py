@@ -30,7 +30,8 @@ def policy_evaluation(mdp: TabularMDP, p: SimpleNamespace, pi: np.ndarray | None
         if delta < p.theta or n == p.max_sweeps:
             q = readonly(dp.backup_for(mdp, p.gamma).q(v))
             if delta < p.theta:
-                yield snap.finished("converged", f"Converged: change below theta = {p.theta:g}.",
+                yield snap.finished("converged", "Converged: change below θ = "
+                                    + f"{p.theta:g}.".replace("-", "\u2212"),
                                     q=q)
             else:
                 yield snap.finished("budget_exhausted", dp.no_convergence_note(p), q=q)

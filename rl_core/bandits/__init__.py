@@ -401,7 +401,7 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
                        "per_value": per_value} if final else {}
             yield Snapshot(kind="step", iteration=t, step=t, status="budget_exhausted" if final
                            else None, results=results,
-                           note=f"Step {t} at {name} = {shown}")
+                           note=f"Step {t:,} at {name} = {shown}")
 
 
 def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespace, int],
@@ -445,7 +445,8 @@ def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespac
                 kind="step", iteration=step.t, step=step.t, metrics=metrics, arms=arms,
                 status="budget_exhausted" if last else None,  # the run's length, as asked
                 results=results,
-                note=f"Step {step.t}: average reward {me['average_reward']:.3f}, optimal "
+                note=f"Step {step.t:,}: average reward "
+                     f"{me['average_reward']:.3f}".replace("-", "\u2212") + ", optimal "
                      f"action {100 * me['optimal_action']:.0f}% ({me['label']})")
 
     return run

@@ -273,13 +273,13 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
                 value = float(v[s])
                 yield Snapshot.backup(
                     n, s, value, readonly(v) if first else None,
-                    f"Sweep {n}, state {names[s]}: V {text(olds[s])} \u2192 {text(value)}")
+                    f"Sweep {n:,}, state {names[s]}: V {text(olds[s])} \u2192 {text(value)}")
                 first = False
         change = np.abs(v - old)
     delta = float(change.max()) if change.size else 0.0
-    note = (f"Sweep {n}: largest change {fmt(delta, 3)} at "
+    note = (f"Sweep {n:,}: largest change {fmt(delta, 3)} at "
             f"{mdp.state_name(int(change.argmax()))}"
-            if delta > 0 else f"Sweep {n}: no value changed")
+            if delta > 0 else f"Sweep {n:,}: no value changed")
     return Snapshot(kind="sweep", iteration=n, v=readonly(v), pi=pi, metrics={"delta": delta},
                     note=note), q
 
@@ -301,8 +301,8 @@ def improvement(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator, v
     stable = is_greedy(mdp, pi, q)
     new_pi = greedy(mdp, q, ties=p.ties, rng=gen, keep=pi if p.ties == "random" else None)
     changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, axis=1))
-    note = (f"Improvement after sweep {n}: policy stable" if stable else
-            f"Improvement after sweep {n}: policy changed in {changed.size} states")
+    note = (f"Improvement after sweep {n:,}: policy stable" if stable else
+            f"Improvement after sweep {n:,}: policy changed in {changed.size:,} states")
     snap = Snapshot(kind="improvement", iteration=n, v=readonly(v), q=readonly(q, copy=False),
                     pi=readonly(new_pi), updated=tuple(int(s) for s in changed), note=note)
     return snap, new_pi, stable

@@ -4,13 +4,13 @@ entry in the registry (the book's grids and custom maps)."""
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from rl_core.core.mdp import TabularMDP, from_model
 from rl_core.core.protocol import Environment, Limits, Param, ParamError, Values, register
-from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, WALL, CellKind
+from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, TERMINAL, WALL, CellKind
 from rl_core.envs._gym import TabularEnv
 
 MAX_CELLS = Limits.max_cells  # the default limit (RLC_MAX_CELLS in the app)
@@ -30,7 +30,7 @@ LEGEND = {
 }
 TELEPORT_SOURCES = "ABDEF"  # a source letter's destination is the same letter in lower case
 # What a page draws of each kind of cell, in the legend's order (rl_core.core.view).
-KINDS = (START, GOAL, HOLE, CLIFF, PENALTY, WALL,
+KINDS = (START, GOAL, TERMINAL, HOLE, CLIFF, PENALTY, WALL,
          CellKind("teleport", "A", "{map}", "mark", "circle-dot",
                   "every action from here jumps to {teleport_target}"),
          CellKind("teleport_target", "a", "{MAP}\u2032", "mark", "circle-open-dot"), EMPTY)
@@ -56,6 +56,8 @@ class Preset:
     rows: tuple[str, ...]
     options: Mapping[str, object]
     description: str
+    shown: Mapping[str, str] = field(default_factory=dict)  # a kind drawn as another kind
+    numbers: tuple[str, ...] = ()  # the book's number of each cell ("" for none), drawn in it
 
 
 PRESETS: dict[str, Preset] = {
@@ -63,6 +65,8 @@ PRESETS: dict[str, Preset] = {
         ("G...", "....", "....", "...G"),
         {"step_reward": -1.0, "uniform_start": True},
         "Example 4.1: terminal corners, reward -1 on every step (gamma = 1).",
+        {"goal": "terminal"},  # the book's shaded corners end an episode; they are no goal
+        ("",) + tuple(str(k) for k in range(1, 15)) + ("",),  # Figure 4.1's states 1 .. 14
     ),
     "sb-5x5": Preset(
         (".A.B.", ".....", "...b.", ".....", ".a..."),
@@ -345,14 +349,22 @@ class GridWorldEnv(TabularEnv):
 
     # --- Gymnasium API (reset and step: TabularEnv's, over to_mdp()) ----------------------
     def _make_mdp(self) -> TabularMDP:
+        preset = PRESETS.get(self.preset)
+        shown = preset.shown if preset is not None and preset.rows == tuple(self.rows) else {}
+        letter = {k.name: k.letter for k in KINDS}
+        kinds = tuple(shown.get(k, k) for k in self.cell_kinds)
         return from_model(
             self.P, start=self.initial_state_distrib, action_labels=ACTION_LABELS,
             name=f"gridworld:{self.preset or 'custom'}", shape=(self.nrow, self.ncol),
-            cell_kinds=self.cell_kinds, declared_kinds=KINDS,
-            cell_letters=tuple("".join(self.rows)),
+            cell_kinds=kinds, declared_kinds=KINDS,
+            cell_letters=tuple(letter[shown[k]] if k in shown else ch
+                               for k, ch in zip(self.cell_kinds, "".join(self.rows), strict=True)),
             column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
             # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
-            view_options={"column_title": "wind: cells up"} if any(self.wind) else {},
+            view_options={**({"column_title": "wind: cells up"} if any(self.wind) else {}),
+                          **({"cell_numbers": list(preset.numbers)}
+                             if preset is not None and preset.numbers
+                             and preset.rows == tuple(self.rows) else {})},
         )
 
     def render(self) -> str | np.ndarray | None:

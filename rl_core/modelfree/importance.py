@@ -145,5 +145,6 @@ class Runs:
             kind="episode", iteration=episode, step=None, metrics=metrics,
             v=partial(readonly, v.copy()), pi=readonly(self.pi, copy=False),
             status="budget_exhausted" if last else None, results=results,
-            note=f"Episode {episode}: estimate of the start value {metrics['estimate']:.4f}"
-                 + (f" (exact {exact:.4f})" if exact is not None else ""))
+            note=(f"Episode {episode:,}: estimate of the start value {metrics['estimate']:.4f}"
+                  + (f" (exact {exact:.4f})" if exact is not None else "")).replace(
+                      "-", "\u2212"))

@@ -293,7 +293,7 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
                        if final else {})
             yield Snapshot(kind="step", iteration=episode, step=episode,
                            status="budget_exhausted" if final else None, results=results,
-                           note=f"Episode {episode} at {name} = {shown}")
+                           note=f"Episode {episode:,} at {name} = {shown}")
 
 
 def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: Update,

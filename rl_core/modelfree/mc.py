@@ -91,7 +91,7 @@ def backward(agent: Learner, steps: list[Step], episode: int, *, per_state: bool
                                   "old": old, "alpha": alpha,
                                   "n": agent.n[s][0 if per_state else a],
                                   "table": "V" if per_state else "Q"},
-                           note=f"Episode {episode}, t = {t}: return G = {fmt(g)}; "
+                           note=f"Episode {episode:,}, t = {t:,}: return G = {fmt(g)}; "
                                 f"{what} {fmt(old)} \u2192 {fmt(row[col])}")
 
 

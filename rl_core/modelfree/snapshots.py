@@ -60,7 +60,7 @@ class Snapshots:
         return Snapshot(kind="step", iteration=episode, step=self.total + t, updated=(s,),
                         terms={"s": s, "a": a, "r": r, "s_next": s_next,
                                "terminated": terminated, **terms}, **rows,
-                        note=f"Episode {episode}, step {t}: {mdp.state_name(s)} "
+                        note=f"Episode {episode:,}, step {t:,}: {mdp.state_name(s)} "
                              f"{mdp.action_labels[a]} \u2192 {mdp.state_name(s_next)}, "
                              f"reward {fmt(r)}")
 
@@ -102,7 +102,7 @@ class Snapshots:
         def note() -> str:  # read for the frames shown only: most episodes are not
             end = ("reached a terminal state" if terminated
                    else f"was cut at {count(length, 'step')}")
-            return f"Episode {episode}: return {fmt(g)} in {count(length, 'step')}; it {end}"
+            return f"Episode {episode:,}: return {fmt(g)} in {count(length, 'step')}; it {end}"
 
         snap = Snapshot.episode(episode, note, total, metrics, fields)
         if episode == self.episodes:  # the run's length, as asked

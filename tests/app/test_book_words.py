@@ -65,3 +65,28 @@ def test_no_developer_notes_in_a_students_help():
         help_text = " ".join(re.findall(r'<small class="help">(.*?)</small>',
                                         client.get(path).text, re.S))
         assert help_text and "RLC_" not in help_text, path
+
+
+def test_example_4_1s_corners_are_terminal_not_goals_and_its_states_numbered_as_the_book():
+    env = client.get("/api/runs/result", params={"env": "gridworld", "preset": "sb-4x4",
+                                                "algorithm": "value_iteration"}).json()["env"]
+    kinds = env["cell_kinds"]
+    assert kinds[0] == kinds[15] == "terminal" and "goal" not in kinds
+    assert env["view_options"]["cell_numbers"] == [""] + [str(k) for k in range(1, 15)] + [""]
+    legend = {k["name"]: k for k in env["kinds"]}
+    assert "goal" not in legend["terminal"]["legend"]
+    # a cliff's G is still its goal, and an edited map is numbered by nobody
+    cliff = client.get("/api/runs/result", params={"env": "gridworld", "preset": "cliff",
+                                                  "algorithm": "value_iteration"}).json()["env"]
+    assert cliff["cell_kinds"][-1] == "goal" and "cell_numbers" not in cliff.get("view_options", {})
+
+
+def test_notes_write_thousands_with_separators():
+    import json
+    lines = client.get("/api/runs/frames", params={
+        "env": "blackjack", "algorithm": "mc_prediction",
+                                                    "policy": "stick_20", "episodes": 2000,
+                                                    "every": 1000}).text.splitlines()
+    notes = [json.loads(line).get("note") for line in lines if line.startswith("{")]
+    assert any(n and n.startswith("Episode 1,000:") for n in notes), notes[:3]
+    assert not any(n and "Episode 1000" in n for n in notes)

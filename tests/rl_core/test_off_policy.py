@@ -124,8 +124,8 @@ def test_ordinary_estimates_are_running_means_of_rho_g_across_chunks():
     assert last.metrics["squared_error"] == pytest.approx(sq.mean(), rel=1e-9)
     assert last.metrics["squared_error_se"] == pytest.approx(sq.std(ddof=1) / np.sqrt(20),
                                                              rel=1e-9)
-    assert last.note == (f"Episode 3000: estimate of the start value "
-                         f"{last.metrics['estimate']:.4f} (exact 1.0000)")
+    assert last.note == (f"Episode 3,000: estimate of the start value "
+                         f"{last.metrics['estimate']:.4f} (exact 1.0000)").replace("-", "\u2212")
     assert last.status == "budget_exhausted"
     assert last.results["outcome"] == "finished: 3,000 episodes"
 

@@ -116,6 +116,14 @@ function gridFigure(env, st, opts, timeline) {
     if (qt.length) data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: qt, hoverinfo: "skip",
                                textfont: { size: 12, color: tcol } });
   }
+  // the book's numbers of the cells, where it numbers them (view_options.cell_numbers)
+  const numbered = (env.view_options || {}).cell_numbers;
+  if (numbered && cell >= 30) {
+    const nx = [], ny = [], nt = [], nc = [];
+    numbered.forEach((t, s) => { if (t) { nx.push(s % cols - 0.36); ny.push(Math.floor(s / cols) - 0.34); nt.push(t); nc.push(inkAt(s, "#111")); } });
+    data.push({ type: "scatter", mode: "text", x: nx, y: ny, text: nt, hoverinfo: "skip", textposition: "middle right",
+                textfont: { size: Math.max(12, Math.round(fontSize * 0.55)), color: nc } });
+  }
   // cell kinds
   const kx = [], ky = [], kt = [], ksym = [], kcol = [], ksize = [], kink = [];
   for (let s = 0; s < rows * cols; s++) {
