@@ -222,8 +222,11 @@ class Study:
 
         problem = build_problem(first, self.settings)
         curve = next(c for c in curves_of(first.algorithm, problem) if c.name == s.metric)
-        return {"sweep": s.sweep, "values": list(s.values), "metric": s.metric,
-                "metric_label": curve.label, "unit": curve.x,  # "average reward", "step"
+        from app.titles import symbol
+
+        return {"sweep": s.sweep, "sweep_symbol": symbol(first, s.sweep), "values": list(s.values),
+                "metric": s.metric, "metric_label": curve.label,
+                "unit": curve.x,  # "average reward", "step"
                 "window": self.window(), "runs": s.runs, "query": s.query(),
                 "spec": {k: v for k, v in first.normalised().items() if k != s.sweep}}
 

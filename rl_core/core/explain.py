@@ -20,6 +20,14 @@ from __future__ import annotations
 import math
 
 
+def state_title(mdp, s: int) -> str:
+    """State ``s`` for an explanation's heading: the book's number first where the view
+    numbers the cells as the book does (Example 4.1's "5 (1, 1)"), else its name."""
+    numbers = (mdp.view_options or {}).get("cell_numbers") or []
+    number = numbers[s] if s < len(numbers) else ""
+    return f"{number} {mdp.state_name(s)}" if number else mdp.state_name(s)
+
+
 def count(n: int, noun: str) -> str:
     """``n`` things for a sentence: "1 episode", "2,000 episodes"."""
     return f"{n:,} {noun}" + ("" if n == 1 else "s")

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.explain import agreeing, fixed, fmt
+from rl_core.core.explain import agreeing, fixed, fmt, state_title
 from rl_core.core.mdp import TabularMDP
 
 EXPECTATION = "V(s) ← Σₐ π(a|s) Σ p(s′,r|s,a) [r + γ V(s′)]"
@@ -58,7 +58,7 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
     shown = float(current.v[s]) if current.v is not None else float(
         current.v_rows.get(s, before[s]))
     out = {"heading": f"{alg.title} ({alg.book}), sweep {current.iteration}",
-           "state_name": mdp.state_name(s),
+           "state_name": state_title(mdp, s),
            "equation": MAX if terms["mode"] == "max" else EXPECTATION,
            "context": f"γ = {fmt(p.gamma)}, from {source}.", "note": current.note,
            "shown": shown, "numbers": {"value": terms["value"], "shown": shown},

@@ -6,7 +6,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from rl_core import dp
-from rl_core.core.explain import agreeing, fixed, fmt
+from rl_core.core.explain import agreeing, fixed, fmt, state_title
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.snapshot import Snapshot
 
@@ -17,7 +17,7 @@ def explain_update(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, 
     shown, u = replay_update(alg, mdp, p, seed, s, upto)
     where = f"episode {shown.iteration}" + (f", step {shown.step}" if shown.kind == "step"
                                             else "")
-    out = {"heading": f"{alg.title} ({alg.book}), {where}", "state_name": mdp.state_name(s),
+    out = {"heading": f"{alg.title} ({alg.book}), {where}", "state_name": state_title(mdp, s),
            "note": shown.note, "table": None,
            "lines": [], "value": None, "shown": None, "context": "", "equation": ""}
     if u is None:

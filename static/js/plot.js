@@ -73,7 +73,7 @@ function zoomBar(el, s) {
   };
   add("+", "zoom in on the x axis", () => zoomBy(el, s, 0.5));
   add("\u2212", "zoom out on the x axis", () => zoomBy(el, s, 2));
-  s.resetButton = add("reset", "show the whole figure", () => { s.zoom = null; redraw(el, s); });
+  s.resetButton = add("reset", "reset the zoom: the whole figure", () => { s.zoom = null; redraw(el, s); });
   el.appendChild(bar);
   let drag = null;
   s.svg.addEventListener("pointerdown", (e) => {

@@ -34,7 +34,7 @@
     const layout = { margin: { l: narrow ? 76 : 60, r: 10, t: 20, b: narrow ? 70 + 24 * studies.length : 110 }, font: { size: 14 },
                      legend: { orientation: "h", yref: "container", y: 0, yanchor: "bottom" },
                      xaxis: { type: log2 ? "log" : "linear", tickvals: ticks, ticktext: ticks && ticks.map(label), tickangle: 0,
-                              title: { text: studies.map((s) => s.meta && s.meta.sweep).filter((v, i, a) => v && a.indexOf(v) === i).join(", ") } },
+                              title: { text: studies.map((s) => s.meta && (s.meta.sweep_symbol || s.meta.sweep)).filter((v, i, a) => v && a.indexOf(v) === i).join(", ") } },
                      // on a phone in two lines: in one it is taller than the plot
                      yaxis: { title: { text: meta ? `${meta.metric_label || meta.metric},${narrow ? "<br>" : " "}mean over ${meta.unit ? meta.unit + "s " : ""}${meta.window[0]}\u2013${meta.window[1]}` : "" } },
                      paper_bgcolor: "rgba(0,0,0,0)",

@@ -90,3 +90,14 @@ def test_notes_write_thousands_with_separators():
     notes = [json.loads(line).get("note") for line in lines if line.startswith("{")]
     assert any(n and n.startswith("Episode 1,000:") for n in notes), notes[:3]
     assert not any(n and "Episode 1000" in n for n in notes)
+
+
+def test_the_explain_panel_names_example_4_1s_state_as_the_book_does():
+    html = client.get("/lab/explain", params={"env": "gridworld", "preset": "sb-4x4",
+                                              "algorithm": "policy_evaluation", "gamma": 1,
+                                              "frame": 2, "state": 5}).text
+    assert "<h2>State 5 (1, 1)<small>" in html
+    cliff = client.get("/lab/explain", params={"env": "gridworld", "preset": "cliff",
+                                               "algorithm": "value_iteration", "frame": 2,
+                                               "state": 13}).text
+    assert "<h2>State (1, 1)<small>" in cliff
