@@ -12,6 +12,7 @@ import { cellFormat } from "./colour.js";
 import { at, esc, f1, fmt, painter } from "./plot-basics.js";
 import { axes, axesSVG, axisKey, colorbarSVG, legendSVG } from "./plot-axes.js";
 import { barSVG, boxSVG, heatmapShapes, scatterShapes, shapeSVG } from "./plot-shapes.js";
+import { zoomBar, zoomed } from "./plot-zoom.js";
 
 const TRACE_KEYS = {
   heatmap: ["type", "z", "coloraxis", "xgap", "ygap", "hovertemplate", "customdata", "hoverinfo", "name", "showlegend"],
@@ -54,82 +55,11 @@ function ensureShell(el) {
   button.title = "download the plot as a PNG"; button.setAttribute("aria-label", "download the plot as a PNG");
   button.addEventListener("click", () => png(el));
   el.appendChild(button);
-  s.zoomBar = zoomBar(el, s);
+  s.zoomBar = zoomBar(el, s, () => { if (s.orig) draw(el, s.orig); });
   s.svg.addEventListener("mousemove", (e) => hover(el, e));
   s.svg.addEventListener("mouseleave", () => { s.tip.hidden = true; if (s.cursor) s.cursor.setAttribute("d", ""); });
   s.svg.addEventListener("click", (e) => click(el, e));
   return s;
-}
-// --- zoom and pan on curves (not on a grid): buttons (keyboard and screen reader too), a
-// drag pans, the wheel zooms; the y axes fit what is in view; reset shows the whole figure.
-function zoomBar(el, s) {
-  const bar = document.createElement("span");
-  bar.className = "rlc-zoom"; bar.hidden = true;
-  bar.setAttribute("role", "group"); bar.setAttribute("aria-label", "zoom");
-  const add = (text, label, fn) => {
-    const b = document.createElement("button");
-    b.type = "button"; b.textContent = text; b.title = label; b.setAttribute("aria-label", label);
-    b.addEventListener("click", fn); bar.appendChild(b); return b;
-  };
-  add("+", "zoom in on the x axis", () => zoomBy(el, s, 0.5));
-  add("\u2212", "zoom out on the x axis", () => zoomBy(el, s, 2));
-  s.resetButton = add("reset", "reset the zoom: the whole figure", () => { s.zoom = null; redraw(el, s); });
-  el.appendChild(bar);
-  let drag = null;
-  s.svg.addEventListener("pointerdown", (e) => {
-    if (!s.A || s.A.anchored || e.button !== 0) return;
-    drag = { x: e.clientX, range: currentRange(s), moved: false };
-  });
-  window.addEventListener("pointermove", (e) => {
-    if (!drag) return;
-    const dx = e.clientX - drag.x;
-    if (Math.abs(dx) < 4 && !drag.moved) return;
-    drag.moved = true;
-    const per = (drag.range[1] - drag.range[0]) / Math.max(1, s.A.x.p1 - s.A.x.p0);
-    s.zoom = [drag.range[0] - dx * per, drag.range[1] - dx * per];
-    redraw(el, s);
-  });
-  window.addEventListener("pointerup", () => { if (drag && drag.moved) s.dragged = performance.now(); drag = null; });
-  s.svg.addEventListener("wheel", (e) => {
-    if (!s.A || s.A.anchored || !e.ctrlKey && !e.altKey) return;  // the page scrolls unless asked
-    e.preventDefault();
-    const r = s.svg.getBoundingClientRect();
-    zoomBy(el, s, e.deltaY < 0 ? 0.8 : 1.25, s.A.x.inv(e.clientX - r.left));
-  }, { passive: false });
-  return bar;
-}
-function fullRange(s) {
-  const xs = s.orig.data.flatMap((t) => (t.type === "heatmap" ? [] : t.x || [])).filter((v) => typeof v === "number");
-  let lo = Infinity, hi = -Infinity;
-  for (const v of xs) { if (v < lo) lo = v; if (v > hi) hi = v; }
-  return lo < hi ? [lo, hi] : null;
-}
-function currentRange(s) { return s.zoom || (s.A && !s.A.x.log ? s.A.x.r.slice() : fullRange(s)); }
-function zoomBy(el, s, factor, at) {
-  const r = currentRange(s); if (!r) return;
-  const c = at === undefined ? (r[0] + r[1]) / 2 : at, full = fullRange(s);
-  let lo = c - (c - r[0]) * factor, hi = c + (r[1] - c) * factor;
-  if (full && hi - lo >= full[1] - full[0]) { s.zoom = null; redraw(el, s); return; }
-  if (hi - lo < 1e-9) return;
-  s.zoom = [lo, hi]; redraw(el, s);
-}
-function redraw(el, s) { if (s.orig) draw(el, s.orig); }
-// fig as zoomed: the x range given, each trace kept to what is in view, so the y axes fit it
-function zoomed(fig, range) {
-  const [lo, hi] = range, pad = (hi - lo) * 0.02;
-  const data = fig.data.map((t) => {
-    if (!t.x || t.type === "heatmap" || !Array.isArray(t.y)) return t;
-    const keep = t.x.map((x, i) => (x >= lo - pad && x <= hi + pad) || (t.x[i + 1] >= lo && t.x[i - 1] <= hi));
-    const pick = (a) => (Array.isArray(a) ? a.filter((_, i) => keep[i]) : a);
-    return Object.assign({}, t, { x: pick(t.x), y: pick(t.y), customdata: pick(t.customdata) });
-  });
-  const layout = Object.assign({}, fig.layout, { xaxis: Object.assign({}, fig.layout.xaxis, { range: [lo, hi] }) });
-  for (const k of Object.keys(layout)) {
-    if (/^yaxis\d*$/.test(k) && layout[k] && layout[k].range && layout[k].type !== "log" && !(layout[k].range[0] === 0 && layout[k].range[1] === 100)) {
-      layout[k] = Object.assign({}, layout[k]); delete layout[k].range;  // fit the points in view
-    }
-  }
-  return { data, layout };
 }
 // Draw fig in el, replacing only the groups whose markup changed. A grid (equal units on
 // both axes) draws its cells and marks on a canvas under the SVG, which keeps the axes,

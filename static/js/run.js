@@ -195,7 +195,7 @@ class RunView {
     const unit = name.replace(/s$/, "");
     // a counter named as a parameter of the run has it as its budget (episodes of 2,000)
     const budget = meta.spec[name] || meta.env[name];
-    // the view may say first what the lesson counts (policy iteration's improvements)
+    // the view may say first what the lesson counts (the policy panels' improvements)
     const told = this.view && this.view.counter ? this.view.counter(this.env, st, this.timeline) : null;
     return (told ? `${told} · ` : "") + `${unit} ${thousands(value)}` + (budget ? ` of ${thousands(budget)}` : "");
   }
