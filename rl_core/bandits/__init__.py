@@ -39,10 +39,12 @@ from rl_core.core.snapshot import Snapshot, WindowSums
 from rl_core.core.view import layout
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
-EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0)
+EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0,
+                symbol="ε")
 ALPHA = Param("alpha", "float", None, "step size; empty means sample averages", lo=0.0, hi=1.0,
-              lo_open=True, nullable=True)
-Q0 = Param("q0", "float", 0.0, "initial estimate Q1(a) (optimistic if high)", lo=-1e3, hi=1e3)
+              lo_open=True, nullable=True, symbol="α")
+Q0 = Param("q0", "float", 0.0, "initial estimate Q₁(a) (optimistic if high)", lo=-1e3, hi=1e3,
+           symbol="Q₁")
 CURVES = (Curve("average_reward", "average reward", "step"),
           Curve("optimal_action", "% optimal action", "step", panel="lower", percent=True))
 COUNTERS = {"steps": "step"}
@@ -407,7 +409,7 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
                        else {"per_value": list(per_value)} if done else {})
             yield Snapshot(kind="step", iteration=t, step=t, status="budget_exhausted" if final
                            else None, results=results,
-                           note=f"Step {t} at {name} = {shown}")
+                           note=f"Step {t:,} at {name} = {shown}")
 
 
 def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespace, int],
@@ -451,7 +453,8 @@ def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespac
                 kind="step", iteration=step.t, step=step.t, metrics=metrics, arms=arms,
                 status="budget_exhausted" if last else None,  # the run's length, as asked
                 results=results,
-                note=f"Step {step.t}: average reward {me['average_reward']:.3f}, optimal "
+                note=f"Step {step.t:,}: average reward "
+                     f"{me['average_reward']:.3f}".replace("-", "\u2212") + ", optimal "
                      f"action {100 * me['optimal_action']:.0f}% ({me['label']})")
 
     return run

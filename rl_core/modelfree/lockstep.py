@@ -300,7 +300,7 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
                        if final else {"per_value": list(per_value)} if done else {})
             yield Snapshot(kind="step", iteration=episode, step=episode,
                            status="budget_exhausted" if final else None, results=results,
-                           note=f"Episode {episode} at {name} = {shown}")
+                           note=f"Episode {episode:,} at {name} = {shown}")
 
 
 # The compiled kernels (compiled.py) where numba is installed and the method declares a target

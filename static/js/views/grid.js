@@ -1,7 +1,7 @@
 // The "grid" view: a heatmap of V with the policy's arrows (or Q triangles), the cells
 // marked as the environment declares its cell kinds (env.kinds: letter, colour role, mark,
 // legend; env.cell_marks: the letter of each cell), the agent and its last move.
-import { DIVERGING, colourOf, inkOn, valueScale } from "../colour.js";
+import { DIVERGING, cellFormat, colourOf, inkOn, valueScale } from "../colour.js";
 
 const DIRS = { up: [0, -1], right: [1, 0], down: [0, 1], left: [-1, 0] };
 const TRIANGLES = { up: "triangle-up", right: "triangle-right", down: "triangle-down",
@@ -30,7 +30,7 @@ function gridFigure(env, st, opts, timeline) {
   const absorbing = new Set(env.absorbing || []);
   const labels = env.actions;
   const big = rows * cols > 400;
-  const scale = valueScale(timeline.lo, timeline.hi);
+  const scale = valueScale(timeline.lo, timeline.hi), num = cellFormat(scale);
   // black or white, whichever reads on cell s (none: the ink of a cell without a value)
   const inkAt = (s, none) => (st.V && st.V[s] !== null && st.V[s] !== undefined ? inkOn(colourOf(scale, st.V[s])) : none);
   const z = [];
@@ -44,7 +44,8 @@ function gridFigure(env, st, opts, timeline) {
   }
   const small = opts.small;
   const box = opts.box || { width: small ? 260 : 600, height: small ? 260 : 520 };
-  const cell = Math.min((box.width - (small ? 10 : 70)) / cols, (box.height - 12) / rows);  // px
+  // every grid keeps room for its colour scale, whose numbers let two runs' V be compared
+  const cell = Math.min((box.width - 70) / cols, (box.height - 12) / rows);  // px
   const fontSize = Math.max(12, Math.min(26, Math.round(cell / 3.4)));
   const data = [{ type: "heatmap", z, coloraxis: "coloraxis", xgap: 1, ygap: 1,
                   hovertemplate: "row %{y}, col %{x}<br>V = %{z:.4f}<extra></extra>" }];
@@ -57,7 +58,7 @@ function gridFigure(env, st, opts, timeline) {
       const v = st.V[s];
       if (v === null || v === undefined) continue;
       tx.push(s % cols); ty.push(Math.floor(s / cols) + 0.27);
-      tt.push(Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
+      tt.push(num(v));
       tc.push(inkOn(colourOf(scale, v)));
     }
     data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: tt, hoverinfo: "skip",
@@ -105,7 +106,7 @@ function gridFigure(env, st, opts, timeline) {
         // inside the cell, outline and all (a canvas then repaints a changed cell alone)
         qx.push(c + d[0] * 0.25); qy.push(r + d[1] * 0.25); qc.push(q); qs.push(TRIANGLES[labels[a]]);
         ql.push(q === best ? "#000" : "#777"); lw.push(q === best ? 2.5 : 0.5);
-        if (cell >= 90) { tx.push(c + d[0] * 0.25); ty.push(r + d[1] * 0.25); qt.push(q.toFixed(1)); tcol.push(inkOn(colourOf(scale, q))); }
+        if (cell >= 90) { tx.push(c + d[0] * 0.25); ty.push(r + d[1] * 0.25); qt.push(num(q)); tcol.push(inkOn(colourOf(scale, q))); }
       });
     }
     data.push({ type: "scatter", mode: "markers", x: qx, y: qy,
@@ -114,6 +115,14 @@ function gridFigure(env, st, opts, timeline) {
                 hovertemplate: "Q = %{marker.color:.4f}<extra></extra>" });
     if (qt.length) data.push({ type: "scatter", mode: "text", x: tx, y: ty, text: qt, hoverinfo: "skip",
                                textfont: { size: 12, color: tcol } });
+  }
+  // the book's numbers of the cells, where it numbers them (view_options.cell_numbers)
+  const numbered = (env.view_options || {}).cell_numbers;
+  if (numbered && cell >= 30) {
+    const nx = [], ny = [], nt = [], nc = [];
+    numbered.forEach((t, s) => { if (t) { nx.push(s % cols - 0.36); ny.push(Math.floor(s / cols) - 0.34); nt.push(t); nc.push(inkAt(s, "#111")); } });
+    data.push({ type: "scatter", mode: "text", x: nx, y: ny, text: nt, hoverinfo: "skip", textposition: "middle right",
+                textfont: { size: Math.max(12, Math.round(fontSize * 0.55)), color: nc } });
   }
   // cell kinds
   const kx = [], ky = [], kt = [], ksym = [], kcol = [], ksize = [], kink = [];
@@ -127,12 +136,15 @@ function gridFigure(env, st, opts, timeline) {
       const text = marks[s] || "";
       // black or white by the cell's colour, like the cell's number (a start on a dark value)
       const ink = inkAt(s, "#111");
-      kx.push(c - 0.34); ky.push(r - 0.34); kt.push(cell < 22 ? "" : text); kink.push(ink);
-      ksym.push(kind.symbol); kcol.push(ink === "#fff" ? "#fff" : ROLE_COLOURS.mark); ksize.push(Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
+      // a small cell (a phone) keeps its letter alone, in its corner: symbol and letter crowded it
+      const tight = cell < 36 && text;
+      kx.push(c - (tight ? 0.3 : 0.34)); ky.push(r - (tight ? 0.28 : 0.34)); kt.push(cell < 16 ? "" : text); kink.push(ink);
+      ksym.push(kind.symbol); kcol.push(ink === "#fff" ? "#fff" : ROLE_COLOURS.mark);
+      ksize.push(tight ? 0.01 : Math.min(16, Math.max(Math.min(6, cell * 0.5), cell * 0.16)));
     }
   }
   data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
-              textposition: "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: kink },
+              textposition: cell < 36 ? "middle center" : "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: kink },
               marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 1.5, color: kcol } } });
   // the agent and its last transition
   if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
@@ -155,7 +167,7 @@ function gridFigure(env, st, opts, timeline) {
                    margin: { l: 6, r: 6, t: small ? 30 : 34, b: ticks ? (columnTitle ? 54 : 34) : 6 }, showlegend: false, dragmode: false,
                    paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "rgba(0,0,0,0)",
                    coloraxis: { colorscale: scale.scale, cmin: scale.cmin, cmax: scale.cmax,
-                                colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: !small },
+                                colorbar: { thickness: 12, len: 0.9, tickfont: { size: 12 }, tickformat: ",.3~r" }, showscale: true },
                    xaxis: ticks
                      ? { range: [-0.5, cols - 0.5], constrain: "domain", showgrid: false, zeroline: false,
                          tickvals: ticks.map((_, i) => i), ticktext: ticks,
