@@ -27,15 +27,24 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError, per_run_window
+from rl_core.core.protocol import (
+    PER_RUN_WINDOW,
+    Curve,
+    Param,
+    ParamError,
+    first_alone,
+    per_run_window,
+)
 from rl_core.core.snapshot import Snapshot, WindowSums
 from rl_core.core.view import layout
 
 RUNS = Param("runs", "int", 2000, "independent bandit problems, averaged", lo=1, hi=10_000)
-EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0)
+EPSILON = Param("epsilon", "float", 0.1, "probability of a random arm", lo=0.0, hi=1.0,
+                symbol="ε")
 ALPHA = Param("alpha", "float", None, "step size; empty means sample averages", lo=0.0, hi=1.0,
-              lo_open=True, nullable=True)
-Q0 = Param("q0", "float", 0.0, "initial estimate Q1(a) (optimistic if high)", lo=-1e3, hi=1e3)
+              lo_open=True, nullable=True, symbol="α")
+Q0 = Param("q0", "float", 0.0, "initial estimate Q₁(a) (optimistic if high)", lo=-1e3, hi=1e3,
+           symbol="Q₁")
 CURVES = (Curve("average_reward", "average reward", "step"),
           Curve("optimal_action", "% optimal action", "step", panel="lower", percent=True))
 COUNTERS = {"steps": "step"}
@@ -367,15 +376,15 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
               ) -> Iterator[Snapshot]:
     """A parameter study of ``name`` over ``values`` in lockstep: one agent whose columns are
     ``p.runs`` runs per value (copies sharing the problems, the noise and the agent's draws,
-    so each value's runs are exactly those of its own run with this seed); values go as many
-    at a time as keep its arrays within ``STUDY_BLOCK`` elements (all of Figure 2.6's).
-    A snapshot per step (for the caller's stop and time checks); the last one's results
-    hold ``per_value``: per value, each run's mean of every curve over ``window``."""
+    so each value's runs are exactly those of its own run with this seed); the first value
+    alone (its point comes at once), then as many at a time as keep its arrays within
+    ``STUDY_BLOCK`` elements. A snapshot per step (for the caller's stop and time checks);
+    the last one's results hold ``per_value``: per value, each run's mean of every curve
+    over ``window``; the last snapshot of each group of values holds those finished so far."""
     runs, first, last = p.runs, *window
     group = max(1, STUDY_BLOCK // (runs * testbed.k))
     per_value: list[dict] = []
-    for g in range(0, len(values), group):
-        chunk = values[g:g + group]
+    for chunk in first_alone(list(values), group):
         copies, shown = len(chunk), ", ".join(f"{x:g}" for x in chunk)
         side_by_side = SimpleNamespace(**{**vars(p), name: np.repeat(np.asarray(
             chunk, dtype=np.float64), runs)})
@@ -395,11 +404,12 @@ def study_run(agent_class: type[ArmAgent], testbed: Testbed, p: SimpleNamespace,
                                for key, s in sums.items()} if count else {}
                               for i in range(copies)]
             final = done and len(per_value) == len(values)
-            results = {"outcome": f"finished: {t:,} steps at each of {len(values)} values",
-                       "per_value": per_value} if final else {}
+            results = ({"outcome": f"finished: {t:,} steps at each of {len(values)} values",
+                        "per_value": per_value} if final
+                       else {"per_value": list(per_value)} if done else {})
             yield Snapshot(kind="step", iteration=t, step=t, status="budget_exhausted" if final
                            else None, results=results,
-                           note=f"Step {t} at {name} = {shown}")
+                           note=f"Step {t:,} at {name} = {shown}")
 
 
 def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespace, int],
@@ -443,7 +453,8 @@ def bandit_run(agent_class: type[ArmAgent]) -> Callable[[Testbed, SimpleNamespac
                 kind="step", iteration=step.t, step=step.t, metrics=metrics, arms=arms,
                 status="budget_exhausted" if last else None,  # the run's length, as asked
                 results=results,
-                note=f"Step {step.t}: average reward {me['average_reward']:.3f}, optimal "
+                note=f"Step {step.t:,}: average reward "
+                     f"{me['average_reward']:.3f}".replace("-", "\u2212") + ", optimal "
                      f"action {100 * me['optimal_action']:.0f}% ({me['label']})")
 
     return run

@@ -97,6 +97,7 @@ class Param:
     limit: str | None = None  # a Limits attribute (a setting) that caps the value further
     names: bool = False  # its value is part of the world's name (a preset: "GridWorld cliff")
     overrides: tuple[str, ...] = ()  # given, it replaces these (a custom map, a preset)
+    symbol: str = ""  # the book's symbol, for labels and legends ("ε = 0.1"); else the name
 
     def allowed(self) -> str:
         """What is allowed, in words, for error messages and help."""
@@ -194,6 +195,14 @@ def per_run_window(p: SimpleNamespace) -> tuple[int, int | None] | None:
         return None
     first, _, last = text.partition(":")
     return int(first), int(last) if last else None
+
+
+def first_alone(values: list, group: int) -> Iterator[list]:
+    """A study's values in groups of at most ``group`` to run side by side, the first value
+    in a group of its own (its point is shown while the others compute)."""
+    yield values[:1]
+    for at in range(1, len(values), group):
+        yield values[at:at + group]
 
 
 def number(x: float) -> str:

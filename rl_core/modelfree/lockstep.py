@@ -1,6 +1,8 @@
-"""TD control over many runs in lockstep: every run advanced together, one numpy operation per
-time step across runs (each run in its own episode; a run that ends an episode starts its
-next one at once), as the bandit testbed does.
+"""TD control, and TD(0) prediction (with batch updating), over many runs in lockstep: every
+run advanced together, one numpy operation per time step across runs (each run in its own
+episode; a run that ends an episode starts its next one at once), as the bandit testbed does;
+for control, the compiled kernel (compiled.py) makes the same numbers run by run where numba
+is installed.
 
 The one-run box (``rl_core/algorithms/*.py``) stays the reference. Each algorithm declares its
 update for this engine in a few lines (a :class:`Update`, given to ``modelfree.repeat``); the
@@ -23,12 +25,14 @@ Memory: every run's table at once, runs x S x A floats, and as many counts for 1
 (the largest run allowed, 1000 runs on a 100x100 grid, peaked at 388 MB resident with a
 constant alpha and 691 MB with 1/n; the same runs one by one as Python lists peaked at 9.8 GB).
 Below ``runs.LOCKSTEP_RUNS`` runs the box goes one run after another: a numpy step costs about
-as much as 30 to 50 of its steps.
+as much as 30 to 50 of its steps (with the compiled kernel, control goes in lockstep from 2).
 """
 
 from __future__ import annotations
 
 import collections
+import functools
+import importlib.util
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -36,7 +40,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core.core.mdp import Sampler, TabularMDP
-from rl_core.core.snapshot import Snapshot, WindowSums
+from rl_core.core.protocol import first_alone
+from rl_core.core.snapshot import Snapshot, WindowSums, readonly
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
 from rl_core.modelfree.snapshots import Snapshots, greedy_tables
 from rl_core.modelfree.table import Table, constant_alpha
@@ -51,11 +56,14 @@ class Update:
     epsilon, a_next)`` updates ``L.q`` (and ``L.estimates``) for the runs ``rows`` after each
     took A in S and saw R, S'; ``on_policy``: A' is chosen from S' before the update (Sarsa)
     and taken next, else A is chosen at the top of each step; ``estimates``: how many extra
-    copies of Q the method keeps (Double Q-learning's Q1 and Q2), in ``L.estimates``."""
+    copies of Q the method keeps (Double Q-learning's Q1 and Q2), in ``L.estimates``;
+    ``target``: the same update by name for the compiled kernel (compiled.TARGETS:
+    ``next_action``, ``max``, ``expected``, ``double``), None if it has none."""
 
     step: Callable[..., None]
     on_policy: bool = False
     estimates: int = 0
+    target: str | None = None
 
 
 class Draws:
@@ -269,14 +277,13 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
           ) -> Iterator[Snapshot]:
     """A parameter study of ``name`` (one of SIDE_BY_SIDE) over ``values`` in lockstep:
     ``p.runs`` runs per value, each exactly the run ``lockstep`` (and the box) makes of that
-    value with this seed, as many values at a time as keep within LANES runs. A snapshot per
-    episode of the slowest run (for the caller's stop and time checks); the last one's
-    results hold ``per_value``: per value, each run's mean of every curve over ``window``,
-    as ``repeated`` gives it in ``per_run``."""
+    value with this seed: the first value alone (its point comes at once), then as many at a
+    time as keep within LANES runs. A snapshot per episode of the slowest run (for the
+    caller's stop and time checks); the last one's results hold ``per_value``: per value,
+    each run's mean of every curve over ``window``, as ``repeated`` gives it in
+    ``per_run``; the last snapshot of each group of values holds those finished so far."""
     runs, per_value = p.runs, []
-    group = max(1, LANES // runs)
-    for at in range(0, len(values), group):
-        chunk = values[at:at + group]
+    for chunk in first_alone(values, max(1, LANES // runs)):
         lanes = [SimpleNamespace(**{**vars(p), name: x}) for x in chunk for _ in range(runs)]
         sums = WindowSums(window)
         shown = ", ".join(f"{x:g}" for x in chunk)
@@ -290,10 +297,15 @@ def study(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
             final = done and len(per_value) == len(values)
             results = ({"outcome": f"finished: {episode:,} episodes at each of "
                                    f"{len(values)} values", "per_value": per_value}
-                       if final else {})
+                       if final else {"per_value": list(per_value)} if done else {})
             yield Snapshot(kind="step", iteration=episode, step=episode,
                            status="budget_exhausted" if final else None, results=results,
-                           note=f"Episode {episode} at {name} = {shown}")
+                           note=f"Episode {episode:,} at {name} = {shown}")
+
+
+# The compiled kernels (compiled.py) where numba is installed and the method declares a target
+COMPILED = importlib.util.find_spec("numba") is not None
+CHUNK = 16  # the most episodes the kernel runs in one call (blocks grow 1, 2, 4, ...)
 
 
 def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: Update,
@@ -301,7 +313,8 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
     """The engine: one run per entry of ``lanes`` (its options: they differ at most in
     alpha and epsilon), run i of each value from ``default_rng(seed + i % runs)``. Yields,
     for each episode every run has finished, its number, each metric's column over the runs
-    and (with ``keep``) run 0's (flat Q, length, terminated) at its end."""
+    and (with ``keep``) run 0's (flat Q, length, terminated) at its end. The compiled kernel
+    (compiled.py) makes the same numbers where it can, else one numpy step across runs."""
     p, n = lanes[0], len(lanes)
     runs, episodes = p.runs, p.episodes
     draws = Draws([seed + i % runs for i in range(n)])
@@ -316,6 +329,12 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
             schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e in range(1, episodes + 1)]
     eps_of = np.array([schedules[x.epsilon] for x in lanes])
     names = ("episode_return", "episode_length", "epsilon", *world.marks)
+    if COMPILED and update.target is not None:
+        from rl_core.modelfree.compiled import Lanes  # imports numba: not with rl_core
+
+        lanes_ = Lanes(world, L, update, eps_of, limit, episodes, p.gamma, draws.rngs)
+        yield from _compiled(lanes_, names, episodes, keep)
+        return
     done = {name: np.zeros((n, episodes)) for name in names}
 
     everyone = np.arange(n)
@@ -369,13 +388,60 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
                    waiting.popleft() if keep else None)
 
 
+def warm() -> float:
+    """Load the compiled kernels (from numba's cache, or compile them once) with tiny runs,
+    so that no student's run pays for it; its seconds (0 without numba)."""
+    import time
+
+    import rl_core
+    from rl_core.core.protocol import ALGORITHMS, load, options
+
+    if not COMPILED:
+        return 0.0
+    t0 = time.perf_counter()
+    load()
+    world = rl_core.make_gridworld("cliff")
+    alg = ALGORITHMS["q_learning"]
+    for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):
+        pass
+    alg = ALGORITHMS["mc_control_es"]  # and Monte Carlo ES's (control_blocks.py)
+    for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):
+        pass
+    return time.perf_counter() - t0
+
+
+def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
+              ) -> Iterator[tuple[int, dict[str, np.ndarray], tuple]]:
+    """``_advance``'s yields from the compiled kernel (``lanes``, a compiled.Lanes): every
+    run through a chunk of
+    episodes (run 0 one episode at a time with ``keep``, its Q copied at each end), then the
+    chunk's episodes one by one."""
+    n = lanes.q.shape[0]
+    columns = {"episode_return": lanes.out_return, "episode_length": lanes.out_length,
+               "epsilon": lanes.out_epsilon,
+               **{name: lanes.out_marks[i] for i, name in enumerate(lanes.mark_names)}}
+    shown, size = 0, 1
+    while shown < episodes:
+        until = min(episodes, shown + size)
+        size = min(2 * size, CHUNK)
+        ends = []
+        if keep:
+            for e in range(shown + 1, until + 1):
+                lanes.run(0, 1, e)
+                ends.append((lanes.q[0].ravel().tolist(), int(lanes.out_length[0, e - 1]),
+                             bool(lanes.out_terminated[0, e - 1])))
+        lanes.run(1 if keep else 0, n, until)
+        for e in range(shown + 1, until + 1):
+            yield (e, {name: columns[name][:, e - 1] for name in names},
+                   ends[e - shown - 1] if keep else None)
+        shown = until
+
+
 def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], length: int,
            terminated: bool, total: int, columns: dict[str, np.ndarray],
            sums: WindowSums | None, runs: int) -> Snapshot:
     """Episode ``episode``'s snapshot: run 0's tables then, the metrics over the runs (as
     ``repeated`` averages them)."""
-    from rl_core.modelfree.runs import mean_and_se
-
     made: list = []
 
     def tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -384,6 +450,17 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], l
         return made[0]
 
     fields = {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
+    return _episode_of_runs(snaps, episode, columns, length, terminated, total, fields, sums,
+                            runs)
+
+
+def _episode_of_runs(snaps: Snapshots, episode: int, columns: dict[str, np.ndarray],
+                     length: int, terminated: bool, total: int, fields: dict,
+                     sums: WindowSums | None, runs: int) -> Snapshot:
+    """Run 0's snapshot of episode ``episode`` (its ``fields``, ``length`` steps, ``total``
+    in all), the metrics' ``columns`` averaged over the runs, as ``repeated`` makes it."""
+    from rl_core.modelfree.runs import mean_and_se
+
     lists = {name: col.astype(np.int64).tolist() if name == "episode_length" else col.tolist()
              for name, col in columns.items()}
     mine = {name: values[0] for name, values in lists.items()}
@@ -399,3 +476,129 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], l
     for key, values in lists.items():
         metrics[key], metrics[f"{key}_se"] = mean_and_se(values)
     return snap.replace(metrics=metrics)
+
+
+class Following:
+    """The action of pi, the policy a prediction method evaluates, for many runs at once,
+    drawing as ``policies.following`` does: the equiprobable policy's k-th allowed action,
+    k = int(u n) (no draw where one action is allowed), else pi's own outcome whose
+    cumulative probability bisects u (no draw where pi is deterministic)."""
+
+    def __init__(self, mdp: TabularMDP, pi: np.ndarray, draws: Draws):
+        self.draws = draws
+        self.equiprobable = np.array_equal(pi, mdp.policy("random"))
+        if self.equiprobable:
+            self.actions = np.argsort(~mdp.allowed, axis=1, kind="stable")
+            self.count = mdp.allowed.sum(axis=1)
+            self.drawn = self.count > 1
+        else:
+            keep = pi > 0
+            self.actions = np.argsort(~keep, axis=1, kind="stable")
+            n = keep.sum(axis=1)
+            cum = np.take_along_axis(np.cumsum(np.where(keep, pi, 0.0), axis=1),
+                                     self.actions, 1)
+            cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf
+            self.cum, self.drawn = cum, n > 1
+
+    def __call__(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        k = np.zeros(len(rows), dtype=np.intp)
+        drawn = self.drawn[s]
+        if drawn.any():
+            u, ss = self.draws.uniform(rows[drawn]), s[drawn]
+            k[drawn] = ((u * self.count[ss]).astype(np.intp) if self.equiprobable
+                        else (self.cum[ss] <= u[:, None]).sum(axis=1))
+        return self.actions[s, k]
+
+
+def td_prediction(mdp: TabularMDP, p: SimpleNamespace, seed: int,
+                  window: tuple[int, int | None] | None = None) -> Iterator[Snapshot]:
+    """``p.runs`` runs of TD(0) prediction (S&B 6.1; batch updating, 6.3, with ``p.batch``)
+    from ``seed`` in lockstep: run i draws from ``default_rng(seed + i)`` exactly what its box
+    (algorithms/td0.py) draws, so it is that run number for number; shown as ``repeated``
+    shows them (run 0's V after each of its episodes, the metrics over the runs)."""
+    from rl_core import dp
+    from rl_core.modelfree.batch import Batch
+    from rl_core.modelfree.runs import rms_error
+
+    runs, episodes, gamma = p.runs, p.episodes, p.gamma
+    pi = readonly(mdp.policy(p.policy))
+    draws = Draws([seed + i for i in range(runs)])
+    world = World(mdp, draws, runs)
+    follow = Following(mdp, pi, draws)
+    table = Table(mdp, p.q0, constant_alpha(p))
+    v = np.repeat(np.array(table.v, dtype=np.float64)[None], runs, axis=0)
+    alpha = constant_alpha(p)
+    counts = None if alpha else np.zeros((runs, mdp.n_states), dtype=np.int64)
+    batches = [Batch(mdp.n_states, gamma) for _ in range(runs)] if p.batch else None
+    exact = dp.exact_values(mdp, pi, gamma)
+    live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
+    limit = p.max_steps or mdp.time_limit or DEFAULT_MAX_STEPS
+    names = ("episode_return", "episode_length",
+             *(("rms_error",) if exact is not None else ()), *world.marks)
+    done = {name: np.zeros((runs, episodes)) for name in names}
+    snaps = Snapshots(mdp, table, episodes, pi, None)
+    sums = WindowSums(window) if window else None
+    waiting: collections.deque = collections.deque()  # run 0's (V, length, terminated)
+
+    everyone = np.arange(runs)
+    episode = np.ones(runs, dtype=np.int64)
+    t, g = np.zeros(runs, dtype=np.int64), np.zeros(runs)
+    s = world.reset(everyone)
+    shown, total0 = 0, 0
+    while True:
+        rows = everyone[episode <= episodes]
+        if len(waiting) >= AHEAD and rows.size and rows[0] == 0:
+            rows = rows[1:]  # run 0 waits for the others
+        if rows.size == 0 and not waiting:
+            break
+        if rows.size:
+            s_now = s[rows]
+            a = follow(rows, s_now)  # A <- action given by pi for S
+            s_next, r, terminated = world.step(rows, s_now, a)  # Take A, observe R, S'
+            t[rows] += 1
+            g[rows] += r
+            if batches is None:
+                bootstrap = np.where(terminated, 0.0, v[rows, s_next])  # terminal: none
+                target = r + gamma * bootstrap
+                if counts is None:
+                    step = alpha
+                else:
+                    counts[rows, s_now] += 1
+                    step = 1.0 / counts[rows, s_now]
+                old = v[rows, s_now]
+                v[rows, s_now] = old + step * (target - old)  # S&B eq. 6.2
+            else:
+                for i, (x, rr, y, end) in zip(rows.tolist(), zip(
+                        s_now.tolist(), r.tolist(), s_next.tolist(), terminated.tolist(),
+                        strict=True), strict=True):
+                    batches[i].transition(x, rr, y, end)
+            s[rows] = s_next
+            ends = terminated | (t[rows] >= limit)
+            if ends.any():
+                fin = rows[ends]
+                k = episode[fin] - 1
+                for i in fin.tolist() if batches is not None else ():
+                    batches[i].td_values(v[i])  # the batch swept to its fixed point
+                done["episode_return"][fin, k] = g[fin]
+                done["episode_length"][fin, k] = t[fin]
+                if exact is not None:
+                    done["rms_error"][fin, k] = [rms_error(v[i].tolist(), exact, live)
+                                                 ["rms_error"] for i in fin.tolist()]
+                for name, marks in world.marks.items():
+                    done[name][fin, k] = marks[fin]
+                if fin[0] == 0:
+                    waiting.append((v[0].tolist(), int(t[0]), bool(terminated[ends][0])))
+                episode[fin] += 1
+                t[fin], g[fin] = 0, 0.0
+                again = fin[episode[fin] <= episodes]
+                if again.size:
+                    s[again] = world.reset(again)
+        ready = int(episode.min()) - 1
+        while shown < ready:
+            shown += 1
+            values, length, term = waiting.popleft()
+            total0 += length
+            columns = {name: done[name][:, shown - 1] for name in names}
+            fields = {"v": functools.partial(readonly, values), "pi": pi}
+            yield _episode_of_runs(snaps, shown, columns, length, term, total0, fields, sums,
+                                   runs)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from types import SimpleNamespace
 
 import numpy as np
@@ -44,15 +44,15 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
         yield from (main if blocks else units(main))  # nothing to average
         return
     main = units(main)
-    others = [units(make_run(np.random.default_rng(seed + i))) for i in range(1, runs)]
+    others = [episode_metrics(make_run(np.random.default_rng(seed + i)))
+              for i in range(1, runs)]
     for snap in main:
         if snap.kind != "episode":
             yield snap
             continue
-        episodes = [snap] + [next(s for s in run if s.kind == "episode") for run in others]
+        episodes = [snap.metrics] + [next(run) for run in others]
         if sums is not None:
-            sums.add(snap.iteration, {k: [e.metrics[k] for e in episodes]
-                                      for k in snap.metrics})
+            sums.add(snap.iteration, {k: [e[k] for e in episodes] for k in snap.metrics})
             if snap.status is not None:
                 snap = snap.replace(results={**snap.results, "per_run": sums.means()})
         if runs == 1:
@@ -60,33 +60,65 @@ def repeated(make_run: Callable[[np.random.Generator], Iterator[Snapshot]], runs
             continue
         metrics = {}
         for key in snap.metrics:
-            metrics[key], metrics[f"{key}_se"] = mean_and_se([e.metrics[key] for e in episodes])
+            metrics[key], metrics[f"{key}_se"] = mean_and_se([e[key] for e in episodes])
         yield snap.replace(metrics=metrics)
 
 
-LOCKSTEP_RUNS = 100  # from this many runs the lockstep engine is faster (cliff: 50 runs, 1.0 s
-# in lockstep against 0.5 s one by one; the maximization bias, 1000 runs: 1.7 s against 34 s)
+def episode_metrics(snapshots: Iterator[Snapshot]) -> Iterator[Mapping[str, float]]:
+    """Each episode's metrics of a run that is averaged, not shown: a block's (Snapshot.block)
+    read off its curves' points, with no snapshot made per episode."""
+    for snap in snapshots:
+        if snap.kind != "episode":
+            continue
+        if snap.span == 1:
+            yield snap.metrics
+            continue
+        points = snap.metrics
+        for i in range(snap.span):
+            yield {k: x[i] for k, x in points.items()}
+
+
+LOCKSTEP_RUNS = 100  # from this many runs the numpy lockstep engine is faster (cliff: 50 runs,
+# 1.0 s in lockstep against 0.5 s one by one; the maximization bias, 1000 runs: 1.7 s against 34 s)
+COMPILED_RUNS = 2  # from this many the compiled kernel (one run is the box itself: its frames)
+
+
+def lockstep_from(update: Update) -> int:
+    """How many runs (all values' runs, in a study) go to the lockstep engine: from 2 where
+    the compiled kernel makes them (lockstep.compiled), else from LOCKSTEP_RUNS."""
+    from rl_core.modelfree import lockstep as ls
+
+    fast = ls.COMPILED and update.target is not None
+    return COMPILED_RUNS if fast else LOCKSTEP_RUNS
 
 
 def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
-           lockstep: Update | None = None) -> Callable:
+           lockstep: Update | None = None, many: Callable[..., Iterator[Snapshot]] | None = None
+           ) -> Callable:
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``). With ``lockstep`` (the method's update for the lockstep
     engine), ``LOCKSTEP_RUNS`` runs or more shown episode by episode are advanced together
-    (lockstep.py): the same numbers, one numpy operation per step across the runs. Fewer go
-    one by one: a numpy step costs about as much as 30 to 50 steps of a box. A parameter
+    (lockstep.py): the same numbers, one numpy operation per step across the runs, or from 2
+    runs the compiled kernel's run by run (``lockstep_from``). Fewer go one by one: a numpy
+    step costs about as much as 30 to 50 steps of a box. A parameter
     study of alpha or epsilon (``p.per_value``, with a window) runs all its values side by
-    side in lockstep (lockstep.study) and its last results hold ``per_value``."""
+    side in lockstep (lockstep.study) and its last results hold ``per_value``. ``many``
+    (mdp, p, seed, window): a method's own lockstep engine for ``LOCKSTEP_RUNS`` runs or
+    more shown episode by episode (lockstep.td_prediction)."""
     def run(mdp: TabularMDP, p: SimpleNamespace, seed: int) -> Iterator[Snapshot]:
         window, sweep = per_run_window(p), getattr(p, "per_value", None)
         if lockstep is not None and p.granularity == "episode":
+            least = lockstep_from(lockstep)
             if (window and sweep is not None and sweep[0] in SIDE_BY_SIDE
-                    and p.runs * len(sweep[1]) >= LOCKSTEP_RUNS):
+                    and p.runs * len(sweep[1]) >= least):
                 yield from study(mdp, p, seed, lockstep, window, sweep[0], list(sweep[1]))
                 return
-            if p.runs >= LOCKSTEP_RUNS:
+            if p.runs >= least:
                 yield from engine(mdp, p, seed, lockstep, window)
                 return
+        if many is not None and p.granularity == "episode" and p.runs >= LOCKSTEP_RUNS:
+            yield from many(mdp, p, seed, window)
+            return
         yield from repeated(lambda gen: algorithm(mdp, p, gen), p.runs, seed,
                             per_run_window(p), blocks)
     return run
@@ -102,19 +134,19 @@ def rms_error(v: list[float] | np.ndarray, exact: np.ndarray | None, live: np.nd
     return {"rms_error": math.dist(getter(v), target) / root_n}
 
 
-_LIVE: dict = {}  # (id(exact), id(live)) -> (exact, live, getter, exact's live values, root n)
+_LIVE: dict = {}  # (exact's bytes, live's bytes) -> (getter, exact's live values, root n)
 
 
 def _live_values(exact: np.ndarray, live: np.ndarray) -> tuple:
     """(a getter of V's live entries, exact's live entries, sqrt of their number), built once
-    per run (the run keeps ``exact`` and ``live``; they are kept here to keep their ids)."""
-    key = (id(exact), id(live))
+    per problem: keyed by the arrays' contents, so the runs of a comparison, each with arrays
+    of its own and advanced episode by episode in turn, share one entry."""
+    key = (exact.tobytes(), live.tobytes())
     hit = _LIVE.get(key)
-    if hit is None or hit[0] is not exact or hit[1] is not live:
+    if hit is None:
         idx = [int(i) for i in live] or [0]
         getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda v, i=idx[0]: (v[i],))
-        hit = _LIVE[key] = (exact, live, getter, tuple(float(exact[i]) for i in idx),
-                            math.sqrt(len(idx)))
+        hit = _LIVE[key] = (getter, tuple(float(exact[i]) for i in idx), math.sqrt(len(idx)))
         while len(_LIVE) > 16:
             _LIVE.pop(next(iter(_LIVE)))
-    return hit[2:]
+    return hit
