@@ -93,12 +93,14 @@ class Editing:
     cells_title: str = ""
     numbers: tuple[tuple[str, float, float, float], ...] = ()
 
-    def describe(self, world: Mapping[str, object], now: Mapping[str, float]) -> dict:
-        """The declaration as a page reads it; ``world`` holds the values of the parameters
-        that, beside the map, make this world (a preset's own rewards): an editor writes them
-        out when it turns a preset into a map, so the world stays the same. ``now`` holds the
-        current value of each of ``numbers`` (where its slider starts)."""
-        return {"map": self.map, "replaces": list(self.replaces),
+    def describe(self, rows: Sequence[str], world: Mapping[str, object],
+                 now: Mapping[str, float]) -> dict:
+        """The declaration as a page reads it, with this world's map ``rows`` (its map
+        characters: a cell's drawn letter may be another kind's); ``world`` holds the values of
+        the parameters that, beside the map, make this world (a preset's own rewards): an
+        editor writes them out when it turns a preset into a map, so the world stays the same.
+        ``now`` holds the current value of each of ``numbers`` (where its slider starts)."""
+        return {"map": self.map, "rows": list(rows), "replaces": list(self.replaces),
                 "paint": [k.describe() for k in self.paint],
                 "pairs": [{"source": s, "target": t, "chars": chars}
                           for s, t, chars in self.pairs],

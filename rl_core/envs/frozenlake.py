@@ -92,7 +92,7 @@ def frozenlake(preset: str | None = "4x4", map: Sequence[str] | str | None = Non
                           declared_kinds=DRAWN,
                           cell_letters=tuple("".join(rows)), time_limit=TIME_LIMIT.get(kind),
                           view_options={"editor": EDITING.describe(
-                              {}, {"success_rate": success_rate})})
+                              rows, {}, {"success_rate": success_rate})})
 
 
 def check_map(map: Sequence[str] | str, max_cells: int) -> tuple[str, ...]:  # noqa: A002

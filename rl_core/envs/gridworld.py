@@ -556,7 +556,7 @@ class GridWorldEnv(TabularEnv):
             column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
             # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
             view_options={**({"column_title": "wind: cells up"} if any(self.wind) else {}),
-                          "editor": EDITING.describe(self._world(), {
+                          "editor": EDITING.describe(self.rows, self._world(), {
                               name: getattr(self, name) for name, *_ in EDITING.numbers}),
                           **({"cell_numbers": list(preset.numbers)}
                              if preset is not None and preset.numbers

@@ -19,7 +19,7 @@ class Editor {
     this.spec = meta.env.view_options.editor;
     this.env = meta.env;
     this.maxCells = Number(this.box.dataset.maxCells) || Infinity;
-    const [rows, cols] = meta.env.shape, letters = meta.env.cell_letters || [];
+    const [rows, cols] = meta.env.shape, letters = this.spec.rows.join("").split("");
     const params = live.params;
     this.world = {
       rows: Array.from({ length: rows }, (_, r) => letters.slice(r * cols, (r + 1) * cols)),

@@ -46,8 +46,8 @@ def test_an_editable_world_names_its_own_parameters_and_paints_its_own_letters(e
         assert p["kind"] == "float" and n["min"] < n["max"] and n["step"] > 0
         assert p["min"] <= n["min"] and n["max"] <= p["max"]
         assert n["min"] <= n["value"] <= n["max"]  # where the slider starts: the world's own
-    # every letter of the default world is one the palette (or a pair) paints
-    letters = set(result(f"env={env}&algorithm=value_iteration")["env"]["cell_letters"])
+    # every map character of the default world is one the palette (or a pair) paints
+    letters = set("".join(spec["rows"]))
     pairs = "".join(p["chars"] + p["chars"].lower() for p in spec["pairs"])
     assert letters <= set(chars) | set(pairs)
 
@@ -63,10 +63,9 @@ def world_of(preset: str) -> tuple[str, dict]:
     """What the editor writes for a preset's world: its map and the declared world values."""
     body = result(urlencode({"env": "gridworld", "preset": preset,
                              "algorithm": "value_iteration"}))
-    rows, cols = body["env"]["shape"]
-    letters = body["env"]["cell_letters"]
-    rows_text = "/".join("".join(letters[r * cols:(r + 1) * cols]) for r in range(rows))
-    return rows_text, body["env"]["view_options"]["editor"]["world"]
+    spec = body["env"]["view_options"]["editor"]
+    assert len(spec["rows"]) * len(spec["rows"][0]) == body["env"]["n_states"]
+    return "/".join(spec["rows"]), spec["world"]
 
 
 UNSAID = {"uniform_start", "teleport_rewards"}  # preset options no API parameter carries
@@ -111,8 +110,7 @@ def test_the_lab_of_an_edited_world_renders_the_editor_and_runs_its_own_paramete
     assert f'data-max-cells="{settings.max_cells}"' in text
     shown = html.unescape(re.search(r'data-query="([^"]*)"', text).group(1))
     body = result(shown)
-    assert "/".join("".join(body["env"]["cell_letters"][r * 4:(r + 1) * 4])
-                    for r in range(3)) == rows
+    assert "/".join(body["env"]["view_options"]["editor"]["rows"]) == rows
     assert (body["spec"]["gamma"], body["spec"]["wind"], body["spec"]["rewards"]) == (
         0.8, "0,1,0,0", "2,1:5")
     # the cell's own reward is in the world solved: entering (2, 1) pays 5, not the step's -1
