@@ -43,7 +43,8 @@ function localEnv(spec, env, world) {
     cell_marks: kinds.map((k, s) => mark(k, flat[s])), kinds: spec.paint.filter((k) => present.has(k.name)),
     absorbing: [], states: null, layout: Object.assign({}, env.layout, { shape: [rows, cols] }),
     column_labels: pushed ? world.columns.map(String) : null,
-    view_options: Object.assign({}, env.view_options, pushed ? { column_title: spec.column_title } : {}),
+    // none of the run's own view options, which were its world's (numbers of its cells)
+    view_options: Object.assign({ editor: spec }, pushed ? { column_title: spec.column_title } : {}),
   });
 }
 // The editor's controls: the palette (a pair's source stands for the pair), the tools.
