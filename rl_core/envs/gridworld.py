@@ -19,7 +19,18 @@ from rl_core.core.protocol import (
     register,
 )
 from rl_core.core.rollout import can_end
-from rl_core.core.view import CLIFF, EMPTY, GOAL, HOLE, PENALTY, START, TERMINAL, WALL, CellKind
+from rl_core.core.view import (
+    CLIFF,
+    EMPTY,
+    GOAL,
+    HOLE,
+    PENALTY,
+    START,
+    TERMINAL,
+    WALL,
+    CellKind,
+    Editing,
+)
 from rl_core.envs._gym import TabularEnv
 
 MAX_CELLS = Limits.max_cells  # the default limit (RLC_MAX_CELLS in the app)
@@ -43,6 +54,15 @@ KINDS = (START, GOAL, HOLE, CLIFF, PENALTY, WALL,
          CellKind("teleport", "A", "{map}", "mark", "circle-dot",
                   "every action from here jumps to {teleport_target}"),
          CellKind("teleport_target", "a", "{MAP}\u2032", "mark", "circle-open-dot"), EMPTY)
+# What the lab's world editor paints and the parameters it writes (rl_core.core.view.Editing);
+# WORLD are the parameters that, beside the map, make a world (a preset's own rewards).
+WORLD = ("step_reward", "bump_reward", "goal_reward", "hole_reward", "cliff_reward",
+         "penalty_reward", "wind")
+EDITING = Editing("map", (EMPTY, WALL, START, GOAL, HOLE, CLIFF, PENALTY, KINDS[6], KINDS[7]),
+                  replaces=("preset",), pairs=(("teleport", "teleport_target", TELEPORT_SOURCES),),
+                  columns="wind", column_title="wind: cells up", cells="rewards",
+                  cells_title="the cell's own reward (replaces its kind's when entered)",
+                  numbers=(("slip", 0.0, 1.0, 0.01), ("step_reward", -2.0, 2.0, 0.01)))
 
 CELL_PIXELS = 16  # side of a cell in an rgb_array render
 COLOURS = {  # RGB per cell kind in an rgb_array render, then the agent's mark and grid lines
@@ -536,10 +556,18 @@ class GridWorldEnv(TabularEnv):
             column_labels=tuple(str(w) for w in self.wind) if any(self.wind) else None,
             # the labels' meaning under them (as "wind 0" on the first, it ran into the next)
             view_options={**({"column_title": "wind: cells up"} if any(self.wind) else {}),
+                          "editor": EDITING.describe(self.rows, self._world(), {
+                              name: getattr(self, name) for name, *_ in EDITING.numbers}),
                           **({"cell_numbers": list(preset.numbers)}
                              if preset is not None and preset.numbers
                              and preset.rows == tuple(self.rows) else {})},
         )
+
+    def _world(self) -> dict:
+        """The values of WORLD that make this world beside its map and differ from a map's
+        own (the wind as text)."""
+        return {name: ",".join(map(str, self.wind)) if name == "wind" else getattr(self, name)
+                for name in WORLD if _PLAIN is None or getattr(self, name) != getattr(_PLAIN, name)}
 
     def render(self) -> str | np.ndarray | None:
         """The grid as text (``ansi``, the agent as ``@``) or as an RGB image (``rgb_array``)."""
@@ -558,6 +586,10 @@ class GridWorldEnv(TabularEnv):
         m = k // 4
         img[r * k + m:(r + 1) * k - m, c * k + m:(c + 1) * k - m] = COLOURS["agent"]
         return img
+
+
+_PLAIN = None  # a map's own values (the defaults a preset's options replace)
+_PLAIN = GridWorldEnv(map="SG")
 
 
 def make_gridworld(preset: str | None = None, map: Sequence[str] | str | None = None,  # noqa: A002
