@@ -235,6 +235,10 @@ class Table:
         self.a = a
 
 
+# A snapshot's attributes when all it changes is rows of V (Snapshot.backup's).
+_ROWS_OF_V = frozenset(("kind", "iteration", "_note", "v_rows", "updated"))
+
+
 class FrameEncoder:
     """Turns snapshots into frames (their JSON), remembering what the client already has.
 
@@ -289,6 +293,9 @@ class FrameEncoder:
 
     def encode(self, snap: Snapshot, fid: int) -> bytes:
         """The frame's JSON (UTF-8), members in the order the module docstring gives."""
+        d = snap.__dict__
+        if d.keys() == _ROWS_OF_V and type(d["_note"]) is str:
+            return self._rows_of_v(d, fid)
         parts = ['{"id":' + _scalar(fid), '"kind":' + _scalar(snap.kind),
                  '"iteration":' + _scalar(snap.iteration), '"note":' + _scalar(snap.note)]
         if snap.step is not None:
@@ -327,6 +334,25 @@ class FrameEncoder:
             tail["results"] = self.obj(dict(snap.results))
         text = ",".join(parts)
         return (text + ("," + dumps(tail)[1:] if tail else "}")).encode()
+
+    def _rows_of_v(self, d: dict, fid: int) -> bytes:
+        """``encode`` of a snapshot that only changes rows of V (a state's backup, made by
+        the thousand in a sweep): the same bytes, without looking for what it lacks."""
+        text = (f'{{"id":{fid:d},"kind":{_string(d["kind"])},"iteration":'
+                f'{_scalar(d["iteration"])},"note":{_string(d["_note"])}')
+        if d["updated"]:
+            text += ',"updated":' + _ints(d["updated"])
+        rows, table = d["v_rows"], self.tables[0][0]
+        if rows and table.a is not None:
+            if len(rows) == 1 and table.a.flags.writeable:
+                [(s, value)] = rows.items()
+                table.a[s] = value
+                text += f',"dV":[[{int(s)},{self.text(value)}]]'
+            else:
+                members: dict[Table, str] = {}
+                table.rows(members, rows, self)
+                text += "," + members[table]
+        return (text + "}").encode()
 
     def _whole(self, out: dict, whole: list[tuple[Table, np.ndarray]]) -> None:
         """The members of the whole tables ``whole``: nothing for a table the client has

@@ -266,8 +266,15 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
         names, olds, text = backup.names, old.tolist(), backup.text
         state = p.granularity == "state"
         first = n == 1
+        # The best of action values made at once, at once too (a max is exact: the same
+        # numbers as state by state).
+        best = (backup.best(q_rows).tolist()
+                if q_rows is not None and backup_of == backup.best_state else None)
         for s in backup.live:
-            v[s] = backup_of(s, source_q(s) if q_rows is None else q_rows[s])
+            if best is None:
+                v[s] = backup_of(s, source_q(s) if q_rows is None else q_rows[s])
+            else:
+                v[s] = best[s]
             if state:
                 # Only the value that changed; the run's first snapshot has the whole V.
                 value = float(v[s])
