@@ -130,6 +130,7 @@ def rows_json(a: np.ndarray, precision: int) -> list[str]:
 _INTS: np.ndarray | None = None  # each integer part below HEADS: its digits' characters
 _DECIMALS: dict[int, np.ndarray] = {}  # each q-digit fractional part: its characters
 _TEMPLATES: dict[tuple, np.ndarray] = {}
+_MINUS = np.uint8(ord("-"))
 
 
 def _digit_tables(q: int) -> tuple[np.ndarray, np.ndarray]:
@@ -197,12 +198,11 @@ def _tables_bytes(tables: list[np.ndarray], precision: int) -> list[bytes] | Non
     if not w.max() < HEADS * 10 ** q:  # NaN fails it too
         return None
     ints, decimals = _digit_tables(q)
-    head = np.floor(w / 10 ** q)  # exact: a correctly rounded quotient of whole numbers
-    tail = w - head * 10 ** q
+    head, tail = np.divmod(w.astype(np.intp), 10 ** q)  # whole numbers: exact
     chars = _template(tuple(t.shape for t in tables), q).copy()
-    chars["sign"] = np.signbit(k) * ord("-")
-    chars["int"] = np.take(ints, head.astype(np.intp))
-    chars["decimals"] = np.take(decimals, tail.astype(np.intp))
+    chars["sign"] = np.signbit(k).view(np.uint8) * _MINUS
+    chars["int"] = ints[head]
+    chars["decimals"] = decimals[tail]
     return chars.tobytes().translate(None, b"\0").split(b"\n")
 
 
@@ -256,7 +256,7 @@ class FrameEncoder:
         if x is None or isinstance(x, bool | int | str):
             return x
         x = float(x)
-        if not np.isfinite(x):
+        if not math.isfinite(x):
             return None
         return x if self.precision >= FULL else round(x, self.precision)
 
@@ -264,7 +264,7 @@ class FrameEncoder:
         """``x`` to ``precision`` significant digits: a convergence delta spans many orders of
         magnitude, and rounding it to decimals would turn 1e-7 into 0 on a log axis."""
         x = float(x)
-        if not np.isfinite(x):
+        if not math.isfinite(x):
             return None
         return x if self.precision >= FULL else float(f"{x:.{max(1, self.precision)}g}")
 
