@@ -13,6 +13,13 @@ import zlib
 COMPRESSIBLE = ("text/", "application/json", "application/x-ndjson", "application/problem+json")
 MIN_SIZE = 256  # a whole body shorter than this goes as it is: gzip's 18 bytes outweigh it
 LEVEL = 6
+# A body sent in messages (a stream) is compressed as it goes, one compressor per stream for
+# its whole life: level 5 takes about a third less CPU than 6 for 1-6 % more bytes (a paced
+# cliff run: 3.5 against 5.6 ms, 30.4 against 28.8 kB), and memLevel 5 half its memory
+# (150 against 262 KiB a stream, a class of 300 on one worker 44 against 77 MB) for about
+# the same bytes. Whole bodies keep LEVEL.
+STREAM_LEVEL = 5
+STREAM_MEM_LEVEL = 5
 
 
 def accepts_gzip(accept_encoding: str) -> bool:
@@ -44,9 +51,10 @@ class Gzip:
     so disconnects still reach the app and stop its run). Responses that already carry a
     ``Content-Encoding`` (the pre-gzipped static files) pass through untouched."""
 
-    def __init__(self, app, level: int = LEVEL, min_size: int = MIN_SIZE) -> None:
+    def __init__(self, app, level: int = LEVEL, min_size: int = MIN_SIZE,
+                 stream_level: int = STREAM_LEVEL) -> None:
         self.app = app
-        self.level = level
+        self.level, self.stream_level = level, stream_level
         self.min_size = min_size
 
     async def __call__(self, scope, receive, send) -> None:
@@ -85,7 +93,9 @@ class Gzip:
                     await send({**head, "headers": [*headers, (b"content-length",
                                                                str(len(body)).encode())]})
                     return await send(message)
-                compressor = zlib.compressobj(self.level, zlib.DEFLATED, 31)
+                compressor = (zlib.compressobj(self.stream_level, zlib.DEFLATED, 31,
+                                               STREAM_MEM_LEVEL) if more else
+                              zlib.compressobj(self.level, zlib.DEFLATED, 31))
                 headers.append((b"content-encoding", b"gzip"))
                 if not more:  # the whole body at once: its length is known
                     data = compressor.compress(body) + compressor.flush()
