@@ -14,10 +14,9 @@ COMPRESSIBLE = ("text/", "application/json", "application/x-ndjson", "applicatio
 MIN_SIZE = 256  # a whole body shorter than this goes as it is: gzip's 18 bytes outweigh it
 LEVEL = 6
 # A body sent in messages (a stream) is compressed as it goes, one compressor per stream for
-# its whole life: level 5 takes about a third less CPU than 6 for 1-6 % more bytes (a paced
-# cliff run: 3.5 against 5.6 ms, 30.4 against 28.8 kB), and memLevel 5 half its memory
-# (150 against 262 KiB a stream, a class of 300 on one worker 44 against 77 MB) for about
-# the same bytes. Whole bodies keep LEVEL.
+# its whole life, at a level that costs about a third less CPU than LEVEL for a few per cent
+# more bytes, and a memLevel that holds about half the memory for the same bytes (a class's
+# streams are hundreds of compressors on one worker). Whole bodies keep LEVEL.
 STREAM_LEVEL = 5
 STREAM_MEM_LEVEL = 5
 
