@@ -32,7 +32,7 @@ import zlib
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from stream import Server, cpu_seconds, load, reference  # noqa: E402  (same folder)
+from stream import ROOT, Server, cpu_seconds, load, reference  # noqa: E402  (same folder)
 
 HOST = "127.0.0.1"  # loopback only, by design
 MAX_CLIENTS = 1000
@@ -144,7 +144,35 @@ def worker_cpu(pid: int) -> list[float]:
     return [cpu_seconds(c) for c in workers] or [cpu_seconds(pid)]
 
 
+def in_process(students: int = 20) -> None:
+    """A student's frames computed, encoded, written as events and gzipped as the server
+    does, in this process (no server, no sockets): the server's own CPU for a student
+    without the serving, and its ratio to the reference (what a regression moves)."""
+    sys.path.insert(0, ROOT)
+    from app.compression import STREAM_LEVEL, STREAM_MEM_LEVEL
+    from app.formats import sse_frames
+    from app.runner import Run
+    from app.settings import Settings
+    from app.spec import parse
+
+    settings = Settings()
+    ref, best = reference(), float("inf")
+    for _ in range(3):
+        t0 = time.process_time()
+        for i in range(students):
+            query = dict(part.split("=") for part in QUERY.format(delay=DELAY_MS,
+                                                                   seed=1000 + i).split("&"))
+            gzip = zlib.compressobj(STREAM_LEVEL, zlib.DEFLATED, 31, STREAM_MEM_LEVEL)
+            for frame in Run(parse(query, settings), settings).frames():
+                gzip.compress(sse_frames([frame]))
+                gzip.flush(zlib.Z_SYNC_FLUSH)
+        best = min(best, (time.process_time() - t0) / students)
+    print(f"in process, a student's frames (compute, encode, gzip): {best * 1e3:.1f} ms of CPU "
+          f"(/ reference {best * 1e3 / (ref * 1e3):.3f}); reference {ref * 1e3:.1f} ms; {load()}")
+
+
 def paced(args: argparse.Namespace) -> None:
+    in_process()
     # Distinct seeds: nothing to replay anyway. --same: one run for all, replayed from the
     # recording (what is left is the cost of serving frames).
     env = {} if args.same else {"RLC_CACHE_MB": "0"}
