@@ -1,139 +1,266 @@
-"""Mutation testing of the algorithm files with mutmut 3 (issue 9, point 6). Not run in CI.
+"""Mutation testing of every file of rl_core with mutmut 3 (issues 9 and 24). Not run in CI.
 
 Run:   pip install mutmut            (3.x; tested with 3.10.0)
-       python benchmarks/mutation.py                    # the algorithm files, fast tests
-       python benchmarks/mutation.py --before    # only FAST_TESTS (without NEW_TESTS)
-       python benchmarks/mutation.py --files rl_core/algorithms/sarsa.py rl_core/dp/__init__.py
+       python benchmarks/mutation.py --max-children 2        # every file of rl_core
+       python benchmarks/mutation.py --files rl_core/modelfree rl_core/algorithms/sarsa.py
+       python benchmarks/mutation.py --files rl_core/modelfree/lockstep.py --show
 
-It copies the repository into a temporary directory, adds a ``[tool.mutmut]`` table to the
-copy's pyproject.toml (so nothing changes how ``pytest`` runs here), runs ``mutmut run`` there
-and prints the killed share per file and in total, then the surviving mutants (``--show`` prints
-their diffs). mutmut runs, for each mutant, only the tests that call the mutated function, so the
-test selection is the fast rl_core tests: the few tests of several seconds (book figures
-averaged over many runs) are left out; they pin the same lines more slowly.
+It copies the repository into a temporary directory, and for each group of files (the files
+whose longest matching key in ``SELECTION`` is the same) adds a ``[tool.mutmut]`` table to the
+copy's pyproject.toml (so nothing changes how ``pytest`` runs here) and runs ``mutmut run`` with
+that group's tests, in a mutants directory of its own. It prints, per file: the mutants, those
+killed (a timeout counts as killed, as in mutmut's own score), those that survived, those no test
+of the selection reaches, the equivalent ones (``EQUIVALENT`` below), and the share killed of the
+non-equivalent mutants; then each survivor as ``function: line -> mutated line`` (``--show``
+prints the whole diff). mutmut runs, for each mutant, only the selected tests that call the
+mutated function, so a group's selection is the tests that pin its files, fast: the tests of
+several seconds (book figures averaged over many runs, ``DESELECT``) pin the same lines more
+slowly and are left out.
 
 Nothing is excluded from mutation (no ``# pragma: no mutate``): notes, labels and the explain
 terms' names are mutated and counted like any other line, and the tests check the parts a
-learner reads. Equivalent mutants (a ``terminated = False`` before a loop that always runs,
-``<`` for ``<=`` against a continuous uniform draw, round-off guards, ``errstate`` arguments)
-count as survivors.
+learner reads. An equivalent mutant (no input can tell it from the code) is listed in
+``EQUIVALENT`` by its file, its function and its line before and after (not by its number, which
+changes when the code changes), with the reason; the listed ones are subtracted from the
+denominator of the score. An entry that matches no surviving mutant any more (the line changed,
+or a test now kills it) is printed as stale, to be mended or removed.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
-# The algorithm files: every module of rl_core/algorithms, each an algorithm's box (what the
-# families share, their fast paths and explanations, is in rl_core/dp, modelfree, bandits).
-ALGORITHM_FILES = sorted(
-    str(p.relative_to(ROOT)) for p in (ROOT / "rl_core" / "algorithms").glob("*.py")
-    if p.name != "__init__.py")
-FAST_TESTS = ["tests/rl_core/test_dp.py", "tests/rl_core/test_td_mc.py",
-              "tests/rl_core/test_bandits.py", "tests/rl_core/test_explain.py"]
-NEW_TESTS = ["tests/rl_core/test_defining_lines.py", "tests/rl_core/test_dp_statuses.py",
-             "tests/rl_core/test_off_policy.py", "tests/rl_core/test_mc_updates.py",
-             "tests/rl_core/test_model_free_updates.py",
-             "tests/rl_core/test_policy_iteration_steps.py", "tests/rl_core/test_blocks.py",
-             "tests/rl_core/test_learner.py", "tests/rl_core/test_study_window.py"]
-SLOW = [  # each takes several seconds; mutmut would run them for every mutant they cover
-    "tests/rl_core/test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
-    "tests/rl_core/test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
-    "tests/rl_core/test_td_mc.py::test_cliff_sarsa_safer_online_than_q_learning_figure_6_4",
-    "tests/rl_core/test_td_mc.py::test_windy_sarsa_episodes_by_step_8000_like_figure_6_3",
-    "tests/rl_core/test_td_mc.py::test_episode_arrays_read_late_are_those_of_their_episode",
-    "tests/rl_core/test_bandits.py::test_nonstationary_constant_alpha_beats_sample_averages_exercise_2_5",
-    "tests/rl_core/test_dp.py::test_properties_on_random_mdps",
+T = "tests/rl_core/"
+
+# A file's tests: the longest key that starts its path (a file or a folder, "/" at the end).
+SELECTION: dict[str, list[str]] = {
+    # Anything not given more precisely below: the fast tests of rl_core.
+    "rl_core/": [T],
+    "rl_core/algorithms/": [T + f for f in (
+        "test_dp.py", "test_td_mc.py", "test_bandits.py", "test_explain.py",
+        "test_defining_lines.py", "test_dp_statuses.py", "test_off_policy.py",
+        "test_mc_updates.py", "test_model_free_updates.py", "test_policy_iteration_steps.py",
+        "test_blocks.py", "test_learner.py", "test_study_window.py")],
+    "rl_core/modelfree/": [T + f for f in (
+        "test_td_mc.py", "test_explain.py", "test_defining_lines.py", "test_off_policy.py",
+        "test_mc_updates.py", "test_model_free_updates.py", "test_blocks.py",
+        "test_learner.py", "test_study_window.py", "test_lockstep.py")],
+}
+# Left out of every selection: each takes several seconds, and mutmut would run it for every
+# mutant it reaches; faster tests pin the same lines.
+DESELECT = [
+    T + "test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
+    T + "test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
+    T + "test_td_mc.py::test_cliff_sarsa_safer_online_than_q_learning_figure_6_4",
+    T + "test_td_mc.py::test_windy_sarsa_episodes_by_step_8000_like_figure_6_3",
+    T + "test_td_mc.py::test_episode_arrays_read_late_are_those_of_their_episode",
+    T + "test_bandits.py::test_nonstationary_constant_alpha_beats_sample_averages_exercise_2_5",
+    T + "test_dp.py::test_properties_on_random_mdps",
     # Figure 5.3 over 1000 runs, and off-policy control on Blackjack: the off-policy files'
-    # lines are pinned exactly by tests/rl_core/test_mc_updates.py and test_off_policy.py's
-    # faster tests.
-    "tests/rl_core/test_off_policy.py::test_weighted_has_lower_error_than_ordinary_early_figure_5_3",
-    "tests/rl_core/test_off_policy.py::test_off_policy_control_nears_the_optimal_blackjack_policy",
+    # lines are pinned exactly by test_mc_updates.py and test_off_policy.py's faster tests.
+    T + "test_off_policy.py::test_weighted_has_lower_error_than_ordinary_early_figure_5_3",
+    T + "test_off_policy.py::test_off_policy_control_nears_the_optimal_blackjack_policy",
 ]
 
 
+class Equivalent(NamedTuple):
+    """A mutant no input can tell from the code: its file, its function (``Class.method`` for a
+    method), its changed line before and after (stripped; several lines joined by " / "), why."""
+    file: str
+    function: str
+    before: str
+    after: str
+    reason: str
+
+
+EQUIVALENT: list[Equivalent] = [
+]
+
+# Run inside the copy: every mutant of the group's files, its status and (unless killed) its diff.
+COLLECT = r"""
+import json, sys
+from mutmut.mutation.data import SourceFileMutationData
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+from mutmut.stats import status_by_exit_code
+from mutmut.utils.file_utils import walk_mutatable_files
+out = []
+for path in walk_mutatable_files():
+    m = SourceFileMutationData(path=path)
+    m.load()
+    for key, code in m.exit_code_by_key.items():
+        status = status_by_exit_code[code]
+        diff = "" if status in KILLED else get_diff_for_mutant(key, path=path)
+        out.append([str(path), key, status, diff])
+json.dump(out, sys.stdout)
+"""
+KILLED = ("killed", "timeout", "segfault")  # segfault: the CPU limit's SIGKILL, a timeout too
+NOT_RUN = ("skipped", "not checked", "check was interrupted by user")
+
+
+class Mutant(NamedTuple):
+    file: str
+    key: str
+    status: str
+    diff: str
+
+    @property
+    def function(self) -> str:
+        m = re.search(r"\.x[_ǁ](.*)__mutmut_\d+$", self.key)
+        return m.group(1).strip("ǁ").replace("ǁ", ".") if m else self.key
+
+    def lines(self) -> tuple[str, str]:
+        body = [x for x in self.diff.splitlines() if not x.startswith(("---", "+++", "@@"))]
+        return (" / ".join(x[1:].strip() for x in body if x.startswith("-")),
+                " / ".join(x[1:].strip() for x in body if x.startswith("+")))
+
+    def describe(self) -> str:
+        before, after = self.lines()
+        return f"{self.function}: {before}  ->  {after}"
+
+
+def selection_key(path: str) -> str:
+    keys = [k for k in SELECTION if path == k or (k.endswith("/") and path.startswith(k))]
+    if not keys:
+        raise SystemExit(f"{path}: no key of SELECTION covers it")
+    return max(keys, key=len)
+
+
+def expand(paths: list[str]) -> list[str]:
+    files = []
+    for p in paths:
+        full = ROOT / p
+        found = sorted(full.rglob("*.py")) if full.is_dir() else [full]
+        for f in found:
+            if not f.is_file():
+                raise SystemExit(f"{p}: no such file")
+            files.append(f.relative_to(ROOT).as_posix())
+    return sorted(set(files))
+
+
 def toml_list(items: list[str]) -> str:
-    return "[" + ", ".join(f'"{x}"' for x in items) + "]"
+    return "[" + ", ".join(json.dumps(x) for x in items) + "]"
+
+
+def run_group(repo: Path, name: str, files: list[str], tests: list[str],
+              max_children: int) -> list[Mutant]:
+    mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
+    selection = [*tests, *[x for slow in DESELECT for x in ("--deselect", slow)]]
+    pyproject = repo / "pyproject.toml"
+    base = pyproject.read_text(encoding="utf-8").split("\n[tool.mutmut]\n")[0]
+    pyproject.write_text(base + "\n[tool.mutmut]\n"
+                         'source_paths = ["rl_core"]\n'
+                         f'mutants_dir = "{mutants_dir}"\n'
+                         f"only_mutate = {toml_list(files)}\n"
+                         f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
+                         'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
+                         'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
+    start, load = time.monotonic(), os.getloadavg()[0]
+    print(f"{name}: {len(files)} files, pytest {' '.join(tests)} (and DESELECT)", flush=True)
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
+                           str(max_children)], cwd=repo, env=env, check=False,
+                          stdout=subprocess.DEVNULL)
+    if done.returncode:
+        print(f"  mutmut run exited with {done.returncode}", flush=True)
+    out = subprocess.run([sys.executable, "-c", f"KILLED = {KILLED!r}\n{COLLECT}"], cwd=repo,
+                         env=env, capture_output=True, text=True, check=True).stdout
+    print(f"  {time.monotonic() - start:.0f} s (load average {load:.1f} at the start, "
+          f"{os.getloadavg()[0]:.1f} at the end)", flush=True)
+    return [Mutant(*x) for x in json.loads(out)]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--files", nargs="+", default=ALGORITHM_FILES, help="files to mutate")
-    ap.add_argument("--before", action="store_true", help="only FAST_TESTS: leave out NEW_TESTS")
+    ap.add_argument("--files", nargs="+", default=["rl_core"],
+                    help="files or folders to mutate (default: every file of rl_core)")
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
     args = ap.parse_args()
+
+    files = expand(args.files)
+    groups: dict[str, list[str]] = defaultdict(list)
+    for f in files:
+        groups[selection_key(f)].append(f)
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="rlc-mutation-"))
     repo = work / "repo"
     if repo.exists():
         shutil.rmtree(repo)
     shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-        ".git", "mutants", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
+        ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
         ".ruff_cache", "build", "dist"))
-    tests = FAST_TESTS + ([] if args.before else NEW_TESTS)
-    selection = ["-x", "-q", "-p", "no:cacheprovider", *tests,
-                 *[x for slow in SLOW for x in ("--deselect", slow)]]
-    with open(repo / "pyproject.toml", "a", encoding="utf-8") as f:
-        f.write("\n[tool.mutmut]\n"
-                'source_paths = ["rl_core"]\n'
-                f"only_mutate = {toml_list(args.files)}\n"
-                f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
-                'also_copy = ["app", "templates", "static"]\n')
-    print(f"mutating {len(args.files)} files in {repo} with: pytest {' '.join(selection)}",
-          flush=True)
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
-                    str(args.max_children)], cwd=repo, env=env, check=False,
-                   stdout=subprocess.DEVNULL)
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
-                         cwd=repo, env=env, capture_output=True, text=True).stdout
-    status: dict[str, Counter] = defaultdict(Counter)
-    survivors = []
-    for line in out.splitlines():
-        m = re.match(r"\s*([\w.]+)__mutmut_\d+: (.+)$", line)
-        if not m:
-            continue
-        name, state = line.strip().split(": ", 1)
-        module = m.group(1).rsplit(".", 1)[0]
-        module = re.sub(r"\.x.*$|\.x[A-Za-zǁ_]+.*$", "", module)
-        status[module.split(".x")[0].split(".xǁ")[0]][state] += 1
-        if state == "survived":
-            survivors.append(name)
+    start = time.monotonic()
+    mutants: list[Mutant] = []
+    for name in sorted(groups):
+        mutants += run_group(repo, name, groups[name], SELECTION[name], args.max_children)
+    print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
+          f"--max-children {args.max_children}")
+
+    by_file: dict[str, list[Mutant]] = defaultdict(list)
+    for m in mutants:
+        by_file[m.file].append(m)
+    equivalent = {(e.file, e.function, e.before, e.after): e for e in EQUIVALENT}
+    used = set()
+    print(f"\n{'file':42} {'mutants':>7} {'killed':>6} {'survived':>8} {'no test':>7} "
+          f"{'equiv.':>6} {'killed of non-equiv.':>20}")
     total: Counter = Counter()
-    print(f"\n{'file':48} {'mutants':>7} {'killed':>7} {'score':>6}  other")
-    for module in sorted(status):
-        c = status[module]
+    survivors: list[Mutant] = []
+    for f in files:
+        c: Counter = Counter()
+        for m in by_file[f]:
+            if m.status in NOT_RUN:
+                continue
+            c["mutants"] += 1
+            if m.status in KILLED:
+                c["killed"] += 1
+                continue
+            eq = (m.file, m.function, *m.lines())
+            if eq in equivalent:
+                used.add(eq)
+                c["equivalent"] += 1
+            elif m.status == "no tests":
+                c["no test"] += 1
+                survivors.append(m)
+            else:  # survived, suspicious
+                c["survived"] += 1
+                survivors.append(m)
         total += c
-        report(module.replace(".", "/") + ".py", c)
+        report(f, c)
     report("TOTAL", total)
-    print(f"\nsurviving mutants ({len(survivors)}):")
-    for name in survivors:
-        print(" ", name)
+
+    stale = [e for k, e in equivalent.items() if e.file in by_file and k not in used]
+    if stale:
+        print("\nstale EQUIVALENT entries (no surviving mutant matches them):")
+        for e in stale:
+            print(f"  {e.file} {e.function}: {e.before}  ->  {e.after}")
+    print(f"\nmutants that survived or that no test reaches ({len(survivors)}):")
+    for m in survivors:
+        print(f"  {m.file} [{m.status}] {m.describe()}")
         if args.show:
-            diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=repo,
-                                  env=env, capture_output=True, text=True).stdout
-            print("   " + diff.replace("\n", "\n    "))
+            print("    " + m.diff.replace("\n", "\n    "))
     if not args.keep:
         shutil.rmtree(work, ignore_errors=True)
 
 
 def report(name: str, c: Counter) -> None:
-    # Killed: a test failed; a timeout counts as killed too (mutmut's own score does so).
-    killed = c["killed"] + c["timeout"]
-    tested = sum(c.values()) - c["skipped"] - c["not checked"]
-    other = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if k not in ("killed",))
-    score = f"{100 * killed / tested:5.1f}%" if tested else "  -  "
-    print(f"{name:48} {tested:7d} {killed:7d} {score:>6}  {other}")
+    mutants, killed, equivalent = c["mutants"], c["killed"], c["equivalent"]
+    score = (f"{100 * killed / (mutants - equivalent):5.1f}%" if mutants > equivalent
+             else "  -  ")
+    print(f"{name:42} {mutants:7d} {killed:6d} {c['survived']:8d} {c['no test']:7d} "
+          f"{equivalent:6d} {score:>20}", flush=True)
 
 
 if __name__ == "__main__":
