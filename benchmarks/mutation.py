@@ -45,21 +45,23 @@ ROOT = Path(__file__).resolve().parent.parent
 T = "tests/rl_core/"
 
 # A file's tests: the longest key that starts its path (a file or a folder, "/" at the end).
+# A test file missing from the checkout (measuring an older commit) is left out, and said so.
+MODELFREE = [T + f for f in (
+    "test_model_free_updates.py", "test_mc_updates.py", "test_learner.py", "test_explain.py",
+    "test_defining_lines.py", "test_off_policy.py", "test_blocks.py", "test_td_mc.py",
+    "test_study_window.py", "test_lockstep.py", "test_lockstep_steps.py",
+    "test_modelfree_pieces.py")]
 SELECTION: dict[str, list[str]] = {
     # Anything not given more precisely below: the fast tests of rl_core.
     "rl_core/": [T],
-    "rl_core/algorithms/": [T + f for f in (
-        "test_dp.py", "test_td_mc.py", "test_bandits.py", "test_explain.py",
-        "test_defining_lines.py", "test_dp_statuses.py", "test_off_policy.py",
-        "test_mc_updates.py", "test_model_free_updates.py", "test_policy_iteration_steps.py",
-        "test_blocks.py", "test_learner.py", "test_study_window.py")],
-    "rl_core/modelfree/": [T + f for f in (
-        "test_td_mc.py", "test_explain.py", "test_defining_lines.py", "test_off_policy.py",
-        "test_mc_updates.py", "test_model_free_updates.py", "test_blocks.py",
-        "test_learner.py", "test_study_window.py", "test_lockstep.py")],
+    # the boxes; their lockstep updates are reached through the engine's tests
+    "rl_core/algorithms/": [*MODELFREE, *[T + f for f in (
+        "test_dp.py", "test_bandits.py", "test_dp_statuses.py",
+        "test_policy_iteration_steps.py")]],
+    "rl_core/modelfree/": MODELFREE,
 }
-# Left out of every selection: each takes several seconds, and mutmut would run it for every
-# mutant it reaches; faster tests pin the same lines.
+# Left out of every selection: each takes a second or more, and mutmut would run it for every
+# mutant it reaches; faster tests pin the same lines (a node id's prefix: every parameter).
 DESELECT = [
     T + "test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
     T + "test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
@@ -72,6 +74,18 @@ DESELECT = [
     # lines are pinned exactly by test_mc_updates.py and test_off_policy.py's faster tests.
     T + "test_off_policy.py::test_weighted_has_lower_error_than_ordinary_early_figure_5_3",
     T + "test_off_policy.py::test_off_policy_control_nears_the_optimal_blackjack_policy",
+    # The lockstep engine and the control blocks against the boxes over tens to thousands of
+    # episodes: test_lockstep_steps.py compares them over a few, and checks steps by hand.
+    T + "test_lockstep.py::test_lockstep_is_the_box_run_by_run",
+    T + "test_lockstep.py::test_lockstep_per_run_window_is_the_box_s",
+    T + "test_lockstep.py::test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box",
+    T + "test_lockstep.py::test_world_steps_as_the_sampler_steps",
+    T + "test_lockstep.py::test_control_blocks_are_the_box_episode_by_episode",
+    T + "test_lockstep.py::test_a_study_side_by_side_is_each_value_s_own_run",
+    T + "test_blocks.py::test_blocks_are_the_step_by_step_run_bit_for_bit",
+    T + "test_blocks.py::test_blocks_taken_apart_are_the_run_episode_by_episode[blackjack",
+    T + "test_study_window.py::test_a_window_gives_per_run_means_where_it_is_declared"
+        "[mc_control_es]",
 ]
 
 
@@ -156,7 +170,10 @@ def toml_list(items: list[str]) -> str:
 def run_group(repo: Path, name: str, files: list[str], tests: list[str],
               max_children: int) -> list[Mutant]:
     mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
-    selection = [*tests, *[x for slow in DESELECT for x in ("--deselect", slow)]]
+    missing = [t for t in tests if not (repo / t.split("::")[0]).exists()]
+    tests = [t for t in tests if t not in missing]
+    selection = [*tests, *[x for slow in DESELECT if (repo / slow.split("::")[0]).exists()
+                           for x in ("--deselect", slow)]]
     pyproject = repo / "pyproject.toml"
     base = pyproject.read_text(encoding="utf-8").split("\n[tool.mutmut]\n")[0]
     pyproject.write_text(base + "\n[tool.mutmut]\n"
@@ -167,7 +184,8 @@ def run_group(repo: Path, name: str, files: list[str], tests: list[str],
                          'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
                          'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
     start, load = time.monotonic(), os.getloadavg()[0]
-    print(f"{name}: {len(files)} files, pytest {' '.join(tests)} (and DESELECT)", flush=True)
+    print(f"{name}: {len(files)} files, pytest {' '.join(tests)} (and DESELECT)"
+          + (f"; not in this checkout: {' '.join(missing)}" if missing else ""), flush=True)
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                            str(max_children)], cwd=repo, env=env, check=False,
