@@ -1,0 +1,315 @@
+"""The lockstep engine (modelfree/lockstep.py) and the control blocks (control_blocks.py) over a
+few episodes, fast enough for mutation testing (benchmarks/mutation.py runs these for each
+mutant): every case of test_lockstep.py cut to a few episodes, the engine's pieces one step at a
+time against numbers worked out by hand."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import rl_core
+from rl_core.core.mdp import Sampler, TabularMDP, from_model
+from rl_core.core.protocol import ALGORITHMS, options
+from rl_core.core.snapshot import units
+from rl_core.envs.blackjack import blackjack
+from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.modelfree import lockstep as engine
+from rl_core.modelfree.runs import repeated
+from tests.rl_core.test_lockstep import CASES, CONSTANT, box_and_update, same_run
+
+SHORT = {"episodes": 3}  # each case cut short: 3 episodes of at most 120 steps
+
+
+@pytest.mark.parametrize("name, make, given", CASES)
+def test_lockstep_is_the_box_over_a_few_episodes(name, make, given, runs=2):
+    mdp = make()
+    box, update = box_and_update(name)
+    short = {**given, **SHORT, "max_steps": min(given.get("max_steps") or 120, 120)}
+    p = options(ALGORITHMS[name].params, runs=runs, **short)
+    expected = list(repeated(lambda gen: box(mdp, p, gen), runs, 11))
+    same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
+
+
+def test_run_0_held_back_and_a_window_are_the_box_s(monkeypatch):
+    monkeypatch.setattr(engine, "AHEAD", 1)
+    mdp = rl_core.make_gridworld("cliff")
+    box, update = box_and_update("q_learning")
+    p = options(ALGORITHMS["q_learning"].params, runs=4, alpha=0.5, episodes=6,
+                max_steps=80, **CONSTANT)
+    expected = list(repeated(lambda gen: box(mdp, p, gen), 4, 3, (2, 5)))
+    got = list(engine.lockstep(mdp, p, 3, update, (2, 5)))
+    assert set(got[-1].results["per_run"]) == {"episode_return", "episode_length", "epsilon"}
+    same_run(got, expected)
+
+
+@pytest.mark.parametrize("name, sweep, values", [
+    ("sarsa", "alpha", [0.2, 0.5, 0.9]), ("expected_sarsa", "epsilon", [0.0, 0.3])])
+def test_a_short_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values):
+    monkeypatch.setattr(engine, "LANES", 4)  # 2 runs a value: 2 values per engine
+    mdp = rl_core.make_gridworld("cliff")
+    box, update = box_and_update(name)
+    given = dict(alpha=0.5, episodes=5, max_steps=60, **CONSTANT)
+    p = options(ALGORITHMS[name].params, runs=2, **given)
+    snaps = list(engine.study(mdp, p, 4, update, (2, 4), sweep, values))
+    assert [s.iteration for s in snaps] == [e for _ in range(0, len(values), 2)
+                                            for e in range(1, 6)]
+    assert [s.status for s in snaps[:-1]] == [None] * (len(snaps) - 1)
+    last = snaps[-1]
+    assert last.status == "budget_exhausted" and last.kind == "step" and last.step == 5
+    assert last.results["outcome"] == f"finished: 5 episodes at each of {len(values)} values"
+    assert snaps[0].note == f"Episode 1 at {sweep} = " + ", ".join(f"{x:g}" for x in values[:2])
+    per_value = last.results["per_value"]
+    assert len(per_value) == len(values)
+    for x, got in zip(values, per_value, strict=True):
+        q = options(ALGORITHMS[name].params, runs=2, **{**given, sweep: x})
+        want = list(repeated(lambda gen, q=q: box(mdp, q, gen), 2, 4, (2, 4)))[-1]
+        assert got.keys() == want.results["per_run"].keys()
+        for key, value in want.results["per_run"].items():
+            assert np.array_equal(got[key], value), (x, key)
+
+
+@pytest.mark.parametrize("make", [blackjack, maximization_bias])
+def test_world_steps_as_the_sampler_steps_for_a_few_episodes(make):
+    """Stochastic outcomes, several start states, reward noise drawn beside the uniforms, two
+    runs at their own pace (run 1 steps twice as often)."""
+    mdp = make()
+    world = engine.World(mdp, engine.Draws([5, 6]), 2)
+    samplers = [Sampler(mdp, np.random.default_rng(seed)) for seed in (5, 6)]
+    pick = np.random.default_rng(0)
+    s = world.reset(np.array([0, 1]))
+    assert s.tolist() == [samplers[0].reset(), samplers[1].reset()]
+    for i in range(300):
+        rows = np.array([0, 1]) if i % 2 else np.array([1])
+        a = pick.integers(mdp.n_actions, size=len(rows))
+        s_next, r, terminated = world.step(rows, s[rows], a)
+        for j, run in enumerate(rows.tolist()):
+            want = samplers[run].step(int(s[run]), int(a[j]))
+            assert (int(s_next[j]), float(r[j]), bool(terminated[j])) == want
+        s[rows] = s_next
+        ends = rows[terminated]
+        if ends.size:
+            s[ends] = world.reset(ends)
+            assert s[ends].tolist() == [samplers[run].reset() for run in ends.tolist()]
+
+
+def chain() -> TabularMDP:
+    """0 -a0-> 1 (reward 1), 0 -a1-> terminal 2 (reward 5); 1 -a0-> terminal 2 (reward 2),
+    1 -a1-> 0 (reward 0), 1 -a2-> terminal 2 (reward -1); state 0 does not allow a2."""
+    end = [(1.0, 2, 0.0, True)]
+    model = {0: {0: [(1.0, 1, 1.0, False)], 1: [(1.0, 2, 5.0, True)], 2: end},
+             1: {0: [(1.0, 2, 2.0, True)], 1: [(1.0, 0, 0.0, False)],
+                 2: [(1.0, 2, -1.0, True)]},
+             2: {0: end, 1: end, 2: end}}
+    allowed = np.array([[True, True, False], [True, True, True], [True, True, True]])
+    return from_model(model, start=[1.0, 0.0, 0.0], action_labels=("a0", "a1", "a2"),
+                      allowed=allowed, name="chain")
+
+
+def learners(runs: int = 2, **given) -> engine.Learners:
+    mdp = chain()
+    p = options(ALGORITHMS["q_learning"].params, **{**CONSTANT, **given})
+    return engine.Learners(mdp, p, runs, engine.Draws(list(range(runs))))
+
+
+def test_learners_start_at_q0_absorbing_at_zero_and_forbidden_at_minus_infinity():
+    L = learners(q0=2.0)
+    assert L.q.shape == (2, 3, 3)
+    assert L.q[1].tolist() == [[2.0, 2.0, -np.inf], [2.0, 2.0, 2.0], [0.0, 0.0, 0.0]]
+    assert L.actions[0, :2].tolist() == [0, 1] and L.n_allowed.tolist() == [2, 3, 3]
+    assert L.n is None and L.alphas.tolist() == [0.1, 0.1]
+
+
+def test_a_one_over_n_step_size_counts_this_visit_per_run():
+    L = learners(alpha_schedule="1/n")
+    assert L.alphas is None and L.n.shape == (2, 3, 3)
+    rows, s, a = np.array([0, 1]), np.array([0, 0]), np.array([1, 1])
+    assert L.alpha(rows, s, a).tolist() == [1.0, 1.0]  # the first visit: 1/1, not 1/0
+    assert L.alpha(np.array([1]), np.array([0]), np.array([1])).tolist() == [0.5]
+    assert L.alpha(rows, s, a).tolist() == [0.5, 1 / 3]  # each run counts its own visits
+    assert L.n[:, 0, 1].tolist() == [2, 3] and L.n.sum() == 5
+
+
+def test_each_runs_own_constant_alpha():
+    L = learners(runs=3)
+    L.alphas = np.array([0.1, 0.2, 0.3])
+    assert L.alpha(np.array([2, 0]), np.array([0, 1]), np.array([0, 0])).tolist() == [0.3, 0.1]
+
+
+def test_update_moves_only_the_pair_of_each_given_run():
+    L = learners(runs=3)
+    L.q[:] = 0.0
+    L.update(L.q, np.array([2, 0]), np.array([1, 0]), np.array([2, 1]), np.array([4.0, -2.0]),
+             np.array([0.5, 0.25]))
+    changed = {tuple(x) for x in np.argwhere(L.q != 0.0)}
+    assert changed == {(2, 1, 2), (0, 0, 1)}
+    assert L.q[2, 1, 2] == 2.0 and L.q[0, 0, 1] == -0.5
+    L.update(L.q, np.array([2]), np.array([1]), np.array([2]), np.array([4.0]), np.array([0.5]))
+    assert L.q[2, 1, 2] == 3.0  # old + alpha (target - old), from the new old
+
+
+def test_rows_of_gathers_each_runs_row():
+    L = learners(runs=3)
+    L.q = np.arange(27.0).reshape(3, 3, 3)
+    got = L.rows_of(L.q, np.array([2, 0, 1]), np.array([1, 2, 0]))
+    assert got.tolist() == [L.q[2, 1].tolist(), L.q[0, 2].tolist(), L.q[1, 0].tolist()]
+
+
+def test_expected_is_the_epsilon_greedy_mean_over_allowed_actions():
+    L = learners(runs=2)
+    L.q[0, 0, :2] = [1.0, 3.0]  # state 0 allows two actions; the third is -inf
+    L.q[1, 1] = [1.0, 2.0, 6.0]
+    got = L.expected(np.array([0, 1]), np.array([0, 1]), np.array([0.2, 0.5]))
+    assert got[0] == pytest.approx(0.8 * 3.0 + 0.2 * (1.0 + 3.0) / 2, abs=1e-12)
+    assert got[1] == pytest.approx(0.5 * 6.0 + 0.5 * 9.0 / 3, abs=1e-12)
+
+
+def test_argmax_draws_only_among_the_tied_best():
+    L = learners(runs=3)
+    values = np.array([[0.0, 2.0, 2.0], [5.0, 1.0, 1.0], [1.0, 1.0, 1.0]])
+    rows = np.array([0, 1, 2])
+    seen = [set(), set(), set()]
+    for _ in range(200):
+        for i, x in enumerate(L.argmax(rows, values).tolist()):
+            seen[i].add(x)
+    assert seen == [{1, 2}, {0}, {0, 1, 2}]  # the only best takes no draw
+
+
+def test_argmax_uses_the_tied_runs_own_uniforms():
+    L = learners(runs=2)
+    values = np.array([[0.0, 1.0, 1.0], [3.0, 1.0, 1.0]])
+    mirror = engine.Draws([0, 1])
+    picks = L.argmax(np.array([0, 1]), values)
+    u = mirror.uniform(np.array([0]))  # run 0 is tied and draws; run 1 draws nothing
+    assert picks.tolist() == [1 + int(u[0] * 2), 0]
+    assert mirror.uniform(np.array([1])) == L.uniform(np.array([1]))  # run 1's stream intact
+
+
+def test_epsilon_greedy_explores_with_probability_epsilon_among_allowed_actions():
+    L = learners(runs=1000)
+    L.q[:, 1] = [0.0, 1.0, 0.0]  # the only best in state 1: action 1
+    rows, s = np.arange(1000), np.ones(1000, dtype=np.intp)
+    a = L.epsilon_greedy(rows, s, np.full(1000, 0.3))
+    # action 1 with probability 0.7 + 0.3 / 3, each other one 0.1: 1000 draws, SE <= 0.015
+    share = np.bincount(a, minlength=3) / 1000
+    assert abs(share[1] - 0.8) < 0.05 and abs(share[0] - 0.1) < 0.04
+    assert abs(share[2] - 0.1) < 0.04
+    a = L.epsilon_greedy(rows, np.zeros(1000, dtype=np.intp), np.ones(1000))
+    assert set(a.tolist()) == {0, 1}  # state 0 allows two actions only
+    a = L.epsilon_greedy(rows, s, np.zeros(1000))
+    assert set(a.tolist()) == {1}  # epsilon 0: greedy, its only best
+
+
+def test_epsilon_greedy_draws_as_the_box_draws():
+    """One uniform to explore, then a second only to explore or to break a tie."""
+    L = learners(runs=4)
+    L.q[:, 1] = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 1.0]]
+    mirror = engine.Draws([0, 1, 2, 3])
+    rows, s = np.arange(4), np.ones(4, dtype=np.intp)
+    eps = np.array([0.0, 0.0, 1.0, 0.0])
+    a = L.epsilon_greedy(rows, s, eps)
+    u1 = mirror.uniform(rows)
+    u2 = mirror.uniform(np.array([1, 2, 3]))
+    assert u1[2] < 1.0
+    assert a.tolist() == [1, int(u2[0] * 2), int(u2[1] * 3), int(u2[2] * 3)]
+    assert L.uniform(rows).tolist() == mirror.uniform(rows).tolist()  # no draw more, no less
+
+
+def test_draws_keep_each_runs_stream_and_normals_apart():
+    draws = engine.Draws([3, 4])
+    rng = [np.random.default_rng(3), np.random.default_rng(4)]
+    u = [rng[0].random(engine.BLOCK), rng[1].random(engine.BLOCK)]
+    assert draws.uniform(np.array([1])).tolist() == [u[1][0]]
+    assert draws.uniform(np.array([0, 1])).tolist() == [u[0][0], u[1][1]]
+    z = rng[0].standard_normal(engine.BLOCK)  # the normals' block comes after the uniforms'
+    assert draws.normal(np.array([0])).tolist() == [z[0]]
+    assert draws.uniform(np.array([0])).tolist() == [u[0][1]]
+
+
+def test_world_resets_to_the_only_start_without_a_draw_and_marks_first_actions():
+    mdp = maximization_bias()
+    world = engine.World(mdp, engine.Draws([1, 2]), 2)
+    (name, (ws, wanted)), = mdp.indicators.items()
+    rows = np.array([0, 1])
+    s = world.reset(rows)
+    assert s.tolist() == [ws, ws] == [int(np.flatnonzero(mdp.start)[0])] * 2
+    assert world.draws._u[1].tolist() == [engine.BLOCK, engine.BLOCK]  # no uniform drawn
+    other = 1 - wanted
+    world.step(rows, s, np.array([wanted, other]))
+    assert world.marks[name].tolist() == [1.0, 0.0]
+    world.step(rows, s, np.array([other, wanted]))  # not the first action any more
+    assert world.marks[name].tolist() == [1.0, 0.0]
+    world.reset(np.array([0]))
+    assert world.marks[name].tolist() == [0.0, 0.0] and world.seen[ws].tolist() == [False, True]
+
+
+def test_the_deterministic_chain_steps_as_its_model_says():
+    mdp = chain()
+    world = engine.World(mdp, engine.Draws([0]), 3)
+    rows = np.array([0, 1, 2])
+    s_next, r, terminated = world.step(rows, np.array([0, 0, 1]), np.array([0, 1, 2]))
+    assert s_next.tolist() == [1, 2, 2] and r.tolist() == [1.0, 5.0, -1.0]
+    assert terminated.tolist() == [False, True, True]
+    assert world.sd is None and not world.stochastic.any()
+
+
+def test_a_lockstep_episode_by_hand_on_the_chain():
+    """Greedy Q-learning (epsilon 0) from Q = 0, alpha 0.5, gamma 0.9: each step draws one
+    uniform to explore and one to break the tie among the equal actions; the terminal step
+    does not bootstrap."""
+    mdp = chain()
+    _, update = box_and_update("q_learning")
+    p = options(ALGORITHMS["q_learning"].params, runs=1, episodes=1, epsilon=0.0, alpha=0.5,
+                gamma=0.9, **CONSTANT)
+    u = np.random.default_rng(0).random(8)
+    q = np.zeros((3, 3))
+    q[0, 2] = -np.inf
+    s, g, t, i = 0, 0.0, 0, 0
+    while True:
+        best = np.flatnonzero(q[s] == q[s].max())
+        i += 1  # the uniform compared with epsilon
+        a = int(best[int(u[i] * len(best))]) if len(best) > 1 else int(best[0])
+        i += len(best) > 1
+        (_, s_next, r, terminated), = [x for x in rl_core.core.mdp.to_model(mdp)[s][a]]
+        bootstrap = 0.0 if terminated else q[s_next].max()
+        q[s, a] += 0.5 * (r + 0.9 * bootstrap - q[s, a])
+        s, g, t = s_next, g + r, t + 1
+        if terminated:
+            break
+    snap, = engine.lockstep(mdp, p, 0, update)
+    assert snap.q.tolist() == q.tolist()
+    assert (snap.metrics["episode_return"], snap.metrics["episode_length"]) == (g, t)
+    assert snap.status == "budget_exhausted"
+
+
+def test_lockstep_metrics_are_the_mean_and_standard_error_over_the_runs():
+    mdp = chain()
+    _, update = box_and_update("sarsa")
+    p = options(ALGORITHMS["sarsa"].params, runs=3, episodes=3, epsilon=0.5, alpha=0.5,
+                **CONSTANT)
+    one = [list(engine.lockstep(mdp, SimpleNamespace(**{**vars(p), "runs": 1}), 7 + i,
+                                update)) for i in range(3)]
+    snaps = list(engine.lockstep(mdp, p, 7, update))
+    for e, snap in enumerate(snaps):
+        returns = [run[e].metrics["episode_return"] for run in one]
+        assert snap.metrics["episode_return"] == pytest.approx(np.mean(returns), abs=1e-12)
+        assert snap.metrics["episode_return_se"] == pytest.approx(
+            np.std(returns, ddof=1) / np.sqrt(3), abs=1e-12)
+        assert isinstance(snap.metrics["episode_length"], float)
+        assert snap.metrics["episode_length"] == np.mean(
+            [run[e].metrics["episode_length"] for run in one])
+        assert snap.q.tolist() == one[0][e].q.tolist()  # run 0's table
+
+
+def test_control_blocks_are_the_box_over_a_few_episodes():
+    for name, given in (("mc_control_es", {"episodes": 40}),
+                        ("mc_off_policy_control", {"episodes": 40, "epsilon": 0.3,
+                                                   "epsilon_schedule": "linear"})):
+        mdp, alg = blackjack(), ALGORITHMS[name]
+        p = options(alg.params, runs=1, **given)
+        blocks = list(alg.blocks(mdp, p, 7))
+        assert [b.span for b in blocks] == [1, 2, 4, 8, 16, 9]
+        same_run(list(units(blocks)), list(alg.run(mdp, p, 7)))
+        assert blocks[-1].status == "budget_exhausted"
