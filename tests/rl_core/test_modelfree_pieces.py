@@ -160,3 +160,228 @@ def test_soft_behaviour_probabilities_sum_to_one():
         a, b = policies.soft_behaviour(q, [[0, 1, 2, 3]], draws(u1, u2))(0, 0.2)
         probs[a] = b
     assert sorted(probs) == [0, 1, 2, 3] and sum(probs.values()) == pytest.approx(1.0)
+
+
+# -- snapshots.py --------------------------------------------------------------------------
+
+
+def control_snapshots(episodes: int = 3):
+    from rl_core.modelfree.snapshots import Snapshots
+
+    mdp = chain()
+    table = Table(mdp, 0.0, None)
+    return mdp, table, Snapshots(mdp, table, episodes, None, None, of_next="max Q")
+
+
+def test_a_steps_snapshot_has_the_whole_tables_first_then_the_row_it_changed():
+    mdp, table, snaps = control_snapshots()
+    first = snaps.emit(1, 1, 0, 1, 5.0, 2, True, target=5.0)
+    assert first.q.tolist() == table.q and first.q_rows == {}  # the whole tables, once
+    assert first.note == "Episode 1, step 1: 0 a1 \u2192 2, reward 5"
+    assert (first.kind, first.iteration, first.step, first.updated) == ("step", 1, 1, (0,))
+    assert first.terms == {"s": 0, "a": 1, "r": 5.0, "s_next": 2, "terminated": True,
+                           "target": 5.0}
+    table.q[1] = [2.0, 4.0, 4.0]
+    snaps.total = 10  # steps of the episodes before this one
+    later = snaps.emit(2, 3, 1, 2, -1.0, 2, True, target=-1.0)
+    assert later.q is None and later.step == 13
+    assert later.q_rows == {1: (2.0, 4.0, 4.0)} and later.v_rows == {1: 4.0}
+    assert later.pi_rows == {1: (0.0, 0.5, 0.5)}  # ties share the greedy policy
+    assert later.note == "Episode 2, step 3: 1 a2 \u2192 2, reward \u22121"
+    bare = snaps.emit(2, 4, 1, 0, 2.0, 2, True)  # a step without an update: no rows
+    assert bare.q_rows == {} and bare.v_rows == {} and bare.pi_rows == {}
+
+
+def test_a_td_updates_snapshot_carries_its_terms():
+    _, _, snaps = control_snapshots()
+    snap = snaps.td_update(1, 2, 0, 0, 1.0, 1, False, 1.9, 0.5, 0.25, 1.0, epsilon=0.1)
+    assert snap.terms == {"s": 0, "a": 0, "r": 1.0, "s_next": 1, "terminated": False,
+                          "target": 1.9, "error": pytest.approx(1.4), "old": 0.5,
+                          "alpha": 0.25, "bootstrap": 1.0, "of_next": "max Q",
+                          "epsilon": 0.1}
+
+
+def test_a_prediction_steps_snapshot_shows_v_and_the_evaluated_policy():
+    from rl_core.modelfree.snapshots import Snapshots
+
+    mdp = chain()
+    table = Table(mdp, 0.0, None)
+    pi = mdp.policy("random")
+    snaps = Snapshots(mdp, table, 2, pi, None)
+    first = snaps.td_update(1, 1, 0, 0, 1.0, 1, False, 1.0, 0.0, 0.5, 0.0)
+    assert first.terms["table"] == "V" and first.v.tolist() == [0.0, 0.0, 0.0]
+    assert first.pi is pi
+    table.v[0] = 0.5
+    later = snaps.td_update(1, 2, 0, 0, 1.0, 1, False, 1.0, 0.5, 0.5, 0.0)
+    assert later.v_rows == {0: 0.5} and later.q_rows == {} and later.v is None
+
+
+def test_an_episodes_end_counts_its_steps_and_says_how_it_ended():
+    mdp, table, snaps = control_snapshots(episodes=2)
+    table.q[0] = [1.0, 1.0, -np.inf]
+    end = snaps.episode_end(1, 5.0, 1, True, epsilon=0.1)
+    assert end.kind == "episode" and end.iteration == 1 and end.step == 1
+    assert end.note == "Episode 1: return 5 in 1 step; it reached a terminal state"
+    assert dict(end.metrics) == {"episode_return": 5.0, "episode_length": 1, "epsilon": 0.1}
+    assert end.status is None and end.results == {}
+    assert end.pi[0].tolist() == [0.5, 0.5, 0.0] and end.v.tolist() == [1.0, 0.0, 0.0]
+    table.q[0][0] = 9.0  # the episode's tables are its own, not the table's later values
+    assert end.q[0, 0] == 1.0
+    last = snaps.episode_end(2, -0.5, 7, False)
+    assert last.step == 8 and snaps.total == 8
+    assert last.note == "Episode 2: return \u22120.5 in 7 steps; it was cut at 7 steps"
+    assert last.status == "budget_exhausted"
+    assert last.results == {"outcome": "finished: 2 episodes"}
+    step = snaps.emit(3, 1, 0, 0, 1.0, 1, False, target=1.0)
+    assert step.q is None  # after an episode's end only changed rows
+
+
+def test_greedy_tables_share_the_policy_among_ties_and_v_is_the_max():
+    from rl_core.modelfree.snapshots import greedy_tables
+
+    mdp = chain()
+    q, pi, v = greedy_tables([1.0, 2.0, -np.inf, 3.0, 3.0, 3.0 - 1e-13, 0.0, 0.0, 0.0], mdp)
+    assert q.shape == (3, 3) and q[1, 0] == 3.0
+    assert pi.tolist() == [[0.0, 1.0, 0.0], [1 / 3, 1 / 3, 1 / 3], [1 / 3, 1 / 3, 1 / 3]]
+    assert v.tolist() == [2.0, 3.0, 0.0]
+    with pytest.raises(ValueError):
+        pi[0, 0] = 1.0
+
+
+# -- episodes.py ---------------------------------------------------------------------------
+
+
+def test_an_episodes_limit_is_max_steps_else_the_environments_else_ten_thousand():
+    from rl_core.modelfree.episodes import Episodes
+
+    mdp = chain()
+    p = options(ALGORITHMS["sarsa"].params)
+    gen = np.random.default_rng(0)
+    assert Episodes(mdp, p, gen).limit == 10_000
+    assert Episodes(mdp, options(ALGORITHMS["sarsa"].params, max_steps=7), gen).limit == 7
+    timed = from_model({0: {0: [(1.0, 0, 1.0, False)]}}, start=[1.0], action_labels=("a",),
+                       time_limit=30)
+    assert Episodes(timed, p, gen).limit == 30
+    assert Episodes(timed, options(ALGORITHMS["sarsa"].params, max_steps=5), gen).limit == 5
+    assert Episodes(mdp, p, gen).indicators is None
+
+
+# -- runs.py -------------------------------------------------------------------------------
+
+
+def test_mean_and_standard_error_of_the_mean():
+    from rl_core.modelfree.runs import mean_and_se
+
+    assert mean_and_se([3.0]) == (3.0, 0.0)
+    mean, se = mean_and_se([1.0, 2.0, 3.0, 6.0])
+    assert mean == 3.0  # sample sd sqrt(14 / 3), over sqrt(4)
+    assert se == pytest.approx(np.sqrt(14 / 3) / 2, abs=1e-12)
+
+
+def test_rms_error_over_the_live_states_against_the_exact_values():
+    from rl_core.modelfree.runs import rms_error
+
+    exact, live = np.array([0.0, 1.0, 0.5, 9.0]), np.array([0, 2])
+    assert rms_error([0.5, 0.0, 0.2, 0.0], None, live) == {}
+    got = rms_error([0.5, 0.0, 0.2, 0.0], exact, live)["rms_error"]
+    assert got == pytest.approx(np.sqrt((0.5 ** 2 + 0.3 ** 2) / 2), abs=1e-12)
+    one = np.array([2])
+    assert rms_error([0.5, 0.0, 0.2, 0.0], exact, one)["rms_error"] == pytest.approx(0.3)
+    # another run's exact values (the same shape, other numbers) are not the cached ones
+    other = np.array([1.0, 1.0, 1.0, 1.0])
+    assert rms_error([0.5, 0.0, 0.2, 0.0], other, live)["rms_error"] == pytest.approx(
+        np.sqrt((0.5 ** 2 + 0.8 ** 2) / 2), abs=1e-12)
+    for _ in range(20):  # many runs' values: each one's own
+        fresh, where = np.random.default_rng(0).random(4), np.array([1, 3])
+        assert rms_error([0.0] * 4, fresh, where)["rms_error"] == pytest.approx(
+            np.sqrt((fresh[1] ** 2 + fresh[3] ** 2) / 2), abs=1e-12)
+
+
+def test_repeat_at_step_granularity_goes_step_by_step_even_for_many_runs():
+    alg = ALGORITHMS["q_learning"]
+    p = options(alg.params, runs=100, episodes=2, alpha=0.5, alpha_schedule="constant",
+                granularity="step")
+    snaps = list(alg.run(chain(), p, 0))
+    kinds = [s.kind for s in snaps]
+    assert kinds.count("episode") == 2 and kinds.count("step") >= 2
+    assert snaps[-1].metrics["episode_return_se"] >= 0.0
+
+
+def test_repeat_runs_a_study_of_alpha_side_by_side_with_its_per_value_means():
+    alg = ALGORITHMS["sarsa"]
+    p = options(alg.params, runs=50, episodes=3, alpha_schedule="constant",
+                per_run_window="2:3")
+    p.per_value = ("alpha", [0.1, 0.9])
+    snaps = list(alg.run(chain(), p, 0))
+    per_value = snaps[-1].results["per_value"]
+    assert len(per_value) == 2 and len(per_value[0]["episode_return"]) == 50
+    for x, got in zip((0.1, 0.9), per_value, strict=True):
+        one = options(alg.params, runs=50, episodes=3, alpha_schedule="constant", alpha=x,
+                      per_run_window="2:3")
+        want = list(alg.run(chain(), one, 0))[-1].results["per_run"]
+        assert np.array_equal(got["episode_return"], want["episode_return"])
+    few = options(alg.params, runs=2, episodes=3, alpha_schedule="constant",
+                  per_run_window="2:3")
+    few.per_value = ("alpha", [0.1, 0.9])  # 4 runs in all: each value goes on its own
+    assert "per_value" not in list(alg.run(chain(), few, 0))[-1].results
+
+
+# -- mc.py ---------------------------------------------------------------------------------
+
+
+def test_returns_are_discounted_backwards_and_first_visit_keeps_the_earliest():
+    from rl_core.modelfree.mc import returns
+
+    steps = [(0, 0, 1.0), (1, 0, 2.0), (0, 1, 4.0)]  # state 0 visited at t = 0 and t = 2
+    # G_2 = 4, G_1 = 2 + 0.5 * 4 = 4, G_0 = 1 + 0.5 * 4 = 3
+    assert returns(steps, 0.5, first_visit=False) == [(0, 4.0), (1, 4.0), (0, 3.0)]
+    assert returns(steps, 0.5, first_visit=True) == [(1, 4.0), (0, 3.0)]
+    assert returns([], 0.5, first_visit=True) == []
+
+
+def test_generate_stops_at_the_limit_or_the_terminal_and_chooses_after_the_first_action():
+    from rl_core.modelfree.control_blocks import finished
+    from rl_core.modelfree.learner import Learner
+    from rl_core.modelfree.mc import generate
+
+    mdp = chain()
+    agent = Learner(mdp, options(ALGORITHMS["mc_control"].params, max_steps=5),
+                    np.random.default_rng(0))
+    chosen = []
+
+    def loop(s: int) -> int:  # 0 -a0-> 1 -a1-> 0 -a0-> ...: never ends
+        chosen.append(s)
+        return 1 if s == 1 else 0
+
+    steps, terminated = finished(generate(agent, 1, 0, loop))
+    assert steps == [(0, 0, 1.0), (1, 1, 0.0), (0, 0, 1.0), (1, 1, 0.0), (0, 0, 1.0)]
+    # the action after the cut's state is chosen too (a draw the box's stream counts on)
+    assert not terminated and chosen == [0, 1, 0, 1, 0, 1]
+    chosen.clear()
+    steps, terminated = finished(generate(agent, 1, 0, loop, first_action=1))
+    assert (steps, terminated, chosen) == ([(0, 1, 5.0)], True, [])
+    watched = generate(agent, 4, 1, loop, first_action=0, watch=True)
+    snap = next(watched)
+    assert snap.note == "Episode 4, step 1: 1 a0 \u2192 2, reward 2" and snap.terms["terminated"]
+    with pytest.raises(StopIteration) as stop:
+        next(watched)
+    assert stop.value.value == ([(1, 0, 2.0)], True)
+
+
+def test_replay_gives_a_recorded_episodes_steps_with_their_next_states():
+    from rl_core.modelfree.learner import Learner
+    from rl_core.modelfree.mc import replay
+
+    agent = Learner(chain(), options(ALGORITHMS["mc_prediction"].params),
+                    np.random.default_rng(0), evaluating=chain().policy("random"))
+    recorded = ([(0, 0, 1.0), (1, 0, 2.0)], 2, True)
+    watched = replay(agent, 3, recorded, watch=True)
+    first, second = next(watched), next(watched)
+    assert (first.terms["s_next"], first.terms["terminated"]) == (1, False)
+    assert (second.terms["s_next"], second.terms["terminated"]) == (2, True)
+    assert second.note == "Episode 3, step 2: 1 a0 \u2192 2, reward 2"
+    with pytest.raises(StopIteration) as stop:
+        next(watched)
+    assert stop.value.value == (recorded[0], True)
+    cut = replay(agent, 1, ([(0, 0, 1.0)], 1, False), watch=True)
+    assert next(cut).terms["terminated"] is False  # cut: its last step does not terminate
