@@ -385,3 +385,84 @@ def test_replay_gives_a_recorded_episodes_steps_with_their_next_states():
     assert stop.value.value == (recorded[0], True)
     cut = replay(agent, 1, ([(0, 0, 1.0)], 1, False), watch=True)
     assert next(cut).terms["terminated"] is False  # cut: its last step does not terminate
+
+
+# -- explain.py ----------------------------------------------------------------------------
+
+
+def line_world() -> TabularMDP:
+    """0 -go-> 1 (reward 1), 1 -go-> terminal 2 (reward 2): one allowed action, no draws."""
+    end = [(1.0, 2, 0.0, True)]
+    model = {0: {0: [(1.0, 1, 1.0, False)], 1: end}, 1: {0: [(1.0, 2, 2.0, True)], 1: end},
+             2: {0: end, 1: end}}
+    allowed = np.array([[True, False], [True, False], [True, True]])
+    return from_model(model, start=[1.0, 0.0, 0.0], action_labels=("go", "x"),
+                      allowed=allowed, name="line")
+
+
+def explain(name: str, s: int, upto: int, **given):
+    alg = ALGORITHMS[name]
+    p = options(alg.params + (alg.runs,), **{"gamma": 0.9, "alpha": 0.5, "episodes": 2,
+                                              **given})
+    return alg.explain(alg, line_world(), p, 0, s, upto)
+
+
+def test_the_explain_panel_of_a_q_learning_update_by_hand():
+    """Episode 1: Q(0) <- 0.5 (target 1 + 0.9 x 0), Q(1) <- 1 (target 2, terminal); episode
+    2's first update: target 1 + 0.9 x 1 = 1.9, error 1.4, new 0.5 + 0.5 x 1.4 = 1.2."""
+    out = explain("q_learning", 0, 2, epsilon=0.0, alpha_schedule="constant")
+    assert out["heading"] == "Q-learning (S&B 6.5), episode 2"
+    assert out["state_name"] == "0" and out["table"] is None and out["shown"] is None
+    assert out["note"] == "Episode 2: return 3 in 2 steps; it reached a terminal state"
+    assert out["equation"] == "Q(S, go) ← Q(S, go) + α [R + γ maxₐ Q(S′, a) − Q(S, go)]"
+    assert out["context"] == ("In 0 the agent took go, got R = 1 and landed in 1 "
+                              "(episode 2, step 3).")
+    assert out["lines"] == [
+        {"name": "TD target", "expression": "R + γ × maxₐ Q(S′, a) = 1 + 0.9 × 1",
+         "value": pytest.approx(1.9)},
+        {"name": "TD error δ", "expression": "target − Q(S, go) = 1.9 − 0.5",
+         "value": pytest.approx(1.4)},
+        {"name": "step size α", "expression": "constant", "value": 0.5},
+        {"name": "new Q(S, go)", "expression": "0.5 + 0.5 × 1.4", "value": pytest.approx(1.2)}]
+    assert out["value"] == {"name": "new Q(S, go)", "value": pytest.approx(1.2)}
+    assert out["numbers"] == {"episode": 2.0, "step": 3.0, "s": 0.0, "a": 0.0, "r": 1.0,
+                              "s_next": 1.0, "target": pytest.approx(1.9),
+                              "error": pytest.approx(1.4), "old": 0.5, "alpha": 0.5,
+                              "bootstrap": 1.0, "epsilon": 0.0}
+    assert out["update"]["terminated"] is False
+
+
+def test_the_explain_panel_of_a_terminal_update_and_of_a_state_not_updated_yet():
+    out = explain("sarsa", 1, 1, epsilon=0.0, alpha_schedule="1/n", granularity="step")
+    assert out["message"] == "No update of this state has happened yet in this run."
+    assert out["lines"] == [] and out["value"] is None
+    assert out["heading"] == "Sarsa (S&B 6.4), episode 1, step 1"
+    out = explain("sarsa", 1, 2, epsilon=0.0, alpha_schedule="1/n", granularity="step")
+    assert out["context"] == ("In 1 the agent took go, got R = 2 and landed in 2, which ends "
+                              "the episode (no bootstrap) (episode 1, step 2).")
+    assert out["lines"][0] == {"name": "TD target", "expression": "R", "value": 2.0}
+    assert out["lines"][2] == {"name": "step size α", "expression": "1/n", "value": 1.0}
+    assert out["value"] == {"name": "new Q(S, go)", "value": 2.0}
+
+
+def test_the_explain_panel_of_td0_adds_the_exact_value_of_the_policy():
+    out = explain("td0", 0, 2, alpha_schedule="constant")
+    assert out["equation"] == "V(S) ← V(S) + α [R + γ V(S′) − V(S)]"
+    assert out["lines"][-1] == {"name": "exact v_π(S)",  # 1 + 0.9 x 2; new V(0) is 1.2
+                                "expression": "of random, solving the model; error −1.6",
+                                "value": pytest.approx(2.8)}
+    assert out["value"] == {"name": "new V(S)", "value": pytest.approx(1.2)}
+
+
+def test_the_explain_panel_of_a_monte_carlo_update_reads_the_return_and_its_visit():
+    out = explain("mc_prediction", 0, 2)  # G = 1 + 0.9 x 2 = 2.8 each episode, alpha 1/n
+    assert out["equation"] == "V(S) ← V(S) + α [G − V(S)]"
+    assert out["context"] == ("In episode 2 the return from this visit of 0 was G = 2.8 "
+                              "(visit 2; with α = 1/n this is the running average of "
+                              "returns).")
+    assert out["lines"][:4] == [
+        {"name": "return G", "expression": "G ← γG + R, backwards", "value": pytest.approx(2.8)},
+        {"name": "error", "expression": "target − V(S) = 2.8 − 2.8", "value": 0.0},
+        {"name": "step size α", "expression": "1/n", "value": 0.5},
+        {"name": "new V(S)", "expression": "2.8 + 0.5 × 0", "value": pytest.approx(2.8)}]
+    assert out["lines"][4]["expression"] == "of random, solving the model; error 0"
