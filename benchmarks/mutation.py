@@ -59,6 +59,13 @@ SELECTION: dict[str, list[str]] = {
         "test_dp.py", "test_bandits.py", "test_dp_statuses.py",
         "test_policy_iteration_steps.py")]],
     "rl_core/modelfree/": MODELFREE,
+    # The families' and the core's files (mutation-b): each its own tests and the fast tests
+    # written from its survivors (test_bandit_lockstep.py, test_dp_backup.py, ...).
+    "rl_core/bandits/": [T + f for f in ("test_bandits.py", "test_bandit_lockstep.py",
+                                         "test_study_window.py")],
+    "rl_core/dp/": [T + f for f in (
+        "test_dp.py", "test_dp_statuses.py", "test_policy_iteration_steps.py",
+        "test_explain.py", "test_dp_backup.py", "test_gambler.py")],
 }
 # Left out of every selection: each takes a second or more, and mutmut would run it for every
 # mutant it reaches; faster tests pin the same lines (a node id's prefix: every parameter).
