@@ -48,8 +48,9 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
         source_v, source = before, "V as it was just before this backup (in place: one array)"
         if current.kind == "sweep":
             # The sweep goes through the states in order: when s was backed up, the states
-            # before it held this sweep's values and the rest the previous sweep's.
-            source_v = np.concatenate([current.v[:s], before[s:]])
+            # before it held this sweep's values and the rest the previous sweep's (at
+            # granularity state, ``before`` already holds this sweep's backups).
+            source_v = np.concatenate([current.v[:s], last_sweep[s:]])
     else:
         source_v = last_sweep
         source = (f"V of sweep {current.iteration - 1} (two arrays: the old one is read, the "
