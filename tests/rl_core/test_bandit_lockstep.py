@@ -267,6 +267,7 @@ def test_a_testbed_describes_its_arms_and_tasks():
                        "testbed": "gaussian", "k": 2, "steps": 5, "actions": ["1", "2"],
                        "contexts": 3, "show_context": False,
                        "view_options": {"k": 2, "contexts": 3}}
+    assert Bandit(k=2, contexts=2).describe()["view"] == "contexts"  # two tasks are several
     assert Bandit().reward_sd == 1.0 and Bandit(kind="nonstationary").reward_sd == 1.0
     assert Bandit(kind="bernoulli").reward_sd is None
 
