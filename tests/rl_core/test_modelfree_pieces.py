@@ -297,33 +297,69 @@ def test_rms_error_over_the_live_states_against_the_exact_values():
             np.sqrt((fresh[1] ** 2 + fresh[3] ** 2) / 2), abs=1e-12)
 
 
+def box_and_update(name: str):
+    from tests.rl_core.test_lockstep import box_and_update
+
+    return box_and_update(name)
+
+
 def test_repeat_at_step_granularity_goes_step_by_step_even_for_many_runs():
-    alg = ALGORITHMS["q_learning"]
-    p = options(alg.params, runs=100, episodes=2, alpha=0.5, alpha_schedule="constant",
-                granularity="step")
-    snaps = list(alg.run(chain(), p, 0))
+    """``repeat`` is called here, not at the registry's import, so that mutation testing
+    sees this test reach the run it makes."""
+    from rl_core.modelfree.runs import repeat
+
+    box, update = box_and_update("q_learning")
+    run = repeat(box, lockstep=update)
+    p = options(ALGORITHMS["q_learning"].params, runs=100, episodes=2, alpha=0.5,
+                alpha_schedule="constant", granularity="step")
+    snaps = list(run(chain(), p, 0))
     kinds = [s.kind for s in snaps]
     assert kinds.count("episode") == 2 and kinds.count("step") >= 2
     assert snaps[-1].metrics["episode_return_se"] >= 0.0
+    assert [s.iteration for s in snaps if s.kind == "episode"] == [1, 2]
+
+
+def test_repeat_many_runs_are_the_box_s_runs_and_one_run_is_the_box():
+    from rl_core.modelfree.runs import repeat, repeated
+
+    box, update = box_and_update("sarsa")
+    run = repeat(box, lockstep=update)
+    p = options(ALGORITHMS["sarsa"].params, runs=100, episodes=2, alpha=0.5,
+                alpha_schedule="constant")
+    got = list(run(chain(), p, 5))
+    want = list(repeated(lambda gen: box(chain(), p, gen), 100, 5))
+    assert [s.metrics for s in got] == [s.metrics for s in want]
+    assert got[-1].status == "budget_exhausted" and got[-1].q.tolist() == want[-1].q.tolist()
+    one = options(ALGORITHMS["sarsa"].params, runs=1, episodes=2)
+    alone = list(run(chain(), one, 5))
+    assert [s.metrics for s in alone] == [s.metrics for s in box(chain(), one,
+                                                                   np.random.default_rng(5))]
+    assert "episode_return_se" not in alone[-1].metrics
 
 
 def test_repeat_runs_a_study_of_alpha_side_by_side_with_its_per_value_means():
-    alg = ALGORITHMS["sarsa"]
-    p = options(alg.params, runs=50, episodes=3, alpha_schedule="constant",
-                per_run_window="2:3")
+    from rl_core.modelfree.runs import repeat
+
+    box, update = box_and_update("sarsa")
+    run = repeat(box, lockstep=update)
+    params = ALGORITHMS["sarsa"].params + ALGORITHMS["sarsa"].hidden
+    p = options(params, runs=50, episodes=3, alpha_schedule="constant", per_run_window="2:3")
     p.per_value = ("alpha", [0.1, 0.9])
-    snaps = list(alg.run(chain(), p, 0))
+    snaps = list(run(chain(), p, 0))
+    assert [s.iteration for s in snaps] == [1, 2, 3]
     per_value = snaps[-1].results["per_value"]
     assert len(per_value) == 2 and len(per_value[0]["episode_return"]) == 50
     for x, got in zip((0.1, 0.9), per_value, strict=True):
-        one = options(alg.params, runs=50, episodes=3, alpha_schedule="constant", alpha=x,
+        one = options(params, runs=50, episodes=3, alpha_schedule="constant", alpha=x,
                       per_run_window="2:3")
-        want = list(alg.run(chain(), one, 0))[-1].results["per_run"]
+        want = list(run(chain(), one, 0))[-1].results["per_run"]
         assert np.array_equal(got["episode_return"], want["episode_return"])
-    few = options(alg.params, runs=2, episodes=3, alpha_schedule="constant",
-                  per_run_window="2:3")
-    few.per_value = ("alpha", [0.1, 0.9])  # 4 runs in all: each value goes on its own
-    assert "per_value" not in list(alg.run(chain(), few, 0))[-1].results
+    for runs, sweep in ((2, ("alpha", [0.1, 0.9])), (50, ("gamma", [0.5, 0.9]))):
+        few = options(params, runs=runs, episodes=3, alpha_schedule="constant",
+                      per_run_window="2:3")
+        few.per_value = sweep  # 4 runs in all, or not alpha nor epsilon: one value alone
+        last = list(run(chain(), few, 0))[-1]
+        assert "per_value" not in last.results and "per_run" in last.results
 
 
 # -- mc.py ---------------------------------------------------------------------------------
@@ -466,3 +502,37 @@ def test_the_explain_panel_of_a_monte_carlo_update_reads_the_return_and_its_visi
         {"name": "step size α", "expression": "1/n", "value": 0.5},
         {"name": "new V(S)", "expression": "2.8 + 0.5 × 0", "value": pytest.approx(2.8)}]
     assert out["lines"][4]["expression"] == "of random, solving the model; error 0"
+
+
+# -- params.py -----------------------------------------------------------------------------
+
+
+def test_the_budget_and_the_policy_checks_name_the_parameter_and_say_why():
+    from types import SimpleNamespace
+
+    from rl_core.core.protocol import ParamError
+    from rl_core.modelfree.params import check_budget, check_policy, check_prediction
+
+    limits = SimpleNamespace(max_episodes=100)
+    problem = SimpleNamespace(policy_names=("random", "stick_20"))
+    check_budget({"episodes": 50, "runs": 2}, problem, limits)  # 100: at the limit
+    with pytest.raises(ParamError) as err:
+        check_budget({"episodes": 51, "runs": 2}, problem, limits)
+    assert (err.value.param, err.value.value) == ("episodes", 51)
+    assert err.value.message == ("runs x episodes = 102 is over the limit of 100 "
+                                 "(RLC_MAX_EPISODES)")
+    check_policy({"policy": "stick_20"}, problem, limits)
+    with pytest.raises(ParamError) as err:
+        check_policy({"policy": "stick_21"}, problem, limits)
+    assert (err.value.param, err.value.value) == ("policy", "stick_21")
+    assert err.value.message == "policy must be one of random, stick_20; got 'stick_21'"
+    with pytest.raises(ParamError) as err:
+        check_policy({"target": "greedy"}, problem, limits, name="target")
+    assert err.value.param == "target" and err.value.message.startswith("target must be")
+    good = {"episodes": 10, "runs": 1, "policy": "random"}
+    check_prediction(good, problem, limits)
+    for bad, name in (({**good, "episodes": 101}, "episodes"), ({**good, "policy": "x"},
+                                                                "policy")):
+        with pytest.raises(ParamError) as err:
+            check_prediction(bad, problem, limits)
+        assert err.value.param == name
