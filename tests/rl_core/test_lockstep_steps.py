@@ -56,7 +56,7 @@ def test_a_short_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, s
     snaps = list(engine.study(mdp, p, 4, update, (2, 4), sweep, values))
     assert [s.iteration for s in snaps] == [e for _ in range(0, len(values), 2)
                                             for e in range(1, 6)]
-    assert [s.status for s in snaps[:-1]] == [None] * (len(snaps) - 1)
+    assert [(s.status, s.results) for s in snaps[:-1]] == [(None, {})] * (len(snaps) - 1)
     last = snaps[-1]
     assert last.status == "budget_exhausted" and last.kind == "step" and last.step == 5
     assert last.results["outcome"] == f"finished: 5 episodes at each of {len(values)} values"
@@ -69,6 +69,9 @@ def test_a_short_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, s
         assert got.keys() == want.results["per_run"].keys()
         for key, value in want.results["per_run"].items():
             assert np.array_equal(got[key], value), (x, key)
+    p = options(ALGORITHMS[name].params, runs=3, **given)  # 3 runs a value: one per engine
+    notes = {s.note for s in engine.study(mdp, p, 4, update, (2, 4), sweep, values[:2])}
+    assert notes == {f"Episode {e} at {sweep} = {x:g}" for e in range(1, 6) for x in values[:2]}
 
 
 @pytest.mark.parametrize("make", [blackjack, maximization_bias])

@@ -128,6 +128,8 @@ def test_a_policy_sampler_draws_from_the_states_own_row():
     assert act(1) == 1  # u = 0.2 < 0.25
     assert act(1) == 2  # u = 0.25: bisect right, pi's mass [0, 0.25) is action 1
     assert act(0) == 1 and act(0) == 1
+    three = policies.policy_sampler(np.array([[0.2, 0.3, 0.5]]), draws(0.1, 0.4, 0.6, 0.99))
+    assert [three(0) for _ in range(4)] == [0, 1, 2, 2]  # cumulative 0.2, 0.5 (then 1)
 
 
 def test_following_uses_the_equiprobable_draws_only_for_the_random_policy():
