@@ -99,7 +99,29 @@ class Equivalent(NamedTuple):
     reason: str
 
 
+LOCKSTEP, POLICIES = "rl_core/modelfree/lockstep.py", "rl_core/modelfree/policies.py"
+# The lockstep engine's snapshots come from Snapshots.episode_snapshot alone, which reads
+# neither the MDP nor the table it was given.
+_SNAPS = "snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)"
+# A study reads only each episode's columns: whether run 0's tables are kept (and run 0 held
+# back while AHEAD episodes ahead) changes what is kept in memory, not a number.
+_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {})"
+# U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
+# 2**-53 at most, so "<" and "<=" against it draw the same actions.
+_DRAW = "a draw equal to the threshold has probability 2**-53 at most"
 EQUIVALENT: list[Equivalent] = [
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
+               "episode_snapshot does not read the MDP"),
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("Table(mdp, p.q0, None)", "None"),
+               "episode_snapshot does not read the table"),
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("p.q0", "None"),
+               "episode_snapshot does not read the table"),
+    *[Equivalent(LOCKSTEP, "study", _ADVANCE.format("keep=False"), _ADVANCE.format(keep),
+                 "a study does not read run 0's tables") for keep in ("keep=None", "keep=True",
+                                                                       "")],
+    Equivalent(POLICIES, "soft_behaviour",
+               "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
+               "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),
 ]
 
 # Run inside the copy: every mutant of the group's files, its status and (unless killed) its diff.
