@@ -538,3 +538,58 @@ def test_the_budget_and_the_policy_checks_name_the_parameter_and_say_why():
         with pytest.raises(ParamError) as err:
             check_prediction(bad, problem, limits)
         assert err.value.param == name
+
+
+def test_the_explain_panel_names_sarsas_next_action_and_rounds_alpha_to_three_digits():
+    out = explain("sarsa", 0, 1, epsilon=0.0, alpha_schedule="constant", granularity="step")
+    assert out["lines"][0] == {"name": "TD target",
+                               "expression": "R + γ × Q(S′, A′) (a′ = go) = 1 + 0.9 × 0",
+                               "value": 1.0}
+    # TD(0), alpha 1/n: V(0) = 1, then 1.9 (alpha 1/2), then 1.9 + (1/3)(2.8 - 1.9) = 2.2
+    out = explain("td0", 0, 3, alpha_schedule="1/n", episodes=3)
+    assert out["lines"][2] == {"name": "step size α", "expression": "1/n",
+                               "value": pytest.approx(1 / 3)}
+    assert out["lines"][3] == {"name": "new V(S)", "expression": "1.9 + 0.333 × 0.9",
+                               "value": pytest.approx(2.2)}
+    assert out["lines"][4]["expression"] == "of random, solving the model; error −0.6"
+
+
+# -- episodes.py: the indicators watched through start and step ----------------------------
+
+
+def test_episodes_watch_the_first_action_in_a_watched_state_through_start_and_step():
+    import dataclasses
+
+    from rl_core.modelfree.episodes import Episodes
+
+    mdp = dataclasses.replace(chain(), indicators={"a1_first": (1, 1)})
+    episodes = Episodes(mdp, options(ALGORITHMS["sarsa"].params), np.random.default_rng(0))
+    assert episodes.start() == 0
+    assert episodes.env_step(0, 1) == (2, 5.0, True)  # state 1 not visited: no mark
+    assert episodes.indicators.take() == {"a1_first": 0.0}
+    for a, want in ((1, 1.0), (0, 0.0)):
+        assert episodes.start() == 0
+        episodes.env_step(0, 0)
+        episodes.env_step(1, a)  # the first action in state 1 this episode
+        episodes.env_step(0, 0)
+        episodes.env_step(1, 1 - a)  # a later one does not count
+        assert episodes.indicators.marks == {"a1_first": want}
+    episodes.indicators.marks["a1_first"] = 1.0
+    episodes.start()  # a new episode starts unmarked
+    assert episodes.indicators.marks == {"a1_first": 0.0}
+
+
+# -- batch.py ------------------------------------------------------------------------------
+
+
+def test_batch_td_bootstraps_from_a_state_the_batch_never_left_at_its_current_value():
+    from rl_core.modelfree.batch import Batch
+
+    batch = Batch(4, 0.5)
+    batch.transition(0, 1.0, 1, False)  # 0 -> 1, and 1 never left: V(1) stays 4
+    batch.transition(0, 3.0, 3, True)  # 0 -> terminal: no bootstrap
+    batch.transition(2, 0.0, 0, False)
+    v = [0.0, 4.0, 0.0, 9.0]
+    batch.td_values(v)
+    # V(0) = mean(1 + 0.5 x 4, 3 + 0) = 3; V(2) = 0 + 0.5 V(0) = 1.5
+    assert v == pytest.approx([3.0, 4.0, 1.5, 9.0], abs=1e-12)
