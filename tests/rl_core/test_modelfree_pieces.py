@@ -5,6 +5,7 @@ benchmarks/mutation.py runs them for every mutant of these files."""
 
 from __future__ import annotations
 
+import collections
 import itertools
 
 import numpy as np
@@ -593,3 +594,53 @@ def test_batch_td_bootstraps_from_a_state_the_batch_never_left_at_its_current_va
     batch.td_values(v)
     # V(0) = mean(1 + 0.5 x 4, 3 + 0) = 3; V(2) = 0 + 0.5 V(0) = 1.5
     assert v == pytest.approx([3.0, 4.0, 1.5, 9.0], abs=1e-12)
+
+
+# -- importance.py -------------------------------------------------------------------------
+
+
+def two_starts() -> TabularMDP:
+    """Start in 0 or 1 (1/2 each); terminals 2, 3, 4; rows with one, two and three outcomes
+    (so padded rows), and 1 -a2-> 0 going on (reward 7)."""
+    def end(s):
+        return {a: [(1.0, s, 0.0, True)] for a in range(3)}
+
+    model = {0: {0: [(0.4, 2, 1.0, True), (0.6, 3, 2.0, True)], 1: [(1.0, 4, 3.0, True)],
+                 2: [(1.0, 2, 9.0, True)]},
+             1: {0: [(1.0, 2, 8.0, True)],
+                 1: [(0.5, 2, 4.0, True), (0.25, 3, 5.0, True), (0.25, 4, 6.0, True)],
+                 2: [(1.0, 0, 7.0, False)]},
+             2: end(2), 3: end(3), 4: end(4)}
+    return from_model(model, start=[0.5, 0.5, 0.0, 0.0, 0.0], action_labels=("x", "y", "z"))
+
+
+def test_the_behaviour_policys_episodes_draw_each_row_as_b_and_the_model_say():
+    """40,000 episodes: each first step's (S, A, R) frequency within 5 standard errors
+    (at most 0.0024) of 1/2 b(A|S) p(R|S, A); rho and G_0 recomputed from the steps."""
+    from rl_core.modelfree.importance import Sampling, ratios
+
+    mdp = two_starts()
+    b = np.array([[0.3, 0.7, 0.0], [0.0, 0.25, 0.75]] + [[1 / 3] * 3] * 3)
+    pi = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]] + [[1 / 3] * 3] * 3)
+    ratio = ratios(pi, b)
+    assert ratio[:2].tolist() == [[1 / 0.3, 0.0, 0.0], [0.0, 0.0, 1 / 0.75]]
+    n = 40_000
+    rho, g0, kept = Sampling(mdp, b, ratio, 0.5).run(n, np.random.default_rng(3), 10, 1)
+    ep, s, a, r = kept[0]
+    assert ep.tolist() == list(range(n))
+    want = {(0, 0, 1.0): 0.06, (0, 0, 2.0): 0.09, (0, 1, 3.0): 0.35, (1, 1, 4.0): 0.0625,
+            (1, 1, 5.0): 0.03125, (1, 1, 6.0): 0.03125, (1, 2, 7.0): 0.375}
+    seen = collections.Counter(zip(s.tolist(), a.tolist(), r.tolist(), strict=True))
+    assert set(seen) == set(want)
+    for key, p in want.items():
+        assert abs(seen[key] / n - p) < 0.012, key
+    # each episode's rho_{0:T-1} and G_0 = sum_t 0.5^t R_{t+1}, from its own steps
+    my_rho, my_g = np.ones(n), np.zeros(n)
+    for t, (ep_t, s_t, a_t, r_t) in enumerate(kept):
+        my_rho[ep_t] *= ratio[s_t, a_t]
+        my_g[ep_t] += 0.5 ** t * r_t
+    assert np.allclose(rho, my_rho, rtol=1e-12, atol=0) and np.allclose(g0, my_g, atol=1e-12)
+    assert len(kept) == 2  # 1 -z-> 0 goes on for one more step
+    assert sorted(kept[1][0].tolist()) == np.flatnonzero((s == 1) & (a == 2)).tolist()
+    _, _, every_third = Sampling(mdp, b, ratio, 0.5).run(30, np.random.default_rng(3), 10, 3)
+    assert every_third[0][0].tolist() == list(range(10))  # episodes 0, 3, ..., 27 as 0..9
