@@ -119,6 +119,19 @@ EQUIVALENT: list[Equivalent] = [
     *[Equivalent(LOCKSTEP, "study", _ADVANCE.format("keep=False"), _ADVANCE.format(keep),
                  "a study does not read run 0's tables") for keep in ("keep=None", "keep=True",
                                                                        "")],
+    *[Equivalent(LOCKSTEP, "_advance", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
+                 "in range(1, episodes + 1)]", after, "epsilon of episode 0, or of episode "
+                 "episodes + 1, is never read: a run steps in episodes 1 to episodes")
+      for after in ("schedules[x.epsilon] = [1.0] + [epsilon_at(x, e) for e in range(1, "
+                    "episodes + 1)]", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
+                    "in range(1, episodes + 2)]")],
+    *[Equivalent(LOCKSTEP, "_advance", "t, g = np.zeros(n, dtype=np.int64), np.zeros(n)",
+                 f"t, g = np.zeros(n, {x}), np.zeros(n)", "step counts in float64 are exact "
+                 "(below 2**53) and are stored in float64 columns anyway")
+      for x in ("dtype=None", "")],
+    *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
+                 f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
+                 "choose A at the top of each step") for x in ("dtype=None", "")],
     Equivalent(POLICIES, "soft_behaviour",
                "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
                "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),

@@ -284,6 +284,8 @@ def test_a_lockstep_episode_by_hand_on_the_chain():
     snap, = engine.lockstep(mdp, p, 0, update)
     assert snap.q.tolist() == q.tolist()
     assert (snap.metrics["episode_return"], snap.metrics["episode_length"]) == (g, t)
+    assert set(snap.metrics) == {"episode_return", "episode_length", "epsilon"}  # no SE
+    assert type(snap.metrics["episode_length"]) is int  # as the box's (a frame says 2, not 2.0)
     assert snap.status == "budget_exhausted"
 
 
