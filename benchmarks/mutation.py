@@ -116,7 +116,42 @@ class Equivalent(NamedTuple):
     reason: str
 
 
+LOCKSTEP, POLICIES = "rl_core/modelfree/lockstep.py", "rl_core/modelfree/policies.py"
+# The lockstep engine's snapshots come from Snapshots.episode_snapshot alone, which reads
+# neither the MDP nor the table it was given.
+_SNAPS = "snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)"
+# A study reads only each episode's columns: whether run 0's tables are kept (and run 0 held
+# back while AHEAD episodes ahead) changes what is kept in memory, not a number.
+_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {})"
+# U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
+# 2**-53 at most, so "<" and "<=" against it draw the same actions.
+_DRAW = "a draw equal to the threshold has probability 2**-53 at most"
 EQUIVALENT: list[Equivalent] = [
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
+               "episode_snapshot does not read the MDP"),
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("Table(mdp, p.q0, None)", "None"),
+               "episode_snapshot does not read the table"),
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("p.q0", "None"),
+               "episode_snapshot does not read the table"),
+    *[Equivalent(LOCKSTEP, "study", _ADVANCE.format("keep=False"), _ADVANCE.format(keep),
+                 "a study does not read run 0's tables") for keep in ("keep=None", "keep=True",
+                                                                       "")],
+    *[Equivalent(LOCKSTEP, "_advance", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
+                 "in range(1, episodes + 1)]", after, "epsilon of episode 0, or of episode "
+                 "episodes + 1, is never read: a run steps in episodes 1 to episodes")
+      for after in ("schedules[x.epsilon] = [1.0] + [epsilon_at(x, e) for e in range(1, "
+                    "episodes + 1)]", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
+                    "in range(1, episodes + 2)]")],
+    *[Equivalent(LOCKSTEP, "_advance", "t, g = np.zeros(n, dtype=np.int64), np.zeros(n)",
+                 f"t, g = np.zeros(n, {x}), np.zeros(n)", "step counts in float64 are exact "
+                 "(below 2**53) and are stored in float64 columns anyway")
+      for x in ("dtype=None", "")],
+    *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
+                 f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
+                 "choose A at the top of each step") for x in ("dtype=None", "")],
+    Equivalent(POLICIES, "soft_behaviour",
+               "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
+               "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),
 ]
 
 # Run inside the copy: every mutant of the group's files, its status and (unless killed) its diff.

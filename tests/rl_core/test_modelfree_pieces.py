@@ -5,6 +5,7 @@ benchmarks/mutation.py runs them for every mutant of these files."""
 
 from __future__ import annotations
 
+import collections
 import itertools
 
 import numpy as np
@@ -128,6 +129,8 @@ def test_a_policy_sampler_draws_from_the_states_own_row():
     assert act(1) == 1  # u = 0.2 < 0.25
     assert act(1) == 2  # u = 0.25: bisect right, pi's mass [0, 0.25) is action 1
     assert act(0) == 1 and act(0) == 1
+    three = policies.policy_sampler(np.array([[0.2, 0.3, 0.5]]), draws(0.1, 0.4, 0.6, 0.99))
+    assert [three(0) for _ in range(4)] == [0, 1, 2, 2]  # cumulative 0.2, 0.5 (then 1)
 
 
 def test_following_uses_the_equiprobable_draws_only_for_the_random_policy():
@@ -297,33 +300,69 @@ def test_rms_error_over_the_live_states_against_the_exact_values():
             np.sqrt((fresh[1] ** 2 + fresh[3] ** 2) / 2), abs=1e-12)
 
 
+def box_and_update(name: str):
+    from tests.rl_core.test_lockstep import box_and_update
+
+    return box_and_update(name)
+
+
 def test_repeat_at_step_granularity_goes_step_by_step_even_for_many_runs():
-    alg = ALGORITHMS["q_learning"]
-    p = options(alg.params, runs=100, episodes=2, alpha=0.5, alpha_schedule="constant",
-                granularity="step")
-    snaps = list(alg.run(chain(), p, 0))
+    """``repeat`` is called here, not at the registry's import, so that mutation testing
+    sees this test reach the run it makes."""
+    from rl_core.modelfree.runs import repeat
+
+    box, update = box_and_update("q_learning")
+    run = repeat(box, lockstep=update)
+    p = options(ALGORITHMS["q_learning"].params, runs=100, episodes=2, alpha=0.5,
+                alpha_schedule="constant", granularity="step")
+    snaps = list(run(chain(), p, 0))
     kinds = [s.kind for s in snaps]
     assert kinds.count("episode") == 2 and kinds.count("step") >= 2
     assert snaps[-1].metrics["episode_return_se"] >= 0.0
+    assert [s.iteration for s in snaps if s.kind == "episode"] == [1, 2]
+
+
+def test_repeat_many_runs_are_the_box_s_runs_and_one_run_is_the_box():
+    from rl_core.modelfree.runs import repeat, repeated
+
+    box, update = box_and_update("sarsa")
+    run = repeat(box, lockstep=update)
+    p = options(ALGORITHMS["sarsa"].params, runs=100, episodes=2, alpha=0.5,
+                alpha_schedule="constant")
+    got = list(run(chain(), p, 5))
+    want = list(repeated(lambda gen: box(chain(), p, gen), 100, 5))
+    assert [s.metrics for s in got] == [s.metrics for s in want]
+    assert got[-1].status == "budget_exhausted" and got[-1].q.tolist() == want[-1].q.tolist()
+    one = options(ALGORITHMS["sarsa"].params, runs=1, episodes=2)
+    alone = list(run(chain(), one, 5))
+    assert [s.metrics for s in alone] == [s.metrics for s in box(chain(), one,
+                                                                   np.random.default_rng(5))]
+    assert "episode_return_se" not in alone[-1].metrics
 
 
 def test_repeat_runs_a_study_of_alpha_side_by_side_with_its_per_value_means():
-    alg = ALGORITHMS["sarsa"]
-    p = options(alg.params, runs=50, episodes=3, alpha_schedule="constant",
-                per_run_window="2:3")
+    from rl_core.modelfree.runs import repeat
+
+    box, update = box_and_update("sarsa")
+    run = repeat(box, lockstep=update)
+    params = ALGORITHMS["sarsa"].params + ALGORITHMS["sarsa"].hidden
+    p = options(params, runs=50, episodes=3, alpha_schedule="constant", per_run_window="2:3")
     p.per_value = ("alpha", [0.1, 0.9])
-    snaps = list(alg.run(chain(), p, 0))
+    snaps = list(run(chain(), p, 0))
+    assert [s.iteration for s in snaps] == [1, 2, 3]
     per_value = snaps[-1].results["per_value"]
     assert len(per_value) == 2 and len(per_value[0]["episode_return"]) == 50
     for x, got in zip((0.1, 0.9), per_value, strict=True):
-        one = options(alg.params, runs=50, episodes=3, alpha_schedule="constant", alpha=x,
+        one = options(params, runs=50, episodes=3, alpha_schedule="constant", alpha=x,
                       per_run_window="2:3")
-        want = list(alg.run(chain(), one, 0))[-1].results["per_run"]
+        want = list(run(chain(), one, 0))[-1].results["per_run"]
         assert np.array_equal(got["episode_return"], want["episode_return"])
-    few = options(alg.params, runs=2, episodes=3, alpha_schedule="constant",
-                  per_run_window="2:3")
-    few.per_value = ("alpha", [0.1, 0.9])  # 4 runs in all: each value goes on its own
-    assert "per_value" not in list(alg.run(chain(), few, 0))[-1].results
+    for runs, sweep in ((2, ("alpha", [0.1, 0.9])), (50, ("gamma", [0.5, 0.9]))):
+        few = options(params, runs=runs, episodes=3, alpha_schedule="constant",
+                      per_run_window="2:3")
+        few.per_value = sweep  # 4 runs in all, or not alpha nor epsilon: one value alone
+        last = list(run(chain(), few, 0))[-1]
+        assert "per_value" not in last.results and "per_run" in last.results
 
 
 # -- mc.py ---------------------------------------------------------------------------------
@@ -466,3 +505,142 @@ def test_the_explain_panel_of_a_monte_carlo_update_reads_the_return_and_its_visi
         {"name": "step size α", "expression": "1/n", "value": 0.5},
         {"name": "new V(S)", "expression": "2.8 + 0.5 × 0", "value": pytest.approx(2.8)}]
     assert out["lines"][4]["expression"] == "of random, solving the model; error 0"
+
+
+# -- params.py -----------------------------------------------------------------------------
+
+
+def test_the_budget_and_the_policy_checks_name_the_parameter_and_say_why():
+    from types import SimpleNamespace
+
+    from rl_core.core.protocol import ParamError
+    from rl_core.modelfree.params import check_budget, check_policy, check_prediction
+
+    limits = SimpleNamespace(max_episodes=100)
+    problem = SimpleNamespace(policy_names=("random", "stick_20"))
+    check_budget({"episodes": 50, "runs": 2}, problem, limits)  # 100: at the limit
+    with pytest.raises(ParamError) as err:
+        check_budget({"episodes": 51, "runs": 2}, problem, limits)
+    assert (err.value.param, err.value.value) == ("episodes", 51)
+    assert err.value.message == ("runs x episodes = 102 is over the limit of 100 "
+                                 "(RLC_MAX_EPISODES)")
+    check_policy({"policy": "stick_20"}, problem, limits)
+    with pytest.raises(ParamError) as err:
+        check_policy({"policy": "stick_21"}, problem, limits)
+    assert (err.value.param, err.value.value) == ("policy", "stick_21")
+    assert err.value.message == "policy must be one of random, stick_20; got 'stick_21'"
+    with pytest.raises(ParamError) as err:
+        check_policy({"target": "greedy"}, problem, limits, name="target")
+    assert err.value.param == "target" and err.value.message.startswith("target must be")
+    good = {"episodes": 10, "runs": 1, "policy": "random"}
+    check_prediction(good, problem, limits)
+    for bad, name in (({**good, "episodes": 101}, "episodes"), ({**good, "policy": "x"},
+                                                                "policy")):
+        with pytest.raises(ParamError) as err:
+            check_prediction(bad, problem, limits)
+        assert err.value.param == name
+
+
+def test_the_explain_panel_names_sarsas_next_action_and_rounds_alpha_to_three_digits():
+    out = explain("sarsa", 0, 1, epsilon=0.0, alpha_schedule="constant", granularity="step")
+    assert out["lines"][0] == {"name": "TD target",
+                               "expression": "R + γ × Q(S′, A′) (a′ = go) = 1 + 0.9 × 0",
+                               "value": 1.0}
+    # TD(0), alpha 1/n: V(0) = 1, then 1.9 (alpha 1/2), then 1.9 + (1/3)(2.8 - 1.9) = 2.2
+    out = explain("td0", 0, 3, alpha_schedule="1/n", episodes=3)
+    assert out["lines"][2] == {"name": "step size α", "expression": "1/n",
+                               "value": pytest.approx(1 / 3)}
+    assert out["lines"][3] == {"name": "new V(S)", "expression": "1.9 + 0.333 × 0.9",
+                               "value": pytest.approx(2.2)}
+    assert out["lines"][4]["expression"] == "of random, solving the model; error −0.6"
+
+
+# -- episodes.py: the indicators watched through start and step ----------------------------
+
+
+def test_episodes_watch_the_first_action_in_a_watched_state_through_start_and_step():
+    import dataclasses
+
+    from rl_core.modelfree.episodes import Episodes
+
+    mdp = dataclasses.replace(chain(), indicators={"a1_first": (1, 1)})
+    episodes = Episodes(mdp, options(ALGORITHMS["sarsa"].params), np.random.default_rng(0))
+    assert episodes.start() == 0
+    assert episodes.env_step(0, 1) == (2, 5.0, True)  # state 1 not visited: no mark
+    assert episodes.indicators.take() == {"a1_first": 0.0}
+    for a, want in ((1, 1.0), (0, 0.0)):
+        assert episodes.start() == 0
+        episodes.env_step(0, 0)
+        episodes.env_step(1, a)  # the first action in state 1 this episode
+        episodes.env_step(0, 0)
+        episodes.env_step(1, 1 - a)  # a later one does not count
+        assert episodes.indicators.marks == {"a1_first": want}
+    episodes.indicators.marks["a1_first"] = 1.0
+    episodes.start()  # a new episode starts unmarked
+    assert episodes.indicators.marks == {"a1_first": 0.0}
+
+
+# -- batch.py ------------------------------------------------------------------------------
+
+
+def test_batch_td_bootstraps_from_a_state_the_batch_never_left_at_its_current_value():
+    from rl_core.modelfree.batch import Batch
+
+    batch = Batch(4, 0.5)
+    batch.transition(0, 1.0, 1, False)  # 0 -> 1, and 1 never left: V(1) stays 4
+    batch.transition(0, 3.0, 3, True)  # 0 -> terminal: no bootstrap
+    batch.transition(2, 0.0, 0, False)
+    v = [0.0, 4.0, 0.0, 9.0]
+    batch.td_values(v)
+    # V(0) = mean(1 + 0.5 x 4, 3 + 0) = 3; V(2) = 0 + 0.5 V(0) = 1.5
+    assert v == pytest.approx([3.0, 4.0, 1.5, 9.0], abs=1e-12)
+
+
+# -- importance.py -------------------------------------------------------------------------
+
+
+def two_starts() -> TabularMDP:
+    """Start in 0 or 1 (1/2 each); terminals 2, 3, 4; rows with one, two and three outcomes
+    (so padded rows), and 1 -a2-> 0 going on (reward 7)."""
+    def end(s):
+        return {a: [(1.0, s, 0.0, True)] for a in range(3)}
+
+    model = {0: {0: [(0.4, 2, 1.0, True), (0.6, 3, 2.0, True)], 1: [(1.0, 4, 3.0, True)],
+                 2: [(1.0, 2, 9.0, True)]},
+             1: {0: [(1.0, 2, 8.0, True)],
+                 1: [(0.5, 2, 4.0, True), (0.25, 3, 5.0, True), (0.25, 4, 6.0, True)],
+                 2: [(1.0, 0, 7.0, False)]},
+             2: end(2), 3: end(3), 4: end(4)}
+    return from_model(model, start=[0.5, 0.5, 0.0, 0.0, 0.0], action_labels=("x", "y", "z"))
+
+
+def test_the_behaviour_policys_episodes_draw_each_row_as_b_and_the_model_say():
+    """40,000 episodes: each first step's (S, A, R) frequency within 5 standard errors
+    (at most 0.0024) of 1/2 b(A|S) p(R|S, A); rho and G_0 recomputed from the steps."""
+    from rl_core.modelfree.importance import Sampling, ratios
+
+    mdp = two_starts()
+    b = np.array([[0.3, 0.7, 0.0], [0.0, 0.25, 0.75]] + [[1 / 3] * 3] * 3)
+    pi = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]] + [[1 / 3] * 3] * 3)
+    ratio = ratios(pi, b)
+    assert ratio[:2].tolist() == [[1 / 0.3, 0.0, 0.0], [0.0, 0.0, 1 / 0.75]]
+    n = 40_000
+    rho, g0, kept = Sampling(mdp, b, ratio, 0.5).run(n, np.random.default_rng(3), 10, 1)
+    ep, s, a, r = kept[0]
+    assert ep.tolist() == list(range(n))
+    want = {(0, 0, 1.0): 0.06, (0, 0, 2.0): 0.09, (0, 1, 3.0): 0.35, (1, 1, 4.0): 0.0625,
+            (1, 1, 5.0): 0.03125, (1, 1, 6.0): 0.03125, (1, 2, 7.0): 0.375}
+    seen = collections.Counter(zip(s.tolist(), a.tolist(), r.tolist(), strict=True))
+    assert set(seen) == set(want)
+    for key, p in want.items():
+        assert abs(seen[key] / n - p) < 0.012, key
+    # each episode's rho_{0:T-1} and G_0 = sum_t 0.5^t R_{t+1}, from its own steps
+    my_rho, my_g = np.ones(n), np.zeros(n)
+    for t, (ep_t, s_t, a_t, r_t) in enumerate(kept):
+        my_rho[ep_t] *= ratio[s_t, a_t]
+        my_g[ep_t] += 0.5 ** t * r_t
+    assert np.allclose(rho, my_rho, rtol=1e-12, atol=0) and np.allclose(g0, my_g, atol=1e-12)
+    assert len(kept) == 2  # 1 -z-> 0 goes on for one more step
+    assert sorted(kept[1][0].tolist()) == np.flatnonzero((s == 1) & (a == 2)).tolist()
+    _, _, every_third = Sampling(mdp, b, ratio, 0.5).run(30, np.random.default_rng(3), 10, 3)
+    assert every_third[0][0].tolist() == list(range(10))  # episodes 0, 3, ..., 27 as 0..9
