@@ -196,6 +196,53 @@ class Mutant(NamedTuple):
         return f"{self.function}: {before}  ->  {after}"
 
 
+# The families' and the core's files (mutation-b).
+BANDITS = "rl_core/bandits/__init__.py"
+_SCRATCH = "a scratch array kept for speed: numpy makes a new one with the same values"
+EQUIVALENT += [
+    *[Equivalent(BANDITS, "ArmAgent.argmax", line, line.replace(out, new), _SCRATCH)
+      for line, out in (("best = np.equal(x, x.max(axis=0), out=self._best)", "out=self._best"),
+                        ("ranked = np.multiply(b, self._rank, out=self._ranked)",
+                         "out=self._ranked"))
+      for new in ("out=None", "")],
+    *[Equivalent(BANDITS, "ArmAgent.draw", "below = np.less(cumulative, u, out=self._below)",
+                 f"below = np.less(cumulative, u, {new})", _SCRATCH) for new in ("out=None", "")],
+    Equivalent(BANDITS, "ArmAgent.draw",
+               "self._below = np.empty((self.k - 1, self.runs), dtype=bool)",
+               "self._below = None", _SCRATCH + " (out=None)"),
+    Equivalent(BANDITS, "ArmAgent.argmax",
+               "if np.count_nonzero(best) > self.runs:  # some runs tie",
+               "if np.count_nonzero(best) >= self.runs:  # some runs tie",
+               "with exactly one best arm per run the tie branch finds no run with m > 1"),
+    *[Equivalent(BANDITS, "ArmAgent.argmax", "tied = np.flatnonzero(m > 1)", after,
+                 "a run with one best arm has j = 0, and the arms before its first best one "
+                 "are its first best arm: every run may go through the tie branch")
+      for after in ("tied = None", "tied = np.flatnonzero(m >= 1)")],
+    Equivalent(BANDITS, "ArmAgent.argmax",
+               "j = np.minimum((w[tied] * m).astype(np.intp), m - 1)",
+               "j = np.minimum((w[tied] * m).astype(None), m - 1)",
+               "j is compared with whole running counts: count <= w m is count <= floor(w m)"),
+    Equivalent(BANDITS, "ArmAgent.argmax",
+               "j = np.minimum((w[tied] * m).astype(np.intp), m - 1)",
+               "j = np.minimum((w[tied] * m).astype(np.intp), m + 1)",
+               "w < 1, so floor(w m) <= m - 1 (w m rounds below m for every m): a guard"),
+    Equivalent(BANDITS, "ActionValues.learn", "q = self.q.reshape(-1)",
+               "q = self.q.reshape(-2)", "numpy reads any negative size as the one to infer"),
+    *[Equivalent(BANDITS, "PerContext.__init__", "self.c = np.zeros(inner.runs, dtype=np.int64)",
+                 after, "observe() sets c before learn() reads it, every step")
+      for after in ("self.c = None", "self.c = np.zeros(inner.runs, dtype=None)",
+                    "self.c = np.zeros(inner.runs, )")],
+    Equivalent(BANDITS, "PerContext.arms", "setattr(self.inner, name, value)",
+               "setattr(self.inner, name, None)", "the inner agent's arrays are gathered "
+               "anew by observe() before it next acts or learns; nothing reads them between"),
+    *[Equivalent(BANDITS, "study_run", "chunk, dtype=np.float64), runs)})",
+                 f"chunk, {new}), runs)}})", "the values are Python floats: float64 anyway")
+      for new in ("dtype=None", "")],
+    Equivalent(BANDITS, "Testbed.describe", 'out["layout"] = layout(out["view"], None)',
+               'out["layout"] = layout(None, None)', "layout() reads the view only for a grid"),
+]
+
+
 def selection_key(path: str) -> str:
     keys = [k for k in SELECTION if path == k or (k.endswith("/") and path.startswith(k))]
     if not keys:
