@@ -324,7 +324,7 @@ def test_an_improvement_says_how_many_states_changed():
     assert stable and again.note == "Improvement after sweep 4: policy stable"
 
 
-def test_exact_values_only_where_the_policy_surely_ends():
+def test_exact_values_only_where_the_policy_surely_ends(monkeypatch):
     """Kills: a chain that never ends taken as ending (a live state whose only way out loops
     back), absorbing states given values, the state limit ignored."""
     # 0 absorbing; 1 ends (terminated); 2 -> 1; 3 <-> 4 loop unless action 1 from 4 ends.
@@ -345,3 +345,20 @@ def test_exact_values_only_where_the_policy_surely_ends():
     np.testing.assert_allclose(dp.exact_values(mdp, half, 1.0), [0, 1, 3, 5, 5], atol=1e-12)
     big = rl_core.make_gridworld(map=["S" + "." * 59] * 51)  # 3060 states
     assert dp.exact_values(big, dp.uniform_policy(big), 0.5) is None
+    monkeypatch.setattr(dp, "EXACT_MAX_STATES", 5)  # up to and including the limit: solved
+    assert dp.exact_values(mdp, out, 1.0) is not None
+    monkeypatch.setattr(dp, "EXACT_MAX_STATES", 4)
+    assert dp.exact_values(mdp, out, 1.0) is None
+
+
+def test_an_episode_ends_surely_by_any_terminated_transition_of_positive_probability():
+    """Kills: an outcome of probability 0 taken as a way out, a terminated transition into a
+    state that is not absorbing not counted as an end."""
+    # 0 -> 1 and 1 -> 0, each terminated and paying 2 (so neither state is absorbing).
+    both = TabularMDP(np.array([[[1]], [[0]]]), np.ones((2, 1, 1)), np.full((2, 1, 1), 2.0),
+                      np.ones((2, 1, 1), bool), np.array([1.0, 0.0]), ("go",))
+    assert not both.absorbing.any() and dp.ends_surely(both, np.ones((2, 1)), 1.0)
+    # 0 loops for ever; its terminated way out has probability 0.
+    stuck = TabularMDP(np.array([[[0, 0]]]), np.array([[[1.0, 0.0]]]), np.zeros((1, 1, 2)),
+                       np.array([[[False, True]]]), np.ones(1), ("stay",))
+    assert not dp.ends_surely(stuck, np.ones((1, 1)), 1.0)
