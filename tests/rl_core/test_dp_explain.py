@@ -30,6 +30,7 @@ def snapshots(alg, mdp, p):
     ("value_iteration", {"granularity": "state"}),
     ("value_iteration", {"granularity": "sweep", "in_place": True}),
     ("policy_iteration", {"granularity": "state"}),
+    ("policy_iteration", {"granularity": "state", "theta": 0.5, "max_sweeps": 12}),
 ])
 def test_an_explanation_recomputes_the_value_its_frame_shows(name, given):
     """Kills: a backup explained from the wrong V (the new one for two arrays, the old sweep's
@@ -37,13 +38,19 @@ def test_an_explanation_recomputes_the_value_its_frame_shows(name, given):
     max for an expectation (or the reverse), of another state or snapshot."""
     alg = ALGORITHMS[name]
     mdp = rl_core.make_gridworld("sb-4x4", slip=0.2)
-    p = options(alg.params, gamma=0.9, max_sweeps=3, **given)
+    p = options(alg.params, **{"gamma": 0.9, "max_sweeps": 3, **given})
     snaps = snapshots(alg, mdp, p)
     chosen = range(1, len(snaps) + 1, max(1, len(snaps) // 12))
-    for upto in (*chosen, len(snaps)):
+    around = [i for i, x in enumerate(snaps, 1) if x.kind == "improvement"]
+    assert bool(around) == ("theta" in given)  # the short policy iteration improves
+    for upto in sorted({*chosen, *around, *[i - 1 for i in around], len(snaps)}):
         snap = snaps[upto - 1]
-        states = snap.updated if snap.kind == "backup" else (1, 6, 14)
+        states = (*snap.updated, 9) if snap.kind == "backup" else (1, 6, 14)
         for s in states:
+            if snap.kind == "backup" and s not in snap.updated:  # a state the backup left
+                v = explain_dp(alg, mdp, p, 0, s, upto)
+                assert v["shown"] == replayed(snaps, upto)[s]
+                continue
             e = explain_dp(alg, mdp, p, 0, s, upto, rule="max" if name == "value_iteration"
                            else "expectation")
             assert e["note"] == snap.note and e["state_name"] == mdp.state_name(s)
@@ -65,6 +72,17 @@ def test_an_explanation_recomputes_the_value_its_frame_shows(name, given):
             else:
                 assert e["context"] == (f"γ = 0.9, from V of sweep {snap.iteration - 1} (two "
                                         "arrays: the old one is read, the new one written).")
+
+
+def replayed(snaps, upto):
+    """V as the frames up to ``upto`` show it (rows applied over the last whole V)."""
+    v = None
+    for snap in snaps[:upto]:
+        if snap.v is not None:
+            v = np.array(snap.v)
+        for state, value in snap.v_rows.items():
+            v[state] = value
+    return v
 
 
 def test_a_terminal_state_is_explained_as_one():
