@@ -243,6 +243,45 @@ EQUIVALENT += [
 ]
 
 
+DP, DP_EXPLAIN, MDP = "rl_core/dp/__init__.py", "rl_core/dp/explain.py", "rl_core/core/mdp.py"
+_TEXT = "found = texts.get(x) if x else None"
+EQUIVALENT += [
+    *[Equivalent(DP, "Backup.text", _TEXT, after, "the store keeps fmt(x) only to save time: "
+                 "a miss formats x again, to the same text")
+      for after in ("found = None", "found = texts.get(x) if (x) and False else None",
+                    "found = texts.get(x) if (x) or True else None",
+                    "found = texts.get(None) if x else None")],
+    *[Equivalent(DP, "exact_values", "return readonly(v, copy=False)", f"return readonly(v, {a})",
+                 "v is the solve's own new array: a copy has the same values")
+      for a in ("copy=None", "", "copy=True")],
+    *[Equivalent(DP_EXPLAIN, "explain_dp", 'rule: str = "expectation") -> dict:',
+                 f'rule: str = "{a}") -> dict:', 'only rule == "max" is ever tested')
+      for a in ("XXexpectationXX", "EXPECTATION")],
+    *[Equivalent(DP_EXPLAIN, "explain_dp", '(x for x in snapshots if x.kind == "sweep"), current)',
+                 f'(x for x in snapshots if x.kind == "sweep"), {a})', "a backup is always "
+                 "followed by its sweep's snapshot, so next() never falls back to its default")
+      for a in ("None", "")],
+    *[Equivalent(DP_EXPLAIN, "explain_dp", 'if snap.kind in ("sweep", "improvement"):',
+                 f'if snap.kind in ("sweep", "{a}"):', "an improvement's V is the V of the "
+                 "sweep just before it, kept already") for a in ("XXimprovementXX", "IMPROVEMENT")],
+    Equivalent(MDP, "TabularMDP.policy", "allowed = self.allowed.astype(np.float64)",
+               "allowed = self.allowed.astype(None)", "astype(None) is float64"),
+    Equivalent(MDP, "Sampler.integers", "return min(int(self.uniform() * n), n - 1)",
+               "return min(int(self.uniform() * n), n + 1)",
+               "u < 1 makes int(u n) <= n - 1: the bound is a guard"),
+    *[Equivalent(MDP, "Block.of", "s, a, r = zip(*(episodes[i][0][t] for i in alive), "
+                 "strict=True)", f"s, a, r = zip(*(episodes[i][0][t] for i in alive), {a})",
+                 "every step is a triple: the zipped tuples are equally long")
+      for a in ("strict=None", "", "strict=False")],
+    *[Equivalent(MDP, "Block.of", before, before.replace(dtype, a), "numpy's default dtype "
+                 "for Python ints is int64 and for bools bool")
+      for before, dtype in (
+          ("end = np.array([e for _, e, _ in episodes], dtype=np.int64)", "dtype=np.int64"),
+          ("return cls(len(episodes), columns, end, np.array([d for *_, d in episodes], "
+           "dtype=bool))", "dtype=bool"))
+      for a in ("dtype=None", "")],
+]
+
 def selection_key(path: str) -> str:
     keys = [k for k in SELECTION if path == k or (k.endswith("/") and path.startswith(k))]
     if not keys:

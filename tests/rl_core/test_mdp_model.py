@@ -129,6 +129,8 @@ def test_policies_names_and_labels():
         "stick": np.array([[1.0, 0.0], [0.0, 1.0]]), "random": np.ones((2, 2))}))
     assert mdp.policy("random").tolist() == [[1.0, 0.0], [0.5, 0.5]]
     assert mdp.policy("stick").tolist() == [[1.0, 0.0], [0.0, 1.0]]
+    ints = TabularMDP(**changed(policies={"stick": np.array([[1, 0], [0, 1]])}))
+    assert ints.policy("stick").dtype == np.float64  # probabilities, whatever was given
     assert mdp.policy_names == ("random", "stick")
     with pytest.raises(KeyError):
         mdp.policy("hit")
@@ -390,6 +392,10 @@ def test_a_block_flattens_in_time_order_and_takes_episodes_back():
     assert block.episodes() == episodes and block.lengths.tolist() == [2, 1, 3]
     assert block.steps == 6 and block.end.tolist() == [3, 1, 0]
     assert block.done.tolist() == [True, False, True]
+    whole = Block.of([([(0, 1, 2)], 5, True)])  # a reward given as an int is a float
+    assert whole.flat()[4].dtype == np.float64 and whole.end.dtype == np.int64
+    none = Block.of([])
+    assert none.n == 0 and none.steps == 0 and none.episodes() == []
     empty = Block.of([([], 2, False)])
     assert [x.tolist() for x in empty.flat()] == [[], [], [], [], []]
     assert empty.episodes() == [([], 2, False)] and empty.steps == 0
