@@ -63,6 +63,7 @@ def test_an_explanation_recomputes_the_value_its_frame_shows(name, given):
                 continue
             assert e["value"]["value"] == pytest.approx(shown, abs=1e-12), (upto, s)
             assert e["numbers"]["value"] == e["value"]["value"] == e["terms"]["value"]
+            assert e["table"] == backup_table(e["terms"])
             maximum = name == "value_iteration"
             assert e["equation"] == (MAX if maximum else EXPECTATION)
             assert e["value"]["name"] == ("max over actions" if maximum else "Σₐ π(a|s) q(s,a)")
@@ -122,10 +123,12 @@ def test_a_max_backups_terms_name_its_best_actions_and_outcomes():
                               ["", "0.75", "2 (end)", "2", "—", "2", ""],
                               ["y", "1", "2", "2.75", "−1", "2.25", "2.25"]],
                      "best": [0, 2]}
-    pi = np.array([[0.5, 0.5], [1, 0], [1, 0]])
+    pi = np.array([[1 / 3, 2 / 3], [1, 0], [1, 0]])
     mean = bellman_terms(mdp, v, pi, 0, 0.5)
     assert mean["mode"] == "expectation" and mean["best"] == [] and mean["value"] == 2.25
-    assert backup_table(mean)["rows"][0] == ["x", "0.5", "0.25", "1", "1", "4", "3", "2.25"]
+    assert backup_table(mean)["columns"][:3] == ["a", "π(a|s)", "p"]
+    assert backup_table(mean)["rows"][0] == ["x", "0.333", "0.25", "1", "1", "4", "3", "2.25"]
+    assert backup_table(mean)["rows"][2][:3] == ["y", "0.667", "1"]
     assert backup_table(mean)["rows"][1][:2] == ["", ""]
 
 
@@ -151,6 +154,14 @@ def test_an_action_with_many_outcomes_is_one_row_of_expectations():
                               f"E[V] = {fmt(expected_v)}", fmt(terms["actions"][0]["q"]),
                               fmt(terms["actions"][0]["q"])]]
     assert table["best"] == [0]
+    # Two actions of many outcomes, under a policy: each one row, with pi to three digits.
+    two = TabularMDP(np.concatenate([ns, ns], 1), np.concatenate([prob, prob], 1),
+                     np.concatenate([reward, reward + 1], 1), np.concatenate([term, term], 1),
+                     np.eye(n)[0], ("go", "run"))
+    pi = np.tile([1 / 3, 2 / 3], (n, 1))
+    rows = backup_table(bellman_terms(two, v, pi, 0, 1.0))["rows"]
+    assert [r[:3] for r in rows] == [["go", "0.333", "Σ = 1"], ["run", "0.667", "Σ = 1"]]
+    assert rows[1][4] == f"E[r] = {fmt(expected_r + 1)}"
     twelve = TabularMDP(ns[:, :, 1:], np.full((n, 1, 13), 1.0 / 13) * (np.arange(13) < 12)
                         * 13 / 12, reward[:, :, 1:], term[:, :, 1:], np.eye(n)[0], ("go",))
     assert len(backup_table(bellman_terms(twelve, v, None, 0, 1.0))["rows"]) == 12
