@@ -238,6 +238,19 @@ EQUIVALENT += [
     *[Equivalent(BANDITS, "study_run", "chunk, dtype=np.float64), runs)})",
                  f"chunk, {new}), runs)}})", "the values are Python floats: float64 anyway")
       for new in ("dtype=None", "")],
+    *[Equivalent(BANDITS, "lockstep", "return np.concatenate((x,) * copies, axis=-1) if "
+                 "copies > 1 else x", f"return np.concatenate((x,) * copies, axis=-1) if {a} "
+                 "else x", "one copy concatenated is the array itself")
+      for a in ("(copies > 1) or True", "copies >= 1")],
+    Equivalent(BANDITS, "lockstep", "r = (u < q_a).astype(np.float64) if bernoulli else "
+               "q_a + u", "r = (u < q_a).astype(None) if bernoulli else q_a + u",
+               "astype(None) is float64"),
+    Equivalent(BANDITS, "lockstep", "out.append((agent, a, r, (q_a == top).astype(np.float64)))"
+               "  # an optimal arm?", "out.append((agent, a, r, (q_a == top).astype(None)))  #"
+               " an optimal arm?", "astype(None) is float64"),
+    Equivalent(BANDITS, "lockstep", "r = (u < q_a).astype(np.float64) if bernoulli else "
+               "q_a + u", "r = (u <= q_a).astype(np.float64) if bernoulli else q_a + u",
+               "a uniform equal to q*(A) has probability 2**-53 at most"),
     Equivalent(BANDITS, "Testbed.describe", 'out["layout"] = layout(out["view"], None)',
                'out["layout"] = layout(None, None)', "layout() reads the view only for a grid"),
 ]

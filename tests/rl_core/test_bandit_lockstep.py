@@ -251,6 +251,7 @@ def test_mean_and_standard_error_over_runs():
     mean, se = bandits.mean_se(x)
     assert mean == 4.0 and se == pytest.approx(np.std(x, ddof=1) / 2.0, rel=1e-14)
     assert bandits.mean_se(np.array([3.0])) == (3.0, 0.0)
+    assert bandits.mean_se(np.array([1.0, 3.0])) == (2.0, 1.0)  # two runs have an SE
     assert bandits.mean_se(np.array([2.0, 2.0, 2.0])) == (2.0, 0.0)
 
 
@@ -268,6 +269,11 @@ def test_a_testbed_describes_its_arms_and_tasks():
                        "contexts": 3, "show_context": False,
                        "view_options": {"k": 2, "contexts": 3}}
     assert Bandit(k=2, contexts=2).describe()["view"] == "contexts"  # two tasks are several
+    gen = np.random.default_rng(0)
+    assert Bandit(k=3).true_values(gen, 5).shape == (3, 5)  # one task: (k, runs)
+    assert Bandit(k=3, contexts=2).true_values(gen, 5).shape == (2, 3, 5)
+    fixed = Bandit(k=2, values=((0, 1),)).true_values(gen, 3)  # values given as ints
+    assert fixed.dtype == np.float64 and fixed.tolist() == [[[0.0] * 3, [1.0] * 3]]
     assert Bandit().reward_sd == 1.0 and Bandit(kind="nonstationary").reward_sd == 1.0
     assert Bandit(kind="bernoulli").reward_sd is None
 
