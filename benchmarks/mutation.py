@@ -277,6 +277,24 @@ EQUIVALENT += [
     *[Equivalent(DP_EXPLAIN, "explain_dp", 'if snap.kind in ("sweep", "improvement"):',
                  f'if snap.kind in ("sweep", "{a}"):', "an improvement's V is the V of the "
                  "sweep just before it, kept already") for a in ("XXimprovementXX", "IMPROVEMENT")],
+    *[Equivalent(MDP, "Sampler.__init__", f"{a}np.take_along_axis(mdp.{x}, k, 2).ravel()"
+                 f".tolist(),", f"{a}np.take_along_axis(mdp.{x}, k, ).ravel().tolist(),",
+                 "numpy 2's take_along_axis takes the last axis by default: axis 2 here")
+      for a, x in (("one, ", "next_state"), ("", "reward"))],
+    Equivalent(MDP, "Sampler._block",
+               's = np.searchsorted(cum_start, rng.random(n), side="right")',
+               "s = np.searchsorted(cum_start, rng.random(n), )",
+               "the sides differ only for a uniform equal to a cumulative probability: "
+               "probability 2**-53 at most"),
+    *[Equivalent(MDP, "Sampler._block", line, line.replace("<=", "<", 1),
+                 "a uniform equal to a cumulative probability has probability 2**-53 at most")
+      for line in ("a = (cum_pi[s] <= u[0, :, None]).sum(axis=1)  # A_t ~ pi(.|S_t)",
+                   "j = (cum_p[s, a] <= u[1, :, None]).sum(axis=1)  # the outcome ~ p(.|S_t, "
+                   "A_t)")],
+    Equivalent(MDP, "Block.episodes", 'order = np.argsort(who, kind="stable")  # each '
+               "episode's steps together, in time order", 'order = np.argsort(who, kind="STABLE")'
+               "  # each episode's steps together, in time order",
+               "numpy reads the sort kind without regard to case"),
     Equivalent(MDP, "TabularMDP.policy", "allowed = self.allowed.astype(np.float64)",
                "allowed = self.allowed.astype(None)", "astype(None) is float64"),
     Equivalent(MDP, "Sampler.integers", "return min(int(self.uniform() * n), n - 1)",

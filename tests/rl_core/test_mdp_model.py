@@ -185,6 +185,8 @@ def test_a_model_describes_what_a_page_draws():
         "cell_letters": ["S", "G"], "column_labels": ["0", "1"], "terminal": [1],
         "start": [0, 1], "kinds": [START.describe(), GOAL.describe()],
         "cell_marks": ["S", "G"]}
+    wide = TabularMDP(**arrays(), view="line", view_options={"wide": True}).describe()
+    assert wide["layout"] == {"wide": True, "shape": None, "fit": False}
     line = TabularMDP(**arrays(), view="line", state_labels=("low", "high")).describe()
     assert line["view"] == "line" and line["allowed"] is None and line["shape"] is None
     assert line["layout"] == {"wide": False, "shape": None, "fit": False}
@@ -338,12 +340,15 @@ def reference_block(mdp, pi, n, limit, rng):
     return [(steps, end, d) for steps, end, d in zip(episodes, ends, done, strict=True)]
 
 
-@pytest.mark.parametrize("noise", [False, True])
+@pytest.mark.parametrize("noise", [False, True, "zero"])
 def test_blocks_are_episodes_drawn_from_the_start_the_policy_and_the_model(noise):
     """Kills: an action drawn from another state's policy, an outcome from another action's
     row, the start drawn from the policy, the noise of another pair, an episode that goes on
     after its end or is cut a step late, blocks that do not grow 1, 2, 4, ..."""
     mdp = sampler_model(noise)
+    if noise == "zero":  # an sd of 0 everywhere: no noise drawn at all
+        mdp = TabularMDP(mdp.next_state, mdp.prob, mdp.reward, mdp.terminated, mdp.start,
+                         mdp.action_labels, reward_sd=np.zeros((3, 2)))
     pi = np.array([[0.7, 0.3], [0.5, 0.5], [0.0, 1.0]])
     gen = np.random.default_rng(6)
     blocks = Sampler(mdp, np.random.default_rng(6)).blocks(pi, 4)
@@ -358,7 +363,10 @@ def test_blocks_are_episodes_drawn_from_the_start_the_policy_and_the_model(noise
             np.testing.assert_allclose([r for *_, r in steps], [r for *_, r in w_steps],
                                        rtol=0, atol=1e-12)
         assert block.lengths.tolist() == [len(w) for w, _, _ in want]
+        assert block.end.dtype == np.int64 and block.done.dtype == bool
         assert block.steps == sum(len(w) for w, _, _ in want)
+    ints = Sampler(mdp, np.random.default_rng(1)).blocks(np.array([[1, 0], [1, 0], [0, 1]]), 4)
+    assert all(a == (s == 2) for steps, _, _ in next(ints).episodes() for s, a, _ in steps)
     eps = Sampler(mdp, np.random.default_rng(6)).episodes(pi, 4)
     first = [next(eps) for _ in range(3)]
     blocks = Sampler(mdp, np.random.default_rng(6)).blocks(pi, 4)
@@ -372,11 +380,13 @@ def test_blocks_stop_growing_at_200000_steps_or_4096_episodes():
     more, to 4096 episodes, and no further."""
     loop = TabularMDP(np.zeros((1, 1, 1), int), np.ones((1, 1, 1)), np.zeros((1, 1, 1)),
                       np.zeros((1, 1, 1), bool), np.ones(1), ("stay",))
-    for limit, last in ((49, 2048), (48, 4096)):
+    # 49 steps: 2048 x 49 x 2 > 200,000; 40: 2048 x 40 x 2 <= 200,000 < 2048 x 40 x 3, so
+    # 4096, and 4096 x 40 x 2 > 200,000; 24: 4096 x 24 x 2 <= 200,000, stopped by 4096 alone.
+    for limit, last in ((49, 2048), (40, 4096), (24, 4096)):
         blocks = Sampler(loop, np.random.default_rng(0)).blocks(np.ones((1, 1)), limit)
         sizes = [next(blocks).n for _ in range(14)]
-        assert sizes == [2 ** i for i in range(12)] + [last] * 2 if last == 2048 else (
-            [2 ** i for i in range(13)] + [4096]), sizes
+        doubled = [2 ** i for i in range(14) if 2 ** i <= last]
+        assert sizes == doubled + [last] * (14 - len(doubled)), (limit, sizes)
 
 
 def test_a_block_flattens_in_time_order_and_takes_episodes_back():
@@ -398,6 +408,7 @@ def test_a_block_flattens_in_time_order_and_takes_episodes_back():
     assert none.n == 0 and none.steps == 0 and none.episodes() == []
     empty = Block.of([([], 2, False)])
     assert [x.tolist() for x in empty.flat()] == [[], [], [], [], []]
+    assert [x.dtype for x in empty.flat()[:4]] == [np.int64] * 4
     assert empty.episodes() == [([], 2, False)] and empty.steps == 0
 
 
