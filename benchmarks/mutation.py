@@ -226,8 +226,21 @@ EQUIVALENT += [
                "j = np.minimum((w[tied] * m).astype(np.intp), m - 1)",
                "j = np.minimum((w[tied] * m).astype(np.intp), m + 1)",
                "w < 1, so floor(w m) <= m - 1 (w m rounds below m for every m): a guard"),
-    Equivalent(BANDITS, "ActionValues.learn", "q = self.q.reshape(-1)",
-               "q = self.q.reshape(-2)", "numpy reads any negative size as the one to infer"),
+    *[Equivalent(BANDITS, function, line, line.replace("reshape(-1)", "reshape(-2)"),
+                 "numpy reads any negative size as the one to infer")
+      for function, line in (
+          ("ActionValues.learn", "q = self.q.reshape(-1)"),
+          ("ArmAgent.count", "n = self.n.reshape(-1)"),
+          ("lockstep", "best = q_star.max(axis=1).reshape(-1)  # max_a q*(a) of every task "
+                       "and run"),
+          ("lockstep", "q_a = q_star.reshape(-1)[flat]"))],
+    Equivalent(BANDITS, "ArmAgent.__init__", "rank = np.uint8 if k < 256 else np.int64",
+               "rank = None", "the arms' ranks in int64 have the same values (uint8 is for "
+               "speed)"),
+    *[Equivalent(BANDITS, "ArmAgent.uniform", "return np.concatenate((u,) * self.copies, "
+                 "axis=-1) if self.copies > 1 else u", "return np.concatenate((u,) * "
+                 f"self.copies, axis=-1) if {a} else u", "one copy concatenated is the array "
+                 "itself") for a in ("(self.copies > 1) or True", "self.copies >= 1")],
     *[Equivalent(BANDITS, "PerContext.__init__", "self.c = np.zeros(inner.runs, dtype=np.int64)",
                  after, "observe() sets c before learn() reads it, every step")
       for after in ("self.c = None", "self.c = np.zeros(inner.runs, dtype=None)",

@@ -245,6 +245,14 @@ def test_a_step_is_one_over_the_new_count_or_alpha():
     assert fixed.arms() == {"Q": [0.0, 1.75, 0.0], "N": [0.0, 2.0, 0.0]}
 
 
+def test_a_method_without_q0_starts_its_estimates_at_zero():
+    """Kills: Q1 of a method that declares no q0 (Thompson's posterior means) not 0."""
+    from rl_core.algorithms.thompson import Thompson
+
+    agent = Thompson(params("thompson"), 2, 3, np.random.default_rng(0))
+    assert agent.arms()["Q"] == [0.0, 0.0, 0.0] and agent.q.tolist() == [[0.0, 0.0]] * 3
+
+
 def test_mean_and_standard_error_over_runs():
     """Kills: the variance over n for n - 1, the square root of the variance, one run's SE."""
     x = np.array([1.0, 2.0, 4.0, 9.0])
