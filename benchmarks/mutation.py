@@ -308,6 +308,44 @@ EQUIVALENT += [
                "episode's steps together, in time order", 'order = np.argsort(who, kind="STABLE")'
                "  # each episode's steps together, in time order",
                "numpy reads the sort kind without regard to case"),
+    Equivalent(DP, "Backup.best", "return q.max(axis=-1)", "return q.max(axis=+1)",
+               "q is (S, A): axis 1 is the last"),
+    Equivalent(DP, "uniform_policy", "allowed = mdp.allowed.astype(np.float64)",
+               "allowed = mdp.allowed.astype(None)", "astype(None) is float64"),
+    *[Equivalent(DP, "best_actions", "return best & mdp.allowed if masked else best",
+                 f"return best & mdp.allowed if {a} else best", "a disallowed action's value "
+                 "is -inf there, never within the tolerance of an allowed one's finite value; "
+                 "with nothing masked, allowed is all true")
+      for a in ("(masked) and False", "(masked) or True")],
+    Equivalent(DP, "optimal_actions", "best[mdp.absorbing] = False",
+               "best[mdp.absorbing] = None", "None stored in a bool array is False"),
+    Equivalent(DP, "greedy", "keys = np.where(best, rng.random(q.shape), -1.0)  # a random "
+               "tie-break", "keys = np.where(best, rng.random(q.shape), -2.0)  # a random "
+               "tie-break", "any negative key is below every uniform draw"),
+    Equivalent(DP, "diverged", "return not np.all(np.isfinite(v)) or float(np.max(np.abs(v), "
+               "initial=0.0)) > DIVERGED", "return not np.all(np.isfinite(v)) or float(np.max("
+               "np.abs(v), initial=1.0)) > DIVERGED", "an initial 1 is far below the bound"),
+    *[Equivalent(DP, "sweep", before, after, "the action values made at once are those made "
+                 "state by state, bit for bit (Backup.q_states): only the speed differs")
+      for before, after in (
+          ("q_rows = None if p.in_place else backup.q_states(old)", "q_rows = None"),
+          ("q_rows = None if p.in_place else backup.q_states(old)",
+           "q_rows = None if (p.in_place) or True else backup.q_states(old)"),
+          ("v[s] = backup_of(s, source_q(s) if q_rows is None else q_rows[s])",
+           "v[s] = backup_of(s, source_q(s) if (q_rows is None) or True else q_rows[s])"))],
+    Equivalent(DP, "sweep", "first = False", "first = None", "None is false as well"),
+    Equivalent(DP, "evaluation_sweep", 'lambda q: np.einsum("sa,sa->s", pi, q), pi=pi)',
+               'lambda q: np.einsum("SA,SA->S", pi, q), pi=pi)',
+               "einsum's labels may be capitals: the same sum"),
+    Equivalent(DP, "improvement", "changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, "
+               "axis=1))", "changed = np.flatnonzero(np.any(np.abs(new_pi - pi) >= 1e-12, "
+               "axis=1))", "two policies' probabilities are fractions with small denominators:"
+               " they differ by 0 or by far more than 1e-12, never by 1e-12 exactly"),
+    *[Equivalent(DP, "improvement", 'snap = Snapshot(kind="improvement", iteration=n, '
+                 "v=readonly(v), q=readonly(q, copy=False),", 'snap = Snapshot(kind='
+                 f'"improvement", iteration=n, v=readonly(v), q=readonly(q, {a}),',
+                 "q is the backup's own new array: a copy has the same values")
+      for a in ("copy=None", "", "copy=True")],
     Equivalent(MDP, "TabularMDP.policy", "allowed = self.allowed.astype(np.float64)",
                "allowed = self.allowed.astype(None)", "astype(None) is float64"),
     Equivalent(MDP, "Sampler.integers", "return min(int(self.uniform() * n), n - 1)",
