@@ -346,6 +346,43 @@ EQUIVALENT += [
                  f'"improvement", iteration=n, v=readonly(v), q=readonly(q, {a}),',
                  "q is the backup's own new array: a copy has the same values")
       for a in ("copy=None", "", "copy=True")],
+    *[Equivalent(MDP, "from_model", before, before.replace(dtype, a), "TabularMDP converts "
+                 "every array to its own type (int64 states, bool flags, float64 starts)")
+      for before, dtype in (
+          ("ns = np.empty((n_states, n_actions, k), dtype=np.int64)", "dtype=np.int64"),
+          ("t = np.zeros((n_states, n_actions, k), dtype=bool)", "dtype=bool"),
+          ("return TabularMDP(ns, p, r, t, np.asarray(start, dtype=np.float64), "
+           "tuple(action_labels),", "dtype=np.float64"))
+      for a in ("dtype=None", "")],
+    *[Equivalent(MDP, "from_gymnasium", "return from_model(raw.P, start=np.asarray(start, "
+                 "dtype=np.float64), action_labels=labels,", "return from_model(raw.P, start="
+                 f"np.asarray(start, {a}), action_labels=labels,", "TabularMDP converts the "
+                 "start to float64") for a in ("dtype=None", "")],
+    *[Equivalent(MDP, function, line, line.replace("strict=True", a), "the zipped sequences "
+                 "are equally long by construction")
+      for function, line in (
+          ("Sampler.__init__", "np.take_along_axis(mdp.terminated, k, 2).ravel().tolist(), "
+                               "strict=True)]"),
+          ("Block.flat", "who, s, a, r = (np.concatenate(c) for c in zip(*self.columns, "
+                         "strict=True))"),
+          ("Block.episodes", "strict=True))"),
+          ("Block.episodes", "enumerate(zip(self.end.tolist(), self.done.tolist(), "
+                             "strict=True))]"))
+      for a in ("strict=None", "", "strict=False")],
+    Equivalent(MDP, "Sampler.__init__", "np.take_along_axis(mdp.terminated, k, 2).ravel()"
+               ".tolist(), strict=True)]", "np.take_along_axis(mdp.terminated, k, ).ravel()"
+               ".tolist(), strict=True)]", "numpy 2's take_along_axis takes the last axis by "
+               "default: axis 2 here"),
+    Equivalent(MDP, "Sampler.__init__", "keep = np.flatnonzero(mdp.prob[s, a] > 0)",
+               "keep = np.flatnonzero(mdp.prob[s, a] >= 0)", "an outcome of probability 0 "
+               "has an empty interval of u: drawn only by a u equal to its edge"),
+    *[Equivalent(MDP, "Sampler.__init__", before, after, "the unpacked row is a cache: "
+                 "unpacked again, it is the same") for before, after in (
+        ("outcomes[row] = out", "outcomes[row] = None"), ("out = outcomes[row]", "out = None"))],
+    Equivalent(MDP, "Sampler.__init__", "noise_sd = None if mdp.reward_sd is None else "
+               "mdp.reward_sd.reshape(-1).tolist()", "noise_sd = None if mdp.reward_sd is None"
+               " else mdp.reward_sd.reshape(-2).tolist()",
+               "numpy reads any negative size as the one to infer"),
     Equivalent(MDP, "TabularMDP.policy", "allowed = self.allowed.astype(np.float64)",
                "allowed = self.allowed.astype(None)", "astype(None) is float64"),
     Equivalent(MDP, "Sampler.integers", "return min(int(self.uniform() * n), n - 1)",

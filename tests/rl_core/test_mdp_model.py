@@ -100,6 +100,17 @@ def test_a_model_that_is_not_one_says_exactly_what_is_wrong():
     assert not ok.initial_policy.flags.writeable and not ok.reward_sd.flags.writeable
 
 
+def test_a_model_given_as_lists_of_ints_is_stored_in_its_types():
+    """Kills: an array kept in the type it was given (terminated as 0/1 ints, whose ~ is -1 or
+    -2, probabilities as ints)."""
+    mdp = TabularMDP([[[1, 0]], [[1, 1]]], [[[1, 0]], [[1, 0]]], [[[2, 0]], [[0, 0]]],
+                     [[[1, 0]], [[1, 1]]], [1, 0], ("go",))
+    assert (mdp.next_state.dtype, mdp.prob.dtype, mdp.reward.dtype, mdp.terminated.dtype,
+            mdp.start.dtype) == (np.int64, np.float64, np.float64, bool, np.float64)
+    assert mdp.terminal.tolist() == [False, True] and mdp.absorbing.tolist() == [False, True]
+    assert mdp.expected_reward.tolist() == [[2.0], [0.0]]
+
+
 def test_what_a_model_derives_expected_rewards_terminals_and_absorbing_states():
     """Kills: a terminal inferred from a self-loop or from an outcome of probability 0, an
     absorbing state with a reward or a live outcome, the expected reward over another axis."""
@@ -185,6 +196,7 @@ def test_a_model_describes_what_a_page_draws():
         "cell_letters": ["S", "G"], "column_labels": ["0", "1"], "terminal": [1],
         "start": [0, 1], "kinds": [START.describe(), GOAL.describe()],
         "cell_marks": ["S", "G"]}
+    assert all(type(x) is int for row in d["allowed"] for x in row)  # JSON's 1, not 1.0
     wide = TabularMDP(**arrays(), view="line", view_options={"wide": True}).describe()
     assert wide["layout"] == {"wide": True, "shape": None, "fit": False}
     line = TabularMDP(**arrays(), view="line", state_labels=("low", "high")).describe()
@@ -242,6 +254,7 @@ def test_from_gymnasium_reads_p_its_start_labels_and_name():
     assert from_gymnasium(Toy(labels=("go", "stay")), action_labels=("a", "b"),
                           name="n").action_labels == ("a", "b")
     assert from_gymnasium(gym.make("FrozenLake-v1")).name == "FrozenLake-v1"
+    assert from_gymnasium(Toy(), shape=(1, 1)).shape == (1, 1)  # the rest goes to the model
     with pytest.raises(ValueError, match="^Toy has no model P"):
         from_gymnasium(Toy(model=False))
     with pytest.raises(ValueError, match="^Toy has no initial_state_distrib$"):
@@ -277,6 +290,11 @@ def test_a_sampler_step_is_the_outcome_its_uniform_falls_in():
         assert sampler.step(1, 1) == (1, 0.0, False)
         assert sampler.reset() == (1 if next(u) < 0.25 else 2)
         assert sampler.integers(3) == min(int(next(u) * 3), 2)
+    three = TabularMDP(**{**arrays(n=3), "start": np.array([0.2, 0.3, 0.5])})
+    starts = Sampler(three, np.random.default_rng(8))
+    u = np.random.default_rng(8).random(200).tolist()
+    assert [starts.reset() for _ in range(200)] == [bisect.bisect_right([0.2, 0.5], x)
+                                                    for x in u]
     sure = Sampler(TabularMDP(**arrays()), np.random.default_rng(0))
     assert sure.reset() == 0 and sure.uniform() == np.random.default_rng(0).random()
 
