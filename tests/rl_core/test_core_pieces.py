@@ -327,3 +327,55 @@ def test_a_result_is_the_last_moment_of_the_run():
                               lambda i: Snapshot("episode", i + 2)))
     assert curves.points() == {"r": [1.0, 2.0, 3.0], "r_se": [0.1, 0.2, 0.3]}
     assert repr(world) == "World('GridWorld sb-4x4')" and world.describe()["n_states"] == 16
+
+
+def test_unknown_names_are_errors_listing_the_valid_ones():
+    """Kills: the message or the value of an unknown env or algorithm lost."""
+    with pytest.raises(ParamError) as e:
+        api.environment_of("gridwrld")
+    assert (e.value.param, e.value.value) == ("env", "gridwrld")
+    assert str(e.value) == (f"env must be one of {', '.join(protocol.environments())}; got "
+                            "'gridwrld'")
+    grid = protocol.environments()["gridworld"]
+    with pytest.raises(ParamError) as e:
+        api.algorithm_of("sarsaa", grid)
+    assert (e.value.param, e.value.value) == ("algorithm", "sarsaa")
+    assert str(e.value) == (f"algorithm must be one of {', '.join(protocol.algorithms())}; "
+                            "got 'sarsaa'")
+
+
+def test_a_build_goes_through_the_builder_and_checks_the_rules():
+    """Kills: the builder given other arguments or its problem dropped, the rules checked on
+    other values."""
+    env = protocol.environments()["gridworld"]
+    values = rl_core.make("gridworld", preset="cliff").values
+    seen = []
+
+    def builder(environment, given, limits):
+        seen.append((environment, given, limits))
+        return "built"
+
+    limits = protocol.Limits()
+    assert api.build(env, values, limits, builder=builder) == "built"
+    assert seen == [(env, values, limits)]
+    checked = []
+    ruled = protocol.Environment(**{**vars(env), "check": lambda v, lim: checked.append(
+        (v, lim))})
+    api.build(ruled, values, limits, builder=builder)
+    assert checked == [(values, limits)]
+
+
+def test_a_run_and_a_stream_start_from_seed_0_and_a_result_reads_its_problems_curves():
+    """Kills: the default seed, blocks given to a stream that asked for none, a problem's own
+    curves (Example 6.7's % left from A) left out of the result."""
+    world = rl_core.make("maximization_bias")
+    default = rl_core.run("q_learning", world, episodes=20)
+    assert default.curves == rl_core.run("q_learning", world, seed=0, episodes=20).curves
+    assert default.curves != rl_core.run("q_learning", world, seed=1, episodes=20).curves
+    assert "left_from_a" in default.curves and len(default.curves["left_from_a"]) == 20
+    snaps = list(rl_core.stream("q_learning", world, episodes=20))
+    assert all(s.span == 1 for s in snaps) and len(snaps) == 20
+    assert [s.metrics for s in snaps] == [s.metrics for s in rl_core.stream(
+        "q_learning", world, seed=0, episodes=20)]
+    assert repr(default) == ("Result('budget_exhausted', episodes=20, steps="
+                             f"{default.steps}, runs=1, curves: {', '.join(default.curves)})")
