@@ -1,139 +1,541 @@
-"""Mutation testing of the algorithm files with mutmut 3 (issue 9, point 6). Not run in CI.
+"""Mutation testing of every file of rl_core with mutmut 3 (issues 9 and 24). Not run in CI.
 
 Run:   pip install mutmut            (3.x; tested with 3.10.0)
-       python benchmarks/mutation.py                    # the algorithm files, fast tests
-       python benchmarks/mutation.py --before    # only FAST_TESTS (without NEW_TESTS)
-       python benchmarks/mutation.py --files rl_core/algorithms/sarsa.py rl_core/dp/__init__.py
+       python benchmarks/mutation.py --max-children 2        # every file of rl_core
+       python benchmarks/mutation.py --files rl_core/modelfree rl_core/algorithms/sarsa.py
+       python benchmarks/mutation.py --files rl_core/modelfree/lockstep.py --show
 
-It copies the repository into a temporary directory, adds a ``[tool.mutmut]`` table to the
-copy's pyproject.toml (so nothing changes how ``pytest`` runs here), runs ``mutmut run`` there
-and prints the killed share per file and in total, then the surviving mutants (``--show`` prints
-their diffs). mutmut runs, for each mutant, only the tests that call the mutated function, so the
-test selection is the fast rl_core tests: the few tests of several seconds (book figures
-averaged over many runs) are left out; they pin the same lines more slowly.
+It copies the repository into a temporary directory, and for each group of files (the files
+whose longest matching key in ``SELECTION`` is the same) adds a ``[tool.mutmut]`` table to the
+copy's pyproject.toml (so nothing changes how ``pytest`` runs here) and runs ``mutmut run`` with
+that group's tests, in a mutants directory of its own. It prints, per file: the mutants, those
+killed (a timeout counts as killed, as in mutmut's own score), those that survived, those no test
+of the selection reaches, the equivalent ones (``EQUIVALENT`` below), and the share killed of the
+non-equivalent mutants; then each survivor as ``function: line -> mutated line`` (``--show``
+prints the whole diff). mutmut runs, for each mutant, only the selected tests that call the
+mutated function, so a group's selection is the tests that pin its files, fast: the tests of
+several seconds (book figures averaged over many runs, ``DESELECT``) pin the same lines more
+slowly and are left out.
 
 Nothing is excluded from mutation (no ``# pragma: no mutate``): notes, labels and the explain
 terms' names are mutated and counted like any other line, and the tests check the parts a
-learner reads. Equivalent mutants (a ``terminated = False`` before a loop that always runs,
-``<`` for ``<=`` against a continuous uniform draw, round-off guards, ``errstate`` arguments)
-count as survivors.
+learner reads. An equivalent mutant (no input can tell it from the code) is listed in
+``EQUIVALENT`` by its file, its function and its line before and after (not by its number, which
+changes when the code changes), with the reason; the listed ones are subtracted from the
+denominator of the score. An entry that matches no surviving mutant any more (the line changed,
+or a test now kills it) is printed as stale, to be mended or removed.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
-# The algorithm files: every module of rl_core/algorithms, each an algorithm's box (what the
-# families share, their fast paths and explanations, is in rl_core/dp, modelfree, bandits).
-ALGORITHM_FILES = sorted(
-    str(p.relative_to(ROOT)) for p in (ROOT / "rl_core" / "algorithms").glob("*.py")
-    if p.name != "__init__.py")
-FAST_TESTS = ["tests/rl_core/test_dp.py", "tests/rl_core/test_td_mc.py",
-              "tests/rl_core/test_bandits.py", "tests/rl_core/test_explain.py"]
-NEW_TESTS = ["tests/rl_core/test_defining_lines.py", "tests/rl_core/test_dp_statuses.py",
-             "tests/rl_core/test_off_policy.py", "tests/rl_core/test_mc_updates.py",
-             "tests/rl_core/test_model_free_updates.py",
-             "tests/rl_core/test_policy_iteration_steps.py", "tests/rl_core/test_blocks.py",
-             "tests/rl_core/test_learner.py", "tests/rl_core/test_study_window.py"]
-SLOW = [  # each takes several seconds; mutmut would run them for every mutant they cover
-    "tests/rl_core/test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
-    "tests/rl_core/test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
-    "tests/rl_core/test_td_mc.py::test_cliff_sarsa_safer_online_than_q_learning_figure_6_4",
-    "tests/rl_core/test_td_mc.py::test_windy_sarsa_episodes_by_step_8000_like_figure_6_3",
-    "tests/rl_core/test_td_mc.py::test_episode_arrays_read_late_are_those_of_their_episode",
-    "tests/rl_core/test_bandits.py::test_nonstationary_constant_alpha_beats_sample_averages_exercise_2_5",
-    "tests/rl_core/test_dp.py::test_properties_on_random_mdps",
+T = "tests/rl_core/"
+
+# A file's tests: the longest key that starts its path (a file or a folder, "/" at the end).
+# A test file missing from the checkout (measuring an older commit) is left out, and said so.
+MODELFREE = [T + f for f in (
+    "test_model_free_updates.py", "test_mc_updates.py", "test_learner.py", "test_explain.py",
+    "test_defining_lines.py", "test_off_policy.py", "test_blocks.py", "test_td_mc.py",
+    "test_study_window.py", "test_lockstep.py", "test_lockstep_steps.py",
+    "test_modelfree_pieces.py")]
+SELECTION: dict[str, list[str]] = {
+    # Anything not given more precisely below: the fast tests of rl_core.
+    "rl_core/": [T],
+    # the boxes; their lockstep updates are reached through the engine's tests
+    "rl_core/algorithms/": [*MODELFREE, *[T + f for f in (
+        "test_dp.py", "test_bandits.py", "test_dp_statuses.py",
+        "test_policy_iteration_steps.py")]],
+    "rl_core/modelfree/": MODELFREE,
+    # The families' and the core's files (mutation-b): each its own tests and the fast tests
+    # written from its survivors (test_bandit_lockstep.py, test_dp_backup.py, ...).
+    "rl_core/bandits/": [T + f for f in ("test_bandits.py", "test_bandit_lockstep.py",
+                                         "test_study_window.py")],
+    "rl_core/dp/": [T + f for f in (
+        "test_dp.py", "test_dp_statuses.py", "test_policy_iteration_steps.py",
+        "test_explain.py", "test_dp_backup.py", "test_dp_explain.py", "test_gambler.py")],
+    "rl_core/core/mdp.py": [T + f for f in ("test_mdp.py", "test_mdp_model.py",
+                                            "test_view.py")],
+    "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
+                                      "test_explain.py", "test_dp_explain.py")],
+    "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py")],
+    "rl_core/__init__.py": [T + "test_api.py"],
+    "rl_core/envs/": [T + f for f in (
+        "test_env_models.py", "test_environments.py", "test_gym_envs.py",
+        "test_gridworld_gym.py", "test_blackjack.py", "test_car_rental.py", "test_gambler.py",
+        "test_world_params.py")],
+}
+# Left out of every selection: each takes a second or more, and mutmut would run it for every
+# mutant it reaches; faster tests pin the same lines (a node id's prefix: every parameter).
+DESELECT = [
+    T + "test_td_mc.py::test_frozenlake_q_learning_reaches_goal_about_as_often_as_optimal",
+    T + "test_td_mc.py::test_td_beats_mc_on_the_random_walk_figure_6_2",
+    T + "test_td_mc.py::test_cliff_sarsa_safer_online_than_q_learning_figure_6_4",
+    T + "test_td_mc.py::test_windy_sarsa_episodes_by_step_8000_like_figure_6_3",
+    T + "test_td_mc.py::test_episode_arrays_read_late_are_those_of_their_episode",
+    T + "test_bandits.py::test_nonstationary_constant_alpha_beats_sample_averages_exercise_2_5",
+    T + "test_dp.py::test_properties_on_random_mdps",
     # Figure 5.3 over 1000 runs, and off-policy control on Blackjack: the off-policy files'
-    # lines are pinned exactly by tests/rl_core/test_mc_updates.py and test_off_policy.py's
-    # faster tests.
-    "tests/rl_core/test_off_policy.py::test_weighted_has_lower_error_than_ordinary_early_figure_5_3",
-    "tests/rl_core/test_off_policy.py::test_off_policy_control_nears_the_optimal_blackjack_policy",
+    # lines are pinned exactly by test_mc_updates.py and test_off_policy.py's faster tests.
+    T + "test_off_policy.py::test_weighted_has_lower_error_than_ordinary_early_figure_5_3",
+    T + "test_off_policy.py::test_off_policy_control_nears_the_optimal_blackjack_policy",
+    # The lockstep engine and the control blocks against the boxes over tens to thousands of
+    # episodes: test_lockstep_steps.py compares them over a few, and checks steps by hand.
+    T + "test_lockstep.py::test_lockstep_is_the_box_run_by_run",
+    T + "test_lockstep.py::test_lockstep_per_run_window_is_the_box_s",
+    T + "test_lockstep.py::test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box",
+    T + "test_lockstep.py::test_world_steps_as_the_sampler_steps",
+    T + "test_lockstep.py::test_control_blocks_are_the_box_episode_by_episode",
+    T + "test_lockstep.py::test_a_study_side_by_side_is_each_value_s_own_run",
+    T + "test_blocks.py::test_blocks_are_the_step_by_step_run_bit_for_bit",
+    T + "test_blocks.py::test_blocks_taken_apart_are_the_run_episode_by_episode[blackjack",
+    T + "test_study_window.py::test_a_window_gives_per_run_means_where_it_is_declared"
+        "[mc_control_es]",
 ]
 
 
+class Equivalent(NamedTuple):
+    """A mutant no input can tell from the code: its file, its function (``Class.method`` for a
+    method), its changed line before and after (stripped; several lines joined by " / "), why."""
+    file: str
+    function: str
+    before: str
+    after: str
+    reason: str
+
+
+LOCKSTEP, POLICIES = "rl_core/modelfree/lockstep.py", "rl_core/modelfree/policies.py"
+# The lockstep engine's snapshots come from Snapshots.episode_snapshot alone, which reads
+# neither the MDP nor the table it was given.
+_SNAPS = "snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)"
+# A study reads only each episode's columns: whether run 0's tables are kept (and run 0 held
+# back while AHEAD episodes ahead) changes what is kept in memory, not a number.
+_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {})"
+# U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
+# 2**-53 at most, so "<" and "<=" against it draw the same actions.
+_DRAW = "a draw equal to the threshold has probability 2**-53 at most"
+EQUIVALENT: list[Equivalent] = [
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
+               "episode_snapshot does not read the MDP"),
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("Table(mdp, p.q0, None)", "None"),
+               "episode_snapshot does not read the table"),
+    Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("p.q0", "None"),
+               "episode_snapshot does not read the table"),
+    *[Equivalent(LOCKSTEP, "study", _ADVANCE.format("keep=False"), _ADVANCE.format(keep),
+                 "a study does not read run 0's tables") for keep in ("keep=None", "keep=True",
+                                                                       "")],
+    *[Equivalent(LOCKSTEP, "_advance", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
+                 "in range(1, episodes + 1)]", after, "epsilon of episode 0, or of episode "
+                 "episodes + 1, is never read: a run steps in episodes 1 to episodes")
+      for after in ("schedules[x.epsilon] = [1.0] + [epsilon_at(x, e) for e in range(1, "
+                    "episodes + 1)]", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
+                    "in range(1, episodes + 2)]")],
+    *[Equivalent(LOCKSTEP, "_advance", "t, g = np.zeros(n, dtype=np.int64), np.zeros(n)",
+                 f"t, g = np.zeros(n, {x}), np.zeros(n)", "step counts in float64 are exact "
+                 "(below 2**53) and are stored in float64 columns anyway")
+      for x in ("dtype=None", "")],
+    *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
+                 f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
+                 "choose A at the top of each step") for x in ("dtype=None", "")],
+    Equivalent(POLICIES, "soft_behaviour",
+               "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
+               "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),
+]
+
+# Run inside the copy: every mutant of the group's files, its status and (unless killed) its diff.
+COLLECT = r"""
+import json, sys
+from mutmut.mutation.data import SourceFileMutationData
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+from mutmut.stats import status_by_exit_code
+from mutmut.utils.file_utils import walk_mutatable_files
+out = []
+for path in walk_mutatable_files():
+    m = SourceFileMutationData(path=path)
+    m.load()
+    for key, code in m.exit_code_by_key.items():
+        status = status_by_exit_code[code]
+        diff = "" if status in KILLED else get_diff_for_mutant(key, path=path)
+        out.append([str(path), key, status, diff])
+json.dump(out, sys.stdout)
+"""
+KILLED = ("killed", "timeout", "segfault")  # segfault: the CPU limit's SIGKILL, a timeout too
+NOT_RUN = ("skipped", "not checked", "check was interrupted by user")
+
+
+class Mutant(NamedTuple):
+    file: str
+    key: str
+    status: str
+    diff: str
+
+    @property
+    def function(self) -> str:
+        m = re.search(r"\.x[_ǁ](.*)__mutmut_\d+$", self.key)
+        return m.group(1).strip("ǁ").replace("ǁ", ".") if m else self.key
+
+    def lines(self) -> tuple[str, str]:
+        body = [x for x in self.diff.splitlines() if not x.startswith(("---", "+++", "@@"))]
+        return (" / ".join(x[1:].strip() for x in body if x.startswith("-")),
+                " / ".join(x[1:].strip() for x in body if x.startswith("+")))
+
+    def describe(self) -> str:
+        before, after = self.lines()
+        return f"{self.function}: {before}  ->  {after}"
+
+
+# The families' and the core's files (mutation-b).
+BANDITS = "rl_core/bandits/__init__.py"
+_SCRATCH = "a scratch array kept for speed: numpy makes a new one with the same values"
+EQUIVALENT += [
+    *[Equivalent(BANDITS, "ArmAgent.argmax", line, line.replace(out, new), _SCRATCH)
+      for line, out in (("best = np.equal(x, x.max(axis=0), out=self._best)", "out=self._best"),
+                        ("ranked = np.multiply(b, self._rank, out=self._ranked)",
+                         "out=self._ranked"))
+      for new in ("out=None", "")],
+    *[Equivalent(BANDITS, "ArmAgent.draw", "below = np.less(cumulative, u, out=self._below)",
+                 f"below = np.less(cumulative, u, {new})", _SCRATCH) for new in ("out=None", "")],
+    Equivalent(BANDITS, "ArmAgent.draw",
+               "self._below = np.empty((self.k - 1, self.runs), dtype=bool)",
+               "self._below = None", _SCRATCH + " (out=None)"),
+    Equivalent(BANDITS, "ArmAgent.argmax",
+               "if np.count_nonzero(best) > self.runs:  # some runs tie",
+               "if np.count_nonzero(best) >= self.runs:  # some runs tie",
+               "with exactly one best arm per run the tie branch finds no run with m > 1"),
+    *[Equivalent(BANDITS, "ArmAgent.argmax", "tied = np.flatnonzero(m > 1)", after,
+                 "a run with one best arm has j = 0, and the arms before its first best one "
+                 "are its first best arm: every run may go through the tie branch")
+      for after in ("tied = None", "tied = np.flatnonzero(m >= 1)")],
+    Equivalent(BANDITS, "ArmAgent.argmax",
+               "j = np.minimum((w[tied] * m).astype(np.intp), m - 1)",
+               "j = np.minimum((w[tied] * m).astype(None), m - 1)",
+               "j is compared with whole running counts: count <= w m is count <= floor(w m)"),
+    Equivalent(BANDITS, "ArmAgent.argmax",
+               "j = np.minimum((w[tied] * m).astype(np.intp), m - 1)",
+               "j = np.minimum((w[tied] * m).astype(np.intp), m + 1)",
+               "w < 1, so floor(w m) <= m - 1 (w m rounds below m for every m): a guard"),
+    *[Equivalent(BANDITS, function, line, line.replace("reshape(-1)", "reshape(-2)"),
+                 "numpy reads any negative size as the one to infer")
+      for function, line in (
+          ("ActionValues.learn", "q = self.q.reshape(-1)"),
+          ("ArmAgent.count", "n = self.n.reshape(-1)"),
+          ("lockstep", "best = q_star.max(axis=1).reshape(-1)  # max_a q*(a) of every task "
+                       "and run"),
+          ("lockstep", "q_a = q_star.reshape(-1)[flat]"))],
+    Equivalent(BANDITS, "ArmAgent.__init__", "rank = np.uint8 if k < 256 else np.int64",
+               "rank = None", "the arms' ranks in int64 have the same values (uint8 is for "
+               "speed)"),
+    *[Equivalent(BANDITS, "ArmAgent.uniform", "return np.concatenate((u,) * self.copies, "
+                 "axis=-1) if self.copies > 1 else u", "return np.concatenate((u,) * "
+                 f"self.copies, axis=-1) if {a} else u", "one copy concatenated is the array "
+                 "itself") for a in ("(self.copies > 1) or True", "self.copies >= 1")],
+    *[Equivalent(BANDITS, "PerContext.__init__", "self.c = np.zeros(inner.runs, dtype=np.int64)",
+                 after, "observe() sets c before learn() reads it, every step")
+      for after in ("self.c = None", "self.c = np.zeros(inner.runs, dtype=None)",
+                    "self.c = np.zeros(inner.runs, )")],
+    Equivalent(BANDITS, "PerContext.arms", "setattr(self.inner, name, value)",
+               "setattr(self.inner, name, None)", "the inner agent's arrays are gathered "
+               "anew by observe() before it next acts or learns; nothing reads them between"),
+    *[Equivalent(BANDITS, "study_run", "chunk, dtype=np.float64), runs)})",
+                 f"chunk, {new}), runs)}})", "the values are Python floats: float64 anyway")
+      for new in ("dtype=None", "")],
+    *[Equivalent(BANDITS, "lockstep", "return np.concatenate((x,) * copies, axis=-1) if "
+                 "copies > 1 else x", f"return np.concatenate((x,) * copies, axis=-1) if {a} "
+                 "else x", "one copy concatenated is the array itself")
+      for a in ("(copies > 1) or True", "copies >= 1")],
+    Equivalent(BANDITS, "lockstep", "r = (u < q_a).astype(np.float64) if bernoulli else "
+               "q_a + u", "r = (u < q_a).astype(None) if bernoulli else q_a + u",
+               "astype(None) is float64"),
+    Equivalent(BANDITS, "lockstep", "out.append((agent, a, r, (q_a == top).astype(np.float64)))"
+               "  # an optimal arm?", "out.append((agent, a, r, (q_a == top).astype(None)))  #"
+               " an optimal arm?", "astype(None) is float64"),
+    Equivalent(BANDITS, "lockstep", "r = (u < q_a).astype(np.float64) if bernoulli else "
+               "q_a + u", "r = (u <= q_a).astype(np.float64) if bernoulli else q_a + u",
+               "a uniform equal to q*(A) has probability 2**-53 at most"),
+    Equivalent(BANDITS, "Testbed.describe", 'out["layout"] = layout(out["view"], None)',
+               'out["layout"] = layout(None, None)', "layout() reads the view only for a grid"),
+]
+
+
+DP, DP_EXPLAIN, MDP = "rl_core/dp/__init__.py", "rl_core/dp/explain.py", "rl_core/core/mdp.py"
+_TEXT = "found = texts.get(x) if x else None"
+EQUIVALENT += [
+    *[Equivalent(DP, "Backup.text", _TEXT, after, "the store keeps fmt(x) only to save time: "
+                 "a miss formats x again, to the same text")
+      for after in ("found = None", "found = texts.get(x) if (x) and False else None",
+                    "found = texts.get(x) if (x) or True else None",
+                    "found = texts.get(None) if x else None")],
+    *[Equivalent(DP, "exact_values", "return readonly(v, copy=False)", f"return readonly(v, {a})",
+                 "v is the solve's own new array: a copy has the same values")
+      for a in ("copy=None", "", "copy=True")],
+    *[Equivalent(DP_EXPLAIN, "explain_dp", 'rule: str = "expectation") -> dict:',
+                 f'rule: str = "{a}") -> dict:', 'only rule == "max" is ever tested')
+      for a in ("XXexpectationXX", "EXPECTATION")],
+    *[Equivalent(DP_EXPLAIN, "explain_dp", '(x for x in snapshots if x.kind == "sweep"), current)',
+                 f'(x for x in snapshots if x.kind == "sweep"), {a})', "a backup is always "
+                 "followed by its sweep's snapshot, so next() never falls back to its default")
+      for a in ("None", "")],
+    *[Equivalent(DP_EXPLAIN, "explain_dp", 'if snap.kind in ("sweep", "improvement"):',
+                 f'if snap.kind in ("sweep", "{a}"):', "an improvement's V is the V of the "
+                 "sweep just before it, kept already") for a in ("XXimprovementXX", "IMPROVEMENT")],
+    *[Equivalent(MDP, "Sampler.__init__", f"{a}np.take_along_axis(mdp.{x}, k, 2).ravel()"
+                 f".tolist(),", f"{a}np.take_along_axis(mdp.{x}, k, ).ravel().tolist(),",
+                 "numpy 2's take_along_axis takes the last axis by default: axis 2 here")
+      for a, x in (("one, ", "next_state"), ("", "reward"))],
+    Equivalent(MDP, "Sampler._block",
+               's = np.searchsorted(cum_start, rng.random(n), side="right")',
+               "s = np.searchsorted(cum_start, rng.random(n), )",
+               "the sides differ only for a uniform equal to a cumulative probability: "
+               "probability 2**-53 at most"),
+    *[Equivalent(MDP, "Sampler._block", line, line.replace("<=", "<", 1),
+                 "a uniform equal to a cumulative probability has probability 2**-53 at most")
+      for line in ("a = (cum_pi[s] <= u[0, :, None]).sum(axis=1)  # A_t ~ pi(.|S_t)",
+                   "j = (cum_p[s, a] <= u[1, :, None]).sum(axis=1)  # the outcome ~ p(.|S_t, "
+                   "A_t)")],
+    Equivalent(MDP, "Block.episodes", 'order = np.argsort(who, kind="stable")  # each '
+               "episode's steps together, in time order", 'order = np.argsort(who, kind="STABLE")'
+               "  # each episode's steps together, in time order",
+               "numpy reads the sort kind without regard to case"),
+    Equivalent(DP, "Backup.best", "return q.max(axis=-1)", "return q.max(axis=+1)",
+               "q is (S, A): axis 1 is the last"),
+    Equivalent(DP, "uniform_policy", "allowed = mdp.allowed.astype(np.float64)",
+               "allowed = mdp.allowed.astype(None)", "astype(None) is float64"),
+    *[Equivalent(DP, "best_actions", "return best & mdp.allowed if masked else best",
+                 f"return best & mdp.allowed if {a} else best", "a disallowed action's value "
+                 "is -inf there, never within the tolerance of an allowed one's finite value; "
+                 "with nothing masked, allowed is all true")
+      for a in ("(masked) and False", "(masked) or True")],
+    Equivalent(DP, "optimal_actions", "best[mdp.absorbing] = False",
+               "best[mdp.absorbing] = None", "None stored in a bool array is False"),
+    Equivalent(DP, "greedy", "keys = np.where(best, rng.random(q.shape), -1.0)  # a random "
+               "tie-break", "keys = np.where(best, rng.random(q.shape), -2.0)  # a random "
+               "tie-break", "any negative key is below every uniform draw"),
+    Equivalent(DP, "diverged", "return not np.all(np.isfinite(v)) or float(np.max(np.abs(v), "
+               "initial=0.0)) > DIVERGED", "return not np.all(np.isfinite(v)) or float(np.max("
+               "np.abs(v), initial=1.0)) > DIVERGED", "an initial 1 is far below the bound"),
+    *[Equivalent(DP, "sweep", before, after, "the action values made at once are those made "
+                 "state by state, bit for bit (Backup.q_states): only the speed differs")
+      for before, after in (
+          ("q_rows = None if p.in_place else backup.q_states(old)", "q_rows = None"),
+          ("q_rows = None if p.in_place else backup.q_states(old)",
+           "q_rows = None if (p.in_place) or True else backup.q_states(old)"),
+          ("v[s] = backup_of(s, source_q(s) if q_rows is None else q_rows[s])",
+           "v[s] = backup_of(s, source_q(s) if (q_rows is None) or True else q_rows[s])"))],
+    Equivalent(DP, "sweep", "first = False", "first = None", "None is false as well"),
+    Equivalent(DP, "evaluation_sweep", 'lambda q: np.einsum("sa,sa->s", pi, q), pi=pi)',
+               'lambda q: np.einsum("SA,SA->S", pi, q), pi=pi)',
+               "einsum's labels may be capitals: the same sum"),
+    Equivalent(DP, "improvement", "changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, "
+               "axis=1))", "changed = np.flatnonzero(np.any(np.abs(new_pi - pi) >= 1e-12, "
+               "axis=1))", "two policies' probabilities are fractions with small denominators:"
+               " they differ by 0 or by far more than 1e-12, never by 1e-12 exactly"),
+    *[Equivalent(DP, "improvement", 'snap = Snapshot(kind="improvement", iteration=n, '
+                 "v=readonly(v), q=readonly(q, copy=False),", 'snap = Snapshot(kind='
+                 f'"improvement", iteration=n, v=readonly(v), q=readonly(q, {a}),',
+                 "q is the backup's own new array: a copy has the same values")
+      for a in ("copy=None", "", "copy=True")],
+    *[Equivalent(MDP, "from_model", before, before.replace(dtype, a), "TabularMDP converts "
+                 "every array to its own type (int64 states, bool flags, float64 starts)")
+      for before, dtype in (
+          ("ns = np.empty((n_states, n_actions, k), dtype=np.int64)", "dtype=np.int64"),
+          ("t = np.zeros((n_states, n_actions, k), dtype=bool)", "dtype=bool"),
+          ("return TabularMDP(ns, p, r, t, np.asarray(start, dtype=np.float64), "
+           "tuple(action_labels),", "dtype=np.float64"))
+      for a in ("dtype=None", "")],
+    *[Equivalent(MDP, "from_gymnasium", "return from_model(raw.P, start=np.asarray(start, "
+                 "dtype=np.float64), action_labels=labels,", "return from_model(raw.P, start="
+                 f"np.asarray(start, {a}), action_labels=labels,", "TabularMDP converts the "
+                 "start to float64") for a in ("dtype=None", "")],
+    *[Equivalent(MDP, function, line, line.replace("strict=True", a), "the zipped sequences "
+                 "are equally long by construction")
+      for function, line in (
+          ("Sampler.__init__", "np.take_along_axis(mdp.terminated, k, 2).ravel().tolist(), "
+                               "strict=True)]"),
+          ("Block.flat", "who, s, a, r = (np.concatenate(c) for c in zip(*self.columns, "
+                         "strict=True))"),
+          ("Block.episodes", "strict=True))"),
+          ("Block.episodes", "enumerate(zip(self.end.tolist(), self.done.tolist(), "
+                             "strict=True))]"))
+      for a in ("strict=None", "", "strict=False")],
+    Equivalent(MDP, "Sampler.__init__", "np.take_along_axis(mdp.terminated, k, 2).ravel()"
+               ".tolist(), strict=True)]", "np.take_along_axis(mdp.terminated, k, ).ravel()"
+               ".tolist(), strict=True)]", "numpy 2's take_along_axis takes the last axis by "
+               "default: axis 2 here"),
+    Equivalent(MDP, "Sampler.__init__", "keep = np.flatnonzero(mdp.prob[s, a] > 0)",
+               "keep = np.flatnonzero(mdp.prob[s, a] >= 0)", "an outcome of probability 0 "
+               "has an empty interval of u: drawn only by a u equal to its edge"),
+    *[Equivalent(MDP, "Sampler.__init__", before, after, "the unpacked row is a cache: "
+                 "unpacked again, it is the same") for before, after in (
+        ("outcomes[row] = out", "outcomes[row] = None"), ("out = outcomes[row]", "out = None"))],
+    Equivalent(MDP, "Sampler.__init__", "noise_sd = None if mdp.reward_sd is None else "
+               "mdp.reward_sd.reshape(-1).tolist()", "noise_sd = None if mdp.reward_sd is None"
+               " else mdp.reward_sd.reshape(-2).tolist()",
+               "numpy reads any negative size as the one to infer"),
+    Equivalent(MDP, "TabularMDP.policy", "allowed = self.allowed.astype(np.float64)",
+               "allowed = self.allowed.astype(None)", "astype(None) is float64"),
+    Equivalent(MDP, "Sampler.integers", "return min(int(self.uniform() * n), n - 1)",
+               "return min(int(self.uniform() * n), n + 1)",
+               "u < 1 makes int(u n) <= n - 1: the bound is a guard"),
+    *[Equivalent(MDP, "Block.of", "s, a, r = zip(*(episodes[i][0][t] for i in alive), "
+                 "strict=True)", f"s, a, r = zip(*(episodes[i][0][t] for i in alive), {a})",
+                 "every step is a triple: the zipped tuples are equally long")
+      for a in ("strict=None", "", "strict=False")],
+    *[Equivalent(MDP, "Block.of", before, before.replace(dtype, a), "numpy's default dtype "
+                 "for Python ints is int64 and for bools bool")
+      for before, dtype in (
+          ("end = np.array([e for _, e, _ in episodes], dtype=np.int64)", "dtype=np.int64"),
+          ("return cls(len(episodes), columns, end, np.array([d for *_, d in episodes], "
+           "dtype=bool))", "dtype=bool"))
+      for a in ("dtype=None", "")],
+]
+
+def selection_key(path: str) -> str:
+    keys = [k for k in SELECTION if path == k or (k.endswith("/") and path.startswith(k))]
+    if not keys:
+        raise SystemExit(f"{path}: no key of SELECTION covers it")
+    return max(keys, key=len)
+
+
+def expand(paths: list[str]) -> list[str]:
+    files = []
+    for p in paths:
+        full = ROOT / p
+        found = sorted(full.rglob("*.py")) if full.is_dir() else [full]
+        for f in found:
+            if not f.is_file():
+                raise SystemExit(f"{p}: no such file")
+            files.append(f.relative_to(ROOT).as_posix())
+    return sorted(set(files))
+
+
 def toml_list(items: list[str]) -> str:
-    return "[" + ", ".join(f'"{x}"' for x in items) + "]"
+    return "[" + ", ".join(json.dumps(x) for x in items) + "]"
+
+
+def run_group(repo: Path, name: str, files: list[str], tests: list[str],
+              max_children: int) -> list[Mutant]:
+    mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
+    missing = [t for t in tests if not (repo / t.split("::")[0]).exists()]
+    tests = [t for t in tests if t not in missing]
+    selection = [*tests, *[x for slow in DESELECT if (repo / slow.split("::")[0]).exists()
+                           for x in ("--deselect", slow)]]
+    pyproject = repo / "pyproject.toml"
+    base = pyproject.read_text(encoding="utf-8").split("\n[tool.mutmut]\n")[0]
+    pyproject.write_text(base + "\n[tool.mutmut]\n"
+                         'source_paths = ["rl_core"]\n'
+                         f'mutants_dir = "{mutants_dir}"\n'
+                         f"only_mutate = {toml_list(files)}\n"
+                         f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
+                         'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
+                         'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
+    start, load = time.monotonic(), os.getloadavg()[0]
+    print(f"{name}: {len(files)} files, pytest {' '.join(tests)} (and DESELECT)"
+          + (f"; not in this checkout: {' '.join(missing)}" if missing else ""), flush=True)
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
+                           str(max_children)], cwd=repo, env=env, check=False,
+                          stdout=subprocess.DEVNULL)
+    if done.returncode:
+        print(f"  mutmut run exited with {done.returncode}", flush=True)
+    out = subprocess.run([sys.executable, "-c", f"KILLED = {KILLED!r}\n{COLLECT}"], cwd=repo,
+                         env=env, capture_output=True, text=True, check=True).stdout
+    print(f"  {time.monotonic() - start:.0f} s (load average {load:.1f} at the start, "
+          f"{os.getloadavg()[0]:.1f} at the end)", flush=True)
+    return [Mutant(*x) for x in json.loads(out)]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--files", nargs="+", default=ALGORITHM_FILES, help="files to mutate")
-    ap.add_argument("--before", action="store_true", help="only FAST_TESTS: leave out NEW_TESTS")
+    ap.add_argument("--files", nargs="+", default=["rl_core"],
+                    help="files or folders to mutate (default: every file of rl_core)")
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
     args = ap.parse_args()
+
+    files = expand(args.files)
+    groups: dict[str, list[str]] = defaultdict(list)
+    for f in files:
+        groups[selection_key(f)].append(f)
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="rlc-mutation-"))
     repo = work / "repo"
     if repo.exists():
         shutil.rmtree(repo)
     shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-        ".git", "mutants", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
+        ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
         ".ruff_cache", "build", "dist"))
-    tests = FAST_TESTS + ([] if args.before else NEW_TESTS)
-    selection = ["-x", "-q", "-p", "no:cacheprovider", *tests,
-                 *[x for slow in SLOW for x in ("--deselect", slow)]]
-    with open(repo / "pyproject.toml", "a", encoding="utf-8") as f:
-        f.write("\n[tool.mutmut]\n"
-                'source_paths = ["rl_core"]\n'
-                f"only_mutate = {toml_list(args.files)}\n"
-                f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
-                'also_copy = ["app", "templates", "static"]\n')
-    print(f"mutating {len(args.files)} files in {repo} with: pytest {' '.join(selection)}",
-          flush=True)
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
-                    str(args.max_children)], cwd=repo, env=env, check=False,
-                   stdout=subprocess.DEVNULL)
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
-                         cwd=repo, env=env, capture_output=True, text=True).stdout
-    status: dict[str, Counter] = defaultdict(Counter)
-    survivors = []
-    for line in out.splitlines():
-        m = re.match(r"\s*([\w.]+)__mutmut_\d+: (.+)$", line)
-        if not m:
-            continue
-        name, state = line.strip().split(": ", 1)
-        module = m.group(1).rsplit(".", 1)[0]
-        module = re.sub(r"\.x.*$|\.x[A-Za-zǁ_]+.*$", "", module)
-        status[module.split(".x")[0].split(".xǁ")[0]][state] += 1
-        if state == "survived":
-            survivors.append(name)
+    start = time.monotonic()
+    mutants: list[Mutant] = []
+    for name in sorted(groups):
+        mutants += run_group(repo, name, groups[name], SELECTION[name], args.max_children)
+    print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
+          f"--max-children {args.max_children}")
+
+    by_file: dict[str, list[Mutant]] = defaultdict(list)
+    for m in mutants:
+        by_file[m.file].append(m)
+    equivalent = {(e.file, e.function, e.before, e.after): e for e in EQUIVALENT}
+    used = set()
+    print(f"\n{'file':42} {'mutants':>7} {'killed':>6} {'survived':>8} {'no test':>7} "
+          f"{'equiv.':>6} {'killed of non-equiv.':>20}")
     total: Counter = Counter()
-    print(f"\n{'file':48} {'mutants':>7} {'killed':>7} {'score':>6}  other")
-    for module in sorted(status):
-        c = status[module]
+    survivors: list[Mutant] = []
+    for f in files:
+        c: Counter = Counter()
+        for m in by_file[f]:
+            if m.status in NOT_RUN:
+                continue
+            c["mutants"] += 1
+            if m.status in KILLED:
+                c["killed"] += 1
+                continue
+            eq = (m.file, m.function, *m.lines())
+            if eq in equivalent:
+                used.add(eq)
+                c["equivalent"] += 1
+            elif m.status == "no tests":
+                c["no test"] += 1
+                survivors.append(m)
+            else:  # survived, suspicious
+                c["survived"] += 1
+                survivors.append(m)
         total += c
-        report(module.replace(".", "/") + ".py", c)
+        report(f, c)
     report("TOTAL", total)
-    print(f"\nsurviving mutants ({len(survivors)}):")
-    for name in survivors:
-        print(" ", name)
+
+    stale = [e for k, e in equivalent.items() if e.file in by_file and k not in used]
+    if stale:
+        print("\nstale EQUIVALENT entries (no surviving mutant matches them):")
+        for e in stale:
+            print(f"  {e.file} {e.function}: {e.before}  ->  {e.after}")
+    print(f"\nmutants that survived or that no test reaches ({len(survivors)}):")
+    for m in survivors:
+        print(f"  {m.file} [{m.status}] {m.describe()}")
         if args.show:
-            diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=repo,
-                                  env=env, capture_output=True, text=True).stdout
-            print("   " + diff.replace("\n", "\n    "))
+            print("    " + m.diff.replace("\n", "\n    "))
     if not args.keep:
         shutil.rmtree(work, ignore_errors=True)
 
 
 def report(name: str, c: Counter) -> None:
-    # Killed: a test failed; a timeout counts as killed too (mutmut's own score does so).
-    killed = c["killed"] + c["timeout"]
-    tested = sum(c.values()) - c["skipped"] - c["not checked"]
-    other = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if k not in ("killed",))
-    score = f"{100 * killed / tested:5.1f}%" if tested else "  -  "
-    print(f"{name:48} {tested:7d} {killed:7d} {score:>6}  {other}")
+    mutants, killed, equivalent = c["mutants"], c["killed"], c["equivalent"]
+    score = (f"{100 * killed / (mutants - equivalent):5.1f}%" if mutants > equivalent
+             else "  -  ")
+    print(f"{name:42} {mutants:7d} {killed:6d} {c['survived']:8d} {c['no test']:7d} "
+          f"{equivalent:6d} {score:>20}", flush=True)
 
 
 if __name__ == "__main__":
