@@ -99,7 +99,28 @@ class Equivalent(NamedTuple):
     reason: str
 
 
-LOCKSTEP, POLICIES = "rl_core/modelfree/lockstep.py", "rl_core/modelfree/policies.py"
+def variants(file: str, function: str, before: str, afters: list[str], reason: str
+             ) -> list[Equivalent]:
+    """One entry per mutated form of one line."""
+    return [Equivalent(file, function, before, after, reason) for after in afters]
+
+
+MF = "rl_core/modelfree/"
+LOCKSTEP, POLICIES = MF + "lockstep.py", MF + "policies.py"
+_ERRSTATE = 'with np.errstate(divide="ignore", invalid="ignore"):'
+_ERRSTATES = [_ERRSTATE.replace('divide="ignore"', "divide=None"),
+              _ERRSTATE.replace('invalid="ignore"', "invalid=None"),
+              _ERRSTATE.replace('divide="ignore", ', ""),
+              _ERRSTATE.replace('invalid="ignore"', "")]
+_NO_WARNING = "errstate only silences numpy's warnings of a 0/0 that np.where then discards"
+_ZIP = "the two sequences have the same length: strict never raises"
+
+
+def strict(file: str, function: str, line: str) -> list[Equivalent]:
+    """A zip(..., strict=True) whose sequences always have the same length."""
+    return variants(file, function, line, [line.replace("strict=True", x) for x in (
+        "strict=None", "strict=False", "")], _ZIP)
+
 # The lockstep engine's snapshots come from Snapshots.episode_snapshot alone, which reads
 # neither the MDP nor the table it was given.
 _SNAPS = "snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)"
@@ -132,6 +153,51 @@ EQUIVALENT: list[Equivalent] = [
     *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
                  f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
                  "choose A at the top of each step") for x in ("dtype=None", "")],
+    *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
+    *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
+    *variants(MF + "importance.py", "ratios", "return np.where(b > 0, pi / b, 0.0)",
+              ["return np.where(b >= 0, pi / b, 0.0)", "return np.where(b > 0, pi / b, 1.0)"],
+              "a ratio where b(a|s) = 0 is never read: b never takes that action"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 1.0",
+              ["cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 2.0"],
+              "the next line clips every cumulative probability to 1"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "cum_p[np.arange(n_s)[:, None], np.arange(n_a)[None, :], last] = 1.0",
+              ["cum_p[np.arange(n_s)[:, None], np.arange(n_a)[None, :], last] = 2.0"],
+              "the next line clips every cumulative probability to 1"),
+    *variants(MF + "importance.py", "Sampling.run",
+              'a = np.searchsorted(self.cum_b, s + gen.random(m), side="right") - s * self.n_a',
+              ["a = np.searchsorted(self.cum_b, s + gen.random(m), ) - s * self.n_a"], _DRAW),
+    *variants(MF + "importance.py", "Sampling.run",
+              'j = np.searchsorted(self.cum_p, row + gen.random(m), side="right")',
+              ["j = np.searchsorted(self.cum_p, row + gen.random(m), )"], _DRAW),
+    *variants(MF + "importance.py", "Runs.episodes", "chunk = max(1, CHUNK // runs)",
+              ["chunk = max(2, CHUNK // runs)"],
+              "runs is at most 1000 (RUNS), so CHUNK // runs is at least 50"),
+    *strict(MF + "importance.py", "Runs.episodes", "strict=True):"),
+    *variants(MF + "importance.py", "Runs.snapshot", "results = {}", ["results = None"],
+              "Snapshot takes results=None as no results"),
+    *variants(MF + "importance.py", "Runs.snapshot",
+              'kind="episode", iteration=episode, step=None, metrics=metrics,',
+              ['kind="episode", iteration=episode, metrics=metrics,'],
+              "step is None by default"),
+    *variants(MF + "importance.py", "Runs.snapshot",
+              "v=partial(readonly, v.copy()), pi=readonly(self.pi, copy=False),",
+              [f"v=partial(readonly, v.copy()), pi=readonly(self.pi, {x})," for x in (
+                  "copy=None", "", "copy=True")],
+              "pi is a read-only float array already: a copy of it or not, the same numbers"),
+    *strict(MF + "batch.py", "Batch.td_values",
+            "for s, value in zip(seen.tolist(), x.tolist(), strict=True):"),
+    *variants(MF + "batch.py", "Batch.td_values", "vv = np.asarray(v, dtype=np.float64)",
+              ["vv = np.asarray(v, dtype=None)", "vv = np.asarray(v, )"],
+              "V is a list of Python floats: float64 either way"),
+    *variants(MF + "batch.py", "Batch.td_values", "x = np.linalg.lstsq(a, r, rcond=None)[0]",
+              ["x = np.linalg.lstsq(a, r, )[0]"],
+              "rcond=None is numpy's default (numpy >= 2.0)"),
+    *variants(MF + "runs.py", "mean_and_se", "x = np.asarray(values, dtype=np.float64)",
+              ["x = np.asarray(values, dtype=None)", "x = np.asarray(values, )"],
+              "numbers as int64 or float64: numpy's mean and std are float64 alike"),
     Equivalent(POLICIES, "soft_behaviour",
                "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
                "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),

@@ -276,6 +276,7 @@ def test_mean_and_standard_error_of_the_mean():
     from rl_core.modelfree.runs import mean_and_se
 
     assert mean_and_se([3.0]) == (3.0, 0.0)
+    assert mean_and_se([1.0, 3.0]) == (2.0, pytest.approx(1.0))  # sqrt(2) / sqrt(2)
     mean, se = mean_and_se([1.0, 2.0, 3.0, 6.0])
     assert mean == 3.0  # sample sd sqrt(14 / 3), over sqrt(4)
     assert se == pytest.approx(np.sqrt(14 / 3) / 2, abs=1e-12)
@@ -644,3 +645,13 @@ def test_the_behaviour_policys_episodes_draw_each_row_as_b_and_the_model_say():
     assert sorted(kept[1][0].tolist()) == np.flatnonzero((s == 1) & (a == 2)).tolist()
     _, _, every_third = Sampling(mdp, b, ratio, 0.5).run(30, np.random.default_rng(3), 10, 3)
     assert every_third[0][0].tolist() == list(range(10))  # episodes 0, 3, ..., 27 as 0..9
+
+
+def test_only_the_last_off_policy_snapshot_ends_the_run():
+    from rl_core.envs.one_state import one_state
+
+    alg = ALGORITHMS["mc_off_policy_prediction"]
+    snaps = list(alg.run(one_state(), options(alg.params, runs=1, sampling="weighted",
+                                              policy="left", episodes=4), 0))
+    assert [s.status for s in snaps] == [None, None, None, "budget_exhausted"]
+    assert [s.step for s in snaps] == [None] * 4
