@@ -126,7 +126,7 @@ def strict(file: str, function: str, line: str) -> list[Equivalent]:
 _SNAPS = "snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)"
 # A study reads only each episode's columns: whether run 0's tables are kept (and run 0 held
 # back while AHEAD episodes ahead) changes what is kept in memory, not a number.
-_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {})"
+_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {}):"
 # U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
 # 2**-53 at most, so "<" and "<=" against it draw the same actions.
 _DRAW = "a draw equal to the threshold has probability 2**-53 at most"
@@ -146,6 +146,12 @@ EQUIVALENT: list[Equivalent] = [
       for after in ("schedules[x.epsilon] = [1.0] + [epsilon_at(x, e) for e in range(1, "
                     "episodes + 1)]", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
                     "in range(1, episodes + 2)]")],
+    *variants(LOCKSTEP, "_advance",
+              "if keep and len(waiting) >= AHEAD and rows.size and rows[0] == 0:",
+              ["if keep and len(waiting) > AHEAD and rows.size and rows[0] == 0:",
+               "if keep and len(waiting) >= AHEAD and rows.size and rows[1] == 0:"],
+              "holding run 0 back bounds the tables kept for it (memory); every snapshot is "
+              "yielded in episode order either way"),
     *[Equivalent(LOCKSTEP, "_advance", "t, g = np.zeros(n, dtype=np.int64), np.zeros(n)",
                  f"t, g = np.zeros(n, {x}), np.zeros(n)", "step counts in float64 are exact "
                  "(below 2**53) and are stored in float64 columns anyway")
@@ -268,8 +274,8 @@ def toml_list(items: list[str]) -> str:
     return "[" + ", ".join(json.dumps(x) for x in items) + "]"
 
 
-def run_group(repo: Path, name: str, files: list[str], tests: list[str],
-              max_children: int) -> list[Mutant]:
+def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list[str]:
+    """The copy's ``[tool.mutmut]`` table for one group; returns the test files it lacks."""
     mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
     missing = [t for t in tests if not (repo / t.split("::")[0]).exists()]
     tests = [t for t in tests if t not in missing]
@@ -284,19 +290,33 @@ def run_group(repo: Path, name: str, files: list[str], tests: list[str],
                          f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
                          'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
                          'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
+    return missing
+
+
+ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+
+
+def run_group(repo: Path, name: str, files: list[str], tests: list[str],
+              max_children: int) -> None:
+    missing = configure(repo, name, files, tests)
     start, load = time.monotonic(), os.getloadavg()[0]
-    print(f"{name}: {len(files)} files, pytest {' '.join(tests)} (and DESELECT)"
+    print(f"{name}: {len(files)} files, pytest {' '.join(t for t in tests if t not in missing)}"
+          " (and DESELECT)"
           + (f"; not in this checkout: {' '.join(missing)}" if missing else ""), flush=True)
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
-                           str(max_children)], cwd=repo, env=env, check=False,
+                           str(max_children)], cwd=repo, env=ENV, check=False,
                           stdout=subprocess.DEVNULL)
     if done.returncode:
         print(f"  mutmut run exited with {done.returncode}", flush=True)
-    out = subprocess.run([sys.executable, "-c", f"KILLED = {KILLED!r}\n{COLLECT}"], cwd=repo,
-                         env=env, capture_output=True, text=True, check=True).stdout
     print(f"  {time.monotonic() - start:.0f} s (load average {load:.1f} at the start, "
           f"{os.getloadavg()[0]:.1f} at the end)", flush=True)
+
+
+def collect(repo: Path, name: str, files: list[str], tests: list[str]) -> list[Mutant]:
+    """Every mutant of the group's files as its mutants directory holds it."""
+    configure(repo, name, files, tests)
+    out = subprocess.run([sys.executable, "-c", f"KILLED = {KILLED!r}\n{COLLECT}"], cwd=repo,
+                         env=ENV, capture_output=True, text=True, check=True).stdout
     return [Mutant(*x) for x in json.loads(out)]
 
 
@@ -307,7 +327,11 @@ def main() -> None:
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
+    ap.add_argument("--report", action="store_true",
+                    help="with --keep: print the table of the runs kept there, run nothing")
     args = ap.parse_args()
+    if args.report and not args.keep:
+        ap.error("--report reads a directory given by --keep")
 
     files = expand(args.files)
     groups: dict[str, list[str]] = defaultdict(list)
@@ -316,17 +340,19 @@ def main() -> None:
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="rlc-mutation-"))
     repo = work / "repo"
-    if repo.exists():
-        shutil.rmtree(repo)
-    shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-        ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
-        ".ruff_cache", "build", "dist"))
-    start = time.monotonic()
-    mutants: list[Mutant] = []
-    for name in sorted(groups):
-        mutants += run_group(repo, name, groups[name], SELECTION[name], args.max_children)
-    print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
-          f"--max-children {args.max_children}")
+    if not args.report:
+        if repo.exists():
+            shutil.rmtree(repo)
+        shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
+            ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
+            ".ruff_cache", "build", "dist"))
+        start = time.monotonic()
+        for name in sorted(groups):
+            run_group(repo, name, groups[name], SELECTION[name], args.max_children)
+        print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
+              f"--max-children {args.max_children}")
+    mutants = [m for name in sorted(groups)
+               for m in collect(repo, name, groups[name], SELECTION[name])]
 
     by_file: dict[str, list[Mutant]] = defaultdict(list)
     for m in mutants:
@@ -341,6 +367,7 @@ def main() -> None:
         c: Counter = Counter()
         for m in by_file[f]:
             if m.status in NOT_RUN:
+                c["unchecked"] += 1
                 continue
             c["mutants"] += 1
             if m.status in KILLED:
@@ -379,7 +406,8 @@ def report(name: str, c: Counter) -> None:
     score = (f"{100 * killed / (mutants - equivalent):5.1f}%" if mutants > equivalent
              else "  -  ")
     print(f"{name:42} {mutants:7d} {killed:6d} {c['survived']:8d} {c['no test']:7d} "
-          f"{equivalent:6d} {score:>20}", flush=True)
+          f"{equivalent:6d} {score:>20}"
+          + (f"  ({c['unchecked']} not checked)" if c["unchecked"] else ""), flush=True)
 
 
 if __name__ == "__main__":
