@@ -105,7 +105,7 @@ def variants(file: str, function: str, before: str, afters: list[str], reason: s
     return [Equivalent(file, function, before, after, reason) for after in afters]
 
 
-MF = "rl_core/modelfree/"
+MF, ALG = "rl_core/modelfree/", "rl_core/algorithms/"
 LOCKSTEP, POLICIES = MF + "lockstep.py", MF + "policies.py"
 _ERRSTATE = 'with np.errstate(divide="ignore", invalid="ignore"):'
 _ERRSTATES = [_ERRSTATE.replace('divide="ignore"', "divide=None"),
@@ -204,6 +204,44 @@ EQUIVALENT: list[Equivalent] = [
     *variants(MF + "runs.py", "mean_and_se", "x = np.asarray(values, dtype=np.float64)",
               ["x = np.asarray(values, dtype=None)", "x = np.asarray(values, )"],
               "numbers as int64 or float64: numpy's mean and std are float64 alike"),
+    # the algorithm files
+    *[Equivalent(ALG + f"{name}.py", name, "yield from backward(agent, steps, episode, "
+                 "per_state=False, first_visit=p.first_visit,", "yield from backward(agent, "
+                 "steps, episode, per_state=None, first_visit=p.first_visit,",
+                 "per_state is read as a truth value: None is False")
+      for name in ("mc_control", "mc_control_es")],
+    Equivalent(ALG + "mc_control_es.py", "exploring_starts", "yield from backward(agent, "
+               "steps, episode, per_state=False, first_visit=p.first_visit,", "yield from "
+               "backward(agent, steps, episode, per_state=None, first_visit=p.first_visit,",
+               "per_state is read as a truth value: None is False"),
+    *variants(ALG + "ucb.py", "UCB.act", _ERRSTATE, _ERRSTATES,
+              "errstate only silences the warnings of the N = 0 divisions, mended below"),
+    *variants(ALG + "ucb.py", "UCB.act", "return self.argmax(np.add(self.q, bonus, "
+              "out=self._score))", ["return self.argmax(np.add(self.q, bonus, out=None))",
+                                    "return self.argmax(np.add(self.q, bonus, ))"],
+              "out= reuses a scratch array: a new one holds the same sums"),
+    Equivalent(ALG + "ucb.py", "UCB.arms", "bonus = None if self.bonus is None else [",
+               "bonus = None if (self.bonus is None) and False else [",
+               "arms are read after a step, and act makes the bonus on the first"),
+    Equivalent(ALG + "mc_off_policy_control.py", "weighted_episodes",
+               "s, steps, terminated = agent.start(), [], False",
+               "s, steps, terminated = agent.start(), [], True",
+               "the loop that follows always runs and sets terminated"),
+    Equivalent(ALG + "mc_off_policy_control.py", "weighted_episodes", "g, w = 0.0, 1.0",
+               "g, w = 0.0, 2.0", "every W doubled doubles every C (from 0) too: W / C, "
+               "the only use of either, is unchanged"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "mc_off_policy_prediction",
+               "for t in range(len(steps) - 1, -1, -1):  # Loop for each step, t = T-1, ..., 0",
+               "for t in range(len(steps) - 1, -2, -1):  # Loop for each step, t = T-1, ..., 0",
+               "t = -1 is no state's first visit: that extra pass updates nothing"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "mc_off_policy_prediction",
+               "continue  # a zero weight changes nothing",
+               "break  # a zero weight changes nothing",
+               "W is a product backwards: once 0 it is 0 for every earlier step"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "check", "mf.check_budget(v, problem, "
+               "limits)", "mf.check_budget(v, None, limits)", "check_budget reads no problem"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "check", "mf.check_policy(v, problem, "
+               "limits)", "mf.check_policy(v, problem, None)", "check_policy reads no limits"),
     Equivalent(POLICIES, "soft_behaviour",
                "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
                "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),
