@@ -209,7 +209,7 @@ EQUIVALENT: list[Equivalent] = [
                  "per_state=False, first_visit=p.first_visit,", "yield from backward(agent, "
                  "steps, episode, per_state=None, first_visit=p.first_visit,",
                  "per_state is read as a truth value: None is False")
-      for name in ("mc_control", "mc_control_es")],
+      for name in ("mc_control",)],
     Equivalent(ALG + "mc_control_es.py", "exploring_starts", "yield from backward(agent, "
                "steps, episode, per_state=False, first_visit=p.first_visit,", "yield from "
                "backward(agent, steps, episode, per_state=None, first_visit=p.first_visit,",
