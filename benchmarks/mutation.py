@@ -77,7 +77,6 @@ DESELECT = [
     # The lockstep engine and the control blocks against the boxes over tens to thousands of
     # episodes: test_lockstep_steps.py compares them over a few, and checks steps by hand.
     T + "test_lockstep.py::test_lockstep_is_the_box_run_by_run",
-    T + "test_lockstep.py::test_lockstep_per_run_window_is_the_box_s",
     T + "test_lockstep.py::test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box",
     T + "test_lockstep.py::test_world_steps_as_the_sampler_steps",
     T + "test_lockstep.py::test_control_blocks_are_the_box_episode_by_episode",

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.core.mdp import Sampler, TabularMDP, from_model
+from rl_core.core.mdp import Sampler
 from rl_core.core.protocol import ALGORITHMS, options
 from rl_core.core.snapshot import units
 from rl_core.envs.blackjack import blackjack
@@ -19,6 +19,7 @@ from rl_core.envs.maximization_bias import maximization_bias
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.runs import repeated
 from tests.rl_core.test_lockstep import CASES, CONSTANT, box_and_update, same_run
+from tests.rl_core.test_modelfree_pieces import chain
 
 SHORT = {"episodes": 3}  # each case cut short: 3 episodes of at most 120 steps
 
@@ -31,18 +32,6 @@ def test_lockstep_is_the_box_over_a_few_episodes(name, make, given, runs=2):
     p = options(ALGORITHMS[name].params, runs=runs, **short)
     expected = list(repeated(lambda gen: box(mdp, p, gen), runs, 11))
     same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
-
-
-def test_run_0_held_back_and_a_window_are_the_box_s(monkeypatch):
-    monkeypatch.setattr(engine, "AHEAD", 1)
-    mdp = rl_core.make_gridworld("cliff")
-    box, update = box_and_update("q_learning")
-    p = options(ALGORITHMS["q_learning"].params, runs=4, alpha=0.5, episodes=6,
-                max_steps=80, **CONSTANT)
-    expected = list(repeated(lambda gen: box(mdp, p, gen), 4, 3, (2, 5)))
-    got = list(engine.lockstep(mdp, p, 3, update, (2, 5)))
-    assert set(got[-1].results["per_run"]) == {"episode_return", "episode_length", "epsilon"}
-    same_run(got, expected)
 
 
 @pytest.mark.parametrize("name, sweep, values", [
@@ -96,19 +85,6 @@ def test_world_steps_as_the_sampler_steps_for_a_few_episodes(make):
         if ends.size:
             s[ends] = world.reset(ends)
             assert s[ends].tolist() == [samplers[run].reset() for run in ends.tolist()]
-
-
-def chain() -> TabularMDP:
-    """0 -a0-> 1 (reward 1), 0 -a1-> terminal 2 (reward 5); 1 -a0-> terminal 2 (reward 2),
-    1 -a1-> 0 (reward 0), 1 -a2-> terminal 2 (reward -1); state 0 does not allow a2."""
-    end = [(1.0, 2, 0.0, True)]
-    model = {0: {0: [(1.0, 1, 1.0, False)], 1: [(1.0, 2, 5.0, True)], 2: end},
-             1: {0: [(1.0, 2, 2.0, True)], 1: [(1.0, 0, 0.0, False)],
-                 2: [(1.0, 2, -1.0, True)]},
-             2: {0: end, 1: end, 2: end}}
-    allowed = np.array([[True, True, False], [True, True, True], [True, True, True]])
-    return from_model(model, start=[1.0, 0.0, 0.0], action_labels=("a0", "a1", "a2"),
-                      allowed=allowed, name="chain")
 
 
 def learners(runs: int = 2, **given) -> engine.Learners:
