@@ -23,7 +23,25 @@ learner reads. An equivalent mutant (no input can tell it from the code) is list
 ``EQUIVALENT`` by its file, its function and its line before and after (not by its number, which
 changes when the code changes), with the reason; the listed ones are subtracted from the
 denominator of the score. An entry that matches no surviving mutant any more (the line changed,
-or a test now kills it) is printed as stale, to be mended or removed.
+or a test now kills it) is printed as stale, to be mended or removed. The kinds met so far:
+
+- a line the code never reads the effect of: a snapshot field episode_snapshot does not read,
+  an epsilon column of episode 0, the A that off-policy methods choose anew, arms read only
+  after the first step made the bonus, t = -1 which is no first visit;
+- the same numbers another way: float64 step counts, a truth value None for False, a scratch
+  array or a copy of a read-only one, W and C doubled together, a zero weight that stays zero
+  (break or continue), a zip of equal lengths with or without strict, numpy's default rcond;
+- "<" for "<=" against a U[0, 1) draw (a draw equal to the threshold: 2**-53 at most);
+- round-off guards that the next line clips anyway, numpy errstate arguments (warnings only),
+  a bound runs cannot reach (CHUNK // runs >= 50), holding lockstep's run 0 back (memory only).
+
+The lockstep engine and the box give the same numbers by design, so mutants that only choose
+which of them runs (``runs.repeat``'s thresholds) would be equivalent too; the tests here call
+``repeat`` at test time, since mutmut credits no test with what a module does at its import
+(the registry's ``repeat(...)`` calls).
+
+--keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
+again without running anything.
 """
 
 from __future__ import annotations
