@@ -294,3 +294,12 @@ def test_control_blocks_are_the_box_over_a_few_episodes():
         assert [b.span for b in blocks] == [1, 2, 4, 8, 16, 9]
         same_run(list(units(blocks)), list(alg.run(mdp, p, 7)))
         assert blocks[-1].status == "budget_exhausted"
+
+
+@pytest.mark.parametrize("name", ["mc_control_es", "mc_off_policy_control"])
+def test_control_blocks_with_indicators_are_the_box_episode_by_episode(name):
+    mdp, alg = maximization_bias(), ALGORITHMS[name]
+    p = options(alg.params, runs=1, episodes=12)
+    blocks = list(alg.blocks(mdp, p, 1))
+    assert [b.span for b in blocks] == [1] * 12
+    same_run(blocks, list(alg.run(mdp, p, 1)))

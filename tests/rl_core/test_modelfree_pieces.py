@@ -475,7 +475,9 @@ def test_the_explain_panel_of_a_q_learning_update_by_hand():
 def test_the_explain_panel_of_a_terminal_update_and_of_a_state_not_updated_yet():
     out = explain("sarsa", 1, 1, epsilon=0.0, alpha_schedule="1/n", granularity="step")
     assert out["message"] == "No update of this state has happened yet in this run."
-    assert out["lines"] == [] and out["value"] is None
+    assert out["lines"] == [] and out["value"] is None and out["shown"] is None
+    assert (out["context"], out["equation"], out["table"]) == ("", "", None)
+    assert out["note"] == "Episode 1, step 1: 0 go \u2192 1, reward 1"
     assert out["heading"] == "Sarsa (S&B 6.4), episode 1, step 1"
     out = explain("sarsa", 1, 2, epsilon=0.0, alpha_schedule="1/n", granularity="step")
     assert out["context"] == ("In 1 the agent took go, got R = 2 and landed in 2, which ends "
