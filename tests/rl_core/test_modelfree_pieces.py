@@ -423,6 +423,9 @@ def test_replay_gives_a_recorded_episodes_steps_with_their_next_states():
     with pytest.raises(StopIteration) as stop:
         next(watched)
     assert stop.value.value == (recorded[0], True)
+    from rl_core.modelfree.control_blocks import finished
+
+    assert finished(replay(agent, 3, recorded)) == (recorded[0], True)  # not watched
     cut = replay(agent, 1, ([(0, 0, 1.0)], 1, False), watch=True)
     assert next(cut).terms["terminated"] is False  # cut: its last step does not terminate
 
@@ -657,3 +660,73 @@ def test_only_the_last_off_policy_snapshot_ends_the_run():
                                               policy="left", episodes=4), 0))
     assert [s.status for s in snaps] == [None, None, None, "budget_exhausted"]
     assert [s.step for s in snaps] == [None] * 4
+
+
+def test_a_replayed_episode_marks_its_first_action_in_a_watched_state():
+    """Monte Carlo prediction replays the sampler's episodes: the % left curve of Example 6.7
+    is 1 exactly when the episode's first action in A was left."""
+    from rl_core.envs.maximization_bias import maximization_bias
+
+    mdp = maximization_bias()
+    (name, (watched, wanted)), = mdp.indicators.items()
+    alg = ALGORITHMS["mc_prediction"]
+    snaps = list(alg.run(mdp, options(alg.params, runs=1, episodes=30, granularity="step"),
+                         4))
+    first, marks = {}, []
+    for snap in snaps:
+        if snap.kind == "step" and "g" not in snap.terms:  # the episode's own steps
+            if snap.terms["s"] == watched:
+                first.setdefault(snap.iteration, snap.terms["a"])
+        elif snap.kind == "episode":
+            marks.append((snap.metrics[name], float(first.get(snap.iteration) == wanted)))
+    assert len(marks) == 30 and {m for m, _ in marks} == {0.0, 1.0}
+    assert all(m == want for m, want in marks)
+
+
+def test_one_run_without_a_window_keeps_its_blocks_only_when_asked():
+    import functools
+
+    from rl_core.algorithms.mc_prediction import mc_prediction
+    from rl_core.envs.randomwalk import random_walk
+    from rl_core.modelfree.runs import repeated
+
+    mdp = random_walk()
+    p = options(ALGORITHMS["mc_prediction"].params, runs=1, episodes=40)
+    run = functools.partial(mc_prediction, mdp, p, blocks=True)
+    assert {s.span for s in repeated(run, 1, 0)} == {1}  # taken apart
+    kept = list(repeated(run, 1, 0, blocks=True))
+    assert max(s.span for s in kept) > 1 and sum(s.span for s in kept) == 40
+
+
+def test_one_run_with_a_window_has_its_per_run_means_and_no_standard_errors():
+    from rl_core.algorithms.sarsa import sarsa
+    from rl_core.modelfree.runs import repeated
+
+    p = options(ALGORITHMS["sarsa"].params, runs=1, episodes=4, granularity="step")
+    snaps = list(repeated(lambda gen: sarsa(chain(), p, gen), 1, 0, (2, 4)))
+    episodes = [s for s in snaps if s.kind == "episode"]
+    assert [s.iteration for s in episodes] == [1, 2, 3, 4] and len(snaps) > 4
+    assert all(not any(k.endswith("_se") for k in s.metrics) for s in episodes)
+    returns = [s.metrics["episode_return"] for s in episodes]
+    assert episodes[-1].results["per_run"]["episode_return"] == [
+        pytest.approx(np.mean(returns[1:]))]
+
+
+def test_rms_error_of_a_world_with_no_live_state_is_zero():
+    from rl_core.modelfree.runs import rms_error
+
+    assert rms_error([0.0], np.zeros(1), np.array([], dtype=np.int64)) == {"rms_error": 0.0}
+
+
+def test_rms_error_is_not_fooled_by_a_new_array_at_an_old_address():
+    """The cache is keyed by the arrays' ids; a freed array's id is often given to the next
+    one, with other values."""
+    from rl_core.modelfree.runs import rms_error
+
+    live = np.array([0, 1])
+    for i in range(50):
+        exact = np.full(2, float(i))  # often at the address the last one freed
+        assert rms_error([0.0, 0.0], exact, live)["rms_error"] == pytest.approx(float(i))
+        other = np.array([1]) if i % 2 else np.array([0])
+        assert rms_error([0.0, 3.0], exact, other)["rms_error"] == pytest.approx(
+            abs(float(i) - (3.0 if i % 2 else 0.0)))
