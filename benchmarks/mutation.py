@@ -531,6 +531,13 @@ def main() -> None:
     mutants = [m for name in sorted(groups)
                for m in collect(repo, name, groups[name], SELECTION[name])]
 
+    table(files, mutants, args.show)
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def table(files: list[str], mutants: list[Mutant], show: bool = False) -> None:
+    """The table per file, the stale EQUIVALENT entries, then the survivors."""
     by_file: dict[str, list[Mutant]] = defaultdict(list)
     for m in mutants:
         by_file[m.file].append(m)
@@ -572,10 +579,8 @@ def main() -> None:
     print(f"\nmutants that survived or that no test reaches ({len(survivors)}):")
     for m in survivors:
         print(f"  {m.file} [{m.status}] {m.describe()}")
-        if args.show:
+        if show:
             print("    " + m.diff.replace("\n", "\n    "))
-    if not args.keep:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 def report(name: str, c: Counter) -> None:

@@ -730,3 +730,69 @@ def test_rms_error_is_not_fooled_by_a_new_array_at_an_old_address():
         other = np.array([1]) if i % 2 else np.array([0])
         assert rms_error([0.0, 3.0], exact, other)["rms_error"] == pytest.approx(
             abs(float(i) - (3.0 if i % 2 else 0.0)))
+
+
+def test_repeat_keeps_one_runs_blocks_when_asked_and_a_windows_means_in_lockstep():
+    import functools
+
+    from rl_core.algorithms.mc_prediction import mc_prediction
+    from rl_core.envs.randomwalk import random_walk
+    from rl_core.modelfree.runs import repeat
+
+    p = options(ALGORITHMS["mc_prediction"].params, runs=1, episodes=40)
+    run = repeat(functools.partial(mc_prediction, blocks=True), blocks=True)
+    assert max(s.span for s in run(random_walk(), p, 0)) > 1
+    box, update = box_and_update("sarsa")
+    params = ALGORITHMS["sarsa"].params + ALGORITHMS["sarsa"].hidden
+    q = options(params, runs=100, episodes=3, alpha_schedule="constant", per_run_window="2:3")
+    last = list(repeat(box, lockstep=update)(chain(), q, 0))[-1]
+    assert len(last.results["per_run"]["episode_return"]) == 100
+
+
+def test_control_blocks_say_what_they_refuse():
+    from rl_core.envs.maximization_bias import maximization_bias
+    from rl_core.modelfree.control_blocks import episode_blocks, finished
+    from rl_core.modelfree.learner import Learner
+
+    agent = Learner(maximization_bias(), options(ALGORITHMS["mc_control_es"].params),
+                    np.random.default_rng(0))
+    with pytest.raises(ValueError, match="^episode_blocks takes no indicators; run the box$"):
+        next(episode_blocks(agent, 3, lambda e: ([], True)))
+
+    def watched():
+        yield "a snapshot"
+        return [], True
+
+    with pytest.raises(ValueError, match="^an episode played in a block yielded a snapshot$"):
+        finished(watched())
+
+
+def test_the_explain_panel_at_episode_granularity_replays_the_same_run():
+    """The run replayed step by step is the one shown (its seed), up to the shown episode's
+    end, not beyond; a state never updated says so."""
+    alg = ALGORITHMS["q_learning"]
+    given = dict(epsilon=0.5, alpha=0.5, alpha_schedule="constant", episodes=6)
+    p = options(alg.params + (alg.runs,), **given)
+    steps = [s for s in alg.run(chain(), options(alg.params + (alg.runs,), **given,
+                                                 granularity="step"), 3) if s.kind == "step"]
+    for episode in (2, 3):
+        want = [s for s in steps if s.iteration <= episode and s.terms["s"] == 0][-1]
+        got = alg.explain(alg, chain(), p, 3, 0, episode)["update"]
+        assert (got["episode"], got["step"], got["target"], got["old"]) == (
+            want.iteration, want.step, want.terms["target"], want.terms["old"])
+    out = alg.explain(alg, chain(), p, 3, 2, 2)  # the terminal state: never updated
+    assert out["message"] == "No update of this state has happened yet in this run."
+
+
+def test_a_behaviour_that_skips_actions_is_sampled_from_its_own_positive_entries():
+    """b = (1/2, 0, 0, 1/2, 0) over five actions: only actions 0 and 3, half each
+    (4,000 episodes of one step: SE 0.008)."""
+    from rl_core.modelfree.importance import Sampling, ratios
+
+    end = {a: [(1.0, 1, 0.0, True)] for a in range(5)}
+    mdp = from_model({0: {a: [(1.0, 1, float(a), True)] for a in range(5)}, 1: end},
+                     start=[1.0, 0.0], action_labels=tuple("abcde"))
+    b = np.array([[0.5, 0.0, 0.0, 0.5, 0.0], [0.2] * 5])
+    _, _, kept = Sampling(mdp, b, ratios(b, b), 1.0).run(4000, np.random.default_rng(1), 3, 1)
+    actions = np.bincount(kept[0][2], minlength=5) / 4000
+    assert actions[[1, 2, 4]].tolist() == [0.0, 0.0, 0.0] and abs(actions[0] - 0.5) < 0.04
