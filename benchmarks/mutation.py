@@ -331,6 +331,39 @@ EQUIVALENT: list[Equivalent] = [
     *variants(MF + "runs.py", "_live_values", "while len(_LIVE) > 16:",
               ["while len(_LIVE) >= 16:", "while len(_LIVE) > 17:"],
               "the cache's size: memory only"),
+    *variants(MF + "control_blocks.py", "episode_blocks",
+              "at, changed = np.array(where, dtype=np.int64), np.array(values)",
+              ["at, changed = np.array(where, dtype=None), np.array(values)",
+               "at, changed = np.array(where, ), np.array(values)"],
+              "where holds ints and is never empty (an episode has a step): int64 anyway"),
+    *variants(MF + "explain.py", "explain_update",
+              'if u.get("table") == "V" and alg.prediction and getattr(p, "policy", None):',
+              ['if u.get("table") == "V" and alg.prediction or getattr(p, "policy", None):',
+               'if u.get("table") == "V" or alg.prediction and getattr(p, "policy", None):',
+               'if u.get("table") == "V" and alg.prediction and getattr(p, "policy", ):'],
+              "only prediction methods keep a V table, and each evaluates a named policy"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "last = n_k - 1 - np.argmax(mdp.prob[:, :, ::-1] > 0, axis=2)",
+              [f"last = n_k - 1 - np.argmax(mdp.prob[:, :, {x}, axis=2)" for x in (
+                  "::+1] > 0", "::-2] > 0", "::-1] >= 0", "::-1] > 1")],
+              "a row's outcomes come first and its padding after (every model here): these "
+              "pick the last outcome or a later slot, losing at most the round-off mend"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 1.0",
+              [f"cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] {x}, axis=1)] = 1.0"
+               for x in (">= 0", "> 1")],
+              "they mend the last slot instead: only a round-off just under 1 is left"),
+    *variants(MF + "importance.py", "Sampling.__init__", "cum_b = np.minimum(cum_b, 1.0)",
+              ["cum_b = np.minimum(cum_b, 2.0)"], "sums above 1 come from round-off only"),
+    *variants(MF + "importance.py", "Sampling.__init__", "cum_p = np.minimum(cum_p, 1.0)",
+              ["cum_p = np.minimum(cum_p, 2.0)"], "sums above 1 come from round-off only"),
+    *variants(MF + "runs.py", "repeat", "if p.runs >= LOCKSTEP_RUNS:",
+              ["if p.runs > LOCKSTEP_RUNS:"],
+              "the lockstep engine and the box give the same numbers (speed only)"),
+    *variants(MF + "runs.py", "repeat", "def repeat(algorithm: Callable[..., "
+              "Iterator[Snapshot]], blocks: bool = False,", ["def repeat(algorithm: "
+              "Callable[..., Iterator[Snapshot]], blocks: bool = True,"],
+              "a run made without blocks yields none to keep"),
     # the algorithm files
     *[Equivalent(ALG + f"{name}.py", name, "yield from backward(agent, steps, episode, "
                  "per_state=False, first_visit=p.first_visit,", "yield from backward(agent, "
