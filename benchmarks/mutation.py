@@ -23,7 +23,25 @@ learner reads. An equivalent mutant (no input can tell it from the code) is list
 ``EQUIVALENT`` by its file, its function and its line before and after (not by its number, which
 changes when the code changes), with the reason; the listed ones are subtracted from the
 denominator of the score. An entry that matches no surviving mutant any more (the line changed,
-or a test now kills it) is printed as stale, to be mended or removed.
+or a test now kills it) is printed as stale, to be mended or removed. The kinds met so far:
+
+- a line the code never reads the effect of: a snapshot field episode_snapshot does not read,
+  an epsilon column of episode 0, the A that off-policy methods choose anew, arms read only
+  after the first step made the bonus, t = -1 which is no first visit;
+- the same numbers another way: float64 step counts, a truth value None for False, a scratch
+  array or a copy of a read-only one, W and C doubled together, a zero weight that stays zero
+  (break or continue), a zip of equal lengths with or without strict, numpy's default rcond;
+- "<" for "<=" against a U[0, 1) draw (a draw equal to the threshold: 2**-53 at most);
+- round-off guards that the next line clips anyway, numpy errstate arguments (warnings only),
+  a bound runs cannot reach (CHUNK // runs >= 50), holding lockstep's run 0 back (memory only).
+
+The lockstep engine and the box give the same numbers by design, so mutants that only choose
+which of them runs (``runs.repeat``'s thresholds) would be equivalent too; the tests here call
+``repeat`` at test time, since mutmut credits no test with what a module does at its import
+(the registry's ``repeat(...)`` calls).
+
+--keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
+again without running anything.
 """
 
 from __future__ import annotations
@@ -94,7 +112,6 @@ DESELECT = [
     # The lockstep engine and the control blocks against the boxes over tens to thousands of
     # episodes: test_lockstep_steps.py compares them over a few, and checks steps by hand.
     T + "test_lockstep.py::test_lockstep_is_the_box_run_by_run",
-    T + "test_lockstep.py::test_lockstep_per_run_window_is_the_box_s",
     T + "test_lockstep.py::test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box",
     T + "test_lockstep.py::test_world_steps_as_the_sampler_steps",
     T + "test_lockstep.py::test_control_blocks_are_the_box_episode_by_episode",
@@ -116,13 +133,34 @@ class Equivalent(NamedTuple):
     reason: str
 
 
-LOCKSTEP, POLICIES = "rl_core/modelfree/lockstep.py", "rl_core/modelfree/policies.py"
+def variants(file: str, function: str, before: str, afters: list[str], reason: str
+             ) -> list[Equivalent]:
+    """One entry per mutated form of one line."""
+    return [Equivalent(file, function, before, after, reason) for after in afters]
+
+
+MF, ALG = "rl_core/modelfree/", "rl_core/algorithms/"
+LOCKSTEP, POLICIES = MF + "lockstep.py", MF + "policies.py"
+_ERRSTATE = 'with np.errstate(divide="ignore", invalid="ignore"):'
+_ERRSTATES = [_ERRSTATE.replace('divide="ignore"', "divide=None"),
+              _ERRSTATE.replace('invalid="ignore"', "invalid=None"),
+              _ERRSTATE.replace('divide="ignore", ', ""),
+              _ERRSTATE.replace('invalid="ignore"', "")]
+_NO_WARNING = "errstate only silences numpy's warnings of a 0/0 that np.where then discards"
+_ZIP = "the two sequences have the same length: strict never raises"
+
+
+def strict(file: str, function: str, line: str) -> list[Equivalent]:
+    """A zip(..., strict=True) whose sequences always have the same length."""
+    return variants(file, function, line, [line.replace("strict=True", x) for x in (
+        "strict=None", "strict=False", "")], _ZIP)
+
 # The lockstep engine's snapshots come from Snapshots.episode_snapshot alone, which reads
 # neither the MDP nor the table it was given.
 _SNAPS = "snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)"
 # A study reads only each episode's columns: whether run 0's tables are kept (and run 0 held
 # back while AHEAD episodes ahead) changes what is kept in memory, not a number.
-_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {})"
+_ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {}):"
 # U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
 # 2**-53 at most, so "<" and "<=" against it draw the same actions.
 _DRAW = "a draw equal to the threshold has probability 2**-53 at most"
@@ -142,6 +180,12 @@ EQUIVALENT: list[Equivalent] = [
       for after in ("schedules[x.epsilon] = [1.0] + [epsilon_at(x, e) for e in range(1, "
                     "episodes + 1)]", "schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e "
                     "in range(1, episodes + 2)]")],
+    *variants(LOCKSTEP, "_advance",
+              "if keep and len(waiting) >= AHEAD and rows.size and rows[0] == 0:",
+              ["if keep and len(waiting) > AHEAD and rows.size and rows[0] == 0:",
+               "if keep and len(waiting) >= AHEAD and rows.size and rows[1] == 0:"],
+              "holding run 0 back bounds the tables kept for it (memory); every snapshot is "
+              "yielded in episode order either way"),
     *[Equivalent(LOCKSTEP, "_advance", "t, g = np.zeros(n, dtype=np.int64), np.zeros(n)",
                  f"t, g = np.zeros(n, {x}), np.zeros(n)", "step counts in float64 are exact "
                  "(below 2**53) and are stored in float64 columns anyway")
@@ -149,6 +193,244 @@ EQUIVALENT: list[Equivalent] = [
     *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
                  f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
                  "choose A at the top of each step") for x in ("dtype=None", "")],
+    *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
+    *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
+    *variants(MF + "importance.py", "ratios", "return np.where(b > 0, pi / b, 0.0)",
+              ["return np.where(b >= 0, pi / b, 0.0)", "return np.where(b > 0, pi / b, 1.0)"],
+              "a ratio where b(a|s) = 0 is never read: b never takes that action"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 1.0",
+              ["cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 2.0"],
+              "the next line clips every cumulative probability to 1"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "cum_p[np.arange(n_s)[:, None], np.arange(n_a)[None, :], last] = 1.0",
+              ["cum_p[np.arange(n_s)[:, None], np.arange(n_a)[None, :], last] = 2.0"],
+              "the next line clips every cumulative probability to 1"),
+    *variants(MF + "importance.py", "Sampling.run",
+              'a = np.searchsorted(self.cum_b, s + gen.random(m), side="right") - s * self.n_a',
+              ["a = np.searchsorted(self.cum_b, s + gen.random(m), ) - s * self.n_a"], _DRAW),
+    *variants(MF + "importance.py", "Sampling.run",
+              'j = np.searchsorted(self.cum_p, row + gen.random(m), side="right")',
+              ["j = np.searchsorted(self.cum_p, row + gen.random(m), )"], _DRAW),
+    *variants(MF + "importance.py", "Runs.episodes", "chunk = max(1, CHUNK // runs)",
+              ["chunk = max(2, CHUNK // runs)"],
+              "runs is at most 1000 (RUNS), so CHUNK // runs is at least 50"),
+    *strict(MF + "importance.py", "Runs.episodes", "strict=True):"),
+    *variants(MF + "importance.py", "Runs.snapshot", "results = {}", ["results = None"],
+              "Snapshot takes results=None as no results"),
+    *variants(MF + "importance.py", "Runs.snapshot",
+              'kind="episode", iteration=episode, step=None, metrics=metrics,',
+              ['kind="episode", iteration=episode, metrics=metrics,'],
+              "step is None by default"),
+    *variants(MF + "importance.py", "Runs.snapshot",
+              "v=partial(readonly, v.copy()), pi=readonly(self.pi, copy=False),",
+              [f"v=partial(readonly, v.copy()), pi=readonly(self.pi, {x})," for x in (
+                  "copy=None", "", "copy=True")],
+              "pi is a read-only float array already: a copy of it or not, the same numbers"),
+    *strict(MF + "batch.py", "Batch.td_values",
+            "for s, value in zip(seen.tolist(), x.tolist(), strict=True):"),
+    *variants(MF + "batch.py", "Batch.td_values", "vv = np.asarray(v, dtype=np.float64)",
+              ["vv = np.asarray(v, dtype=None)", "vv = np.asarray(v, )"],
+              "V is a list of Python floats: float64 either way"),
+    *variants(MF + "batch.py", "Batch.td_values", "x = np.linalg.lstsq(a, r, rcond=None)[0]",
+              ["x = np.linalg.lstsq(a, r, )[0]"],
+              "rcond=None is numpy's default (numpy >= 2.0)"),
+    *variants(MF + "runs.py", "mean_and_se", "x = np.asarray(values, dtype=np.float64)",
+              ["x = np.asarray(values, dtype=None)", "x = np.asarray(values, )"],
+              "numbers as int64 or float64: numpy's mean and std are float64 alike"),
+    *variants(MF + "mc.py", "generate", "terminated = False",
+              ["terminated = None", "terminated = True"],
+              "the loop that follows always runs (limit >= 1) and sets terminated"),
+    *variants(MF + "blocks.py", "in_blocks", "blocks: bool = True) -> Iterator[Snapshot]:",
+              ["blocks: bool = False) -> Iterator[Snapshot]:"],
+              "its only caller passes blocks"),
+    *variants(MF + "blocks.py", "updates",
+              'by_state = np.argsort(s, kind="stable")  # each state\'s updates, in order',
+              ['by_state = np.argsort(s, kind="STABLE")  # each state\'s updates, in order'],
+              "numpy reads the sort kind's name in any case"),
+    *variants(MF + "blocks.py", "updates", 'by_rank = np.argsort(rank, kind="stable")',
+              ['by_rank = np.argsort(rank, kind=None)', 'by_rank = np.argsort(rank, )',
+               'by_rank = np.argsort(rank, kind="STABLE")'],
+              "the updates of one rank are of distinct states: their order does not matter"),
+    *variants(MF + "blocks.py", "updates",
+              "if len(states) * (width + 1) <= (8 * len(s) + 65_536 if dense is None else "
+              "dense):", [
+                  "if len(states) / (width + 1) <= (8 * len(s) + 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width - 1) <= (8 * len(s) + 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width + 2) <= (8 * len(s) + 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width + 1) < (8 * len(s) + 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width + 1) <= (8 * len(s) + 65_536 if (dense is None) or "
+                  "True else dense):",
+                  "if len(states) * (width + 1) <= (8 * len(s) - 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width + 1) <= (8 / len(s) + 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width + 1) <= (9 * len(s) + 65_536 if dense is None else "
+                  "dense):",
+                  "if len(states) * (width + 1) <= (8 * len(s) + 65537 if dense is None else "
+                  "dense):"],
+              "it only chooses which of two exact paths runs (the tests run both, bit for bit)"),
+    *variants(MF + "blocks.py", "updates", "grid = np.zeros((len(states), width + 1))",
+              ["grid = np.zeros((len(states), width + 2))"], "a last column never read"),
+    *variants(MF + "blocks.py", "updates",
+              "bounds = np.r_[0, np.cumsum(np.bincount(rank, minlength=width))]",
+              ["bounds = np.r_[0, np.cumsum(np.bincount(rank, ))]"],
+              "rank runs from 0 to width - 1: bincount has width entries anyway"),
+    *variants(MF + "blocks.py", "blocked",
+              "v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=np.int64)",
+              ["v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=None)",
+               "v, n = np.array(agent.v), np.zeros(mdp.n_states, )"],
+              "counts in float64 are exact, and divide V the same"),
+    *variants(MF + "blocks.py", "blocked", "is_live = np.zeros(mdp.n_states, dtype=bool)",
+              ["is_live = np.zeros(mdp.n_states, dtype=None)",
+               "is_live = np.zeros(mdp.n_states, )"], "read as truth values: 1.0 is True"),
+    *variants(MF + "blocks.py", "blocked", "rewards = np.bincount(who, weights=r, "
+              "minlength=block.n).tolist()  # each return", [
+                  "rewards = np.bincount(who, weights=r, ).tolist()  # each return"],
+              "every episode of a block has a step: who reaches block.n - 1"),
+    *variants(MF + "blocks.py", "blocked", "ends = np.cumsum(np.bincount(who, "
+              "minlength=block.n))  # updates up to each end", [
+                  "ends = np.cumsum(np.bincount(who, ))  # updates up to each end"],
+              "every episode of a block has a first visit: who reaches block.n - 1"),
+    *variants(MF + "blocks.py", "blocked",
+              "g_next, g = np.zeros(block.n), [np.empty(0)] * len(block.columns)",
+              ["g_next, g = np.zeros(block.n), [np.empty(1)] * len(block.columns)"],
+              "every entry is replaced in the loop below"),
+    *variants(MF + "blocks.py", "blocked", "g = np.concatenate(g) if g else np.zeros(0)",
+              ["g = np.concatenate(g) if (g) or True else np.zeros(0)",
+               "g = np.concatenate(g) if g else np.zeros(None)",
+               "g = np.concatenate(g) if g else np.zeros(1)"],
+              "a block has at least one step: g is never empty"),
+    *variants(MF + "blocks.py", "blocked",
+              "first = np.unique(who * mdp.n_states + s, return_index=True)[1]",
+              ["first = np.unique(who * mdp.n_states - s, return_index=True)[1]"],
+              "who * S - s is one-to-one on (who, s) with 0 <= s < S as well"),
+    *variants(MF + "blocks.py", "blocked", "rms: list = [None] * block.n", ["rms: list = None"],
+              "read only with exact values, which replace it"),
+    *variants(MF + "blocks.py", "blocked",
+              "change = np.where(is_live[s], (new - e) ** 2 - (old - e) ** 2, 0.0)",
+              ["change = np.where(is_live[s], (new - e) ** 2 - (old - e) ** 2, 1.0)"],
+              "an updated state S_t is never terminal (an episode ends entering one)"),
+    *variants(MF + "blocks.py", "blocked", "return readonly(out, copy=False)",
+              ["return readonly(out, copy=None)", "return readonly(out, )",
+               "return readonly(out, copy=True)"], "a copy or not: the same numbers"),
+    *variants(MF + "snapshots.py", "greedy_tables",
+              "q = readonly(np.array(flat).reshape(-1, mdp.n_actions), copy=False)",
+              ["q = readonly(np.array(flat).reshape(-1, mdp.n_actions), copy=None)",
+               "q = readonly(np.array(flat).reshape(-1, mdp.n_actions), )",
+               "q = readonly(np.array(flat).reshape(-1, mdp.n_actions), copy=True)",
+               "q = readonly(np.array(flat).reshape(-2, mdp.n_actions), copy=False)"],
+              "a copy or not, and numpy takes any negative size as the unknown one"),
+    *variants(MF + "snapshots.py", "greedy_tables",
+              "return q, readonly(best / best.sum(axis=1, keepdims=True), copy=False), \\",
+              [f"return q, readonly(best / best.sum(axis=1, keepdims=True), {x}), \\"
+               for x in ("copy=None", "", "copy=True")], "a copy or not: the same numbers"),
+    *variants(MF + "snapshots.py", "greedy_tables", "readonly(best_q[:, 0], copy=False)",
+              ["readonly(best_q[:, 0], copy=None)", "readonly(best_q[:, 0], )",
+               "readonly(best_q[:, 0], copy=True)"], "a copy or not: the same numbers"),
+    *variants(MF + "snapshots.py", "greedy_tables", "best = q >= best_q - 1e-12",
+              ["best = q > best_q - 1e-12"], "q exactly 1e-12 below the best: the tolerance's "
+              "own edge, below any difference a run can make and read"),
+    *variants(MF + "runs.py", "_live_values", "key = (id(exact), id(live))",
+              ["key = None", "key = (id(None), id(live))", "key = (id(exact), id(None))"],
+              "the cache's key: a wrong one only rebuilds (the entry is checked below)"),
+    *variants(MF + "runs.py", "_live_values", "hit = _LIVE.get(key)",
+              ["hit = None", "hit = _LIVE.get(None)"], "no cache hit: rebuilt, same numbers"),
+    *variants(MF + "runs.py", "_live_values",
+              "if hit is None or hit[0] is not exact or hit[1] is not live:",
+              ["if hit is None or hit[1] is not exact or hit[1] is not live:",
+               "if hit is None or hit[0] is not exact or hit[2] is not live:"],
+              "always rebuilt: the same numbers"),
+    *variants(MF + "runs.py", "_live_values", "while len(_LIVE) > 16:",
+              ["while len(_LIVE) >= 16:", "while len(_LIVE) > 17:"],
+              "the cache's size: memory only"),
+    *variants(MF + "control_blocks.py", "episode_blocks",
+              "at, changed = np.array(where, dtype=np.int64), np.array(values)",
+              ["at, changed = np.array(where, dtype=None), np.array(values)",
+               "at, changed = np.array(where, ), np.array(values)"],
+              "where holds ints and is never empty (an episode has a step): int64 anyway"),
+    *variants(MF + "explain.py", "explain_update",
+              'if u.get("table") == "V" and alg.prediction and getattr(p, "policy", None):',
+              ['if u.get("table") == "V" and alg.prediction or getattr(p, "policy", None):',
+               'if u.get("table") == "V" or alg.prediction and getattr(p, "policy", None):',
+               'if u.get("table") == "V" and alg.prediction and getattr(p, "policy", ):'],
+              "only prediction methods keep a V table, and each evaluates a named policy"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "last = n_k - 1 - np.argmax(mdp.prob[:, :, ::-1] > 0, axis=2)",
+              [f"last = n_k - 1 - np.argmax(mdp.prob[:, :, {x}, axis=2)" for x in (
+                  "::+1] > 0", "::-2] > 0", "::-1] >= 0", "::-1] > 1")],
+              "a row's outcomes come first and its padding after (every model here): these "
+              "pick the last outcome or a later slot, losing at most the round-off mend"),
+    *variants(MF + "importance.py", "Sampling.__init__",
+              "cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 1.0",
+              [f"cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] {x}, axis=1)] = 1.0"
+               for x in (">= 0", "> 1")],
+              "they mend the last slot instead: only a round-off just under 1 is left"),
+    *variants(MF + "importance.py", "Sampling.__init__", "cum_b = np.minimum(cum_b, 1.0)",
+              ["cum_b = np.minimum(cum_b, 2.0)"], "sums above 1 come from round-off only"),
+    *variants(MF + "importance.py", "Sampling.__init__", "cum_p = np.minimum(cum_p, 1.0)",
+              ["cum_p = np.minimum(cum_p, 2.0)"], "sums above 1 come from round-off only"),
+    *variants(MF + "runs.py", "repeat", "if p.runs >= LOCKSTEP_RUNS:",
+              ["if p.runs > LOCKSTEP_RUNS:"],
+              "the lockstep engine and the box give the same numbers (speed only)"),
+    *variants(MF + "runs.py", "repeat", "def repeat(algorithm: Callable[..., "
+              "Iterator[Snapshot]], blocks: bool = False,", ["def repeat(algorithm: "
+              "Callable[..., Iterator[Snapshot]], blocks: bool = True,"],
+              "a run made without blocks yields none to keep"),
+    # the algorithm files
+    *[Equivalent(ALG + f"{name}.py", name, "yield from backward(agent, steps, episode, "
+                 "per_state=False, first_visit=p.first_visit,", "yield from backward(agent, "
+                 "steps, episode, per_state=None, first_visit=p.first_visit,",
+                 "per_state is read as a truth value: None is False")
+      for name in ("mc_control",)],
+    Equivalent(ALG + "mc_control_es.py", "exploring_starts", "yield from backward(agent, "
+               "steps, episode, per_state=False, first_visit=p.first_visit,", "yield from "
+               "backward(agent, steps, episode, per_state=None, first_visit=p.first_visit,",
+               "per_state is read as a truth value: None is False"),
+    *variants(ALG + "ucb.py", "UCB.act", _ERRSTATE, _ERRSTATES,
+              "errstate only silences the warnings of the N = 0 divisions, mended below"),
+    *variants(ALG + "ucb.py", "UCB.act", "return self.argmax(np.add(self.q, bonus, "
+              "out=self._score))", ["return self.argmax(np.add(self.q, bonus, out=None))",
+                                    "return self.argmax(np.add(self.q, bonus, ))"],
+              "out= reuses a scratch array: a new one holds the same sums"),
+    Equivalent(ALG + "ucb.py", "UCB.arms", "bonus = None if self.bonus is None else [",
+               "bonus = None if (self.bonus is None) and False else [",
+               "arms are read after a step, and act makes the bonus on the first"),
+    Equivalent(ALG + "mc_off_policy_control.py", "weighted_episodes",
+               "s, steps, terminated = agent.start(), [], False",
+               "s, steps, terminated = agent.start(), [], True",
+               "the loop that follows always runs and sets terminated"),
+    Equivalent(ALG + "mc_off_policy_control.py", "weighted_episodes", "g, w = 0.0, 1.0",
+               "g, w = 0.0, 2.0", "every W doubled doubles every C (from 0) too: W / C, "
+               "the only use of either, is unchanged"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "mc_off_policy_prediction",
+               "for t in range(len(steps) - 1, -1, -1):  # Loop for each step, t = T-1, ..., 0",
+               "for t in range(len(steps) - 1, -2, -1):  # Loop for each step, t = T-1, ..., 0",
+               "t = -1 is no state's first visit: that extra pass updates nothing"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "mc_off_policy_prediction",
+               "continue  # a zero weight changes nothing",
+               "break  # a zero weight changes nothing",
+               "W is a product backwards: once 0 it is 0 for every earlier step"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "check", "mf.check_budget(v, problem, "
+               "limits)", "mf.check_budget(v, None, limits)", "check_budget reads no problem"),
+    Equivalent(ALG + "mc_off_policy_prediction.py", "check", "mf.check_policy(v, problem, "
+               "limits)", "mf.check_policy(v, problem, None)", "check_policy reads no limits"),
+    *variants(MF + "params.py", "check_prediction", "check_budget(v, problem, limits)",
+              ["check_budget(v, None, limits)"], "check_budget reads no problem"),
+    *variants(MF + "params.py", "check_prediction", "check_policy(v, problem, limits)",
+              ["check_policy(v, problem, None)"], "check_policy reads no limits"),
+    *variants(ALG + "mc_off_policy_prediction.py", "check",
+              'mf.check_policy(v, problem, limits, name="behaviour")',
+              ['mf.check_policy(v, problem, None, name="behaviour")'],
+              "check_policy reads no limits"),
+    *variants(MF + "explain.py", "explain_update", '"returns)" if u.get("n") else "") + ".")',
+              ['"returns)" if (u.get("n")) or True else "") + ".")',
+               '"returns)" if u.get("n") else "XXXX") + ".")'],
+              "a Monte Carlo update always carries its count n >= 1"),
     Equivalent(POLICIES, "soft_behaviour",
                "a = (mine[int(uniform() * len(mine))] if uniform() < epsilon",
                "a = (mine[int(uniform() * len(mine))] if uniform() <= epsilon", _DRAW),
@@ -424,8 +706,8 @@ def toml_list(items: list[str]) -> str:
     return "[" + ", ".join(json.dumps(x) for x in items) + "]"
 
 
-def run_group(repo: Path, name: str, files: list[str], tests: list[str],
-              max_children: int) -> list[Mutant]:
+def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list[str]:
+    """The copy's ``[tool.mutmut]`` table for one group; returns the test files it lacks."""
     mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
     missing = [t for t in tests if not (repo / t.split("::")[0]).exists()]
     tests = [t for t in tests if t not in missing]
@@ -440,19 +722,33 @@ def run_group(repo: Path, name: str, files: list[str], tests: list[str],
                          f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
                          'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
                          'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
+    return missing
+
+
+ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+
+
+def run_group(repo: Path, name: str, files: list[str], tests: list[str],
+              max_children: int) -> None:
+    missing = configure(repo, name, files, tests)
     start, load = time.monotonic(), os.getloadavg()[0]
-    print(f"{name}: {len(files)} files, pytest {' '.join(tests)} (and DESELECT)"
+    print(f"{name}: {len(files)} files, pytest {' '.join(t for t in tests if t not in missing)}"
+          " (and DESELECT)"
           + (f"; not in this checkout: {' '.join(missing)}" if missing else ""), flush=True)
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
-                           str(max_children)], cwd=repo, env=env, check=False,
+                           str(max_children)], cwd=repo, env=ENV, check=False,
                           stdout=subprocess.DEVNULL)
     if done.returncode:
         print(f"  mutmut run exited with {done.returncode}", flush=True)
-    out = subprocess.run([sys.executable, "-c", f"KILLED = {KILLED!r}\n{COLLECT}"], cwd=repo,
-                         env=env, capture_output=True, text=True, check=True).stdout
     print(f"  {time.monotonic() - start:.0f} s (load average {load:.1f} at the start, "
           f"{os.getloadavg()[0]:.1f} at the end)", flush=True)
+
+
+def collect(repo: Path, name: str, files: list[str], tests: list[str]) -> list[Mutant]:
+    """Every mutant of the group's files as its mutants directory holds it."""
+    configure(repo, name, files, tests)
+    out = subprocess.run([sys.executable, "-c", f"KILLED = {KILLED!r}\n{COLLECT}"], cwd=repo,
+                         env=ENV, capture_output=True, text=True, check=True).stdout
     return [Mutant(*x) for x in json.loads(out)]
 
 
@@ -463,7 +759,11 @@ def main() -> None:
     ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
+    ap.add_argument("--report", action="store_true",
+                    help="with --keep: print the table of the runs kept there, run nothing")
     args = ap.parse_args()
+    if args.report and not args.keep:
+        ap.error("--report reads a directory given by --keep")
 
     files = expand(args.files)
     groups: dict[str, list[str]] = defaultdict(list)
@@ -472,18 +772,27 @@ def main() -> None:
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="rlc-mutation-"))
     repo = work / "repo"
-    if repo.exists():
-        shutil.rmtree(repo)
-    shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-        ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
-        ".ruff_cache", "build", "dist"))
-    start = time.monotonic()
-    mutants: list[Mutant] = []
-    for name in sorted(groups):
-        mutants += run_group(repo, name, groups[name], SELECTION[name], args.max_children)
-    print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
-          f"--max-children {args.max_children}")
+    if not args.report:
+        if repo.exists():
+            shutil.rmtree(repo)
+        shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
+            ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
+            ".ruff_cache", "build", "dist"))
+        start = time.monotonic()
+        for name in sorted(groups):
+            run_group(repo, name, groups[name], SELECTION[name], args.max_children)
+        print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
+              f"--max-children {args.max_children}")
+    mutants = [m for name in sorted(groups)
+               for m in collect(repo, name, groups[name], SELECTION[name])]
 
+    table(files, mutants, args.show)
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def table(files: list[str], mutants: list[Mutant], show: bool = False) -> None:
+    """The table per file, the stale EQUIVALENT entries, then the survivors."""
     by_file: dict[str, list[Mutant]] = defaultdict(list)
     for m in mutants:
         by_file[m.file].append(m)
@@ -497,6 +806,7 @@ def main() -> None:
         c: Counter = Counter()
         for m in by_file[f]:
             if m.status in NOT_RUN:
+                c["unchecked"] += 1
                 continue
             c["mutants"] += 1
             if m.status in KILLED:
@@ -524,10 +834,8 @@ def main() -> None:
     print(f"\nmutants that survived or that no test reaches ({len(survivors)}):")
     for m in survivors:
         print(f"  {m.file} [{m.status}] {m.describe()}")
-        if args.show:
+        if show:
             print("    " + m.diff.replace("\n", "\n    "))
-    if not args.keep:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 def report(name: str, c: Counter) -> None:
@@ -535,7 +843,8 @@ def report(name: str, c: Counter) -> None:
     score = (f"{100 * killed / (mutants - equivalent):5.1f}%" if mutants > equivalent
              else "  -  ")
     print(f"{name:42} {mutants:7d} {killed:6d} {c['survived']:8d} {c['no test']:7d} "
-          f"{equivalent:6d} {score:>20}", flush=True)
+          f"{equivalent:6d} {score:>20}"
+          + (f"  ({c['unchecked']} not checked)" if c["unchecked"] else ""), flush=True)
 
 
 if __name__ == "__main__":

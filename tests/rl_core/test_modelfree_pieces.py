@@ -276,6 +276,7 @@ def test_mean_and_standard_error_of_the_mean():
     from rl_core.modelfree.runs import mean_and_se
 
     assert mean_and_se([3.0]) == (3.0, 0.0)
+    assert mean_and_se([1.0, 3.0]) == (2.0, pytest.approx(1.0))  # sqrt(2) / sqrt(2)
     mean, se = mean_and_se([1.0, 2.0, 3.0, 6.0])
     assert mean == 3.0  # sample sd sqrt(14 / 3), over sqrt(4)
     assert se == pytest.approx(np.sqrt(14 / 3) / 2, abs=1e-12)
@@ -422,6 +423,9 @@ def test_replay_gives_a_recorded_episodes_steps_with_their_next_states():
     with pytest.raises(StopIteration) as stop:
         next(watched)
     assert stop.value.value == (recorded[0], True)
+    from rl_core.modelfree.control_blocks import finished
+
+    assert finished(replay(agent, 3, recorded)) == (recorded[0], True)  # not watched
     cut = replay(agent, 1, ([(0, 0, 1.0)], 1, False), watch=True)
     assert next(cut).terms["terminated"] is False  # cut: its last step does not terminate
 
@@ -474,7 +478,9 @@ def test_the_explain_panel_of_a_q_learning_update_by_hand():
 def test_the_explain_panel_of_a_terminal_update_and_of_a_state_not_updated_yet():
     out = explain("sarsa", 1, 1, epsilon=0.0, alpha_schedule="1/n", granularity="step")
     assert out["message"] == "No update of this state has happened yet in this run."
-    assert out["lines"] == [] and out["value"] is None
+    assert out["lines"] == [] and out["value"] is None and out["shown"] is None
+    assert (out["context"], out["equation"], out["table"]) == ("", "", None)
+    assert out["note"] == "Episode 1, step 1: 0 go \u2192 1, reward 1"
     assert out["heading"] == "Sarsa (S&B 6.4), episode 1, step 1"
     out = explain("sarsa", 1, 2, epsilon=0.0, alpha_schedule="1/n", granularity="step")
     assert out["context"] == ("In 1 the agent took go, got R = 2 and landed in 2, which ends "
@@ -644,3 +650,149 @@ def test_the_behaviour_policys_episodes_draw_each_row_as_b_and_the_model_say():
     assert sorted(kept[1][0].tolist()) == np.flatnonzero((s == 1) & (a == 2)).tolist()
     _, _, every_third = Sampling(mdp, b, ratio, 0.5).run(30, np.random.default_rng(3), 10, 3)
     assert every_third[0][0].tolist() == list(range(10))  # episodes 0, 3, ..., 27 as 0..9
+
+
+def test_only_the_last_off_policy_snapshot_ends_the_run():
+    from rl_core.envs.one_state import one_state
+
+    alg = ALGORITHMS["mc_off_policy_prediction"]
+    snaps = list(alg.run(one_state(), options(alg.params, runs=1, sampling="weighted",
+                                              policy="left", episodes=4), 0))
+    assert [s.status for s in snaps] == [None, None, None, "budget_exhausted"]
+    assert [s.step for s in snaps] == [None] * 4
+
+
+def test_a_replayed_episode_marks_its_first_action_in_a_watched_state():
+    """Monte Carlo prediction replays the sampler's episodes: the % left curve of Example 6.7
+    is 1 exactly when the episode's first action in A was left."""
+    from rl_core.envs.maximization_bias import maximization_bias
+
+    mdp = maximization_bias()
+    (name, (watched, wanted)), = mdp.indicators.items()
+    alg = ALGORITHMS["mc_prediction"]
+    snaps = list(alg.run(mdp, options(alg.params, runs=1, episodes=30, granularity="step"),
+                         4))
+    first, marks = {}, []
+    for snap in snaps:
+        if snap.kind == "step" and "g" not in snap.terms:  # the episode's own steps
+            if snap.terms["s"] == watched:
+                first.setdefault(snap.iteration, snap.terms["a"])
+        elif snap.kind == "episode":
+            marks.append((snap.metrics[name], float(first.get(snap.iteration) == wanted)))
+    assert len(marks) == 30 and {m for m, _ in marks} == {0.0, 1.0}
+    assert all(m == want for m, want in marks)
+
+
+def test_one_run_without_a_window_keeps_its_blocks_only_when_asked():
+    import functools
+
+    from rl_core.algorithms.mc_prediction import mc_prediction
+    from rl_core.envs.randomwalk import random_walk
+    from rl_core.modelfree.runs import repeated
+
+    mdp = random_walk()
+    p = options(ALGORITHMS["mc_prediction"].params, runs=1, episodes=40)
+    run = functools.partial(mc_prediction, mdp, p, blocks=True)
+    assert {s.span for s in repeated(run, 1, 0)} == {1}  # taken apart
+    kept = list(repeated(run, 1, 0, blocks=True))
+    assert max(s.span for s in kept) > 1 and sum(s.span for s in kept) == 40
+
+
+def test_one_run_with_a_window_has_its_per_run_means_and_no_standard_errors():
+    from rl_core.algorithms.sarsa import sarsa
+    from rl_core.modelfree.runs import repeated
+
+    p = options(ALGORITHMS["sarsa"].params, runs=1, episodes=4, granularity="step")
+    snaps = list(repeated(lambda gen: sarsa(chain(), p, gen), 1, 0, (2, 4)))
+    episodes = [s for s in snaps if s.kind == "episode"]
+    assert [s.iteration for s in episodes] == [1, 2, 3, 4] and len(snaps) > 4
+    assert all(not any(k.endswith("_se") for k in s.metrics) for s in episodes)
+    returns = [s.metrics["episode_return"] for s in episodes]
+    assert episodes[-1].results["per_run"]["episode_return"] == [
+        pytest.approx(np.mean(returns[1:]))]
+
+
+def test_rms_error_of_a_world_with_no_live_state_is_zero():
+    from rl_core.modelfree.runs import rms_error
+
+    assert rms_error([0.0], np.zeros(1), np.array([], dtype=np.int64)) == {"rms_error": 0.0}
+
+
+def test_rms_error_is_not_fooled_by_a_new_array_at_an_old_address():
+    """The cache is keyed by the arrays' ids; a freed array's id is often given to the next
+    one, with other values."""
+    from rl_core.modelfree.runs import rms_error
+
+    live = np.array([0, 1])
+    for i in range(50):
+        exact = np.full(2, float(i))  # often at the address the last one freed
+        assert rms_error([0.0, 0.0], exact, live)["rms_error"] == pytest.approx(float(i))
+        other = np.array([1]) if i % 2 else np.array([0])
+        assert rms_error([0.0, 3.0], exact, other)["rms_error"] == pytest.approx(
+            abs(float(i) - (3.0 if i % 2 else 0.0)))
+
+
+def test_repeat_keeps_one_runs_blocks_when_asked_and_a_windows_means_in_lockstep():
+    import functools
+
+    from rl_core.algorithms.mc_prediction import mc_prediction
+    from rl_core.envs.randomwalk import random_walk
+    from rl_core.modelfree.runs import repeat
+
+    p = options(ALGORITHMS["mc_prediction"].params, runs=1, episodes=40)
+    run = repeat(functools.partial(mc_prediction, blocks=True), blocks=True)
+    assert max(s.span for s in run(random_walk(), p, 0)) > 1
+    box, update = box_and_update("sarsa")
+    params = ALGORITHMS["sarsa"].params + ALGORITHMS["sarsa"].hidden
+    q = options(params, runs=100, episodes=3, alpha_schedule="constant", per_run_window="2:3")
+    last = list(repeat(box, lockstep=update)(chain(), q, 0))[-1]
+    assert len(last.results["per_run"]["episode_return"]) == 100
+
+
+def test_control_blocks_say_what_they_refuse():
+    from rl_core.envs.maximization_bias import maximization_bias
+    from rl_core.modelfree.control_blocks import episode_blocks, finished
+    from rl_core.modelfree.learner import Learner
+
+    agent = Learner(maximization_bias(), options(ALGORITHMS["mc_control_es"].params),
+                    np.random.default_rng(0))
+    with pytest.raises(ValueError, match="^episode_blocks takes no indicators; run the box$"):
+        next(episode_blocks(agent, 3, lambda e: ([], True)))
+
+    def watched():
+        yield "a snapshot"
+        return [], True
+
+    with pytest.raises(ValueError, match="^an episode played in a block yielded a snapshot$"):
+        finished(watched())
+
+
+def test_the_explain_panel_at_episode_granularity_replays_the_same_run():
+    """The run replayed step by step is the one shown (its seed), up to the shown episode's
+    end, not beyond; a state never updated says so."""
+    alg = ALGORITHMS["q_learning"]
+    given = dict(epsilon=0.5, alpha=0.5, alpha_schedule="constant", episodes=6)
+    p = options(alg.params + (alg.runs,), **given)
+    steps = [s for s in alg.run(chain(), options(alg.params + (alg.runs,), **given,
+                                                 granularity="step"), 3) if s.kind == "step"]
+    for episode in (2, 3):
+        want = [s for s in steps if s.iteration <= episode and s.terms["s"] == 0][-1]
+        got = alg.explain(alg, chain(), p, 3, 0, episode)["update"]
+        assert (got["episode"], got["step"], got["target"], got["old"]) == (
+            want.iteration, want.step, want.terms["target"], want.terms["old"])
+    out = alg.explain(alg, chain(), p, 3, 2, 2)  # the terminal state: never updated
+    assert out["message"] == "No update of this state has happened yet in this run."
+
+
+def test_a_behaviour_that_skips_actions_is_sampled_from_its_own_positive_entries():
+    """b = (1/2, 0, 0, 1/2, 0) over five actions: only actions 0 and 3, half each
+    (4,000 episodes of one step: SE 0.008)."""
+    from rl_core.modelfree.importance import Sampling, ratios
+
+    end = {a: [(1.0, 1, 0.0, True)] for a in range(5)}
+    mdp = from_model({0: {a: [(1.0, 1, float(a), True)] for a in range(5)}, 1: end},
+                     start=[1.0, 0.0], action_labels=tuple("abcde"))
+    b = np.array([[0.5, 0.0, 0.0, 0.5, 0.0], [0.2] * 5])
+    _, _, kept = Sampling(mdp, b, ratios(b, b), 1.0).run(4000, np.random.default_rng(1), 3, 1)
+    actions = np.bincount(kept[0][2], minlength=5) / 4000
+    assert actions[[1, 2, 4]].tolist() == [0.0, 0.0, 0.0] and abs(actions[0] - 0.5) < 0.04
