@@ -18,7 +18,8 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
                       ) -> Iterator[Snapshot]:
     """The book's box "Double Q-learning, for estimating Q1 ≈ Q2 ≈ q*". What a learner sees
     (the table, arrows and V) is the average of the two estimates, (Q1 + Q2) / 2."""
-    agent = mf.Learner(mdp, p, gen)
+    agent = mf.Learner(mdp, p, gen, td=True)
+    visits, td_error = agent.visits, agent.td_error  # what the overlays show
     q1, q2 = [row[:] for row in agent.q], [row[:] for row in agent.q]
     shown, watch = agent.q, p.granularity == "step"
     for episode in range(1, p.episodes + 1):
@@ -28,6 +29,7 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
         while t < agent.limit:
             a = agent.epsilon_greedy(s, epsilon)  # epsilon-greedy in Q1 + Q2 (shown = their mean)
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            visits[s][a] += 1
             t, g = t + 1, g + r
             first = agent.uniform() < 0.5  # With probability 0.5: update Q1, else Q2
             qa, qb = (q1, q2) if first else (q2, q1)
@@ -38,7 +40,9 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
                 bootstrap = qb[s_next][a_star]  # ... the other evaluates it
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, a), qa[s][a]
-            qa[s][a] = old + alpha * (target - old)  # S&B eq. 6.10
+            delta = target - old  # the TD error of the estimate updated
+            qa[s][a] = old + alpha * delta  # S&B eq. 6.10
+            td_error[s] = delta
             shown[s][a] = (q1[s][a] + q2[s][a]) / 2
             if watch:
                 mine = 1 if first else 2

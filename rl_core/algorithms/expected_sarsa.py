@@ -18,8 +18,9 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
                    ) -> Iterator[Snapshot]:
     """Q-learning's loop with the max replaced by the expectation of Q(S', .) under the
     epsilon-greedy policy (S&B eq. 6.9); the action is chosen at the top of the loop."""
-    agent = mf.Learner(mdp, p, gen, of_next="Σₐ π(a|S′) Q(S′, a)")
+    agent = mf.Learner(mdp, p, gen, of_next="Σₐ π(a|S′) Q(S′, a)", td=True)
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
+    visits, td_error = agent.visits, agent.td_error  # what the overlays show
     for episode in range(1, p.episodes + 1):
         epsilon = mf.epsilon_at(p, episode)
         s = agent.start()  # Initialize S
@@ -27,12 +28,15 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
         while t < agent.limit:
             a = policy(s, epsilon)  # Choose A from S using the epsilon-greedy policy
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            visits[s][a] += 1
             t, g = t + 1, g + r
             # sum_a pi(a|S') Q(S', a); terminal: no bootstrap
             bootstrap = 0.0 if terminated else agent.expected(s_next, epsilon)
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, a), q[s][a]
-            q[s][a] = old + alpha * (target - old)  # S&B eq. 6.9
+            delta = target - old  # the TD error
+            q[s][a] = old + alpha * delta  # S&B eq. 6.9
+            td_error[s] = delta
             if watch:
                 yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
                                       alpha, bootstrap, epsilon=epsilon)

@@ -37,10 +37,12 @@ def mc_off_policy_prediction(mdp: TabularMDP, p: SimpleNamespace, seed: int
     runs = importance.Runs(mdp, p, pi, b, ratio, np.random.default_rng(seed))
     weighted, ratio_l = p.sampling == "weighted", ratio.tolist()
     v, n_or_c = [0.0] * mdp.n_states, [0.0] * mdp.n_states  # run 0's table
+    visits = [0] * (mdp.n_states * mdp.n_actions)  # run 0's N(s, a), for the overlay
     for episode, steps, metrics in runs.episodes():  # run 0's episodes of b
         g, big_w, first = 0.0, 1.0, {}
-        for t, (s, _, _) in enumerate(steps):
+        for t, (s, a, _) in enumerate(steps):
             first.setdefault(s, t)
+            visits[s * mdp.n_actions + a] += 1
         for t in range(len(steps) - 1, -1, -1):  # Loop for each step, t = T-1, ..., 0
             s, a, r = steps[t]
             g = p.gamma * g + r  # G <- gamma G + R_{t+1}
@@ -55,7 +57,7 @@ def mc_off_policy_prediction(mdp: TabularMDP, p: SimpleNamespace, seed: int
             else:
                 n_or_c[s] += 1  # N(S_t) <- N(S_t) + 1: zero weights count too
                 v[s] += (big_w * g - v[s]) / n_or_c[s]
-        yield runs.snapshot(episode, metrics, v)
+        yield runs.snapshot(episode, metrics, v, visits)
 
 
 def check(v, problem, limits) -> None:

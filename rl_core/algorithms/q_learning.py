@@ -21,8 +21,9 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
     The action is chosen at the top of the loop, from the Q that includes the update just
     made (it differs from choosing it before the update whenever S' = S, a bump into a wall).
     """
-    agent = mf.Learner(mdp, p, gen, of_next="maxₐ Q(S′, a)")
+    agent = mf.Learner(mdp, p, gen, of_next="maxₐ Q(S′, a)", td=True)
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
+    visits, td_error = agent.visits, agent.td_error  # what the overlays show
     for episode in range(1, p.episodes + 1):  # Loop for each episode:
         epsilon = mf.epsilon_at(p, episode)
         s = agent.start()  # Initialize S
@@ -30,11 +31,14 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
         while t < agent.limit:  # Loop for each step of episode:
             a = policy(s, epsilon)  # Choose A from S using the epsilon-greedy policy
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            visits[s][a] += 1
             t, g = t + 1, g + r
             bootstrap = 0.0 if terminated else max(q[s_next])  # terminal: no bootstrap
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, a), q[s][a]
-            q[s][a] = old + alpha * (target - old)  # S&B eq. 6.8
+            delta = target - old  # the TD error
+            q[s][a] = old + alpha * delta  # S&B eq. 6.8
+            td_error[s] = delta
             if watch:
                 yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
                                       alpha, bootstrap, epsilon=epsilon)

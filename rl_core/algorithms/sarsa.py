@@ -16,8 +16,9 @@ from rl_core.modelfree.explain import explain_update
 
 def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterator[Snapshot]:
     """The book's box "Sarsa (on-policy TD control) for estimating Q ≈ q*"."""
-    agent = mf.Learner(mdp, p, gen, of_next="Q(S′, A′)")
+    agent = mf.Learner(mdp, p, gen, of_next="Q(S′, A′)", td=True)
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
+    visits, td_error = agent.visits, agent.td_error  # what the overlays show
     for episode in range(1, p.episodes + 1):  # Loop for each episode:
         epsilon = mf.epsilon_at(p, episode)
         s = agent.start()  # Initialize S
@@ -25,12 +26,15 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
         g, t, terminated = 0.0, 0, False
         while t < agent.limit:  # Loop for each step of episode:
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            visits[s][a] += 1
             t, g = t + 1, g + r
             a_next = policy(s_next, epsilon)  # Choose A' from S' (epsilon-greedy)
             bootstrap = 0.0 if terminated else q[s_next][a_next]  # terminal: no bootstrap
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, a), q[s][a]
-            q[s][a] = old + alpha * (target - old)  # S&B eq. 6.7
+            delta = target - old  # the TD error
+            q[s][a] = old + alpha * delta  # S&B eq. 6.7
+            td_error[s] = delta
             if watch:
                 yield agent.td_update(episode, t, s, a, r, s_next, terminated, target, old,
                                       alpha, bootstrap, a_next=a_next, epsilon=epsilon)

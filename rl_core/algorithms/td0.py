@@ -20,8 +20,9 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
     """The book's box "Tabular TD(0) for estimating v_pi", pi the named policy. Each episode
     reports its RMS error against the exact v_pi, where that exists."""
     pi = readonly(mdp.policy(p.policy))
-    agent = mf.Learner(mdp, p, gen, evaluating=pi, of_next="V(S′)")
+    agent = mf.Learner(mdp, p, gen, evaluating=pi, of_next="V(S′)", td=True)
     v = agent.v  # V(s), starting at q0 (terminal states at 0)
+    visits, td_error = agent.visits, agent.td_error  # what the overlays show
     exact = dp.exact_values(mdp, pi, p.gamma)
     live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
     batch = mf.Batch(mdp.n_states, p.gamma) if p.batch else None  # S&B 6.3
@@ -31,13 +32,16 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
         while t < agent.limit:  # Loop for each step of episode
             a = agent.policy_action(s)  # A <- action given by pi for S
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            visits[s][a] += 1
             t += 1
             g += r
             bootstrap = 0.0 if terminated else v[s_next]  # terminal: no bootstrap
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, 0), v[s]
+            delta = target - old  # the TD error (S&B eq. 6.5)
+            td_error[s] = delta
             if batch is None:
-                v[s] = old + alpha * (target - old)  # S&B eq. 6.2
+                v[s] = old + alpha * delta  # S&B eq. 6.2
             else:
                 batch.transition(s, r, s_next, terminated)  # learnt from after the episode
             if p.granularity == "step":

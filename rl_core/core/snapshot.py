@@ -51,8 +51,8 @@ def _frozen_mapping(m: Mapping | None) -> Mapping:
     return MappingProxyType(dict(m)) if m else _EMPTY  # most snapshots leave most empty
 
 
-_LAZY = ("note", "v", "q", "pi")
-_MAPPINGS = ("v_rows", "q_rows", "pi_rows", "metrics", "results")
+_LAZY = ("note", "v", "q", "pi", "visits", "td_error", "greedy")
+_MAPPINGS = ("v_rows", "q_rows", "pi_rows", "visits_rows", "td_error_rows", "metrics", "results")
 _OPTIONAL_MAPPINGS = ("terms", "arms")
 _PLAIN = ("updated", "step", "status")
 # How __init__ keeps each keyword: a frozen mapping, an optional one, or under this key.
@@ -72,8 +72,13 @@ class Snapshot:
     ``metrics`` are the curves' points at this moment (with ``<name>_se`` beside a mean over
     runs); ``terms`` the named numbers of the update just made (target, error, step size,
     ...); ``arms`` what a bandit's arms show. ``status`` (one of STATUSES) is set on the last
-    snapshot of a run, and ``results`` adds fields to the run's result. ``note``, ``v``,
-    ``q`` and ``pi`` may be given as functions, computed when first read (see Derived).
+    snapshot of a run, and ``results`` adds fields to the run's result. The overlays: a
+    model-free learner's ``visits`` (states x actions: how often each action was taken in each
+    state so far) and a TD method's ``td_error`` (per state, |delta| of its last update; 0 if
+    none yet), whole or as rows (``visits_rows``, ``td_error_rows``); an evaluation's
+    ``greedy`` (the greedy policy with respect to its V, ties sharing). ``note``, ``v``, ``q``,
+    ``pi`` and the overlays' tables may be given as functions, computed when first read (see
+    Derived).
 
     A plain class rather than a frozen dataclass: a run makes one per step or episode, and a
     dataclass's __init__ sets and checks every field, which cost more than a TD step. Fields
@@ -84,7 +89,10 @@ class Snapshot:
     v = Derived()
     q = Derived()
     pi = Derived()
-    v_rows = q_rows = pi_rows = metrics = results = _EMPTY
+    visits = Derived()
+    td_error = Derived()
+    greedy = Derived()
+    v_rows = q_rows = pi_rows = visits_rows = td_error_rows = metrics = results = _EMPTY
     terms: Mapping[str, Any] | None = None
     arms: Mapping[str, Any] | None = None
     updated: tuple[int, ...] = ()

@@ -12,6 +12,7 @@ import numpy as np
 
 from rl_core.core.snapshot import Snapshot, readonly, units
 from rl_core.modelfree.learner import Learner
+from rl_core.modelfree.snapshots import visits_table
 
 
 def updates(s: np.ndarray, g: np.ndarray, v: np.ndarray, n: np.ndarray,
@@ -93,6 +94,7 @@ def blocked(agent: Learner, pi: np.ndarray, exact: np.ndarray | None, live: np.n
     """
     p, mdp = agent.p, agent.mdp
     v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=np.int64)
+    visits = np.array(agent.visits, dtype=np.int64).ravel()  # N(s, a), for the overlay
     returns = np.zeros(mdp.n_states)  # sums of the returns seen (the 1/n schedule's averages)
     alpha = agent.constant_alpha
     is_live = np.zeros(mdp.n_states, dtype=bool)
@@ -101,7 +103,9 @@ def blocked(agent: Learner, pi: np.ndarray, exact: np.ndarray | None, live: np.n
         squared = math.fsum(((v[live] - exact[live]) ** 2).tolist())
     episode = 0
     for block in agent.sampler.blocks(pi, agent.limit):
-        who, t, s, _, r = block.flat()
+        who, t, s, a, r = block.flat()
+        # each step's episode and pair, for the visits (before first-visit keeps some)
+        steps_of, pairs = who, s * mdp.n_actions + a
         rewards = np.bincount(who, weights=r, minlength=block.n).tolist()  # each return
         # G_t of every step, all episodes at once, from each episode's end backwards
         g_next, g = np.zeros(block.n), [np.empty(0)] * len(block.columns)
@@ -137,6 +141,15 @@ def blocked(agent: Learner, pi: np.ndarray, exact: np.ndarray | None, live: np.n
         # The block as one snapshot: its curves' points as lists, each episode's own
         # snapshot made only if it is read (a frame shown, an episode replayed).
         take = min(block.n, p.episodes - episode)
+        visits0 = visits
+        visits = visits0 + np.bincount(pairs[steps_of < take], minlength=visits0.size)
+
+        def visits_after(i: int, visits0=visits0, steps_of=steps_of, pairs=pairs
+                         ) -> np.ndarray:
+            """N(s, a) at the end of the block's episode i."""
+            return visits_table(visits0 + np.bincount(pairs[steps_of <= i],
+                                                      minlength=visits0.size), mdp.n_actions)
+
         lengths, done = block.lengths[:take].tolist(), block.done[:take].tolist()
         totals = (agent.total + np.cumsum(block.lengths[:take])).tolist()
         points = {"episode_return": rewards[:take], "episode_length": lengths}
@@ -144,11 +157,12 @@ def blocked(agent: Learner, pi: np.ndarray, exact: np.ndarray | None, live: np.n
             points["rms_error"] = rms[:take]
 
         def unit(i: int, first=episode, points=points, lengths=lengths, done=done,
-                 totals=totals, v_after=v_after) -> Snapshot:
+                 totals=totals, v_after=v_after, visits_after=visits_after) -> Snapshot:
             return agent.episode_snapshot(
                 first + i + 1, points["episode_return"][i], lengths[i], done[i], totals[i],
                 {k: x[i] for k, x in points.items()}, {"v": functools.partial(v_after, i),
-                                                        "pi": pi})
+                                                        "pi": pi, "visits": functools.partial(
+                                                            visits_after, i)})
 
         episode, agent.total = episode + take, totals[-1]
         last = unit(take - 1)

@@ -14,7 +14,7 @@ import numpy as np
 
 from rl_core.core.snapshot import Snapshot
 from rl_core.modelfree.learner import Learner
-from rl_core.modelfree.snapshots import greedy_tables
+from rl_core.modelfree.snapshots import greedy_tables, visits_table
 
 LARGEST = 4096  # episodes in a block; blocks grow 1, 2, 4, ... so the first frame is at once
 
@@ -45,6 +45,7 @@ def episode_blocks(agent: Learner, episodes: int,
         take = min(size, episodes - episode)
         size = min(2 * size, LARGEST)
         base = np.array([x for row in q for x in row])  # Q at the block's start
+        seen = np.array([x for row in agent.visits for x in row])  # and the visits
         where: list[int] = []  # the pairs each episode may have changed, their values
         values: list[float] = []  # after it (journaled: the box's Q itself is not copied)
         ends: list[int] = []
@@ -80,8 +81,13 @@ def episode_blocks(agent: Learner, episodes: int,
             flat[pairs] = changed[:upto][::-1][last]
             return greedy_tables(flat, mdp)
 
+        def visits_after(i: int, seen=seen, at=at, ends=ends) -> np.ndarray:
+            """N(s, a) after the block's episode i: the journal lists every step's pair."""
+            return visits_table(seen + np.bincount(at[:ends[i]], minlength=seen.size),
+                                n_actions)
+
         def unit(i: int, first=episode, points=points, done=done, totals=totals,
-                 tables_after=tables_after) -> Snapshot:
+                 tables_after=tables_after, visits_after=visits_after) -> Snapshot:
             made: list = []
 
             def tables():
@@ -93,7 +99,7 @@ def episode_blocks(agent: Learner, episodes: int,
                 first + i + 1, points["episode_return"][i], points["episode_length"][i],
                 done[i], totals[i], {k: x[i] for k, x in points.items()},
                 {"q": lambda: tables()[0], "pi": lambda: tables()[1],
-                 "v": lambda: tables()[2]})
+                 "v": lambda: tables()[2], "visits": lambda: visits_after(i)})
 
         episode += take
         last = unit(take - 1)

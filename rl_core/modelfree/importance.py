@@ -17,6 +17,7 @@ from rl_core.core.explain import count
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.snapshot import Snapshot, readonly
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS
+from rl_core.modelfree.snapshots import visits_table
 
 MAX_RUNS_SHOWN = 20  # per-run estimate curves offered in the result (Figure 5.4 shows ten)
 CHUNK = 50_000  # trajectories generated together (episodes x runs)
@@ -132,9 +133,11 @@ class Runs:
                 yield done + i + 1, steps0[i], metrics
             done += m
 
-    def snapshot(self, episode: int, metrics: dict[str, float], v: list[float]) -> Snapshot:
-        """The snapshot of an episode's end: the curves' points, run 0's V (built when read)
-        and, at the last, every shown run's estimates and the exact value."""
+    def snapshot(self, episode: int, metrics: dict[str, float], v: list[float],
+                 visits: list[int]) -> Snapshot:
+        """The snapshot of an episode's end: the curves' points, run 0's V and visits (flat
+        N(s, a); both built when read) and, at the last, every shown run's estimates and
+        the exact value."""
         exact, last = self.exact, episode == self.p.episodes
         results = {}
         if last:
@@ -144,6 +147,7 @@ class Runs:
         return Snapshot(
             kind="episode", iteration=episode, step=None, metrics=metrics,
             v=partial(readonly, v.copy()), pi=readonly(self.pi, copy=False),
+            visits=partial(visits_table, visits.copy(), self.mdp.n_actions),
             status="budget_exhausted" if last else None, results=results,
             note=f"Episode {episode}: estimate of the start value {metrics['estimate']:.4f}"
                  + (f" (exact {exact:.4f})" if exact is not None else ""))

@@ -22,11 +22,13 @@ class Learner:
     ``env_step``, ``limit``) and the snapshots (``emit``, ``td_update``, ``episode_end``).
 
     ``evaluating``: the policy a prediction method evaluates (it learns V, not Q); ``of_next``
-    names what the method's TD target bootstraps from, for the explain panel.
+    names what the method's TD target bootstraps from, for the explain panel. The overlays'
+    tables: ``visits`` (N(s, a), the actions taken) and, with ``td``, ``td_error`` (each
+    state's last TD error), which the box keeps and the snapshots show.
     """
 
     def __init__(self, mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator,
-                 evaluating: np.ndarray | None = None, of_next: str = ""):
+                 evaluating: np.ndarray | None = None, of_next: str = "", td: bool = False):
         self.mdp, self.p, self.evaluating = mdp, p, evaluating
         episodes = Episodes(mdp, p, gen)
         self.sampler, self.start, self.env_step = (episodes.sampler, episodes.start,
@@ -35,6 +37,7 @@ class Learner:
         self.mark = None if episodes.indicators is None else episodes.indicators.mark
         table = Table(mdp, p.q0, constant_alpha(p))
         self.q, self.v, self.n, self.returns = table.q, table.v, table.n, table.returns
+        self.visits, self.td_error = table.visits, table.td_error
         self.actions, self.constant_alpha = table.actions, table.constant_alpha
         self.alpha, self.expected = table.alpha, table.expected
         self.argmax, self.epsilon_greedy = greedy_choices(self.q, self.actions, self.uniform)
@@ -42,7 +45,7 @@ class Learner:
         self.policy_action = None if evaluating is None else following(
             evaluating, mdp, self.actions, self.uniform)
         self.snapshots = Snapshots(mdp, table, p.episodes, evaluating, episodes.indicators,
-                                   of_next)
+                                   of_next, td)
         self.emit, self.td_update = self.snapshots.emit, self.snapshots.td_update
         self.episode_end = self.snapshots.episode_end
         self.episode_snapshot = self.snapshots.episode_snapshot

@@ -19,13 +19,15 @@ from rl_core.modelfree.table import Table
 class Snapshots:
     """The snapshots of one run of ``episodes`` episodes on ``table``: of a control method
     (Q, its greedy policy and V) or, with ``evaluating`` (the policy pi), of a prediction
-    method (V and pi). ``of_next`` names what a TD update bootstraps from ("Q(S′, A′)")."""
+    method (V and pi). ``of_next`` names what a TD update bootstraps from ("Q(S′, A′)").
+    Every snapshot also has the overlays: the visits and, for a ``td`` method, |TD error|."""
 
     def __init__(self, mdp: TabularMDP, table: Table, episodes: int,
                  evaluating: np.ndarray | None, indicators: Indicators | None,
-                 of_next: str = ""):
+                 of_next: str = "", td: bool = False):
         self.mdp, self.table, self.episodes = mdp, table, episodes
         self.evaluating, self.indicators, self.of_next = evaluating, indicators, of_next
+        self.td = td  # a TD method: its snapshots carry each state's last TD error
         self.total = 0  # steps of the episodes finished so far
         self.whole_next = True  # whether the next snapshot must carry the whole tables
 
@@ -44,19 +46,24 @@ class Snapshots:
              terminated: bool, **terms) -> Snapshot:
         """The snapshot of one step: the transition, the row it changed (with ``terms``, the
         update's terms: V(s), or Q(s, .) and its greedy V and pi)."""
-        mdp = self.mdp
+        mdp, table = self.mdp, self.table
         rows: dict = {}
         if self.whole_next:  # the run's first snapshot has the whole tables
             self.whole_next = False
             rows = self.tables()
-        elif self.evaluating is not None:
-            rows = {"v_rows": {s: self.table.v[s]}} if terms else {}
-        elif terms:
-            row = tuple(self.table.q[s])
-            best = max(row)
-            ties = [x == best for x in row]
-            rows = {"q_rows": {s: row}, "v_rows": {s: best},
-                    "pi_rows": {s: tuple(x / sum(ties) for x in ties)}}
+        else:
+            if self.evaluating is not None:
+                if terms:
+                    rows["v_rows"] = {s: table.v[s]}
+            elif terms:
+                row = tuple(table.q[s])
+                best = max(row)
+                ties = [x == best for x in row]
+                rows = {"q_rows": {s: row}, "v_rows": {s: best},
+                        "pi_rows": {s: tuple(x / sum(ties) for x in ties)}}
+            rows["visits_rows"] = {s: tuple(table.visits[s])}  # the action just taken
+            if self.td and terms:
+                rows["td_error_rows"] = {s: abs(table.td_error[s])}
         return Snapshot(kind="step", iteration=episode, step=self.total + t, updated=(s,),
                         terms={"s": s, "a": a, "r": r, "s_next": s_next,
                                "terminated": terminated, **terms}, **rows,
@@ -69,7 +76,7 @@ class Snapshots:
         else Q, the greedy policy and V (built on first read)."""
         if self.evaluating is not None:
             return {"v": functools.partial(readonly, self.table.v.copy()),
-                    "pi": self.evaluating}
+                    "pi": self.evaluating, **self.overlays()}
         flat: list[float] = []
         for row in self.table.q:
             flat.extend(row)  # one flat copy: the cheapest, and one object for the GC
@@ -80,13 +87,27 @@ class Snapshots:
                 made.append(greedy_tables(flat, mdp))  # to make than this episode's steps)
             return made[0]
 
-        return {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
+        return {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2],
+                **self.overlays()}
+
+    def overlays(self) -> dict:
+        """Snapshot fields with the overlays' whole tables as they are now, built on first
+        read: the visits and, for a TD method, each state's |TD error|."""
+        table = self.table
+        counts: list[int] = []
+        for row in table.visits:
+            counts.extend(row)
+        out = {"visits": functools.partial(visits_table, counts, self.mdp.n_actions)}
+        if self.td:
+            out["td_error"] = functools.partial(td_errors, table.td_error.copy())
+        return out
 
     def episode_end(self, episode: int, g: float, length: int, terminated: bool,
                     v: Callable[[], np.ndarray] | None = None, **metrics: float) -> Snapshot:
         """The snapshot of an episode's end: its return and length, and the whole tables
         (a prediction run that keeps V elsewhere gives it as ``v``, built when read)."""
-        fields = self.tables() if v is None else {"v": v, "pi": self.evaluating}
+        fields = self.tables() if v is None else {"v": v, "pi": self.evaluating,
+                                                  **self.overlays()}
         self.whole_next = False
         self.total += length
         metrics = {"episode_return": g, "episode_length": length, **metrics}
@@ -119,3 +140,15 @@ def greedy_tables(flat: list[float], mdp: TabularMDP
     best = q >= best_q - 1e-12
     return q, readonly(best / best.sum(axis=1, keepdims=True), copy=False), \
         readonly(best_q[:, 0], copy=False)
+
+
+def visits_table(counts: list[int] | np.ndarray, n_actions: int) -> np.ndarray:
+    """The visits N(s, a), flat in ``counts``, as a read-only (S, A) array of counts."""
+    n = np.array(counts, dtype=np.int64).reshape(-1, n_actions)
+    n.setflags(write=False)
+    return n
+
+
+def td_errors(errors: list[float]) -> np.ndarray:
+    """Each state's last TD error ``errors`` (delta, signed) as its magnitude |delta|."""
+    return readonly(np.abs(errors), copy=False)

@@ -1,5 +1,5 @@
 """A model-free learner's table: Q(s, a) (or V(s) for a prediction method), the visit counts
-and the step sizes.
+and the step sizes, and what the overlays show: the actions taken and the last TD errors.
 
 The table is Python lists of floats: a tabular step touches one row, and list access is several
 times cheaper than numpy scalar indexing, which decides the steps per second.
@@ -34,6 +34,10 @@ class Table:
         self.actions = [[a for a, ok in enumerate(row) if ok] for row in allowed]
         self.n = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
         self.returns = [0.0] * mdp.n_states  # sum of the returns seen from s (MC prediction)
+        # what the overlays show: how often each action was taken in each state (every step,
+        # whether or not it updated anything), and each state's last TD error (TD methods)
+        self.visits = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
+        self.td_error = [0.0] * mdp.n_states
         self.constant_alpha = alpha
 
     def alpha(self, s: int, a: int) -> float:
