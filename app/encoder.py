@@ -6,8 +6,10 @@ A frame is a JSON object: ``id``, ``kind``, ``iteration``, ``note`` always; ``st
 and ``results`` (extra result fields) when the snapshot has them. ``V`` is the whole value
 array and ``dV`` a list of ``[state, value]`` pairs changed since the previous frame; ``pi``
 and ``Q`` come only when they changed, whole, or as ``dpi`` and ``dQ``: lists of ``[state,
-row]`` for the rows that changed. A client rebuilds the state at frame n by applying frames
-1..n in order, without knowing the algorithm.
+row]`` for the rows that changed. The overlays' tables follow the same rule: ``visits``
+(whole numbers) or ``dvisits``, ``td_error`` or ``dtd_error``, ``greedy`` or ``dgreedy``, where
+the snapshot has them. A client rebuilds the state at frame n by applying frames 1..n in order,
+without knowing the algorithm.
 
 The encoder writes a frame's JSON itself, because on a paced class of hundreds of runs the
 JSON of the tables is most of a frame's cost: whole tables are rounded and written in a few
@@ -235,6 +237,31 @@ class Table:
         self.a = a
 
 
+class Counts(Table):
+    """A table of whole numbers (the visits): written as ints, its changed rows or whole."""
+
+    def rows(self, out: dict, rows: dict, encoder: FrameEncoder) -> None:
+        if not rows or self.a is None:
+            return
+        if not self.a.flags.writeable:
+            self.a = self.a.copy()  # a snapshot's array, read-only
+        for s, row in rows.items():
+            self.a[s] = row
+        out[self] = f'"d{self.name}":' + dumps([[int(s), list(row)] for s, row in rows.items()])
+
+    def whole(self, out: dict, a: np.ndarray) -> None:
+        old, self.a = self.a, a
+        if old is not None and old.shape == a.shape:
+            moved = np.flatnonzero((old != a).any(axis=1)).tolist()
+            if not moved:
+                return
+            if len(moved) <= max(8, a.shape[0] // 4):
+                out[self] = f'"d{self.name}":' + dumps(
+                    [[s, row] for s, row in zip(moved, a[moved].tolist(), strict=True)])
+                return
+        out[self] = f'"{self.name}":' + dumps(a.tolist())
+
+
 class FrameEncoder:
     """Turns snapshots into frames (their JSON), remembering what the client already has.
 
@@ -247,6 +274,15 @@ class FrameEncoder:
         self.precision = precision
         self.tables = [(Table("V"), "v", "v_rows"), (Table("pi"), "pi", "pi_rows"),
                        (Table("Q"), "q", "q_rows")]
+        # the overlays' tables: read only from a snapshot that has them (in its fields, as
+        # the lazy slot or the rows), so that one without them (a state's backup) pays nothing
+        self.visits = Counts("visits")
+        self.overlays = [(Table("td_error"), "td_error", "td_error_rows"),
+                         (Table("greedy"), "greedy", "")]
+        self.order = [t for t, _, _ in self.tables] + [self.visits] + [
+            t for t, _, _ in self.overlays]
+        self.overlay_fields = frozenset(("_visits", "visits_rows", "_td_error",
+                                         "td_error_rows", "_greedy"))
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -299,10 +335,18 @@ class FrameEncoder:
             parts.append('"tr":' + dumps(self.obj(dict(snap.terms))))
         members: dict[Table, str] = {}
         whole: list[tuple[Table, np.ndarray]] = []
-        for table, attr, rows in self.tables:
+        tables = self.tables
+        if not self.overlay_fields.isdisjoint(snap.__dict__):  # it has an overlay
+            counts = snap.visits
+            if counts is not None:
+                self.visits.whole(members, np.asarray(counts))
+            elif snap.visits_rows:
+                self.visits.rows(members, snap.visits_rows, self)
+            tables = tables + self.overlays
+        for table, attr, rows in tables:
             a = getattr(snap, attr)
             if a is None:
-                changed = getattr(snap, rows)
+                changed = getattr(snap, rows) if rows else None
                 if changed:
                     table.rows(members, changed, self)
                 continue
@@ -314,7 +358,7 @@ class FrameEncoder:
         if whole:
             self._whole(members, whole)
         if members:
-            parts += [members[t] for t, _, _ in self.tables if t in members]
+            parts += [members[t] for t in self.order if t in members]
         tail: dict[str, Any] = {}
         if snap.metrics:
             tail["m"] = {k: self.significant(v) if k in SIGNIFICANT else self.num(v)

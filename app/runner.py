@@ -276,12 +276,15 @@ class Run:
         out: dict[str, Any] = {"status": done.status, **done.counters,
                                "spec": self.spec.normalised(), "env": self.env,
                                "curves": done.curves}
-        for key, table in (("V", done.V), ("Q", done.Q), ("policy", done.policy)):
+        for key, table in (("V", done.V), ("Q", done.Q), ("policy", done.policy),
+                           ("td_error", done.td_error), ("greedy", done.greedy)):
             if table is not None:
                 a = np.asarray(table, dtype=np.float64)
                 # A masked action's value is -inf in a learner's Q: JSON says null.
                 out[key] = a.tolist() if np.all(np.isfinite(a)) else np.where(
                     np.isfinite(a), a, None).tolist()
+        if done.visits is not None:  # counts, as ints
+            out["visits"] = np.asarray(done.visits, dtype=np.int64).tolist()
         out.update(done.results)
         return out
 

@@ -235,7 +235,10 @@ def stream(algorithm: str, world: World, *, seed: int = 0, blocks: bool = False,
 class Result:
     """A finished run: its status, last tables (``V``, ``Q``, ``policy``: None where the
     algorithm has none), curves, counters (also as attributes: ``result.episodes``), the
-    result's other fields (``results``: the outcome in words, ...) and its last snapshot."""
+    result's other fields (``results``: the outcome in words, ...), its last snapshot, and
+    the overlays' last tables where the run has them: ``visits`` (a model-free run's N(s, a),
+    summing to its steps), ``td_error`` (a TD method's |last TD error| per state), ``greedy``
+    (an evaluation's greedy policy with respect to its V)."""
 
     status: str
     V: np.ndarray | None
@@ -245,6 +248,9 @@ class Result:
     counters: dict[str, Any]
     results: Mapping[str, Any]
     snapshot: Snapshot = field(repr=False)
+    visits: np.ndarray | None = field(default=None, repr=False)
+    td_error: np.ndarray | None = field(default=None, repr=False)
+    greedy: np.ndarray | None = field(default=None, repr=False)
 
     def __repr__(self) -> str:
         counted = ", ".join(f"{k}={v}" for k, v in self.counters.items())
@@ -272,4 +278,5 @@ def result(alg: Algorithm, last: Snapshot, points: dict[str, list], values: Valu
     curves are ``points`` (:class:`Curves`)."""
     final = last.at(last.span - 1)
     return Result(final.status, final.v, final.q, final.pi, points,
-                  counters(alg, final, values), {**(final.arms or {}), **final.results}, final)
+                  counters(alg, final, values), {**(final.arms or {}), **final.results}, final,
+                  final.visits, final.td_error, final.greedy)

@@ -18,11 +18,17 @@ from rl_core.dp.explain import explain_dp
 def policy_evaluation(mdp: TabularMDP, p: SimpleNamespace, pi: np.ndarray | None = None
                       ) -> Iterator[Snapshot]:
     """Sweep V(s) <- sum_a pi(a|s) sum p(s', r|s, a)[r + gamma V(s')] until the largest
-    change is below theta (the book's box in section 4.1)."""
+    change is below theta (the book's box in section 4.1). The first snapshot is V_0 = 0,
+    before any sweep (Figure 4.1's k = 0); it and each sweep's carry the greedy policy with
+    respect to their V (Figure 4.1's right column), built when read."""
     pi = readonly(dp.uniform_policy(mdp) if pi is None else pi)
     v = np.zeros(mdp.n_states)
+    yield Snapshot(kind="start", iteration=0, v=readonly(v), pi=pi,
+                   greedy=dp.greedy_of(mdp, p.gamma, v),
+                   note="Before the first sweep: V₀(s) = 0 for every state (k = 0)")
     for n in range(1, p.max_sweeps + 1):
         snap = yield from dp.evaluation_sweep(mdp, p, v, pi, n)  # yields its state backups
+        snap = snap.replace(greedy=dp.greedy_of(mdp, p.gamma, v))
         delta = snap.metrics["delta"]
         if dp.diverged(v):
             yield snap.finished("diverged", "The values diverged.")

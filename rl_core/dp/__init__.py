@@ -221,6 +221,14 @@ def greedy(mdp: TabularMDP, q: np.ndarray, *, ties: str = "split",
     return pi
 
 
+def greedy_of(mdp: TabularMDP, gamma: float, v: np.ndarray) -> Callable[[], np.ndarray]:
+    """The greedy policy with respect to (a copy of) ``v``, ties sharing evenly, as a
+    function made to be called when read (a snapshot's lazy ``greedy``): what acting
+    greedily on these values would do (S&B Figure 4.1's right column)."""
+    frozen = v.copy()
+    return lambda: readonly(greedy(mdp, backup_for(mdp, gamma).q(frozen)), copy=False)
+
+
 def is_greedy(mdp: TabularMDP, pi: np.ndarray, q: np.ndarray) -> bool:
     """True when pi only chooses actions that are best under q (so pi is stable)."""
     return bool(np.all(best_actions(mdp, q) | (pi == 0)))

@@ -35,6 +35,12 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
             v[state] = value
         if snap.kind in ("sweep", "improvement"):
             last_sweep = v.copy()
+    if current.kind == "start":  # no backup yet
+        return {"heading": f"{alg.title} ({alg.book}), before the first sweep",
+                "state_name": mdp.state_name(s), "note": current.note, "equation": "",
+                "context": "", "message": "Every value starts at 0; sweep 1 makes the first "
+                "backups.", "table": None, "lines": [], "value": None, "shown": 0.0,
+                "numbers": {"shown": 0.0}, "terms": None}
     before = v
     # The policy a backup evaluated is the one its sweep's snapshot carries.
     sweep_snap = current if current.kind != "backup" else next(

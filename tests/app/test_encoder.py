@@ -23,7 +23,9 @@ class Reference:
 
     def __init__(self, precision: int):
         self.precision = precision
-        self.tables: dict[str, np.ndarray | None] = {"V": None, "pi": None, "Q": None}
+        self.tables: dict[str, np.ndarray | None] = {"V": None, "pi": None, "Q": None,
+                                                     "visits": None, "td_error": None,
+                                                     "greedy": None}
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -69,6 +71,26 @@ class Reference:
         out[name] = self.arr(a)
         self.tables[name] = a
 
+    def counts(self, out: dict, whole: Any, rows: dict) -> None:
+        """The visits: whole numbers, written as ints."""
+        old = self.tables["visits"]
+        if whole is None:
+            if rows and old is not None:
+                for s, row in rows.items():
+                    old[s] = row
+                out["dvisits"] = [[int(s), [int(x) for x in row]] for s, row in rows.items()]
+            return
+        a = np.array(whole, dtype=np.int64)
+        self.tables["visits"] = a
+        if old is not None and old.shape == a.shape:
+            changed = [s for s in range(a.shape[0]) if not np.array_equal(old[s], a[s])]
+            if not changed:
+                return
+            if len(changed) <= max(8, a.shape[0] // 4):
+                out["dvisits"] = [[s, a[s].tolist()] for s in changed]
+                return
+        out["visits"] = a.tolist()
+
     def encode(self, snap, fid: int) -> dict:
         f: dict[str, Any] = {"id": fid, "kind": snap.kind, "iteration": snap.iteration,
                              "note": snap.note}
@@ -80,6 +102,9 @@ class Reference:
             f["tr"] = self.obj(dict(snap.terms))
         for name, attr in (("V", "v"), ("pi", "pi"), ("Q", "q")):
             self.table(f, name, getattr(snap, attr), getattr(snap, attr + "_rows"))
+        self.counts(f, snap.visits, snap.visits_rows)
+        self.table(f, "td_error", snap.td_error, snap.td_error_rows)
+        self.table(f, "greedy", snap.greedy, {})
         if snap.metrics:
             f["m"] = {k: (None if not np.isfinite(v) else float(
                 f"{v:.{max(1, self.precision)}g}") if self.precision < FULL else float(v))
