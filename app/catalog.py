@@ -68,7 +68,8 @@ def describe_algorithms() -> list[dict]:
              "problem": a.problem, "prediction": a.prediction,
              "environments": [e.name for e in ENVIRONMENTS.values() if a.applies_to(e)],
              "params": [p.describe() for p in a.params + ((a.runs,) if a.runs else ())],
-             "curves": [c.describe() for c in a.curves], "counters": list(a.counters)}
+             "curves": [c.describe() for c in a.curves], "counters": list(a.counters),
+             "overlays": [o.describe() for o in a.overlays]}
             for a in ALGORITHMS.values()]
 
 

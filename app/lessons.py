@@ -11,6 +11,10 @@ class Link:
     label: str
     page: str  # lab, compare or study
     query: tuple[tuple[str, object], ...]
+    # moments the book shows, marked on the lab's timeline: (label, iteration; None: the
+    # run's end), under a title ("Figure 4.1")
+    marks: tuple[tuple[str, int | None], ...] = ()
+    marks_title: str = ""
 
     @property
     def url(self) -> str:
@@ -38,6 +42,11 @@ CLIFF = (("env", "gridworld"), ("preset", "cliff"), ("algorithm", "sarsa"),
 BLACKJACK = _q(env="blackjack", algorithm="mc_prediction", policy="stick_20")
 TESTBED = (("env", "bandit"), ("runs", 2000), ("steps", 1000), ("every", 5))
 
+# the rows of Figure 4.1: the values and greedy policies after k = 0, 1, 2, 3, 10 sweeps and
+# at convergence
+FIGURE_4_1 = (("k = 0", 0), ("k = 1", 1), ("k = 2", 2), ("k = 3", 3), ("k = 10", 10),
+              ("k = ∞", None))
+
 LESSONS: tuple[Lesson, ...] = (
     Lesson("example-3-5", "Example 3.5", "The 5x5 gridworld: v_pi and v*",
            "Jumps from A and B pay off, so even the random policy values the cells near A; "
@@ -46,12 +55,15 @@ LESSONS: tuple[Lesson, ...] = (
             Link("v* by value iteration", "lab", GRID_55 + _q(algorithm="value_iteration")))),
     Lesson("example-4-1", "Example 4.1", "Policy evaluation, sweep by sweep",
            "Watch -1 per step spread out from the two terminal corners until v_pi settles at "
-           "-14, -18, -20, -22; the greedy arrows are optimal long before the values are.",
+           "-14, -18, -20, -22; tick the greedy policy: its arrows are optimal long before the "
+           "values are.",
            (Link("every state backup", "lab", _q(env="gridworld", preset="sb-4x4",
                                                   algorithm="policy_evaluation", gamma=1,
-                                                  granularity="state", max_sweeps=10)),
+                                                  granularity="state", max_sweeps=10),
+                 FIGURE_4_1[:-1], "Figure 4.1"),
             Link("sweep by sweep", "lab", _q(env="gridworld", preset="sb-4x4",
-                                             algorithm="policy_evaluation", gamma=1)))),
+                                             algorithm="policy_evaluation", gamma=1),
+                 FIGURE_4_1, "Figure 4.1"))),
     Lesson("example-4-2", "Example 4.2, Figure 4.2", "Jack's car rental: policy iteration",
            "From moving no cars (pi_0), four improvements reach the stable pi_4: move cars to "
            "the second location when the first is full, and back when it is empty.",

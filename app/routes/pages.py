@@ -115,8 +115,26 @@ def lab(request: Request, s: SettingsDep) -> Response:
     title = run_title(spec) if spec else None
     context = {"spec": spec, "error": error, "query": spec.query() if spec else "",
                "title": title, "layout": _view_layout(spec, s) if spec else None,
-               **_form(env, algorithm, values)}
+               "overlays": ALGORITHMS[algorithm].overlays if algorithm in ALGORITHMS else (),
+               "marks": _marks(spec, s) if spec else None, **_form(env, algorithm, values)}
     return _render(request, "lab.html", context, status=422 if error else 200)
+
+
+def _marks(spec: RunSpec, settings: Any) -> dict | None:
+    """The moments a lesson marks on this run's timeline (the book's figure's rows), when the
+    run is that lesson's."""
+    for lesson in LESSONS:
+        for link in lesson.links:
+            if link.page != "lab" or not link.marks:
+                continue
+            try:
+                theirs = parse(single_values(QueryParams(link.url.split("?", 1)[1])), settings)
+            except SpecError:
+                continue
+            if theirs.query() == spec.query():
+                return {"title": link.marks_title,
+                        "marks": [{"label": label, "iteration": k} for label, k in link.marks]}
+    return None
 
 
 def _view_layout(spec: RunSpec, settings: Any) -> dict | None:

@@ -78,4 +78,5 @@ register(Algorithm(
     curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget,
-    granularities=("step", "episode")))
+    granularities=("step", "episode"),
+    overlays=mf.TD_OVERLAYS))

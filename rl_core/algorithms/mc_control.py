@@ -39,4 +39,5 @@ register(Algorithm(
      mf.EPSILON_DECAY, mf.Q0, mf.EPISODES, mf.MAX_STEPS, mf.GRANULARITY, mf.FIRST_VISIT),
     mf.repeat(mc_control), curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
     explain=explain_update, runs=mf.RUNS,
-    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode"),
+    overlays=mf.MC_OVERLAYS))

@@ -68,4 +68,5 @@ register(Algorithm(
      mf.FIRST_VISIT, mf.GRANULARITY),
     mf.repeat(mc_control_es), run_blocks=mf.repeat(mc_control_es_blocks, blocks=True),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
-    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode"),
+    overlays=mf.MC_OVERLAYS))

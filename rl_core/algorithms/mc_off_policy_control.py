@@ -79,4 +79,5 @@ register(Algorithm(
     mf.repeat(mc_off_policy_control),
     run_blocks=mf.repeat(mc_off_policy_control_blocks, blocks=True),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS,
-    runs=mf.RUNS, hidden=mf.HIDDEN, check=mf.check_budget, granularities=("episode",)))
+    runs=mf.RUNS, hidden=mf.HIDDEN, check=mf.check_budget, granularities=("episode",),
+    overlays=mf.MC_OVERLAYS))

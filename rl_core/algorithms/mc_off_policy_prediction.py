@@ -84,4 +84,5 @@ register(Algorithm(
             Curve("squared_error", "squared error", "episode", panel="lower",
                   log_x=True)),
     counters={"episodes": "iteration"}, prediction=True, runs=mf.RUNS, check=check,
-    granularities=("episode",)))
+    granularities=("episode",),
+    overlays=mf.MC_OVERLAYS))

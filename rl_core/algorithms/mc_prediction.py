@@ -57,4 +57,5 @@ register(Algorithm(
         functools.partial(mc_prediction, blocks=True), blocks=True),
     curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS,
     explain=explain_update, prediction=True,
-    runs=mf.RUNS, hidden=mf.HIDDEN, check=mf.check_prediction, granularities=("step", "episode")))
+    runs=mf.RUNS, hidden=mf.HIDDEN, check=mf.check_prediction, granularities=("step", "episode"),
+    overlays=mf.MC_OVERLAYS))

@@ -49,4 +49,5 @@ register(Algorithm(
     "modified_policy_iteration", "Modified policy iteration",
     "k evaluation sweeps between improvements", "S&B 4.6", "mdp", dp.PARAMS + (dp.TIES, dp.K),
     lambda mdp, p, seed: modified_policy_iteration(mdp, p, rng(seed)), curves=dp.CURVES,
-    counters=dp.COUNTERS, explain=explain_dp, granularities=("state", "sweep")))
+    counters=dp.COUNTERS, explain=explain_dp, granularities=("state", "sweep"),
+    overlays=dp.OVERLAYS))

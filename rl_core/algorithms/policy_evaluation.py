@@ -48,4 +48,5 @@ register(Algorithm(
     "policy_evaluation", "Iterative policy evaluation",
     "v of the equiprobable random policy, sweep by sweep", "S&B 4.1", "mdp", dp.PARAMS,
     lambda mdp, p, seed: policy_evaluation(mdp, p), curves=dp.CURVES, counters=dp.COUNTERS,
-    explain=explain_dp, prediction=True, granularities=("state", "sweep")))
+    explain=explain_dp, prediction=True, granularities=("state", "sweep"),
+    overlays=(dp.GREEDY, *dp.OVERLAYS)))

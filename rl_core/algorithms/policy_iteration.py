@@ -52,4 +52,5 @@ register(Algorithm(
     "policy_iteration", "Policy iteration", "evaluate, improve, until stable", "S&B 4.3", "mdp",
     dp.PARAMS + (dp.TIES,), lambda mdp, p, seed: policy_iteration(mdp, p, rng(seed)),
     curves=dp.CURVES, counters=dp.COUNTERS, explain=explain_dp,
-    granularities=("state", "sweep")))
+    granularities=("state", "sweep"),
+    overlays=dp.OVERLAYS))

@@ -59,4 +59,5 @@ register(Algorithm(
     mf.repeat(q_learning, lockstep=mf.Update(lockstep_update)), curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS,
     explain=explain_update, runs=mf.RUNS,
-    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode"),
+    overlays=mf.TD_OVERLAYS))

@@ -54,4 +54,5 @@ register(Algorithm(
     "sarsa", "Sarsa", "on-policy TD control", "S&B 6.4", "mdp", mf.CONTROL, mf.repeat(
         sarsa, lockstep=mf.Update(lockstep_update, on_policy=True)),
     curves=mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
-    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode")))
+    hidden=mf.HIDDEN, check=mf.check_budget, granularities=("step", "episode"),
+    overlays=mf.TD_OVERLAYS))

@@ -60,4 +60,5 @@ register(Algorithm(
     mf.PREDICTION, mf.repeat(td0),
     curves=mf.ERROR_CURVES + mf.RETURN_CURVES, counters=mf.COUNTERS, explain=explain_update,
     prediction=True, runs=mf.RUNS,
-    hidden=mf.HIDDEN, check=mf.check_prediction, granularities=("step", "episode")))
+    hidden=mf.HIDDEN, check=mf.check_prediction, granularities=("step", "episode"),
+    overlays=mf.TD_OVERLAYS))

@@ -49,4 +49,5 @@ register(Algorithm(
     "value_iteration", "Value iteration", "V(s) <- max_a of the backup", "S&B 4.4", "mdp",
     dp.PARAMS + (dp.TIES,), lambda mdp, p, seed: value_iteration(mdp, p, rng(seed)),
     curves=dp.CURVES, counters=dp.COUNTERS, explain=partial(explain_dp, rule="max"),
-    granularities=("state", "sweep")))
+    granularities=("state", "sweep"),
+    overlays=dp.OVERLAYS))

@@ -200,6 +200,20 @@ class Curve:
 
 
 @dataclass(frozen=True)
+class Overlay:
+    """What a run's frames may carry for a grid to draw over the values when asked (a
+    toggle): the frame's field (``name``: visits, td_error, greedy, rollout), the toggle's
+    label and one line of help."""
+
+    name: str
+    label: str
+    help: str
+
+    def describe(self) -> dict:
+        return {"name": self.name, "label": self.label, "help": self.help}
+
+
+@dataclass(frozen=True)
 class Limits:
     """The limits a build and a run must keep; these defaults are the app's (its settings
     extend them, each read from RLC_<NAME>)."""
@@ -271,6 +285,7 @@ class Algorithm:
     # Parameters a program passes and no form shows (PER_RUN_WINDOW, if it reports per run).
     hidden: tuple[Param, ...] = ()
     granularities: tuple[str, ...] = ()  # what one snapshot can be (state, sweep, step, ...)
+    overlays: tuple[Overlay, ...] = ()  # what its frames carry for a grid to draw on request
     # ``run`` for a consumer that takes blocks (Snapshot.block: one snapshot for many
     # episodes), whose moments are run's snapshots exactly; None: run's own snapshots.
     run_blocks: Callable[[Problem, Values, int], Iterator[Snapshot]] | None = field(

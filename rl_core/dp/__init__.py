@@ -14,7 +14,7 @@ import numpy as np
 
 from rl_core.core.explain import count, fmt
 from rl_core.core.mdp import TabularMDP
-from rl_core.core.protocol import Curve, Param
+from rl_core.core.protocol import Curve, Overlay, Param
 from rl_core.core.snapshot import Snapshot, readonly
 
 DIVERGED = 1e12  # |V| past this is reported as divergence, not a value
@@ -34,6 +34,11 @@ K = Param("k", "int", 3, "evaluation sweeps between improvements", lo=1, hi=1000
 PARAMS = (GAMMA, THETA, MAX_SWEEPS, IN_PLACE, GRANULARITY)
 CURVES = (Curve("delta", "largest change in V (delta)", "sweep", log=True),)
 COUNTERS = {"iterations": "iteration"}
+ROLLOUT = Overlay("rollout", "greedy roll-out", "the path the greedy policy takes from the "
+                  "start, and where it ends, exactly from the model")
+GREEDY = Overlay("greedy", "greedy policy", "the greedy policy with respect to this sweep's "
+                 "values (S&B Figure 4.1's right column), in place of the policy evaluated")
+OVERLAYS = (ROLLOUT,)
 MASKED = -np.inf  # the value of an action a state does not allow, in a max
 
 

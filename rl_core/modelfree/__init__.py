@@ -34,11 +34,13 @@ from rl_core.modelfree.params import (
     HIDDEN,
     MAX_STEPS,
     MC_ALPHA_SCHEDULE,
+    MC_OVERLAYS,
     POLICY,
     PREDICTION,
     Q0,
     RETURN_CURVES,
     RUNS,
+    TD_OVERLAYS,
     V0,
     check_budget,
     check_policy,
@@ -51,9 +53,9 @@ from rl_core.modelfree.snapshots import greedy_tables
 
 __all__ = [
     "ALPHA", "ALPHA_SCHEDULE", "BATCH", "CONTROL", "COUNTERS", "DEFAULT_MAX_STEPS", "EPISODES",
-    "EPSILON", "EPSILON_DECAY", "EPSILON_MIN", "EPSILON_SCHEDULE", "ERROR_CURVES",
-    "FIRST_VISIT", "GAMMA", "GRANULARITY", "HIDDEN", "MAX_STEPS", "MC_ALPHA_SCHEDULE", "POLICY",
-    "PREDICTION", "Q0", "RETURN_CURVES", "RUNS", "V0", "Batch", "Learner", "Update", "check_budget",
-    "check_policy", "check_prediction", "epsilon_at", "greedy_tables", "mean_and_se",
-    "policy_sampler", "repeat", "repeated", "rms_error", "soft_behaviour",
+    "EPSILON", "EPSILON_DECAY", "EPSILON_MIN", "EPSILON_SCHEDULE", "ERROR_CURVES", "FIRST_VISIT",
+    "GAMMA", "GRANULARITY", "HIDDEN", "MAX_STEPS", "MC_ALPHA_SCHEDULE", "MC_OVERLAYS", "POLICY",
+    "PREDICTION", "Q0", "RETURN_CURVES", "RUNS", "TD_OVERLAYS", "V0", "Batch", "Learner",
+    "Update", "check_budget", "check_policy", "check_prediction", "epsilon_at", "greedy_tables",
+    "mean_and_se", "policy_sampler", "repeat", "repeated", "rms_error", "soft_behaviour",
 ]

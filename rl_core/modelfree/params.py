@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Param, ParamError
+from rl_core.core.protocol import PER_RUN_WINDOW, Curve, Overlay, Param, ParamError
 
 GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
 ALPHA = Param("alpha", "float", 0.1, "step size (constant schedule)", lo=0.0, hi=1.0,
@@ -49,6 +49,13 @@ RETURN_CURVES = (Curve("episode_return", "return", "episode", smooth=True),
 # its own panel: an error and a return are not read on one axis
 ERROR_CURVES = (Curve("rms_error", "RMS error (vs exact v_pi)", "episode", panel="error"),)
 COUNTERS = {"episodes": "iteration", "steps": "step"}
+VISITS = Overlay("visits", "visits", "how often each action was taken in each state so far, "
+                 "and the moves of the episode shown (a single run's; not kept for 100 runs "
+                 "or more, which run in lockstep)")
+TD_ERROR = Overlay("td_error", "TD error", "each state's last TD error |δ|: where learning "
+                   "still happens (a single run's)")
+MC_OVERLAYS = (VISITS,)
+TD_OVERLAYS = (VISITS, TD_ERROR)
 DEFAULT_MAX_STEPS = 10_000
 
 

@@ -5,6 +5,7 @@
 import { OKABE_ITO } from "./colour.js";
 import { curveFigure, thousands } from "./curves.js";
 import { show, sized, sizeOf } from "./figure.js";
+import { initOverlays } from "./overlays.js";
 import { RunView } from "./run.js";
 
 function initLab(el) {
@@ -27,7 +28,8 @@ function initLab(el) {
   let gridAt = -Infinity, curvesAt = -Infinity, scaleAt = -Infinity;
   if (flags.has("live")) speedSel.value = "0";
   if (flags.has("q") && qBox) qBox.checked = true;
-  const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false });
+  const view = () => ({ values: valuesBox ? valuesBox.checked : false, q: qBox ? qBox.checked : false,
+                        overlays: overlays() });
   const total = () => run.timeline.count;
   function setPos(n) { pos = Math.max(0, Math.min(total(), n)); dirty = true; moved = true; }
   // Classroom mode (class.js) moves this timeline with a lab:seek event ({frame, playing,
@@ -37,6 +39,7 @@ function initLab(el) {
   // The overlays a class shares: each toggle's data-overlay name, listed when it is on.
   const toggles = [...el.querySelectorAll("input[data-overlay]")];
   const overlays = () => toggles.filter((t) => t.checked).map((t) => t.dataset.overlay);
+  initOverlays(el, run);  // their URL fragment, which appear, the timeline's marks
   function tell(user) {
     const detail = { frame: pos, playing, speed: Number(speedSel.value), overlays: overlays(), user };
     const key = [pos, playing, speedSel.value, detail.overlays].join();
@@ -78,7 +81,7 @@ function initLab(el) {
         if (note) note.setAttribute("aria-live", playing ? "off" : "polite");
       }
       const v = view(), box = run.gridEl ? sizeOf(run.gridEl) : {};
-      const shown = [pos, v.values, v.q, box.width, box.height, run.done, run.failure, run.busy, run.ready].join();
+      const shown = [pos, v.values, v.q, v.overlays.join(" "), box.width, box.height, run.done, run.failure, run.busy, run.ready].join();
       const key = shown + [run.timeline.lo, run.timeline.hi].join();
       if (key !== drawnGrid) {
         // the same frame in a colour scale widened by frames still arriving: twice a second
@@ -166,7 +169,7 @@ function initLab(el) {
   });
   scrub.addEventListener("input", () => { playing = false; wanted = null; setPos(Number(scrub.value)); tell(true); });
   speedSel.addEventListener("change", () => tell(true));
-  [valuesBox, qBox, speedSel].forEach((x) => x && x.addEventListener("change", () => { dirty = true; }));
+  [speedSel, ...toggles].forEach((x) => x && x.addEventListener("change", () => { dirty = true; }));
   toggles.forEach((t) => t.addEventListener("change", () => tell(true)));
   document.addEventListener("keydown", (e) => {
     if (e.target.closest("input, select, textarea")) return;

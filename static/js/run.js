@@ -8,7 +8,8 @@ import { Timeline } from "./timeline.js";
 // The module that draws each view kind (static/js/views/<kind>.js), from the map the page's
 // meta rlc-views holds (the server lists the folder), loaded the first time a run needs it.
 // A module's default export is a function (env, state, opts, timeline) -> {data, layout,
-// height?}; it may also export legend(env, state, timeline) -> the legend's HTML.
+// height?}; it may also export legend(env, state, timeline, view) -> the legend's HTML (view: the
+// toggles, {values, q, overlays}).
 const VIEWS = JSON.parse((document.querySelector("meta[name=rlc-views]") || { content: "{}" }).content);
 const loading = new Map();
 function viewModule(kind) {
@@ -157,7 +158,8 @@ class RunView {
     const draw = this.view && this.view.default;
     if (this.gridEl && draw) {
       const box = Object.assign({}, sizeOf(this.gridEl));
-      const fig = draw(this.env, st, { values: view.values, q: view.q, small: this.opts.small, box }, this.timeline);
+      const opts = { values: view.values, q: view.q, overlays: view.overlays, small: this.opts.small, box };
+      const fig = draw(this.env, st, opts, this.timeline);
       // a view may ask for the height it needs (panels that wrap onto more rows)
       if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
       show(this.gridEl, fig);
@@ -173,7 +175,7 @@ class RunView {
         });
       }
     }
-    const html = this.legendEl && this.view && this.view.legend && this.view.legend(this.env, st, this.timeline);
+    const html = this.legendEl && this.view && this.view.legend && this.view.legend(this.env, st, this.timeline, view);
     if (html) {
       if (html !== this.legendHtml) { this.legendHtml = html; this.legendEl.innerHTML = html; this.legendEl.hidden = false; }
     }

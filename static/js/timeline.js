@@ -10,11 +10,17 @@ function patch(rows, changes) {  // a copy of rows with [[index, value], ...] ap
   return out;
 }
 
+// The tables a frame may carry, whole or as changed rows ("d" + name): the values, the
+// policy, Q, and the overlays' tables.
+const TABLES = ["V", "pi", "Q", "visits", "td_error", "greedy"];
+
 function apply(prev, f) {
   const s = Object.assign({}, prev);
   s.id = f.id; s.kind = f.kind; s.note = f.note; s.iteration = f.iteration;
   s.step = f.step; s.tr = f.tr || null; s.updated = f.updated || [];
-  for (const name of ["V", "pi", "Q"]) {
+  s.before = {};  // each table this frame changed as it was before (an overlay draws the change)
+  for (const name of TABLES) {
+    if (f[name] || f["d" + name]) s.before[name] = prev[name];
     if (f[name]) s[name] = f[name];
     if (f["d" + name]) s[name] = patch(s[name], f["d" + name]);
   }

@@ -341,13 +341,13 @@ def test_a_name_is_kept_as_given_and_escaped_only_where_shown(base):
 
 def test_the_value_answer_is_the_next_frames_v_and_the_mistakes_are_named(base):
     made = make(base)
-    advance(base, made, 2)
+    advance(base, made, 3)  # frame 1 is V_0 before any sweep, frame 4 sweep 3
     qid = post(base, made, "/questions", {"kind": "value", "state": 5}).json()["id"]
     q = httpx.get(f"{base}/api/classes/{made['code']}/questions/{qid}",
                   headers=teacher(made)).json()
     run_frames = frames(base, VALUE_RUN)
-    old, new = tables_at(run_frames, 2)["V"], tables_at(run_frames, 3)["V"]
-    assert q["answer"]["value"] == new[5] and q["answer"]["frame"] == 3
+    old, new = tables_at(run_frames, 3)["V"], tables_at(run_frames, 4)["V"]
+    assert q["answer"]["value"] == new[5] and q["answer"]["frame"] == 4
     # The backup of sweep 3 from the model: the random policy, two arrays, gamma 0.9.
     mdp = rl_core.make_gridworld(preset="sb-4x4")
     succ, prob, rew, term = (np.asarray(x)[5] for x in (mdp.next_state, mdp.prob,

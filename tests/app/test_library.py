@@ -40,10 +40,13 @@ def as_api(result: rl_core.Result) -> dict:
     """The library's result in the API's JSON terms (a masked action's -inf is null)."""
     out = {"status": result.status, **result.counters, "curves": result.curves,
            **result.results}  # a bandit's arms, the outcome in words, ...
-    for key, table in (("V", result.V), ("Q", result.Q), ("policy", result.policy)):
+    for key, table in (("V", result.V), ("Q", result.Q), ("policy", result.policy),
+                       ("td_error", result.td_error), ("greedy", result.greedy)):
         if table is not None:
             a = np.asarray(table, dtype=np.float64)
             out[key] = np.where(np.isfinite(a), a, None).tolist()
+    if result.visits is not None:  # the overlays' counts, as ints
+        out["visits"] = result.visits.tolist()
     return json.loads(json.dumps(out))  # floats as JSON carries them: repr, exact
 
 

@@ -101,13 +101,16 @@ def explain_value(html: str) -> float:
 def test_explain_example_4_1_first_sweeps():
     base = {"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
             "gamma": 1}
-    k1 = client.get("/lab/explain", params={**base, "frame": 1, "state": 1})
+    # frame 1 is V_0 = 0 before any sweep (Figure 4.1's k = 0): no backup to explain yet
+    k0 = client.get("/lab/explain", params={**base, "frame": 1, "state": 1})
+    assert k0.status_code == 200 and "before the first sweep" in k0.text
+    k1 = client.get("/lab/explain", params={**base, "frame": 2, "state": 1})
     assert k1.status_code == 200 and explain_value(k1.text) == -1.0
     assert "(0, 0) (end)" in k1.text  # the terminal corner, not bootstrapped
     # k = 2 from v_1: 0.25 * (-1 + 0) + 0.75 * (-1 + -1) = -1.75 (the book prints -1.7)
-    k2 = client.get("/lab/explain", params={**base, "frame": 2, "state": 1})
+    k2 = client.get("/lab/explain", params={**base, "frame": 3, "state": 1})
     assert explain_value(k2.text) == -1.75 and "the frame shows V = \u22121.75" in k2.text
-    assert client.get("/lab/explain", params={**base, "frame": 1, "state": 0}).text.count(
+    assert client.get("/lab/explain", params={**base, "frame": 2, "state": 0}).text.count(
         "terminal state") == 1
 
 
@@ -117,7 +120,8 @@ def test_explain_in_place_sweep_rebuilds_the_values_each_backup_read(algorithm):
     # states before it and the last sweep's for the rest; the terms must give the frame's V(s).
     base = {"env": "gridworld", "preset": "sb-4x4", "algorithm": algorithm, "gamma": 1,
             "in_place": "true", "granularity": "sweep"}
-    for frame in (1, 2, 3):
+    first = 2 if algorithm == "policy_evaluation" else 1  # an evaluation's frame 1 is V_0
+    for frame in (first, first + 1, first + 2):
         for state in range(1, 15):
             html = client.get("/lab/explain", params={**base, "frame": frame,
                                                       "state": state}).text

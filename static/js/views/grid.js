@@ -2,6 +2,7 @@
 // marked as the environment declares its cell kinds (env.kinds: letter, colour role, mark,
 // legend; env.cell_marks: the letter of each cell), the agent and its last move.
 import { DIVERGING, colourOf, inkOn, valueScale } from "../colour.js";
+import { overlaid, overlayLegend } from "../overlays.js";
 
 const DIRS = { up: [0, -1], right: [1, 0], down: [0, 1], left: [-1, 0] };
 const TRIANGLES = { up: "triangle-up", right: "triangle-right", down: "triangle-down",
@@ -46,8 +47,10 @@ function gridFigure(env, st, opts, timeline) {
   const box = opts.box || { width: small ? 260 : 600, height: small ? 260 : 520 };
   const cell = Math.min((box.width - (small ? 10 : 70)) / cols, (box.height - 12) / rows);  // px
   const fontSize = Math.max(12, Math.min(26, Math.round(cell / 3.4)));
+  const over = overlaid(env, st, opts, timeline, cell);  // the overlays that are on (overlays.js)
+  st = over.st;
   const data = [{ type: "heatmap", z, coloraxis: "coloraxis", xgap: 1, ygap: 1,
-                  hovertemplate: "row %{y}, col %{x}<br>V = %{z:.4f}<extra></extra>" }];
+                  hovertemplate: "row %{y}, col %{x}<br>V = %{z:.4f}<extra></extra>" }, ...over.below];
   const showQ = opts.q && st.Q && !big;
   const numbers = opts.values && !showQ && !big && cell >= 36 && st.V;
   if (numbers) {  // in the lower part of the cell, black or white by the cell's colour
@@ -134,6 +137,7 @@ function gridFigure(env, st, opts, timeline) {
   data.push({ type: "scatter", mode: "markers+text", x: kx, y: ky, text: kt, hoverinfo: "skip",
               textposition: "middle right", textfont: { size: Math.max(12, fontSize * 0.6), color: kink },
               marker: { symbol: ksym, color: kcol, size: ksize, line: { width: 1.5, color: kcol } } });
+  data.push(...over.above);
   // the agent and its last transition
   if (st.tr && st.tr.s !== undefined && st.tr.s_next !== undefined) {
     const p = (s) => [s % cols, Math.floor(s / cols)];
@@ -169,7 +173,7 @@ function gridFigure(env, st, opts, timeline) {
 // What the grid shows, in words: the value's colour, the arrows, each declared kind its cells
 // have (a block as a filled square, the others by their letters; a kind's legend may name
 // another kind's letters as {name}), the agent or the states just updated.
-function legend(env, st, timeline) {
+function legend(env, st, timeline, opts) {
   if (!env.shape) return null;
   const scale = valueScale(timeline.lo, timeline.hi);
   const names = env.cell_kinds || [], marks = env.cell_marks || [];
@@ -183,6 +187,7 @@ function legend(env, st, timeline) {
     const said = kind.legend.replace(/\{(\w+)\}/g, (_, name) => `<b>${letters(name)}</b>`);
     items.push(`<b>${kind.role === "block" ? "■" : letters(kind.name)}</b> ${said}`);
   }
+  items.push(...overlayLegend(env, st, opts));
   if (st && st.tr && st.tr.s !== undefined) items.push('<span class="agent" aria-hidden="true"></span>the agent and its last move');
   else if (st && st.updated && st.updated.length) items.push('<span class="updated" aria-hidden="true"></span>the states just updated');
   return items.map((x) => `<li>${x}</li>`).join("");
