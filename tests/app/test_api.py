@@ -357,3 +357,30 @@ def test_frozenlake_random_map_is_made_from_the_seed():
     assert a["env"]["cell_kinds"] != c["env"]["cell_kinds"]
     r = client.get("/api/runs/result", params={**q, "random_size": 101})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "random_size"
+
+
+def test_visits_and_td_error_travel_in_frames_and_the_result():
+    """The frames rebuild the result's overlays (whole tables or changed rows), the visits sum
+    to the steps taken, and lockstep runs (100 runs or more) carry none (issue 20)."""
+    q = params("gridworld", "sarsa", preset="cliff", episodes=12, precision=17)
+    frames = check_order(events(q))
+    q.pop("precision")
+    result = client.get("/api/runs/result", params=q).json()
+    visits, errors = None, None
+    for f in frames:
+        if "visits" in f:
+            visits = [row[:] for row in f["visits"]]
+        for s, row in f.get("dvisits", []):
+            visits[s] = row
+        if "td_error" in f:
+            errors = f["td_error"][:]
+        for s, x in f.get("dtd_error", []):
+            errors[s] = x
+    assert visits == result["visits"] and errors == result["td_error"]
+    assert all(type(x) is int for row in result["visits"] for x in row)
+    assert sum(map(sum, result["visits"])) == result["steps"]
+    many = client.get("/api/runs/result", params={**q, "runs": 100, "episodes": 2}).json()
+    assert "visits" not in many and "td_error" not in many
+    ev = client.get("/api/runs/result", params=params("gridworld", "policy_evaluation",
+                                                      preset="sb-4x4", gamma=1)).json()
+    assert "visits" not in ev and len(ev["greedy"]) == 16
