@@ -237,8 +237,31 @@ class Table:
         self.a = a
 
 
+_INT_ROWS: dict[tuple[int, int, bool], str] = {}
+
+
+def int_rows_json(a: np.ndarray, index: list[int] | None = None) -> str:
+    """What ``dumps`` writes for the rows of the 2-D int array ``a`` (with ``index``: for
+    ``[[index[i], a[i]], ...]``), from a %-template kept for the shape."""
+    n, m = a.shape
+    key = (n, m, index is not None)
+    template = _INT_ROWS.get(key)
+    if template is None:
+        row = "[" + ",".join(["%d"] * m) + "]"
+        template = "[" + ",".join([f"[%d,{row}]" if index is not None else row] * n) + "]"
+        if len(_INT_ROWS) >= 64:
+            _INT_ROWS.clear()
+        _INT_ROWS[key] = template
+    if index is None:
+        return template % tuple(a.ravel().tolist())
+    flat = np.empty((n, m + 1), dtype=np.int64)
+    flat[:, 0], flat[:, 1:] = index, a
+    return template % tuple(flat.ravel().tolist())
+
+
 class Counts(Table):
-    """A table of whole numbers (the visits): written as ints, its changed rows or whole."""
+    """A table of whole numbers (the visits): written as ints, its changed rows (where they
+    are fewer than most, so shorter than the whole) or whole."""
 
     def rows(self, out: dict, rows: dict, encoder: FrameEncoder) -> None:
         if not rows or self.a is None:
@@ -251,15 +274,37 @@ class Counts(Table):
 
     def whole(self, out: dict, a: np.ndarray) -> None:
         old, self.a = self.a, a
+        if old is not None and old.shape == a.shape and a.ndim == 2:
+            moved = np.flatnonzero((old != a).any(axis=1))
+            if not moved.size:
+                return
+            if moved.size <= max(8, a.shape[0] * 3 // 5):
+                out[self] = f'"d{self.name}":' + int_rows_json(a[moved], moved.tolist())
+                return
+        out[self] = f'"{self.name}":' + (int_rows_json(a) if a.ndim == 2 and a.size
+                                          else dumps(a.tolist()))
+
+
+class Magnitudes(Table):
+    """A table of one number a state (the TD errors): whole or its changed rows rounded like
+    ``np.round`` and written a few numpy operations at a time (numbers_json); a step's row
+    given alone as the V of a step is (``Table.rows``)."""
+
+    def whole(self, out: dict, a: np.ndarray, precision: int) -> None:
+        old, self.a = self.a, a
         if old is not None and old.shape == a.shape:
-            moved = np.flatnonzero((old != a).any(axis=1)).tolist()
-            if not moved:
+            moved = np.flatnonzero(old != a)
+            if not moved.size:
                 return
-            if len(moved) <= max(8, a.shape[0] // 4):
-                out[self] = f'"d{self.name}":' + dumps(
-                    [[s, row] for s, row in zip(moved, a[moved].tolist(), strict=True)])
+            if moved.size <= max(8, a.shape[0] // 4):
+                out[self] = self._pairs(moved.tolist(), a[moved], precision)
                 return
-        out[self] = f'"{self.name}":' + dumps(a.tolist())
+        out[self] = f'"{self.name}":[' + ",".join(numbers_json(a, precision)) + "]"
+
+    def _pairs(self, states: list[int], values: np.ndarray, precision: int) -> str:
+        return f'"d{self.name}":[' + ",".join(
+            f"[{s},{t}]" for s, t in zip(states, numbers_json(values, precision),
+                                         strict=True)) + "]"
 
 
 class FrameEncoder:
@@ -276,10 +321,9 @@ class FrameEncoder:
                        (Table("Q"), "q", "q_rows")]
         # the overlays' tables: read only from a snapshot that has them (in its fields, as
         # the lazy slot or the rows), so that one without them (a state's backup) pays nothing
-        self.visits = Counts("visits")
-        self.overlays = [(Table("td_error"), "td_error", "td_error_rows"),
-                         (Table("greedy"), "greedy", "")]
-        self.order = [t for t, _, _ in self.tables] + [self.visits] + [
+        self.visits, self.errors = Counts("visits"), Magnitudes("td_error")
+        self.overlays = [(Table("greedy"), "greedy", "")]
+        self.order = [t for t, _, _ in self.tables] + [self.visits, self.errors] + [
             t for t, _, _ in self.overlays]
         self.overlay_fields = frozenset(("_visits", "visits_rows", "_td_error",
                                          "td_error_rows", "_greedy"))
@@ -342,6 +386,11 @@ class FrameEncoder:
                 self.visits.whole(members, np.asarray(counts))
             elif snap.visits_rows:
                 self.visits.rows(members, snap.visits_rows, self)
+            errors = snap.td_error
+            if errors is not None:
+                self.errors.whole(members, np.asarray(errors, dtype=np.float64), self.precision)
+            elif snap.td_error_rows:
+                self.errors.rows(members, snap.td_error_rows, self)
             tables = tables + self.overlays
         for table, attr, rows in tables:
             a = getattr(snap, attr)

@@ -19,7 +19,8 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
     """The book's box "Double Q-learning, for estimating Q1 ≈ Q2 ≈ q*". What a learner sees
     (the table, arrows and V) is the average of the two estimates, (Q1 + Q2) / 2."""
     agent = mf.Learner(mdp, p, gen, td=True)
-    visits, td_error = agent.visits, agent.td_error  # what the overlays show
+    # what the overlays show: N(s, a) (flat, at s * n_a + a) and each state's last TD error
+    visits, n_a, td_error = agent.visits, mdp.n_actions, agent.td_error
     q1, q2 = [row[:] for row in agent.q], [row[:] for row in agent.q]
     shown, watch = agent.q, p.granularity == "step"
     for episode in range(1, p.episodes + 1):
@@ -29,7 +30,7 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
         while t < agent.limit:
             a = agent.epsilon_greedy(s, epsilon)  # epsilon-greedy in Q1 + Q2 (shown = their mean)
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
             t, g = t + 1, g + r
             first = agent.uniform() < 0.5  # With probability 0.5: update Q1, else Q2
             qa, qb = (q1, q2) if first else (q2, q1)

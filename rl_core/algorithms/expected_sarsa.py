@@ -20,7 +20,8 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
     epsilon-greedy policy (S&B eq. 6.9); the action is chosen at the top of the loop."""
     agent = mf.Learner(mdp, p, gen, of_next="Σₐ π(a|S′) Q(S′, a)", td=True)
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
-    visits, td_error = agent.visits, agent.td_error  # what the overlays show
+    # what the overlays show: N(s, a) (flat, at s * n_a + a) and each state's last TD error
+    visits, n_a, td_error = agent.visits, mdp.n_actions, agent.td_error
     for episode in range(1, p.episodes + 1):
         epsilon = mf.epsilon_at(p, episode)
         s = agent.start()  # Initialize S
@@ -28,7 +29,7 @@ def expected_sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
         while t < agent.limit:
             a = policy(s, epsilon)  # Choose A from S using the epsilon-greedy policy
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
             t, g = t + 1, g + r
             # sum_a pi(a|S') Q(S', a); terminal: no bootstrap
             bootstrap = 0.0 if terminated else agent.expected(s_next, epsilon)

@@ -31,7 +31,7 @@ def mc_off_policy_control(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Ge
 def weighted_episodes(agent: mf.Learner) -> Callable[[int], tuple[list, bool]]:
     """One episode of the box and its backward pass: it returns the steps (S, A, R, b(A|S))
     and whether the episode terminated."""
-    mdp, p, q, visits = agent.mdp, agent.p, agent.q, agent.visits
+    mdp, p, q, visits, n_a = agent.mdp, agent.p, agent.q, agent.visits, agent.mdp.n_actions
     behave = mf.soft_behaviour(q, agent.actions, agent.uniform)  # b, epsilon-greedy in Q
     c = [[0.0] * mdp.n_actions for _ in range(mdp.n_states)]
 
@@ -43,7 +43,7 @@ def weighted_episodes(agent: mf.Learner) -> Callable[[int], tuple[list, bool]]:
             a, b_prob = behave(s, epsilon)
             s_next, r, terminated = agent.env_step(s, a)
             steps.append((s, a, r, b_prob))
-            visits[s][a] += 1  # the actions taken, for the overlay
+            visits[s * n_a + a] += 1  # the actions taken, for the overlay
             if terminated:
                 break
             s = s_next

@@ -23,7 +23,8 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
     """
     agent = mf.Learner(mdp, p, gen, of_next="maxₐ Q(S′, a)", td=True)
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
-    visits, td_error = agent.visits, agent.td_error  # what the overlays show
+    # what the overlays show: N(s, a) (flat, at s * n_a + a) and each state's last TD error
+    visits, n_a, td_error = agent.visits, mdp.n_actions, agent.td_error
     for episode in range(1, p.episodes + 1):  # Loop for each episode:
         epsilon = mf.epsilon_at(p, episode)
         s = agent.start()  # Initialize S
@@ -31,7 +32,7 @@ def q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator
         while t < agent.limit:  # Loop for each step of episode:
             a = policy(s, epsilon)  # Choose A from S using the epsilon-greedy policy
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
             t, g = t + 1, g + r
             bootstrap = 0.0 if terminated else max(q[s_next])  # terminal: no bootstrap
             target = r + p.gamma * bootstrap

@@ -18,7 +18,8 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
     """The book's box "Sarsa (on-policy TD control) for estimating Q ≈ q*"."""
     agent = mf.Learner(mdp, p, gen, of_next="Q(S′, A′)", td=True)
     q, policy, watch = agent.q, agent.epsilon_greedy, p.granularity == "step"
-    visits, td_error = agent.visits, agent.td_error  # what the overlays show
+    # what the overlays show: N(s, a) (flat, at s * n_a + a) and each state's last TD error
+    visits, n_a, td_error = agent.visits, mdp.n_actions, agent.td_error
     for episode in range(1, p.episodes + 1):  # Loop for each episode:
         epsilon = mf.epsilon_at(p, episode)
         s = agent.start()  # Initialize S
@@ -26,7 +27,7 @@ def sarsa(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iter
         g, t, terminated = 0.0, 0, False
         while t < agent.limit:  # Loop for each step of episode:
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
             t, g = t + 1, g + r
             a_next = policy(s_next, epsilon)  # Choose A' from S' (epsilon-greedy)
             bootstrap = 0.0 if terminated else q[s_next][a_next]  # terminal: no bootstrap

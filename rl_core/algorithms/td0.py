@@ -22,7 +22,8 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
     pi = readonly(mdp.policy(p.policy))
     agent = mf.Learner(mdp, p, gen, evaluating=pi, of_next="V(S′)", td=True)
     v = agent.v  # V(s), starting at q0 (terminal states at 0)
-    visits, td_error = agent.visits, agent.td_error  # what the overlays show
+    # what the overlays show: N(s, a) (flat, at s * n_a + a) and each state's last TD error
+    visits, n_a, td_error = agent.visits, mdp.n_actions, agent.td_error
     exact = dp.exact_values(mdp, pi, p.gamma)
     live = np.flatnonzero(~mdp.absorbing & ~mdp.terminal)
     batch = mf.Batch(mdp.n_states, p.gamma) if p.batch else None  # S&B 6.3
@@ -32,7 +33,7 @@ def td0(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator) -> Iterat
         while t < agent.limit:  # Loop for each step of episode
             a = agent.policy_action(s)  # A <- action given by pi for S
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
             t += 1
             g += r
             bootstrap = 0.0 if terminated else v[s_next]  # terminal: no bootstrap

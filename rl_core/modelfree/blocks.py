@@ -94,7 +94,7 @@ def blocked(agent: Learner, pi: np.ndarray, exact: np.ndarray | None, live: np.n
     """
     p, mdp = agent.p, agent.mdp
     v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=np.int64)
-    visits = np.array(agent.visits, dtype=np.int64).ravel()  # N(s, a), for the overlay
+    visits = np.array(agent.visits, dtype=np.int64)  # N(s, a), flat, for the overlay
     returns = np.zeros(mdp.n_states)  # sums of the returns seen (the 1/n schedule's averages)
     alpha = agent.constant_alpha
     is_live = np.zeros(mdp.n_states, dtype=bool)

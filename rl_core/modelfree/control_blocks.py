@@ -45,7 +45,7 @@ def episode_blocks(agent: Learner, episodes: int,
         take = min(size, episodes - episode)
         size = min(2 * size, LARGEST)
         base = np.array([x for row in q for x in row])  # Q at the block's start
-        seen = np.array([x for row in agent.visits for x in row])  # and the visits
+        seen = np.array(agent.visits)  # and the visits
         where: list[int] = []  # the pairs each episode may have changed, their values
         values: list[float] = []  # after it (journaled: the box's Q itself is not copied)
         ends: list[int] = []

@@ -23,8 +23,8 @@ class Learner:
 
     ``evaluating``: the policy a prediction method evaluates (it learns V, not Q); ``of_next``
     names what the method's TD target bootstraps from, for the explain panel. The overlays'
-    tables: ``visits`` (N(s, a), the actions taken) and, with ``td``, ``td_error`` (each
-    state's last TD error), which the box keeps and the snapshots show.
+    tables: ``visits`` (N(s, a) of the actions taken, flat: s * A + a) and, with ``td``,
+    ``td_error`` (each state's last TD error), which the box keeps and the snapshots show.
     """
 
     def __init__(self, mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator,

@@ -20,12 +20,12 @@ def generate(agent: Learner, episode: int, s: int, choose: Callable[[int], int],
     yields its steps as snapshots when watched, returns them and whether it terminated."""
     steps: list[Step] = []
     terminated = False
-    visits = agent.visits  # the actions taken, for the overlay
+    visits, n_a = agent.visits, agent.mdp.n_actions  # the actions taken, for the overlay
     a = first_action if first_action is not None else choose(s)
     while len(steps) < agent.limit:
         s_next, r, terminated = agent.env_step(s, a)
         steps.append((s, a, r))
-        visits[s][a] += 1
+        visits[s * n_a + a] += 1
         if watch:
             yield agent.emit(episode, len(steps), s, a, r, s_next, terminated)
         if terminated:
@@ -41,16 +41,16 @@ def replay(agent: Learner, episode: int, recorded: Episode, watch: bool = False
     ``Sampler.episodes``), as ``generate`` gives one: its steps as snapshots when watched;
     returns the steps and whether it terminated."""
     steps, end, terminated = recorded
-    visits = agent.visits
+    visits, n_a = agent.visits, agent.mdp.n_actions
     if agent.mark is not None:
         for s, a, _ in steps:
             agent.mark(s, a)
     if not watch:
         for s, a, _ in steps:
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
     else:
         for t, (s, a, r) in enumerate(steps):
-            visits[s][a] += 1
+            visits[s * n_a + a] += 1
             s_next = steps[t + 1][0] if t + 1 < len(steps) else end
             yield agent.emit(episode, t + 1, s, a, r, s_next,
                              terminated and t + 1 == len(steps))

@@ -61,7 +61,8 @@ class Snapshots:
                 ties = [x == best for x in row]
                 rows = {"q_rows": {s: row}, "v_rows": {s: best},
                         "pi_rows": {s: tuple(x / sum(ties) for x in ties)}}
-            rows["visits_rows"] = {s: tuple(table.visits[s])}  # the action just taken
+            n_a = mdp.n_actions  # the row of the action just taken
+            rows["visits_rows"] = {s: tuple(table.visits[s * n_a:(s + 1) * n_a])}
             if self.td and terms:
                 rows["td_error_rows"] = {s: abs(table.td_error[s])}
         return Snapshot(kind="step", iteration=episode, step=self.total + t, updated=(s,),
@@ -94,10 +95,8 @@ class Snapshots:
         """Snapshot fields with the overlays' whole tables as they are now, built on first
         read: the visits and, for a TD method, each state's |TD error|."""
         table = self.table
-        counts: list[int] = []
-        for row in table.visits:
-            counts.extend(row)
-        out = {"visits": functools.partial(visits_table, counts, self.mdp.n_actions)}
+        out = {"visits": functools.partial(visits_table, table.visits.copy(),
+                                           self.mdp.n_actions)}
         if self.td:
             out["td_error"] = functools.partial(td_errors, table.td_error.copy())
         return out

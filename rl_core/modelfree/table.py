@@ -35,8 +35,9 @@ class Table:
         self.n = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
         self.returns = [0.0] * mdp.n_states  # sum of the returns seen from s (MC prediction)
         # what the overlays show: how often each action was taken in each state (every step,
-        # whether or not it updated anything), and each state's last TD error (TD methods)
-        self.visits = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
+        # whether or not it updated anything; N(s, a) at s * A + a: one flat list, which a
+        # snapshot copies at once), and each state's last TD error (TD methods)
+        self.visits = [0] * (mdp.n_states * mdp.n_actions)
         self.td_error = [0.0] * mdp.n_states
         self.constant_alpha = alpha
 

@@ -71,6 +71,30 @@ class Reference:
         out[name] = self.arr(a)
         self.tables[name] = a
 
+    def magnitudes(self, out: dict, whole: Any, rows: dict) -> None:
+        """The TD errors: one number a state, rounded as numpy rounds (np.round)."""
+        old = self.tables["td_error"]
+        def rounded(x):
+            return (np.round(np.float64(x), self.precision).item() if self.precision < FULL
+                    else float(x))
+
+        if whole is None:
+            if rows and old is not None:
+                for s, x in rows.items():
+                    old[s] = x
+                out["dtd_error"] = [[int(s), self.num(x)] for s, x in rows.items()]
+            return
+        a = np.array(whole, dtype=np.float64)
+        self.tables["td_error"] = a
+        if old is not None and old.shape == a.shape:
+            changed = [s for s in range(a.shape[0]) if old[s] != a[s]]
+            if not changed:
+                return
+            if len(changed) <= max(8, a.shape[0] // 4):
+                out["dtd_error"] = [[s, rounded(a[s])] for s in changed]
+                return
+        out["td_error"] = [rounded(x) for x in a]
+
     def counts(self, out: dict, whole: Any, rows: dict) -> None:
         """The visits: whole numbers, written as ints."""
         old = self.tables["visits"]
@@ -86,7 +110,7 @@ class Reference:
             changed = [s for s in range(a.shape[0]) if not np.array_equal(old[s], a[s])]
             if not changed:
                 return
-            if len(changed) <= max(8, a.shape[0] // 4):
+            if len(changed) <= max(8, a.shape[0] * 3 // 5):
                 out["dvisits"] = [[s, a[s].tolist()] for s in changed]
                 return
         out["visits"] = a.tolist()
@@ -103,7 +127,7 @@ class Reference:
         for name, attr in (("V", "v"), ("pi", "pi"), ("Q", "q")):
             self.table(f, name, getattr(snap, attr), getattr(snap, attr + "_rows"))
         self.counts(f, snap.visits, snap.visits_rows)
-        self.table(f, "td_error", snap.td_error, snap.td_error_rows)
+        self.magnitudes(f, snap.td_error, snap.td_error_rows)
         self.table(f, "greedy", snap.greedy, {})
         if snap.metrics:
             f["m"] = {k: (None if not np.isfinite(v) else float(
@@ -208,3 +232,14 @@ def test_frames_of_a_run_made_in_blocks_are_its_episodes_one_by_one(every):
     assert len(curves["rms_error"]) == 1500
     resumed = Run(spec, settings)
     assert list(resumed.frames(after=len(frames) - 2)) == frames[-2:]
+
+
+def test_int_rows_are_written_as_json_writes_them():
+    from app.encoder import int_rows_json
+    rng = np.random.default_rng(1)
+    for shape in ((1, 1), (3, 2), (48, 4), (5, 7)):
+        a = rng.integers(0, 10**7, shape)
+        assert int_rows_json(a) == dumps(a.tolist()).decode()
+        index = sorted(rng.choice(100, shape[0], replace=False).tolist())
+        assert int_rows_json(a, index) == dumps([[i, r] for i, r in zip(
+            index, a.tolist(), strict=True)]).decode()
