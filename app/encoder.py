@@ -285,28 +285,6 @@ class Counts(Table):
                                           else dumps(a.tolist()))
 
 
-class Magnitudes(Table):
-    """A table of one number a state (the TD errors): whole or its changed rows rounded like
-    ``np.round`` and written a few numpy operations at a time (numbers_json); a step's row
-    given alone as the V of a step is (``Table.rows``)."""
-
-    def whole(self, out: dict, a: np.ndarray, precision: int) -> None:
-        old, self.a = self.a, a
-        if old is not None and old.shape == a.shape:
-            moved = np.flatnonzero(old != a)
-            if not moved.size:
-                return
-            if moved.size <= max(8, a.shape[0] // 4):
-                out[self] = self._pairs(moved.tolist(), a[moved], precision)
-                return
-        out[self] = f'"{self.name}":[' + ",".join(numbers_json(a, precision)) + "]"
-
-    def _pairs(self, states: list[int], values: np.ndarray, precision: int) -> str:
-        return f'"d{self.name}":[' + ",".join(
-            f"[{s},{t}]" for s, t in zip(states, numbers_json(values, precision),
-                                         strict=True)) + "]"
-
-
 class FrameEncoder:
     """Turns snapshots into frames (their JSON), remembering what the client already has.
 
@@ -321,9 +299,10 @@ class FrameEncoder:
                        (Table("Q"), "q", "q_rows")]
         # the overlays' tables: read only from a snapshot that has them (in its fields, as
         # the lazy slot or the rows), so that one without them (a state's backup) pays nothing
-        self.visits, self.errors = Counts("visits"), Magnitudes("td_error")
-        self.overlays = [(Table("greedy"), "greedy", "")]
-        self.order = [t for t, _, _ in self.tables] + [self.visits, self.errors] + [
+        self.visits = Counts("visits")
+        self.overlays = [(Table("td_error"), "td_error", "td_error_rows"),
+                         (Table("greedy"), "greedy", "")]
+        self.order = [t for t, _, _ in self.tables] + [self.visits] + [
             t for t, _, _ in self.overlays]
         self.overlay_fields = frozenset(("_visits", "visits_rows", "_td_error",
                                          "td_error_rows", "_greedy"))
@@ -386,11 +365,6 @@ class FrameEncoder:
                 self.visits.whole(members, np.asarray(counts))
             elif snap.visits_rows:
                 self.visits.rows(members, snap.visits_rows, self)
-            errors = snap.td_error
-            if errors is not None:
-                self.errors.whole(members, np.asarray(errors, dtype=np.float64), self.precision)
-            elif snap.td_error_rows:
-                self.errors.rows(members, snap.td_error_rows, self)
             tables = tables + self.overlays
         for table, attr, rows in tables:
             a = getattr(snap, attr)

@@ -71,30 +71,6 @@ class Reference:
         out[name] = self.arr(a)
         self.tables[name] = a
 
-    def magnitudes(self, out: dict, whole: Any, rows: dict) -> None:
-        """The TD errors: one number a state, rounded as numpy rounds (np.round)."""
-        old = self.tables["td_error"]
-        def rounded(x):
-            return (np.round(np.float64(x), self.precision).item() if self.precision < FULL
-                    else float(x))
-
-        if whole is None:
-            if rows and old is not None:
-                for s, x in rows.items():
-                    old[s] = x
-                out["dtd_error"] = [[int(s), self.num(x)] for s, x in rows.items()]
-            return
-        a = np.array(whole, dtype=np.float64)
-        self.tables["td_error"] = a
-        if old is not None and old.shape == a.shape:
-            changed = [s for s in range(a.shape[0]) if old[s] != a[s]]
-            if not changed:
-                return
-            if len(changed) <= max(8, a.shape[0] // 4):
-                out["dtd_error"] = [[s, rounded(a[s])] for s in changed]
-                return
-        out["td_error"] = [rounded(x) for x in a]
-
     def counts(self, out: dict, whole: Any, rows: dict) -> None:
         """The visits: whole numbers, written as ints."""
         old = self.tables["visits"]
@@ -127,7 +103,7 @@ class Reference:
         for name, attr in (("V", "v"), ("pi", "pi"), ("Q", "q")):
             self.table(f, name, getattr(snap, attr), getattr(snap, attr + "_rows"))
         self.counts(f, snap.visits, snap.visits_rows)
-        self.magnitudes(f, snap.td_error, snap.td_error_rows)
+        self.table(f, "td_error", snap.td_error, snap.td_error_rows)
         self.table(f, "greedy", snap.greedy, {})
         if snap.metrics:
             f["m"] = {k: (None if not np.isfinite(v) else float(
