@@ -1,5 +1,6 @@
 """The ASGI app: assembles routers, the middleware (app.middleware) and a warm-up."""
 
+import threading
 from contextlib import asynccontextmanager
 
 import anyio
@@ -8,15 +9,18 @@ from fastapi import FastAPI
 from app import middleware
 from app.compression import Gzip
 from app.encoder import dumps
-from app.routes import api, classes, health, pages, static, studies
+from app.routes import api, classes, health, pages, static, studies, worlds
 from app.runner import Run
 from app.settings import Settings
 from app.spec import parse
+from rl_core.modelfree import lockstep
 
 
 def warm_up() -> None:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
-    that the first student's request does not pay for first-use imports and set-up."""
+    that the first student's request does not pay for first-use imports and set-up; the
+    compiled kernel of runs in lockstep is loaded beside (a first install compiles it)."""
+    threading.Thread(target=lockstep.warm, name="warm-kernel", daemon=True).start()
     run = Run(parse({}, Settings()), Settings())  # the default run: a few frames
     for _ in run.frames():
         pass
@@ -43,6 +47,7 @@ app.add_middleware(Gzip)  # outermost: it compresses what the others answer
 app.include_router(health.router)
 app.include_router(api.router)
 app.include_router(studies.router)
+app.include_router(worlds.router)
 app.include_router(classes.router)
 app.include_router(classes.pages_router)
 app.include_router(pages.router)

@@ -19,9 +19,9 @@ from rl_core.core.snapshot import Snapshot, readonly
 
 DIVERGED = 1e12  # |V| past this is reported as divergence, not a value
 
-GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0)
-THETA = Param("theta", "float", 1e-6, "stop when the largest change in a sweep is below theta",
-              lo=0.0, hi=1e3, lo_open=True)
+GAMMA = Param("gamma", "float", 1.0, "discount factor", lo=0.0, hi=1.0, symbol="γ")
+THETA = Param("theta", "float", 1e-6, "stop when the largest change in a sweep is below θ",
+              lo=0.0, hi=1e3, lo_open=True, symbol="θ")
 MAX_SWEEPS = Param("max_sweeps", "int", 1000, "budget: the most sweeps the run may make",
                    lo=1, hi=100_000, limit="max_sweeps")
 IN_PLACE = Param("in_place", "bool", False, "update V in place (one array) instead of two")
@@ -32,7 +32,7 @@ TIES = Param("ties", "choice", "split", "greedy ties: split probability evenly o
 K = Param("k", "int", 3, "evaluation sweeps between improvements", lo=1, hi=1000)
 
 PARAMS = (GAMMA, THETA, MAX_SWEEPS, IN_PLACE, GRANULARITY)
-CURVES = (Curve("delta", "largest change in V (delta)", "sweep", log=True),)
+CURVES = (Curve("delta", "largest change in V (Δ)", "sweep", log=True),)
 COUNTERS = {"iterations": "iteration"}
 ROLLOUT = Overlay("rollout", "greedy roll-out", "the path the greedy policy takes from the "
                   "start, and where it ends, exactly from the model")
@@ -286,13 +286,13 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
                 value = float(v[s])
                 yield Snapshot.backup(
                     n, s, value, readonly(v) if first else None,
-                    f"Sweep {n}, state {names[s]}: V {text(olds[s])} \u2192 {text(value)}")
+                    f"Sweep {n:,}, state {names[s]}: V {text(olds[s])} \u2192 {text(value)}")
                 first = False
         change = np.abs(v - old)
     delta = float(change.max()) if change.size else 0.0
-    note = (f"Sweep {n}: largest change {fmt(delta, 3)} at "
+    note = (f"Sweep {n:,}: largest change {fmt(delta, 3)} at "
             f"{mdp.state_name(int(change.argmax()))}"
-            if delta > 0 else f"Sweep {n}: no value changed")
+            if delta > 0 else f"Sweep {n:,}: no value changed")
     return Snapshot(kind="sweep", iteration=n, v=readonly(v), pi=pi, metrics={"delta": delta},
                     note=note), q
 
@@ -314,8 +314,8 @@ def improvement(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator, v
     stable = is_greedy(mdp, pi, q)
     new_pi = greedy(mdp, q, ties=p.ties, rng=gen, keep=pi if p.ties == "random" else None)
     changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, axis=1))
-    note = (f"Improvement after sweep {n}: policy stable" if stable else
-            f"Improvement after sweep {n}: policy changed in {changed.size} states")
+    note = (f"Improvement after sweep {n:,}: policy stable" if stable else
+            f"Improvement after sweep {n:,}: policy changed in {changed.size:,} states")
     snap = Snapshot(kind="improvement", iteration=n, v=readonly(v), q=readonly(q, copy=False),
                     pi=readonly(new_pi), updated=tuple(int(s) for s in changed), note=note)
     return snap, new_pi, stable

@@ -8,9 +8,11 @@
 // Hover shows a tooltip; a click on a cell or point sends "plot:click" with Plotly's event
 // shape ({points: [{x, y, customdata}]}); the PNG button downloads the figure.
 import { FONT, merge, Painter, same } from "./paint.js";
+import { cellFormat } from "./colour.js";
 import { at, esc, f1, fmt, painter } from "./plot-basics.js";
 import { axes, axesSVG, axisKey, colorbarSVG, legendSVG } from "./plot-axes.js";
 import { barSVG, boxSVG, heatmapShapes, scatterShapes, shapeSVG } from "./plot-shapes.js";
+import { zoomBar, zoomed } from "./plot-zoom.js";
 
 const TRACE_KEYS = {
   heatmap: ["type", "z", "coloraxis", "xgap", "ygap", "hovertemplate", "customdata", "hoverinfo", "name", "showlegend"],
@@ -53,6 +55,7 @@ function ensureShell(el) {
   button.title = "download the plot as a PNG"; button.setAttribute("aria-label", "download the plot as a PNG");
   button.addEventListener("click", () => png(el));
   el.appendChild(button);
+  s.zoomBar = zoomBar(el, s, () => { if (s.orig) draw(el, s.orig); });
   s.svg.addEventListener("mousemove", (e) => hover(el, e));
   s.svg.addEventListener("mouseleave", () => { s.tip.hidden = true; if (s.cursor) s.cursor.setAttribute("d", ""); });
   s.svg.addEventListener("click", (e) => click(el, e));
@@ -64,6 +67,14 @@ function ensureShell(el) {
 const CANVAS = typeof Path2D === "function" && Boolean(document.createElement("canvas").getContext);
 function draw(el, fig) {
   const s = ensureShell(el);
+  s.orig = fig;
+  const curves = !fig.data.some((t) => t.type === "heatmap") && fig.data.some((t) => (t.type || "scatter") === "scatter") &&
+                 !(fig.layout.xaxis && (fig.layout.xaxis.tickvals || fig.layout.xaxis.type === "log"));
+  // (touched only when they change: a same-value write still invalidates the box's style)
+  if (s.zoomBar.hidden !== !curves) s.zoomBar.hidden = !curves;
+  if (!curves) s.zoom = null;
+  if (s.zoom) fig = zoomed(fig, s.zoom);
+  if (s.resetButton.disabled !== !s.zoom) s.resetButton.disabled = !s.zoom;
   const W = fig.layout.width || el.clientWidth || 600, H = fig.layout.height || el.clientHeight || 400;
   const A = axes(fig, W, H);
   const ca = fig.layout.coloraxis, paint = painter(ca);
@@ -71,10 +82,16 @@ function draw(el, fig) {
   const onCanvas = A.anchored && CANVAS, shapes = [];
   const parts = [];
   parts.push(axesSVG(A, fig));
-  const clip = `${s.id}c`;
-  parts.push(`<defs><clipPath id="${clip}"><rect x="${f1(A.x.p0 - 1)}" y="${f1(A.box.y0 - 1)}" width="${f1(A.x.p1 - A.x.p0 + 2)}" height="${f1(A.box.y1 - A.box.y0 + 2)}"/></clipPath></defs>`);
+  // each panel its own clip: a curve stays inside its panel, never drops through the next
+  const clips = Object.keys(A.ys).map((k, i) => {
+    const y = A.ys[k], top = Math.min(y.p0, y.p1), h = Math.abs(y.p0 - y.p1);
+    return [k, `${s.id}c${i}`, `<clipPath id="${s.id}c${i}"><rect x="${f1(A.x.p0 - 1)}" y="${f1(top - 1)}" width="${f1(A.x.p1 - A.x.p0 + 2)}" height="${f1(h + 2)}"/></clipPath>`];
+  });
+  const clipOf = Object.fromEntries(clips.map(([k, id]) => [k, id]));
+  parts.push(`<defs>${clips.map((c) => c[2]).join("")}</defs>`);
   for (const t of fig.data) {
-    const ax = { x: A.x, y: A.ys[axisKey(t.yaxis)] || A.ys.yaxis };
+    const key = A.ys[axisKey(t.yaxis)] ? axisKey(t.yaxis) : "yaxis", clip = clipOf[key];
+    const ax = { x: A.x, y: A.ys[key] };
     const type = t.type || "scatter";
     if (type === "bar") { parts.push(barSVG(t, ax, paint)); continue; }
     if (type === "box") { parts.push(boxSVG(t, ax)); continue; }
@@ -185,7 +202,7 @@ function writeTable(el, s) {
   if (!t || cells > 400) { if (s.table) { s.table.remove(); s.table = null; s.tableKey = null; } return; }
   const cols = t.z[0].length, label = s.svg.getAttribute("aria-label");
   // as the cells' numbers read (toLocaleString, whose first call loads a locale, is not needed)
-  const num = (v) => (v === null || v === undefined ? "" : Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(Math.abs(v) >= 10 ? 1 : 2));
+  const ca = s.fig.layout.coloraxis || {}, num = cellFormat({ cmin: ca.cmin || 0, cmax: ca.cmax || 0 });
   const text = t.z.map((row) => row.map(num));
   const key = label + JSON.stringify(text);
   if (key === s.tableKey) return;
@@ -270,6 +287,7 @@ function hover(el, e) {
   s.tip.style.left = Math.max(0, left) + "px"; s.tip.style.top = Math.max(0, hit.py - 10) + "px";
 }
 function click(el, e) {
+  if (el._rlcPlot.dragged && performance.now() - el._rlcPlot.dragged < 300) return;
   const hit = pointAt(el, e);
   if (hit.point) el.dispatchEvent(new CustomEvent("plot:click", { bubbles: true, detail: { points: [hit.point] } }));
 }
@@ -315,7 +333,7 @@ function clear(el) {
   if (!el._rlcPlot) return;
   clearTimeout(el._rlcPlot.tableTimer);
   dropCanvas(el._rlcPlot);
-  for (const x of el.querySelectorAll(".rlc-plot, .rlc-tip, .rlc-png, .rlc-canvas, table.visually-hidden")) x.remove();
+  for (const x of el.querySelectorAll(".rlc-plot, .rlc-tip, .rlc-png, .rlc-zoom, .rlc-canvas, table.visually-hidden")) x.remove();
   el._rlcPlot = null;
 }
 

@@ -14,13 +14,23 @@ from rl_core.core.protocol import ALGORITHMS, load, options
 from rl_core.core.snapshot import units
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.control_blocks import episode_blocks, finished
-from rl_core.modelfree.runs import LOCKSTEP_RUNS, repeated
+from rl_core.modelfree.runs import COMPILED_RUNS, LOCKSTEP_RUNS, lockstep_from, repeated
 
 load()
 
 CONSTANT = {"alpha_schedule": "constant"}
+ENGINES = ["numpy"] + (["compiled"] if engine.COMPILED else [])
+
+
+@pytest.fixture(params=ENGINES)
+def kind(request, monkeypatch) -> str:
+    """Each test of the lockstep engine runs with both: one numpy step across runs, and the
+    compiled kernel (compiled.py) run by run."""
+    monkeypatch.setattr(engine, "COMPILED", request.param == "compiled")
+    return request.param
 
 
 def same_run(a, b) -> None:
@@ -83,7 +93,7 @@ CASES = [
 
 @pytest.mark.parametrize("runs", [1, 4])
 @pytest.mark.parametrize("name, make, given", CASES)
-def test_lockstep_is_the_box_run_by_run(name, make, given, runs):
+def test_lockstep_is_the_box_run_by_run(name, make, given, runs, kind):
     mdp = make()
     box, update = box_and_update(name)
     p = options(ALGORITHMS[name].params, runs=runs, **given)
@@ -91,7 +101,31 @@ def test_lockstep_is_the_box_run_by_run(name, make, given, runs):
     same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
 
 
-def test_lockstep_per_run_window_is_the_box_s(monkeypatch):
+@pytest.mark.parametrize("name, make, given", [
+    ("q_learning", maximization_bias, dict(alpha=0.1, episodes=400, **CONSTANT)),
+    ("double_q_learning", maximization_bias, dict(alpha=0.1, episodes=400, **CONSTANT)),
+    ("sarsa", blackjack, dict(episodes=400, alpha_schedule="1/n")),
+    ("expected_sarsa", lambda: rl_core.make_gridworld("cliff"),
+     dict(alpha=0.5, episodes=10, **CONSTANT)),
+])
+def test_lockstep_across_many_blocks_of_draws(monkeypatch, name, make, given, kind):
+    """Blocks of 8 draws: every run refills its uniforms and normals in the middle of its
+    steps again and again, as its Sampler does."""
+    wheres = [Sampler, engine]
+    if engine.COMPILED:
+        from rl_core.modelfree import compiled
+
+        wheres.append(compiled)
+    for where in wheres:
+        monkeypatch.setattr(where, "BLOCK", 8)
+    mdp = make()
+    box, update = box_and_update(name)
+    p = options(ALGORITHMS[name].params, runs=3, **given)
+    expected = list(repeated(lambda gen: box(mdp, p, gen), 3, 5))
+    same_run(list(engine.lockstep(mdp, p, 5, update)), expected)
+
+
+def test_lockstep_per_run_window_is_the_box_s(monkeypatch, kind):
     """A study's per-run means over a window, and run 0 held back while it is ahead."""
     monkeypatch.setattr(engine, "AHEAD", 2)
     mdp = rl_core.make_gridworld("cliff")
@@ -105,11 +139,13 @@ def test_lockstep_per_run_window_is_the_box_s(monkeypatch):
         same_run(got, expected)
 
 
-def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box():
+def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box(kind):
     mdp = maximization_bias()
     alg = ALGORITHMS["double_q_learning"]
-    box, _ = box_and_update("double_q_learning")
-    for runs in (LOCKSTEP_RUNS - 1, LOCKSTEP_RUNS):
+    box, update = box_and_update("double_q_learning")
+    least = lockstep_from(update)
+    assert least == (COMPILED_RUNS if kind == "compiled" else LOCKSTEP_RUNS)
+    for runs in (1, least - 1, least):
         p = options(alg.params, runs=runs, alpha=0.1, episodes=20, **CONSTANT)
         same_run(list(alg.run(mdp, p, 2)),
                  list(repeated(lambda gen, p=p: box(mdp, p, gen), runs, 2)))
@@ -120,6 +156,38 @@ def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box():
                                             0))])
             for a in ("q_learning", "double_q_learning")]
     assert left[0] > left[1] + 0.1
+
+
+@pytest.mark.parametrize("make, given", [
+    (random_walk, dict(alpha=0.1, q0=0.5, episodes=100, **CONSTANT)),
+    # batch updating (S&B 6.3): each run's batch swept to its fixed point after each episode
+    (random_walk, dict(alpha=0.001, q0=0.5, episodes=40, batch=True, **CONSTANT)),
+    (random_walk, dict(q0=0.5, episodes=40)),  # 1/n step sizes
+    (blackjack, dict(episodes=300, policy="stick_20")),  # pi's own draws, several starts
+    (maximization_bias, dict(alpha=0.1, episodes=100, **CONSTANT)),  # noise, indicators
+    (lambda: rl_core.make_gridworld("cliff"), dict(alpha=0.5, episodes=5, max_steps=30,
+                                                   **CONSTANT)),  # cut at max_steps
+])
+@pytest.mark.parametrize("runs", [2, 5])
+def test_td_prediction_in_lockstep_is_the_box_run_by_run(make, given, runs, monkeypatch):
+    from rl_core.algorithms.td0 import td0
+
+    monkeypatch.setattr(engine, "AHEAD", 3)  # run 0 held back while it is ahead
+    mdp = make()
+    p = options(ALGORITHMS["td0"].params, runs=runs, **given)
+    expected = list(repeated(lambda gen: td0(mdp, p, gen), runs, 3, (2, 30)))
+    same_run(list(engine.td_prediction(mdp, p, 3, (2, 30))), expected)
+
+
+def test_td_prediction_goes_in_lockstep_from_lockstep_runs():
+    from rl_core.algorithms.td0 import td0
+
+    mdp, alg = random_walk(), ALGORITHMS["td0"]
+    p = options(alg.params, runs=LOCKSTEP_RUNS, alpha=0.1, q0=0.5, episodes=10, **CONSTANT)
+    got = list(alg.run(mdp, p, 1))
+    same_run(got, list(repeated(lambda gen: td0(mdp, p, gen), LOCKSTEP_RUNS, 1)))
+    # the book's value (Example 6.2): TD's RMS error falls from its start at alpha 0.1
+    assert got[-1].metrics["rms_error"] < got[0].metrics["rms_error"]
 
 
 def test_draws_are_each_run_s_sampler_uniforms_across_blocks():
@@ -171,7 +239,11 @@ def test_ties_pick_the_kth_best_as_the_box_does():
     ("mc_off_policy_control", lambda: rl_core.make_gridworld("sb-4x4"),
      {"episodes": 200, "max_steps": 30, "epsilon": 0.3, "epsilon_schedule": "linear"}),
 ])
-def test_control_blocks_are_the_box_episode_by_episode(name, make, given):
+@pytest.mark.parametrize("compiled", [False] + ([True] if engine.COMPILED else []))
+def test_control_blocks_are_the_box_episode_by_episode(name, make, given, compiled,
+                                                       monkeypatch):
+    """In Python, and (Monte Carlo ES) played by the compiled kernel."""
+    monkeypatch.setattr(engine, "COMPILED", compiled)
     mdp, alg = make(), ALGORITHMS[name]
     p = options(alg.params, runs=1, **given)
     blocks = list(alg.blocks(mdp, p, 7))
@@ -206,7 +278,8 @@ def test_control_blocks_refuse_indicators_and_watched_episodes():
     ("expected_sarsa", "epsilon", [0.0, 0.1, 0.3], dict(alpha=0.5, episodes=30, **CONSTANT)),
     ("double_q_learning", "alpha", [0.1, 0.4], dict(episodes=12, max_steps=40, **CONSTANT)),
 ])
-def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values, given):
+def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values, given,
+                                                       kind):
     """Every value's per-run window means are those of its own run (the box's), also when
     the values go a few at a time (LANES)."""
     monkeypatch.setattr(engine, "LANES", 7)  # 3 runs a value: 2 values per engine
@@ -218,6 +291,9 @@ def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, 
         snaps[-1].status == "budget_exhausted")
     per_value = snaps[-1].results["per_value"]
     assert len(per_value) == len(values)
+    # the first value alone, its point at the end of its own episodes
+    partial = [len(s.results.get("per_value", ())) for s in snaps]
+    assert partial[given["episodes"] - 1] == 1 and partial[given["episodes"]] == 0
     for x, got in zip(values, per_value, strict=True):
         q = options(ALGORITHMS[name].params, runs=3, **{**given, sweep: x})
         want = list(repeated(lambda gen, q=q: box(mdp, q, gen), 3, 4, (3, 10)))
