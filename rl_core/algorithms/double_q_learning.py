@@ -18,7 +18,9 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
                       ) -> Iterator[Snapshot]:
     """The book's box "Double Q-learning, for estimating Q1 ≈ Q2 ≈ q*". What a learner sees
     (the table, arrows and V) is the average of the two estimates, (Q1 + Q2) / 2."""
-    agent = mf.Learner(mdp, p, gen)
+    agent = mf.Learner(mdp, p, gen, td=True)
+    # what the overlays show: N(s, a) (flat, at s * n_a + a) and each state's last TD error
+    visits, n_a, td_error = agent.visits, mdp.n_actions, agent.td_error
     q1, q2 = [row[:] for row in agent.q], [row[:] for row in agent.q]
     shown, watch = agent.q, p.granularity == "step"
     for episode in range(1, p.episodes + 1):
@@ -28,6 +30,7 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
         while t < agent.limit:
             a = agent.epsilon_greedy(s, epsilon)  # epsilon-greedy in Q1 + Q2 (shown = their mean)
             s_next, r, terminated = agent.env_step(s, a)  # Take action A, observe R, S'
+            visits[s * n_a + a] += 1
             t, g = t + 1, g + r
             first = agent.uniform() < 0.5  # With probability 0.5: update Q1, else Q2
             qa, qb = (q1, q2) if first else (q2, q1)
@@ -38,7 +41,9 @@ def double_q_learning(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Genera
                 bootstrap = qb[s_next][a_star]  # ... the other evaluates it
             target = r + p.gamma * bootstrap
             alpha, old = agent.alpha(s, a), qa[s][a]
-            qa[s][a] = old + alpha * (target - old)  # S&B eq. 6.10
+            delta = target - old  # the TD error of the estimate updated
+            qa[s][a] = old + alpha * delta  # S&B eq. 6.10
+            td_error[s] = delta
             shown[s][a] = (q1[s][a] + q2[s][a]) / 2
             if watch:
                 mine = 1 if first else 2
@@ -75,4 +80,5 @@ register(Algorithm(
     curves=mf.RETURN_CURVES,
     counters=mf.COUNTERS, explain=explain_update, runs=mf.RUNS,
     hidden=mf.HIDDEN, check=mf.check_budget,
-    granularities=("step", "episode")))
+    granularities=("step", "episode"),
+    overlays=mf.TD_OVERLAYS))

@@ -14,7 +14,7 @@ import numpy as np
 
 from rl_core.core.explain import count, fmt
 from rl_core.core.mdp import TabularMDP
-from rl_core.core.protocol import Curve, Param
+from rl_core.core.protocol import Curve, Overlay, Param
 from rl_core.core.snapshot import Snapshot, readonly
 
 DIVERGED = 1e12  # |V| past this is reported as divergence, not a value
@@ -34,6 +34,11 @@ K = Param("k", "int", 3, "evaluation sweeps between improvements", lo=1, hi=1000
 PARAMS = (GAMMA, THETA, MAX_SWEEPS, IN_PLACE, GRANULARITY)
 CURVES = (Curve("delta", "largest change in V (Δ)", "sweep", log=True),)
 COUNTERS = {"iterations": "iteration"}
+ROLLOUT = Overlay("rollout", "greedy roll-out", "the path the greedy policy takes from the "
+                  "start, and where it ends, exactly from the model")
+GREEDY = Overlay("greedy", "greedy policy", "the greedy policy with respect to this sweep's "
+                 "values (S&B Figure 4.1's right column), in place of the policy evaluated")
+OVERLAYS = (ROLLOUT,)
 MASKED = -np.inf  # the value of an action a state does not allow, in a max
 
 
@@ -219,6 +224,14 @@ def greedy(mdp: TabularMDP, q: np.ndarray, *, ties: str = "split",
         still_best = np.all(best | (keep == 0), axis=1)
         pi[still_best] = keep[still_best]
     return pi
+
+
+def greedy_of(mdp: TabularMDP, gamma: float, v: np.ndarray) -> Callable[[], np.ndarray]:
+    """The greedy policy with respect to (a copy of) ``v``, ties sharing evenly, as a
+    function made to be called when read (a snapshot's lazy ``greedy``): what acting
+    greedily on these values would do (S&B Figure 4.1's right column)."""
+    frozen = v.copy()
+    return lambda: readonly(greedy(mdp, backup_for(mdp, gamma).q(frozen)), copy=False)
 
 
 def is_greedy(mdp: TabularMDP, pi: np.ndarray, q: np.ndarray) -> bool:

@@ -14,7 +14,7 @@ import numpy as np
 
 from rl_core.core.snapshot import Snapshot
 from rl_core.modelfree.learner import Learner
-from rl_core.modelfree.snapshots import greedy_tables
+from rl_core.modelfree.snapshots import greedy_tables, visits_table
 
 LARGEST = 4096  # episodes in a block; blocks grow 1, 2, 4, ... so the first frame is at once
 
@@ -42,6 +42,9 @@ def episode_blocks(agent: Learner, episodes: int,
         raise ValueError("episode_blocks takes no indicators; run the box")
     q, mdp = agent.q, agent.mdp
     episode, size = 0, 1
+    # N(s, a) so far, for the overlay: the journal lists every step's pair (kept here, as a
+    # compiled kernel does not count in the box's table)
+    counts = np.array(agent.visits, dtype=np.int64)
     while episode < episodes:
         take = min(size, episodes - episode)
         size = min(2 * size, LARGEST)
@@ -60,6 +63,7 @@ def episode_blocks(agent: Learner, episodes: int,
                 for key, value in metrics(e).items():
                     points.setdefault(key, []).append(value)
         at, changed = np.asarray(where, dtype=np.int64), np.asarray(values)
+        seen, counts = counts, counts + np.bincount(at, minlength=counts.size)
 
         def tables_after(i: int, base=base, at=at, changed=changed, ends=ends):
             """Q, pi and V after the block's episode i: each pair's last value by then."""
@@ -69,8 +73,13 @@ def episode_blocks(agent: Learner, episodes: int,
             flat[pairs] = changed[:upto][::-1][last]
             return greedy_tables(flat, mdp)
 
+        def visits_after(i: int, seen=seen, at=at, ends=ends) -> np.ndarray:
+            """N(s, a) after the block's episode i."""
+            return visits_table(seen + np.bincount(at[:ends[i]], minlength=seen.size),
+                                mdp.n_actions)
+
         def unit(i: int, first=episode, points=points, done=done, totals=totals,
-                 tables_after=tables_after) -> Snapshot:
+                 tables_after=tables_after, visits_after=visits_after) -> Snapshot:
             made: list = []
 
             def tables():
@@ -82,7 +91,7 @@ def episode_blocks(agent: Learner, episodes: int,
                 first + i + 1, points["episode_return"][i], points["episode_length"][i],
                 done[i], totals[i], {k: x[i] for k, x in points.items()},
                 {"q": lambda: tables()[0], "pi": lambda: tables()[1],
-                 "v": lambda: tables()[2]})
+                 "v": lambda: tables()[2], "visits": lambda: visits_after(i)})
 
         episode += take
         last = unit(take - 1)

@@ -8,7 +8,8 @@ import { Timeline } from "./timeline.js";
 // The module that draws each view kind (static/js/views/<kind>.js), from the map the page's
 // meta rlc-views holds (the server lists the folder), loaded the first time a run needs it.
 // A module's default export is a function (env, state, opts, timeline) -> {data, layout,
-// height?}; it may also export legend(env, state, timeline) -> the legend's HTML.
+// height?}; it may also export legend(env, state, timeline, view) -> the legend's HTML (view: the
+// toggles, {values, q, overlays}).
 const VIEWS = JSON.parse((document.querySelector("meta[name=rlc-views]") || { content: "{}" }).content);
 const loading = new Map();
 function viewModule(kind) {
@@ -177,7 +178,8 @@ class RunView {
     this.shown = { env, st };
     if (this.gridEl && draw) {
       const box = Object.assign({}, sizeOf(this.gridEl));
-      const fig = draw(env, st, { values: view.values, q: view.q, small: this.opts.small, box, marks: this.marks }, o ? o.timeline : this.timeline);
+      const opts = { values: view.values, q: view.q, overlays: view.overlays, small: this.opts.small, box, marks: this.marks };
+      const fig = draw(env, st, opts, o ? o.timeline : this.timeline);
       // a view may ask for the height it needs (panels that wrap onto more rows)
       if (fig.height && Math.abs(fig.height - box.height) > 2) this.gridEl.style.height = fig.height + "px";
       show(this.gridEl, fig);
@@ -194,7 +196,7 @@ class RunView {
         });
       }
     }
-    const html = this.legendEl && this.view && this.view.legend && this.view.legend(env, st, o ? o.timeline : this.timeline);
+    const html = this.legendEl && this.view && this.view.legend && this.view.legend(env, st, o ? o.timeline : this.timeline, view);
     if (html) {
       if (html !== this.legendHtml) { this.legendHtml = html; this.legendEl.innerHTML = html; this.legendEl.hidden = false; }
     }

@@ -23,7 +23,9 @@ class Reference:
 
     def __init__(self, precision: int):
         self.precision = precision
-        self.tables: dict[str, np.ndarray | None] = {"V": None, "pi": None, "Q": None}
+        self.tables: dict[str, np.ndarray | None] = {"V": None, "pi": None, "Q": None,
+                                                     "visits": None, "td_error": None,
+                                                     "greedy": None}
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -69,6 +71,26 @@ class Reference:
         out[name] = self.arr(a)
         self.tables[name] = a
 
+    def counts(self, out: dict, whole: Any, rows: dict) -> None:
+        """The visits: whole numbers, written as ints."""
+        old = self.tables["visits"]
+        if whole is None:
+            if rows and old is not None:
+                for s, row in rows.items():
+                    old[s] = row
+                out["dvisits"] = [[int(s), [int(x) for x in row]] for s, row in rows.items()]
+            return
+        a = np.array(whole, dtype=np.int64)
+        self.tables["visits"] = a
+        if old is not None and old.shape == a.shape:
+            changed = [s for s in range(a.shape[0]) if not np.array_equal(old[s], a[s])]
+            if not changed:
+                return
+            if len(changed) <= max(8, a.shape[0] * 3 // 5):
+                out["dvisits"] = [[s, a[s].tolist()] for s in changed]
+                return
+        out["visits"] = a.tolist()
+
     def encode(self, snap, fid: int) -> dict:
         f: dict[str, Any] = {"id": fid, "kind": snap.kind, "iteration": snap.iteration,
                              "note": snap.note}
@@ -80,6 +102,9 @@ class Reference:
             f["tr"] = self.obj(dict(snap.terms))
         for name, attr in (("V", "v"), ("pi", "pi"), ("Q", "q")):
             self.table(f, name, getattr(snap, attr), getattr(snap, attr + "_rows"))
+        self.counts(f, snap.visits, snap.visits_rows)
+        self.table(f, "td_error", snap.td_error, snap.td_error_rows)
+        self.table(f, "greedy", snap.greedy, {})
         if snap.metrics:
             f["m"] = {k: (None if not np.isfinite(v) else float(
                 f"{v:.{max(1, self.precision)}g}") if self.precision < FULL else float(v))
@@ -183,3 +208,14 @@ def test_frames_of_a_run_made_in_blocks_are_its_episodes_one_by_one(every):
     assert len(curves["rms_error"]) == 1500
     resumed = Run(spec, settings)
     assert list(resumed.frames(after=len(frames) - 2)) == frames[-2:]
+
+
+def test_int_rows_are_written_as_json_writes_them():
+    from app.encoder import int_rows_json
+    rng = np.random.default_rng(1)
+    for shape in ((1, 1), (3, 2), (48, 4), (5, 7)):
+        a = rng.integers(0, 10**7, shape)
+        assert int_rows_json(a) == dumps(a.tolist()).decode()
+        index = sorted(rng.choice(100, shape[0], replace=False).tolist())
+        assert int_rows_json(a, index) == dumps([[i, r] for i, r in zip(
+            index, a.tolist(), strict=True)]).decode()
