@@ -31,13 +31,16 @@ class Derived:
     every time.
     """
 
+    def __init__(self, default: Any = None):
+        self.default = default  # the value of a field not given
+
     def __set_name__(self, owner: type, name: str) -> None:
         self.slot = f"_{name}"
 
     def __get__(self, obj, objtype=None):
         if obj is None:
             return self
-        value = obj.__dict__.get(self.slot)
+        value = obj.__dict__.get(self.slot, self.default)
         if callable(value):
             value = value()
             obj.__dict__[self.slot] = value
@@ -52,12 +55,13 @@ def _frozen_mapping(m: Mapping | None) -> Mapping:
 
 
 _LAZY = ("note", "v", "q", "pi")
-_MAPPINGS = ("v_rows", "q_rows", "pi_rows", "metrics", "results")
+_MAPPINGS = ("v_rows", "q_rows", "pi_rows", "metrics")
 _OPTIONAL_MAPPINGS = ("terms", "arms")
 _PLAIN = ("updated", "step", "status")
-# How __init__ keeps each keyword: a frozen mapping, an optional one, or under this key.
+# How __init__ keeps each keyword: a frozen mapping, an optional one, a frozen mapping that
+# may be given as a function (``results``), or under this key.
 _HOW = {**{n: "mapping" for n in _MAPPINGS}, **{n: "optional" for n in _OPTIONAL_MAPPINGS},
-        **{n: "_" + n for n in _LAZY}, **{n: n for n in _PLAIN}}
+        **{n: "_" + n for n in _LAZY}, **{n: n for n in _PLAIN}, "results": "lazy mapping"}
 
 
 class Snapshot:
@@ -73,7 +77,8 @@ class Snapshot:
     runs); ``terms`` the named numbers of the update just made (target, error, step size,
     ...); ``arms`` what a bandit's arms show. ``status`` (one of STATUSES) is set on the last
     snapshot of a run, and ``results`` adds fields to the run's result. ``note``, ``v``,
-    ``q`` and ``pi`` may be given as functions, computed when first read (see Derived).
+    ``q``, ``pi`` and ``results`` may be given as functions, computed when first read (see
+    Derived): a DP sweep's roll-out is made only for the frames that are sent.
 
     A plain class rather than a frozen dataclass: a run makes one per step or episode, and a
     dataclass's __init__ sets and checks every field, which cost more than a TD step. Fields
@@ -84,7 +89,8 @@ class Snapshot:
     v = Derived()
     q = Derived()
     pi = Derived()
-    v_rows = q_rows = pi_rows = metrics = results = _EMPTY
+    results = Derived(_EMPTY)
+    v_rows = q_rows = pi_rows = metrics = _EMPTY
     terms: Mapping[str, Any] | None = None
     arms: Mapping[str, Any] | None = None
     updated: tuple[int, ...] = ()
@@ -103,6 +109,9 @@ class Snapshot:
                 d[name] = _frozen_mapping(value)
             elif how == "optional":
                 d[name] = None if value is None else _frozen_mapping(value)
+            elif how == "lazy mapping":
+                d["_" + name] = ((lambda made=value: _frozen_mapping(made())) if callable(value)
+                                 else _frozen_mapping(value))
             else:
                 d[how] = value  # the field's own name, or the lazy field's slot
 

@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from rl_core.core import rollout
 from rl_core.core.explain import count, fmt
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Curve, Param
@@ -196,7 +197,17 @@ def optimal_actions(mdp: TabularMDP, q: np.ndarray) -> dict:
     best = best_actions(mdp, q, tol)
     best[mdp.absorbing] = False
     return {"optimal_actions": [np.flatnonzero(row).tolist() for row in best],
-            "optimal_tolerance": tol}
+            "optimal_tolerance": tol, **rollout_of(mdp, q)}
+
+
+def rollout_of(mdp: TabularMDP, q: np.ndarray) -> dict:
+    """The result field ``rollout`` of a DP snapshot that ends a run, a sweep or an
+    improvement: where the
+    policy greedy in ``q`` (ties split evenly) goes from the start, exactly
+    (rl_core.core.rollout); nothing where ``q`` is not finite (the values diverged)."""
+    if not np.all(np.isfinite(q[mdp.allowed])):
+        return {}
+    return {"rollout": rollout.kept(mdp, greedy(mdp, q))}
 
 
 def greedy(mdp: TabularMDP, q: np.ndarray, *, ties: str = "split",
@@ -280,8 +291,16 @@ def sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, n: int,
     note = (f"Sweep {n}: largest change {fmt(delta, 3)} at "
             f"{mdp.state_name(int(change.argmax()))}"
             if delta > 0 else f"Sweep {n}: no value changed")
-    return Snapshot(kind="sweep", iteration=n, v=readonly(v), pi=pi, metrics={"delta": delta},
-                    note=note), q
+    v = readonly(v)
+    return Snapshot(kind="sweep", iteration=n, v=v, pi=pi, metrics={"delta": delta}, note=note,
+                    results=partial(_sweep_rollout, mdp, backup, v)), q
+
+
+def _sweep_rollout(mdp: TabularMDP, backup: Backup, v: np.ndarray) -> dict:
+    """A sweep's result fields (made when read: only for a frame that is sent): its roll-out,
+    up to rollout.EVERY_SWEEP outcomes (a larger model's greedy policy changes at most
+    sweeps, and each roll-out solves a chain of its size; its run's last snapshot has one)."""
+    return rollout_of(mdp, backup.q(v)) if mdp.prob.size <= rollout.EVERY_SWEEP else {}
 
 
 def evaluation_sweep(mdp: TabularMDP, p: SimpleNamespace, v: np.ndarray, pi: np.ndarray,
@@ -297,14 +316,15 @@ def improvement(mdp: TabularMDP, p: SimpleNamespace, gen: np.random.Generator, v
                 pi: np.ndarray, n: int) -> tuple[Snapshot, np.ndarray, bool]:
     """Policy improvement (S&B eq. 4.9): pi'(s) = argmax_a q_pi(s, a), keeping a choice that
     is still among the best, so that equally good policies do not alternate forever."""
-    q = backup_for(mdp, p.gamma).q(v)
+    q = readonly(backup_for(mdp, p.gamma).q(v), copy=False)
     stable = is_greedy(mdp, pi, q)
     new_pi = greedy(mdp, q, ties=p.ties, rng=gen, keep=pi if p.ties == "random" else None)
     changed = np.flatnonzero(np.any(np.abs(new_pi - pi) > 1e-12, axis=1))
     note = (f"Improvement after sweep {n}: policy stable" if stable else
             f"Improvement after sweep {n}: policy changed in {changed.size} states")
-    snap = Snapshot(kind="improvement", iteration=n, v=readonly(v), q=readonly(q, copy=False),
-                    pi=readonly(new_pi), updated=tuple(int(s) for s in changed), note=note)
+    snap = Snapshot(kind="improvement", iteration=n, v=readonly(v), q=q, pi=readonly(new_pi),
+                    updated=tuple(int(s) for s in changed), note=note,
+                    results=partial(rollout_of, mdp, q))
     return snap, new_pi, stable
 
 

@@ -314,7 +314,8 @@ class GridWorldEnv(TabularEnv):
     a wall (the agent stays), plus the reward of the cell entered (``goal_reward``,
     ``hole_reward``, ``penalty_reward``). A cliff's reward replaces the step reward, as in the
     book. A teleport's reward replaces both. A cell's own reward (``rewards``) replaces its
-    kind's when the cell is entered (a cliff cell's replaces ``cliff_reward``).
+    kind's when the cell is entered (a cliff cell's replaces ``cliff_reward``). A bump that
+    keeps the agent in a cell pays that cell's reward again, as a move into it would.
 
     ## Episode End
     Terminated on entering a goal or a hole. There is no time limit in the environment itself;
