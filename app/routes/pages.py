@@ -23,6 +23,7 @@ from app.catalog import (
     fits,
     run_params,
 )
+from app.challenges_data import CHALLENGES
 from app.compute import ClientGone, StoppableRun, finish, off_loop
 from app.deps import SettingsDep, SlotDep
 from app.export import csv_of
@@ -90,7 +91,8 @@ def reference(request: Request) -> HTMLResponse:
 
 @router.get("/", response_class=HTMLResponse)
 def index(request: Request) -> HTMLResponse:
-    return _render(request, "index.html", {"lessons": LESSONS})
+    return _render(request, "index.html", {"lessons": LESSONS, "challenges": [
+        c.describe() for c in CHALLENGES]})
 
 
 @router.get("/lab", response_class=HTMLResponse)

@@ -1,7 +1,8 @@
 """The app, its templates and the browser know no environment, algorithm, family, cell kind or
 parameter by name: they loop over rl_core's protocol and read the view each environment
-declares (lessons aside: they are the book's examples, written as links). Comments too: an
-example in a comment ("wide worlds (cliff, windy)") is a name the code had to know."""
+declares (lessons and challenges aside: the book's examples and goals, written as data).
+Comments too: an example in a comment ("wide worlds (cliff, windy)") is a name the code had
+to know."""
 
 import pathlib
 import re
@@ -72,7 +73,7 @@ def quoted_pattern(words) -> re.Pattern:
 
 def sources():
     for path in sorted((ROOT / "app").rglob("*.py")):
-        if path.name != "lessons.py":
+        if path.name not in ("lessons.py", "challenges_data.py"):
             yield path
     yield from sorted((ROOT / "templates").rglob("*.html"))
     yield from sorted((ROOT / "static" / "js").rglob("*.js"))
