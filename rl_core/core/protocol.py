@@ -97,6 +97,7 @@ class Param:
     limit: str | None = None  # a Limits attribute (a setting) that caps the value further
     names: bool = False  # its value is part of the world's name (a preset: "GridWorld cliff")
     overrides: tuple[str, ...] = ()  # given, it replaces these (a custom map, a preset)
+    example: str | None = None  # how a value is written, for an empty text field's placeholder
 
     def allowed(self) -> str:
         """What is allowed, in words, for error messages and help."""
@@ -140,7 +141,7 @@ class Param:
         return {"name": self.name, "kind": self.kind, "default": self.default, "help": self.help,
                 "min": self.lo, "max": self.hi, "choices": list(self.choices or []) or None,
                 "nullable": self.nullable, "allowed": self.allowed(), "limit": self.limit,
-                "names": self.names, "overrides": list(self.overrides)}
+                "names": self.names, "overrides": list(self.overrides), "example": self.example}
 
     def schema(self) -> dict:
         """The parameter as JSON schema (OpenAPI, catalog endpoints)."""

@@ -148,7 +148,7 @@ register(Environment(
     "frozenlake", "FrozenLake", "Gymnasium's FrozenLake-v1", "mdp", (
         Param("preset", "choice", "4x4", "Gymnasium's map", choices=tuple(TIME_LIMIT), names=True),
         Param("map", "text", None, "custom map, rows joined by '/': S start, F frozen, H hole, "
-              "G goal", nullable=True, overrides=("preset",)),
+              "G goal", nullable=True, overrides=("preset",), example="rows joined by /"),
         Param("random_size", "int", None, "a random valid map of this size, made from seed "
               "(Gymnasium's generate_random_map; overrides preset)", lo=2, hi=100,
               nullable=True, overrides=("preset",)),

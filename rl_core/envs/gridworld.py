@@ -567,14 +567,16 @@ OPTIONS = (
     SLIP,
     _reward("step_reward", "reward per step"),
     Param("wind", "text", None, "upward push per column, whole numbers joined by ',' (one per "
-          "column, e.g. 0,0,0,1,1,1,2,2,1,0; empty: the preset's own)", nullable=True),
+          "column, e.g. 0,0,0,1,1,1,2,2,1,0; empty: the preset's own)", nullable=True,
+          example="0,0,1,1,0 (one a column)"),
     _reward("goal_reward", "reward for entering a goal G, besides the step's"),
     _reward("hole_reward", "reward for entering a hole H, besides the step's"),
     _reward("cliff_reward", "reward for stepping into the cliff C, instead of the step's"),
     _reward("penalty_reward", "reward for entering a penalty cell X, besides the step's"),
     _reward("bump_reward", "reward for bumping into the edge or a wall, besides the step's"),
     Param("rewards", "text", None, "cells' own rewards, row,col:value joined by ';' (e.g. "
-          "1,4:10;3,4:1), given on entering the cell instead of its kind's", nullable=True),
+          "1,4:10;3,4:1), given on entering the cell instead of its kind's", nullable=True,
+          example="row,col:value; ..."),
 )
 
 
@@ -590,7 +592,8 @@ register(Environment(
         Param("preset", "choice", DEFAULT_PRESET, "a book example: sb-4x4 (Ex. 4.1), sb-5x5 "
               "(Ex. 3.5), cliff (Ex. 6.6), windy (Ex. 6.5), maze (walls, penalties)",
               choices=tuple(PRESETS), names=True),
-        Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",)),
+        Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",),
+              example="rows joined by /"),
         *OPTIONS,
     ), build, book="S&B Examples 3.5, 4.1, 6.5, 6.6", order=10,
     default_algorithm="value_iteration"))

@@ -105,3 +105,10 @@ def test_every_problem_at_once():
 def test_a_parameter_that_is_not_the_worlds_or_out_of_range_is_a_422(query, name):
     r = client.get("/api/worlds/problems?" + urlencode(query))
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", name]
+
+
+def test_the_lab_form_shows_how_each_text_value_is_written():
+    page = client.get("/lab?env=gridworld").text
+    assert 'name="wind" type="text" value="" placeholder="0,0,1,1,0 (one a column)"' in page
+    assert 'name="rewards" type="text" value="" placeholder="row,col:value; ..."' in page
+    assert 'name="map" type="text" value="" placeholder="rows joined by /"' in page
