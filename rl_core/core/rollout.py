@@ -67,7 +67,7 @@ def can_end(mdp: TabularMDP, pi: np.ndarray | None = None) -> np.ndarray:
     return _closure(mdp.n_states, dst, src, ends(mdp, pi))
 
 
-DENSE_STATES = 1000  # a dense linear solve up to this many transient states (exact)
+DENSE_STATES = 400  # a dense linear solve up to this many transient states (exact; 1.3 MB)
 # A DP run rolls out at every sweep up to this many outcomes (S x A x K: a 32 x 32 grid with
 # slip), else only at its end.
 EVERY_SWEEP = 20_000
@@ -141,7 +141,8 @@ def rollout(mdp: TabularMDP, pi: np.ndarray) -> dict:
 
     Exact (a dense solve) up to DENSE_STATES transient states; beyond, the chain is stepped
     forward for at most WORK outcome updates, and the note says how much probability was
-    still moving where it had to stop (then ``expected_steps`` is None).
+    still moving where it had to stop (then ``expected_steps`` is None). A model's time limit
+    (FrozenLake's 100 steps) is not applied: the chain runs until the episode ends.
     """
     pi = np.asarray(pi, dtype=np.float64)
     path = greedy_path(mdp, pi)

@@ -121,3 +121,8 @@ def test_an_unknown_challenge_is_a_404_and_values_that_never_settle_are_not_met(
     assert client.get("/api/challenges/nothing/check").status_code == 404
     body = check("near-exit-cliff", gamma=1, step_reward=1)
     assert not body["met"] and "did not settle" in body["why"]
+
+
+def test_the_reference_says_how_to_check_a_challenge():
+    page = client.get("/reference").text
+    assert "/api/challenges/{id}/check" in page and "#challenge=&lt;id&gt;" in page
