@@ -338,7 +338,8 @@ class GridWorldEnv(TabularEnv):
     a wall (the agent stays), plus the reward of the cell entered (``goal_reward``,
     ``hole_reward``, ``penalty_reward``). A cliff's reward replaces the step reward, as in the
     book. A teleport's reward replaces both. A cell's own reward (``rewards``) replaces its
-    kind's when the cell is entered (a cliff cell's replaces ``cliff_reward``).
+    kind's when the cell is entered (a cliff cell's replaces ``cliff_reward``). A bump that
+    keeps the agent in a cell pays that cell's reward again, as a move into it would.
 
     ## Episode End
     Terminated on entering a goal or a hole. There is no time limit in the environment itself;
@@ -613,14 +614,16 @@ OPTIONS = (
     SLIP,
     _reward("step_reward", "reward per step"),
     Param("wind", "text", None, "upward push per column, whole numbers joined by ',' (one per "
-          "column, e.g. 0,0,0,1,1,1,2,2,1,0; empty: the preset's own)", nullable=True),
+          "column, e.g. 0,0,0,1,1,1,2,2,1,0; empty: the preset's own)", nullable=True,
+          example="0,0,1,1,0 (one a column)"),
     _reward("goal_reward", "reward for entering a goal G, besides the step's"),
     _reward("hole_reward", "reward for entering a hole H, besides the step's"),
     _reward("cliff_reward", "reward for stepping into the cliff C, instead of the step's"),
     _reward("penalty_reward", "reward for entering a penalty cell X, besides the step's"),
     _reward("bump_reward", "reward for bumping into the edge or a wall, besides the step's"),
     Param("rewards", "text", None, "cells' own rewards, row,col:value joined by ';' (e.g. "
-          "1,4:10;3,4:1), given on entering the cell instead of its kind's", nullable=True),
+          "1,4:10;3,4:1), given on entering the cell instead of its kind's", nullable=True,
+          example="row,col:value; ..."),
 )
 
 
@@ -636,7 +639,8 @@ register(Environment(
         Param("preset", "choice", DEFAULT_PRESET, "a book example: sb-4x4 (Ex. 4.1), sb-5x5 "
               "(Ex. 3.5), cliff (Ex. 6.6), windy (Ex. 6.5), maze (walls, penalties)",
               choices=tuple(PRESETS), names=True),
-        Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",)),
+        Param("map", "text", None, MAP_HELP, nullable=True, overrides=("preset",),
+              example="rows joined by /"),
         *OPTIONS,
     ), build, book="S&B Examples 3.5, 4.1, 6.5, 6.6", order=10,
     default_algorithm="value_iteration"))
