@@ -37,7 +37,7 @@ def explain_dp(alg, mdp: TabularMDP, p: SimpleNamespace, seed: int, s: int, upto
             last_sweep = v.copy()
     if current.kind == "start":  # no backup yet
         return {"heading": f"{alg.title} ({alg.book}), before the first sweep",
-                "state_name": mdp.state_name(s), "note": current.note, "equation": "",
+                "state_name": state_title(mdp, s), "note": current.note, "equation": "",
                 "context": "", "message": "Every value starts at 0; sweep 1 makes the first "
                 "backups.", "table": None, "lines": [], "value": None, "shown": 0.0,
                 "numbers": {"shown": 0.0}, "terms": None}

@@ -10,10 +10,17 @@ import numpy as np
 import pytest
 
 import rl_core
-from rl_core.core.explain import fmt
+from rl_core.core.explain import fixed, fmt
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import algorithms, options
-from rl_core.dp.explain import EXPECTATION, MAX, backup_table, bellman_terms, explain_dp
+from rl_core.dp.explain import (
+    EXPECTATION,
+    MAX,
+    backup_table,
+    bellman_terms,
+    explain_dp,
+    table_decimals,
+)
 
 ALGORITHMS = algorithms()
 
@@ -53,7 +60,14 @@ def test_an_explanation_recomputes_the_value_its_frame_shows(name, given):
                 continue
             e = explain_dp(alg, mdp, p, 0, s, upto, rule="max" if name == "value_iteration"
                            else "expectation")
-            assert e["note"] == snap.note and e["state_name"] == mdp.state_name(s)
+            # edges: Example 4.1's states carry the book's number first ("1 (0, 1)")
+            assert e["note"] == snap.note and e["state_name"] == f"{s} {mdp.state_name(s)}"
+            if snap.kind == "start":  # overlays: V_0 before the first sweep, no backup yet
+                assert (name, upto) == ("policy_evaluation", 1) and snap.iteration == 0
+                assert e["heading"] == f"{alg.title} ({alg.book}), before the first sweep"
+                assert e["shown"] == snap.v[s] == e["numbers"]["shown"] == 0.0
+                assert e["value"] is None and e["table"] is None and e["terms"] is None
+                continue
             assert e["heading"] == f"{alg.title} ({alg.book}), sweep {snap.iteration}"
             shown = snap.v[s] if snap.v is not None else snap.v_rows[s]
             assert e["shown"] == shown == e["numbers"]["shown"]
@@ -154,14 +168,23 @@ def test_an_action_with_many_outcomes_is_one_row_of_expectations():
                               f"E[V] = {fmt(expected_v)}", fmt(terms["actions"][0]["q"]),
                               fmt(terms["actions"][0]["q"])]]
     assert table["best"] == [0]
-    # Two actions of many outcomes, under a policy: each one row, with pi to three digits.
+    # Two actions of many outcomes, under a policy: each one row, with pi to the table's
+    # decimals (edges: one number of decimals per explanation, so every line adds up).
     two = TabularMDP(np.concatenate([ns, ns], 1), np.concatenate([prob, prob], 1),
                      np.concatenate([reward, reward + 1], 1), np.concatenate([term, term], 1),
                      np.eye(n)[0], ("go", "run"))
     pi = np.tile([1 / 3, 2 / 3], (n, 1))
-    rows = backup_table(bellman_terms(two, v, pi, 0, 1.0))["rows"]
-    assert [r[:3] for r in rows] == [["go", "0.333", "Σ = 1"], ["run", "0.667", "Σ = 1"]]
-    assert rows[1][4] == f"E[r] = {fmt(expected_r + 1)}"
+    mean = bellman_terms(two, v, pi, 0, 1.0)
+    d = table_decimals(mean)
+    rows = backup_table(mean)["rows"]
+    assert d == 2 and [r[:3] for r in rows] == [["go", "0.33", "Σ = 1"],
+                                                 ["run", "0.67", "Σ = 1"]]
+    assert rows[1][4] == f"E[r] = {fixed(expected_r + 1, d)}"
+    # the rows as shown add up: E[r] + E[V] is each q, and Σ π q the backup's value
+    for r, row in zip(rows, mean["actions"], strict=True):
+        er, ev = (float(x.split(" = ")[1]) for x in r[4:6])
+        assert fixed(er + ev, d) == r[6] == fixed(row["q"], d)
+    assert fixed(sum(float(r[1]) * float(r[6]) for r in rows), d) == fixed(mean["value"], d)
     twelve = TabularMDP(ns[:, :, 1:], np.full((n, 1, 13), 1.0 / 13) * (np.arange(13) < 12)
                         * 13 / 12, reward[:, :, 1:], term[:, :, 1:], np.eye(n)[0], ("go",))
     assert len(backup_table(bellman_terms(twelve, v, None, 0, 1.0))["rows"]) == 12
