@@ -325,7 +325,8 @@ def test_a_runs_snapshots_are_the_experiments_steps():
         assert snap.arms["q_star"] == step.q_star.tolist()
         assert (snap.arms["action"], snap.arms["reward"]) == (me["action"], me["reward"])
         assert snap.arms["label"] == "ε = 0.3" and snap.arms["reward_sd"] == 1.0
-        assert snap.note == (f"Step {step.t}: average reward {me['average_reward']:.3f}, "
+        assert snap.note == (f"Step {step.t}: average reward "  # edges: U+2212 minus
+                             f"{me['average_reward']:.3f}".replace("-", "\u2212") + ", "
                              f"optimal action {100 * me['optimal_action']:.0f}% (ε = 0.3)")
     assert snaps[-1].arms["N"] == np.bincount([s.arms["action"] for s in snaps],
                                               minlength=3).tolist()
@@ -368,12 +369,14 @@ def test_a_study_says_where_it_is_and_ends_once():
     p = params("epsilon_greedy", runs=3)
     p.per_run_window, p.per_value = "5:", ("epsilon", (0.0, 0.25, 0.5))
     snaps = run_of(EpsilonGreedy, testbed, p, 1)  # the window starts after the last step
+    # the first value alone (its point at once), then the others side by side (compute)
     assert [(s.kind, s.iteration, s.step) for s in snaps] == [("step", t, t) for t in
-                                                              range(1, 5)]
-    assert [s.note for s in snaps] == [f"Step {t} at epsilon = 0, 0.25, 0.5" for t in
-                                       range(1, 5)]
-    assert [s.status for s in snaps] == [None, None, None, "budget_exhausted"]
-    assert all(dict(s.results) == {} for s in snaps[:-1])
+                                                              range(1, 5)] * 2
+    assert [s.note for s in snaps] == [f"Step {t} at epsilon = 0" for t in range(1, 5)] + [
+        f"Step {t} at epsilon = 0.25, 0.5" for t in range(1, 5)]
+    assert [s.status for s in snaps] == [None] * 7 + ["budget_exhausted"]
+    assert all(dict(s.results) == {} for i, s in enumerate(snaps[:-1]) if i != 3)
+    assert dict(snaps[3].results) == {"per_value": [{}]}  # the values finished so far
     assert dict(snaps[-1].results) == {"outcome": "finished: 4 steps at each of 3 values",
                                        "per_value": [{}, {}, {}]}
 
@@ -382,13 +385,16 @@ def test_a_study_in_groups_tells_each_group_its_values(monkeypatch):
     """Kills: the group's note or final status given before the last group ends."""
     monkeypatch.setattr(bandits, "STUDY_BLOCK", 2 * 3 * 3)  # two values of 3 runs x 3 arms
     p = params("epsilon_greedy", runs=3)
-    p.per_run_window, p.per_value = "1:2", ("epsilon", (0.0, 0.25, 0.5))
+    p.per_run_window, p.per_value = "1:2", ("epsilon", (0.0, 0.25, 0.5, 0.75))
     snaps = run_of(EpsilonGreedy, Bandit(k=3, steps=2), p, 1)
-    assert [s.note for s in snaps] == ["Step 1 at epsilon = 0, 0.25", "Step 2 at epsilon = 0, "
-                                       "0.25", "Step 1 at epsilon = 0.5",
-                                       "Step 2 at epsilon = 0.5"]
-    assert [s.status for s in snaps] == [None, None, None, "budget_exhausted"]
-    assert snaps[1].results == {} and len(snaps[-1].results["per_value"]) == 3
+    # the first value alone (compute's first_alone), then groups of two
+    assert [s.note for s in snaps] == ["Step 1 at epsilon = 0", "Step 2 at epsilon = 0",
+                                       "Step 1 at epsilon = 0.25, 0.5",
+                                       "Step 2 at epsilon = 0.25, 0.5",
+                                       "Step 1 at epsilon = 0.75", "Step 2 at epsilon = 0.75"]
+    assert [s.status for s in snaps] == [None] * 5 + ["budget_exhausted"]
+    assert [len(s.results.get("per_value", ())) for s in snaps] == [0, 1, 0, 3, 0, 4]
+    assert "outcome" not in snaps[3].results and "outcome" in snaps[-1].results
     monkeypatch.setattr(bandits, "STUDY_BLOCK", 1)  # less than one value's: one at a time
     p.per_value = ("epsilon", (0.0, 0.25))
     snaps = run_of(EpsilonGreedy, Bandit(k=3, steps=1), p, 1)

@@ -58,7 +58,7 @@ def test_a_parameters_schema_and_description():
     """Kills: a schema's bound inclusive where the parameter's is open, the default or the
     choices left out, a description's field from another attribute."""
     p = Param("x", "float", 0.5, "help", lo=0, hi=1, lo_open=True, nullable=True,
-              limit="max_sweeps", names=True, overrides=("y",))
+              limit="max_sweeps", names=True, overrides=("y",), example="0.5")
     assert p.schema() == {"type": "number", "description": "help", "default": 0.5,
                           "exclusiveMinimum": 0, "maximum": 1, "nullable": True}
     assert Param("c", "choice", None, "h", choices=("a",), hi=3, hi_open=True).schema() == {
@@ -68,7 +68,8 @@ def test_a_parameters_schema_and_description():
     assert p.describe() == {"name": "x", "kind": "float", "default": 0.5, "help": "help",
                             "min": 0, "max": 1, "choices": None, "nullable": True,
                             "allowed": p.allowed(), "limit": "max_sweeps", "names": True,
-                            "overrides": ["y"]}
+                            "overrides": ["y"], "example": "0.5"}  # worldapi's example
+    assert Param("k", "int", 1, "").describe()["example"] is None
     assert Param("c", "choice", "a", "", choices=("a",)).describe()["choices"] == ["a"]
     assert p.but(default=0.25).default == 0.25 and p.but(default=0.25).lo == 0
 

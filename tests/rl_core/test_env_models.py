@@ -260,7 +260,8 @@ def test_ansi_draws_the_map_with_the_agent_or_names_the_state():
     grid.reset(seed=0)
     rows = grid.render().split("\n")
     assert len(rows) == 4 and all(len(r) == 4 for r in rows)
-    assert "".join(rows).count("@") == 1 and rows[0][0] in "G@" and rows[3][3] in "G@"
+    # edges: Example 4.1's corners are drawn as the book's terminal cells (T), not goals
+    assert "".join(rows).count("@") == 1 and rows[0][0] in "T@" and rows[3][3] in "T@"
     silent = gym.make("rl_core/RandomWalk-v0").unwrapped
     silent.reset(seed=0)
     with pytest.warns(UserWarning, match='gym.make\\("rl_core/RandomWalk-v0", '

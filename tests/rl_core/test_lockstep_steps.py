@@ -43,13 +43,21 @@ def test_a_short_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, s
     given = dict(alpha=0.5, episodes=5, max_steps=60, **CONSTANT)
     p = options(ALGORITHMS[name].params, runs=2, **given)
     snaps = list(engine.study(mdp, p, 4, update, (2, 4), sweep, values))
-    assert [s.iteration for s in snaps] == [e for _ in range(0, len(values), 2)
-                                            for e in range(1, 6)]
-    assert [(s.status, s.results) for s in snaps[:-1]] == [(None, {})] * (len(snaps) - 1)
+    # compute: the first value alone, then the others two at a time; each group's last
+    # snapshot lists the values finished so far
+    groups = [values[:1]] + [values[at:at + 2] for at in range(1, len(values), 2)]
+    assert [s.iteration for s in snaps] == [e for _ in groups for e in range(1, 6)]
+    done = [len(g) for g in groups]
+    assert [(s.status, len(s.results.get("per_value", ()))) for s in snaps[:-1]] == [
+        (None, sum(done[:i + 1]) if e == 5 else 0)
+        for i in range(len(groups)) for e in range(1, 6)][:-1]
+    assert all(set(s.results) <= {"per_value"} for s in snaps[:-1])
+    assert [s.note for s in snaps[4::5]] == [
+        f"Episode 5 at {sweep} = " + ", ".join(f"{x:g}" for x in g) for g in groups]
     last = snaps[-1]
     assert last.status == "budget_exhausted" and last.kind == "step" and last.step == 5
     assert last.results["outcome"] == f"finished: 5 episodes at each of {len(values)} values"
-    assert snaps[0].note == f"Episode 1 at {sweep} = " + ", ".join(f"{x:g}" for x in values[:2])
+    assert snaps[0].note == f"Episode 1 at {sweep} = {values[0]:g}"
     per_value = last.results["per_value"]
     assert len(per_value) == len(values)
     for x, got in zip(values, per_value, strict=True):

@@ -342,7 +342,8 @@ def test_repeat_many_runs_are_the_box_s_runs_and_one_run_is_the_box():
 
 
 def test_repeat_runs_a_study_of_alpha_side_by_side_with_its_per_value_means():
-    from rl_core.modelfree.runs import repeat
+    from rl_core.modelfree import lockstep
+    from rl_core.modelfree.runs import COMPILED_RUNS, LOCKSTEP_RUNS, lockstep_from, repeat
 
     box, update = box_and_update("sarsa")
     run = repeat(box, lockstep=update)
@@ -350,7 +351,12 @@ def test_repeat_runs_a_study_of_alpha_side_by_side_with_its_per_value_means():
     p = options(params, runs=50, episodes=3, alpha_schedule="constant", per_run_window="2:3")
     p.per_value = ("alpha", [0.1, 0.9])
     snaps = list(run(chain(), p, 0))
-    assert [s.iteration for s in snaps] == [1, 2, 3]
+    # compute: the first value alone (its point at once), then the other; the first group's
+    # last snapshot lists the value finished so far
+    assert [s.iteration for s in snaps] == [1, 2, 3] * 2
+    assert [len(s.results.get("per_value", ())) for s in snaps] == [0, 0, 1, 0, 0, 2]
+    assert np.array_equal(snaps[2].results["per_value"][0]["episode_return"],
+                          snaps[-1].results["per_value"][0]["episode_return"])
     per_value = snaps[-1].results["per_value"]
     assert len(per_value) == 2 and len(per_value[0]["episode_return"]) == 50
     for x, got in zip((0.1, 0.9), per_value, strict=True):
@@ -358,12 +364,17 @@ def test_repeat_runs_a_study_of_alpha_side_by_side_with_its_per_value_means():
                       per_run_window="2:3")
         want = list(run(chain(), one, 0))[-1].results["per_run"]
         assert np.array_equal(got["episode_return"], want["episode_return"])
+    # compute: where the compiled kernel runs (numba), a study goes side by side from 2 runs
+    # in all (lockstep_from), else from LOCKSTEP_RUNS; not alpha nor epsilon: one value alone
+    least = lockstep_from(update)
+    assert least == (COMPILED_RUNS if lockstep.COMPILED else LOCKSTEP_RUNS)
     for runs, sweep in ((2, ("alpha", [0.1, 0.9])), (50, ("gamma", [0.5, 0.9]))):
         few = options(params, runs=runs, episodes=3, alpha_schedule="constant",
                       per_run_window="2:3")
-        few.per_value = sweep  # 4 runs in all, or not alpha nor epsilon: one value alone
+        few.per_value = sweep  # 4 runs in all, or a parameter the engine cannot vary
         last = list(run(chain(), few, 0))[-1]
-        assert "per_value" not in last.results and "per_run" in last.results
+        side = sweep[0] == "alpha" and 2 * runs >= least
+        assert ("per_value" in last.results) == side and ("per_run" in last.results) != side
 
 
 # -- mc.py ---------------------------------------------------------------------------------
@@ -447,7 +458,28 @@ def explain(name: str, s: int, upto: int, **given):
     alg = ALGORITHMS[name]
     p = options(alg.params + (alg.runs,), **{"gamma": 0.9, "alpha": 0.5, "episodes": 2,
                                               **given})
-    return alg.explain(alg, line_world(), p, 0, s, upto)
+    out = alg.explain(alg, line_world(), p, 0, s, upto)
+    adds_up(out)
+    return out
+
+
+def adds_up(out: dict) -> None:
+    """Every line's arithmetic, redone from the numbers as written, gives the line's text to
+    its last digit at the explanation's one number of decimals (the edges branch writes them
+    so), and the text is the value at those decimals; the panel's value is the last update's."""
+    texts = [line["text"] for line in out["lines"] if "text" in line]
+    d = max((len(t.partition(".")[2]) for t in texts), default=0)
+    for line in out["lines"]:
+        if "text" not in line:
+            continue
+        text = line["text"].replace("\u2212", "-").replace(",", "")
+        assert abs(float(text) - line["value"]) <= 0.5 * 10.0 ** -d * (1 + 1e-9), line
+        sums = line["expression"].split(" = ")[-1]
+        if any(c.isdigit() for c in sums):  # "1 + 0.9 × 1", "1.9 − 0.5", "1/n = 1/3"
+            redone = eval(sums.replace("×", "*").replace("\u2212", "-"), {"__builtins__": {}})
+            assert abs(redone - float(text)) <= 0.5 * 10.0 ** -d * (1 + 1e-9), line
+    if out["value"] is not None:
+        assert out["value"]["text"] == out["lines"][3]["text"]
 
 
 def test_the_explain_panel_of_a_q_learning_update_by_hand():
@@ -460,14 +492,15 @@ def test_the_explain_panel_of_a_q_learning_update_by_hand():
     assert out["equation"] == "Q(S, go) ← Q(S, go) + α [R + γ maxₐ Q(S′, a) − Q(S, go)]"
     assert out["context"] == ("In 0 the agent took go, got R = 1 and landed in 1 "
                               "(episode 2, step 3).")
-    assert out["lines"] == [
+    assert out["lines"] == [  # edges: each number's text at the explanation's decimals
         {"name": "TD target", "expression": "R + γ × maxₐ Q(S′, a) = 1 + 0.9 × 1",
-         "value": pytest.approx(1.9)},
+         "value": pytest.approx(1.9), "text": "1.9"},
         {"name": "TD error δ", "expression": "target − Q(S, go) = 1.9 − 0.5",
-         "value": pytest.approx(1.4)},
-        {"name": "step size α", "expression": "constant", "value": 0.5},
-        {"name": "new Q(S, go)", "expression": "0.5 + 0.5 × 1.4", "value": pytest.approx(1.2)}]
-    assert out["value"] == {"name": "new Q(S, go)", "value": pytest.approx(1.2)}
+         "value": pytest.approx(1.4), "text": "1.4"},
+        {"name": "step size α", "expression": "constant", "value": 0.5, "text": "0.5"},
+        {"name": "new Q(S, go)", "expression": "0.5 + 0.5 × 1.4", "value": pytest.approx(1.2),
+         "text": "1.2"}]
+    assert out["value"] == {"name": "new Q(S, go)", "value": pytest.approx(1.2), "text": "1.2"}
     assert out["numbers"] == {"episode": 2.0, "step": 3.0, "s": 0.0, "a": 0.0, "r": 1.0,
                               "s_next": 1.0, "target": pytest.approx(1.9),
                               "error": pytest.approx(1.4), "old": 0.5, "alpha": 0.5,
@@ -485,9 +518,12 @@ def test_the_explain_panel_of_a_terminal_update_and_of_a_state_not_updated_yet()
     out = explain("sarsa", 1, 2, epsilon=0.0, alpha_schedule="1/n", granularity="step")
     assert out["context"] == ("In 1 the agent took go, got R = 2 and landed in 2, which ends "
                               "the episode (no bootstrap) (episode 1, step 2).")
-    assert out["lines"][0] == {"name": "TD target", "expression": "R", "value": 2.0}
-    assert out["lines"][2] == {"name": "step size α", "expression": "1/n", "value": 1.0}
-    assert out["value"] == {"name": "new Q(S, go)", "value": 2.0}
+    assert out["lines"][0] == {"name": "TD target", "expression": "R", "value": 2.0,
+                               "text": "2"}
+    # edges: 1/n names its n (this was the state's first update)
+    assert out["lines"][2] == {"name": "step size α", "expression": "1/n = 1/1", "value": 1.0,
+                               "text": "1"}
+    assert out["value"] == {"name": "new Q(S, go)", "value": 2.0, "text": "2"}
 
 
 def test_the_explain_panel_of_td0_adds_the_exact_value_of_the_policy():
@@ -496,7 +532,7 @@ def test_the_explain_panel_of_td0_adds_the_exact_value_of_the_policy():
     assert out["lines"][-1] == {"name": "exact v_π(S)",  # 1 + 0.9 x 2; new V(0) is 1.2
                                 "expression": "of random, solving the model; error −1.6",
                                 "value": pytest.approx(2.8)}
-    assert out["value"] == {"name": "new V(S)", "value": pytest.approx(1.2)}
+    assert out["value"] == {"name": "new V(S)", "value": pytest.approx(1.2), "text": "1.2"}
 
 
 def test_the_explain_panel_of_a_monte_carlo_update_reads_the_return_and_its_visit():
@@ -505,11 +541,13 @@ def test_the_explain_panel_of_a_monte_carlo_update_reads_the_return_and_its_visi
     assert out["context"] == ("In episode 2 the return from this visit of 0 was G = 2.8 "
                               "(visit 2; with α = 1/n this is the running average of "
                               "returns).")
-    assert out["lines"][:4] == [
-        {"name": "return G", "expression": "G ← γG + R, backwards", "value": pytest.approx(2.8)},
-        {"name": "error", "expression": "target − V(S) = 2.8 − 2.8", "value": 0.0},
-        {"name": "step size α", "expression": "1/n", "value": 0.5},
-        {"name": "new V(S)", "expression": "2.8 + 0.5 × 0", "value": pytest.approx(2.8)}]
+    assert out["lines"][:4] == [  # edges: texts at one number of decimals, 1/n with its n
+        {"name": "return G", "expression": "G ← γG + R, backwards", "value": pytest.approx(2.8),
+         "text": "2.8"},
+        {"name": "error", "expression": "target − V(S) = 2.8 − 2.8", "value": 0.0, "text": "0"},
+        {"name": "step size α", "expression": "1/n = 1/2", "value": 0.5, "text": "0.5"},
+        {"name": "new V(S)", "expression": "2.8 + 0.5 × 0", "value": pytest.approx(2.8),
+         "text": "2.8"}]
     assert out["lines"][4]["expression"] == "of random, solving the model; error 0"
 
 
@@ -547,17 +585,19 @@ def test_the_budget_and_the_policy_checks_name_the_parameter_and_say_why():
         assert err.value.param == name
 
 
-def test_the_explain_panel_names_sarsas_next_action_and_rounds_alpha_to_three_digits():
+def test_the_explain_panel_names_sarsas_next_action_and_writes_alpha_to_its_decimals():
     out = explain("sarsa", 0, 1, epsilon=0.0, alpha_schedule="constant", granularity="step")
     assert out["lines"][0] == {"name": "TD target",
                                "expression": "R + γ × Q(S′, A′) (a′ = go) = 1 + 0.9 × 0",
-                               "value": 1.0}
-    # TD(0), alpha 1/n: V(0) = 1, then 1.9 (alpha 1/2), then 1.9 + (1/3)(2.8 - 1.9) = 2.2
+                               "value": 1.0, "text": "1"}
+    # TD(0), alpha 1/n: V(0) = 1, then 1.9 (alpha 1/2), then 1.9 + (1/3)(2.8 - 1.9) = 2.2;
+    # edges: alpha 1/3 to the explanation's decimals (four significant digits, 0.3333), its
+    # n named, and 2.2 written short (it is exact at those decimals)
     out = explain("td0", 0, 3, alpha_schedule="1/n", episodes=3)
-    assert out["lines"][2] == {"name": "step size α", "expression": "1/n",
-                               "value": pytest.approx(1 / 3)}
-    assert out["lines"][3] == {"name": "new V(S)", "expression": "1.9 + 0.333 × 0.9",
-                               "value": pytest.approx(2.2)}
+    assert out["lines"][2] == {"name": "step size α", "expression": "1/n = 1/3",
+                               "value": pytest.approx(1 / 3), "text": "0.3333"}
+    assert out["lines"][3] == {"name": "new V(S)", "expression": "1.9 + 0.3333 × 0.9",
+                               "value": pytest.approx(2.2), "text": "2.2"}
     assert out["lines"][4]["expression"] == "of random, solving the model; error −0.6"
 
 
