@@ -181,7 +181,7 @@ def rollout(mdp: TabularMDP, pi: np.ndarray) -> dict:
         likely = terminals[np.argsort(-ends_in[terminals], kind="stable")]
         where = ", ".join(f"{name(int(j))} ({ends_in[j]:.3g})" for j in likely[:NAMED])
         more = f" and {likely.size - NAMED} more" if likely.size > NAMED else ""
-        note = (f"Episodes end in {where}{more}, after {steps_expected:.4g} steps on "
+        note = (f"Episodes end in {where}{more}, after {steps_expected:,.4g} steps on "
                 "average.")
     return {"path": path, "reach": reach, "expected_steps": steps_expected, "note": note}
 

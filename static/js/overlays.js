@@ -7,6 +7,9 @@
 // lesson declares) are here too. No environment or algorithm is named: only frame fields.
 import { thousands } from "./curves.js";
 
+// three significant digits, whole numbers of 1,000 or more with separators (never 1.54e+3)
+const steps3 = (x) => (Math.abs(x) >= 1000 ? thousands(Math.round(x)) : String(Number(Number(x).toPrecision(3))));
+
 const DIRS = { up: [0, -1], right: [1, 0], down: [0, 1], left: [-1, 0] };
 // Okabe-Ito: the visits orange, the episode's moves blue, the errors reddish purple, the
 // roll-out bluish green
@@ -156,7 +159,7 @@ function overlayLegend(env, st, opts) {
   const roll = on.has("rollout") && rolloutOf(st);
   if (roll) {
     const reach = (roll.reach || []).map(([s, p]) => `${stateName(env, s)} with probability ${Number(p).toPrecision(3)}`).join(", ");
-    const steps = roll.expected_steps === null || roll.expected_steps === undefined ? "" : `, ${Number(roll.expected_steps).toPrecision(3)} steps expected`;
+    const steps = roll.expected_steps === null || roll.expected_steps === undefined ? "" : `, ${steps3(roll.expected_steps)} steps expected`;
     items.push(`${swatch(ROLLOUT)}greedy roll-out: the path from the start${reach ? "; it ends in " + reach : ""}${steps}${roll.note ? " (" + roll.note + ")" : ""}`);
   }
   return items;

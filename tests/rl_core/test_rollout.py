@@ -68,6 +68,11 @@ def test_a_corridor_with_slip_takes_three_over_one_minus_slip_steps():
         assert out["reach"] == [[3, pytest.approx(1.0, abs=1e-12)]]
         assert out["expected_steps"] == pytest.approx(3 / (1 - slip), rel=1e-12)
         assert "after" in out["note"] and "(0, 3) (1)" in out["note"]
+    # a long expected episode is written with thousands separators, as every count on a page
+    m = mdp("S..G", slip=0.998)
+    out = rollout(m, only(m, RIGHT))
+    assert out["expected_steps"] == pytest.approx(1500, rel=1e-9)
+    assert "after 1,500 steps on average" in out["note"]
 
 
 def test_beside_holes_each_end_has_the_probability_a_hand_solution_gives():
