@@ -212,13 +212,19 @@ def number(x: float) -> str:
     return f"{x:g}" if 1e-4 <= abs(x) < 1e16 else f"{x:.3g}"
 
 
+LIVE = ("max_abs_change",)  # the partial points a page knows how to compute (Curve.live)
+
+
 @dataclass(frozen=True)
 class Curve:
     """A curve an algorithm produces: one number per sweep, episode or step (``x``).
 
     ``panel`` groups curves drawn on one axis; ``log`` asks for a log y axis, ``percent`` for
     a fraction shown as a percentage, ``smooth`` for a moving average beside the raw curve,
-    ``log_x`` for a log x axis (Figure 5.3).
+    ``log_x`` for a log x axis (Figure 5.3). ``live`` says how a page may show the point of a
+    sweep still in progress from the frames of its states: ``"max_abs_change"``, the largest
+    |change| of V over the states updated since the last point (a state-by-state sweep's Δ so
+    far); ``None``, no point until the algorithm gives one.
     """
 
     name: str
@@ -231,11 +237,17 @@ class Curve:
     log_x: bool = False
     reference: float | None = None  # a line to draw across (the optimal 5% of Figure 6.5)
     runs: bool = False  # the result also offers <name>_runs: one curve per run (Figure 5.4)
+    live: str | None = None  # how a partial point is computed from frames (LIVE)
+
+    def __post_init__(self):
+        if self.live is not None and self.live not in LIVE:
+            raise ValueError(f"Curve {self.name}: live={self.live!r} is none of {LIVE}")
 
     def describe(self) -> dict:
         return {"name": self.name, "label": self.label, "x": self.x, "panel": self.panel,
                 "log": self.log, "percent": self.percent, "smooth": self.smooth,
-                "log_x": self.log_x, "reference": self.reference, "runs": self.runs}
+                "log_x": self.log_x, "reference": self.reference, "runs": self.runs,
+                "live": self.live}
 
 
 @dataclass(frozen=True)

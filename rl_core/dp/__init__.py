@@ -32,7 +32,8 @@ TIES = Param("ties", "choice", "split", "greedy ties: split probability evenly o
 K = Param("k", "int", 3, "evaluation sweeps between improvements", lo=1, hi=1000)
 
 PARAMS = (GAMMA, THETA, MAX_SWEEPS, IN_PLACE, GRANULARITY)
-CURVES = (Curve("delta", "largest change in V (Δ)", "sweep", log=True),)
+# A state-by-state sweep shows its Δ so far as a partial point until the sweep ends.
+CURVES = (Curve("delta", "largest change in V (Δ)", "sweep", log=True, live="max_abs_change"),)
 COUNTERS = {"iterations": "iteration"}
 ROLLOUT = Overlay("rollout", "greedy roll-out", "the path the greedy policy takes from the "
                   "start, and where it ends, exactly from the model")

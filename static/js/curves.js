@@ -104,7 +104,8 @@ function curveFigure(runs) {
       const k = have.indexOf(c);
       for (const r0 of runs) {  // one run: each curve its own colour (the legend tells them apart)
         const r = many || !k ? r0 : Object.assign({}, r0, { color: OKABE_ITO[k % OKABE_ITO.length] });
-        const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
+        const drawn = (p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0);
+        const pts = r.points.filter((p) => drawn(p) && !p.partial);
         const x = pts.map((p) => xOf(c, p));
         let y = pts.map((p) => p[c.name]), se = pts.map((p) => p[c.name + "_se"]);
         let x2 = x;
@@ -122,6 +123,15 @@ function curveFigure(runs) {
         }
         traces = traces.concat(bandTraces(x2, y, se, r.color, name, axis,
                                           { percent: c.percent, faint, legend: i === 0 || !many }));
+        const end = r.points[r.points.length - 1];
+        if (end && end.partial && drawn(end)) {  // the point of the sweep in progress, so far
+          const v = end[c.name] * (c.percent ? 100 : 1), at = xOf(c, end);
+          const from = x.length && bin === 1 && w === 1 ? [x[x.length - 1]] : [], fromY = from.length ? [y[y.length - 1] * (c.percent ? 100 : 1)] : [];
+          traces.push({ x: from.concat([at]), y: fromY.concat([v]), yaxis: axis, type: "scatter", mode: "lines+markers",
+                        name: `${c.x} ${thousands(at)} so far (its point when it ends)`, showlegend: !many,
+                        line: { color: r.color, width: 1.5, dash: "dot" },
+                        marker: { size: [0, 9].slice(-from.length - 1), color: "#fff", line: { color: r.color, width: 2 } } });
+        }
         if (!many && c.smooth && y.length > 10 && bin === 1) {
           const mw = Math.max(5, Math.round(y.length / 20));
           traces.push({ x, y: movingAverage(y, mw), name: `moving average of ${mw}`, yaxis: axis,

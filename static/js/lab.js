@@ -95,7 +95,8 @@ function initLab(el) {
     if (curvesEl && run.meta) {
       const points = run.pointsUpTo(pos);
       const box = sizeOf(curvesEl);
-      const key = points.length + ":" + box.width + "x" + box.height + (run.runCurves ? ":r" : "");
+      const end = points.length ? points[points.length - 1] : null;  // a partial point changes in place
+      const key = points.length + (end && end.partial ? ":" + end.frame : "") + ":" + box.width + "x" + box.height + (run.runCurves ? ":r" : "");
       if (key !== drawnPoints) {  // the curves change only when a point is added or removed
         if (drew || (moving && now - curvesAt < 500)) return false;
         drawnPoints = key; curvesAt = now;

@@ -163,10 +163,14 @@ class RunView {
       const st = this.stateAt(n);
       const step = this.meta.algorithm.curves.some((c) => c.x === "step");
       const at = step ? st.step : st.m && this.timeline.frames[n - 1] && this.timeline.frames[n - 1].m ? st.iteration : (st.iteration || 1) - 1;
-      return this.fullPoints.filter((p) => (step ? p.step : p.iteration) <= (at || 0));
+      return this.withPartial(this.fullPoints.filter((p) => (step ? p.step : p.iteration) <= (at || 0)), n);
     }
     this.timeline.digest(n);
-    return this.timeline.points.filter((p) => p.frame <= n);
+    return this.withPartial(this.timeline.points.filter((p) => p.frame <= n), n);
+  }
+  withPartial(points, n) {  // a sweep in progress: its partial point (a live curve's) after the others
+    const p = n > 0 ? this.timeline.partialAt(n) : null;
+    return p ? points.concat([p]) : points;
   }
   render(n, view) {
     if (!this.ready) {  // nothing to draw yet: say why

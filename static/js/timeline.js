@@ -39,6 +39,9 @@ class Timeline {
     this.raw = []; this.frames = []; this.checkpoints = [{ id: 0 }]; this.points = [];
     this.curves = curves || [];
     this.lo = Infinity; this.hi = -Infinity;  // the range of every V seen in the run
+    // A curve declared live: frame i's partial point (or null), computed from the V rows of
+    // the frames since the last point; V as the frames have left it so far.
+    this.partials = []; this.liveV = null; this.sofar = null;
   }
   get count() { return this.raw.length; }  // frames received
   add(text) { this.raw.push(text); }
@@ -68,8 +71,33 @@ class Timeline {
     if (f.dV) f.dV.forEach(([, v]) => widen(v));
     const p = curvePoint(this.curves, f);
     if (p) this.points.push(p);
+    this.partials.push(this.partial(f));
     if (n % CHECKPOINT === 0) this.checkpoints.push(this.stateAt(n));
   }
+  // The partial point of the declared live curves after frame f: the largest |change| in V of
+  // the states updated since the last frame that carried a point; null on a frame with one.
+  partial(f) {
+    const live = this.curves.filter((c) => c.live === "max_abs_change");
+    if (!live.length) return null;
+    const rows = f.dV || (f.V && f.updated ? f.updated.map((i) => [i, f.V[i]]) : []);
+    let big = this.sofar;
+    if (!f.m && f.updated && f.updated.length && this.liveV) {
+      for (const [i, v] of rows) {
+        const old = this.liveV[i];
+        if (v === null || old === null || old === undefined) continue;
+        big = Math.max(big === null ? 0 : big, Math.abs(v - old));
+      }
+    }
+    if (f.V) this.liveV = f.V.slice();
+    else if (this.liveV) for (const [i, v] of rows) this.liveV[i] = v;
+    if (f.m) { this.sofar = null; return null; }
+    this.sofar = big;
+    if (big === null) return null;
+    const p = { frame: f.id, iteration: f.iteration, step: f.step, partial: true };
+    for (const c of live) p[c.name] = big;
+    return p;
+  }
+  partialAt(n) { this.digest(n); return this.partials[n - 1] || null; }  // after frame n (1-based)
   stateAt(n) {  // the state after frame n (1-based); frames before n are replayed
     if (n <= 0) return this.checkpoints[0];
     if (n > this.frames.length) this.digest(n);
