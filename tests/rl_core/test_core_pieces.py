@@ -119,10 +119,11 @@ def test_errors_in_the_shape_of_a_validation_error_and_as_a_worlds_problems():
 
 def test_a_curve_and_an_environment_describe_themselves():
     c = Curve("delta", "largest change", "sweep", panel="p", log=True, percent=True,
-              smooth=True, log_x=True, reference=0.5, runs=True)
+              smooth=True, log_x=True, reference=0.5, runs=True, live="max_abs_change")
     assert c.describe() == {"name": "delta", "label": "largest change", "x": "sweep",
                             "panel": "p", "log": True, "percent": True, "smooth": True,
-                            "log_x": True, "reference": 0.5, "runs": True}
+                            "log_x": True, "reference": 0.5, "runs": True,
+                            "live": "max_abs_change"}
     grid = protocol.environments()["gridworld"]
     assert grid.world({"preset": "cliff", "map": None}) == "GridWorld cliff"
     assert grid.world({"preset": "cliff", "map": "S.G"}) == "GridWorld"
