@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from rl_core import dp
+from rl_core.core.explain import fmt
 from rl_core.core.mdp import TabularMDP
 from rl_core.core.protocol import Algorithm, register
 from rl_core.core.snapshot import Snapshot, readonly
@@ -36,8 +37,7 @@ def policy_evaluation(mdp: TabularMDP, p: SimpleNamespace, pi: np.ndarray | None
         if delta < p.theta or n == p.max_sweeps:
             q = readonly(dp.backup_for(mdp, p.gamma).q(v))
             if delta < p.theta:
-                yield snap.finished("converged", "Converged: change below θ = "
-                                    + f"{p.theta:g}.".replace("-", "\u2212"),
+                yield snap.finished("converged", f"Converged: change below θ = {fmt(p.theta)}.",
                                     q=q)
             else:
                 yield snap.finished("budget_exhausted", dp.no_convergence_note(p), q=q)

@@ -33,15 +33,31 @@ def count(n: int, noun: str) -> str:
     return f"{n:,} {noun}" + ("" if n == 1 else "s")
 
 
+SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
+
+def power(x: float, digits: int = 4) -> str:
+    """``x`` as the book writes a power of ten: 9.49 × 10⁻⁷ (``digits`` significant digits,
+    trailing zeros dropped), 10⁻⁶ for an exact power, −2 × 10⁻⁵, 10⁶."""
+    mantissa, _, exponent = f"{x:.{digits - 1}e}".partition("e")
+    if "." in mantissa:
+        mantissa = mantissa.rstrip("0").rstrip(".")
+    ten = "10" + str(int(exponent)).translate(SUPERSCRIPT)
+    if mantissa.lstrip("-") == "1":
+        return mantissa[:-1].replace("-", "\u2212") + ten
+    return f"{mantissa} × {ten}".replace("-", "\u2212")
+
+
 def fmt(x: float | None, digits: int = 4) -> str:
-    """A number for a sentence: 4 significant digits, no exponent below a million."""
+    """A number for a sentence: 4 significant digits, a power of ten (9.49 × 10⁻⁷) from a
+    million up and below 0.0001."""
     if x is None:
         return "—"
     x = float(x)
     if not math.isfinite(x):
         return "−∞" if x < 0 else "∞"
     if x != 0 and (abs(x) >= 1e6 or abs(x) < 1e-4):
-        return f"{x:.{digits - 1}e}".replace("-", "\u2212")
+        return power(x, digits)
     text = f"{x:.{digits}g}"
     if "e" in text:  # 12345 at 4 digits: write it out
         text = f"{round(x):d}"

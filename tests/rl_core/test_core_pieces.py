@@ -242,9 +242,13 @@ def test_numbers_for_a_sentence():
     """Kills: the digits, the exponent's threshold, the minus sign, infinities."""
     assert [explain.fmt(x) for x in (None, 0.0, -1.75, 12345.0, 1e6, 9.99999e5, 1e-4,
                                      9.9e-5, math.inf, -math.inf, 2 / 3)] == [
-        "—", "0", "−1.75", "12345", "1.000e+06", "999999", "0.0001", "9.900e−05", "∞",
+        "—", "0", "−1.75", "12345", "10⁶", "999999", "0.0001", "9.9 × 10⁻⁵", "∞",
         "−∞", "0.6667"]
-    assert explain.fmt(2 / 3, 2) == "0.67" and explain.fmt(-2e-5, 2) == "−2.0e−05"
+    assert explain.fmt(2 / 3, 2) == "0.67" and explain.fmt(-2e-5, 2) == "−2 × 10⁻⁵"
+    # as the book writes them (issue 20): a mantissa's digits, an exact power alone
+    assert [explain.fmt(x, 3) for x in (9.49e-7, 1e-6, -1e-9, 1.5e7, 123456789.0, 9.99999e-5)] == [
+        "9.49 × 10⁻⁷", "10⁻⁶", "−10⁻⁹", "1.5 × 10⁷", "1.23 × 10⁸", "10⁻⁴"]
+    assert explain.fmt(-3.2e-12) == "−3.2 × 10⁻¹²" and explain.fmt(2.5e10) == "2.5 × 10¹⁰"
     assert explain.paren(-2.0) == "(−2)" and explain.paren(2.0) == "2"
     assert explain.count(1, "episode") == "1 episode"
     assert explain.count(2000, "episode") == "2,000 episodes"

@@ -84,7 +84,7 @@ def test_greedy_ties_split_or_break_at_random(name):
 
 
 @pytest.mark.parametrize("name, outcome", [
-    ("policy_evaluation", "Converged: change below θ = 1e\u221206."),
+    ("policy_evaluation", "Converged: change below θ = 10⁻⁶."),
     ("policy_iteration", "The greedy policy is optimal."),
     ("value_iteration", "Converged: the greedy policy is optimal."),
     ("modified_policy_iteration", "Converged: the greedy policy is optimal.")])
