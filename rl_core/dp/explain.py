@@ -95,7 +95,8 @@ def bellman_terms(mdp: TabularMDP, v: np.ndarray, pi: np.ndarray | None, s: int,
                 float(mdp.reward[s, a, k])
             terminated = bool(mdp.terminated[s, a, k])
             future = 0.0 if terminated else gamma * float(v[s_next])  # terminal: no bootstrap
-            outcomes.append({"s_next": s_next, "name": mdp.state_name(s_next), "p": p, "r": r,
+            # s′ named as the heading names s: the book's number first where it numbers them
+            outcomes.append({"s_next": s_next, "name": state_title(mdp, s_next), "p": p, "r": r,
                              "terminated": terminated, "v_next": float(v[s_next]),
                              "target": r + future, "product": p * (r + future)})
             q += p * (r + future)

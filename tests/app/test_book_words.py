@@ -101,3 +101,21 @@ def test_the_explain_panel_names_example_4_1s_state_as_the_book_does():
                                                "algorithm": "value_iteration", "frame": 2,
                                                "state": 13}).text
     assert "<h2>State (1, 1)<small>" in cliff
+
+
+def test_the_explain_table_names_example_4_1s_next_states_as_the_book_does():
+    """The table's s′ carries the book's number as the heading's s does (issue 20: the
+    heading said "State 1" while the table wrote "(0, 1)"); a world the book does not number
+    keeps its coordinates."""
+    def next_states(params):
+        html = client.get("/lab/explain", params=params).text
+        rows = [[re.sub("<[^>]+>", "", c) for c in re.findall(r"<td>(.*?)</td>", tr)]
+                for tr in re.findall(r"<tr[^>]*>(.*?)</tr>", html, re.S)]
+        at = [re.sub("<[^>]+>", "", c) for c in re.findall(r"<th>(.*?)</th>", html)].index("s′")
+        return {r[0]: r[at] for r in rows if r}
+
+    assert next_states({"env": "gridworld", "preset": "sb-4x4", "algorithm": "policy_evaluation",
+                        "gamma": 1, "frame": 2, "state": 1}) == {
+        "up": "1 (0, 1)", "right": "2 (0, 2)", "down": "5 (1, 1)", "left": "(0, 0) (end)"}
+    assert next_states({"env": "gridworld", "preset": "cliff", "algorithm": "value_iteration",
+                        "frame": 2, "state": 1})["right"] == "(0, 2)"
