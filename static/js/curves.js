@@ -125,12 +125,13 @@ function curveFigure(runs) {
                                           { percent: c.percent, faint, legend: i === 0 || !many }));
         const end = r.points[r.points.length - 1];
         if (end && end.partial && drawn(end)) {  // the point of the sweep in progress, so far
-          const v = end[c.name] * (c.percent ? 100 : 1), at = xOf(c, end);
-          const from = x.length && bin === 1 && w === 1 ? [x[x.length - 1]] : [], fromY = from.length ? [y[y.length - 1] * (c.percent ? 100 : 1)] : [];
-          traces.push({ x: from.concat([at]), y: fromY.concat([v]), yaxis: axis, type: "scatter", mode: "lines+markers",
-                        name: `${c.x} ${thousands(at)} so far (its point when it ends)`, showlegend: !many,
-                        line: { color: r.color, width: 1.5, dash: "dot" },
-                        marker: { size: [0, 9].slice(-from.length - 1), color: "#fff", line: { color: r.color, width: 2 } } });
+          const v = end[c.name] * (c.percent ? 100 : 1), at = xOf(c, end), join = x.length && bin === 1 && w === 1;
+          if (join) traces.push({ x: [x[x.length - 1], at], y: [y[y.length - 1] * (c.percent ? 100 : 1), v], yaxis: axis,
+                                  type: "scatter", mode: "lines", hoverinfo: "skip", showlegend: false,
+                                  line: { color: r.color, width: 1.5, dash: "dot" } });
+          traces.push({ x: [at], y: [v], yaxis: axis, type: "scatter", mode: "markers", showlegend: !many,
+                        name: `${c.x} ${thousands(at)} so far (its point when it ends)`,
+                        marker: { size: 9, color: "#fff", line: { color: r.color, width: 2 } } });
         }
         if (!many && c.smooth && y.length > 10 && bin === 1) {
           const mw = Math.max(5, Math.round(y.length / 20));
