@@ -104,7 +104,8 @@ function curveFigure(runs) {
       const k = have.indexOf(c);
       for (const r0 of runs) {  // one run: each curve its own colour (the legend tells them apart)
         const r = many || !k ? r0 : Object.assign({}, r0, { color: OKABE_ITO[k % OKABE_ITO.length] });
-        const pts = r.points.filter((p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0));
+        const drawn = (p) => p[c.name] !== undefined && p[c.name] !== null && !(c.log && p[c.name] <= 0);
+        const pts = r.points.filter((p) => drawn(p) && !p.partial);
         const x = pts.map((p) => xOf(c, p));
         let y = pts.map((p) => p[c.name]), se = pts.map((p) => p[c.name + "_se"]);
         let x2 = x;
@@ -122,6 +123,16 @@ function curveFigure(runs) {
         }
         traces = traces.concat(bandTraces(x2, y, se, r.color, name, axis,
                                           { percent: c.percent, faint, legend: i === 0 || !many }));
+        const end = r.points[r.points.length - 1];
+        if (end && end.partial && drawn(end)) {  // the point of the sweep in progress, so far
+          const v = end[c.name] * (c.percent ? 100 : 1), at = xOf(c, end), join = x.length && bin === 1 && w === 1;
+          if (join) traces.push({ x: [x[x.length - 1], at], y: [y[y.length - 1] * (c.percent ? 100 : 1), v], yaxis: axis,
+                                  type: "scatter", mode: "lines", hoverinfo: "skip", showlegend: false,
+                                  line: { color: r.color, width: 1.5, dash: "dot" } });
+          traces.push({ x: [at], y: [v], yaxis: axis, type: "scatter", mode: "markers", showlegend: !many,
+                        name: `${c.x} ${thousands(at)} so far (its point when it ends)`,
+                        marker: { size: 9, color: "#fff", line: { color: r.color, width: 2 } } });
+        }
         if (!many && c.smooth && y.length > 10 && bin === 1) {
           const mw = Math.max(5, Math.round(y.length / 20));
           traces.push({ x, y: movingAverage(y, mw), name: `moving average of ${mw}`, yaxis: axis,
