@@ -16,7 +16,6 @@ from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
 from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import lockstep as engine
-from rl_core.modelfree.control_blocks import episode_blocks, finished
 from rl_core.modelfree.runs import COMPILED_RUNS, LOCKSTEP_RUNS, lockstep_from, repeated
 
 load()
@@ -254,20 +253,9 @@ def test_control_blocks_are_the_box_episode_by_episode(name, make, given, compil
     assert blocks[-1].status == "budget_exhausted"
 
 
-def test_control_blocks_refuse_indicators_and_watched_episodes():
+def test_control_blocks_with_indicators_are_the_box():
+    """(What the blocks refuse, word for word: test_modelfree_pieces.py.)"""
     mdp = maximization_bias()
-    agent = rl_core.modelfree.Learner(mdp, options(ALGORITHMS["mc_control_es"].params),
-                                      np.random.default_rng(0))
-    with pytest.raises(ValueError, match="indicators"):
-        next(episode_blocks(agent, 3, lambda e: ([], True)))
-
-    def watched():
-        yield "a snapshot"
-        return [], True
-
-    with pytest.raises(ValueError, match="yielded"):
-        finished(watched())
-    # with indicators the blocks path is the box
     alg = ALGORITHMS["mc_control_es"]
     p = options(alg.params, runs=1, episodes=50)
     same_run(list(alg.blocks(mdp, p, 1)), list(alg.run(mdp, p, 1)))
