@@ -6,9 +6,7 @@
 // and carries data-overlay so a class relays it. The timeline's marks (the book's moments a
 // lesson declares) are here too. No environment or algorithm is named: only frame fields.
 import { thousands } from "./curves.js";
-
-// three significant digits, whole numbers of 1,000 or more with separators (never 1.54e+3)
-const three = (x) => (Math.abs(x) >= 1000 ? thousands(Math.round(x)) : String(Number(Number(x).toPrecision(3))));
+import { fmt } from "./plot-basics.js";
 
 const DIRS = { up: [0, -1], right: [1, 0], down: [0, 1], left: [-1, 0] };
 // Okabe-Ito: the visits orange, the episode's moves blue, the errors reddish purple, the
@@ -154,12 +152,12 @@ function overlayLegend(env, st, opts) {
   }
   if (on.has("td_error") && st.td_error) {
     const top = maxOf(st.td_error);
-    items.push(`<span class="swatch" aria-hidden="true" style="border: 3px solid ${rgba(ERROR, 1)}; width: 1em"></span>|δ|: a thicker, darker frame where a state's last |δ| was larger (largest now ${three(top)}): where learning still happens`);
+    items.push(`<span class="swatch" aria-hidden="true" style="border: 3px solid ${rgba(ERROR, 1)}; width: 1em"></span>|δ|: a thicker, darker frame where a state's last |δ| was larger (largest now ${fmt(top, 3)}): where learning still happens`);
   }
   const roll = on.has("rollout") && rolloutOf(st);
   if (roll) {
     const reach = (roll.reach || []).map(([s, p]) => `${stateName(env, s)} with probability ${Number(p).toPrecision(3)}`).join(", ");
-    const steps = roll.expected_steps === null || roll.expected_steps === undefined ? "" : `, ${three(roll.expected_steps)} steps expected`;
+    const steps = roll.expected_steps === null || roll.expected_steps === undefined ? "" : `, ${fmt(roll.expected_steps, 3)} steps expected`;
     items.push(`${swatch(ROLLOUT)}greedy roll-out: the path from the start${reach ? "; it ends in " + reach : ""}${steps}${roll.note ? " (" + roll.note + ")" : ""}`);
   }
   return items;
