@@ -112,10 +112,13 @@ def td_kernel(target, on_policy, lo, hi, until, gamma, limit,
               w_state, w_action, q, q1, q2, counts, alphas, actions, n_allowed, eps_of,
               ubuf, upos, uend, zbuf, zpos, zend,
               s_at, a_at, t_at, g_at, episode_at, fresh, seen, marks,
-              out_return, out_length, out_epsilon, out_marks, out_terminated):
+              out_return, out_length, out_epsilon, out_marks, out_terminated,
+              visits, td_error):
     """TD control (``target``: Sarsa's Q(S', A'), Q-learning's max, Expected Sarsa's mean,
     Double Q's) of runs lo..hi-1 until each has finished episode ``until``; returns
-    (0, -1), or (NEED_U or NEED_Z, run) when that run's buffer ran out."""
+    (0, -1), or (NEED_U or NEED_Z, run) when that run's buffer ran out. Run 0's overlays
+    as its box keeps them: ``visits`` N(s, a) (flat, s * A + a) and ``td_error`` each
+    state's last TD error (the shown run's only: every run's would cost runs x S x A)."""
     n_actions = q.shape[2]
     for run in range(lo, hi):
         ub, zb = ubuf[run], zbuf[run]
@@ -210,6 +213,9 @@ def td_kernel(target, on_policy, lo, hi, until, gamma, limit,
             else:
                 old = q[run, s, a]
                 q[run, s, a] = old + alpha * (td_target - old)
+            if run == 0:
+                visits[s * n_actions + a] += 1
+                td_error[s] = td_target - old
             upos[run], zpos[run] = pu, pz
             t, g = t_at[run] + 1, g_at[run] + r
             s_at[run], a_at[run] = s_next, a_next
@@ -366,6 +372,9 @@ class Lanes:
                                                               for _ in range(3))
         self.out_marks = np.zeros((m, n, episodes))
         self.out_terminated = np.zeros((n, episodes), dtype=bool)
+        states = self.q.shape[1]
+        self.visits = np.zeros(states * self.q.shape[2], dtype=i64)  # run 0's overlays
+        self.td_error = np.zeros(states)
 
     def run(self, lo: int, hi: int, until: int) -> None:
         target = TARGETS[self.update.target]
@@ -377,7 +386,7 @@ class Lanes:
                 self.ubuf, self.upos, self.uend, self.zbuf, self.zpos, self.zend,
                 self.s, self.a, self.t, self.g, self.episode, self.fresh, self.seen,
                 self.marks, self.out_return, self.out_length, self.out_epsilon,
-                self.out_marks, self.out_terminated)
+                self.out_marks, self.out_terminated, self.visits, self.td_error)
             if status == 0:
                 return
             rng = self.rngs[run]

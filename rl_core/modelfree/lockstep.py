@@ -25,7 +25,9 @@ Memory: every run's table at once, runs x S x A floats, and as many counts for 1
 (the largest run allowed, 1000 runs on a 100x100 grid, peaked at 388 MB resident with a
 constant alpha and 691 MB with 1/n; the same runs one by one as Python lists peaked at 9.8 GB).
 Below ``runs.LOCKSTEP_RUNS`` runs the box goes one run after another: a numpy step costs about
-as much as 30 to 50 of its steps (with the compiled kernel, control goes in lockstep from 2).
+as much as 30 to 50 of its steps. With the compiled kernel, control goes through it from one
+run: run 0's overlays (visits, TD errors) are counted there as its box counts them, so a lab's
+run of one streams the box's frames byte for byte, at a quarter of the box's CPU.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ from rl_core.core.mdp import Sampler, TabularMDP
 from rl_core.core.protocol import first_alone
 from rl_core.core.snapshot import Snapshot, WindowSums, readonly
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
-from rl_core.modelfree.snapshots import Snapshots, greedy_tables
+from rl_core.modelfree.snapshots import Snapshots, greedy_tables, td_errors, visits_table
 from rl_core.modelfree.table import Table, constant_alpha
 
 BLOCK = Sampler.BLOCK
@@ -263,9 +265,11 @@ def lockstep(mdp: TabularMDP, p: SimpleNamespace, seed: int, update: Update,
     snaps = Snapshots(mdp, Table(mdp, p.q0, None), episodes, None, None)
     sums = WindowSums(window) if window else None
     total0 = 0
-    for shown, columns, (flat, length, term) in _advance(mdp, [p] * runs, seed, update):
+    for shown, columns, (flat, length, term, *overlays) in _advance(mdp, [p] * runs, seed,
+                                                                    update):
         total0 += length
-        yield _shown(snaps, mdp, shown, flat, length, term, total0, columns, sums, runs)
+        yield _shown(snaps, mdp, shown, flat, length, term, total0, columns, sums, runs,
+                     overlays)
 
 
 SIDE_BY_SIDE = ("alpha", "epsilon")  # what a study may vary across the runs of one engine
@@ -371,7 +375,7 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
                     done[name][fin, k] = value
                 for name, marks in world.marks.items():
                     done[name][fin, k] = marks[fin]
-                if keep and fin[0] == 0:
+                if keep and fin[0] == 0:  # (no overlays: the numpy steps do not count them)
                     waiting.append((L.q[0].ravel().tolist(), int(t[0]), bool(terminated[0])))
                 episode[fin] += 1
                 t[fin], g[fin] = 0, 0.0
@@ -413,9 +417,9 @@ def warm() -> float:
 def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
               ) -> Iterator[tuple[int, dict[str, np.ndarray], tuple]]:
     """``_advance``'s yields from the compiled kernel (``lanes``, a compiled.Lanes): every
-    run through a chunk of
-    episodes (run 0 one episode at a time with ``keep``, its Q copied at each end), then the
-    chunk's episodes one by one."""
+    run through a chunk of episodes (run 0 one episode at a time with ``keep``, its Q and its
+    overlays, the visits and the TD errors, copied at each end), then the chunk's episodes
+    one by one."""
     n = lanes.q.shape[0]
     columns = {"episode_return": lanes.out_return, "episode_length": lanes.out_length,
                "epsilon": lanes.out_epsilon,
@@ -429,8 +433,11 @@ def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
             for e in range(shown + 1, until + 1):
                 lanes.run(0, 1, e)
                 ends.append((lanes.q[0].ravel().tolist(), int(lanes.out_length[0, e - 1]),
-                             bool(lanes.out_terminated[0, e - 1])))
-        lanes.run(1 if keep else 0, n, until)
+                             bool(lanes.out_terminated[0, e - 1]), lanes.visits.copy(),
+                             lanes.td_error.copy()))
+        first = 1 if keep else 0  # with ``keep``, run 0 is through already
+        if first < n:
+            lanes.run(first, n, until)
         for e in range(shown + 1, until + 1):
             yield (e, {name: columns[name][:, e - 1] for name in names},
                    ends[e - shown - 1] if keep else None)
@@ -439,8 +446,9 @@ def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
 
 def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], length: int,
            terminated: bool, total: int, columns: dict[str, np.ndarray],
-           sums: WindowSums | None, runs: int) -> Snapshot:
-    """Episode ``episode``'s snapshot: run 0's tables then, the metrics over the runs (as
+           sums: WindowSums | None, runs: int, overlays: list | tuple = ()) -> Snapshot:
+    """Episode ``episode``'s snapshot: run 0's tables then (and its ``overlays``, the
+    visits and TD errors, where the kernel counted them), the metrics over the runs (as
     ``repeated`` averages them)."""
     made: list = []
 
@@ -450,6 +458,10 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], l
         return made[0]
 
     fields = {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}
+    if overlays and overlays[0] is not None:  # as the box's Snapshots.overlays gives them
+        visits, td_error = overlays
+        fields["visits"] = functools.partial(visits_table, visits, mdp.n_actions)
+        fields["td_error"] = functools.partial(td_errors, td_error)
     return _episode_of_runs(snaps, episode, columns, length, terminated, total, fields, sums,
                             runs)
 

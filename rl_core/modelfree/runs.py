@@ -80,12 +80,15 @@ def episode_metrics(snapshots: Iterator[Snapshot]) -> Iterator[Mapping[str, floa
 
 LOCKSTEP_RUNS = 100  # from this many runs the numpy lockstep engine is faster (cliff: 50 runs,
 # 1.0 s in lockstep against 0.5 s one by one; the maximization bias, 1000 runs: 1.7 s against 34 s)
-COMPILED_RUNS = 2  # from this many the compiled kernel (one run is the box itself: its frames)
+# From this many runs the compiled kernel: from one, since run i of the kernel is run i of
+# the box number for number, and its frames the box's byte for byte (tests/rl_core/
+# test_lockstep.py; a class of 300 paced students: 13 ms of a student's CPU was the box).
+COMPILED_RUNS = 1
 
 
 def lockstep_from(update: Update) -> int:
-    """How many runs (all values' runs, in a study) go to the lockstep engine: from 2 where
-    the compiled kernel makes them (lockstep.compiled), else from LOCKSTEP_RUNS."""
+    """How many runs (all values' runs, in a study) go to the lockstep engine: from 1 where
+    the compiled kernel makes them (lockstep.COMPILED), else from LOCKSTEP_RUNS."""
     from rl_core.modelfree import lockstep as ls
 
     fast = ls.COMPILED and update.target is not None
@@ -98,10 +101,10 @@ def repeat(algorithm: Callable[..., Iterator[Snapshot]], blocks: bool = False,
     """The registry's ``run`` for a model-free method: ``p.runs`` runs from ``seed`` (its
     ``run_blocks`` with ``blocks``). With ``lockstep`` (the method's update for the lockstep
     engine), ``LOCKSTEP_RUNS`` runs or more shown episode by episode are advanced together
-    (lockstep.py): the same numbers, one numpy operation per step across the runs, or from 2
-    runs the compiled kernel's run by run (``lockstep_from``). Fewer go one by one: a numpy
-    step costs about as much as 30 to 50 steps of a box. A parameter
-    study of alpha or epsilon (``p.per_value``, with a window) runs all its values side by
+    (lockstep.py): the same numbers, one numpy operation per step across the runs, or from 1
+    run the compiled kernel's run by run (``lockstep_from``; its frames are the box's).
+    Fewer go one by one: a numpy step costs about as much as 30 to 50 steps of a box. A
+    parameter study of alpha or epsilon (``p.per_value``, with a window) runs all its values side by
     side in lockstep (lockstep.study) and its last results hold ``per_value``. ``many``
     (mdp, p, seed, window): a method's own lockstep engine for ``LOCKSTEP_RUNS`` runs or
     more shown episode by episode (lockstep.td_prediction)."""

@@ -48,6 +48,9 @@ def same_run(a, b) -> None:
                 assert value == y.results[key]
         assert np.array_equal(x.q, y.q) and np.array_equal(x.pi, y.pi)
         assert np.array_equal(x.v, y.v)
+        if x.visits is not None:  # the compiled kernel counts the shown run's overlays
+            assert np.array_equal(x.visits, y.visits)
+            assert np.array_equal(x.td_error, y.td_error)
 
 
 def box_and_update(name: str):
@@ -138,16 +141,21 @@ def test_lockstep_per_run_window_is_the_box_s(monkeypatch, kind):
         same_run(got, expected)
 
 
-def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box(kind):
+def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_kernel_or_the_box(kind):
+    """One run goes through the compiled kernel where numba is installed (its frames are
+    the box's: tests/app/test_one_run_frames.py), many through the engine."""
     mdp = maximization_bias()
     alg = ALGORITHMS["double_q_learning"]
     box, update = box_and_update("double_q_learning")
     least = lockstep_from(update)
     assert least == (COMPILED_RUNS if kind == "compiled" else LOCKSTEP_RUNS)
-    for runs in (1, least - 1, least):
+    for runs in sorted({1, 2, max(1, least - 1), least}):
         p = options(alg.params, runs=runs, alpha=0.1, episodes=20, **CONSTANT)
-        same_run(list(alg.run(mdp, p, 2)),
-                 list(repeated(lambda gen, p=p: box(mdp, p, gen), runs, 2)))
+        got = list(alg.run(mdp, p, 2))
+        same_run(got, list(repeated(lambda gen, p=p: box(mdp, p, gen), runs, 2)))
+        # every shown run has its overlays (the box's, or the kernel's counts of run 0)
+        assert all(s.visits is not None and s.td_error is not None for s in got) or (
+            kind == "numpy" and runs >= least)
     # the book's value: Q-learning goes left far more often than Double Q-learning early
     left = [np.mean([s.metrics["left_from_a"] for s in
                      list(ALGORITHMS[a].run(mdp, options(ALGORITHMS[a].params, runs=200,
