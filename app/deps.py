@@ -10,11 +10,14 @@ from fastapi import Depends, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 
 from app.compute import StoppableRun
+from app.runner import known_problem
 from app.settings import Settings, settings
 from app.spec import RunSpec, SpecError, parse, single_values
 
 
-def get_settings() -> Settings:
+async def get_settings() -> Settings:
+    """The settings (async: FastAPI runs a plain function's dependency in a worker thread,
+    and under a class arriving together every such hop waits for the GIL)."""
     return settings
 
 
@@ -114,8 +117,12 @@ SlotDep = Annotated[None, Depends(run_slot)]
 
 
 async def open_run(spec: SpecDep, s: SettingsDep, _slot: SlotDep) -> StoppableRun:
-    """Build the run (environment, generator) off the event loop."""
+    """Build the run (environment, generator): on the event loop when its problem is built
+    already (a class of students on one world: a fraction of a millisecond, less than the
+    hop to a thread and back under load), else off it (a new world may take seconds)."""
     try:
+        if known_problem(spec, s):
+            return StoppableRun(spec, s)
         return await anyio.to_thread.run_sync(StoppableRun, spec, s)
     except SpecError as e:
         raise RequestValidationError(e.detail()) from None

@@ -68,14 +68,9 @@ class Problems:
         self._lock = threading.Lock()
 
     def build(self, environment: Any, values: Mapping[str, Any], settings: Settings) -> Any:
-        with self._lock:
-            for names in self._reads.get(environment.name, ()):
-                key = (environment.name, settings, names,
-                       tuple(values.get(n, _ABSENT) for n in names))
-                problem = self._items.get(key)
-                if problem is not None:
-                    self._items.move_to_end(key)
-                    return problem
+        problem = self.get(environment, values, settings)
+        if problem is not None:
+            return problem
         reads = _Reads(values)
         problem = environment.build(reads, settings)
         if self._keepable(problem):
@@ -93,6 +88,18 @@ class Problems:
                 while len(self._items) > self.MOST:
                     self._items.popitem(last=False)
         return problem
+
+    def get(self, environment: Any, values: Mapping[str, Any], settings: Settings) -> Any:
+        """The problem built before from these values, or None."""
+        with self._lock:
+            for names in self._reads.get(environment.name, ()):
+                key = (environment.name, settings, names,
+                       tuple(values.get(n, _ABSENT) for n in names))
+                problem = self._items.get(key)
+                if problem is not None:
+                    self._items.move_to_end(key)
+                    return problem
+        return None
 
     def _keepable(self, problem: Any) -> bool:
         params = getattr(type(problem), "__dataclass_params__", None)
@@ -115,6 +122,11 @@ def build_problem(spec: RunSpec, settings: Settings) -> Any:
     """The problem ``spec``'s environment builds, its rules checked (rl_core.api.build), from
     the shared cache: the one way the app builds a run's problem."""
     return api.build(ENVIRONMENTS[spec.env], spec.values, settings, builder=problems.build)
+
+
+def known_problem(spec: RunSpec, settings: Settings) -> bool:
+    """Whether ``spec``'s problem is in the cache (its run is then cheap to build)."""
+    return problems.get(ENVIRONMENTS[spec.env], spec.values, settings) is not None
 
 
 def curves_of(algorithm: str, problem: Any) -> tuple:

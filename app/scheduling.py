@@ -6,13 +6,22 @@ reading is app.stalls'.
 A paced stream (``delay_ms`` > 0) computes its frames ahead of its schedule and only sends them
 on it: a class of hundreds of distinct runs then spends its CPU where it has room, and a
 stream that has started is not held up by the runs of students who have just arrived. Its
-frames are computed by one thread per worker (:class:`PacedCompute`) in deadline order across
-streams (the event loop that sends them taking the GIL back quickly, SWITCH_SECONDS): a frame's
-deadline is when its stream's schedule needs it, so the first frame of a stream that has just
-arrived (due at once) comes before any frame computed ahead of a schedule, and a class arriving
-together sees its first frames first. A stream starts with its first frame (and a small
-cushion, FIRST_SECONDS of work); each job computes at most LEAD_SECONDS of its schedule, then
-goes back in line under its next deadline.
+frames are computed on the event loop itself (:class:`LoopCompute`), in slices of at most
+SLICE_SECONDS between which the loop sends what is due and reads what came: a thread computing
+beside the loop takes the interpreter's lock whenever the loop lets it go, at every socket write
+and every compression, and the loop then waits for it back (with 50 paced students on one
+worker, a 3.7 kB frame's compression took 1.0 ms and its send 0.6 ms of the loop's time, nearly
+all of it waiting, so a class's sends fell seconds behind). A stream whose frames are heavy
+(over HEAVY_SECONDS each), or one that first replays the frames a reconnecting client has, is
+computed by one thread per worker instead (:class:`PacedCompute`, the loop taking the lock
+back quickly, SWITCH_SECONDS). Both go in deadline order across their streams, first frames
+first: a stream's first job (its first frame alone) goes before every job of a stream
+that has started, and the others go by deadline, when their stream's schedule needs their first
+frame. So a class arriving together sees all its first frames before any stream computes
+further, even one already late (300 students at once: a started stream's job of LEAD_SECONDS
+of its schedule, taken in deadline order alone, would put the last arrivals' first frames
+seconds behind); each job computes at most LEAD_SECONDS of its schedule, then goes back in
+line under its next deadline.
 
 Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and one computed
 ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
@@ -30,10 +39,10 @@ import os
 import sys
 import threading
 import time
+import weakref
 from array import array
 from collections import deque
 from collections.abc import AsyncIterator, Callable, Iterator
-from functools import partial
 from typing import Any
 
 import anyio
@@ -48,7 +57,8 @@ CHUNK_BYTES = 256_000  # and at most this much JSON: what a stream holds beyond 
 AHEAD_BYTES = 512_000  # a paced stream's frames computed ahead of the schedule, at most
 AHEAD_SECONDS = 10.0  # and at most this much of its schedule
 LEAD_SECONDS = 0.5  # of its schedule a paced stream's job computes at most, then others go
-FIRST_SECONDS = 0.005  # and its first job at most this long: a cushion, not a queue
+SLICE_SECONDS = 0.002  # the event loop computes about this long at most, then sends again
+HEAVY_SECONDS = 0.01  # a paced stream whose frames take longer each is computed in a thread
 # The paced-compute thread's scheduling priority below the event loop's: none, since first
 # frames are computed there too, and on a machine shared with other work a niced thread
 # loses its core to that work (the deadline order and SWITCH_SECONDS keep sends on time).
@@ -120,14 +130,67 @@ async def computed_chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] 
             task.cancel()  # the thread finishes its chunk (<= CHUNK_SECONDS) and stops
 
 
+class LoopCompute:
+    """Paced streams' jobs (chunks) on the event loop's own thread, first frames first (a
+    stream's first job, in the order they came), then the earliest deadline, as
+    :class:`PacedCompute` orders them; at most SLICE_SECONDS of jobs at a time (one job at
+    least), then the loop does what else it has to (sends, reads, new requests) before the
+    next slice. One per event loop: :func:`loop_compute`."""
+
+    def __init__(self) -> None:  # (no reference to its loop: the loop's entry keeps it)
+        self._heap: list = []
+        self._seq = itertools.count()
+        self._scheduled = False
+
+    def submit(self, deadline: float, fn: Callable[[], Any], first: bool = False
+               ) -> asyncio.Future:
+        """Queue ``fn`` (``first``: a stream's first frame) under ``deadline``."""
+        loop = asyncio.get_running_loop()
+        future = loop.create_future()
+        heapq.heappush(self._heap, (not first, deadline, next(self._seq), fn, future))
+        if not self._scheduled:
+            self._scheduled = True
+            loop.call_soon(self._slice)
+        return future
+
+    def _slice(self) -> None:
+        heap, t0 = self._heap, time.perf_counter()
+        while heap:
+            *_, fn, future = heapq.heappop(heap)
+            if future.cancelled():  # its stream ended while it waited
+                continue
+            try:
+                future.set_result(fn())
+            except Exception as e:  # handed to the stream, raised there
+                future.set_exception(e)
+            if time.perf_counter() - t0 >= SLICE_SECONDS:
+                break
+        if heap:
+            asyncio.get_running_loop().call_soon(self._slice)  # after what else is ready
+        else:
+            self._scheduled = False
+
+
+_loop_computes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def loop_compute() -> LoopCompute:
+    """The running event loop's LoopCompute."""
+    loop = asyncio.get_running_loop()
+    found = _loop_computes.get(loop)
+    if found is None:
+        found = _loop_computes[loop] = LoopCompute()
+    return found
+
+
 class PacedCompute:
-    """The worker's thread for paced streams' frames. Jobs (chunks) run one at a time, the
-    earliest deadline first (the time its stream's schedule needs the job's first frame; the
-    first to arrive among equal ones): a new stream's first frame, due on arrival, before
-    frames computed ahead of a schedule, and a stream that is late before one that is not.
-    The thread runs COMPUTE_NICE below the event loop's priority, where the system allows it
-    (see there), and the process's GIL switch interval is SWITCH_SECONDS, so that sending on
-    time comes before computing ahead."""
+    """The worker's thread for the frames of paced streams too heavy for the loop (or
+    resumed). Jobs (chunks) run one at a time: first frames first (a stream's first job, in
+    the order they came), then the earliest deadline (the time its stream's schedule needs
+    the job's first frame; the first to arrive among equal ones): a stream that is late
+    before one that is not. The thread runs COMPUTE_NICE below the event loop's priority,
+    where the system allows it (see there), and the process's GIL switch interval is
+    SWITCH_SECONDS, so that sending on time comes before computing ahead."""
 
     def __init__(self) -> None:
         self._heap: list = []
@@ -135,11 +198,14 @@ class PacedCompute:
         self._cv = threading.Condition()
         self._thread: threading.Thread | None = None
 
-    def submit(self, deadline: float, fn: Callable[[], Any]) -> asyncio.Future:
+    def submit(self, deadline: float, fn: Callable[[], Any], first: bool = False
+               ) -> asyncio.Future:
+        """Queue ``fn`` (``first``: a stream's first frame) under ``deadline``."""
         loop = asyncio.get_running_loop()
         future = loop.create_future()
         with self._cv:
-            heapq.heappush(self._heap, (deadline, next(self._seq), fn, future, loop))
+            heapq.heappush(self._heap, (not first, deadline, next(self._seq), fn, future,
+                                        loop))
             if self._thread is None:
                 self._thread = threading.Thread(target=self._work, name="paced-compute",
                                                 daemon=True)
@@ -162,7 +228,7 @@ class PacedCompute:
             with self._cv:
                 while not self._heap:
                     self._cv.wait()
-                _, _, fn, future, loop = heapq.heappop(self._heap)
+                *_, fn, future, loop = heapq.heappop(self._heap)
             if future.cancelled():  # its stream ended while it waited
                 continue
             try:
@@ -184,14 +250,16 @@ paced_compute = PacedCompute()
 
 
 async def _ahead(frames: Iterator[Frame], delay: float,
-                 computed: Callable[[list[Frame]], None]) -> AsyncIterator[list[Frame] | None]:
+                 computed: Callable[[list[Frame]], None], on_loop: bool = True
+                 ) -> AsyncIterator[list[Frame] | None]:
     """A paced stream's frames on its schedule (one per ``delay`` seconds from the first,
     which goes out as soon as it is computed; a frame late for it goes with the others
-    already due, in one chunk), computed by ``paced_compute`` in deadline order: jobs of at
-    most LEAD_SECONDS of the schedule (the first: at most FIRST_SECONDS of work, a cushion),
-    up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each chunk as it is made
-    (the recording). ``None`` comes instead of a frame while nothing was sent for
-    KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
+    already due, in one chunk), computed in deadline order on the loop (``on_loop``, while its
+    frames take at most HEAVY_SECONDS each) or by ``paced_compute``: jobs of at most
+    LEAD_SECONDS of the schedule and one slice of work (the first: the first frame alone,
+    before the others'), up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each
+    chunk as it is made (the recording). ``None`` comes instead of a frame while nothing was
+    sent for KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
     take = _taker(frames)
     loop = asyncio.get_running_loop()
     buffer: deque[Frame] = deque()
@@ -203,6 +271,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
     job: asyncio.Future | None = None
     waiter: asyncio.Future | None = None
     closed = False
+    here = on_loop  # computed on the event loop (LoopCompute), else by paced_compute
     lead = max(1, min(CHUNK_FRAMES, int(LEAD_SECONDS / delay)))  # frames a job computes
 
     def room() -> bool:
@@ -215,20 +284,27 @@ async def _ahead(frames: Iterator[Frame], delay: float,
 
     def submit() -> None:
         nonlocal job
-        started = sent or buffer
-        job = paced_compute.submit(deadline(), partial(take, lead, CHUNK_SECONDS if started
-                                                       else FIRST_SECONDS))
+        first = not (sent or buffer)
+        limit, seconds = 1 if first else lead, SLICE_SECONDS if here else CHUNK_SECONDS
+
+        def work() -> tuple[list[Frame], BaseException | None, float]:
+            t0 = time.perf_counter()
+            chunk, error = take(limit, seconds)
+            return chunk, error, (time.perf_counter() - t0) / max(1, len(chunk))
+
+        job = (loop_compute() if here else paced_compute).submit(deadline(), work, first)
         job.add_done_callback(finished)
 
     def finished(future: asyncio.Future) -> None:
-        nonlocal job, held, done, failed, waiter
+        nonlocal job, held, done, failed, waiter, here
         job = None
         if closed or future.cancelled():
             return
         try:
-            chunk, error = future.result()
+            chunk, error, each = future.result()
         except BaseException as e:
-            chunk, error = [], e
+            chunk, error, each = [], e, 0.0
+        here = each <= HEAVY_SECONDS  # a heavy stream goes to the thread for good
         if chunk:
             buffer.extend(chunk)
             held += sum(len(js) for _, js in chunk)
@@ -328,7 +404,9 @@ class Frames:
         try:
             with recordings.computing(run.settings, self.query, "frames", mark=not delay):
                 if delay:
-                    async for chunk in _ahead(run.frames(self.after), delay, record):
+                    # a resume replays the frames the client has first: off the loop
+                    async for chunk in _ahead(run.frames(self.after), delay, record,
+                                              on_loop=not self.after):
                         yield chunk
                 else:
                     async for chunk in computed_chunks(run.frames(self.after)):

@@ -60,7 +60,7 @@ def sse_doc(events: tuple[str, ...]) -> dict:
             "retry": {"type": "integer", "minimum": 0}}}}}
 
 
-def last_event_id(last_event_id: Annotated[str | None, Header(json_schema_extra={
+async def last_event_id(last_event_id: Annotated[str | None, Header(json_schema_extra={
         "pattern": r"^\s*[0-9]{0,18}\s*$"})] = None) -> int:
     """The frame a reconnecting client already has (0: none), checked before streaming."""
     if last_event_id is None or not last_event_id.strip():

@@ -15,6 +15,7 @@ from app.catalog import ALGORITHMS, ENVIRONMENTS, fits
 from app.deps import get_settings
 from app.main import app
 from app.settings import Settings
+from rl_core.modelfree import lockstep
 
 from .sse import parse_sse
 
@@ -361,7 +362,8 @@ def test_frozenlake_random_map_is_made_from_the_seed():
 
 def test_visits_and_td_error_travel_in_frames_and_the_result():
     """The frames rebuild the result's overlays (whole tables or changed rows), the visits sum
-    to the steps taken, and lockstep runs (100 runs or more) carry none (issue 20)."""
+    to the steps taken; runs in lockstep carry run 0's where the compiled kernel counts them
+    (numba), none from the numpy engine (100 runs or more without numba)."""
     q = params("gridworld", "sarsa", preset="cliff", episodes=12, precision=17)
     frames = check_order(events(q))
     q.pop("precision")
@@ -380,7 +382,7 @@ def test_visits_and_td_error_travel_in_frames_and_the_result():
     assert all(type(x) is int for row in result["visits"] for x in row)
     assert sum(map(sum, result["visits"])) == result["steps"]
     many = client.get("/api/runs/result", params={**q, "runs": 100, "episodes": 2}).json()
-    assert "visits" not in many and "td_error" not in many
+    assert ("visits" in many and "td_error" in many) == lockstep.COMPILED
     ev = client.get("/api/runs/result", params=params("gridworld", "policy_evaluation",
                                                       preset="sb-4x4", gamma=1)).json()
     assert "visits" not in ev and len(ev["greedy"]) == 16

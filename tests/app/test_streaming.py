@@ -165,26 +165,96 @@ def test_a_late_paced_stream_sends_the_frames_already_due_together_never_early(m
         assert at >= start + (ids[-1] - 1) * delay - 0.002  # the last of a chunk is due too
 
 
-def test_paced_compute_runs_the_earliest_deadline_first():
-    # A new stream's first frame (due on its arrival, 1.0) before frames a playing stream
-    # computes ahead of its schedule (due at 5.0); a late stream's (0.5) before both.
+@pytest.mark.parametrize("where", ["thread", "loop"])
+def test_paced_compute_runs_first_frames_first_then_the_earliest_deadline(where):
+    # New streams' first frames (due on their arrival, 1.0 and 2.0), in the order they came,
+    # before any started stream's job: a late one's (due at 0.5) and frames a playing
+    # stream computes ahead of its schedule (due at 5.0), in deadline order.
     import asyncio
     import threading
 
-    from app.scheduling import PacedCompute
+    from app.scheduling import LoopCompute, PacedCompute
 
-    compute, order, gate = PacedCompute(), [], threading.Event()
+    compute, order, gate = (PacedCompute() if where == "thread" else LoopCompute()), [], \
+        threading.Event()
 
     async def scenario():
-        first = compute.submit(0.0, gate.wait)  # holds the thread while the rest queue
+        # on the thread: a job holding it while the rest queue; on the loop the rest queue
+        # before the loop runs its first slice anyway
+        first = compute.submit(0.0, gate.wait if where == "thread" else gate.is_set)
         ahead = compute.submit(5.0, lambda: order.append("ahead"))
-        new = compute.submit(1.0, lambda: order.append("new"))
+        new = compute.submit(1.0, lambda: order.append("new"), first=True)
         late = compute.submit(0.5, lambda: order.append("late"))
+        newer = compute.submit(2.0, lambda: order.append("newer"), first=True)
         gate.set()
-        await asyncio.gather(first, ahead, new, late)
+        await asyncio.gather(first, ahead, new, late, newer)
 
     asyncio.run(scenario())
-    assert order == ["late", "new", "ahead"]
+    assert order == ["new", "newer", "late", "ahead"]
+
+
+def test_the_loop_computes_in_slices_and_hands_on_errors():
+    # Jobs of 1 ms: a slice (SLICE_SECONDS) runs a few, then the loop runs what else is
+    # ready (a callback queued meanwhile) before the next; a job's error reaches its stream.
+    import asyncio
+    import time
+
+    from app.scheduling import SLICE_SECONDS, LoopCompute
+
+    compute, order = LoopCompute(), []
+
+    def job(i):
+        def run():
+            time.sleep(0.001)
+            order.append(i)
+        return run
+
+    def fail():
+        raise ValueError("a limit")
+
+    async def scenario():
+        loop = asyncio.get_running_loop()
+        jobs = [compute.submit(float(i), job(i)) for i in range(20)]
+        loop.call_soon(lambda: order.append("other"))
+        bad = compute.submit(99.0, fail)
+        await asyncio.gather(*jobs)
+        with pytest.raises(ValueError, match="a limit"):
+            await bad
+
+    asyncio.run(scenario())
+    at = order.index("other")
+    assert 1 <= at <= 2 + int(SLICE_SECONDS / 0.001)  # after the first slice, not the end
+    assert [x for x in order if x != "other"] == list(range(20))
+
+
+@pytest.mark.parametrize("resumed", [False, True])
+def test_a_paced_stream_computes_on_the_loop_until_its_frames_are_heavy(resumed):
+    # Light frames (1 ms) on the event loop's thread, no hand-over of the interpreter's lock
+    # at every send; from the first job whose frames took over HEAVY_SECONDS each (frames 3
+    # on), on the paced-compute thread. A resume's first job (it replays what the client
+    # has) is off the loop, its light frames after it on the loop again.
+    import asyncio
+    import threading
+    import time
+
+    from app.scheduling import HEAVY_SECONDS, _ahead
+
+    where: dict[int, str] = {}
+
+    def frames():
+        for i in range(1, 7):
+            time.sleep(0.001 if i < 3 else HEAVY_SECONDS * 1.5)
+            where[i] = threading.current_thread().name
+            yield i, b"{}"
+
+    async def scenario():
+        async for _ in _ahead(frames(), 0.02, lambda c: None, on_loop=not resumed):
+            pass
+
+    asyncio.run(scenario())
+    loop = threading.main_thread().name
+    assert where[1] == ("paced-compute" if resumed else loop)
+    assert where[2] == loop and where[6] == "paced-compute"
 
 
 def test_a_class_starting_at_once_sees_every_first_frame_before_any_stream_runs_ahead():
