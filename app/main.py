@@ -1,6 +1,5 @@
 """The ASGI app: assembles routers, the middleware (app.middleware) and a warm-up."""
 
-import threading
 from contextlib import asynccontextmanager
 
 import anyio
@@ -20,7 +19,7 @@ def warm_up() -> None:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
     that the first student's request does not pay for first-use imports and set-up; the
     compiled kernel of runs in lockstep is loaded beside (a first install compiles it)."""
-    threading.Thread(target=lockstep.warm, name="warm-kernel", daemon=True).start()
+    lockstep.warm_in_background()  # runs meanwhile take the box or numpy: the same numbers
     run = Run(parse({}, Settings()), Settings())  # the default run: a few frames
     for _ in run.frames():
         pass

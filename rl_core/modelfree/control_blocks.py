@@ -194,7 +194,7 @@ def compiled_exploring_starts(agent: Learner) -> ExploringStarts | None:
     """The compiled player of Monte Carlo ES's episodes, where numba is installed."""
     from rl_core.modelfree import lockstep
 
-    return ExploringStarts(agent) if lockstep.COMPILED else None
+    return ExploringStarts(agent) if lockstep.compiled_ready() else None
 
 
 __all__ = ["ExploringStarts", "compiled_exploring_starts", "episode_blocks", "finished"]

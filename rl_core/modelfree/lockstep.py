@@ -35,6 +35,7 @@ from __future__ import annotations
 import collections
 import functools
 import importlib.util
+import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -333,7 +334,7 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
             schedules[x.epsilon] = [0.0] + [epsilon_at(x, e) for e in range(1, episodes + 1)]
     eps_of = np.array([schedules[x.epsilon] for x in lanes])
     names = ("episode_return", "episode_length", "epsilon", *world.marks)
-    if COMPILED and update.target is not None:
+    if compiled_ready() and update.target is not None:
         from rl_core.modelfree.compiled import Lanes  # imports numba: not with rl_core
 
         lanes_ = Lanes(world, L, update, eps_of, limit, episodes, p.gamma, draws.rngs)
@@ -392,6 +393,26 @@ def _advance(mdp: TabularMDP, lanes: list[SimpleNamespace], seed: int, update: U
                    waiting.popleft() if keep else None)
 
 
+_LOADING: threading.Thread | None = None  # the thread loading the kernels, while it does
+
+
+def compiled_ready() -> bool:
+    """Whether the compiled kernels serve this run: numba is installed and no other thread
+    is loading them still (``warm_in_background``). Meanwhile a run takes the numpy engine or
+    the box, the same numbers, rather than wait for a first install's compile (20-40 s)."""
+    loading = _LOADING
+    return COMPILED and (loading is None or loading is threading.current_thread())
+
+
+def warm_in_background() -> threading.Thread:
+    """``warm`` in a thread of its own, started; runs do not wait for it (compiled_ready)."""
+    global _LOADING
+    thread = threading.Thread(target=warm, name="warm-kernel", daemon=True)
+    _LOADING = thread
+    thread.start()
+    return thread
+
+
 def warm() -> float:
     """Load the compiled kernels (from numba's cache, or compile them once) with tiny runs,
     so that no student's run pays for it; its seconds (0 without numba)."""
@@ -400,17 +421,22 @@ def warm() -> float:
     import rl_core
     from rl_core.core.protocol import ALGORITHMS, load, options
 
+    global _LOADING
     if not COMPILED:
         return 0.0
     t0 = time.perf_counter()
-    load()
-    world = rl_core.make_gridworld("cliff")
-    alg = ALGORITHMS["q_learning"]
-    for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):
-        pass
-    alg = ALGORITHMS["mc_control_es"]  # and Monte Carlo ES's (control_blocks.py)
-    for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):
-        pass
+    try:
+        load()
+        world = rl_core.make_gridworld("cliff")
+        alg = ALGORITHMS["q_learning"]
+        for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):
+            pass
+        alg = ALGORITHMS["mc_control_es"]  # and Monte Carlo ES's (control_blocks.py)
+        for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):
+            pass
+    finally:
+        if _LOADING is threading.current_thread():
+            _LOADING = None
     return time.perf_counter() - t0
 
 

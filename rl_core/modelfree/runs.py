@@ -91,7 +91,7 @@ def lockstep_from(update: Update) -> int:
     the compiled kernel makes them (lockstep.COMPILED), else from LOCKSTEP_RUNS."""
     from rl_core.modelfree import lockstep as ls
 
-    fast = ls.COMPILED and update.target is not None
+    fast = ls.compiled_ready() and update.target is not None
     return COMPILED_RUNS if fast else LOCKSTEP_RUNS
 
 

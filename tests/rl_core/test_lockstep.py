@@ -297,3 +297,36 @@ def test_a_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, 
         assert got.keys() == want.keys()
         for key in want:
             assert np.array_equal(got[key], want[key]), (x, key)
+
+
+def test_runs_do_not_wait_for_the_kernels_while_another_thread_loads_them(monkeypatch):
+    """While the server's warm-up thread loads (or first compiles) the kernels, a run takes
+    the box or the numpy engine (the same numbers); the loading thread itself, and every run
+    once it is done, take the kernels where numba is installed."""
+    import threading
+
+    from rl_core.modelfree import runs
+
+    _, update = box_and_update("sarsa")
+    gate, seen = threading.Event(), {}
+    loader = threading.Thread(target=lambda: (seen.update(own=engine.compiled_ready()),
+                                              gate.wait(5)))
+    monkeypatch.setattr(engine, "_LOADING", loader)
+    loader.start()
+    try:
+        assert not engine.compiled_ready()
+        assert runs.lockstep_from(update) == LOCKSTEP_RUNS
+    finally:
+        gate.set()
+        loader.join()
+    assert seen["own"] == engine.COMPILED
+    monkeypatch.setattr(engine, "_LOADING", None)
+    assert engine.compiled_ready() == engine.COMPILED
+    assert runs.lockstep_from(update) == (COMPILED_RUNS if engine.COMPILED else LOCKSTEP_RUNS)
+
+
+def test_the_warm_up_thread_marks_the_kernels_loading_until_it_is_done():
+    thread = engine.warm_in_background()
+    assert thread.name == "warm-kernel"
+    thread.join(120)
+    assert engine._LOADING is None and engine.compiled_ready() == engine.COMPILED
