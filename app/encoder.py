@@ -30,6 +30,11 @@ import numpy as np
 
 from rl_core.core.snapshot import Snapshot
 
+try:  # the compiled writer of the tables' digits (app/digits.py), where numba is installed
+    from app import digits
+except ImportError:  # pragma: no cover (numba is a dependency; a bare install may lack it)
+    digits = None
+
 FULL = 17  # precision that means "no rounding"
 SIGNIFICANT = ("delta",)  # metrics that span orders of magnitude: significant digits
 
@@ -193,6 +198,8 @@ def _tables_bytes(tables: list[np.ndarray], precision: int) -> list[bytes] | Non
     """
     if precision > FAST_DECIMALS or not tables or not all(t.size for t in tables):
         return None
+    if digits is not None and digits.ready():  # the same bytes from one compiled loop
+        return digits.tables_bytes(tables, precision, HEADS)
     x = np.concatenate([t.ravel() for t in tables]) if len(tables) > 1 else tables[0].ravel()
     q = max(precision, 1)  # whole numbers are written 3.0
     k = np.rint(x * 10.0 ** precision) if precision else np.rint(x) * 10.0

@@ -1,11 +1,12 @@
 """The ASGI app: assembles routers, the middleware (app.middleware) and a warm-up."""
 
+import threading
 from contextlib import asynccontextmanager
 
 import anyio
 from fastapi import FastAPI
 
-from app import middleware
+from app import encoder, middleware
 from app.compression import Gzip
 from app.encoder import dumps
 from app.routes import api, classes, health, pages, static, studies, worlds
@@ -20,6 +21,8 @@ def warm_up() -> None:
     that the first student's request does not pay for first-use imports and set-up; the
     compiled kernel of runs in lockstep is loaded beside (a first install compiles it)."""
     lockstep.warm_in_background()  # runs meanwhile take the box or numpy: the same numbers
+    if encoder.digits is not None:  # frames meanwhile get their digits from numpy: the same
+        threading.Thread(target=encoder.digits.warm, name="warm-digits", daemon=True).start()
     run = Run(parse({}, Settings()), Settings())  # the default run: a few frames
     for _ in run.frames():
         pass

@@ -27,6 +27,7 @@ os.environ["RLC_CACHE_MB"] = "0"
 
 import numpy as np  # noqa: E402
 
+from app import encoder  # noqa: E402
 from app.lessons import LESSONS  # noqa: E402
 from app.queries import compare_specs, study_queries  # noqa: E402
 from app.runner import Run, problems  # noqa: E402
@@ -101,6 +102,8 @@ def main() -> None:
           f"target: total < {TOTAL:g} s, first frame < {FIRST:g} s", flush=True)
     print(f"compiled kernel loaded in {lockstep.warm():.2f} s (as a server does at its start)",
           flush=True)
+    if encoder.digits is not None:
+        encoder.digits.warm()  # and the frames' digits writer
     print(f"{'lesson link':62s} {'first s':>8s} {'total s':>8s} {'ref ms':>7s} "
           f"{'total/ref':>9s} {'load':>5s}  ")
     missed = []

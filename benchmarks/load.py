@@ -149,12 +149,17 @@ def in_process(students: int = 20) -> None:
     does, in this process (no server, no sockets): the server's own CPU for a student
     without the serving, and its ratio to the reference (what a regression moves)."""
     sys.path.insert(0, ROOT)
+    from app import encoder
     from app.compression import STREAM_LEVEL, STREAM_MEM_LEVEL
     from app.formats import sse_frames
     from app.runner import Run
     from app.settings import Settings
     from app.spec import parse
+    from rl_core.modelfree import lockstep
 
+    lockstep.warm()  # the compiled kernels and digits, loaded as a server loads them
+    if encoder.digits is not None:
+        encoder.digits.warm()
     settings = Settings()
     ref, best = reference(), float("inf")
     for _ in range(3):

@@ -147,7 +147,7 @@ def test_every_pair_encodes_as_json_would(env, algorithm):
 
 
 @pytest.mark.parametrize("precision", [0, 1, 2, 3, 4, 5])
-def test_a_paced_class_run_encodes_as_json_would(precision):
+def test_a_paced_class_run_encodes_as_json_would(precision, writer):
     # Cliff Sarsa by episode: whole tables, most rows changing, some not (the class's run).
     snaps = snapshots({"env": "gridworld", "preset": "cliff", "algorithm": "sarsa",
                        "episodes": 30, "seed": precision})
@@ -156,7 +156,22 @@ def test_a_paced_class_run_encodes_as_json_would(precision):
         assert fast.encode(snap, i) == dumps(ref.encode(snap, i)), i
 
 
-def test_numbers_are_written_as_repr_writes_them():
+@pytest.fixture(params=["numpy", "compiled"])
+def writer(request, monkeypatch) -> str:
+    """The tables' digits written by numpy, or by the compiled loop (app/digits.py) where
+    numba is installed: the same bytes."""
+    from app import encoder
+
+    if request.param == "numpy":
+        monkeypatch.setattr(encoder, "digits", None)
+    elif encoder.digits is None:
+        pytest.skip("numba is not installed")
+    else:
+        encoder.digits.warm()
+    return request.param
+
+
+def test_numbers_are_written_as_repr_writes_them(writer):
     rng = np.random.default_rng(5)
     special = [0.0, -0.0, 0.00005, -0.00005, 0.00015, 1.23445, 2.675, 9999.99995, 9999.4,
                -9999.99994, 10000.0, 1e15, -1e300, 123456789.0, 0.5, -0.5, 1.0, np.inf,
@@ -219,3 +234,35 @@ def test_int_rows_are_written_as_json_writes_them():
         index = sorted(rng.choice(100, shape[0], replace=False).tolist())
         assert int_rows_json(a, index) == dumps([[i, r] for i, r in zip(
             index, a.tolist(), strict=True)]).decode()
+
+
+def test_the_compiled_digits_are_numpy_s_byte_for_byte(monkeypatch):
+    """Random tables of every shape the frames have, at every fast precision, with the
+    numbers that need care (-0.0, halves, 9999.99995, NaN, inf, 1e15): the compiled writer
+    gives numpy's bytes, or None exactly where numpy's path gives None."""
+    from app import encoder
+
+    if encoder.digits is None:
+        pytest.skip("numba is not installed")
+    encoder.digits.warm()
+    special = np.array([0.0, -0.0, 0.00005, -0.00005, 0.00015, 1.23445, 2.675, 9999.99995,
+                        9999.4, -9999.99994, 10000.0, 0.5, -0.5, 1.0, 5e-5, 4.9999e-5, 1e-4])
+    rng = np.random.default_rng(11)
+    for trial in range(400):
+        tables = []
+        for _ in range(int(rng.integers(1, 6))):
+            shape = ((int(rng.integers(1, 40)),) if rng.random() < 0.5 else
+                     (int(rng.integers(1, 40)), int(rng.integers(1, 5))))
+            a = rng.standard_normal(shape) * 10.0 ** rng.uniform(-6, 4.5)
+            flat = a.reshape(-1)
+            if trial % 3 == 0:
+                flat[:len(special)] = special[:flat.size]
+            if trial % 29 == 0:
+                flat[-1] = [np.nan, np.inf, -np.inf, 1e15][trial % 4]
+            tables.append(a)
+        for precision in range(5):
+            got = encoder.digits.tables_bytes(tables, precision, encoder.HEADS)
+            with monkeypatch.context() as m:
+                m.setattr(encoder, "digits", None)
+                want = _tables_bytes(tables, precision)
+            assert got == want, (trial, precision)
