@@ -14,10 +14,11 @@ COMPRESSIBLE = ("text/", "application/json", "application/x-ndjson", "applicatio
 MIN_SIZE = 256  # a whole body shorter than this goes as it is: gzip's 18 bytes outweigh it
 LEVEL = 6
 # A body sent in messages (a stream) is compressed as it goes, one compressor per stream for
-# its whole life, at a level that costs about a third less CPU than LEVEL for a few per cent
-# more bytes, and a memLevel that holds about half the memory for the same bytes (a class's
-# streams are hundreds of compressors on one worker). Whole bodies keep LEVEL.
-STREAM_LEVEL = 5
+# its whole life, at a level that costs about half the CPU of level 5 (and a third of LEVEL's)
+# for a fifth more bytes at most: on a class's server the CPU runs out long before a
+# classroom's network does. The memLevel holds about half the memory for the same bytes (a
+# class's streams are hundreds of compressors on one worker). Whole bodies keep LEVEL.
+STREAM_LEVEL = 2
 STREAM_MEM_LEVEL = 5
 
 
