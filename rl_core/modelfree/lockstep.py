@@ -458,7 +458,7 @@ def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
         if keep:
             for e in range(shown + 1, until + 1):
                 lanes.run(0, 1, e)
-                ends.append((lanes.q[0].ravel().tolist(), int(lanes.out_length[0, e - 1]),
+                ends.append((lanes.q[0].ravel().copy(), int(lanes.out_length[0, e - 1]),
                              bool(lanes.out_terminated[0, e - 1]), lanes.visits.copy(),
                              lanes.td_error.copy()))
         first = 1 if keep else 0  # with ``keep``, run 0 is through already
@@ -470,8 +470,8 @@ def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
         shown = until
 
 
-def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float], length: int,
-           terminated: bool, total: int, columns: dict[str, np.ndarray],
+def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float] | np.ndarray,
+           length: int, terminated: bool, total: int, columns: dict[str, np.ndarray],
            sums: WindowSums | None, runs: int, overlays: list | tuple = ()) -> Snapshot:
     """Episode ``episode``'s snapshot: run 0's tables then (and its ``overlays``, the
     visits and TD errors, where the kernel counted them), the metrics over the runs (as

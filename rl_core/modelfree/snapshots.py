@@ -131,7 +131,7 @@ class Snapshots:
         return snap
 
 
-def greedy_tables(flat: list[float], mdp: TabularMDP
+def greedy_tables(flat: list[float] | np.ndarray, mdp: TabularMDP
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Q as an array, the greedy policy (ties share it evenly) and V = max_a Q."""
     q = readonly(np.array(flat).reshape(-1, mdp.n_actions), copy=False)

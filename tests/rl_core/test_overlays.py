@@ -240,13 +240,22 @@ def test_td_error_by_hand_on_the_cliff():
     assert first.visits[s, a] == 1 == first.visits.sum()
 
 
-def test_monte_carlo_methods_have_no_td_error_and_lockstep_runs_no_overlays():
+def test_monte_carlo_methods_have_no_td_error_and_lockstep_runs_run_0_s_overlays():
+    """Runs in lockstep show run 0's overlays where the compiled kernel counts them (numba),
+    as a run of one shows its own, and none from the numpy engine."""
+    from rl_core.modelfree import lockstep
+
     for name in MC:
         mdp = random_walk(5) if "prediction" in name else rl_core.make_gridworld("sb-4x4")
         last = run(name, mdp, episodes=5, **({} if "off_policy" in name else {"max_steps": 50}))
         assert last[-1].td_error is None and last[-1].visits is not None
     many = run("q_learning", cliff(), episodes=3, runs=100)
-    assert many[-1].visits is None and many[-1].td_error is None
+    one = run("q_learning", cliff(), episodes=3, runs=1)
+    if lockstep.COMPILED:  # run 0 of the many is the run of one, overlays and all
+        assert np.array_equal(many[-1].visits, one[-1].visits)
+        assert np.array_equal(many[-1].td_error, one[-1].td_error)
+    else:
+        assert many[-1].visits is None and many[-1].td_error is None
 
 
 def test_the_library_result_carries_the_overlays():
