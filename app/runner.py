@@ -65,6 +65,7 @@ class Problems:
     def __init__(self) -> None:
         self._items: OrderedDict[tuple, Any] = OrderedDict()
         self._reads: dict[str, list[tuple[str, ...]]] = {}  # env -> names its builds read
+        self._described: dict[int, tuple[Any, dict]] = {}  # id -> (problem, description)
         self._lock = threading.Lock()
 
     def build(self, environment: Any, values: Mapping[str, Any], settings: Settings) -> Any:
@@ -101,6 +102,22 @@ class Problems:
                     return problem
         return None
 
+    def describe(self, problem: Any) -> dict:
+        """``problem.describe()``, made once for a problem kept here (a class of students on
+        one world asks for it at every run; a 10x10 grid's takes a fraction of a
+        millisecond, a large world's several). Callers do not change it."""
+        with self._lock:
+            found = self._described.get(id(problem))
+            if found is not None and found[0] is problem:
+                return found[1]
+        described = problem.describe()
+        with self._lock:
+            if any(p is problem for p in self._items.values()):  # kept: describe it once
+                self._described[id(problem)] = (problem, described)
+                while len(self._described) > self.MOST:
+                    self._described.pop(next(iter(self._described)))
+        return described
+
     def _keepable(self, problem: Any) -> bool:
         params = getattr(type(problem), "__dataclass_params__", None)
         if params is None or not params.frozen:
@@ -113,6 +130,7 @@ class Problems:
         with self._lock:
             self._items.clear()
             self._reads.clear()
+            self._described.clear()
 
 
 problems = Problems()
@@ -162,7 +180,7 @@ class Run:
         self.alg = ALGORITHMS[spec.algorithm]
         self.problem = build_problem(spec, settings)
         self.options = SimpleNamespace(**spec.values)
-        self.env = self.problem.describe()
+        self.env = problems.describe(self.problem)
         # The algorithm's curves and those its environment adds (an indicator per episode).
         self.curve_list = curves_of(spec.algorithm, self.problem)
         # Blocks where the algorithm makes them (one snapshot for a block of episodes):

@@ -48,3 +48,20 @@ def test_the_store_is_bounded_and_a_kept_problem_runs_as_a_fresh_one():
     run(env="gridworld", preset="cliff", algorithm="sarsa", episodes=1, seed=1)
     shared = run(env="gridworld", preset="cliff", algorithm="sarsa", episodes=5, seed=9)
     assert list(shared.frames()) == fresh
+
+
+def test_a_kept_problem_is_described_once_and_a_new_one_each_time():
+    """Runs of one world share its description (made once: a class of students asks for it at
+    every run); a problem not kept (a new world) is described anew, never another's."""
+    from app.runner import Run, problems
+    from app.settings import Settings
+    from app.spec import parse
+
+    s = Settings()
+    problems.clear()
+    a, b = (Run(parse({"env": "gridworld", "preset": "cliff", "seed": str(i)}, s), s)
+            for i in (1, 2))
+    assert a.problem is b.problem and a.env is b.env
+    assert a.env == a.problem.describe()
+    other = Run(parse({"env": "gridworld", "preset": "windy"}, s), s)
+    assert other.env == other.problem.describe() and other.env != a.env

@@ -412,3 +412,4 @@ def test_a_replay_to_a_client_taking_gzip_is_compressed_once_and_the_same(monkey
               for h in (plain, {"Accept-Encoding": "gzip"}, {"Accept-Encoding": "gzip"})]
     assert result[1].headers["content-encoding"] == "gzip" and len(made) == 2
     assert result[0].content == result[1].content == result[2].content
+
