@@ -1,8 +1,9 @@
 """The digits of a frame's whole tables written by one compiled loop (numba), where it is
-installed: the same bytes as ``app.encoder._tables_bytes`` writes with numpy (which stays the
-reference and the path without numba, or until :func:`warm` has loaded this one), at a fraction
-of its cost: a cliff episode's five tables (720 numbers) in a few microseconds instead of tens
-spent in numpy calls. tests/app/test_encoder.py holds the two to the same bytes.
+installed: the same bytes as ``app.encoder._tables_bytes`` writes with numpy, and the same text
+as ``app.encoder.int_rows_json`` writes for the visits (those stay the reference and the path
+without numba, or until :func:`warm` has loaded these), at a fraction of their cost: a cliff
+episode's float tables 69-81 -> 31-40 us, its visits 42 -> 14 us. tests/app/test_encoder.py
+holds them to the same bytes.
 
 A number rounded to p decimals is k / 10**p for a whole k = rint(x 10**p) (p = 0: rint(x) 10,
 written with one decimal), written as k's sign, its integer part and its q = max(p, 1)
@@ -66,6 +67,67 @@ def write(x, rows, cols, rowed, scale, precision, tq, limit, heads, head_len, ta
     return pos
 
 
+@numba.njit(cache=True, nogil=True)
+def _int(buf, pos, value):  # pragma: no cover (compiled)
+    """``value``'s decimal digits (and sign) into ``buf`` at ``pos``; the position after."""
+    if value < 0:
+        buf[pos] = 45  # -
+        pos += 1
+        value = -value
+    digits, rest = 1, value // 10
+    while rest > 0:
+        digits += 1
+        rest //= 10
+    j = pos + digits - 1
+    for _ in range(digits):
+        buf[j] = 48 + value % 10
+        value //= 10
+        j -= 1
+    return pos + digits
+
+
+@numba.njit(cache=True, nogil=True)
+def write_int_rows(a, index, indexed, buf):  # pragma: no cover (compiled)
+    """The JSON of the rows of the int table ``a`` (with ``indexed``: ``[[index[i],
+    a[i]], ...]``) into ``buf``; its length."""
+    n, m = a.shape
+    buf[0] = 91  # [
+    pos = 1
+    for r in range(n):
+        buf[pos] = 91
+        pos += 1
+        if indexed:
+            pos = _int(buf, pos, index[r])
+            buf[pos], buf[pos + 1] = 44, 91  # ,[
+            pos += 2
+        for c in range(m):
+            pos = _int(buf, pos, a[r, c])
+            if c < m - 1:
+                buf[pos] = 44
+                pos += 1
+        buf[pos] = 93  # ]
+        pos += 1
+        if indexed:
+            buf[pos] = 93
+            pos += 1
+        if r < n - 1:
+            buf[pos] = 44
+            pos += 1
+    buf[pos] = 93
+    return pos + 1
+
+
+def int_rows_json(a: np.ndarray, index: list[int] | None = None) -> str:
+    """``app.encoder.int_rows_json``'s text (the rows of the 2-D int array ``a``, with
+    ``index``: ``[[index[i], a[i]], ...]``), from the compiled loop."""
+    n, m = a.shape
+    rows = np.array(a, dtype=np.int64)  # a fresh C-ordered copy: one compiled signature
+    at = np.array(index if index is not None else (), dtype=np.int64)
+    buf = np.empty(n * (21 * m + 26) + 2, dtype=np.uint8)
+    used = write_int_rows(rows, at, index is not None, buf)
+    return buf[:used].tobytes().decode()
+
+
 def _characters(texts: list[str], width: int) -> tuple[np.ndarray, np.ndarray]:
     """Each text's characters (a row of ``width``, left-aligned) and its length."""
     chars = np.zeros((len(texts), width), dtype=np.uint8)
@@ -100,6 +162,8 @@ def ready() -> bool:
 def warm() -> None:
     """Load the compiled writer (from numba's cache, or compile it once: about a second)."""
     tables_bytes([np.array([[1.5, -0.25]]), np.array([3.0])], 4)
+    int_rows_json(np.array([[1, -2]]), [3])
+    int_rows_json(np.array([[1, 2]]))
     _READY.set()
 
 

@@ -254,6 +254,8 @@ _INT_ROWS: dict[tuple[int, int, bool], str] = {}
 def int_rows_json(a: np.ndarray, index: list[int] | None = None) -> str:
     """What ``dumps`` writes for the rows of the 2-D int array ``a`` (with ``index``: for
     ``[[index[i], a[i]], ...]``), from a %-template kept for the shape."""
+    if digits is not None and digits.ready():  # the same text from one compiled loop
+        return digits.int_rows_json(a, index)
     n, m = a.shape
     key = (n, m, index is not None)
     template = _INT_ROWS.get(key)

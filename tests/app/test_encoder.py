@@ -225,11 +225,13 @@ def test_frames_of_a_run_made_in_blocks_are_its_episodes_one_by_one(every):
     assert list(resumed.frames(after=len(frames) - 2)) == frames[-2:]
 
 
-def test_int_rows_are_written_as_json_writes_them():
+def test_int_rows_are_written_as_json_writes_them(writer):
     from app.encoder import int_rows_json
     rng = np.random.default_rng(1)
-    for shape in ((1, 1), (3, 2), (48, 4), (5, 7)):
-        a = rng.integers(0, 10**7, shape)
+    for shape in ((1, 1), (3, 2), (48, 4), (5, 7), (4, 3)):
+        a = rng.integers(-10**18 if shape == (4, 3) else 0, 10**18 if shape == (4, 3)
+                         else 10**7, shape)
+        a[0, 0] = 0
         assert int_rows_json(a) == dumps(a.tolist()).decode()
         index = sorted(rng.choice(100, shape[0], replace=False).tolist())
         assert int_rows_json(a, index) == dumps([[i, r] for i, r in zip(
