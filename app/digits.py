@@ -128,6 +128,30 @@ def int_rows_json(a: np.ndarray, index: list[int] | None = None) -> str:
     return buf[:used].tobytes().decode()
 
 
+@numba.njit(cache=True, nogil=True)
+def _changed(old, new, out):  # pragma: no cover (compiled)
+    """The rows where the 2-D ``old`` and ``new`` differ (NaN differs from itself, as numpy's
+    ``!=`` says) into ``out``; how many."""
+    n, m = new.shape
+    count = 0
+    for r in range(n):
+        for c in range(m):
+            if old[r, c] != new[r, c]:
+                out[count] = r
+                count += 1
+                break
+    return count
+
+
+def changed_rows(old: np.ndarray, new: np.ndarray) -> list[int]:
+    """``np.flatnonzero`` of the rows where ``old`` and ``new`` (the same shape, 1-D or 2-D)
+    differ, as a list, from one compiled loop."""
+    if new.ndim == 1:
+        old, new = old.reshape(-1, 1), new.reshape(-1, 1)
+    out = np.empty(new.shape[0], dtype=np.int64)
+    return out[:_changed(old, new, out)].tolist()
+
+
 def _characters(texts: list[str], width: int) -> tuple[np.ndarray, np.ndarray]:
     """Each text's characters (a row of ``width``, left-aligned) and its length."""
     chars = np.zeros((len(texts), width), dtype=np.uint8)
@@ -164,6 +188,12 @@ def warm() -> None:
     tables_bytes([np.array([[1.5, -0.25]]), np.array([3.0])], 4)
     int_rows_json(np.array([[1, -2]]), [3])
     int_rows_json(np.array([[1, 2]]))
+    for dtype in (np.float64, np.int64):  # a frame's tables: a snapshot's (read-only) or not
+        a, b = np.zeros((2, 2), dtype=dtype), np.ones((2, 2), dtype=dtype)
+        ro = b.copy()
+        ro.setflags(write=False)
+        for x, y in ((a, b), (a, ro), (ro, a), (ro, ro)):
+            changed_rows(x, y)
     _READY.set()
 
 

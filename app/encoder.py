@@ -215,6 +215,14 @@ def _tables_bytes(tables: list[np.ndarray], precision: int) -> list[bytes] | Non
     return chars.tobytes().translate(None, b"\0").split(b"\n")
 
 
+def _changed_rows(old: np.ndarray, new: np.ndarray) -> list[int]:
+    """The rows where ``old`` and ``new`` (one shape, 1-D or 2-D) differ, in order."""
+    if digits is not None and digits.ready():  # the same rows from one compiled loop
+        return digits.changed_rows(old, new)
+    diff = old != new
+    return np.flatnonzero(diff if new.ndim == 1 else diff.any(axis=1)).tolist()
+
+
 class Table:
     """What the client has of one table (V, pi or Q): the values last sent (``a``)."""
 
@@ -288,11 +296,11 @@ class Counts(Table):
     def whole(self, out: dict, a: np.ndarray) -> None:
         old, self.a = self.a, a
         if old is not None and old.shape == a.shape and a.ndim == 2:
-            moved = np.flatnonzero((old != a).any(axis=1))
-            if not moved.size:
+            moved = _changed_rows(old, a)
+            if not moved:
                 return
-            if moved.size <= max(8, a.shape[0] * 3 // 5):
-                out[self] = f'"d{self.name}":' + int_rows_json(a[moved], moved.tolist())
+            if len(moved) <= max(8, a.shape[0] * 3 // 5):
+                out[self] = f'"d{self.name}":' + int_rows_json(a[moved], moved)
                 return
         out[self] = f'"{self.name}":' + (int_rows_json(a) if a.ndim == 2 and a.size
                                           else dumps(a.tolist()))
@@ -438,8 +446,7 @@ class FrameEncoder:
         for t, a in whole:
             old, t.a = t.a, a
             if old is not None and old.shape == a.shape:
-                diff = old != a
-                moved = np.flatnonzero(diff if a.ndim == 1 else diff.any(axis=1)).tolist()
+                moved = _changed_rows(old, a)
                 if not moved:
                     continue
                 if len(moved) <= max(8, a.shape[0] // 4):

@@ -268,3 +268,30 @@ def test_the_compiled_digits_are_numpy_s_byte_for_byte(monkeypatch):
                 m.setattr(encoder, "digits", None)
                 want = _tables_bytes(tables, precision)
             assert got == want, (trial, precision)
+
+
+def test_the_compiled_changed_rows_are_numpy_s(monkeypatch):
+    """The rows a frame sends as changed: the compiled loop finds numpy's, in order, for 1-D
+    and 2-D tables of floats and ints, read-only or not, a NaN differing from itself."""
+    from app import encoder
+
+    if encoder.digits is None:
+        pytest.skip("numba is not installed")
+    encoder.digits.warm()
+    rng = np.random.default_rng(3)
+    for trial in range(600):
+        shape = ((int(rng.integers(1, 40)),) if trial % 3 == 0 else
+                 (int(rng.integers(1, 40)), int(rng.integers(1, 5))))
+        dtype = np.int64 if trial % 4 == 0 else np.float64
+        old = rng.integers(0, 3, size=shape).astype(dtype)
+        new = old.copy()
+        new[rng.random(shape) < 0.1] += 1
+        if dtype is np.float64 and trial % 5 == 0:
+            old.reshape(-1)[0] = new.reshape(-1)[0] = np.nan
+        for x in (old, new):
+            if rng.random() < 0.5:
+                x.setflags(write=False)
+        got = encoder.digits.changed_rows(old, new)
+        with monkeypatch.context() as m:
+            m.setattr(encoder, "digits", None)
+            assert got == encoder._changed_rows(old, new), trial
