@@ -1,9 +1,9 @@
 """The digits of a frame's whole tables written by one compiled loop (numba), where it is
 installed: the same bytes as ``app.encoder._tables_bytes`` writes with numpy, and the same text
 as ``app.encoder.int_rows_json`` writes for the visits (those stay the reference and the path
-without numba, or until :func:`warm` has loaded these), at a fraction of their cost: a cliff
-episode's float tables 69-81 -> 31-40 us, its visits 42 -> 14 us. tests/app/test_encoder.py
-holds them to the same bytes.
+without numba, or until :func:`warm` has loaded these), at a fraction of their cost: a
+grid world episode's float tables (720 numbers) 69-81 -> 31-40 us, its visits 42 -> 14 us.
+tests/app/test_encoder.py holds them to the same bytes.
 
 A number rounded to p decimals is k / 10**p for a whole k = rint(x 10**p) (p = 0: rint(x) 10,
 written with one decimal), written as k's sign, its integer part and its q = max(p, 1)
