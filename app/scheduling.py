@@ -155,20 +155,22 @@ class LoopCompute:
 
     def _slice(self) -> None:
         heap, t0 = self._heap, time.perf_counter()
-        while heap:
-            *_, fn, future = heapq.heappop(heap)
-            if future.cancelled():  # its stream ended while it waited
-                continue
-            try:
-                future.set_result(fn())
-            except Exception as e:  # handed to the stream, raised there
-                future.set_exception(e)
-            if time.perf_counter() - t0 >= SLICE_SECONDS:
-                break
-        if heap:
-            asyncio.get_running_loop().call_soon(self._slice)  # after what else is ready
-        else:
-            self._scheduled = False
+        try:
+            while heap:
+                *_, fn, future = heapq.heappop(heap)
+                if future.cancelled():  # its stream ended while it waited
+                    continue
+                try:
+                    future.set_result(fn())
+                except Exception as e:  # handed to the stream, raised there
+                    future.set_exception(e)
+                if time.perf_counter() - t0 >= SLICE_SECONDS:
+                    break
+        finally:  # (even if something no stream can take went up: the others go on)
+            if heap:
+                asyncio.get_running_loop().call_soon(self._slice)  # after what else is ready
+            else:
+                self._scheduled = False
 
 
 _loop_computes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
