@@ -24,8 +24,10 @@ from tests.rl_core.test_modelfree_pieces import chain
 SHORT = {"episodes": 3}  # each case cut short: 3 episodes of at most 120 steps
 
 
+@pytest.mark.parametrize("runs", [1, 2])
 @pytest.mark.parametrize("name, make, given", CASES)
-def test_lockstep_is_the_box_over_a_few_episodes(name, make, given, runs=2):
+def test_lockstep_is_the_box_over_a_few_episodes(name, make, given, runs):
+    """Run 0's tables, its overlays (the kernel counts them) and the metrics, as the box's."""
     mdp = make()
     box, update = box_and_update(name)
     short = {**given, **SHORT, "max_steps": min(given.get("max_steps") or 120, 120)}
