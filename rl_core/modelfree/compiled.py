@@ -306,6 +306,36 @@ def es_kernel(until, gamma, limit, first_visit, alpha,
     return 0
 
 
+@jit
+def greedy_kernel(q, n_actions):  # pragma: no cover (compiled)
+    """``snapshots.greedy_tables`` of the flat Q ``q``, the same numbers: Q as (S, A), the
+    greedy policy (every action within 1e-12 of the best shares it) and V = max_a Q."""
+    n = q.shape[0] // n_actions
+    table, pi, v = q.copy().reshape(n, n_actions), np.zeros((n, n_actions)), np.empty(n)
+    for s in range(n):
+        best = table[s, 0]
+        for a in range(1, n_actions):
+            if table[s, a] > best:
+                best = table[s, a]
+        ties = 0
+        for a in range(n_actions):
+            if table[s, a] >= best - 1e-12:
+                ties += 1
+        for a in range(n_actions):
+            if table[s, a] >= best - 1e-12:
+                pi[s, a] = 1 / ties
+        v[s] = best
+    return table, pi, v
+
+
+def greedy_tables(q: np.ndarray, n_actions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``snapshots.greedy_tables`` (the reference) from the kernel: read-only Q, pi and V."""
+    out = greedy_kernel(q, n_actions)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def next_block(buf: np.ndarray, pos: int, end: int, draw) -> int:
     """A run's next block of draws (``draw(BLOCK)``), as its Sampler draws it once the block
     before is used up, after the draws its unfinished step took from the old one (from
@@ -398,4 +428,5 @@ class Lanes:
             lo = run  # the runs before it are through
 
 
-__all__ = ["BLOCK", "Lanes", "es_kernel", "next_block", "td_kernel", "world_arrays"]
+__all__ = ["BLOCK", "Lanes", "es_kernel", "greedy_tables", "next_block", "td_kernel",
+           "world_arrays"]

@@ -429,8 +429,8 @@ def warm() -> float:
         load()
         world = rl_core.make_gridworld("cliff")
         alg = ALGORITHMS["q_learning"]
-        for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):
-            pass
+        for snap in alg.run(world, options(alg.params, runs=2, episodes=1), 0):
+            assert snap.pi is not None  # run 0's greedy tables, from their kernel too
         alg = ALGORITHMS["mc_control_es"]  # and Monte Carlo ES's (control_blocks.py)
         for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):
             pass
@@ -479,8 +479,13 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float] | 
     made: list = []
 
     def tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if not made:
-            made.append(greedy_tables(flat, mdp))
+        if not made:  # the kernel's Q comes as an array: its compiled greedy_tables, the same
+            if isinstance(flat, np.ndarray):
+                from rl_core.modelfree.compiled import greedy_tables as compiled_tables
+
+                made.append(compiled_tables(flat, mdp.n_actions))
+            else:
+                made.append(greedy_tables(flat, mdp))
         return made[0]
 
     fields = {"q": lambda: tables()[0], "pi": lambda: tables()[1], "v": lambda: tables()[2]}

@@ -313,3 +313,25 @@ def test_control_blocks_with_indicators_are_the_box_episode_by_episode(name):
     blocks = list(alg.blocks(mdp, p, 1))
     assert [b.span for b in blocks] == [1] * 12
     same_run(blocks, list(alg.run(mdp, p, 1)))
+
+
+def test_the_kernel_s_greedy_tables_are_the_reference_s():
+    """Run 0's Q, greedy policy and V from the compiled twin of snapshots.greedy_tables:
+    the same numbers (ties within 1e-12 sharing, forbidden actions at -inf), read-only."""
+    if not engine.COMPILED:
+        pytest.skip("numba is not installed")
+    from rl_core.modelfree import compiled
+    from rl_core.modelfree.snapshots import greedy_tables
+
+    mdp = rl_core.make_gridworld("cliff")
+    rng = np.random.default_rng(4)
+    for trial in range(200):
+        q = rng.integers(-2, 3, size=(mdp.n_states, 4)) * [1.0, 0.5, 1e-13][trial % 3]
+        q = q + (rng.normal(size=q.shape) * 1e-13 if trial % 4 == 0 else 0.0)
+        if trial % 5 == 0:
+            q[rng.random(q.shape) < 0.2] = -np.inf
+            q[:, 0] = 0.0
+        want = greedy_tables(q.ravel().tolist(), mdp)
+        got = compiled.greedy_tables(q.ravel().copy(), 4)
+        for x, y in zip(got, want, strict=True):
+            assert np.array_equal(x, y) and x.shape == y.shape and not x.flags.writeable
