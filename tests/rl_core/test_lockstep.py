@@ -330,3 +330,26 @@ def test_the_warm_up_thread_marks_the_kernels_loading_until_it_is_done():
     assert thread.name == "warm-kernel"
     thread.join(120)
     assert engine._LOADING is None and engine.compiled_ready() == engine.COMPILED
+
+
+def test_warm_in_background_marks_its_thread_as_loading_before_it_starts(monkeypatch):
+    """The mark is set before the thread runs (a request arriving at once must not wait for
+    the compile), and only that thread counts as loading."""
+    import threading
+
+    gate, inside = threading.Event(), {}
+
+    def slow_warm():
+        inside["ready"] = engine.compiled_ready()  # the loader itself may use the kernels
+        gate.wait(5)
+
+    monkeypatch.setattr(engine, "warm", slow_warm)
+    monkeypatch.setattr(engine, "_LOADING", None)
+    thread = engine.warm_in_background()
+    try:
+        assert engine._LOADING is thread and thread.daemon
+        assert not engine.compiled_ready()
+    finally:
+        gate.set()
+        thread.join(5)
+    assert inside["ready"] == engine.COMPILED
