@@ -84,16 +84,19 @@ SELECTION: dict[str, list[str]] = {
     "rl_core/dp/": [T + f for f in (
         "test_dp.py", "test_dp_statuses.py", "test_policy_iteration_steps.py",
         "test_explain.py", "test_dp_backup.py", "test_dp_explain.py", "test_gambler.py")],
+    # core, api and envs: each file's own tests and the fast tests written from its survivors
     "rl_core/core/mdp.py": [T + f for f in ("test_mdp.py", "test_mdp_model.py",
                                             "test_view.py")],
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
                                       "test_explain.py", "test_dp_explain.py")],
+    "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py")],
     "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py")],
     "rl_core/__init__.py": [T + "test_api.py"],
     "rl_core/envs/": [T + f for f in (
         "test_env_models.py", "test_environments.py", "test_gym_envs.py",
         "test_gridworld_gym.py", "test_blackjack.py", "test_car_rental.py", "test_gambler.py",
-        "test_world_params.py")],
+        "test_world_params.py", "test_rollout.py", "test_blackjack_model.py",
+        "test_car_rental_model.py", "test_env_declarations.py")],
 }
 # Left out of every selection: each takes a second or more, and mutmut would run it for every
 # mutant it reaches; faster tests pin the same lines (a node id's prefix: every parameter).
