@@ -96,7 +96,8 @@ SELECTION: dict[str, list[str]] = {
         "test_env_models.py", "test_environments.py", "test_gym_envs.py",
         "test_gridworld_gym.py", "test_blackjack.py", "test_car_rental.py", "test_gambler.py",
         "test_world_params.py", "test_rollout.py", "test_blackjack_model.py",
-        "test_car_rental_model.py", "test_env_declarations.py", "test_gym_registration.py")],
+        "test_car_rental_model.py", "test_env_declarations.py", "test_gym_registration.py",
+        "test_gridworld_problems.py")],
 }
 # Left out of every selection: each takes a second or more, and mutmut would run it for every
 # mutant it reaches; faster tests pin the same lines (a node id's prefix: every parameter).
