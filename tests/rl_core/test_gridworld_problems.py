@@ -174,3 +174,39 @@ def test_the_builds_cell_limit_is_the_settings():
     with pytest.raises(WorldProblems, match="over the limit of 5"):
         g.build(v, Limits(max_cells=5))
     assert np.isclose(g.build(v, Limits()).start.sum(), 1.0)
+
+
+def test_a_worlds_own_arguments_are_checked_and_named():
+    with pytest.raises(ValueError) as e:
+        g.GridWorldEnv(preset="cliff", map="SG")
+    assert str(e.value) == "give one of preset or map, not both"
+    for bad in (-0.01, 1.01):
+        with pytest.raises(g.ParamError) as e:
+            g.GridWorldEnv(map="SG", slip=bad)
+        assert e.value.detail() == [{"type": "value_error", "loc": ["query", "slip"],
+                                     "msg": f"slip must be in [0, 1], got {bad}", "input": bad}]
+    with pytest.raises(g.ParamError) as e:
+        g.GridWorldEnv(preset="sb-9x9")
+    assert e.value.detail() == [{"type": "value_error", "loc": ["query", "preset"], "msg":
+                                 "unknown preset 'sb-9x9'; choose from sb-4x4, sb-5x5, cliff, "
+                                 "windy, maze", "input": "sb-9x9"}]
+
+
+def test_given_rewards_replace_the_presets_and_a_bump_is_leaving_the_grid_only():
+    env = g.GridWorldEnv(map="SA../#a.G", step_reward=-2.0, bump_reward=-5.0, goal_reward=7.0,
+                         teleport_rewards={"A": 3.0})
+    assert env.P[1][g.LEFT] == [(1.0, 5, 3.0, False)]  # the teleport's reward, not the step's
+    assert env.P[0][g.UP] == [(1.0, 0, -7.0, False)]  # off the top: a bump
+    assert env.P[0][g.LEFT] == [(1.0, 0, -7.0, False)]  # off the left edge
+    assert env.P[3][g.RIGHT] == [(1.0, 3, -7.0, False)]  # off the right edge
+    assert env.P[7][g.DOWN] == [(1.0, 7, 0.0, True)]  # the goal: absorbing
+    assert env.P[6][g.DOWN] == [(1.0, 6, -7.0, False)]  # off the bottom
+    assert env.P[6][g.RIGHT] == [(1.0, 7, 5.0, True)]  # into the goal: -2 + 7
+    assert env.P[2][g.LEFT] == [(1.0, 1, -2.0, False)]  # into column 0's neighbour: no bump
+    assert env.P[5][g.LEFT] == [(1.0, 5, -7.0, False)]  # into a wall: a bump
+    assert env.P[4][g.UP] == [(1.0, 4, 0.0, True)]  # a wall: absorbing, never entered
+    assert env.P[2][g.DOWN] == [(1.0, 6, -2.0, False)]
+    plain = g.GridWorldEnv(map="S./..", bump_reward=-5.0)
+    assert plain.P[1][g.LEFT] == [(1.0, 0, -1.0, False)]  # into column 0: no bump
+    assert plain.P[0][g.DOWN] == [(1.0, 2, -1.0, False)]  # into the last row: no bump
+    assert plain.P[2][g.LEFT] == [(1.0, 2, -6.0, False)]
