@@ -167,3 +167,42 @@ def test_a_hit_draws_each_card_into_the_hand_it_makes():
     assert (ns[bj.END] == bj.END).all() and t[bj.END].all() and not r[bj.END].any()
     for a in (ns, p, r, t):
         assert not a.flags.writeable
+
+
+def test_states_are_named_and_drawn_as_figure_5_1s_two_panels():
+    """Kills: a state named or placed in the wrong panel, row or column; the natural states
+    or the end misnamed; the panels' titles and marks changed."""
+    names = bj.labels()
+    assert len(names) == bj.N_STATES == 211
+    assert names[bj.state_index(13, 2, True)] == [13, 2, True]
+    assert names[bj.state_index(21, 10, False)] == [21, 10, False] == names[99]
+    assert names[bj.state_index(12, 1, False)] == [12, 1, False] == names[0]
+    assert names[bj.NATURAL0 + 3] == [21, 4, True, "natural"] and names[bj.END] == "end"
+    view = bj.view_options()
+    assert view["panels"] == ["Usable ace", "No usable ace"]
+    assert view["rows"] == [str(x) for x in range(21, 11, -1)]
+    assert view["columns"] == ["A", "2", "3", "4", "5", "6", "7", "8", "9", "10"]
+    assert (view["row_title"], view["column_title"]) == ("player sum", "dealer showing")
+    assert view["marks"] == {"stick": "S", "hit": "H"}
+    cells = view["cells"]
+    assert cells[bj.state_index(21, 1, True)] == [0, 0, 0]
+    assert cells[bj.state_index(12, 10, False)] == [1, 9, 9]
+    assert cells[bj.state_index(15, 6, True)] == [0, 6, 5]
+    assert cells[bj.NATURAL0:] == [None] * 11
+    m = bj.blackjack()
+    assert (m.name, m.view, m.action_labels) == ("blackjack", "panels", ("stick", "hit"))
+    assert m.view_options == view and m.state_labels == names
+
+
+def test_the_books_policy_sticks_only_on_20_or_21():
+    pi = bj.policies()["stick_20"]
+    for s, name in enumerate(bj.labels()[:bj.END]):
+        assert pi[s].tolist() == ([1.0, 0.0] if name[0] >= 20 else [0.0, 1.0]), name
+    assert pi[bj.END].tolist() == [0.5, 0.5] and not pi.flags.writeable
+    assert bj.blackjack().policy("stick_20").tolist() == pi.tolist()
+
+
+def test_a_given_start_is_the_only_start():
+    m = bj.blackjack(13, 2, True)
+    assert m.start[bj.state_index(13, 2, True)] == 1.0 and m.start.sum() == 1.0
+    assert bj.blackjack(21, 10, False).start[99] == 1.0
