@@ -57,6 +57,15 @@ def test_a_locations_day_is_its_requests_then_its_returns(max_cars, req, ret):
     assert p.sum(axis=1) == pytest.approx(np.ones(max_cars + 1), abs=1e-12)
 
 
+def test_an_evening_count_of_probability_zero_has_no_rent_to_average():
+    """Kills: E[rented | e] divided where p(e) = 0 (0/0: NaN, which a backup then multiplies
+    by p = 0 and still gets NaN): from few cars, the returns' tail beyond about 30 cars is 0
+    in floating point."""
+    p, rented = cr.location(30, 0.5, 0.5)
+    assert (p == 0).any() and np.isfinite(rented).all()
+    assert (rented[p == 0] == 0).all()
+
+
 @pytest.mark.parametrize("exercise", [False, True])
 def test_the_model_is_both_locations_days_after_the_move(exercise):
     """Kills: a move applied the wrong way or not clipped at the capacity, a move of cars
@@ -93,8 +102,9 @@ def test_the_model_is_both_locations_days_after_the_move(exercise):
 def test_requests_and_returns_are_read_per_location():
     assert cr.poisson_means("3, 4", "requests") == (3.0, 4.0)
     assert cr.poisson_means("2;1.5", "returns") == (2.0, 1.5)
+    assert cr.poisson_means("0.5,0.01", "returns") == (0.5, 0.01)
     assert cr.poisson_means(f"{cr.MAX_MEAN:g},1", "x") == (cr.MAX_MEAN, 1.0)
-    for bad in ("0,1", f"1,{cr.MAX_MEAN * 1.01}", None, "1,inf"):
+    for bad in ("0,1", f"1,{cr.MAX_MEAN * 1.01}", None, "1,inf", "1", "1,2,3", "a,b"):
         with pytest.raises(cr.ParamError) as e:
             cr.poisson_means(bad, "returns")
         assert e.value.param == "returns" and "up to 100" in e.value.message
@@ -109,7 +119,7 @@ def test_the_build_reads_each_parameter_and_keeps_the_model_within_the_limit():
     m = cr.build(v, Limits())
     same = cr.car_rental.__wrapped__(4, 2, 5.0, 1.0, (2.0, 3.0), (1.0, 2.0), True)
     assert np.array_equal(m.prob, same.prob) and np.array_equal(m.reward, same.reward)
-    assert cr.outcomes(4, 2) == 5**4 * 5
+    assert cr.outcomes(4, 2) == 5**4 * 5 and cr.outcomes(2, 1) == 81 * 3
     # 10**4 entries at max_cars 9, max_move 0: 25 cells' worth exactly is allowed, 24 not
     v9 = {**v, "max_cars": 9, "max_move": 0}
     with pytest.raises(cr.ParamError) as e:
