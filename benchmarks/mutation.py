@@ -687,6 +687,35 @@ EQUIVALENT += [
       for a in ("dtype=None", "")],
 ]
 
+
+# core, api and envs (mut-core): the equivalent mutants of rl_core/core/, rl_core/api.py,
+# rl_core/__init__.py and rl_core/envs/ (core/mdp.py's entries above, with dp's).
+ENVS, GRID = "rl_core/envs/", "rl_core/envs/gridworld.py"
+EQUIVALENT += [
+    *variants(ENVS + "maximization_bias.py", "maximization_bias",
+              "allowed = np.zeros((4, n_actions), dtype=bool)",
+              ["allowed = np.zeros((4, n_actions), dtype=None)",
+               "allowed = np.zeros((4, n_actions), )"],
+              "TabularMDP reads allowed as bool: the float zeros and ones set are the same"),
+    *strict(GRID, "GridWorldEnv._make_mdp", 'for k, ch in zip(self.cell_kinds, "".join('
+            'self.rows), strict=True)),'),
+    Equivalent(GRID, "GridWorldEnv._transitions", "if self.slip > 0:", "if self.slip >= 0:",
+               "with slip 0 the two perpendicular branches have probability 0, and the next "
+               "line drops branches of probability 0"),
+    Equivalent(GRID, "GridWorldEnv._transitions", 'dest = "".join(self.rows).index(ch.lower())',
+               'dest = "".join(self.rows).rindex(ch.lower())',
+               "parse_map allows exactly one destination per teleport: first and last are one"),
+    Equivalent(GRID, "read_rewards", 'where, colon, value = part.partition(":")',
+               'where, colon, value = part.rpartition(":")', "the two differ only for a part "
+               "of two colons or more, refused either way with the same message: a colon left "
+               "in the value (float) or in a coordinate (int)"),
+    Equivalent(ENVS + "car_rental.py", "poisson_means", 'parts = [x.strip() for x in str(text '
+               'or "").replace(";", ",").split(",")]', 'parts = [x.strip() for x in str(text '
+               'or "XXXX").replace(";", ",").split(",")]', "an empty text and XXXX are both "
+               "no numbers: refused with the same message, which quotes the text given"),
+]
+
+
 def selection_key(path: str) -> str:
     keys = [k for k in SELECTION if path == k or (k.endswith("/") and path.startswith(k))]
     if not keys:
