@@ -697,6 +697,7 @@ EQUIVALENT += [
               ["allowed = np.zeros((4, n_actions), dtype=None)",
                "allowed = np.zeros((4, n_actions), )"],
               "TabularMDP reads allowed as bool: the float zeros and ones set are the same"),
+    *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
     *strict(GRID, "GridWorldEnv._make_mdp", 'for k, ch in zip(self.cell_kinds, "".join('
             'self.rows), strict=True)),'),
     Equivalent(GRID, "GridWorldEnv._transitions", "if self.slip > 0:", "if self.slip >= 0:",

@@ -83,3 +83,12 @@ def test_a_grid_without_letters_renders_its_states_name():
     assert env.render() == "state here"
     env.step(0)
     assert env.render() == "state there"
+
+
+def test_p_leaves_out_the_padding_and_a_missing_key_names_itself():
+    env = gym.make("rl_core/RandomWalk-v0").unwrapped
+    assert env.to_mdp().prob[0, 0].tolist() == [1.0, 0.0]  # the end's padding slot
+    assert env.P[0][0] == [(1.0, 0, 0.0, True)]
+    with pytest.raises(KeyError) as e:
+        env.P[7]
+    assert e.value.args == (7,)
