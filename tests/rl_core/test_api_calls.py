@@ -1,0 +1,67 @@
+"""rl_core.api's calls as a script makes them: make's limits and the words of its refusals,
+stream and snapshots one moment at a time unless blocks are asked for, a Result's repr
+without curves, and a Result copied (its __getattr__ before its fields exist)."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+import rl_core
+from rl_core import api
+from rl_core.core import protocol
+from rl_core.core.protocol import Environment, Limits, Param, ParamError
+
+
+@pytest.fixture
+def capped_world():
+    """An environment whose one parameter is capped by a limit (as an algorithm's sweeps
+    are), registered for the test."""
+    env = Environment("capped_test", "Capped", "", "mdp",
+                      (Param("n", "int", 5, "", lo=1, limit="max_sweeps"),),
+                      lambda v, limits: rl_core.make("randomwalk").problem)
+    protocol.register(env)
+    try:
+        yield env
+    finally:
+        del protocol.ENVIRONMENTS["capped_test"]
+
+
+def test_make_checks_a_worlds_values_within_its_limits(capped_world):
+    assert rl_core.make("capped_test", n=3, limits=Limits(max_sweeps=3)).values["n"] == 3
+    with pytest.raises(ParamError) as e:
+        rl_core.make("capped_test", n=4, limits=Limits(max_sweeps=3))
+    assert e.value.param == "n" and "<= 3" in e.value.message
+    # the default above the cap is lowered to it
+    assert rl_core.make("capped_test", limits=Limits(max_sweeps=2)).values["n"] == 2
+
+
+def test_make_says_whose_a_name_is():
+    with pytest.raises(TypeError) as e:
+        rl_core.make("gridworld", alpha=0.5)
+    assert str(e.value).startswith("'alpha' is not a parameter of gridworld; it is an "
+                                   "algorithm's: give it to rl_core.run (its parameters: ")
+
+
+def test_a_stream_and_the_snapshots_are_one_moment_each_unless_blocks_are_asked_for():
+    world = rl_core.make("blackjack")
+    plain = list(rl_core.stream("mc_prediction", world, episodes=300, runs=1))
+    assert len(plain) == 300 and all(s.span == 1 for s in plain)
+    blocks = list(rl_core.stream("mc_prediction", world, episodes=300, runs=1, blocks=True))
+    assert any(s.span > 1 for s in blocks) and sum(s.span for s in blocks) == 300
+    alg = protocol.algorithms()["mc_prediction"]
+    options = protocol.options(alg.params, policy="stick_20", episodes=300, runs=1)
+    snaps = list(api.snapshots(alg, world.problem, options, 0, Limits()))
+    assert len(snaps) == 300 and all(s.span == 1 for s in snaps)
+
+
+def test_a_result_without_curves_says_so_and_copies():
+    result = rl_core.run("value_iteration", rl_core.make("gridworld"), max_sweeps=2)
+    bare = api.Result(result.status, None, None, None, {}, {"iterations": 2}, {},
+                      result.snapshot)
+    assert repr(bare) == f"Result({result.status!r}, iterations=2, curves: none)"
+    assert copy.copy(result).iterations == result.iterations
+    empty = object.__new__(api.Result)  # before its fields are set (as copy does)
+    with pytest.raises(AttributeError, match=r"a Result has no 'iterations' \(its counters: \)"):
+        _ = empty.iterations
