@@ -90,7 +90,7 @@ SELECTION: dict[str, list[str]] = {
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
                                       "test_explain.py", "test_dp_explain.py")],
     "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py")],
-    "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py")],
+    "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py", "test_api_calls.py")],
     "rl_core/__init__.py": [T + "test_api.py"],
     "rl_core/envs/": [T + f for f in (
         "test_env_models.py", "test_environments.py", "test_gym_envs.py",
