@@ -697,6 +697,11 @@ EQUIVALENT += [
               ["allowed = np.zeros((4, n_actions), dtype=None)",
                "allowed = np.zeros((4, n_actions), )"],
               "TabularMDP reads allowed as bool: the float zeros and ones set are the same"),
+    *variants("rl_core/api.py", "run", "alg, options, snaps = _start(algorithm, world, seed, "
+              "params, blocks=True)", [f"alg, options, snaps = _start(algorithm, world, seed, "
+                                       f"params, blocks={x})" for x in ("None", "False")],
+              "a block's moments are the run's own snapshots (test_blocks.py), and run reads "
+              "only the curves, blocks included, and the last moment: only the speed differs"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
     *strict(GRID, "GridWorldEnv._make_mdp", 'for k, ch in zip(self.cell_kinds, "".join('
             'self.rows), strict=True)),'),

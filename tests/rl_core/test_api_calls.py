@@ -65,3 +65,17 @@ def test_a_result_without_curves_says_so_and_copies():
     empty = object.__new__(api.Result)  # before its fields are set (as copy does)
     with pytest.raises(AttributeError, match=r"a Result has no 'iterations' \(its counters: \)"):
         _ = empty.iterations
+
+
+def test_a_result_carries_the_last_overlays_of_its_run():
+    """The overlays as Result documents them: a model-free run's visits summing to its
+    steps and a TD method's |last TD error| per state, an evaluation's greedy policy."""
+    cliff = rl_core.make("gridworld", preset="cliff")
+    q = rl_core.run("q_learning", cliff, episodes=3)
+    assert q.visits.shape == (48, 4) and q.visits.sum() == q.steps
+    assert q.td_error.shape == (48,) and (q.td_error >= 0).all() and q.td_error.any()
+    assert q.greedy is None
+    assert q.visits is q.snapshot.visits and q.td_error is q.snapshot.td_error
+    ev = rl_core.run("policy_evaluation", cliff)
+    assert ev.greedy.shape == (48, 4) and ev.visits is None and ev.td_error is None
+    assert ev.greedy.sum(axis=1) == pytest.approx(1.0)
