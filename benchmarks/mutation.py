@@ -703,6 +703,16 @@ EQUIVALENT += [
               "a block's moments are the run's own snapshots (test_blocks.py), and run reads "
               "only the curves, blocks included, and the last moment: only the speed differs"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
+    *variants(ENVS + "frozenlake.py", "_goal_reachable", "ni, nj = i + di, j + dj",
+              ["ni, nj = i - di, j + dj", "ni, nj = i + di, j - dj"], "the four moves are "
+              "their own mirror images: up and down (left and right) swap, the set is the "
+              "same, and so is the search"),
+    *variants(ENVS + "frozenlake.py", "check_map", "rows = read_map(map, KINDS, max_cells="
+              "max_cells, found=found)", ["rows = read_map(map, KINDS, max_cells=max_cells, "
+                                         "found=None)", "rows = read_map(map, KINDS, "
+                                         "max_cells=max_cells, )"],
+              "found is new and empty here and check_map raises it at once when read_map "
+              "finds a problem: read_map raising its own problems itself is the same error"),
     *strict(GRID, "GridWorldEnv._make_mdp", 'for k, ch in zip(self.cell_kinds, "".join('
             'self.rows), strict=True)),'),
     Equivalent(GRID, "GridWorldEnv._transitions", "if self.slip > 0:", "if self.slip >= 0:",

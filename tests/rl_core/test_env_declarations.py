@@ -83,6 +83,9 @@ def test_a_random_lake_is_gymnasiums_with_its_frozen_share_within_the_cell_limit
     m = fl.frozenlake(random_size=6, random_p=0.5, seed=3)
     assert "".join(m.view_options["editor"]["rows"]) == "".join(
         generate_random_map(size=6, p=0.5, seed=3))
+    default = fl.frozenlake(random_size=8, seed=5)  # Gymnasium's default share frozen: 0.8
+    assert "".join(default.view_options["editor"]["rows"]) == "".join(
+        generate_random_map(size=8, p=0.8, seed=5))
     assert fl.frozenlake(random_size=10, seed=1, max_cells=100).n_states == 100
     with pytest.raises(ValueError, match="random_size 10 makes 100 cells, over the limit of 99"):
         fl.frozenlake(random_size=10, seed=1, max_cells=99)
