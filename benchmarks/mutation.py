@@ -702,6 +702,12 @@ EQUIVALENT += [
                                        f"params, blocks={x})" for x in ("None", "False")],
               "a block's moments are the run's own snapshots (test_blocks.py), and run reads "
               "only the curves, blocks included, and the last moment: only the speed differs"),
+    *[Equivalent("rl_core/api.py", "_start", 'options = SimpleNamespace(**{**world.values, '
+                 '**values, "seed": SEED.check(seed)})', 'options = SimpleNamespace(**{**'
+                 f'world.values, **values, "{x}": SEED.check(seed)}})', "no algorithm reads "
+                 "options.seed: each is given the seed as run's own argument (the key only "
+                 "replaces the world's seed, which its build has read already)")
+      for x in ("XXseedXX", "SEED")],
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
     *variants(ENVS + "frozenlake.py", "_goal_reachable", "ni, nj = i + di, j + dj",
               ["ni, nj = i - di, j + dj", "ni, nj = i + di, j - dj"], "the four moves are "

@@ -44,6 +44,13 @@ def test_make_says_whose_a_name_is():
                                    "algorithm's: give it to rl_core.run (its parameters: ")
 
 
+def test_run_says_which_algorithm_on_which_world_a_name_is_not_a_parameter_of():
+    with pytest.raises(TypeError) as e:
+        rl_core.run("sarsa", rl_core.make("randomwalk"), epsilonn=0.1)
+    assert str(e.value).startswith("'epsilonn' is not a parameter of sarsa on randomwalk; "
+                                   "did you mean epsilon?")
+
+
 def test_a_stream_and_the_snapshots_are_one_moment_each_unless_blocks_are_asked_for():
     world = rl_core.make("blackjack")
     plain = list(rl_core.stream("mc_prediction", world, episodes=300, runs=1))
