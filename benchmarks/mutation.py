@@ -88,7 +88,8 @@ SELECTION: dict[str, list[str]] = {
     "rl_core/core/mdp.py": [T + f for f in ("test_mdp.py", "test_mdp_model.py",
                                             "test_view.py")],
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
-                                      "test_explain.py", "test_dp_explain.py")],
+                                      "test_explain.py", "test_dp_explain.py",
+                                      "test_protocol_pieces.py")],
     "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py")],
     "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py", "test_api_calls.py")],
     "rl_core/__init__.py": [T + "test_api.py"],
@@ -708,6 +709,8 @@ EQUIVALENT += [
                  "options.seed: each is given the seed as run's own argument (the key only "
                  "replaces the world's seed, which its build has read already)")
       for x in ("XXseedXX", "SEED")],
+    *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
+            "values, strict=True))"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
     *variants(ENVS + "frozenlake.py", "_goal_reachable", "ni, nj = i + di, j + dj",
               ["ni, nj = i - di, j + dj", "ni, nj = i + di, j - dj"], "the four moves are "

@@ -1,0 +1,49 @@
+"""rl_core.core.protocol's and explain's small pieces not pinned by test_core_pieces: a
+study's groups, an overlay's description, a closed lower bound in a schema, the registry's
+two tables, a factor's parentheses, an empty WorldProblems's words."""
+
+from __future__ import annotations
+
+import pytest
+
+from rl_core.core import protocol
+from rl_core.core.explain import paren
+from rl_core.core.protocol import Environment, Param, WorldProblems
+
+
+def test_a_study_runs_its_first_value_alone_then_groups_of_at_most_group():
+    assert list(protocol.first_alone([1, 2, 3, 4, 5, 6], 2)) == [[1], [2, 3], [4, 5], [6]]
+    assert list(protocol.first_alone([1, 2, 3], 3)) == [[1], [2, 3]]
+    assert list(protocol.first_alone([7], 4)) == [[7]]
+
+
+def test_an_overlay_describes_itself():
+    o = protocol.Overlay("visits", "visits N(s, a)", "how often each action was taken")
+    assert o.describe() == {"name": "visits", "label": "visits N(s, a)",
+                            "help": "how often each action was taken"}
+
+
+def test_a_closed_lower_bound_is_a_minimum_in_the_schema():
+    assert Param("x", "float", 1.0, "h", lo=0.5).schema() == {
+        "type": "number", "description": "h", "default": 1.0, "minimum": 0.5}
+
+
+def test_register_puts_an_environment_and_an_algorithm_each_in_its_own_table():
+    env = Environment("register_test", "T", "", "mdp", (), lambda v, limits: None)
+    alg = protocol.Algorithm(**{**vars(protocol.algorithms()["td0"]), "name": "register_test"})
+    try:
+        assert protocol.register(env) is env and protocol.register(alg) is alg
+        assert protocol.ENVIRONMENTS["register_test"] is env
+        assert protocol.ALGORITHMS["register_test"] is alg
+    finally:
+        protocol.ENVIRONMENTS.pop("register_test", None)
+        protocol.ALGORITHMS.pop("register_test", None)
+
+
+def test_only_a_negative_factor_is_put_in_parentheses():
+    assert [paren(x) for x in (-0.5, 0.0, 0.5, 2.0)] == ["(\u22120.5)", "0", "0.5", "2"]
+
+
+def test_worldproblems_needs_a_problem():
+    with pytest.raises(ValueError, match="^WorldProblems needs at least one problem$"):
+        WorldProblems([])
