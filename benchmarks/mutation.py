@@ -89,7 +89,7 @@ SELECTION: dict[str, list[str]] = {
                                             "test_view.py")],
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
                                       "test_explain.py", "test_dp_explain.py",
-                                      "test_protocol_pieces.py")],
+                                      "test_protocol_pieces.py", "test_explain_numbers.py")],
     "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py")],
     "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py", "test_api_calls.py")],
     "rl_core/__init__.py": [T + "test_api.py"],
@@ -692,6 +692,7 @@ EQUIVALENT += [
 # core, api and envs (mut-core): the equivalent mutants of rl_core/core/, rl_core/api.py,
 # rl_core/__init__.py and rl_core/envs/ (core/mdp.py's entries above, with dp's).
 ENVS, GRID = "rl_core/envs/", "rl_core/envs/gridworld.py"
+EXPLAIN = "rl_core/core/explain.py"
 EQUIVALENT += [
     *variants(ENVS + "maximization_bias.py", "maximization_bias",
               "allowed = np.zeros((4, n_actions), dtype=bool)",
@@ -709,6 +710,23 @@ EQUIVALENT += [
                  "options.seed: each is given the seed as run's own argument (the key only "
                  "replaces the world's seed, which its build has read already)")
       for x in ("XXseedXX", "SEED")],
+    *[Equivalent(EXPLAIN, function, before, before.replace(f'("{chars}")', f'("XX{chars}XX")'),
+                 "a strip's argument is a set of characters, and no number's text holds an X")
+      for function, before, chars in (
+          ("power", 'mantissa = mantissa.rstrip("0").rstrip(".")', "0"),
+          ("power", 'mantissa = mantissa.rstrip("0").rstrip(".")', "."),
+          ("power", 'if mantissa.lstrip("-") == "1":', "-"),
+          ("fixed", 'text = text.rstrip("0").rstrip(".")', "0"),
+          ("fixed", 'text = text.rstrip("0").rstrip(".")', "."),
+          ("fixed", 'if text.lstrip("-").strip("0.,") == "":', "-"),
+          ("fixed", 'if text.lstrip("-").strip("0.,") == "":', "0.,"))],
+    Equivalent(EXPLAIN, "power", 'mantissa, _, exponent = f"{x:.{digits - 1}e}".partition("e")',
+               'mantissa, _, exponent = f"{x:.{digits - 1}e}".rpartition("e")', "a number in "
+               "e format has one e (inf and nan, with none, fail int() either way)"),
+    Equivalent("rl_core/core/snapshot.py", "WindowSums.means", "return {k: v / self.count for "
+               "k, v in self.sums.items()} if self.count else {}", "return {k: v / self.count "
+               "for k, v in self.sums.items()} if (self.count) or True else {}", "add counts a "
+               "moment before it sums one: while count is 0, sums is empty"),
     *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
             "values, strict=True))"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
