@@ -79,3 +79,19 @@ def test_a_derived_field_reads_its_default_or_computes_its_value_once():
     assert (m.seen, m.plain) == (7, None) and Moment.seen.slot == "_seen"
     m.__dict__["_plain"] = lambda: calls.append(1) or 3.5
     assert (m.plain, m.plain, calls) == (3.5, 3.5, [1])
+
+
+def test_an_editing_declaration_is_what_a_world_editor_reads():
+    from rl_core.core.view import EMPTY, WALL, Editing
+
+    e = Editing("map", (EMPTY, WALL), replaces=("preset",), pairs=(("tp", "tp_to", "AB"),),
+                columns="wind", column_title="wind up", cells="rewards", cells_title="own",
+                numbers=(("slip", 0.0, 1.0, 0.01), ("gamma", 0.5, 1.0, 0.1)))
+    assert e.describe(("S.", ".G"), {"step_reward": -2.0}, {"slip": 0.25}) == {
+        "map": "map", "rows": ["S.", ".G"], "replaces": ["preset"],
+        "paint": [EMPTY.describe(), WALL.describe()],
+        "pairs": [{"source": "tp", "target": "tp_to", "chars": "AB"}],
+        "columns": "wind", "column_title": "wind up", "cells": "rewards", "cells_title": "own",
+        "numbers": [{"name": "slip", "min": 0.0, "max": 1.0, "step": 0.01, "value": 0.25},
+                    {"name": "gamma", "min": 0.5, "max": 1.0, "step": 0.1, "value": None}],
+        "world": {"step_reward": -2.0}}
