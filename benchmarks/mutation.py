@@ -692,7 +692,7 @@ EQUIVALENT += [
 # core, api and envs (mut-core): the equivalent mutants of rl_core/core/, rl_core/api.py,
 # rl_core/__init__.py and rl_core/envs/ (core/mdp.py's entries above, with dp's).
 ENVS, GRID = "rl_core/envs/", "rl_core/envs/gridworld.py"
-EXPLAIN = "rl_core/core/explain.py"
+EXPLAIN, PROTOCOL = "rl_core/core/explain.py", "rl_core/core/protocol.py"
 EQUIVALENT += [
     *variants(ENVS + "maximization_bias.py", "maximization_bias",
               "allowed = np.zeros((4, n_actions), dtype=bool)",
@@ -727,6 +727,23 @@ EQUIVALENT += [
                "k, v in self.sums.items()} if self.count else {}", "return {k: v / self.count "
                "for k, v in self.sums.items()} if (self.count) or True else {}", "add counts a "
                "moment before it sums one: while count is 0, sums is empty"),
+    Equivalent(PROTOCOL, "per_run_window", "text = PER_RUN_WINDOW.check(getattr(p, "
+               "PER_RUN_WINDOW.name, PER_RUN_WINDOW.default))", "text = PER_RUN_WINDOW.check("
+               "getattr(p, PER_RUN_WINDOW.name, None))", "PER_RUN_WINDOW's default is None"),
+    Equivalent(PROTOCOL, "per_run_window", 'first, _, last = text.partition(":")',
+               'first, _, last = text.rpartition(":")', "they differ only for two colons or "
+               "more, and int() refuses the part holding the second either way"),
+    Equivalent(PROTOCOL, "number", "if float(x).is_integer() and abs(x) < 1e16:",
+               "if float(x).is_integer() and abs(x) < 1e+16:", "1e+16 is 1e16"),
+    *variants(PROTOCOL, "number", 'return f"{x:g}" if 1e-4 <= abs(x) < 1e16 else f"{x:.3g}"',
+              ['return f"{x:g}" if 1e-4 <= abs(x) < 1e+16 else f"{x:.3g}"',
+               'return f"{x:g}" if 1e-4 < abs(x) < 1e16 else f"{x:.3g}"',
+               'return f"{x:g}" if 1e-4 <= abs(x) <= 1e16 else f"{x:.3g}"'],
+              "1e+16 is 1e16; at the bounds themselves both formats write the same, 0.0001 "
+              "and 1e+16"),
+    Equivalent(PROTOCOL, "_book_order", "return (numbers or [99], alg.name)",
+               "return (numbers or [100], alg.name)", "the book's sections are chapters 2 to "
+               "6: an algorithm without one (Thompson sampling) sorts after them either way"),
     *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
             "values, strict=True))"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),

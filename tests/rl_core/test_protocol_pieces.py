@@ -47,3 +47,32 @@ def test_only_a_negative_factor_is_put_in_parentheses():
 def test_worldproblems_needs_a_problem():
     with pytest.raises(ValueError, match="^WorldProblems needs at least one problem$"):
         WorldProblems([])
+
+
+def test_the_algorithms_are_listed_in_the_books_section_order_then_the_rest():
+    assert list(protocol.algorithms()) == [
+        "epsilon_greedy", "ucb", "gradient_bandit",  # 2.3, 2.7, 2.8
+        "policy_evaluation", "policy_iteration", "value_iteration",  # 4.1, 4.3, 4.4
+        "modified_policy_iteration", "mc_prediction", "mc_control_es", "mc_control",  # 4.6-5.4
+        "mc_off_policy_prediction", "mc_off_policy_control", "td0", "sarsa",  # 5.6-6.4
+        "q_learning", "expected_sarsa", "double_q_learning",  # 6.5, 6.6, 6.7
+        "thompson"]  # beyond the book
+
+
+def test_load_imports_every_environment_and_algorithm_module(monkeypatch):
+    before = (dict(protocol.ENVIRONMENTS), dict(protocol.ALGORITHMS))
+    monkeypatch.setattr(protocol, "_loaded", False)
+    protocol.load()
+    assert protocol._loaded is True
+    assert (protocol.ENVIRONMENTS, protocol.ALGORITHMS) == before
+
+
+def test_a_curves_unknown_live_rule_is_refused_by_name():
+    with pytest.raises(ValueError) as e:
+        protocol.Curve("delta", "change", "sweep", live="guess")
+    assert str(e.value) == "Curve delta: live='guess' is none of ('max_abs_change',)"
+
+
+def test_a_number_far_from_1_keeps_three_significant_digits():
+    assert protocol.number(1.23456e-5) == "1.23e-05" and protocol.number(0.123456) == "0.123456"
+    assert protocol.number(2.5e16) == "2.5e+16"
