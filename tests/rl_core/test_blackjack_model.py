@@ -37,6 +37,18 @@ def cold_caches():
     bj.dealer_final.cache_clear()
 
 
+def play_out(hands: dict, stops) -> None:
+    """Deal cards to ``hands`` ((hard total, ace) -> probability) a card at a time, in
+    increasing hard total, until ``stops(hard, ace, p)`` takes the hand (returns True)."""
+    for hard in range(2, 32):
+        for ace in (False, True):
+            p = hands.pop((hard, ace), 0.0)
+            if p and not stops(hard, ace, p):
+                for c in CARDS:
+                    hands[(hard + c, ace or c == 1)] += p * card_p(c)
+    assert not hands
+
+
 def dealer(showing: int) -> dict:
     """The dealer's final count (17-21, "bust") or "natural", breadth first by hard total."""
     hands: dict = defaultdict(float)
@@ -46,20 +58,16 @@ def dealer(showing: int) -> dict:
             out["natural"] += card_p(hidden)
         else:
             hands[(showing + hidden, showing == 1 or hidden == 1)] += card_p(hidden)
-    for hard in range(2, 27):
-        for ace in (False, True):
-            p = hands.pop((hard, ace), 0.0)
-            if not p:
-                continue
-            total = count(hard, ace)
-            if total > 21:
-                out["bust"] += p
-            elif total >= 17:
-                out[total] += p
-            else:
-                for c in CARDS:
-                    hands[(hard + c, ace or c == 1)] += p * card_p(c)
-    assert not hands
+
+    def stands(hard: int, ace: bool, p: float) -> bool:
+        total = count(hard, ace)
+        if total > 21:
+            out["bust"] += p
+        elif total >= 17:
+            out[total] += p
+        return total >= 17
+
+    play_out(hands, stands)
     return dict(out)
 
 
@@ -113,19 +121,14 @@ def test_the_first_decision_state_is_the_deal_hitting_below_12():
                     start[bj.NATURAL0 + d - 1] += p
                 else:
                     hands[(c1 + c2, c1 == 1 or c2 == 1)] += p
-        for hard in range(2, 22):
-            for ace in (False, True):
-                p = hands.pop((hard, ace), 0.0)
-                if not p:
-                    continue
-                total = count(hard, ace)
-                if total >= 12:
-                    usable = ace and hard <= 11
-                    start[100 * usable + 10 * (total - 12) + d - 1] += p
-                else:
-                    for c in CARDS:
-                        hands[(hard + c, ace or c == 1)] += p * card_p(c)
-        assert not hands
+
+        def decides(hard: int, ace: bool, p: float, d: int = d) -> bool:
+            total = count(hard, ace)
+            if total >= 12:
+                start[100 * (ace and hard <= 11) + 10 * (total - 12) + d - 1] += p
+            return total >= 12
+
+        play_out(hands, decides)
     got = bj.deal_distribution()
     assert got == pytest.approx(start, abs=1e-15)
     assert got.sum() == pytest.approx(1.0)
