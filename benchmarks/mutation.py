@@ -692,6 +692,7 @@ EQUIVALENT += [
 # core, api and envs (mut-core): the equivalent mutants of rl_core/core/, rl_core/api.py,
 # rl_core/__init__.py and rl_core/envs/ (core/mdp.py's entries above, with dp's).
 ENVS, GRID = "rl_core/envs/", "rl_core/envs/gridworld.py"
+BLACKJACK, CAR = ENVS + "blackjack.py", ENVS + "car_rental.py"
 EXPLAIN, PROTOCOL = "rl_core/core/explain.py", "rl_core/core/protocol.py"
 EQUIVALENT += [
     *variants(ENVS + "maximization_bias.py", "maximization_bias",
@@ -747,6 +748,45 @@ EQUIVALENT += [
     *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
             "values, strict=True))"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
+    *[x for pair in ("d, pd", "c1, p1", "c2, p2", "c, pc") for x in strict(
+        BLACKJACK, "deal_distribution", f"for {pair} in zip(CARDS, CARD_P, strict=True):")],
+    Equivalent(BLACKJACK, "stick_outcomes", 'score = 0 if final == "bust" else 21 if final == '
+               '"natural" else final', 'score = 1 if final == "bust" else 21 if final == '
+               '"natural" else final', "a player's sum is 12 to 21: above 0 and 1 alike"),
+    Equivalent(BLACKJACK, "build", "given = [name for name in START if v.get(name) is not None]",
+               "given = [name for name in START if v.get(name) is None]", "one or two given "
+               "is one or two missing: the same starts are refused, naming the same first "
+               "missing one"),
+    Equivalent(BLACKJACK, "build", 'f"together; {missing} is missing", None)',
+               'f"together; {missing} is missing", )', "ParamError's value is None by default"),
+    *[Equivalent(CAR, "location", before, after, why) for before, after, why in (
+        ("left = np.arange(n + 1)[:, None]", "left = np.arange(n + 2)[:, None]",
+         "back's extra row (n + 1 cars left) is never read: joint reads rows 0 to n"),
+        ("back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "back = np.where((e >= left) & (e <= n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "column n is overwritten by the next line"),
+        ("back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "back = np.where((e >= left) & (e < n), ret[np.clip(e - left, None, n)], 0.0)",
+         "a negative e - left is where e < left, which np.where masks"),
+        ("back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, None)], 0.0)",
+         "e - left is at most n"),
+        ("joint = rent[:, :, None] * back[np.clip(m - r, 0, n)]  # (m, rented, evening)",
+         "joint = rent[:, :, None] * back[np.clip(m - r, None, n)]  # (m, rented, evening)",
+         "m - r < 0 only where r > m, whose rent is 0"),
+        ("joint = rent[:, :, None] * back[np.clip(m - r, 0, n)]  # (m, rented, evening)",
+         "joint = rent[:, :, None] * back[np.clip(m - r, 0, None)]  # (m, rented, evening)",
+         "m - r is at most n"))],
+    *variants(GRID, "GridWorldEnv.__init__", "rows = parse_map(map, max_cells=max_cells, "
+              "found=found)", ["rows = parse_map(map, max_cells=max_cells, found=None)",
+                               "rows = parse_map(map, max_cells=max_cells, )"],
+              "found is still empty here and raised at once when the map has problems: "
+              "parse_map raising its own is the same error"),
+    *variants(GRID, "GridWorldEnv.__init__", 'self.uniform_start = bool(opts.get('
+              '"uniform_start", False))', ['self.uniform_start = bool(opts.get('
+                                           '"uniform_start", None))', 'self.uniform_start = '
+                                           'bool(opts.get("uniform_start", ))'],
+              "bool(None) is False"),
     *variants(ENVS + "frozenlake.py", "_goal_reachable", "ni, nj = i + di, j + dj",
               ["ni, nj = i - di, j + dj", "ni, nj = i + di, j - dj"], "the four moves are "
               "their own mirror images: up and down (left and right) swap, the set is the "

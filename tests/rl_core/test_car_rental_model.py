@@ -66,6 +66,16 @@ def test_an_evening_count_of_probability_zero_has_no_rent_to_average():
     assert (rented[p == 0] == 0).all()
 
 
+@pytest.mark.parametrize("max_cars, req, ret", [(25, 2.5, 2.5), (21, 1.0, 1.0)])
+def test_a_tails_round_off_never_makes_a_probability_negative(max_cars, req, ret):
+    """Kills: the requests' or the returns' folded tail (1 - the sum of the rest) left
+    unclipped: here it is -2.2e-16 in floating point, and an evening of probability -1e-16
+    follows."""
+    p, rented = cr.location(max_cars, req, ret)
+    assert (p >= 0).all() and np.isfinite(rented).all()
+    assert p.sum(axis=1) == pytest.approx(np.ones(max_cars + 1), abs=1e-12)
+
+
 @pytest.mark.parametrize("exercise", [False, True])
 def test_the_model_is_both_locations_days_after_the_move(exercise):
     """Kills: a move applied the wrong way or not clipped at the capacity, a move of cars
@@ -134,3 +144,7 @@ def test_the_build_reads_each_parameter_and_keeps_the_model_within_the_limit():
     assert (e.value.param, e.value.value) == ("max_move", 5)
     assert e.value.message == "max_move must be at most max_cars (4); got 5"
     cr.build({**v, "max_move": 4}, Limits())
+    for name in ("requests", "returns"):
+        with pytest.raises(cr.ParamError) as e:
+            cr.build({**v, name: "3"}, Limits())
+        assert e.value.param == name and e.value.message.startswith(f"{name} must be")

@@ -210,3 +210,16 @@ def test_given_rewards_replace_the_presets_and_a_bump_is_leaving_the_grid_only()
     assert plain.P[1][g.LEFT] == [(1.0, 0, -1.0, False)]  # into column 0: no bump
     assert plain.P[0][g.DOWN] == [(1.0, 2, -1.0, False)]  # into the last row: no bump
     assert plain.P[2][g.LEFT] == [(1.0, 2, -6.0, False)]
+
+
+def test_a_uniform_start_is_every_cell_an_episode_can_be_in():
+    env = g.GridWorldEnv(map="S#H/C.G", uniform_start=True)
+    assert env.initial_state_distrib.tolist() == [0.5, 0, 0, 0, 0.5, 0]
+    assert not g.GridWorldEnv(map="S.G").uniform_start
+
+
+def test_a_map_without_a_start_or_a_cliff_without_one_to_return_to_is_refused():
+    assert detail(lambda: g.GridWorldEnv(map="..G")) == [
+        entry("map", "the map has no start cell 'S'")]
+    assert detail(lambda: g.GridWorldEnv(map=".C.G", uniform_start=True)) == [
+        entry("map", "a map with cliff cells 'C' needs a start cell 'S' to return to")]
