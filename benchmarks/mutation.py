@@ -748,6 +748,9 @@ EQUIVALENT += [
     *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
             "values, strict=True))"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
+    Equivalent(ENVS + "_gym.py", "_draw", 'return int(np.searchsorted(_cumulative(p), '
+               'rng.random(), side="right"))', "return int(np.searchsorted(_cumulative(p), "
+               "rng.random(), ))", _DRAW),
     *[x for pair in ("d, pd", "c1, p1", "c2, p2", "c, pc") for x in strict(
         BLACKJACK, "deal_distribution", f"for {pair} in zip(CARDS, CARD_P, strict=True):")],
     Equivalent(BLACKJACK, "stick_outcomes", 'score = 0 if final == "bust" else 21 if final == '

@@ -223,3 +223,22 @@ def test_a_map_without_a_start_or_a_cliff_without_one_to_return_to_is_refused():
         entry("map", "the map has no start cell 'S'")]
     assert detail(lambda: g.GridWorldEnv(map=".C.G", uniform_start=True)) == [
         entry("map", "a map with cliff cells 'C' needs a start cell 'S' to return to")]
+
+
+def test_the_problems_left_out_are_counted_under_the_last_listed_ones_parameter():
+    found = g.Findings()
+    for k in range(g.MAX_LISTED - 1):
+        found.add("map", f"map problem {k}")
+    for k in range(4):
+        found.add("wind", f"wind problem {k}")
+    with pytest.raises(WorldProblems) as e:
+        found.raise_any()
+    assert e.value.problems()[-2:] == [
+        {"parameter": "wind", "cell": None, "message": "wind problem 0"},
+        {"parameter": "wind", "cell": None, "message": "and 3 more problems like these"}]
+
+
+def test_a_start_from_which_no_episode_can_end_is_named():
+    assert detail(lambda: g.GridWorldEnv(map="S.#/##G", require_end=True)) == [entry(
+        "map", "no episode can end from the start at (row 0, column 0): no goal 'G' or hole "
+        "'H' can be reached from it", None, (0, 0))]

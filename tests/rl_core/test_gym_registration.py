@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from rl_core.core.mdp import from_model
@@ -92,3 +93,32 @@ def test_p_leaves_out_the_padding_and_a_missing_key_names_itself():
     with pytest.raises(KeyError) as e:
         env.P[7]
     assert e.value.args == (7,)
+
+
+def test_the_model_is_built_once_and_the_mask_is_int8():
+    env = gym.make("rl_core/Gambler-v0", goal=4).unwrapped
+    assert env.to_mdp() is env.to_mdp()
+    _, info = env.reset(seed=0)
+    assert info["action_mask"].dtype == np.int8 and info["action_mask"].tolist() == [1, 1]
+
+
+def test_an_envs_parameters_are_checked_within_the_default_limits():
+    from rl_core.core import protocol
+    from rl_core.core.protocol import Environment, Limits, Param, ParamError
+
+    env = Environment("capped_gym_test", "Capped", "", "mdp",
+                      (Param("n", "int", 5, "", lo=1, limit="max_sweeps"),),
+                      lambda v, limits: from_model({0: {0: [(1.0, 0, 0.0, True)]}},
+                                                   start=[1.0], action_labels=("go",)))
+    protocol.register(env)
+
+    class Capped(_gym.RegistryEnv):
+        environment = "capped_gym_test"
+
+    try:
+        assert Capped(n=Limits.max_sweeps).to_mdp().n_states == 1
+        with pytest.raises(ParamError) as e:
+            Capped(n=Limits.max_sweeps + 1)
+        assert e.value.param == "n"
+    finally:
+        del protocol.ENVIRONMENTS["capped_gym_test"]
