@@ -747,6 +747,13 @@ EQUIVALENT += [
                "6: an algorithm without one (Thompson sampling) sorts after them either way"),
     *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
             "values, strict=True))"),
+    *variants("rl_core/api.py", "settle", "close = difflib.get_close_matches(name, names, n=1)",
+              ["close = difflib.get_close_matches(name, names, )",
+               "close = difflib.get_close_matches(name, names, n=2)"],
+              "get_close_matches lists the best match first, and only close[0] is read"),
+    Equivalent("rl_core/api.py", "capped", "default = p.default if p.default is None or "
+               "p.default <= hi else hi", "default = p.default if p.default is None or "
+               "p.default < hi else hi", "a default equal to hi becomes hi: the same"),
     *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
     Equivalent(ENVS + "_gym.py", "_draw", 'return int(np.searchsorted(_cumulative(p), '
                'rng.random(), side="right"))', "return int(np.searchsorted(_cumulative(p), "

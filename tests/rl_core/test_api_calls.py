@@ -86,3 +86,32 @@ def test_a_result_carries_the_last_overlays_of_its_run():
     ev = rl_core.run("policy_evaluation", cliff)
     assert ev.greedy.shape == (48, 4) and ev.visits is None and ev.td_error is None
     assert ev.greedy.sum(axis=1) == pytest.approx(1.0)
+
+
+def test_a_limit_lowers_a_higher_maximum_never_a_lower_one_nor_a_default_within():
+    p = Param("n", "int", 5, "", lo=1, hi=10, limit="max_sweeps")
+    assert (api.capped(p, Limits(max_sweeps=100)).hi, api.capped(p, Limits(max_sweeps=100))
+            .default) == (10, 5)
+    assert (api.capped(p, Limits(max_sweeps=3)).hi, api.capped(p, Limits(max_sweeps=3))
+            .default) == (3, 3)
+
+
+def test_a_name_close_to_none_gets_no_hint_and_a_whole_number_is_an_int():
+    with pytest.raises(TypeError) as e:
+        rl_core.make("gridworld", zzz=1)
+    assert str(e.value) == ("'zzz' is not a parameter of gridworld (its parameters: preset, "
+                            "map, slip, step_reward, wind, goal_reward, hole_reward, "
+                            "cliff_reward, penalty_reward, bump_reward, rewards, seed)")
+    import numpy as np
+
+    got = api.settle((Param("n", "int", 1, ""), Param("x", "float", 0.5, "")),
+                     {"n": np.int64(3), "x": np.float32(0.25)}, Limits(), whose="t")
+    assert got == {"n": 3, "x": 0.25} and type(got["n"]) is int and type(got["x"]) is float
+
+
+def test_an_algorithm_for_another_kind_of_problem_is_refused_with_the_ones_that_fit():
+    with pytest.raises(ParamError) as e:
+        rl_core.run("value_iteration", rl_core.make("bandit"))
+    assert (e.value.param, e.value.value) == ("algorithm", "value_iteration")
+    assert e.value.message == ("value_iteration does not apply to bandit; choose from "
+                               "epsilon_greedy, ucb, gradient_bandit, thompson")
