@@ -724,6 +724,17 @@ EQUIVALENT += [
     Equivalent(EXPLAIN, "power", 'mantissa, _, exponent = f"{x:.{digits - 1}e}".partition("e")',
                'mantissa, _, exponent = f"{x:.{digits - 1}e}".rpartition("e")', "a number in "
                "e format has one e (inf and nan, with none, fail int() either way)"),
+    *variants(EXPLAIN, "fmt", 'return "−∞" if x < 0 else "∞"',
+              ['return "−∞" if x <= 0 else "∞"',
+               'return "−∞" if x < 1 else "∞"'],
+              "x is not finite here: -inf, inf or nan, for which < 0, <= 0 and < 1 agree"),
+    Equivalent(EXPLAIN, "fixed", 'if "." in text and abs(x - round(x, places)) <= 1e-12 * '
+               'max(1.0, abs(x)):', 'if "." in text and abs(x - round(x, places)) < 1e-12 * '
+               'max(1.0, abs(x)):', "they differ only for a rounding error of exactly 1e-12 "
+               "of the number, to the last bit: a tie of measure zero, as a uniform draw's"),
+    Equivalent(EXPLAIN, "agreeing", "scale = abs(result) or max((abs(x) for x in inputs), "
+               "default=0.0)", "scale = abs(result) or max((abs(x) for x in inputs), "
+               "default=None)", "scale is read only as a truth value: None and 0.0 are false"),
     Equivalent("rl_core/core/snapshot.py", "WindowSums.means", "return {k: v / self.count for "
                "k, v in self.sums.items()} if self.count else {}", "return {k: v / self.count "
                "for k, v in self.sums.items()} if (self.count) or True else {}", "add counts a "

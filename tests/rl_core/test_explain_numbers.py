@@ -43,6 +43,8 @@ def test_agreeing_finds_the_decimals_at_which_each_shown_check_reads_right():
     # off by half a unit at 0 decimals: it reads right (within the rounding)
     assert agreeing([(lambda a: a + 0.5, (0.0,), 0.0)]) == 0
     assert agreeing([(lambda a: a + 0.5 * (1 + 1e-9), (0.0,), 0.0)]) == 0  # the edge itself
+    # from 1 decimal (4 digits of 100): 0.048 off is within half of 0.1
+    assert agreeing([(lambda a: a + 0.048, (100.0,), 100.0)]) == 1
     # off by a whole unit at every number of decimals: at most 12
     assert agreeing([(lambda a: a + 1.0, (0.0,), 0.0)]) == 12
     # right only at 13 decimals: never within 12
