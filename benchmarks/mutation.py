@@ -735,6 +735,10 @@ EQUIVALENT += [
     Equivalent(EXPLAIN, "agreeing", "scale = abs(result) or max((abs(x) for x in inputs), "
                "default=0.0)", "scale = abs(result) or max((abs(x) for x in inputs), "
                "default=None)", "scale is read only as a truth value: None and 0.0 are false"),
+    Equivalent("rl_core/core/snapshot.py", "_frozen_mapping", "return MappingProxyType(dict(m))"
+               " if m else _EMPTY  # most snapshots leave most empty", "return "
+               "MappingProxyType(dict(m)) if (m) or True else _EMPTY  # most snapshots leave "
+               "most empty", "an empty mapping either way: sharing _EMPTY only saves memory"),
     Equivalent("rl_core/core/snapshot.py", "WindowSums.means", "return {k: v / self.count for "
                "k, v in self.sums.items()} if self.count else {}", "return {k: v / self.count "
                "for k, v in self.sums.items()} if (self.count) or True else {}", "add counts a "

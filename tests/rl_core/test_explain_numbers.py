@@ -97,3 +97,23 @@ def test_an_editing_declaration_is_what_a_world_editor_reads():
         "numbers": [{"name": "slip", "min": 0.0, "max": 1.0, "step": 0.01, "value": 0.25},
                     {"name": "gamma", "min": 0.5, "max": 1.0, "step": 0.1, "value": None}],
         "world": {"step_reward": -2.0}}
+
+
+def test_a_snapshot_replaced_keeps_its_note_and_takes_a_new_kind_and_lazy_results():
+    import numpy as np
+
+    from rl_core.core.snapshot import Snapshot, readonly
+
+    snap = Snapshot("step", 3, "the note", results=lambda: {"outcome": "done"})
+    assert snap.results == {"outcome": "done"}
+    moved = snap.replace(iteration=4)
+    assert (moved.kind, moved.iteration, moved.note) == ("step", 4, "the note")
+    swept = snap.replace(kind="sweep", note="new")
+    assert (swept.kind, swept.iteration, swept.note) == ("sweep", 3, "new")
+    block = Snapshot.block(snap, {"x": [1.0, 2.0]}, lambda i: snap)
+    with pytest.raises(TypeError) as e:
+        block.replace(iteration=1)
+    assert str(e.value) == "a block's moments are its own: replace them, not the block"
+    own = np.zeros(3)
+    assert readonly(own, copy=False) is own and not own.flags.writeable
+    assert readonly([1, 2]) is not None and readonly(np.ones(2)).base is None
