@@ -86,7 +86,7 @@ SELECTION: dict[str, list[str]] = {
         "test_explain.py", "test_dp_backup.py", "test_dp_explain.py", "test_gambler.py")],
     # core, api and envs: each file's own tests and the fast tests written from its survivors
     "rl_core/core/mdp.py": [T + f for f in ("test_mdp.py", "test_mdp_model.py",
-                                            "test_view.py")],
+                                            "test_view.py", "test_mdp_fields.py")],
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
                                       "test_explain.py", "test_dp_explain.py",
                                       "test_protocol_pieces.py", "test_explain_numbers.py")],
@@ -735,6 +735,12 @@ EQUIVALENT += [
     Equivalent(EXPLAIN, "agreeing", "scale = abs(result) or max((abs(x) for x in inputs), "
                "default=0.0)", "scale = abs(result) or max((abs(x) for x in inputs), "
                "default=None)", "scale is read only as a truth value: None and 0.0 are false"),
+    *[Equivalent(MDP, "TabularMDP.__post_init__", line, line.replace("> PROB", ">= PROB"),
+                 "a sum off 1 by exactly PROB_TOLERANCE, to the last bit: a tie of measure "
+                 "zero, as a uniform draw's") for line in (
+        "bad = np.argwhere(np.abs(sums - 1.0) > PROB_TOLERANCE)",
+        "if np.any(start < 0) or abs(start.sum() - 1.0) > PROB_TOLERANCE:",
+        "np.abs(pi0.sum(axis=1) - 1.0) > PROB_TOLERANCE):")],
     Equivalent("rl_core/core/snapshot.py", "_frozen_mapping", "return MappingProxyType(dict(m))"
                " if m else _EMPTY  # most snapshots leave most empty", "return "
                "MappingProxyType(dict(m)) if (m) or True else _EMPTY  # most snapshots leave "
