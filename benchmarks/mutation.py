@@ -90,7 +90,8 @@ SELECTION: dict[str, list[str]] = {
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
                                       "test_explain.py", "test_dp_explain.py",
                                       "test_protocol_pieces.py", "test_explain_numbers.py")],
-    "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py")],
+    "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py",
+                                                "test_rollout_cases.py")],
     "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py", "test_api_calls.py")],
     "rl_core/__init__.py": [T + "test_api.py"],
     "rl_core/envs/": [T + f for f in (
@@ -694,6 +695,7 @@ EQUIVALENT += [
 ENVS, GRID = "rl_core/envs/", "rl_core/envs/gridworld.py"
 BLACKJACK, CAR = ENVS + "blackjack.py", ENVS + "car_rental.py"
 EXPLAIN, PROTOCOL = "rl_core/core/explain.py", "rl_core/core/protocol.py"
+ROLLOUT = "rl_core/core/rollout.py"
 EQUIVALENT += [
     *variants(ENVS + "maximization_bias.py", "maximization_bias",
               "allowed = np.zeros((4, n_actions), dtype=bool)",
@@ -741,6 +743,35 @@ EQUIVALENT += [
         "bad = np.argwhere(np.abs(sums - 1.0) > PROB_TOLERANCE)",
         "if np.any(start < 0) or abs(start.sum() - 1.0) > PROB_TOLERANCE:",
         "np.abs(pi0.sum(axis=1) - 1.0) > PROB_TOLERANCE):")],
+    *variants(ROLLOUT, "_visits_stepped", "return x, moving, t + 1",
+              ["return x, moving, t - 1", "return x, moving, t + 2"], "the steps are read "
+              "only when the chain was cut, which returns from the last line instead"),
+    Equivalent(ROLLOUT, "_visits_stepped", "if moving < SETTLED:", "if moving <= SETTLED:",
+               "a probability still moving of exactly 1e-13, to the last bit: a tie of "
+               "measure zero"),
+    Equivalent(ROLLOUT, "rollout", "elif moving >= SETTLED:", "elif moving > SETTLED:",
+               "a probability still moving of exactly 1e-13, to the last bit: a tie of "
+               "measure zero"),
+    Equivalent(ROLLOUT, "rollout", "index = np.full(mdp.n_states, -1)",
+               "index = np.full(mdp.n_states, -2)", "index is only tested for >= 0 and read "
+               "at transient states"),
+    Equivalent(ROLLOUT, "rollout", "ends_in = np.bincount(dst[done], weights=weight, "
+               "minlength=mdp.n_states)", "ends_in = np.bincount(dst[done], weights=weight, )",
+               "ends_in is read at its positive entries and summed: zeros past the last "
+               "terminal change neither"),
+    *variants(ROLLOUT, "rollout", "pi = np.asarray(pi, dtype=np.float64)",
+              ["pi = np.asarray(pi, dtype=None)", "pi = np.asarray(pi, )"], "pi is compared "
+              "with 0, argmax-ed and multiplied by float probabilities: an int or bool pi "
+              "gives the same numbers"),
+    Equivalent(ROLLOUT, "rollout", 'likely = terminals[np.argsort(-ends_in[terminals], '
+               'kind="stable")]', 'likely = terminals[np.argsort(-ends_in[terminals], '
+               'kind="STABLE")]', "numpy reads the sort kind without regard to case"),
+    *variants(ROLLOUT, "kept", "key = hashlib.blake2b(pi.tobytes(), digest_size=16).digest()",
+              ["key = hashlib.blake2b(pi.tobytes(), ).digest()",
+               "key = hashlib.blake2b(pi.tobytes(), digest_size=17).digest()"],
+              "the key only tells policies apart: 16, 17 or 64 bytes of blake2b alike"),
+    Equivalent(ROLLOUT, "kept", "mine.popitem(last=False)", "mine.popitem(last=None)",
+               "None is false: the oldest goes either way"),
     Equivalent("rl_core/core/snapshot.py", "_frozen_mapping", "return MappingProxyType(dict(m))"
                " if m else _EMPTY  # most snapshots leave most empty", "return "
                "MappingProxyType(dict(m)) if (m) or True else _EMPTY  # most snapshots leave "
