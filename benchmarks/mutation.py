@@ -743,6 +743,13 @@ EQUIVALENT += [
         "bad = np.argwhere(np.abs(sums - 1.0) > PROB_TOLERANCE)",
         "if np.any(start < 0) or abs(start.sum() - 1.0) > PROB_TOLERANCE:",
         "np.abs(pi0.sum(axis=1) - 1.0) > PROB_TOLERANCE):")],
+    *variants(ROLLOUT, "_closure", 'order = np.argsort(src, kind="stable")',
+              ['order = np.argsort(src, kind=None)', 'order = np.argsort(src, )',
+               'order = np.argsort(src, kind="STABLE")'], "the order of a state's edges "
+              "among themselves changes no set of states reached"),
+    Equivalent(ROLLOUT, "_closure", "first = np.searchsorted(src[order], np.arange(n + 1))",
+               "first = np.searchsorted(src[order], np.arange(n + 2))", "first is read at "
+               "frontier states and the next, at most n: an extra last entry is never read"),
     *variants(ROLLOUT, "_visits_stepped", "return x, moving, t + 1",
               ["return x, moving, t - 1", "return x, moving, t + 2"], "the steps are read "
               "only when the chain was cut, which returns from the last line instead"),

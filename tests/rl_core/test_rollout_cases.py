@@ -88,3 +88,22 @@ def test_a_roll_out_is_kept_for_the_same_policy_in_any_dtype_up_to_kept_policies
     for k in range(1, ro.KEPT):  # seven more: the first is still among the eight kept
         ro.kept(m, np.array([[1 - k / 100, k / 100], [1.0, 0.0]]))
     assert ro.kept(m, np.array([[1.0, 0.0], [1.0, 0.0]])) is first
+
+
+def test_a_zero_probability_first_slot_is_no_move_under_a_policy_either():
+    trap = model({0: {0: [(0.0, 2, 0.0, False), (1.0, 1, 1.0, True)]}, 1: {0: END},
+                  2: {0: [(1.0, 2, 0.0, False)]}}, [1.0, 0.0, 0.0])
+    assert ro.reachable(trap, np.array([0]), pi_of(trap)).tolist() == [True, False, False]
+    assert ro.rollout(trap, pi_of(trap))["expected_steps"] == 1.0
+
+
+def test_the_stepped_budget_counts_only_the_policys_possible_moves(monkeypatch):
+    # one move inside (s0 stays, 0.5) under a0; a1's move and a0's empty slot are not the
+    # policy's: a budget of 2 outcome updates is 2 steps, leaving 0.25 moving
+    m = model({0: {0: [(0.5, 0, 0.0, False), (0.5, 1, 0.0, True), (0.0, 0, 0.0, False)],
+                   1: [(1.0, 0, 0.0, False)]}, 1: {0: END, 1: END}}, [1.0, 0.0], actions=2)
+    monkeypatch.setattr(ro, "DENSE_STATES", 0)
+    monkeypatch.setattr(ro, "WORK", 2)
+    assert ro.rollout(m, pi_of(m, 0))["note"] == (
+        "Computed step by step and cut after 2 steps with probability 0.25 still moving: the "
+        "reach probabilities are lower bounds.")
