@@ -84,16 +84,22 @@ SELECTION: dict[str, list[str]] = {
     "rl_core/dp/": [T + f for f in (
         "test_dp.py", "test_dp_statuses.py", "test_policy_iteration_steps.py",
         "test_explain.py", "test_dp_backup.py", "test_dp_explain.py", "test_gambler.py")],
+    # core, api and envs: each file's own tests and the fast tests written from its survivors
     "rl_core/core/mdp.py": [T + f for f in ("test_mdp.py", "test_mdp_model.py",
-                                            "test_view.py")],
+                                            "test_view.py", "test_mdp_fields.py")],
     "rl_core/core/": [T + f for f in ("test_core_pieces.py", "test_api.py", "test_view.py",
-                                      "test_explain.py", "test_dp_explain.py")],
-    "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py")],
+                                      "test_explain.py", "test_dp_explain.py",
+                                      "test_protocol_pieces.py", "test_explain_numbers.py")],
+    "rl_core/core/rollout.py": [T + f for f in ("test_rollout.py", "test_core_pieces.py",
+                                                "test_rollout_cases.py")],
+    "rl_core/api.py": [T + f for f in ("test_api.py", "test_core_pieces.py", "test_api_calls.py")],
     "rl_core/__init__.py": [T + "test_api.py"],
     "rl_core/envs/": [T + f for f in (
         "test_env_models.py", "test_environments.py", "test_gym_envs.py",
         "test_gridworld_gym.py", "test_blackjack.py", "test_car_rental.py", "test_gambler.py",
-        "test_world_params.py")],
+        "test_world_params.py", "test_rollout.py", "test_blackjack_model.py",
+        "test_car_rental_model.py", "test_env_declarations.py", "test_gym_registration.py",
+        "test_gridworld_problems.py")],
 }
 # Left out of every selection: each takes a second or more, and mutmut would run it for every
 # mutant it reaches; faster tests pin the same lines (a node id's prefix: every parameter).
@@ -682,6 +688,202 @@ EQUIVALENT += [
            "dtype=bool))", "dtype=bool"))
       for a in ("dtype=None", "")],
 ]
+
+
+# core, api and envs (mut-core): the equivalent mutants of rl_core/core/, rl_core/api.py,
+# rl_core/__init__.py and rl_core/envs/ (core/mdp.py's entries above, with dp's).
+ENVS, GRID = "rl_core/envs/", "rl_core/envs/gridworld.py"
+BLACKJACK, CAR = ENVS + "blackjack.py", ENVS + "car_rental.py"
+EXPLAIN, PROTOCOL = "rl_core/core/explain.py", "rl_core/core/protocol.py"
+ROLLOUT = "rl_core/core/rollout.py"
+EQUIVALENT += [
+    *variants(ENVS + "maximization_bias.py", "maximization_bias",
+              "allowed = np.zeros((4, n_actions), dtype=bool)",
+              ["allowed = np.zeros((4, n_actions), dtype=None)",
+               "allowed = np.zeros((4, n_actions), )"],
+              "TabularMDP reads allowed as bool: the float zeros and ones set are the same"),
+    *variants("rl_core/api.py", "run", "alg, options, snaps = _start(algorithm, world, seed, "
+              "params, blocks=True)", [f"alg, options, snaps = _start(algorithm, world, seed, "
+                                       f"params, blocks={x})" for x in ("None", "False")],
+              "a block's moments are the run's own snapshots (test_blocks.py), and run reads "
+              "only the curves, blocks included, and the last moment: only the speed differs"),
+    *[Equivalent("rl_core/api.py", "_start", 'options = SimpleNamespace(**{**world.values, '
+                 '**values, "seed": SEED.check(seed)})', 'options = SimpleNamespace(**{**'
+                 f'world.values, **values, "{x}": SEED.check(seed)}})', "no algorithm reads "
+                 "options.seed: each is given the seed as run's own argument (the key only "
+                 "replaces the world's seed, which its build has read already)")
+      for x in ("XXseedXX", "SEED")],
+    *[Equivalent(EXPLAIN, function, before, before.replace(f'("{chars}")', f'("XX{chars}XX")'),
+                 "a strip's argument is a set of characters, and no number's text holds an X")
+      for function, before, chars in (
+          ("power", 'mantissa = mantissa.rstrip("0").rstrip(".")', "0"),
+          ("power", 'mantissa = mantissa.rstrip("0").rstrip(".")', "."),
+          ("power", 'if mantissa.lstrip("-") == "1":', "-"),
+          ("fixed", 'text = text.rstrip("0").rstrip(".")', "0"),
+          ("fixed", 'text = text.rstrip("0").rstrip(".")', "."),
+          ("fixed", 'if text.lstrip("-").strip("0.,") == "":', "-"),
+          ("fixed", 'if text.lstrip("-").strip("0.,") == "":', "0.,"))],
+    Equivalent(EXPLAIN, "power", 'mantissa, _, exponent = f"{x:.{digits - 1}e}".partition("e")',
+               'mantissa, _, exponent = f"{x:.{digits - 1}e}".rpartition("e")', "a number in "
+               "e format has one e (inf and nan, with none, fail int() either way)"),
+    *variants(EXPLAIN, "fmt", 'return "−∞" if x < 0 else "∞"',
+              ['return "−∞" if x <= 0 else "∞"',
+               'return "−∞" if x < 1 else "∞"'],
+              "x is not finite here: -inf, inf or nan, for which < 0, <= 0 and < 1 agree"),
+    Equivalent(EXPLAIN, "fixed", 'if "." in text and abs(x - round(x, places)) <= 1e-12 * '
+               'max(1.0, abs(x)):', 'if "." in text and abs(x - round(x, places)) < 1e-12 * '
+               'max(1.0, abs(x)):', "they differ only for a rounding error of exactly 1e-12 "
+               "of the number, to the last bit: a tie of measure zero, as a uniform draw's"),
+    Equivalent(EXPLAIN, "agreeing", "scale = abs(result) or max((abs(x) for x in inputs), "
+               "default=0.0)", "scale = abs(result) or max((abs(x) for x in inputs), "
+               "default=None)", "scale is read only as a truth value: None and 0.0 are false"),
+    *[Equivalent(MDP, "TabularMDP.__post_init__", line, line.replace("> PROB", ">= PROB"),
+                 "a sum off 1 by exactly PROB_TOLERANCE, to the last bit: a tie of measure "
+                 "zero, as a uniform draw's") for line in (
+        "bad = np.argwhere(np.abs(sums - 1.0) > PROB_TOLERANCE)",
+        "if np.any(start < 0) or abs(start.sum() - 1.0) > PROB_TOLERANCE:",
+        "np.abs(pi0.sum(axis=1) - 1.0) > PROB_TOLERANCE):")],
+    *variants(ROLLOUT, "_closure", 'order = np.argsort(src, kind="stable")',
+              ['order = np.argsort(src, kind=None)', 'order = np.argsort(src, )',
+               'order = np.argsort(src, kind="STABLE")'], "the order of a state's edges "
+              "among themselves changes no set of states reached"),
+    Equivalent(ROLLOUT, "_closure", "first = np.searchsorted(src[order], np.arange(n + 1))",
+               "first = np.searchsorted(src[order], np.arange(n + 2))", "first is read at "
+               "frontier states and the next, at most n: an extra last entry is never read"),
+    *variants(ROLLOUT, "_visits_stepped", "return x, moving, t + 1",
+              ["return x, moving, t - 1", "return x, moving, t + 2"], "the steps are read "
+              "only when the chain was cut, which returns from the last line instead"),
+    Equivalent(ROLLOUT, "_visits_stepped", "if moving < SETTLED:", "if moving <= SETTLED:",
+               "a probability still moving of exactly 1e-13, to the last bit: a tie of "
+               "measure zero"),
+    Equivalent(ROLLOUT, "rollout", "elif moving >= SETTLED:", "elif moving > SETTLED:",
+               "a probability still moving of exactly 1e-13, to the last bit: a tie of "
+               "measure zero"),
+    Equivalent(ROLLOUT, "rollout", "index = np.full(mdp.n_states, -1)",
+               "index = np.full(mdp.n_states, -2)", "index is only tested for >= 0 and read "
+               "at transient states"),
+    Equivalent(ROLLOUT, "rollout", "ends_in = np.bincount(dst[done], weights=weight, "
+               "minlength=mdp.n_states)", "ends_in = np.bincount(dst[done], weights=weight, )",
+               "ends_in is read at its positive entries and summed: zeros past the last "
+               "terminal change neither"),
+    *variants(ROLLOUT, "rollout", "pi = np.asarray(pi, dtype=np.float64)",
+              ["pi = np.asarray(pi, dtype=None)", "pi = np.asarray(pi, )"], "pi is compared "
+              "with 0, argmax-ed and multiplied by float probabilities: an int or bool pi "
+              "gives the same numbers"),
+    Equivalent(ROLLOUT, "rollout", 'likely = terminals[np.argsort(-ends_in[terminals], '
+               'kind="stable")]', 'likely = terminals[np.argsort(-ends_in[terminals], '
+               'kind="STABLE")]', "numpy reads the sort kind without regard to case"),
+    *variants(ROLLOUT, "kept", "key = hashlib.blake2b(pi.tobytes(), digest_size=16).digest()",
+              ["key = hashlib.blake2b(pi.tobytes(), ).digest()",
+               "key = hashlib.blake2b(pi.tobytes(), digest_size=17).digest()"],
+              "the key only tells policies apart: 16, 17 or 64 bytes of blake2b alike"),
+    Equivalent(ROLLOUT, "kept", "mine.popitem(last=False)", "mine.popitem(last=None)",
+               "None is false: the oldest goes either way"),
+    Equivalent("rl_core/core/snapshot.py", "_frozen_mapping", "return MappingProxyType(dict(m))"
+               " if m else _EMPTY  # most snapshots leave most empty", "return "
+               "MappingProxyType(dict(m)) if (m) or True else _EMPTY  # most snapshots leave "
+               "most empty", "an empty mapping either way: sharing _EMPTY only saves memory"),
+    Equivalent("rl_core/core/snapshot.py", "WindowSums.means", "return {k: v / self.count for "
+               "k, v in self.sums.items()} if self.count else {}", "return {k: v / self.count "
+               "for k, v in self.sums.items()} if (self.count) or True else {}", "add counts a "
+               "moment before it sums one: while count is 0, sums is empty"),
+    Equivalent(PROTOCOL, "per_run_window", "text = PER_RUN_WINDOW.check(getattr(p, "
+               "PER_RUN_WINDOW.name, PER_RUN_WINDOW.default))", "text = PER_RUN_WINDOW.check("
+               "getattr(p, PER_RUN_WINDOW.name, None))", "PER_RUN_WINDOW's default is None"),
+    Equivalent(PROTOCOL, "per_run_window", 'first, _, last = text.partition(":")',
+               'first, _, last = text.rpartition(":")', "they differ only for two colons or "
+               "more, and int() refuses the part holding the second either way"),
+    Equivalent(PROTOCOL, "number", "if float(x).is_integer() and abs(x) < 1e16:",
+               "if float(x).is_integer() and abs(x) < 1e+16:", "1e+16 is 1e16"),
+    *variants(PROTOCOL, "number", 'return f"{x:g}" if 1e-4 <= abs(x) < 1e16 else f"{x:.3g}"',
+              ['return f"{x:g}" if 1e-4 <= abs(x) < 1e+16 else f"{x:.3g}"',
+               'return f"{x:g}" if 1e-4 < abs(x) < 1e16 else f"{x:.3g}"',
+               'return f"{x:g}" if 1e-4 <= abs(x) <= 1e16 else f"{x:.3g}"'],
+              "1e+16 is 1e16; at the bounds themselves both formats write the same, 0.0001 "
+              "and 1e+16"),
+    Equivalent(PROTOCOL, "_book_order", "return (numbers or [99], alg.name)",
+               "return (numbers or [100], alg.name)", "the book's sections are chapters 2 to "
+               "6: an algorithm without one (Thompson sampling) sorts after them either way"),
+    *strict("rl_core/core/mistakes.py", "_backup", "return sum(w * q for w, q in zip(weights, "
+            "values, strict=True))"),
+    *variants("rl_core/api.py", "settle", "close = difflib.get_close_matches(name, names, n=1)",
+              ["close = difflib.get_close_matches(name, names, )",
+               "close = difflib.get_close_matches(name, names, n=2)"],
+              "get_close_matches lists the best match first, and only close[0] is read"),
+    Equivalent("rl_core/api.py", "capped", "default = p.default if p.default is None or "
+               "p.default <= hi else hi", "default = p.default if p.default is None or "
+               "p.default < hi else hi", "a default equal to hi becomes hi: the same"),
+    *strict(ENVS + "_gym.py", "_Model.__getitem__", "strict=True))"),
+    Equivalent(ENVS + "_gym.py", "_draw", 'return int(np.searchsorted(_cumulative(p), '
+               'rng.random(), side="right"))', "return int(np.searchsorted(_cumulative(p), "
+               "rng.random(), ))", _DRAW),
+    *[x for pair in ("d, pd", "c1, p1", "c2, p2", "c, pc") for x in strict(
+        BLACKJACK, "deal_distribution", f"for {pair} in zip(CARDS, CARD_P, strict=True):")],
+    Equivalent(BLACKJACK, "stick_outcomes", 'score = 0 if final == "bust" else 21 if final == '
+               '"natural" else final', 'score = 1 if final == "bust" else 21 if final == '
+               '"natural" else final', "a player's sum is 12 to 21: above 0 and 1 alike"),
+    Equivalent(BLACKJACK, "build", "given = [name for name in START if v.get(name) is not None]",
+               "given = [name for name in START if v.get(name) is None]", "one or two given "
+               "is one or two missing: the same starts are refused, naming the same first "
+               "missing one"),
+    Equivalent(BLACKJACK, "build", 'f"together; {missing} is missing", None)',
+               'f"together; {missing} is missing", )', "ParamError's value is None by default"),
+    *[Equivalent(CAR, "location", before, after, why) for before, after, why in (
+        ("left = np.arange(n + 1)[:, None]", "left = np.arange(n + 2)[:, None]",
+         "back's extra row (n + 1 cars left) is never read: joint reads rows 0 to n"),
+        ("back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "back = np.where((e >= left) & (e <= n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "column n is overwritten by the next line"),
+        ("back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "back = np.where((e >= left) & (e < n), ret[np.clip(e - left, None, n)], 0.0)",
+         "a negative e - left is where e < left, which np.where masks"),
+        ("back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, n)], 0.0)",
+         "back = np.where((e >= left) & (e < n), ret[np.clip(e - left, 0, None)], 0.0)",
+         "e - left is at most n"),
+        ("joint = rent[:, :, None] * back[np.clip(m - r, 0, n)]  # (m, rented, evening)",
+         "joint = rent[:, :, None] * back[np.clip(m - r, None, n)]  # (m, rented, evening)",
+         "m - r < 0 only where r > m, whose rent is 0"),
+        ("joint = rent[:, :, None] * back[np.clip(m - r, 0, n)]  # (m, rented, evening)",
+         "joint = rent[:, :, None] * back[np.clip(m - r, 0, None)]  # (m, rented, evening)",
+         "m - r is at most n"))],
+    *variants(GRID, "GridWorldEnv.__init__", "rows = parse_map(map, max_cells=max_cells, "
+              "found=found)", ["rows = parse_map(map, max_cells=max_cells, found=None)",
+                               "rows = parse_map(map, max_cells=max_cells, )"],
+              "found is still empty here and raised at once when the map has problems: "
+              "parse_map raising its own is the same error"),
+    *variants(GRID, "GridWorldEnv.__init__", 'self.uniform_start = bool(opts.get('
+              '"uniform_start", False))', ['self.uniform_start = bool(opts.get('
+                                           '"uniform_start", None))', 'self.uniform_start = '
+                                           'bool(opts.get("uniform_start", ))'],
+              "bool(None) is False"),
+    *variants(ENVS + "frozenlake.py", "_goal_reachable", "ni, nj = i + di, j + dj",
+              ["ni, nj = i - di, j + dj", "ni, nj = i + di, j - dj"], "the four moves are "
+              "their own mirror images: up and down (left and right) swap, the set is the "
+              "same, and so is the search"),
+    *variants(ENVS + "frozenlake.py", "check_map", "rows = read_map(map, KINDS, max_cells="
+              "max_cells, found=found)", ["rows = read_map(map, KINDS, max_cells=max_cells, "
+                                         "found=None)", "rows = read_map(map, KINDS, "
+                                         "max_cells=max_cells, )"],
+              "found is new and empty here and check_map raises it at once when read_map "
+              "finds a problem: read_map raising its own problems itself is the same error"),
+    *strict(GRID, "GridWorldEnv._make_mdp", 'for k, ch in zip(self.cell_kinds, "".join('
+            'self.rows), strict=True)),'),
+    Equivalent(GRID, "GridWorldEnv._transitions", "if self.slip > 0:", "if self.slip >= 0:",
+               "with slip 0 the two perpendicular branches have probability 0, and the next "
+               "line drops branches of probability 0"),
+    Equivalent(GRID, "GridWorldEnv._transitions", 'dest = "".join(self.rows).index(ch.lower())',
+               'dest = "".join(self.rows).rindex(ch.lower())',
+               "parse_map allows exactly one destination per teleport: first and last are one"),
+    Equivalent(GRID, "read_rewards", 'where, colon, value = part.partition(":")',
+               'where, colon, value = part.rpartition(":")', "the two differ only for a part "
+               "of two colons or more, refused either way with the same message: a colon left "
+               "in the value (float) or in a coordinate (int)"),
+    Equivalent(ENVS + "car_rental.py", "poisson_means", 'parts = [x.strip() for x in str(text '
+               'or "").replace(";", ",").split(",")]', 'parts = [x.strip() for x in str(text '
+               'or "XXXX").replace(";", ",").split(",")]', "an empty text and XXXX are both "
+               "no numbers: refused with the same message, which quotes the text given"),
+]
+
 
 def selection_key(path: str) -> str:
     keys = [k for k in SELECTION if path == k or (k.endswith("/") and path.startswith(k))]
