@@ -720,9 +720,29 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
                          f'mutants_dir = "{mutants_dir}"\n'
                          f"only_mutate = {toml_list(files)}\n"
                          f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
-                         'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
-                         'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
+                         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", '
+                         f'"{WARM.stem}"]\n'
+                         f'also_copy = ["app", "templates", "static", "{WARM.name}"]\n',
+                         encoding="utf-8")
+    (repo / WARM.name).write_text(WARM_PLUGIN, encoding="utf-8")
     return missing
+
+
+# mutmut forks each mutant's pytest from one fork server that has collected the tests; numba
+# loads the compiled kernels (compiled.py) in each process on their first call, about 1 s, so
+# the server loads them once (lockstep.warm) and every mutant inherits them.
+WARM = Path("mutation_warm_kernels.py")
+WARM_PLUGIN = '''"""A pytest plugin that benchmarks/mutation.py writes into its copy: at a
+--collect-only run (mutmut's fork server warming up) load the compiled kernels, which the
+mutants' runs inherit."""
+
+
+def pytest_collection_finish(session):
+    if session.config.option.collectonly:
+        from rl_core.modelfree.lockstep import warm
+
+        warm()
+'''
 
 
 ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
