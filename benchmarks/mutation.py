@@ -68,7 +68,7 @@ MODELFREE = [T + f for f in (
     "test_model_free_updates.py", "test_mc_updates.py", "test_learner.py", "test_explain.py",
     "test_defining_lines.py", "test_off_policy.py", "test_blocks.py", "test_td_mc.py",
     "test_study_window.py", "test_lockstep.py", "test_lockstep_steps.py",
-    "test_modelfree_pieces.py")]
+    "test_modelfree_pieces.py", "test_kernel_warm_up.py")]
 SELECTION: dict[str, list[str]] = {
     # Anything not given more precisely below: the fast tests of rl_core.
     "rl_core/": [T],

@@ -47,6 +47,8 @@ def test_the_table_starts_at_q0_absorbing_states_at_zero_forbidden_actions_at_mi
     assert table.v == [3.0, 3.0, 0.0]
     assert table.actions == [[0, 1], [0, 1, 2], [0, 1, 2]]
     assert table.n == [[0, 0, 0]] * 3 and table.returns == [0.0, 0.0, 0.0]
+    # the overlays before any step: no action taken, no TD error yet
+    assert table.visits == [0] * 9 and table.td_error == [0.0, 0.0, 0.0]
     table.n[0][1] = 5
     assert table.n[1] == [0, 0, 0]  # one count per row, not one row shared
 
