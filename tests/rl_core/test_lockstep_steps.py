@@ -16,6 +16,7 @@ from rl_core.core.protocol import ALGORITHMS, options
 from rl_core.core.snapshot import units
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.runs import repeated
 from tests.rl_core.test_lockstep import CASES, CONSTANT, box_and_update, same_run
@@ -311,3 +312,54 @@ def test_control_blocks_with_indicators_are_the_box_episode_by_episode(name):
     blocks = list(alg.blocks(mdp, p, 1))
     assert [b.span for b in blocks] == [1] * 12
     same_run(blocks, list(alg.run(mdp, p, 1)))
+
+
+def test_repeat_gives_many_runs_to_the_method_s_own_engine_and_the_rest_to_the_box():
+    """TD(0)'s ``repeat(td0, many=td_prediction)``, made here (not at the registry's import)
+    so that mutation testing sees this test reach it: from LOCKSTEP_RUNS runs shown by episode
+    the method's engine gets the world, the options, the seed and the window; fewer runs, and
+    steps, go to the box (with the window's per-run means)."""
+    from rl_core.algorithms.td0 import td0
+    from rl_core.modelfree.runs import LOCKSTEP_RUNS, repeat
+
+    calls = []
+
+    def many(mdp, p, seed, window):
+        calls.append((mdp, p, seed, window))
+        yield from engine.td_prediction(mdp, p, seed, window)
+
+    mdp, params = random_walk(), ALGORITHMS["td0"].params + ALGORITHMS["td0"].hidden
+    run = repeat(td0, many=many)
+    for runs, granularity in ((LOCKSTEP_RUNS, "episode"), (3, "episode"),
+                              (LOCKSTEP_RUNS, "step")):
+        p = options(params, runs=runs, episodes=1, alpha=0.1, q0=0.5, granularity=granularity,
+                    per_run_window="1:1", **CONSTANT)
+        calls.clear()
+        got = list(run(mdp, p, 4))
+        assert len(got[-1].results["per_run"]["episode_return"]) == runs
+        if granularity == "step":
+            assert not calls and {s.kind for s in got} == {"step", "episode"}
+        elif runs == LOCKSTEP_RUNS:
+            assert calls == [(mdp, p, 4, (1, 1))]
+        else:
+            assert not calls
+            same_run(got, list(repeated(lambda gen, p=p: td0(mdp, p, gen), runs, 4, (1, 1))))
+
+
+def test_repeat_goes_to_the_engine_from_exactly_lockstep_from_runs():
+    """At the threshold itself (lockstep_from: 2 runs where the kernel runs), the engine's
+    frames (no overlays) and a study side by side (one run of each of 2 values); one run
+    fewer, the box's (its visits)."""
+    from rl_core.modelfree.runs import lockstep_from, repeat
+
+    box, update = box_and_update("q_learning")
+    run = repeat(box, lockstep=update)
+    least = lockstep_from(update)
+    params = ALGORITHMS["q_learning"].params + ALGORITHMS["q_learning"].hidden
+    for runs in (least, least - 1):
+        p = options(params, runs=runs, episodes=1, alpha=0.5, **CONSTANT)
+        assert (list(run(chain(), p, 0))[-1].visits is None) == (runs == least)
+    if least % 2 == 0:
+        p = options(params, runs=least // 2, episodes=1, per_run_window="1:1", **CONSTANT)
+        p.per_value = ("alpha", [0.1, 0.9])
+        assert "per_value" in list(run(chain(), p, 0))[-1].results
