@@ -68,7 +68,7 @@ MODELFREE = [T + f for f in (
     "test_model_free_updates.py", "test_mc_updates.py", "test_learner.py", "test_explain.py",
     "test_defining_lines.py", "test_off_policy.py", "test_blocks.py", "test_td_mc.py",
     "test_study_window.py", "test_lockstep.py", "test_lockstep_steps.py",
-    "test_modelfree_pieces.py", "test_kernel_warm_up.py")]
+    "test_modelfree_pieces.py", "test_kernel_warm_up.py", "test_overlays.py")]
 SELECTION: dict[str, list[str]] = {
     # Anything not given more precisely below: the fast tests of rl_core.
     "rl_core/": [T],
@@ -120,6 +120,13 @@ DESELECT = [
     T + "test_blocks.py::test_blocks_taken_apart_are_the_run_episode_by_episode[blackjack",
     T + "test_study_window.py::test_a_window_gives_per_run_means_where_it_is_declared"
         "[mc_control_es]",
+    # The overlays over Blackjack's hundreds of episodes: the other cases count the same
+    # visits in a few.
+    T + "test_overlays.py::test_control_blocks_count_the_box_s_visits[mc_off_policy_control-mdp2",
+    T + "test_overlays.py::test_off_policy_control_counts_the_steps_its_episodes_took",
+    T + "test_overlays.py::test_mc_prediction_blocks_count_the_box_s_visits[blackjack",
+    T + "test_overlays.py::test_visits_sum_to_the_steps_and_are_the_trajectories_counted"
+        "[mc_control_es-mdp9",
 ]
 
 
