@@ -188,6 +188,19 @@ def test_without_an_exact_value_there_is_no_squared_error():
     assert snaps[-1].results["exact_value"] is None and list(snaps[-1].v) == [7.0, 6.0]
 
 
+def test_a_negative_estimate_is_written_with_the_minus_sign():
+    """The same loop with rewards -1 and -2: G = -7, which the note writes as the book's
+    minus sign (U+2212), not a hyphen."""
+    from rl_core.core.mdp import from_model
+
+    model = {0: {0: [(1.0, 1, -1.0, False)]}, 1: {0: [(1.0, 0, -2.0, False)]}}
+    m = from_model(model, start=[1.0, 0.0], action_labels=("go",))
+    snaps = run(m, sampling="ordinary", policy="random", behaviour="random", episodes=2,
+                max_steps=5)
+    assert [s.note for s in snaps] == [
+        f"Episode {e}: estimate of the start value \u22127.0000" for e in (1, 2)]
+
+
 def test_the_run_is_its_seeds_and_its_snapshots_say_what_they_are():
     """One seed, one run; every snapshot is an episode's, with the target policy as the
     result's policy and no result fields before the last; run 0's table leaves the terminal
