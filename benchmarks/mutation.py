@@ -292,6 +292,11 @@ EQUIVALENT: list[Equivalent] = [
               ["v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=None)",
                "v, n = np.array(agent.v), np.zeros(mdp.n_states, )"],
               "counts in float64 are exact, and divide V the same"),
+    *variants(MF + "blocks.py", "blocked", "visits = np.array(agent.visits, dtype=np.int64)  "
+              "# N(s, a), flat, for the overlay", [
+                  "visits = np.array(agent.visits, dtype=None)  # N(s, a), flat, for the "
+                  "overlay", "visits = np.array(agent.visits, )  # N(s, a), flat, for the "
+                  "overlay"], "numpy 2 makes Python ints int64 on every platform"),
     *variants(MF + "blocks.py", "blocked", "is_live = np.zeros(mdp.n_states, dtype=bool)",
               ["is_live = np.zeros(mdp.n_states, dtype=None)",
                "is_live = np.zeros(mdp.n_states, )"], "read as truth values: 1.0 is True"),
