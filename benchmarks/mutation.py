@@ -200,6 +200,25 @@ EQUIVALENT: list[Equivalent] = [
     *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
                  f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
                  "choose A at the top of each step") for x in ("dtype=None", "")],
+    *variants(LOCKSTEP, "Following.__init__",
+              'self.equiprobable = np.array_equal(pi, mdp.policy("random"))',
+              ["self.equiprobable = None",
+               'self.equiprobable = np.array_equal(None, mdp.policy("random"))',
+               "self.equiprobable = np.array_equal(pi, None)"],
+              "the equiprobable policy drawn from its cumulative 1/n's instead of int(u n): "
+              "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
+    *[Equivalent(LOCKSTEP, "Following.__init__", f'self.actions = np.argsort(~{x}, axis=1, '
+                 'kind="stable")', after.format(x), why)
+      for x in ("mdp.allowed", "keep") for after, why in (
+          ('self.actions = np.argsort(~{}, kind="stable")', "axis -1 is axis 1 of a table"),
+          ('self.actions = np.argsort(~{}, axis=1, kind="STABLE")',
+           "numpy reads the sort kind's name in any case"))],
+    Equivalent(LOCKSTEP, "Following.__init__", "self.actions, 1)", "self.actions, )",
+               "numpy 2's take_along_axis takes the last axis by default: axis 1 here"),
+    Equivalent(LOCKSTEP, "Following.__init__",
+               "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf",
+               "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = None",
+               "None stored in a float array is NaN, and NaN <= u is False as inf <= u is"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "ratios", "return np.where(b > 0, pi / b, 0.0)",

@@ -363,3 +363,51 @@ def test_repeat_goes_to_the_engine_from_exactly_lockstep_from_runs():
         p = options(params, runs=least // 2, episodes=1, per_run_window="1:1", **CONSTANT)
         p.per_value = ("alpha", [0.1, 0.9])
         assert "per_value" in list(run(chain(), p, 0))[-1].results
+
+
+def test_following_draws_a_policy_s_own_outcomes_as_the_box_s_sampler_does():
+    """TD prediction's Following for a policy that is neither equiprobable nor deterministic,
+    with zeros before and between its outcomes (a cumulative sum must skip them): each run's
+    action is the one policies.policy_sampler draws from the same generator."""
+    from rl_core.modelfree import policies
+
+    mdp, runs = chain(), 4
+    pi = np.array([[0.0, 0.3, 0.7], [0.5, 0.0, 0.5], [0.0, 0.0, 1.0]])
+    follow = engine.Following(mdp, pi, engine.Draws(list(range(runs))))
+    boxes = [policies.policy_sampler(pi, Sampler(mdp, np.random.default_rng(r)).uniform)
+             for r in range(runs)]
+    rows, taken = np.arange(runs), set()
+    for step in range(60):
+        s = np.array([(step + r) % 3 for r in range(runs)])
+        got = follow(rows, s).tolist()
+        assert got == [boxes[r](int(s[r])) for r in range(runs)]
+        taken.update(zip(s.tolist(), got, strict=True))
+    assert taken == {(0, 1), (0, 2), (1, 0), (1, 2), (2, 2)}  # every outcome, only those
+
+
+def test_following_keeps_the_allowed_actions_in_order_in_a_wide_row():
+    """20 actions, every third one forbidden (a sort that is not stable reorders the allowed
+    ones of a row this long, numpy's quicksort from 17): the equiprobable policy's k-th
+    allowed action, and a policy's own outcomes, are the box's."""
+    from rl_core.core.mdp import from_model
+    from rl_core.modelfree import policies
+    from rl_core.modelfree.table import Table
+
+    n_a, end = 20, [(1.0, 1, 0.0, True)]
+    model = {0: {a: end for a in range(n_a)}, 1: {a: end for a in range(n_a)}}
+    allowed = np.ones((2, n_a), dtype=bool)
+    allowed[0, ::3] = False
+    mdp = from_model(model, start=[1.0, 0.0], action_labels=[f"a{a}" for a in range(n_a)],
+                     allowed=allowed)
+    skewed = mdp.policy("random").copy()
+    skewed[0] = np.where(allowed[0], np.arange(n_a) + 1.0, 0.0)
+    skewed[0] /= skewed[0].sum()
+    actions = Table(mdp, 0.0, None).actions
+    for pi in (mdp.policy("random"), skewed):
+        follow = engine.Following(mdp, pi, engine.Draws([0, 1]))
+        boxes = [policies.following(pi, mdp, actions,
+                                    Sampler(mdp, np.random.default_rng(r)).uniform)
+                 for r in (0, 1)]
+        got = [follow(np.arange(2), np.zeros(2, dtype=np.intp)).tolist() for _ in range(200)]
+        assert got == [[boxes[0](0), boxes[1](0)] for _ in range(200)]
+        assert {a for pair in got for a in pair} == set(actions[0])
