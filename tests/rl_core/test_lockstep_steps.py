@@ -411,3 +411,17 @@ def test_following_keeps_the_allowed_actions_in_order_in_a_wide_row():
         got = [follow(np.arange(2), np.zeros(2, dtype=np.intp)).tolist() for _ in range(200)]
         assert got == [[boxes[0](0), boxes[1](0)] for _ in range(200)]
         assert {a for pair in got for a in pair} == set(actions[0])
+
+
+def test_a_study_of_more_runs_than_half_the_lanes_runs_one_value_at_a_time():
+    """LANES // runs is 1 from LANES // 2 + 1 runs: each value is then an engine of its own,
+    so a study of three values shows three groups, each value's point as it finishes."""
+    from rl_core.modelfree.runs import repeat
+
+    box, update = box_and_update("sarsa")
+    params = ALGORITHMS["sarsa"].params + ALGORITHMS["sarsa"].hidden
+    p = options(params, runs=engine.LANES // 2 + 1, episodes=1, per_run_window="1:1",
+                **CONSTANT)
+    p.per_value = ("alpha", [0.1, 0.5, 0.9])
+    snaps = list(repeat(box, lockstep=update)(chain(), p, 0))
+    assert [len(s.results["per_value"]) for s in snaps] == [1, 2, 3]
