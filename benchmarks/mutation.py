@@ -219,6 +219,44 @@ EQUIVALENT: list[Equivalent] = [
                "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf",
                "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = None",
                "None stored in a float array is NaN, and NaN <= u is False as inf <= u is"),
+    Equivalent(LOCKSTEP, "Following.__call__", "k[drawn] = ((u * self.count[ss]).astype("
+               "np.intp) if self.equiprobable", "k[drawn] = ((u * self.count[ss]).astype(None) "
+               "if self.equiprobable", "k is an intp array: the floats stored in it are "
+               "truncated as astype(np.intp) truncates them (u n >= 0)"),
+    Equivalent(LOCKSTEP, "Following.__call__", "else (self.cum[ss] <= u[:, None]).sum(axis=1))",
+               "else (self.cum[ss] < u[:, None]).sum(axis=1))", _DRAW),
+    *[Equivalent(LOCKSTEP, "td_prediction", before, after, "td_prediction reads only V "
+                 "from its Table, and episode_snapshot reads neither the MDP, the table nor "
+                 "the policy of its Snapshots") for before, after in (
+        ("table = Table(mdp, p.q0, constant_alpha(p))", "table = Table(mdp, p.q0, None)"),
+        ("table = Table(mdp, p.q0, constant_alpha(p))",
+         "table = Table(mdp, p.q0, constant_alpha(None))"),
+        ("snaps = Snapshots(mdp, table, episodes, pi, None)",
+         "snaps = Snapshots(None, table, episodes, pi, None)"),
+        ("snaps = Snapshots(mdp, table, episodes, pi, None)",
+         "snaps = Snapshots(mdp, None, episodes, pi, None)"),
+        ("snaps = Snapshots(mdp, table, episodes, pi, None)",
+         "snaps = Snapshots(mdp, table, episodes, None, None)"))],
+    *variants(LOCKSTEP, "td_prediction", "v = np.repeat(np.array(table.v, dtype=np.float64)"
+              "[None], runs, axis=0)", [
+                  "v = np.repeat(np.array(table.v, dtype=None)[None], runs, axis=0)",
+                  "v = np.repeat(np.array(table.v, )[None], runs, axis=0)"],
+              "Table.v holds floats (q0 is a float parameter, absorbing states 0.0): numpy "
+              "makes them float64"),
+    *variants(LOCKSTEP, "td_prediction", "counts = None if alpha else np.zeros((runs, "
+              "mdp.n_states), dtype=np.int64)", [
+                  "counts = None if alpha else np.zeros((runs, mdp.n_states), dtype=None)",
+                  "counts = None if alpha else np.zeros((runs, mdp.n_states), )"],
+              "counts in float64 are exact, and 1 / n is the same"),
+    *variants(LOCKSTEP, "td_prediction", "t, g = np.zeros(runs, dtype=np.int64), np.zeros(runs)",
+              ["t, g = np.zeros(runs, dtype=None), np.zeros(runs)",
+               "t, g = np.zeros(runs, ), np.zeros(runs)"],
+              "step counts in float64 are exact and are stored in float64 columns anyway"),
+    Equivalent(LOCKSTEP, "td_prediction",
+               "if len(waiting) >= AHEAD and rows.size and rows[0] == 0:",
+               "if len(waiting) > AHEAD and rows.size and rows[0] == 0:",
+               "holding run 0 back bounds the tables kept for it (memory); every snapshot is "
+               "yielded in episode order either way"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "ratios", "return np.where(b > 0, pi / b, 0.0)",

@@ -161,7 +161,7 @@ def test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box(kind):
     (random_walk, dict(alpha=0.1, q0=0.5, episodes=100, **CONSTANT)),
     # batch updating (S&B 6.3): each run's batch swept to its fixed point after each episode
     (random_walk, dict(alpha=0.001, q0=0.5, episodes=40, batch=True, **CONSTANT)),
-    (random_walk, dict(q0=0.5, episodes=40)),  # 1/n step sizes
+    (random_walk, dict(q0=0.5, episodes=40, alpha_schedule="1/n")),  # 1/n step sizes
     (blackjack, dict(episodes=300, policy="stick_20")),  # pi's own draws, several starts
     (maximization_bias, dict(alpha=0.1, episodes=100, **CONSTANT)),  # noise, indicators
     (lambda: rl_core.make_gridworld("cliff"), dict(alpha=0.5, episodes=5, max_steps=30,

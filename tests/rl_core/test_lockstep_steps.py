@@ -425,3 +425,30 @@ def test_a_study_of_more_runs_than_half_the_lanes_runs_one_value_at_a_time():
     p.per_value = ("alpha", [0.1, 0.5, 0.9])
     snaps = list(repeat(box, lockstep=update)(chain(), p, 0))
     assert [len(s.results["per_value"]) for s in snaps] == [1, 2, 3]
+
+
+def test_td_prediction_in_lockstep_with_1_over_n_a_wall_and_no_exact_values_is_the_box():
+    """TD(0) in lockstep against its box on worlds the book cases miss: 1/n step sizes (the
+    engine's own visit counts), a wall (absorbing, never entered: not a live state of the RMS
+    error), and a policy that never ends (no v_pi: no RMS error at all)."""
+    from rl_core.algorithms.td0 import td0
+    from rl_core.core.mdp import from_model
+
+    end = [(1.0, 2, 0.0, True)]
+    wall = [(1.0, 3, 0.0, True)]
+    walled = from_model({0: {0: [(0.5, 1, 1.0, False), (0.5, 2, 0.0, True)]},
+                         1: {0: [(0.5, 0, 0.0, False), (0.5, 2, 2.0, True)]},
+                         2: {0: end}, 3: {0: wall}},
+                        start=[1.0, 0.0, 0.0, 0.0], action_labels=("go",))
+    assert walled.absorbing.tolist() == [False, False, True, True]
+    assert walled.terminal.tolist() == [False, False, True, False]
+    loop = from_model({0: {0: [(1.0, 1, 1.0, False)]}, 1: {0: [(1.0, 0, 2.0, False)]}},
+                      start=[1.0, 0.0], action_labels=("go",))
+    params = ALGORITHMS["td0"].params
+    for mdp, given in ((walled, {"alpha_schedule": "1/n", "gamma": 0.9}),
+                       (walled, {"alpha": 0.3, **CONSTANT}),
+                       (loop, {"alpha": 0.3, "max_steps": 5, "gamma": 1.0, **CONSTANT})):
+        p = options(params, runs=3, episodes=4, **given)
+        got = list(engine.td_prediction(mdp, p, 2))
+        same_run(got, list(repeated(lambda gen, p=p, mdp=mdp: td0(mdp, p, gen), 3, 2)))
+        assert ("rms_error" in got[-1].metrics) == (mdp is walled)
