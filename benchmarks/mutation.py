@@ -789,7 +789,7 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
                          f'mutants_dir = "{mutants_dir}"\n'
                          f"only_mutate = {toml_list(files)}\n"
                          f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
-                         "timeout_multiplier = 8.0\n"
+                         "timeout_multiplier = 6.0\n"
                          'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", '
                          f'"{WARM.stem}"]\n'
                          f'also_copy = ["app", "templates", "static", "{WARM.name}"]\n',
@@ -798,10 +798,10 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
     return missing
 
 
-# A mutant is stopped (and counted killed, as mutmut counts a timeout) after 8 times (its
-# tests' seconds unmutated + 1 s) of wall time: mutmut's default 15 let a mutant that loops
-# for ever in the lockstep engine take 46 s; 8 still leaves a survivor's honest run (about 2.5
-# times its estimate at load 5 on 2 cores) three times the time it needs.
+# A mutant is stopped (and counted killed, as mutmut counts a timeout) after 6 times (its
+# tests' seconds unmutated + 1 s) of wall time: mutmut's default 15 let each mutant that loops
+# for ever in the lockstep engine take 46 s; at 6 the slowest survivor seen (1.8 times that sum
+# at load 5 on 2 cores) still has more than three times the time it took.
 # mutmut forks each mutant's pytest from one fork server that has collected the tests; numba
 # loads the compiled kernels (compiled.py) in each process on their first call, about 1 s, so
 # the server loads them once (lockstep.warm) and every mutant inherits them.
