@@ -257,6 +257,10 @@ EQUIVALENT: list[Equivalent] = [
                "if len(waiting) > AHEAD and rows.size and rows[0] == 0:",
                "holding run 0 back bounds the tables kept for it (memory); every snapshot is "
                "yielded in episode order either way"),
+    Equivalent(MF + "explain.py", "explain_update", 'schedule = (f"1/n = 1/{round(1 / alpha):,}'
+               '" if p.alpha_schedule == "1/n" and alpha > 0', 'schedule = (f"1/n = 1/{round('
+               '1 / alpha):,}" if p.alpha_schedule == "1/n" and alpha >= 0',
+               "under the 1/n schedule the step size is 1/n: never 0"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",

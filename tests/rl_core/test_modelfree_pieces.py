@@ -510,6 +510,17 @@ def test_the_explain_panel_of_a_q_learning_update_by_hand():
     assert out["update"]["terminated"] is False
 
 
+def test_the_explain_panel_brackets_a_negative_number_below_one_after_an_operator():
+    """q0 = -0.3: episode 1's update of state 0 bootstraps from Q(1) = -0.3, target
+    1 + 0.9 x (-0.3) = 0.73, error 0.73 - (-0.3) = 1.03, new -0.3 + 0.5 x 1.03 = 0.215: a
+    negative term after an operator is bracketed, also when it rounds to 0 units."""
+    out = explain("q_learning", 0, 1, epsilon=0.0, alpha_schedule="constant", q0=-0.3)
+    assert [(x["expression"], x["text"]) for x in out["lines"]] == [
+        ("R + γ × maxₐ Q(S′, a) = 1 + 0.9 × (−0.3)", "0.73"),
+        ("target − Q(S, go) = 0.73 − (−0.3)", "1.03"), ("constant", "0.5"),
+        ("−0.3 + 0.5 × 1.03", "0.215")]
+
+
 def test_the_explain_panel_of_a_terminal_update_and_of_a_state_not_updated_yet():
     out = explain("sarsa", 1, 1, epsilon=0.0, alpha_schedule="1/n", granularity="step")
     assert out["message"] == "No update of this state has happened yet in this run."
