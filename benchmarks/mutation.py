@@ -171,6 +171,10 @@ _ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {}):"
 # U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
 # 2**-53 at most, so "<" and "<=" against it draw the same actions.
 _DRAW = "a draw equal to the threshold has probability 2**-53 at most"
+_WARM = ("warm's result is the kernels loaded and its own seconds: another tiny run loads "
+         "the same kernels")
+_W1 = "for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):"
+_W2 = "for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):"
 EQUIVALENT: list[Equivalent] = [
     Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
                "episode_snapshot does not read the MDP"),
@@ -261,6 +265,37 @@ EQUIVALENT: list[Equivalent] = [
                '" if p.alpha_schedule == "1/n" and alpha > 0', 'schedule = (f"1/n = 1/{round('
                '1 / alpha):,}" if p.alpha_schedule == "1/n" and alpha >= 0',
                "under the 1/n schedule the step size is 1/n: never 0"),
+    # lockstep.warm: what it promises is the kernels loaded and its own seconds; another tiny
+    # run (other sizes, seed, world) loads the same kernels, only in other seconds.
+    *variants(LOCKSTEP, "warm", 'world = rl_core.make_gridworld("cliff")',
+              ['world = rl_core.make_gridworld(None)'], _WARM),
+    *variants(LOCKSTEP, "warm", _W1, [_W1.replace(*x) for x in (
+        (", episodes=1", ", "), ("runs=2", "runs=3"), ("episodes=1", "episodes=2"),
+        ("), 0)", "), 1)"))], _WARM),
+    *variants(LOCKSTEP, "warm", _W2, [_W2.replace(*x) for x in (
+        ("), 0)", "), None)"), ("max_steps=5", "max_steps=None"), (" episodes=2,", ""),
+        ("max_steps=5", ""), ("runs=1", "runs=2"), ("episodes=2", "episodes=3"),
+        ("max_steps=5", "max_steps=6"), ("), 0)", "), 1)"))], _WARM),
+    Equivalent(LOCKSTEP, "td_prediction", "break", "return",
+               "nothing follows the loop: the generator ends either way"),
+    *variants(LOCKSTEP, "td_prediction", "strict=True), strict=True):", [
+        "strict=True), strict=None):", "strict=True), ):", "strict=None), strict=True):",
+        "), strict=True):", "strict=False), strict=True):", "strict=True), strict=False):"],
+              _ZIP),
+    *variants(MF + "snapshots.py", "visits_table",
+              "n = np.array(counts, dtype=np.int64).reshape(-1, n_actions)", [
+                  "n = np.array(counts, dtype=None).reshape(-1, n_actions)",
+                  "n = np.array(counts, ).reshape(-1, n_actions)"],
+              "the counts are Python ints or an int64 array: numpy 2 makes them int64"),
+    Equivalent(MF + "snapshots.py", "visits_table",
+               "n = np.array(counts, dtype=np.int64).reshape(-1, n_actions)",
+               "n = np.array(counts, dtype=np.int64).reshape(-2, n_actions)",
+               "numpy reads any negative size as the one to infer"),
+    *variants(MF + "snapshots.py", "td_errors", "return readonly(np.abs(errors), copy=False)",
+              ["return readonly(np.abs(errors), copy=None)",
+               "return readonly(np.abs(errors), )",
+               "return readonly(np.abs(errors), copy=True)"],
+              "np.abs made a new array: a copy of it holds the same read-only numbers"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",

@@ -430,7 +430,8 @@ def test_a_study_of_more_runs_than_half_the_lanes_runs_one_value_at_a_time():
 def test_td_prediction_in_lockstep_with_1_over_n_a_wall_and_no_exact_values_is_the_box():
     """TD(0) in lockstep against its box on worlds the book cases miss: 1/n step sizes (the
     engine's own visit counts), a wall (absorbing, never entered: not a live state of the RMS
-    error), and a policy that never ends (no v_pi: no RMS error at all)."""
+    error), a policy that never ends (no v_pi: no RMS error at all), and a terminal state that
+    is also a start state (its V moves: no bootstrap from it, step by step or in a batch)."""
     from rl_core.algorithms.td0 import td0
     from rl_core.core.mdp import from_model
 
@@ -444,11 +445,20 @@ def test_td_prediction_in_lockstep_with_1_over_n_a_wall_and_no_exact_values_is_t
     assert walled.terminal.tolist() == [False, False, True, False]
     loop = from_model({0: {0: [(1.0, 1, 1.0, False)]}, 1: {0: [(1.0, 0, 2.0, False)]}},
                       start=[1.0, 0.0], action_labels=("go",))
-    params = ALGORITHMS["td0"].params
+    # an episode ends on entering state 1, where others start: a terminal state whose V
+    # moves, which the update must not bootstrap from (nor a batch's)
+    ends_in_a_start = from_model({0: {0: [(1.0, 1, 1.0, True)]},
+                                  1: {0: [(0.5, 0, 0.0, False), (0.5, 2, 3.0, True)]},
+                                  2: {0: end}},
+                                 start=[0.5, 0.5, 0.0], action_labels=("go",))
+    assert ends_in_a_start.terminal[1] and not ends_in_a_start.absorbing[1]
+    params = ALGORITHMS["td0"].params + ALGORITHMS["td0"].hidden
     for mdp, given in ((walled, {"alpha_schedule": "1/n", "gamma": 0.9}),
                        (walled, {"alpha": 0.3, **CONSTANT}),
-                       (loop, {"alpha": 0.3, "max_steps": 5, "gamma": 1.0, **CONSTANT})):
+                       (loop, {"alpha": 0.3, "max_steps": 5, "gamma": 1.0, **CONSTANT}),
+                       (ends_in_a_start, {"alpha": 0.5, **CONSTANT}),
+                       (ends_in_a_start, {"alpha": 0.01, "batch": True, **CONSTANT})):
         p = options(params, runs=3, episodes=4, **given)
         got = list(engine.td_prediction(mdp, p, 2))
         same_run(got, list(repeated(lambda gen, p=p, mdp=mdp: td0(mdp, p, gen), 3, 2)))
-        assert ("rms_error" in got[-1].metrics) == (mdp is walled)
+        assert ("rms_error" in got[-1].metrics) == (mdp is not loop)
