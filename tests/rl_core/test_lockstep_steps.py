@@ -458,7 +458,9 @@ def test_td_prediction_in_lockstep_with_1_over_n_a_wall_and_no_exact_values_is_t
                        (loop, {"alpha": 0.3, "max_steps": 5, "gamma": 1.0, **CONSTANT}),
                        (ends_in_a_start, {"alpha": 0.5, **CONSTANT}),
                        (ends_in_a_start, {"alpha": 0.01, "batch": True, **CONSTANT})):
-        p = options(params, runs=3, episodes=4, **given)
-        got = list(engine.td_prediction(mdp, p, 2))
-        same_run(got, list(repeated(lambda gen, p=p, mdp=mdp: td0(mdp, p, gen), 3, 2)))
-        assert ("rms_error" in got[-1].metrics) == (mdp is not loop)
+        for runs in (3, 1):  # one run: its own metrics, no standard errors
+            p = options(params, runs=runs, episodes=4, **given)
+            got = list(engine.td_prediction(mdp, p, 2))
+            same_run(got, list(repeated(lambda gen, p=p, mdp=mdp: td0(mdp, p, gen), runs, 2)))
+            assert ("rms_error" in got[-1].metrics) == (mdp is not loop)
+            assert ("episode_return_se" in got[-1].metrics) == (runs > 1)
