@@ -40,6 +40,26 @@ which of them runs (``runs.repeat``'s thresholds) would be equivalent too; the t
 ``repeat`` at test time, since mutmut credits no test with what a module does at its import
 (the registry's ``repeat(...)`` calls).
 
+The compiled kernels (modelfree/compiled.py): mutmut 3 mutates no decorated function (its
+file_mutation.py skips every function with a decorator but @staticmethod / @classmethod), so the
+@jit / @inline kernels there give no mutant and cost nothing; compiled.py's plain functions
+(Lanes, next_block, world_arrays, _c) are mutated and counted. Left so on purpose: a mutated
+kernel is a new numba compilation (13.7 s cold for the two kernels lockstep.warm loads, at load
+3 here), so their few hundred mutants would take hours; the kernels are pinned number for number
+by tests/rl_core/test_lockstep.py, which compares each compiled run with the numpy engine's and
+the box's. What the kernels cost the run is their loading: numba loads them from its cache in
+each process (about 1 s), so the copy gets a pytest plugin (``WARM`` below) that loads them in
+mutmut's fork server once, and every mutant's process inherits them.
+
+Time (2 cores shared with another mutation run and the lead's test suite, load average 3 to 6,
+--max-children 1; the numbers of the session of issue 24 that measured them): rl_core/modelfree
+is 4542 mutants, about 120 a minute while its tests are of the fast files (0.16 to 0.35 s
+a killed mutant) and 30 a minute in lockstep.py (1378 mutants, 1.2 s each; before the timeout
+below, 46 s for each mutant that loops for ever). A mutant's cost is the selected tests that
+reach its function, up to the first that fails: a survivor pays them all (8.5 s for Table's),
+so survivors and slow tests reached by many functions are what make a run slow. The whole core
+with --max-children 2 on an idle machine is estimated, not measured: see the closing note.
+
 --keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
 again without running anything.
 """
