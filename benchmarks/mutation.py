@@ -316,6 +316,38 @@ EQUIVALENT: list[Equivalent] = [
                "return readonly(np.abs(errors), )",
                "return readonly(np.abs(errors), copy=True)"],
               "np.abs made a new array: a copy of it holds the same read-only numbers"),
+    *variants(MF + "control_blocks.py", "ExploringStarts.__init__",
+              "world = World(mdp, Draws([0]), 1)", [
+        "world = World(mdp, None, 1)", "world = World(mdp, Draws([0]), None)",
+        "world = World(mdp, Draws([1]), 1)", "world = World(mdp, Draws([0]), 2)"],
+              "the World is read only by world_arrays (the model's arrays), not its draws nor "
+              "its runs: the kernel draws from the run's own generator"),
+    *[Equivalent(MF + "control_blocks.py", "ExploringStarts.__init__", before, after, why)
+      for before, afters, why in (
+          ("self.q = np.array(agent.q, dtype=np.float64)  # the box's Q from here on",
+           ["self.q = np.array(agent.q, dtype=None)  # the box's Q from here on",
+            "self.q = np.array(agent.q, )  # the box's Q from here on"],
+           "the box's Q is lists of floats: numpy makes them float64"),
+          ("self.counts = np.array(agent.n, dtype=i64)",
+           ["self.counts = np.array(agent.n, dtype=None)", "self.counts = np.array(agent.n, )"],
+           "the box's counts are Python ints: numpy 2 makes them int64"),
+          ("dtype=i64)", ["dtype=None)", ")"], "argsort gives intp, int64 on the 64-bit "
+           "machines numba compiles for"),
+          ("self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), dtype=i64)",
+           ["self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), dtype=None)",
+            "self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), )"],
+           "a sum of bools is int64 already"),
+          ("self.actions = np.ascontiguousarray(np.argsort(~mdp.allowed, axis=1, "
+           'kind="stable"),', ["self.actions = np.ascontiguousarray(np.argsort(~mdp.allowed, "
+                               'kind="stable"),', "self.actions = np.ascontiguousarray("
+                               'np.argsort(~mdp.allowed, axis=1, kind="STABLE"),'],
+           "axis -1 is axis 1 of a table, and numpy reads the kind's name in any case"),
+          ("self.ubuf, self.zbuf = np.empty(size), np.empty(size if world.sd is not None else "
+           "1)", ["self.ubuf, self.zbuf = np.empty(size), np.empty(size if (world.sd is not "
+                  "None) or True else 1)", "self.ubuf, self.zbuf = np.empty(size), np.empty("
+                  "size if world.sd is not None else 2)"],
+           "without reward noise the normals' buffer is never read: its size does not matter"))
+      for after in afters],
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",

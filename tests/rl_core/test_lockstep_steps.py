@@ -385,20 +385,28 @@ def test_following_draws_a_policy_s_own_outcomes_as_the_box_s_sampler_does():
     assert taken == {(0, 1), (0, 2), (1, 0), (1, 2), (2, 2)}  # every outcome, only those
 
 
+def wide():
+    """One state of 20 actions, every third forbidden, each ending the episode with reward a."""
+    from rl_core.core.mdp import from_model
+
+    n_a = 20
+    model = {0: {a: [(1.0, 1, float(a), True)] for a in range(n_a)},
+             1: {a: [(1.0, 1, 0.0, True)] for a in range(n_a)}}
+    allowed = np.ones((2, n_a), dtype=bool)
+    allowed[0, ::3] = False
+    return from_model(model, start=[1.0, 0.0], action_labels=[f"a{a}" for a in range(n_a)],
+                      allowed=allowed)
+
+
 def test_following_keeps_the_allowed_actions_in_order_in_a_wide_row():
     """20 actions, every third one forbidden (a sort that is not stable reorders the allowed
     ones of a row this long, numpy's quicksort from 17): the equiprobable policy's k-th
     allowed action, and a policy's own outcomes, are the box's."""
-    from rl_core.core.mdp import from_model
     from rl_core.modelfree import policies
     from rl_core.modelfree.table import Table
 
-    n_a, end = 20, [(1.0, 1, 0.0, True)]
-    model = {0: {a: end for a in range(n_a)}, 1: {a: end for a in range(n_a)}}
-    allowed = np.ones((2, n_a), dtype=bool)
-    allowed[0, ::3] = False
-    mdp = from_model(model, start=[1.0, 0.0], action_labels=[f"a{a}" for a in range(n_a)],
-                     allowed=allowed)
+    mdp = wide()
+    n_a, allowed = mdp.n_actions, mdp.allowed
     skewed = mdp.policy("random").copy()
     skewed[0] = np.where(allowed[0], np.arange(n_a) + 1.0, 0.0)
     skewed[0] /= skewed[0].sum()
@@ -464,3 +472,14 @@ def test_td_prediction_in_lockstep_with_1_over_n_a_wall_and_no_exact_values_is_t
             same_run(got, list(repeated(lambda gen, p=p, mdp=mdp: td0(mdp, p, gen), runs, 2)))
             assert ("rms_error" in got[-1].metrics) == (mdp is not loop)
             assert ("episode_return_se" in got[-1].metrics) == (runs > 1)
+
+
+def test_exploring_starts_blocks_start_only_in_live_states_and_allowed_actions():
+    """Monte Carlo ES by the compiled kernel against its box on a maze (walls: absorbing,
+    never entered, no exploring start there), on the chain (state 0 forbids a2: the
+    kernel's actions of a state are its allowed ones, in order) and on a row of 20 actions
+    (in order there too: a stable sort)."""
+    alg = ALGORITHMS["mc_control_es"]
+    for mdp in (rl_core.make_gridworld("maze"), chain(), wide()):
+        p = options(alg.params, runs=1, episodes=12, max_steps=30)
+        same_run(list(units(alg.blocks(mdp, p, 3))), list(alg.run(mdp, p, 3)))
