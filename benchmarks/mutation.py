@@ -348,6 +348,35 @@ EQUIVALENT: list[Equivalent] = [
                   "size if world.sd is not None else 2)"],
            "without reward noise the normals' buffer is never read: its size does not matter"))
       for after in afters],
+    *[Equivalent(MF + "control_blocks.py", "ExploringStarts.__init__", before, after, why)
+      for before, afters, why in (
+          ("self.st = np.zeros(12, dtype=i64)  # positions, episode, phase, ... (see es_kernel)",
+           ["self.st = np.zeros(13, dtype=i64)  # positions, episode, phase, ... (see "
+            "es_kernel)"], "es_kernel reads and writes st[0] to st[11]: a 13th slot is never "
+           "read"),
+          ("self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=i64)",
+           ["self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=None)",
+            "self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, )"],
+           "step indices in float64 are exact: numba compiles the kernel for them, same numbers"),
+          ("self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=i64)",
+           ["self.first_t = np.full(mdp.n_states * mdp.n_actions, -2, dtype=i64)"],
+           "es_kernel reads 'not seen yet' as first_t < 0"),
+          ("self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1024)",
+           ["self.where, self.values = np.zeros(1024, dtype=None), np.zeros(1024)",
+            "self.where, self.values = np.zeros(1024, ), np.zeros(1024)"],
+           "the journal's pair indices in float64 are exact, and index the same entries once "
+           "block() returns them"),
+          ("self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1024)",
+           ["self.where, self.values = np.zeros(1025, dtype=i64), np.zeros(1024)",
+            "self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1025)"],
+           "the journal's room: the kernel asks for more (NEED_ROOM) when it is full, and "
+           "block() returns only the entries used"))
+      for after in afters],
+    *variants(MF + "control_blocks.py", "ExploringStarts.block", "lengths, done = np.zeros(n, "
+              "dtype=np.int64), np.zeros(n, dtype=bool)", [
+                  "lengths, done = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=None)",
+                  "lengths, done = np.zeros(n, dtype=np.int64), np.zeros(n, )"],
+              "read as truth values (1.0 is True) by the episodes' notes and statuses"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",
