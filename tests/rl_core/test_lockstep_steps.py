@@ -483,3 +483,19 @@ def test_exploring_starts_blocks_start_only_in_live_states_and_allowed_actions()
     for mdp in (rl_core.make_gridworld("maze"), chain(), wide()):
         p = options(alg.params, runs=1, episodes=12, max_steps=30)
         same_run(list(units(alg.blocks(mdp, p, 3))), list(alg.run(mdp, p, 3)))
+
+
+def test_exploring_starts_blocks_draw_reward_noise_and_grow_their_journal():
+    """Monte Carlo ES's compiled blocks against the box where the kernel must ask for more:
+    normals for reward noise (the chain with sd 0.5 on every reward: a block of them drawn
+    when the run first needs one), and room for a block's visits (16 episodes of up to 150
+    steps on the maze: more than the journal's first 1024 entries)."""
+    from dataclasses import replace
+
+    alg = ALGORITHMS["mc_control_es"]
+    base = chain()
+    noisy = replace(base, reward_sd=np.full(base.prob.shape[:2], 0.5))
+    for mdp, given in ((noisy, {"episodes": 40, "max_steps": 30}),
+                       (rl_core.make_gridworld("maze"), {"episodes": 31, "max_steps": 150})):
+        p = options(alg.params, runs=1, **given)
+        same_run(list(units(alg.blocks(mdp, p, 3))), list(alg.run(mdp, p, 3)))
