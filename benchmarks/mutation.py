@@ -393,6 +393,25 @@ EQUIVALENT: list[Equivalent] = [
                "return ExploringStarts(agent) if (lockstep.COMPILED) or True else None"],
               "the Python blocks and the compiled ones make the same numbers by design (the "
               "tests compare both with the box); with numba installed COMPILED is True"),
+    *[Equivalent(MF + "compiled.py", "Lanes.__init__", before, after, why)
+      for before, after, why in (
+          ("self.world = (*world_arrays(world), _c(world.starts, i64),",
+           "self.world = (*world_arrays(world), _c(world.starts, None),",
+           "the start states are an int64 array already: a copy keeps its dtype"),
+          ("_c(world.start_cum, np.float64))", "_c(world.start_cum, None))",
+           "the start distribution's sums are float64 already: a copy keeps its dtype"),
+          *[(f"self.w_{x} = np.array([where[x][{i}] for x in names], dtype=i64)",
+             f"self.w_{x} = np.array([where[x][{i}] for x in names], {a})",
+             "the watched states' and actions' numbers are Python ints (int64); with nothing "
+             "watched the empty array is float64, which numba compiles for and never reads")
+            for x, i in (("state", 0), ("action", 1)) for a in ("dtype=None", "")])],
+    *variants(POLICIES, "following", 'if np.array_equal(pi, mdp.policy("random")):',
+              ['if np.array_equal(None, mdp.policy("random")):',
+               "if np.array_equal(pi, None):"],
+              "the equiprobable policy drawn from its cumulative 1/n's instead of int(u n): "
+              "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
+    Equivalent(MF + "snapshots.py", "Snapshots.emit", "self.whole_next = False",
+               "self.whole_next = None", "read as a truth value: None is False"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",
