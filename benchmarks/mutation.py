@@ -412,6 +412,31 @@ EQUIVALENT: list[Equivalent] = [
               "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
     Equivalent(MF + "snapshots.py", "Snapshots.emit", "self.whole_next = False",
                "self.whole_next = None", "read as a truth value: None is False"),
+    Equivalent(LOCKSTEP, "World.reset", "seen[rows] = False", "seen[rows] = None",
+               "None stored in a bool array is False"),
+    *[Equivalent(LOCKSTEP, f, before, before.replace(" <= ", " < ", 1), _DRAW)
+      for f, before in (
+          ("World.reset", "return self.starts[(self.start_cum[None, :] <= u[:, None])"
+                          ".sum(axis=1)]"),
+          ("World.step", "j[st] = (self.cum[row[st]] <= u[:, None]).sum(axis=1)"))],
+    Equivalent(LOCKSTEP, "Learners.epsilon_greedy", "explore = self.uniform(rows) < epsilon",
+               "explore = self.uniform(rows) <= epsilon", _DRAW),
+    Equivalent(LOCKSTEP, "World.step",
+               "self.marks[name][rows[first]] = (a[first] == wanted).astype(np.float64)",
+               "self.marks[name][rows[first]] = (a[first] == wanted).astype(None)",
+               "astype(None) is float64"),
+    Equivalent(LOCKSTEP, "Learners._pick", "k = (u * count).astype(np.intp)",
+               "k = (u * count).astype(None)", "k is compared with whole counts: for an "
+               "integer c, c > u n and c > int(u n) agree (u n >= 0)"),
+    Equivalent(LOCKSTEP, "Learners.update",
+               "at, flat = (rows * states + s) * actions + a, q.reshape(-1)",
+               "at, flat = (rows * states + s) * actions + a, q.reshape(-2)",
+               "numpy reads any negative size as the one to infer"),
+    Equivalent(LOCKSTEP, "Following.__init__",
+               "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf",
+               "cum[np.arange(cum.shape[1])[None, :] > n[:, None] - 1] = np.inf",
+               "the last outcome's cumulative probability is 1 up to round-off: a u at or "
+               "above it has probability of order 2**-53"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",
