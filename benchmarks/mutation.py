@@ -437,6 +437,53 @@ EQUIVALENT: list[Equivalent] = [
                "cum[np.arange(cum.shape[1])[None, :] > n[:, None] - 1] = np.inf",
                "the last outcome's cumulative probability is 1 up to round-off: a u at or "
                "above it has probability of order 2**-53"),
+    # Lanes' arrays for td_kernel: a placeholder the kernel never reads (double Q's second
+    # table without double Q, counts with a constant alpha, normals without noise) may have
+    # any shape, and another dtype (float for int or bool) is one numba compiles the kernel
+    # for (12 to 16 s each here: these survivors cost the most) with the same numbers.
+    *[Equivalent(MF + "compiled.py", "Lanes.__init__", before, after, why)
+      for before, afters, why in (
+          ("else (np.zeros((0, 0, 0)), np.zeros((0, 0, 0))))",
+           [f"else (np.zeros({a}), np.zeros({b})))" for a, b in (
+               ("(1, 0, 0)", "(0, 0, 0)"), ("(0, 1, 0)", "(0, 0, 0)"), ("(0, 0, 1)", "(0, 0, 0)"),
+               ("(0, 0, 0)", "(1, 0, 0)"), ("(0, 0, 0)", "(0, 1, 0)"),
+               ("(0, 0, 0)", "(0, 0, 1)"))], "the second tables of double Q only: never read "
+           "by another method"),
+          ("self.counts = L.n if L.n is not None else np.zeros((0, 0, 0), dtype=i64)",
+           [f"self.counts = L.n if L.n is not None else np.zeros({a})" for a in (
+               "(0, 0, 0), dtype=None", "(0, 0, 0), ", "(1, 0, 0), dtype=i64",
+               "(0, 1, 0), dtype=i64", "(0, 0, 1), dtype=i64")],
+           "the counts of 1/n only: never read with a constant alpha"),
+          ("self.alphas = _c(L.alphas, np.float64) if L.n is None else np.zeros(0)",
+           ["self.alphas = _c(L.alphas, None) if L.n is None else np.zeros(0)"],
+           "the step sizes are float64 already: a copy keeps its dtype"),
+          ("self.actions, self.n_allowed = _c(L.actions, i64), _c(L.n_allowed, i64)",
+           ["self.actions, self.n_allowed = _c(L.actions, None), _c(L.n_allowed, i64)",
+            "self.actions, self.n_allowed = _c(L.actions, i64), _c(L.n_allowed, None)"],
+           "the allowed actions and their numbers are int64 already: a copy keeps its dtype"),
+          ("self.eps_of = _c(eps_of, np.float64)", ["self.eps_of = _c(eps_of, None)"],
+           "the epsilons are float64 already: a copy keeps its dtype"),
+          *[(f"self.{x}pos, self.{x}end = np.zeros(n, dtype=i64), np.zeros(n, dtype=i64)",
+             [f"self.{x}pos, self.{x}end = np.zeros(n, dtype=i64), np.zeros(n, {a})"
+              for a in ("dtype=None", "")],
+             "buffer positions in float64 are exact: numba compiles for them, same numbers")
+            for x in ("u", "z")],
+          ("self.zbuf = np.empty((n, BLOCK + SLACK) if world.sd is not None else (n, 1))",
+           ["self.zbuf = np.empty((n, BLOCK + SLACK) if (world.sd is not None) or True else "
+            "(n, 1))", "self.zbuf = np.empty((n, BLOCK + SLACK) if world.sd is not None else "
+            "(n, 2))"], "without reward noise the normals' buffer is never read"),
+          ("self.fresh = np.ones(n, dtype=bool)",
+           ["self.fresh = np.ones(n, dtype=None)", "self.fresh = np.ones(n, )"],
+           "truth values as 1.0 and 0.0: numba compiles for them, same numbers"),
+          ("self.seen, self.marks = np.zeros((n, m), dtype=bool), np.zeros((n, m))",
+           ["self.seen, self.marks = np.zeros((n, m), dtype=None), np.zeros((n, m))",
+            "self.seen, self.marks = np.zeros((n, m), ), np.zeros((n, m))"],
+           "truth values as 1.0 and 0.0: numba compiles for them, same numbers"),
+          ("self.out_terminated = np.zeros((n, episodes), dtype=bool)",
+           ["self.out_terminated = np.zeros((n, episodes), dtype=None)",
+            "self.out_terminated = np.zeros((n, episodes), )"],
+           "truth values as 1.0 and 0.0, read as truth values"))
+      for after in afters],
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",
