@@ -51,14 +51,21 @@ the box's. What the kernels cost the run is their loading: numba loads them from
 each process (about 1 s), so the copy gets a pytest plugin (``WARM`` below) that loads them in
 mutmut's fork server once, and every mutant's process inherits them.
 
-Time (2 cores shared with another mutation run and the lead's test suite, load average 3 to 6,
---max-children 1; the numbers of the session of issue 24 that measured them): rl_core/modelfree
-is 4542 mutants, about 120 a minute while its tests are of the fast files (0.16 to 0.35 s
-a killed mutant) and 30 a minute in lockstep.py (1378 mutants, 1.2 s each; before the timeout
-below, 46 s for each mutant that loops for ever). A mutant's cost is the selected tests that
-reach its function, up to the first that fails: a survivor pays them all (8.5 s for Table's),
-so survivors and slow tests reached by many functions are what make a run slow. The whole core
-with --max-children 2 on an idle machine is estimated, not measured: see the closing note.
+Time, measured on 2 cores shared with another mutation run and the lead's test suite (load
+average 3 to 6), --max-children 1, mutmut 3.10: rl_core/modelfree is 4542 mutants; 2066 took
+23.5 min (batch, blocks, explain, importance complete: 1312 mutants), then 2422 of the other
+files 56 min (compiled, control_blocks, mc complete; lockstep 1043 of 1378), 1.2 s of wall a
+mutant, 1.0 s of it its tests. Per mutant: 0.17 s (explain.py) to 0.6 s (blocks.py) for the
+pure-Python files, 1.0 to 1.2 s in lockstep.py and control_blocks.py, 3.3 s in compiled.py,
+where a dtype mutant makes numba compile the kernel anew (12 to 16 s each; they survive, listed
+as equivalent). A mutant's cost is the selected tests that reach its function, up to the first
+that fails: a survivor pays them all (8.5 s for one of Table's), so survivors, slow tests
+reached by many functions and loops (stopped by the timeout below) make a run slow. The whole
+core with --max-children 2 on an idle machine was not measured; from these numbers (a child
+with a core of its own is about twice as fast as here) rl_core/modelfree alone would take
+about 20 minutes, algorithms, bandits and dp (about 4000 mutants at 0.2 to 0.5 s) about 8, so
+the whole core is likely over 30 minutes: the numba recompilations (about 80 mutants of
+compiled.py and control_blocks.py) and lockstep's loops are the largest single costs.
 
 --keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
 again without running anything.
@@ -484,6 +491,26 @@ EQUIVALENT: list[Equivalent] = [
             "self.out_terminated = np.zeros((n, episodes), )"],
            "truth values as 1.0 and 0.0, read as truth values"))
       for after in afters],
+    *[Equivalent(MF + "compiled.py", "world_arrays", line, line.replace(dt, "None", 1),
+                 "World's arrays have these dtypes already: a copy keeps its dtype")
+      for line, dts in (
+          ("return (_c(world.cum, np.float64), _c(world.order, np.int64),",
+           ("np.float64", "np.int64")),
+          ("_c(world.next_state, np.int64), _c(world.reward, np.float64),",
+           ("np.int64", "np.float64")),
+          ("_c(world.terminated, bool), _c(world.stochastic, bool),", ("bool",)),
+          ("np.zeros(0) if world.sd is None else _c(world.sd, np.float64))", ("np.float64",)))
+      for dt in dts],
+    Equivalent(MF + "compiled.py", "world_arrays", "_c(world.terminated, bool), "
+               "_c(world.stochastic, bool),", "_c(world.terminated, bool), "
+               "_c(world.stochastic, None),", "World's arrays have these dtypes already: a "
+               "copy keeps its dtype"),
+    *variants(MF + "compiled.py", "_c", 'return np.array(x, dtype=dtype, order="C")', [
+        'return np.array(x, dtype=None, order="C")', 'return np.array(x, dtype=dtype, '
+        'order=None)', 'return np.array(x, order="C")', "return np.array(x, dtype=dtype, )",
+        'return np.array(x, dtype=dtype, order="c")'],
+              "every array given is C-ordered and of that dtype already: np.array's copy "
+              "(order K, its own dtype, 'c' read as 'C') is the same array"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Sampling.__init__",
