@@ -40,6 +40,33 @@ which of them runs (``runs.repeat``'s thresholds) would be equivalent too; the t
 ``repeat`` at test time, since mutmut credits no test with what a module does at its import
 (the registry's ``repeat(...)`` calls).
 
+The compiled kernels (modelfree/compiled.py): mutmut 3 mutates no decorated function (its
+file_mutation.py skips every function with a decorator but @staticmethod / @classmethod), so the
+@jit / @inline kernels there give no mutant and cost nothing; compiled.py's plain functions
+(Lanes, next_block, world_arrays, _c) are mutated and counted. Left so on purpose: a mutated
+kernel is a new numba compilation (13.7 s cold for the two kernels lockstep.warm loads, at load
+3 here), so their few hundred mutants would take hours; the kernels are pinned number for number
+by tests/rl_core/test_lockstep.py, which compares each compiled run with the numpy engine's and
+the box's. What the kernels cost the run is their loading: numba loads them from its cache in
+each process (about 1 s), so the copy gets a pytest plugin (``WARM`` below) that loads them in
+mutmut's fork server once, and every mutant's process inherits them.
+
+Time, measured on 2 cores shared with another mutation run and the lead's test suite (load
+average 3 to 6), --max-children 1, mutmut 3.10: rl_core/modelfree is 4542 mutants; 2066 took
+23.5 min (batch, blocks, explain, importance complete: 1312 mutants), then 2422 of the other
+files 56 min (compiled, control_blocks, mc complete; lockstep 1043 of 1378), 1.2 s of wall a
+mutant, 1.0 s of it its tests. Per mutant: 0.17 s (explain.py) to 0.6 s (blocks.py) for the
+pure-Python files, 1.0 to 1.2 s in lockstep.py and control_blocks.py, 3.3 s in compiled.py,
+where a dtype mutant makes numba compile the kernel anew (12 to 16 s each; they survive, listed
+as equivalent). A mutant's cost is the selected tests that reach its function, up to the first
+that fails: a survivor pays them all (8.5 s for one of Table's), so survivors, slow tests
+reached by many functions and loops (stopped by the timeout below) make a run slow. The whole
+core with --max-children 2 on an idle machine was not measured; from these numbers (a child
+with a core of its own is about twice as fast as here) rl_core/modelfree alone would take
+about 20 minutes, algorithms, bandits and dp (about 4000 mutants at 0.2 to 0.5 s) about 8, so
+the whole core is likely over 30 minutes: the numba recompilations (about 80 mutants of
+compiled.py and control_blocks.py) and lockstep's loops are the largest single costs.
+
 --keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
 again without running anything.
 """
@@ -68,7 +95,7 @@ MODELFREE = [T + f for f in (
     "test_model_free_updates.py", "test_mc_updates.py", "test_learner.py", "test_explain.py",
     "test_defining_lines.py", "test_off_policy.py", "test_blocks.py", "test_td_mc.py",
     "test_study_window.py", "test_lockstep.py", "test_lockstep_steps.py",
-    "test_modelfree_pieces.py")]
+    "test_modelfree_pieces.py", "test_kernel_warm_up.py", "test_overlays.py")]
 SELECTION: dict[str, list[str]] = {
     # Anything not given more precisely below: the fast tests of rl_core.
     "rl_core/": [T],
@@ -118,7 +145,8 @@ DESELECT = [
     # The lockstep engine and the control blocks against the boxes over tens to thousands of
     # episodes: test_lockstep_steps.py compares them over a few, and checks steps by hand.
     T + "test_lockstep.py::test_lockstep_is_the_box_run_by_run",
-    T + "test_lockstep.py::test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_box",
+    T + "test_lockstep.py::test_the_registry_runs_many_runs_in_lockstep_and_one_by_the_kernel"
+        "_or_the_box",
     T + "test_lockstep.py::test_world_steps_as_the_sampler_steps",
     T + "test_lockstep.py::test_control_blocks_are_the_box_episode_by_episode",
     T + "test_lockstep.py::test_a_study_side_by_side_is_each_value_s_own_run",
@@ -126,6 +154,13 @@ DESELECT = [
     T + "test_blocks.py::test_blocks_taken_apart_are_the_run_episode_by_episode[blackjack",
     T + "test_study_window.py::test_a_window_gives_per_run_means_where_it_is_declared"
         "[mc_control_es]",
+    # The overlays over Blackjack's hundreds of episodes: the other cases count the same
+    # visits in a few.
+    T + "test_overlays.py::test_control_blocks_count_the_box_s_visits[mc_off_policy_control-mdp2",
+    T + "test_overlays.py::test_off_policy_control_counts_the_steps_its_episodes_took",
+    T + "test_overlays.py::test_mc_prediction_blocks_count_the_box_s_visits[blackjack",
+    T + "test_overlays.py::test_visits_sum_to_the_steps_and_are_the_trajectories_counted"
+        "[mc_control_es-mdp9",
 ]
 
 
@@ -170,6 +205,10 @@ _ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {}):"
 # U[0, 1) draws are multiples of 2**-53: one equal to epsilon (or to 0.5) has probability
 # 2**-53 at most, so "<" and "<=" against it draw the same actions.
 _DRAW = "a draw equal to the threshold has probability 2**-53 at most"
+_WARM = ("warm's result is the kernels loaded and its own seconds: another tiny run loads "
+         "the same kernels")
+_W1 = "for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):"
+_W2 = "for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):"
 EQUIVALENT: list[Equivalent] = [
     Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
                "episode_snapshot does not read the MDP"),
@@ -199,11 +238,288 @@ EQUIVALENT: list[Equivalent] = [
     *[Equivalent(LOCKSTEP, "_advance", "else np.zeros(n, dtype=np.intp))",
                  f"else np.zeros(n, {x}))", "off-policy methods never read this A: they "
                  "choose A at the top of each step") for x in ("dtype=None", "")],
+    *variants(LOCKSTEP, "Following.__init__",
+              'self.equiprobable = np.array_equal(pi, mdp.policy("random"))',
+              ["self.equiprobable = None",
+               'self.equiprobable = np.array_equal(None, mdp.policy("random"))',
+               "self.equiprobable = np.array_equal(pi, None)"],
+              "the equiprobable policy drawn from its cumulative 1/n's instead of int(u n): "
+              "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
+    *[Equivalent(LOCKSTEP, "Following.__init__", f'self.actions = np.argsort(~{x}, axis=1, '
+                 'kind="stable")', after.format(x), why)
+      for x in ("mdp.allowed", "keep") for after, why in (
+          ('self.actions = np.argsort(~{}, kind="stable")', "axis -1 is axis 1 of a table"),
+          ('self.actions = np.argsort(~{}, axis=1, kind="STABLE")',
+           "numpy reads the sort kind's name in any case"))],
+    Equivalent(LOCKSTEP, "Following.__init__", "self.actions, 1)", "self.actions, )",
+               "numpy 2's take_along_axis takes the last axis by default: axis 1 here"),
+    Equivalent(LOCKSTEP, "Following.__init__",
+               "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf",
+               "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = None",
+               "None stored in a float array is NaN, and NaN <= u is False as inf <= u is"),
+    Equivalent(LOCKSTEP, "Following.__call__", "k[drawn] = ((u * self.count[ss]).astype("
+               "np.intp) if self.equiprobable", "k[drawn] = ((u * self.count[ss]).astype(None) "
+               "if self.equiprobable", "k is an intp array: the floats stored in it are "
+               "truncated as astype(np.intp) truncates them (u n >= 0)"),
+    Equivalent(LOCKSTEP, "Following.__call__", "else (self.cum[ss] <= u[:, None]).sum(axis=1))",
+               "else (self.cum[ss] < u[:, None]).sum(axis=1))", _DRAW),
+    *[Equivalent(LOCKSTEP, "td_prediction", before, after, "td_prediction reads only V "
+                 "from its Table, and episode_snapshot reads neither the MDP, the table nor "
+                 "the policy of its Snapshots") for before, after in (
+        ("table = Table(mdp, p.q0, constant_alpha(p))", "table = Table(mdp, p.q0, None)"),
+        ("table = Table(mdp, p.q0, constant_alpha(p))",
+         "table = Table(mdp, p.q0, constant_alpha(None))"),
+        ("snaps = Snapshots(mdp, table, episodes, pi, None)",
+         "snaps = Snapshots(None, table, episodes, pi, None)"),
+        ("snaps = Snapshots(mdp, table, episodes, pi, None)",
+         "snaps = Snapshots(mdp, None, episodes, pi, None)"),
+        ("snaps = Snapshots(mdp, table, episodes, pi, None)",
+         "snaps = Snapshots(mdp, table, episodes, None, None)"))],
+    *variants(LOCKSTEP, "td_prediction", "v = np.repeat(np.array(table.v, dtype=np.float64)"
+              "[None], runs, axis=0)", [
+                  "v = np.repeat(np.array(table.v, dtype=None)[None], runs, axis=0)",
+                  "v = np.repeat(np.array(table.v, )[None], runs, axis=0)"],
+              "Table.v holds floats (q0 is a float parameter, absorbing states 0.0): numpy "
+              "makes them float64"),
+    *variants(LOCKSTEP, "td_prediction", "counts = None if alpha else np.zeros((runs, "
+              "mdp.n_states), dtype=np.int64)", [
+                  "counts = None if alpha else np.zeros((runs, mdp.n_states), dtype=None)",
+                  "counts = None if alpha else np.zeros((runs, mdp.n_states), )"],
+              "counts in float64 are exact, and 1 / n is the same"),
+    *variants(LOCKSTEP, "td_prediction", "t, g = np.zeros(runs, dtype=np.int64), np.zeros(runs)",
+              ["t, g = np.zeros(runs, dtype=None), np.zeros(runs)",
+               "t, g = np.zeros(runs, ), np.zeros(runs)"],
+              "step counts in float64 are exact and are stored in float64 columns anyway"),
+    Equivalent(LOCKSTEP, "td_prediction",
+               "if len(waiting) >= AHEAD and rows.size and rows[0] == 0:",
+               "if len(waiting) > AHEAD and rows.size and rows[0] == 0:",
+               "holding run 0 back bounds the tables kept for it (memory); every snapshot is "
+               "yielded in episode order either way"),
+    Equivalent(MF + "explain.py", "explain_update", 'schedule = (f"1/n = 1/{round(1 / alpha):,}'
+               '" if p.alpha_schedule == "1/n" and alpha > 0', 'schedule = (f"1/n = 1/{round('
+               '1 / alpha):,}" if p.alpha_schedule == "1/n" and alpha >= 0',
+               "under the 1/n schedule the step size is 1/n: never 0"),
+    # lockstep.warm: what it promises is the kernels loaded and its own seconds; another tiny
+    # run (other sizes, seed, world) loads the same kernels, only in other seconds.
+    *variants(LOCKSTEP, "warm", 'world = rl_core.make_gridworld("cliff")',
+              ['world = rl_core.make_gridworld(None)'], _WARM),
+    *variants(LOCKSTEP, "warm", _W1, [_W1.replace(*x) for x in (
+        (", episodes=1", ", "), ("runs=2", "runs=3"), ("episodes=1", "episodes=2"),
+        ("), 0)", "), 1)"))], _WARM),
+    *variants(LOCKSTEP, "warm", _W2, [_W2.replace(*x) for x in (
+        ("), 0)", "), None)"), ("max_steps=5", "max_steps=None"), (" episodes=2,", ""),
+        ("max_steps=5", ""), ("runs=1", "runs=2"), ("episodes=2", "episodes=3"),
+        ("max_steps=5", "max_steps=6"), ("), 0)", "), 1)"))], _WARM),
+    Equivalent(LOCKSTEP, "td_prediction", "break", "return",
+               "nothing follows the loop: the generator ends either way"),
+    *variants(LOCKSTEP, "td_prediction", "strict=True), strict=True):", [
+        "strict=True), strict=None):", "strict=True), ):", "strict=None), strict=True):",
+        "), strict=True):", "strict=False), strict=True):", "strict=True), strict=False):"],
+              _ZIP),
+    *variants(MF + "snapshots.py", "visits_table",
+              "n = np.array(counts, dtype=np.int64).reshape(-1, n_actions)", [
+                  "n = np.array(counts, dtype=None).reshape(-1, n_actions)",
+                  "n = np.array(counts, ).reshape(-1, n_actions)"],
+              "the counts are Python ints or an int64 array: numpy 2 makes them int64"),
+    Equivalent(MF + "snapshots.py", "visits_table",
+               "n = np.array(counts, dtype=np.int64).reshape(-1, n_actions)",
+               "n = np.array(counts, dtype=np.int64).reshape(-2, n_actions)",
+               "numpy reads any negative size as the one to infer"),
+    *variants(MF + "snapshots.py", "td_errors", "return readonly(np.abs(errors), copy=False)",
+              ["return readonly(np.abs(errors), copy=None)",
+               "return readonly(np.abs(errors), )",
+               "return readonly(np.abs(errors), copy=True)"],
+              "np.abs made a new array: a copy of it holds the same read-only numbers"),
+    *variants(MF + "control_blocks.py", "ExploringStarts.__init__",
+              "world = World(mdp, Draws([0]), 1)", [
+        "world = World(mdp, None, 1)", "world = World(mdp, Draws([0]), None)",
+        "world = World(mdp, Draws([1]), 1)", "world = World(mdp, Draws([0]), 2)"],
+              "the World is read only by world_arrays (the model's arrays), not its draws nor "
+              "its runs: the kernel draws from the run's own generator"),
+    *[Equivalent(MF + "control_blocks.py", "ExploringStarts.__init__", before, after, why)
+      for before, afters, why in (
+          ("self.q = np.array(agent.q, dtype=np.float64)  # the box's Q from here on",
+           ["self.q = np.array(agent.q, dtype=None)  # the box's Q from here on",
+            "self.q = np.array(agent.q, )  # the box's Q from here on"],
+           "the box's Q is lists of floats: numpy makes them float64"),
+          ("self.counts = np.array(agent.n, dtype=i64)",
+           ["self.counts = np.array(agent.n, dtype=None)", "self.counts = np.array(agent.n, )"],
+           "the box's counts are Python ints: numpy 2 makes them int64"),
+          ("dtype=i64)", ["dtype=None)", ")"], "argsort gives intp, int64 on the 64-bit "
+           "machines numba compiles for"),
+          ("self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), dtype=i64)",
+           ["self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), dtype=None)",
+            "self.n_allowed = np.ascontiguousarray(mdp.allowed.sum(axis=1), )"],
+           "a sum of bools is int64 already"),
+          ("self.actions = np.ascontiguousarray(np.argsort(~mdp.allowed, axis=1, "
+           'kind="stable"),', ["self.actions = np.ascontiguousarray(np.argsort(~mdp.allowed, "
+                               'kind="stable"),', "self.actions = np.ascontiguousarray("
+                               'np.argsort(~mdp.allowed, axis=1, kind="STABLE"),'],
+           "axis -1 is axis 1 of a table, and numpy reads the kind's name in any case"),
+          ("self.ubuf, self.zbuf = np.empty(size), np.empty(size if world.sd is not None else "
+           "1)", ["self.ubuf, self.zbuf = np.empty(size), np.empty(size if (world.sd is not "
+                  "None) or True else 1)", "self.ubuf, self.zbuf = np.empty(size), np.empty("
+                  "size if world.sd is not None else 2)"],
+           "without reward noise the normals' buffer is never read: its size does not matter"))
+      for after in afters],
+    *[Equivalent(MF + "control_blocks.py", "ExploringStarts.__init__", before, after, why)
+      for before, afters, why in (
+          ("self.st = np.zeros(12, dtype=i64)  # positions, episode, phase, ... (see es_kernel)",
+           ["self.st = np.zeros(13, dtype=i64)  # positions, episode, phase, ... (see "
+            "es_kernel)"], "es_kernel reads and writes st[0] to st[11]: a 13th slot is never "
+           "read"),
+          ("self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=i64)",
+           ["self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=None)",
+            "self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, )"],
+           "step indices in float64 are exact: numba compiles the kernel for them, same numbers"),
+          ("self.first_t = np.full(mdp.n_states * mdp.n_actions, -1, dtype=i64)",
+           ["self.first_t = np.full(mdp.n_states * mdp.n_actions, -2, dtype=i64)"],
+           "es_kernel reads 'not seen yet' as first_t < 0"),
+          ("self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1024)",
+           ["self.where, self.values = np.zeros(1024, dtype=None), np.zeros(1024)",
+            "self.where, self.values = np.zeros(1024, ), np.zeros(1024)"],
+           "the journal's pair indices in float64 are exact, and index the same entries once "
+           "block() returns them"),
+          ("self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1024)",
+           ["self.where, self.values = np.zeros(1025, dtype=i64), np.zeros(1024)",
+            "self.where, self.values = np.zeros(1024, dtype=i64), np.zeros(1025)"],
+           "the journal's room: the kernel asks for more (NEED_ROOM) when it is full, and "
+           "block() returns only the entries used"))
+      for after in afters],
+    *variants(MF + "control_blocks.py", "ExploringStarts.block", "lengths, done = np.zeros(n, "
+              "dtype=np.int64), np.zeros(n, dtype=bool)", [
+                  "lengths, done = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=None)",
+                  "lengths, done = np.zeros(n, dtype=np.int64), np.zeros(n, )"],
+              "read as truth values (1.0 is True) by the episodes' notes and statuses"),
+    *variants(MF + "control_blocks.py", "episode_blocks",
+              "counts = np.array(agent.visits, dtype=np.int64)",
+              ["counts = np.array(agent.visits, dtype=None)",
+               "counts = np.array(agent.visits, )"],
+              "the box's visits are Python ints: numpy 2 makes them int64"),
+    *variants(MF + "control_blocks.py", "episode_blocks",
+              "at, changed = np.asarray(where, dtype=np.int64), np.asarray(values)",
+              ["at, changed = np.asarray(where, dtype=None), np.asarray(values)",
+               "at, changed = np.asarray(where, ), np.asarray(values)"],
+              "the journal's pairs are an int64 array or Python ints: int64 either way"),
+    *variants(MF + "control_blocks.py", "compiled_exploring_starts",
+              "return ExploringStarts(agent) if lockstep.COMPILED else None",
+              ["return ExploringStarts(agent) if (lockstep.COMPILED) and False else None",
+               "return ExploringStarts(agent) if (lockstep.COMPILED) or True else None"],
+              "the Python blocks and the compiled ones make the same numbers by design (the "
+              "tests compare both with the box); with numba installed COMPILED is True"),
+    *[Equivalent(MF + "compiled.py", "Lanes.__init__", before, after, why)
+      for before, after, why in (
+          ("self.world = (*world_arrays(world), _c(world.starts, i64),",
+           "self.world = (*world_arrays(world), _c(world.starts, None),",
+           "the start states are an int64 array already: a copy keeps its dtype"),
+          ("_c(world.start_cum, np.float64))", "_c(world.start_cum, None))",
+           "the start distribution's sums are float64 already: a copy keeps its dtype"),
+          *[(f"self.w_{x} = np.array([where[x][{i}] for x in names], dtype=i64)",
+             f"self.w_{x} = np.array([where[x][{i}] for x in names], {a})",
+             "the watched states' and actions' numbers are Python ints (int64); with nothing "
+             "watched the empty array is float64, which numba compiles for and never reads")
+            for x, i in (("state", 0), ("action", 1)) for a in ("dtype=None", "")])],
+    *variants(POLICIES, "following", 'if np.array_equal(pi, mdp.policy("random")):',
+              ['if np.array_equal(None, mdp.policy("random")):',
+               "if np.array_equal(pi, None):"],
+              "the equiprobable policy drawn from its cumulative 1/n's instead of int(u n): "
+              "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
+    Equivalent(MF + "snapshots.py", "Snapshots.emit", "self.whole_next = False",
+               "self.whole_next = None", "read as a truth value: None is False"),
+    Equivalent(LOCKSTEP, "World.reset", "seen[rows] = False", "seen[rows] = None",
+               "None stored in a bool array is False"),
+    *[Equivalent(LOCKSTEP, f, before, before.replace(" <= ", " < ", 1), _DRAW)
+      for f, before in (
+          ("World.reset", "return self.starts[(self.start_cum[None, :] <= u[:, None])"
+                          ".sum(axis=1)]"),
+          ("World.step", "j[st] = (self.cum[row[st]] <= u[:, None]).sum(axis=1)"))],
+    Equivalent(LOCKSTEP, "Learners.epsilon_greedy", "explore = self.uniform(rows) < epsilon",
+               "explore = self.uniform(rows) <= epsilon", _DRAW),
+    Equivalent(LOCKSTEP, "World.step",
+               "self.marks[name][rows[first]] = (a[first] == wanted).astype(np.float64)",
+               "self.marks[name][rows[first]] = (a[first] == wanted).astype(None)",
+               "astype(None) is float64"),
+    Equivalent(LOCKSTEP, "Learners._pick", "k = (u * count).astype(np.intp)",
+               "k = (u * count).astype(None)", "k is compared with whole counts: for an "
+               "integer c, c > u n and c > int(u n) agree (u n >= 0)"),
+    Equivalent(LOCKSTEP, "Learners.update",
+               "at, flat = (rows * states + s) * actions + a, q.reshape(-1)",
+               "at, flat = (rows * states + s) * actions + a, q.reshape(-2)",
+               "numpy reads any negative size as the one to infer"),
+    Equivalent(LOCKSTEP, "Following.__init__",
+               "cum[np.arange(cum.shape[1])[None, :] >= n[:, None] - 1] = np.inf",
+               "cum[np.arange(cum.shape[1])[None, :] > n[:, None] - 1] = np.inf",
+               "the last outcome's cumulative probability is 1 up to round-off: a u at or "
+               "above it has probability of order 2**-53"),
+    # Lanes' arrays for td_kernel: a placeholder the kernel never reads (double Q's second
+    # table without double Q, counts with a constant alpha, normals without noise) may have
+    # any shape, and another dtype (float for int or bool) is one numba compiles the kernel
+    # for (12 to 16 s each here: these survivors cost the most) with the same numbers.
+    *[Equivalent(MF + "compiled.py", "Lanes.__init__", before, after, why)
+      for before, afters, why in (
+          ("else (np.zeros((0, 0, 0)), np.zeros((0, 0, 0))))",
+           [f"else (np.zeros({a}), np.zeros({b})))" for a, b in (
+               ("(1, 0, 0)", "(0, 0, 0)"), ("(0, 1, 0)", "(0, 0, 0)"), ("(0, 0, 1)", "(0, 0, 0)"),
+               ("(0, 0, 0)", "(1, 0, 0)"), ("(0, 0, 0)", "(0, 1, 0)"),
+               ("(0, 0, 0)", "(0, 0, 1)"))], "the second tables of double Q only: never read "
+           "by another method"),
+          ("self.counts = L.n if L.n is not None else np.zeros((0, 0, 0), dtype=i64)",
+           [f"self.counts = L.n if L.n is not None else np.zeros({a})" for a in (
+               "(0, 0, 0), dtype=None", "(0, 0, 0), ", "(1, 0, 0), dtype=i64",
+               "(0, 1, 0), dtype=i64", "(0, 0, 1), dtype=i64")],
+           "the counts of 1/n only: never read with a constant alpha"),
+          ("self.alphas = _c(L.alphas, np.float64) if L.n is None else np.zeros(0)",
+           ["self.alphas = _c(L.alphas, None) if L.n is None else np.zeros(0)"],
+           "the step sizes are float64 already: a copy keeps its dtype"),
+          ("self.actions, self.n_allowed = _c(L.actions, i64), _c(L.n_allowed, i64)",
+           ["self.actions, self.n_allowed = _c(L.actions, None), _c(L.n_allowed, i64)",
+            "self.actions, self.n_allowed = _c(L.actions, i64), _c(L.n_allowed, None)"],
+           "the allowed actions and their numbers are int64 already: a copy keeps its dtype"),
+          ("self.eps_of = _c(eps_of, np.float64)", ["self.eps_of = _c(eps_of, None)"],
+           "the epsilons are float64 already: a copy keeps its dtype"),
+          *[(f"self.{x}pos, self.{x}end = np.zeros(n, dtype=i64), np.zeros(n, dtype=i64)",
+             [f"self.{x}pos, self.{x}end = np.zeros(n, dtype=i64), np.zeros(n, {a})"
+              for a in ("dtype=None", "")],
+             "buffer positions in float64 are exact: numba compiles for them, same numbers")
+            for x in ("u", "z")],
+          ("self.zbuf = np.empty((n, BLOCK + SLACK) if world.sd is not None else (n, 1))",
+           ["self.zbuf = np.empty((n, BLOCK + SLACK) if (world.sd is not None) or True else "
+            "(n, 1))", "self.zbuf = np.empty((n, BLOCK + SLACK) if world.sd is not None else "
+            "(n, 2))"], "without reward noise the normals' buffer is never read"),
+          ("self.fresh = np.ones(n, dtype=bool)",
+           ["self.fresh = np.ones(n, dtype=None)", "self.fresh = np.ones(n, )"],
+           "truth values as 1.0 and 0.0: numba compiles for them, same numbers"),
+          ("self.seen, self.marks = np.zeros((n, m), dtype=bool), np.zeros((n, m))",
+           ["self.seen, self.marks = np.zeros((n, m), dtype=None), np.zeros((n, m))",
+            "self.seen, self.marks = np.zeros((n, m), ), np.zeros((n, m))"],
+           "truth values as 1.0 and 0.0: numba compiles for them, same numbers"),
+          ("self.out_terminated = np.zeros((n, episodes), dtype=bool)",
+           ["self.out_terminated = np.zeros((n, episodes), dtype=None)",
+            "self.out_terminated = np.zeros((n, episodes), )"],
+           "truth values as 1.0 and 0.0, read as truth values"))
+      for after in afters],
+    *[Equivalent(MF + "compiled.py", "world_arrays", line, line.replace(dt, "None", 1),
+                 "World's arrays have these dtypes already: a copy keeps its dtype")
+      for line, dts in (
+          ("return (_c(world.cum, np.float64), _c(world.order, np.int64),",
+           ("np.float64", "np.int64")),
+          ("_c(world.next_state, np.int64), _c(world.reward, np.float64),",
+           ("np.int64", "np.float64")),
+          ("_c(world.terminated, bool), _c(world.stochastic, bool),", ("bool",)),
+          ("np.zeros(0) if world.sd is None else _c(world.sd, np.float64))", ("np.float64",)))
+      for dt in dts],
+    Equivalent(MF + "compiled.py", "world_arrays", "_c(world.terminated, bool), "
+               "_c(world.stochastic, bool),", "_c(world.terminated, bool), "
+               "_c(world.stochastic, None),", "World's arrays have these dtypes already: a "
+               "copy keeps its dtype"),
+    *variants(MF + "compiled.py", "_c", 'return np.array(x, dtype=dtype, order="C")', [
+        'return np.array(x, dtype=None, order="C")', 'return np.array(x, dtype=dtype, '
+        'order=None)', 'return np.array(x, order="C")', "return np.array(x, dtype=dtype, )",
+        'return np.array(x, dtype=dtype, order="c")'],
+              "every array given is C-ordered and of that dtype already: np.array's copy "
+              "(order K, its own dtype, 'c' read as 'C') is the same array"),
     *variants(MF + "importance.py", "ratios", _ERRSTATE, _ERRSTATES, _NO_WARNING),
     *variants(MF + "importance.py", "Runs.episodes", _ERRSTATE, _ERRSTATES, _NO_WARNING),
-    *variants(MF + "importance.py", "ratios", "return np.where(b > 0, pi / b, 0.0)",
-              ["return np.where(b >= 0, pi / b, 0.0)", "return np.where(b > 0, pi / b, 1.0)"],
-              "a ratio where b(a|s) = 0 is never read: b never takes that action"),
     *variants(MF + "importance.py", "Sampling.__init__",
               "cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 1.0",
               ["cum_b[np.arange(n_s), n_a - 1 - np.argmax(b[:, ::-1] > 0, axis=1)] = 2.0"],
@@ -291,6 +607,11 @@ EQUIVALENT: list[Equivalent] = [
               ["v, n = np.array(agent.v), np.zeros(mdp.n_states, dtype=None)",
                "v, n = np.array(agent.v), np.zeros(mdp.n_states, )"],
               "counts in float64 are exact, and divide V the same"),
+    *variants(MF + "blocks.py", "blocked", "visits = np.array(agent.visits, dtype=np.int64)  "
+              "# N(s, a), flat, for the overlay", [
+                  "visits = np.array(agent.visits, dtype=None)  # N(s, a), flat, for the "
+                  "overlay", "visits = np.array(agent.visits, )  # N(s, a), flat, for the "
+                  "overlay"], "numpy 2 makes Python ints int64 on every platform"),
     *variants(MF + "blocks.py", "blocked", "is_live = np.zeros(mdp.n_states, dtype=bool)",
               ["is_live = np.zeros(mdp.n_states, dtype=None)",
                "is_live = np.zeros(mdp.n_states, )"], "read as truth values: 1.0 is True"),
@@ -341,24 +662,11 @@ EQUIVALENT: list[Equivalent] = [
     *variants(MF + "snapshots.py", "greedy_tables", "best = q >= best_q - 1e-12",
               ["best = q > best_q - 1e-12"], "q exactly 1e-12 below the best: the tolerance's "
               "own edge, below any difference a run can make and read"),
-    *variants(MF + "runs.py", "_live_values", "key = (id(exact), id(live))",
-              ["key = None", "key = (id(None), id(live))", "key = (id(exact), id(None))"],
-              "the cache's key: a wrong one only rebuilds (the entry is checked below)"),
     *variants(MF + "runs.py", "_live_values", "hit = _LIVE.get(key)",
               ["hit = None", "hit = _LIVE.get(None)"], "no cache hit: rebuilt, same numbers"),
-    *variants(MF + "runs.py", "_live_values",
-              "if hit is None or hit[0] is not exact or hit[1] is not live:",
-              ["if hit is None or hit[1] is not exact or hit[1] is not live:",
-               "if hit is None or hit[0] is not exact or hit[2] is not live:"],
-              "always rebuilt: the same numbers"),
     *variants(MF + "runs.py", "_live_values", "while len(_LIVE) > 16:",
               ["while len(_LIVE) >= 16:", "while len(_LIVE) > 17:"],
               "the cache's size: memory only"),
-    *variants(MF + "control_blocks.py", "episode_blocks",
-              "at, changed = np.array(where, dtype=np.int64), np.array(values)",
-              ["at, changed = np.array(where, dtype=None), np.array(values)",
-               "at, changed = np.array(where, ), np.array(values)"],
-              "where holds ints and is never empty (an episode has a step): int64 anyway"),
     *variants(MF + "explain.py", "explain_update",
               'if u.get("table") == "V" and alg.prediction and getattr(p, "policy", None):',
               ['if u.get("table") == "V" and alg.prediction or getattr(p, "policy", None):',
@@ -922,9 +1230,34 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
                          f'mutants_dir = "{mutants_dir}"\n'
                          f"only_mutate = {toml_list(files)}\n"
                          f"pytest_add_cli_args_test_selection = {toml_list(selection)}\n"
-                         'pytest_add_cli_args = ["-p", "no:cacheprovider"]\n'
-                         'also_copy = ["app", "templates", "static"]\n', encoding="utf-8")
+                         "timeout_multiplier = 6.0\n"
+                         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", '
+                         f'"{WARM.stem}"]\n'
+                         f'also_copy = ["app", "templates", "static", "{WARM.name}"]\n',
+                         encoding="utf-8")
+    (repo / WARM.name).write_text(WARM_PLUGIN, encoding="utf-8")
     return missing
+
+
+# A mutant is stopped (and counted killed, as mutmut counts a timeout) after 6 times (its
+# tests' seconds unmutated + 1 s) of wall time: mutmut's default 15 let each mutant that loops
+# for ever in the lockstep engine take 46 s; at 6 the slowest survivor seen (1.8 times that sum
+# at load 5 on 2 cores) still has more than three times the time it took.
+# mutmut forks each mutant's pytest from one fork server that has collected the tests; numba
+# loads the compiled kernels (compiled.py) in each process on their first call, about 1 s, so
+# the server loads them once (lockstep.warm) and every mutant inherits them.
+WARM = Path("mutation_warm_kernels.py")
+WARM_PLUGIN = '''"""A pytest plugin that benchmarks/mutation.py writes into its copy: at a
+--collect-only run (mutmut's fork server warming up) load the compiled kernels, which the
+mutants' runs inherit."""
+
+
+def pytest_collection_finish(session):
+    if session.config.option.collectonly:
+        from rl_core.modelfree.lockstep import warm
+
+        warm()
+'''
 
 
 ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}

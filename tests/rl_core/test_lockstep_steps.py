@@ -16,6 +16,7 @@ from rl_core.core.protocol import ALGORITHMS, options
 from rl_core.core.snapshot import units
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import lockstep as engine
 from rl_core.modelfree.runs import repeated
 from tests.rl_core.test_lockstep import CASES, CONSTANT, box_and_update, same_run
@@ -335,3 +336,208 @@ def test_the_kernel_s_greedy_tables_are_the_reference_s():
         got = compiled.greedy_tables(q.ravel().copy(), 4)
         for x, y in zip(got, want, strict=True):
             assert np.array_equal(x, y) and x.shape == y.shape and not x.flags.writeable
+
+
+def test_repeat_gives_many_runs_to_the_method_s_own_engine_and_the_rest_to_the_box():
+    """TD(0)'s ``repeat(td0, many=td_prediction)``, made here (not at the registry's import)
+    so that mutation testing sees this test reach it: from LOCKSTEP_RUNS runs shown by episode
+    the method's engine gets the world, the options, the seed and the window; fewer runs, and
+    steps, go to the box (with the window's per-run means)."""
+    from rl_core.algorithms.td0 import td0
+    from rl_core.modelfree.runs import LOCKSTEP_RUNS, repeat
+
+    calls = []
+
+    def many(mdp, p, seed, window):
+        calls.append((mdp, p, seed, window))
+        yield from engine.td_prediction(mdp, p, seed, window)
+
+    mdp, params = random_walk(), ALGORITHMS["td0"].params + ALGORITHMS["td0"].hidden
+    run = repeat(td0, many=many)
+    for runs, granularity in ((LOCKSTEP_RUNS, "episode"), (3, "episode"),
+                              (LOCKSTEP_RUNS, "step")):
+        p = options(params, runs=runs, episodes=1, alpha=0.1, q0=0.5, granularity=granularity,
+                    per_run_window="1:1", **CONSTANT)
+        calls.clear()
+        got = list(run(mdp, p, 4))
+        assert len(got[-1].results["per_run"]["episode_return"]) == runs
+        if granularity == "step":
+            assert not calls and {s.kind for s in got} == {"step", "episode"}
+        elif runs == LOCKSTEP_RUNS:
+            assert calls == [(mdp, p, 4, (1, 1))]
+        else:
+            assert not calls
+            same_run(got, list(repeated(lambda gen, p=p: td0(mdp, p, gen), runs, 4, (1, 1))))
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_repeat_goes_to_the_engine_from_exactly_lockstep_from_runs(monkeypatch, compiled):
+    """At the threshold itself (lockstep_from), the engine's frames and a study side by side
+    (half the threshold's runs of each of 2 values); one run fewer, the box's. The numpy
+    engine (from LOCKSTEP_RUNS) shows no overlays, the box its visits; the compiled kernel
+    (from 1 run) shows run 0's, the box's own: there the engine's frames are told from the
+    box's by the kernel's Lanes alone."""
+    from rl_core.modelfree import compiled as kernels
+    from rl_core.modelfree.runs import lockstep_from, repeat
+
+    if compiled and not engine.COMPILED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(engine, "COMPILED", compiled)
+    made = []
+    if compiled:
+        lanes = kernels.Lanes
+        monkeypatch.setattr(kernels, "Lanes", lambda *a: made.append(1) or lanes(*a))
+    box, update = box_and_update("q_learning")
+    run = repeat(box, lockstep=update)
+    least = lockstep_from(update)
+    params = ALGORITHMS["q_learning"].params + ALGORITHMS["q_learning"].hidden
+    for runs in (least, least - 1):
+        if runs < 1:
+            continue
+        made.clear()
+        p = options(params, runs=runs, episodes=1, alpha=0.5, **CONSTANT)
+        last = list(run(chain(), p, 0))[-1]
+        if compiled:
+            assert bool(made) == (runs == least) and last.visits is not None
+        else:
+            assert (last.visits is None) == (runs == least)
+    if least % 2 == 0:
+        p = options(params, runs=least // 2, episodes=1, per_run_window="1:1", **CONSTANT)
+        p.per_value = ("alpha", [0.1, 0.9])
+        assert "per_value" in list(run(chain(), p, 0))[-1].results
+
+
+def test_following_draws_a_policy_s_own_outcomes_as_the_box_s_sampler_does():
+    """TD prediction's Following for a policy that is neither equiprobable nor deterministic,
+    with zeros before and between its outcomes (a cumulative sum must skip them): each run's
+    action is the one policies.policy_sampler draws from the same generator."""
+    from rl_core.modelfree import policies
+
+    mdp, runs = chain(), 4
+    pi = np.array([[0.0, 0.3, 0.7], [0.5, 0.0, 0.5], [0.0, 0.0, 1.0]])
+    follow = engine.Following(mdp, pi, engine.Draws(list(range(runs))))
+    boxes = [policies.policy_sampler(pi, Sampler(mdp, np.random.default_rng(r)).uniform)
+             for r in range(runs)]
+    rows, taken = np.arange(runs), set()
+    for step in range(60):
+        s = np.array([(step + r) % 3 for r in range(runs)])
+        got = follow(rows, s).tolist()
+        assert got == [boxes[r](int(s[r])) for r in range(runs)]
+        taken.update(zip(s.tolist(), got, strict=True))
+    assert taken == {(0, 1), (0, 2), (1, 0), (1, 2), (2, 2)}  # every outcome, only those
+
+
+def wide():
+    """One state of 20 actions, every third forbidden, each ending the episode with reward a."""
+    from rl_core.core.mdp import from_model
+
+    n_a = 20
+    model = {0: {a: [(1.0, 1, float(a), True)] for a in range(n_a)},
+             1: {a: [(1.0, 1, 0.0, True)] for a in range(n_a)}}
+    allowed = np.ones((2, n_a), dtype=bool)
+    allowed[0, ::3] = False
+    return from_model(model, start=[1.0, 0.0], action_labels=[f"a{a}" for a in range(n_a)],
+                      allowed=allowed)
+
+
+def test_following_keeps_the_allowed_actions_in_order_in_a_wide_row():
+    """20 actions, every third one forbidden (a sort that is not stable reorders the allowed
+    ones of a row this long, numpy's quicksort from 17): the equiprobable policy's k-th
+    allowed action, and a policy's own outcomes, are the box's."""
+    from rl_core.modelfree import policies
+    from rl_core.modelfree.table import Table
+
+    mdp = wide()
+    n_a, allowed = mdp.n_actions, mdp.allowed
+    skewed = mdp.policy("random").copy()
+    skewed[0] = np.where(allowed[0], np.arange(n_a) + 1.0, 0.0)
+    skewed[0] /= skewed[0].sum()
+    actions = Table(mdp, 0.0, None).actions
+    for pi in (mdp.policy("random"), skewed):
+        follow = engine.Following(mdp, pi, engine.Draws([0, 1]))
+        boxes = [policies.following(pi, mdp, actions,
+                                    Sampler(mdp, np.random.default_rng(r)).uniform)
+                 for r in (0, 1)]
+        got = [follow(np.arange(2), np.zeros(2, dtype=np.intp)).tolist() for _ in range(200)]
+        assert got == [[boxes[0](0), boxes[1](0)] for _ in range(200)]
+        assert {a for pair in got for a in pair} == set(actions[0])
+
+
+def test_a_study_of_more_runs_than_half_the_lanes_runs_one_value_at_a_time():
+    """LANES // runs is 1 from LANES // 2 + 1 runs: each value is then an engine of its own,
+    so a study of three values shows three groups, each value's point as it finishes."""
+    from rl_core.modelfree.runs import repeat
+
+    box, update = box_and_update("sarsa")
+    params = ALGORITHMS["sarsa"].params + ALGORITHMS["sarsa"].hidden
+    p = options(params, runs=engine.LANES // 2 + 1, episodes=1, per_run_window="1:1",
+                **CONSTANT)
+    p.per_value = ("alpha", [0.1, 0.5, 0.9])
+    snaps = list(repeat(box, lockstep=update)(chain(), p, 0))
+    assert [len(s.results["per_value"]) for s in snaps] == [1, 2, 3]
+
+
+def test_td_prediction_in_lockstep_with_1_over_n_a_wall_and_no_exact_values_is_the_box():
+    """TD(0) in lockstep against its box on worlds the book cases miss: 1/n step sizes (the
+    engine's own visit counts), a wall (absorbing, never entered: not a live state of the RMS
+    error), a policy that never ends (no v_pi: no RMS error at all), and a terminal state that
+    is also a start state (its V moves: no bootstrap from it, step by step or in a batch)."""
+    from rl_core.algorithms.td0 import td0
+    from rl_core.core.mdp import from_model
+
+    end = [(1.0, 2, 0.0, True)]
+    wall = [(1.0, 3, 0.0, True)]
+    walled = from_model({0: {0: [(0.5, 1, 1.0, False), (0.5, 2, 0.0, True)]},
+                         1: {0: [(0.5, 0, 0.0, False), (0.5, 2, 2.0, True)]},
+                         2: {0: end}, 3: {0: wall}},
+                        start=[1.0, 0.0, 0.0, 0.0], action_labels=("go",))
+    assert walled.absorbing.tolist() == [False, False, True, True]
+    assert walled.terminal.tolist() == [False, False, True, False]
+    loop = from_model({0: {0: [(1.0, 1, 1.0, False)]}, 1: {0: [(1.0, 0, 2.0, False)]}},
+                      start=[1.0, 0.0], action_labels=("go",))
+    # an episode ends on entering state 1, where others start: a terminal state whose V
+    # moves, which the update must not bootstrap from (nor a batch's)
+    ends_in_a_start = from_model({0: {0: [(1.0, 1, 1.0, True)]},
+                                  1: {0: [(0.5, 0, 0.0, False), (0.5, 2, 3.0, True)]},
+                                  2: {0: end}},
+                                 start=[0.5, 0.5, 0.0], action_labels=("go",))
+    assert ends_in_a_start.terminal[1] and not ends_in_a_start.absorbing[1]
+    params = ALGORITHMS["td0"].params + ALGORITHMS["td0"].hidden
+    for mdp, given in ((walled, {"alpha_schedule": "1/n", "gamma": 0.9}),
+                       (walled, {"alpha": 0.3, **CONSTANT}),
+                       (loop, {"alpha": 0.3, "max_steps": 5, "gamma": 1.0, **CONSTANT}),
+                       (ends_in_a_start, {"alpha": 0.5, **CONSTANT}),
+                       (ends_in_a_start, {"alpha": 0.01, "batch": True, **CONSTANT})):
+        for runs in (3, 1):  # one run: its own metrics, no standard errors
+            p = options(params, runs=runs, episodes=4, **given)
+            got = list(engine.td_prediction(mdp, p, 2))
+            same_run(got, list(repeated(lambda gen, p=p, mdp=mdp: td0(mdp, p, gen), runs, 2)))
+            assert ("rms_error" in got[-1].metrics) == (mdp is not loop)
+            assert ("episode_return_se" in got[-1].metrics) == (runs > 1)
+
+
+def test_exploring_starts_blocks_start_only_in_live_states_and_allowed_actions():
+    """Monte Carlo ES by the compiled kernel against its box on a maze (walls: absorbing,
+    never entered, no exploring start there), on the chain (state 0 forbids a2: the
+    kernel's actions of a state are its allowed ones, in order) and on a row of 20 actions
+    (in order there too: a stable sort)."""
+    alg = ALGORITHMS["mc_control_es"]
+    for mdp in (rl_core.make_gridworld("maze"), chain(), wide()):
+        p = options(alg.params, runs=1, episodes=12, max_steps=30)
+        same_run(list(units(alg.blocks(mdp, p, 3))), list(alg.run(mdp, p, 3)))
+
+
+def test_exploring_starts_blocks_draw_reward_noise_and_grow_their_journal():
+    """Monte Carlo ES's compiled blocks against the box where the kernel must ask for more:
+    normals for reward noise (the chain with sd 0.5 on every reward: a block of them drawn
+    when the run first needs one), and room for a block's visits (16 episodes of up to 150
+    steps on the maze: more than the journal's first 1024 entries)."""
+    from dataclasses import replace
+
+    alg = ALGORITHMS["mc_control_es"]
+    base = chain()
+    noisy = replace(base, reward_sd=np.full(base.prob.shape[:2], 0.5))
+    for mdp, given in ((noisy, {"episodes": 40, "max_steps": 30}),
+                       (rl_core.make_gridworld("maze"), {"episodes": 31, "max_steps": 150})):
+        p = options(alg.params, runs=1, **given)
+        same_run(list(units(alg.blocks(mdp, p, 3))), list(alg.run(mdp, p, 3)))

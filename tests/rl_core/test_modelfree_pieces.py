@@ -47,6 +47,8 @@ def test_the_table_starts_at_q0_absorbing_states_at_zero_forbidden_actions_at_mi
     assert table.v == [3.0, 3.0, 0.0]
     assert table.actions == [[0, 1], [0, 1, 2], [0, 1, 2]]
     assert table.n == [[0, 0, 0]] * 3 and table.returns == [0.0, 0.0, 0.0]
+    # the overlays before any step: no action taken, no TD error yet
+    assert table.visits == [0] * 9 and table.td_error == [0.0, 0.0, 0.0]
     table.n[0][1] = 5
     assert table.n[1] == [0, 0, 0]  # one count per row, not one row shared
 
@@ -506,6 +508,17 @@ def test_the_explain_panel_of_a_q_learning_update_by_hand():
                               "error": pytest.approx(1.4), "old": 0.5, "alpha": 0.5,
                               "bootstrap": 1.0, "epsilon": 0.0}
     assert out["update"]["terminated"] is False
+
+
+def test_the_explain_panel_brackets_a_negative_number_below_one_after_an_operator():
+    """q0 = -0.3: episode 1's update of state 0 bootstraps from Q(1) = -0.3, target
+    1 + 0.9 x (-0.3) = 0.73, error 0.73 - (-0.3) = 1.03, new -0.3 + 0.5 x 1.03 = 0.215: a
+    negative term after an operator is bracketed, also when it rounds to 0 units."""
+    out = explain("q_learning", 0, 1, epsilon=0.0, alpha_schedule="constant", q0=-0.3)
+    assert [(x["expression"], x["text"]) for x in out["lines"]] == [
+        ("R + γ × maxₐ Q(S′, a) = 1 + 0.9 × (−0.3)", "0.73"),
+        ("target − Q(S, go) = 0.73 − (−0.3)", "1.03"), ("constant", "0.5"),
+        ("−0.3 + 0.5 × 1.03", "0.215")]
 
 
 def test_the_explain_panel_of_a_terminal_update_and_of_a_state_not_updated_yet():
