@@ -101,7 +101,7 @@ SELECTION: dict[str, list[str]] = {
     "rl_core/": [T],
     # the boxes; their lockstep updates are reached through the engine's tests
     "rl_core/algorithms/": [*MODELFREE, *[T + f for f in (
-        "test_dp.py", "test_bandits.py", "test_dp_statuses.py",
+        "test_dp.py", "test_bandits.py", "test_bandit_lockstep.py", "test_dp_statuses.py",
         "test_policy_iteration_steps.py")]],
     "rl_core/modelfree/": MODELFREE,
     # The families' and the core's files (mutation-b): each its own tests and the fast tests
@@ -711,6 +711,52 @@ EQUIVALENT: list[Equivalent] = [
               "out=self._score))", ["return self.argmax(np.add(self.q, bonus, out=None))",
                                     "return self.argmax(np.add(self.q, bonus, ))"],
               "out= reuses a scratch array: a new one holds the same sums"),
+    Equivalent(ALG + "epsilon_greedy.py", "EpsilonGreedy.act",
+               "explore = explore < self.p.epsilon", "explore = explore <= self.p.epsilon",
+               _DRAW),
+    Equivalent(ALG + "epsilon_greedy.py", "EpsilonGreedy.act",
+               "a[explore] = (arm[explore] * self.k).astype(np.intp)",
+               "a[explore] = (arm[explore] * self.k).astype(None)",
+               "a is an intp array: the floats stored in it are truncated as astype(np.intp) "
+               "truncates them (u k >= 0)"),
+    Equivalent(ALG + "gradient_bandit.py", "GradientBandit.__init__",
+               "self.z = self.s = None  # this step's exp(H) (shifted) and its sum: pi = z / s",
+               'self.z = self.s = ""  # this step\'s exp(H) (shifted) and its sum: pi = z / s',
+               "act sets both before learn (or anything) reads them"),
+    Equivalent(ALG + "gradient_bandit.py", "GradientBandit.__init__",
+               "self._z = np.empty((k, runs))  # scratch array, kept from step to step",
+               "self._z = None  # scratch array, kept from step to step",
+               "out=None makes a new array each step: the same numbers"),
+    *variants(ALG + "gradient_bandit.py", "GradientBandit.act",
+              "z = np.subtract(self.h, self.h.max(axis=0), out=self._z)",
+              ["z = np.subtract(self.h, self.h.max(axis=0), out=None)",
+               "z = np.subtract(self.h, self.h.max(axis=0), )"],
+              "out= reuses a scratch array: a new one holds the same differences"),
+    *variants(ALG + "gradient_bandit.py", "GradientBandit.act", "if z.min() < -600.0:",
+              ["if z.min() <= -600.0:", "if z.min() < +600.0:"],
+              "the clip below changes only entries under -600: entering when none is (or one "
+              "is exactly -600) sets nothing"),
+    Equivalent(ALG + "gradient_bandit.py", "GradientBandit.act", "z[z < -600.0] = -600.0",
+               "z[z <= -600.0] = -600.0", "an entry of exactly -600 is set to -600"),
+    *variants(ALG + "gradient_bandit.py", "GradientBandit.learn",
+              "self.h -= np.multiply(self.z, step / self.s, out=self.z)  # (z is this step's "
+              "own)", ["self.h -= np.multiply(self.z, step / self.s, out=None)  # (z is this "
+                       "step's own)",
+                       "self.h -= np.multiply(self.z, step / self.s, )  # (z is this step's "
+                       "own)"],
+              "out= reuses this step's z, read no more: a new array holds the same products"),
+    Equivalent(ALG + "gradient_bandit.py", "GradientBandit.learn",
+               "self.h.reshape(-1)[flat] += step", "self.h.reshape(-2)[flat] += step",
+               "numpy takes any negative size as the one to infer: the same flat view"),
+    *variants(ALG + "mc_control_es.py", "mc_control_es_blocks",
+              "compiled=compiled_exploring_starts(agent))", ["compiled=None)", ")"],
+              "without the compiled player the Python one plays the same episodes "
+              "(tests/rl_core/test_lockstep_steps.py compares both with the box): slower, "
+              "not different"),
+    Equivalent(ALG + "mc_control_es.py", "mc_control_es_blocks",
+               "play = exploring_starts(agent, watch=False)",
+               "play = exploring_starts(agent, watch=None)", "watch is read as a truth "
+               "value: None is False"),
     Equivalent(ALG + "ucb.py", "UCB.arms", "bonus = None if self.bonus is None else [",
                "bonus = None if (self.bonus is None) and False else [",
                "arms are read after a step, and act makes the bonus on the first"),

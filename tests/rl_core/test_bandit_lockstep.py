@@ -399,3 +399,53 @@ def test_a_study_in_groups_tells_each_group_its_values(monkeypatch):
     p.per_value = ("epsilon", (0.0, 0.25))
     snaps = run_of(EpsilonGreedy, Bandit(k=3, steps=1), p, 1)
     assert [s.note for s in snaps] == ["Step 1 at epsilon = 0", "Step 1 at epsilon = 0.25"]
+
+
+# -- the gradient bandit's soft-max (rl_core/algorithms/gradient_bandit.py) ----------------
+
+def softmax(h: np.ndarray) -> np.ndarray:
+    """S&B eq. 2.11 per run (column), each shifted by its own best preference, a preference
+    600 or more below it counted as 600 below (its probability is under 1e-260 either way)."""
+    z = np.maximum(h - h.max(axis=0), -600.0)
+    return np.exp(z) / np.exp(z).sum(axis=0)
+
+
+def test_the_gradient_bandit_s_policy_is_each_run_s_own_soft_max():
+    """Run 0 has two arms 700 below its best (counted 600 below), run 1's preferences all sit
+    near -700 (shifted by its own best, not by run 0's), run 2's worst arm is 600.5 below:
+    the policy is each column's soft-max, number for number, and every draw of run 0 takes
+    its best arm."""
+    agent = GradientBandit(params("gradient_bandit", alpha=0.1), 3, 3,
+                           np.random.default_rng(0))
+    for h in (np.array([[0.0, -700.0, -1.0], [-700.0, -699.0, 0.0], [-700.0, -700.5, -600.5]]),
+              np.array([[0.0, 0.0, 0.0], [-600.5, 1.0, 2.0], [-50.0, -1.0, 5.0]])):
+        agent.h = h.copy()
+        arms = [agent.act(1)[0] for _ in range(20)]
+        assert np.array_equal(agent.z / agent.s, softmax(h))
+        assert arms == [0] * 20
+
+
+def test_the_gradient_bandit_shows_run_0_s_soft_max_however_large_its_preferences():
+    agent = GradientBandit(params("gradient_bandit", alpha=0.1), 2, 3, np.random.default_rng(0))
+    agent.h = np.array([[400.0, 0.0], [399.0, 0.0], [-5.0, 0.0]])
+    pi = np.array(agent.arms()["pi"])
+    assert np.allclose(pi, softmax(agent.h)[:, 0], rtol=1e-12, atol=0)
+    assert agent.arms()["H"] == [400.0, 399.0, -5.0]
+
+
+@pytest.mark.parametrize("method, name, values", [
+    ("gradient_bandit", "alpha", [0.1, 0.4, 1.0]), ("epsilon_greedy", "epsilon", [0.0, 0.1, 0.5])])
+def test_values_side_by_side_are_each_value_s_own_runs(method, name, values):
+    """A study's values as copies of one agent (the same problems, noise and draws per copy;
+    the first value alone, the other two side by side): each value's runs are exactly those
+    of its own run with that seed."""
+    alg = ALGORITHMS[method]
+    testbed = Bandit(k=4, steps=30)
+    p = params(method, runs=3, per_run_window="1:30")
+    p.per_value = (name, values)
+    last = list(alg.run(testbed, p, 7))[-1]
+    for value, got in zip(values, last.results["per_value"], strict=True):
+        one = params(method, runs=3, per_run_window="1:30", **{name: value})
+        want = list(alg.run(testbed, one, 7))[-1].results["per_run"]
+        for key in want:
+            assert np.array_equal(got[key], want[key]), (value, key)

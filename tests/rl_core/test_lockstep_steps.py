@@ -541,3 +541,27 @@ def test_exploring_starts_blocks_draw_reward_noise_and_grow_their_journal():
                        (rl_core.make_gridworld("maze"), {"episodes": 31, "max_steps": 150})):
         p = options(alg.params, runs=1, **given)
         same_run(list(units(alg.blocks(mdp, p, 3))), list(alg.run(mdp, p, 3)))
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_exploring_starts_blocks_played_by_python_or_the_kernel_are_the_box(monkeypatch,
+                                                                           compiled):
+    """Monte Carlo ES's blocks with the compiled player (numba) and with the Python one
+    (exploring_starts, unwatched: what runs without numba): both the box's episodes."""
+    if compiled and not engine.COMPILED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(engine, "COMPILED", compiled)
+    mdp, alg = blackjack(), ALGORITHMS["mc_control_es"]
+    p = options(alg.params, runs=1, episodes=30)
+    blocks = list(alg.blocks(mdp, p, 5))
+    assert len(blocks) < 30  # blocks, not one snapshot an episode
+    same_run(list(units(blocks)), list(alg.run(mdp, p, 5)))
+
+
+def test_exploring_starts_blocks_step_by_step_are_the_box_s_steps():
+    """Asked for steps, Monte Carlo ES's blocks are the box's step snapshots themselves."""
+    mdp, alg = rl_core.make_gridworld("sb-4x4"), ALGORITHMS["mc_control_es"]
+    p = options(alg.params, runs=1, episodes=3, max_steps=20, granularity="step")
+    blocks = list(alg.blocks(mdp, p, 2))
+    assert {b.kind for b in blocks} == {"step", "episode"} and all(b.span == 1 for b in blocks)
+    same_run(blocks, list(alg.run(mdp, p, 2)))
