@@ -12,9 +12,11 @@ beside the loop takes the interpreter's lock whenever the loop lets it go, at ev
 and every compression, and the loop then waits for it back (with 50 paced students on one
 worker, a 3.7 kB frame's compression took 1.0 ms and its send 0.6 ms of the loop's time, nearly
 all of it waiting, so a class's sends fell seconds behind). A stream whose frames are heavy
-(over HEAVY_SECONDS each), or one that first replays the frames a reconnecting client has, is
-computed by one thread per worker instead (:class:`PacedCompute`, the loop taking the lock
-back quickly, SWITCH_SECONDS). Both go in deadline order across their streams, first frames
+(over HEAVY_SECONDS each), one that first replays the frames a reconnecting client has, and the
+first job of a stream whose kind of run (its parameters but the seed) has not shown light
+frames before (:class:`FirstCosts`: a heavy first frame would hold every send of the worker)
+are computed by one thread per worker instead (:class:`PacedCompute`, the loop taking the
+lock back quickly, SWITCH_SECONDS). Both go in deadline order across their streams, first frames
 first: a stream's first job (its first frame alone) goes before every job of a stream
 that has started, and the others go by deadline, when their stream's schedule needs their first
 frame. So a class arriving together sees all its first frames before any stream computes
@@ -43,6 +45,7 @@ import weakref
 from array import array
 from collections import deque
 from collections.abc import AsyncIterator, Callable, Iterator
+from functools import partial
 from typing import Any
 
 import anyio
@@ -176,6 +179,40 @@ class LoopCompute:
 _loop_computes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
+class FirstCosts:
+    """How long a frame of each kind of run took in its stream's first job (a run's
+    parameters but its seed): a stream computes its first job on the loop only where a run
+    of its kind showed light frames before, in the paced-compute thread otherwise, so that a
+    heavy first frame (a policy iteration's first sweep of Jack's car rental: 0.1-0.2 s) never
+    holds up the loop's sends to the students already watching. A class on one lesson pays
+    it once: its first student's first frame in the thread, the others' on the loop.
+    Bounded: the MOST kinds seen last."""
+
+    MOST = 256
+
+    def __init__(self) -> None:
+        self._each: dict[tuple, float] = {}
+        self._lock = threading.Lock()  # (the thread notes costs too)
+
+    @staticmethod
+    def kind(run: Run) -> tuple:
+        return tuple(sorted((k, str(v)) for k, v in run.spec.values.items() if k != "seed"))
+
+    def light(self, kind: tuple) -> bool:
+        each = self._each.get(kind)
+        return each is not None and each <= HEAVY_SECONDS
+
+    def note(self, kind: tuple, each: float) -> None:
+        with self._lock:
+            self._each.pop(kind, None)
+            self._each[kind] = each
+            while len(self._each) > self.MOST:
+                self._each.pop(next(iter(self._each)))
+
+
+first_costs = FirstCosts()
+
+
 def loop_compute() -> LoopCompute:
     """The running event loop's LoopCompute."""
     loop = asyncio.get_running_loop()
@@ -252,7 +289,8 @@ paced_compute = PacedCompute()
 
 
 async def _ahead(frames: Iterator[Frame], delay: float,
-                 computed: Callable[[list[Frame]], None], on_loop: bool = True
+                 computed: Callable[[list[Frame]], None], on_loop: bool = True,
+                 first_cost: Callable[[float], None] | None = None
                  ) -> AsyncIterator[list[Frame] | None]:
     """A paced stream's frames on its schedule (one per ``delay`` seconds from the first,
     which goes out as soon as it is computed; a frame late for it goes with the others
@@ -260,7 +298,8 @@ async def _ahead(frames: Iterator[Frame], delay: float,
     frames take at most HEAVY_SECONDS each) or by ``paced_compute``: jobs of at most
     LEAD_SECONDS of the schedule and one slice of work (the first: the first frame alone,
     before the others'), up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each
-    chunk as it is made (the recording). ``None`` comes instead of a frame while nothing was
+    chunk as it is made (the recording), ``first_cost`` the seconds a frame of the first
+    job took. ``None`` comes instead of a frame while nothing was
     sent for KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
     take = _taker(frames)
     loop = asyncio.get_running_loop()
@@ -306,6 +345,8 @@ async def _ahead(frames: Iterator[Frame], delay: float,
             chunk, error, each = future.result()
         except BaseException as e:
             chunk, error, each = [], e, 0.0
+        if first_cost is not None and not (sent or buffer) and chunk:
+            first_cost(each)
         here = each <= HEAVY_SECONDS  # a heavy stream goes to the thread for good
         if chunk:
             buffer.extend(chunk)
@@ -406,9 +447,13 @@ class Frames:
         try:
             with recordings.computing(run.settings, self.query, "frames", mark=not delay):
                 if delay:
-                    # a resume replays the frames the client has first: off the loop
-                    async for chunk in _ahead(run.frames(self.after), delay, record,
-                                              on_loop=not self.after):
+                    # On the loop where frames of this kind of run were light in a first
+                    # job before; a resume replays the frames the client has: off the loop.
+                    kind = first_costs.kind(run)
+                    async for chunk in _ahead(
+                            run.frames(self.after), delay, record,
+                            on_loop=not self.after and first_costs.light(kind),
+                            first_cost=partial(first_costs.note, kind)):
                         yield chunk
                 else:
                     async for chunk in computed_chunks(run.frames(self.after)):

@@ -305,3 +305,41 @@ def test_a_class_starting_at_once_sees_every_first_frame_before_any_stream_runs_
     assert got == [length] * n
     assert max(starts) - t0 < 1.0  # 40 first jobs of a few ms (4.8 s when each ran whole)
     assert max(most_ahead) <= lead + 1
+
+
+def test_a_kind_of_run_computes_its_first_job_on_the_loop_once_it_showed_light_frames():
+    """The first stream of a kind (a run's parameters but its seed) computes its first frame
+    in the paced-compute thread; it notes the frame light, so the next student's stream of
+    that kind, another seed, starts on the loop. A heavy kind stays in the thread."""
+    import asyncio
+
+    from app.runner import Run
+    from app.scheduling import HEAVY_SECONDS, FirstCosts, Frames, first_costs
+    from app.settings import Settings
+    from app.spec import parse
+
+    s = Settings(cache_mb=0)
+
+    def run(seed):
+        return Run(parse({"env": "gridworld", "preset": "cliff", "algorithm": "sarsa",
+                          "episodes": "3", "delay_ms": "1", "seed": str(seed)}, s), s)
+
+    first, second = run(101), run(102)
+    kind = FirstCosts.kind(first)
+    assert kind == FirstCosts.kind(second) and ("seed", "101") not in kind
+    first_costs._each.pop(kind, None)
+    assert not first_costs.light(kind)
+
+    async def stream(r):
+        return [f for chunk in [c async for c in Frames(r, 0).chunks()] if chunk for f in chunk]
+
+    assert len(asyncio.run(stream(first))) == 3
+    assert first_costs.light(kind)  # noted by its first job
+    assert len(asyncio.run(stream(second))) == 3
+    first_costs.note(kind, HEAVY_SECONDS * 2)
+    assert not first_costs.light(kind)
+    costs = FirstCosts()
+    for i in range(FirstCosts.MOST + 5):
+        costs.note((i,), 0.0)
+    assert len(costs._each) == FirstCosts.MOST and costs.light((FirstCosts.MOST + 4,))
+    assert not costs.light((0,))  # the oldest kinds forgotten first
