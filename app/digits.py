@@ -186,6 +186,9 @@ def ready() -> bool:
 def warm() -> None:
     """Load the compiled writer (from numba's cache, or compile it once: about a second)."""
     tables_bytes([np.array([[1.5, -0.25]]), np.array([3.0])], 4)
+    alone = np.array([1.5, -0.25])  # one table alone: a snapshot's own (read-only) array
+    alone.setflags(write=False)
+    tables_bytes([alone], 4)
     int_rows_json(np.array([[1, -2]]), [3])
     int_rows_json(np.array([[1, 2]]))
     for dtype in (np.float64, np.int64):  # a frame's tables: a snapshot's (read-only) or not
