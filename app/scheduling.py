@@ -183,7 +183,7 @@ class FirstCosts:
     """How long a frame of each kind of run took in its stream's first job (a run's
     parameters but its seed): a stream computes its first job on the loop only where a run
     of its kind showed light frames before, in the paced-compute thread otherwise, so that a
-    heavy first frame (a policy iteration's first sweep of Jack's car rental: 0.1-0.2 s) never
+    heavy first frame (a large model's first sweep: 0.1-0.2 s) never
     holds up the loop's sends to the students already watching. A class on one lesson pays
     it once: its first student's first frame in the thread, the others' on the loop.
     Bounded: the MOST kinds seen last."""
