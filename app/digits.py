@@ -1,9 +1,10 @@
 """The digits of a frame's whole tables written by one compiled loop (numba), where it is
 installed: the same bytes as ``app.encoder._tables_bytes`` writes with numpy, and the same text
 as ``app.encoder.int_rows_json`` writes for the visits (those stay the reference and the path
-without numba, or until :func:`warm` has loaded these), at a fraction of their cost: a
-grid world episode's float tables (720 numbers) 69-81 -> 31-40 us, its visits 42 -> 14 us.
-tests/app/test_encoder.py holds them to the same bytes.
+without numba, or until :func:`warm` has loaded these), at a fraction of their cost.
+``frame_tables`` writes all of a frame's float tables in one call, each as unchanged, its
+changed rows or whole: a grid world episode's four tables 69-81 us (numpy) -> 26 us, its
+visits 42 -> 14 us. tests/app/test_encoder.py holds them to the same bytes.
 
 A number rounded to p decimals is k / 10**p for a whole k = rint(x 10**p) (p = 0: rint(x) 10,
 written with one decimal), written as k's sign, its integer part and its q = max(p, 1)
@@ -18,52 +19,147 @@ import threading
 import numba
 import numpy as np
 
+_TEN = np.uint64(10)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _number(buf, pos, v, scale, precision, q, limit):  # pragma: no cover (compiled)
+    """The number ``v`` rounded to ``precision`` decimals into ``buf`` at ``pos``: its whole
+    k's sign and digits with the point set before its last ``q`` digits, those without their
+    trailing zeros (one kept). The position after, or -1 if ``v`` is not finite or k's
+    magnitude is ``limit`` or more. (Unsigned: a division by ten is a multiplication.)"""
+    k = np.rint(v * scale) if precision > 0 else np.rint(v) * 10.0
+    w = abs(k)
+    if not w < limit:  # NaN fails it too
+        return -1
+    if math.copysign(1.0, k) < 0.0:  # -0.0 too, as repr writes it
+        buf[pos] = 45  # -
+        pos += 1
+    n = np.uint64(w)
+    kept = q
+    while kept > 1 and n % _TEN == 0:  # the decimals' trailing zeros
+        n //= _TEN
+        kept -= 1
+    size, rest = kept + 1, n  # the digits: the decimals kept and at least one before them
+    for _ in range(kept + 1):
+        rest //= _TEN
+    while rest > 0:
+        size += 1
+        rest //= _TEN
+    end = pos + size + 1
+    j = end - 1
+    for _ in range(kept):
+        buf[j] = np.uint8(48 + n % _TEN)
+        n //= _TEN
+        j -= 1
+    buf[j] = 46  # .
+    j -= 1
+    while j >= pos:
+        buf[j] = np.uint8(48 + n % _TEN)
+        n //= _TEN
+        j -= 1
+    return end
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _row(buf, pos, x, i, m, two, scale, precision, q, limit):  # pragma: no cover (compiled)
+    """The ``m`` numbers ``x[i:i + m]``, comma-separated (in brackets if ``two``), into
+    ``buf`` at ``pos``; the position after, or -1 (see _number)."""
+    if two:
+        buf[pos] = 91  # [
+        pos += 1
+    for c in range(m):
+        pos = _number(buf, pos, x[i + c], scale, precision, q, limit)
+        if pos < 0:
+            return -1
+        if c < m - 1:
+            buf[pos] = 44  # ,
+            pos += 1
+    if two:
+        buf[pos] = 93  # ]
+        pos += 1
+    return pos
+
 
 @numba.njit(cache=True, nogil=True)
-def write(x, rows, cols, rowed, scale, precision, tq, limit, heads, head_len, tails, tail_len,
-          buf, ends):  # pragma: no cover (compiled: the tests call it through tables_bytes)
+def write(x, rows, cols, rowed, scale, precision, q, limit, buf,
+          ends):  # pragma: no cover (compiled: the tests call it through tables_bytes)
     """The numbers of ``x`` (tables of ``rows[t]`` x ``cols[t]`` end to end, ``rowed[t]``:
     2-D, its rows in brackets) into ``buf``, each table's end in ``ends``; the length
-    written, or -1 if a number is not finite or its whole k is ``limit`` or more. An integer
-    part's characters are ``heads[h, :head_len[h]]``, the decimals' ``tails[d, :tail_len[d]]``
-    (``tq`` = 10**q of them)."""
+    written, or -1 if a number cannot be written (see _number)."""
     pos, i = 0, 0
     for t in range(rows.shape[0]):
         n, m, two = rows[t], cols[t], rowed[t]
         for r in range(n):
-            if two:
-                buf[pos] = 91  # [
-                pos += 1
-            for c in range(m):
-                v = x[i]
-                i += 1
-                k = np.rint(v * scale) if precision > 0 else np.rint(v) * 10.0
-                w = abs(k)
-                if not w < limit:  # NaN fails it too
-                    return -1
-                if math.copysign(1.0, k) < 0.0:  # -0.0 too, as repr writes it
-                    buf[pos] = 45  # -
-                    pos += 1
-                whole = np.int64(w)
-                head, tail = whole // tq, whole % tq
-                for j in range(head_len[head]):
-                    buf[pos + j] = heads[head, j]
-                pos += head_len[head]
-                buf[pos] = 46  # .
-                pos += 1
-                for j in range(tail_len[tail]):
-                    buf[pos + j] = tails[tail, j]
-                pos += tail_len[tail]
-                if c < m - 1:
-                    buf[pos] = 44  # ,
-                    pos += 1
-            if two:
-                buf[pos] = 93  # ]
-                pos += 1
+            pos = _row(buf, pos, x, i, m, two, scale, precision, q, limit)
+            if pos < 0:
+                return -1
+            i += m
             if r < n - 1:
                 buf[pos] = 44
                 pos += 1
         ends[t] = pos
+    return pos
+
+
+@numba.njit(cache=True, nogil=True)
+def write_frame(new, old, fresh, rows, cols, rowed, scale, precision, q, limit, buf, modes,
+                ends, moved):  # pragma: no cover (compiled: the tests call it through frame_tables)
+    """A frame's whole float tables (``new``, tables of ``rows[t]`` x ``cols[t]`` end to end)
+    against what the client has (``old``, the same layout; ``fresh[t]``: it has nothing of
+    table t) into ``buf``, as ``app.encoder.FrameEncoder._whole`` decides: ``modes[t]`` 0
+    where no row changed, 1 where few changed (at most max(8, rows // 4)) and it is 2-D:
+    ``[s,[..]],...`` written, 3 where few changed and it is 1-D: the rows left in ``moved``
+    (from the table's first row's place) for the caller, who rounds them as Python does, 2
+    where it goes whole: ``[..],[..]`` or ``a,b`` written. ``ends[t]``: the end of table t's
+    bytes (modes 1 and 2) or the number of its rows in ``moved`` (mode 3). -1 if a number
+    cannot be written (see _number), else the length written."""
+    pos, i, first = 0, 0, 0
+    for t in range(rows.shape[0]):
+        n, m, two = rows[t], cols[t], rowed[t]
+        count = 0
+        if not fresh[t]:
+            for r in range(n):
+                for c in range(m):
+                    if old[i + r * m + c] != new[i + r * m + c]:  # NaN differs too
+                        moved[first + count] = r
+                        count += 1
+                        break
+        if not fresh[t] and count == 0:
+            modes[t] = 0
+        elif not fresh[t] and count <= max(8, n // 4) and not two:
+            modes[t] = 3
+            ends[t] = count
+            first += n
+            i += n * m
+            continue
+        elif not fresh[t] and count <= max(8, n // 4):
+            modes[t] = 1
+            for j in range(count):
+                r = moved[first + j]
+                buf[pos] = 91  # [
+                pos = _int(buf, pos + 1, r)
+                buf[pos] = 44  # ,
+                pos = _row(buf, pos + 1, new, i + r * m, m, True, scale, precision, q, limit)
+                if pos < 0:
+                    return -1
+                buf[pos] = 93  # ]
+                pos += 1
+                if j < count - 1:
+                    buf[pos] = 44
+                    pos += 1
+        else:
+            modes[t] = 2
+            for r in range(n):
+                pos = _row(buf, pos, new, i + r * m, m, two, scale, precision, q, limit)
+                if pos < 0:
+                    return -1
+                if r < n - 1:
+                    buf[pos] = 44
+                    pos += 1
+        ends[t] = pos
+        first += n
+        i += n * m
     return pos
 
 
@@ -152,30 +248,21 @@ def changed_rows(old: np.ndarray, new: np.ndarray) -> list[int]:
     return out[:_changed(old, new, out)].tolist()
 
 
-def _characters(texts: list[str], width: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each text's characters (a row of ``width``, left-aligned) and its length."""
-    chars = np.zeros((len(texts), width), dtype=np.uint8)
-    for i, text in enumerate(texts):
-        chars[i, :len(text)] = np.frombuffer(text.encode(), dtype=np.uint8)
-    return chars, np.array([len(t) for t in texts], dtype=np.int64)
-
-
-_TABLES: dict[int, tuple] = {}
-
-
-def _digit_tables(q: int, heads: int) -> tuple:
-    """The characters of each integer part below ``heads`` and of each q-digit fractional
-    part without its trailing zeros (one kept)."""
-    found = _TABLES.get((q, heads))
-    if found is None:
-        found = _TABLES[(q, heads)] = (
-            *_characters([str(h) for h in range(heads)], len(str(heads))),
-            *_characters([f"{d:0{q}d}".rstrip("0") or "0" for d in range(10 ** q)], q))
-    return found
-
-
 _READY = threading.Event()
-_LAYOUTS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = {}
+_LAYOUTS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, int, int, np.ndarray]] = {}
+
+
+def _layout(shapes: tuple[tuple[int, ...], ...]) -> tuple:
+    """Each table's rows, columns and whether it is 2-D, their numbers and rows in all, and
+    that the client has something of each (kept)."""
+    rows = np.array([s[0] for s in shapes], dtype=np.int64)
+    cols = np.array([1 if len(s) == 1 else s[1] for s in shapes], dtype=np.int64)
+    rowed = np.array([len(s) == 2 for s in shapes])
+    if len(_LAYOUTS) >= 64:  # bounded (clear is one step: threads share these)
+        _LAYOUTS.clear()
+    layout = _LAYOUTS[shapes] = (rows, cols, rowed, int((rows * cols).sum()), int(rows.sum()),
+                                 np.zeros(len(shapes), dtype=bool))
+    return layout
 
 
 def ready() -> bool:
@@ -189,6 +276,9 @@ def warm() -> None:
     alone = np.array([1.5, -0.25])  # one table alone: a snapshot's own (read-only) array
     alone.setflags(write=False)
     tables_bytes([alone], 4)
+    for olds in ([None, None], [np.array([[1.5, 0.0]]), np.array([3.0])]):
+        frame_tables([np.array([[1.5, -0.25]]), np.array([3.0])], olds, 4)
+    frame_tables([alone], [alone], 4)
     int_rows_json(np.array([[1, -2]]), [3])
     int_rows_json(np.array([[1, 2]]))
     for dtype in (np.float64, np.int64):  # a frame's tables: a snapshot's (read-only) or not
@@ -207,25 +297,63 @@ def tables_bytes(tables: list[np.ndarray], precision: int, heads: int = 10_000
     shapes = tuple(t.shape for t in tables)
     layout = _LAYOUTS.get(shapes)
     if layout is None:
-        rows = np.array([s[0] for s in shapes], dtype=np.int64)
-        cols = np.array([1 if len(s) == 1 else s[1] for s in shapes], dtype=np.int64)
-        rowed = np.array([len(s) == 2 for s in shapes])
-        size = int((rows * cols).sum())
-        if len(_LAYOUTS) >= 64:  # bounded (clear is one step: threads share these)
-            _LAYOUTS.clear()
-        layout = _LAYOUTS[shapes] = (rows, cols, rowed, size)
-    rows, cols, rowed, size = layout
+        layout = _layout(shapes)
+    rows, cols, rowed, size, lines, _ = layout
     x = np.concatenate([t.ravel() for t in tables]) if len(tables) > 1 else tables[0].ravel()
     q = max(precision, 1)
-    buf = np.empty(size * (8 + q) + 2 * int(rows.sum()) + 8, dtype=np.uint8)
+    buf = np.empty(size * (8 + q) + 2 * lines + 8, dtype=np.uint8)
     ends = np.empty(len(tables), dtype=np.int64)
     used = write(np.ascontiguousarray(x, dtype=np.float64), rows, cols, rowed,
-                 10.0 ** precision, precision, 10 ** q, float(heads * 10 ** q),
-                 *_digit_tables(q, heads), buf, ends)
+                 10.0 ** precision, precision, q, float(heads * 10 ** q), buf, ends)
     if used < 0:
         return None
     data, out, start = buf[:used].tobytes(), [], 0
     for end in ends.tolist():
         out.append(data[start:end])
         start = end
+    return out
+
+
+def frame_tables(tables: list[np.ndarray], olds: list[np.ndarray | None], precision: int,
+                 heads: int = 10_000) -> list[tuple[int, bytes | list[int]]] | None:
+    """``app.encoder.FrameEncoder._whole``'s choice and text for a frame's whole float tables
+    (1-D or 2-D, none empty) against what the client has of each (``olds``: None, or an
+    array of another shape, for nothing), from one compiled loop: for each table (0, b"")
+    where nothing changed, (1, rows' text) for ``[s,[..]],...`` of its changed rows, (2,
+    text) for all of it, (3, rows) for the changed rows of a 1-D table, left to the caller;
+    None where a number cannot be written so (the caller's numpy path does)."""
+    shapes = tuple(t.shape for t in tables)
+    layout = _LAYOUTS.get(shapes)
+    if layout is None:
+        layout = _layout(shapes)
+    rows, cols, rowed, size, lines, fresh = layout
+    new = np.concatenate([t.ravel() for t in tables]) if len(tables) > 1 else tables[0].ravel()
+    if all(o is not None and o.shape == t.shape for o, t in zip(olds, tables, strict=True)):
+        old = np.concatenate([o.ravel() for o in olds]) if len(olds) > 1 else olds[0].ravel()
+    else:  # the client has nothing of some: those go whole
+        fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
+                                                                             strict=True)])
+        old = np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
+            olds, tables, fresh.tolist(), strict=True)])
+    q = max(precision, 1)
+    # a changed row's index as well as its numbers: at most 21 + 4 more bytes a row
+    buf = np.empty(size * (8 + q) + 27 * lines + 8, dtype=np.uint8)
+    modes, ends = np.empty((2, len(tables)), dtype=np.int64)
+    moved = np.empty(lines, dtype=np.int64)
+    used = write_frame(np.ascontiguousarray(new, dtype=np.float64),
+                       np.ascontiguousarray(old, dtype=np.float64), fresh, rows, cols, rowed,
+                       10.0 ** precision, precision, q, float(heads * 10 ** q), buf, modes,
+                       ends, moved)
+    if used < 0:
+        return None
+    data, out, start, first = buf[:used].tobytes(), [], 0, 0
+    for mode, end, n in zip(modes.tolist(), ends.tolist(), rows.tolist(), strict=True):
+        if mode == 3:
+            out.append((3, moved[first:first + end].tolist()))
+        elif mode == 0:
+            out.append((0, b""))
+        else:
+            out.append((mode, data[start:end]))
+            start = end
+        first += n
     return out

@@ -441,7 +441,21 @@ class FrameEncoder:
     def _whole(self, out: dict, whole: list[tuple[Table, np.ndarray]]) -> None:
         """The members of the whole tables ``whole``: nothing for a table the client has
         already, its changed rows when few changed, else all of it; those all written at
-        once (_tables_bytes)."""
+        once (one compiled call, digits.frame_tables, where it is loaded; else
+        _tables_bytes)."""
+        if digits is not None and self.precision <= FAST_DECIMALS and digits.ready():
+            made = digits.frame_tables([a for _, a in whole], [t.a for t, _ in whole],
+                                       self.precision, HEADS)
+            if made is not None:
+                for (t, a), (mode, text) in zip(whole, made, strict=True):
+                    t.a = a
+                    if mode == 1:
+                        out[t] = f'"d{t.name}":[' + text.decode() + "]"
+                    elif mode == 2:
+                        out[t] = f'"{t.name}":[' + text.decode() + "]"
+                    elif mode == 3:
+                        out[t] = self._numbers(t, text, a)
+                return
         full: list[tuple[Table, np.ndarray]] = []
         for t, a in whole:
             old, t.a = t.a, a
@@ -450,11 +464,8 @@ class FrameEncoder:
                 if not moved:
                     continue
                 if len(moved) <= max(8, a.shape[0] // 4):
-                    if a.ndim == 1:  # one number per row, rounded as FrameEncoder.num does
-                        num = self.num
-                        out[t] = f'"d{t.name}":' + dumps(
-                            [[s, num(x)] for s, x in zip(moved, a[moved].tolist(),
-                                                         strict=True)])
+                    if a.ndim == 1:
+                        out[t] = self._numbers(t, moved, a)
                     else:
                         out[t] = f'"d{t.name}":[' + ",".join(
                             f"[{s},{text}]" for s, text in
@@ -468,3 +479,10 @@ class FrameEncoder:
             text = fast[i].decode() if fast is not None else ",".join(
                 rows_json(a, self.precision))
             out[t] = f'"{t.name}":[' + text + "]"
+
+    def _numbers(self, t: Table, moved: list[int], a: np.ndarray) -> str:
+        """The member of the changed rows ``moved`` of the 1-D table ``a``: one number a
+        row, rounded as FrameEncoder.num does."""
+        num = self.num
+        return f'"d{t.name}":' + dumps([[s, num(x)] for s, x in zip(
+            moved, a[moved].tolist(), strict=True)])

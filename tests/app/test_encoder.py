@@ -295,3 +295,50 @@ def test_the_compiled_changed_rows_are_numpy_s(monkeypatch):
         with monkeypatch.context() as m:
             m.setattr(encoder, "digits", None)
             assert got == encoder._changed_rows(old, new), trial
+
+
+def test_the_compiled_frame_tables_are_the_numpy_path_s(monkeypatch):
+    """A frame's whole tables against what the client has (nothing, another shape, few rows
+    changed, most, none; NaN, inf, -0.0, halves, 1e15 among them) at every precision: the
+    encoder's one compiled call (digits.frame_tables) writes the members its numpy path
+    writes, and leaves the client with the same tables."""
+    from app import encoder
+
+    if encoder.digits is None:
+        pytest.skip("numba is not installed")
+    encoder.digits.warm()
+    special = np.array([0.0, -0.0, 0.00005, -0.00005, 0.00015, 1.23445, 2.675, 9999.99995,
+                        -9999.99994, 10000.0, 0.5, -0.5, 1e-4, np.nan, np.inf, 1e15])
+    rng = np.random.default_rng(17)
+    modes = set()
+    for trial in range(300):
+        olds, news = [], []
+        for _ in range(int(rng.integers(1, 5))):
+            n = int(rng.integers(1, 80))  # changed rows of 48 or more: above the 8 rows' floor
+            shape = (n,) if rng.random() < 0.4 else (n, int(rng.integers(1, 5)))
+            new = np.round(rng.standard_normal(shape) * 10.0 ** rng.uniform(-3, 3), 3)
+            if trial % 5 == 0:
+                flat = new.reshape(-1)
+                flat[:min(2, flat.size)] = rng.choice(special, size=min(2, flat.size))
+            old = new.copy()
+            old[rng.random(n) < rng.choice([0.0, 0.1, 0.2, 0.3, 0.5, 1.0])] += 1.0
+            kind = int(rng.integers(0, 6))
+            olds.append(None if kind == 0 else old[:-1] if kind == 1 else old)
+            news.append(new)
+        for precision in range(5):
+            members = []
+            for compiled in (True, False):
+                enc = FrameEncoder(precision)
+                tables = [encoder.Table(f"t{i}") for i in range(len(news))]
+                for t, old in zip(tables, olds, strict=True):
+                    t.a = old
+                out: dict = {}
+                with monkeypatch.context() as m:
+                    if not compiled:
+                        m.setattr(encoder, "digits", None)
+                    enc._whole(out, list(zip(tables, news, strict=True)))
+                assert all(t.a is a for t, a in zip(tables, news, strict=True))
+                members.append({t.name: text for t, text in out.items()})
+            assert members[0] == members[1], (trial, precision)
+            modes.update(text.split(":")[0][1] == "d" for text in members[0].values())
+    assert modes == {True, False}  # both changed rows and whole tables were written
