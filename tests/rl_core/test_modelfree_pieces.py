@@ -655,6 +655,42 @@ def test_batch_td_bootstraps_from_a_state_the_batch_never_left_at_its_current_va
     assert v == pytest.approx([3.0, 4.0, 1.5, 9.0], abs=1e-12)
 
 
+
+def test_batch_solve_is_exact_elimination_with_row_swaps_and_least_squares_when_singular():
+    from fractions import Fraction
+
+    from rl_core.modelfree.batch import solve
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 5, 6, 6):
+        a = rng.integers(-4, 5, (n, n)).astype(float)
+        a[0, 0] = 0.0  # the first column's pivot is another row's
+        if n == 1 or abs(np.linalg.det(a)) < 1:
+            a += 9 * np.eye(n)
+        b = rng.integers(-9, 10, n).astype(float)
+        # the exact solution, by Cramer's rule over the rationals
+        m = [[Fraction(int(x)) for x in row] for row in a]
+        det = _det(m)
+        exact = [float(_det([row[:j] + [Fraction(int(b[i]))] + row[j + 1:]
+                             for i, row in enumerate(m)]) / det) for j in range(n)]
+        assert solve(a, b) == pytest.approx(exact, rel=1e-12, abs=1e-12)
+    # a small pivot taken as it stands would lose five digits of x0 (x = (1 - 1e-11, 1 + 1e-11))
+    x = solve(np.array([[1e-11, 1.0], [1.0, 1.0]]), np.array([1.0, 2.0]))
+    assert x == pytest.approx([1 / (1 - 1e-11), (1 - 2e-11) / (1 - 1e-11)], rel=1e-14)
+    a0 = np.array([[1.0, -1.0], [-1.0, 1.0]])  # singular: the least-squares solution
+    np.testing.assert_allclose(solve(a0, np.array([2.0, -2.0])), [1.0, -1.0])
+    a1 = np.array([[2.0, 1.0], [4.0, 3.0]])  # solve leaves its arguments as they were
+    b1 = np.array([1.0, 1.0])
+    assert solve(a1, b1).tolist() == [1.0, -1.0]
+    assert a1.tolist() == [[2.0, 1.0], [4.0, 3.0]] and b1.tolist() == [1.0, 1.0]
+
+
+def _det(m):
+    if len(m) == 1:
+        return m[0][0]
+    return sum((-1) ** j * m[0][j] * _det([row[:j] + row[j + 1:] for row in m[1:]])
+               for j in range(len(m)))
+
 # -- importance.py -------------------------------------------------------------------------
 
 
