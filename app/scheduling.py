@@ -16,14 +16,18 @@ all of it waiting, so a class's sends fell seconds behind). A stream whose frame
 first job of a stream whose kind of run (its parameters but the seed) has not shown light
 frames before (:class:`FirstCosts`: a heavy first frame would hold every send of the worker)
 are computed by one thread per worker instead (:class:`PacedCompute`, the loop taking the
-lock back quickly, SWITCH_SECONDS). Both go in deadline order across their streams, first frames
-first: a stream's first job (its first frame alone) goes before every job of a stream
-that has started, and the others go by deadline, when their stream's schedule needs their first
-frame. So a class arriving together sees all its first frames before any stream computes
-further, even one already late (300 students at once: a started stream's job of LEAD_SECONDS
-of its schedule, taken in deadline order alone, would put the last arrivals' first frames
-seconds behind); each job computes at most LEAD_SECONDS of its schedule, then goes back in
-line under its next deadline.
+lock back quickly, SWITCH_SECONDS). Both go in deadline order across their streams: a job's
+deadline is when its stream's schedule needs the job's first frame, a first frame's is its
+stream's arrival. And while any job waits whose deadline has come (a first frame, a frame due
+now), a job computes only its own stream's frames due by then (one at least), nothing ahead of
+its schedule; otherwise up to LEAD_SECONDS of it, then it goes back in line under its next
+deadline. So when a class arrives together, every first frame is computed before any stream
+computes ahead, and the students whose first frame came early get their next frames on time
+too: a stream that has started is never put behind all the late arrivals' first frames (as
+"first frames first" did: 150 students on one worker, a started stream's second frame waited
+0.2-0.36 s for the rest of the class's first frames), nor the other way round (a job of
+LEAD_SECONDS of a schedule computed while others wait would put the last arrivals' first
+frames seconds behind).
 
 Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and one computed
 ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
@@ -134,27 +138,32 @@ async def computed_chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] 
 
 
 class LoopCompute:
-    """Paced streams' jobs (chunks) on the event loop's own thread, first frames first (a
-    stream's first job, in the order they came), then the earliest deadline, as
-    :class:`PacedCompute` orders them; at most SLICE_SECONDS of jobs at a time (one job at
-    least), then the loop does what else it has to (sends, reads, new requests) before the
-    next slice. One per event loop: :func:`loop_compute`."""
+    """Paced streams' jobs (chunks) on the event loop's own thread, the earliest deadline first (the
+    first to come among equal ones), as :class:`PacedCompute` orders them; at most SLICE_SECONDS of
+    jobs at a time (one job at least), then the loop does what else it has to (sends, reads, new
+    requests) before the next slice. One per event loop: :func:`loop_compute`."""
 
     def __init__(self) -> None:  # (no reference to its loop: the loop's entry keeps it)
         self._heap: list = []
         self._seq = itertools.count()
         self._scheduled = False
 
-    def submit(self, deadline: float, fn: Callable[[], Any], first: bool = False
-               ) -> asyncio.Future:
-        """Queue ``fn`` (``first``: a stream's first frame) under ``deadline``."""
+    def submit(self, deadline: float, fn: Callable[[], Any]) -> asyncio.Future:
+        """Queue ``fn`` under ``deadline``."""
         loop = asyncio.get_running_loop()
         future = loop.create_future()
-        heapq.heappush(self._heap, (not first, deadline, next(self._seq), fn, future))
+        heapq.heappush(self._heap, (deadline, next(self._seq), fn, future))
         if not self._scheduled:
             self._scheduled = True
             loop.call_soon(self._slice)
         return future
+
+    def due(self, now: float) -> bool:
+        """Whether a job waits whose deadline is ``now`` or earlier."""
+        try:
+            return self._heap[0][0] <= now
+        except IndexError:  # none waits (or the other thread took the last)
+            return False
 
     def _slice(self) -> None:
         heap, t0 = self._heap, time.perf_counter()
@@ -223,13 +232,12 @@ def loop_compute() -> LoopCompute:
 
 
 class PacedCompute:
-    """The worker's thread for the frames of paced streams too heavy for the loop (or
-    resumed). Jobs (chunks) run one at a time: first frames first (a stream's first job, in
-    the order they came), then the earliest deadline (the time its stream's schedule needs
-    the job's first frame; the first to arrive among equal ones): a stream that is late
-    before one that is not. The thread runs COMPUTE_NICE below the event loop's priority,
-    where the system allows it (see there), and the process's GIL switch interval is
-    SWITCH_SECONDS, so that sending on time comes before computing ahead."""
+    """The worker's thread for the frames of paced streams too heavy for the loop (or resumed). Jobs
+    (chunks) run one at a time, the earliest deadline first (the time its stream's schedule needs
+    the job's first frame, a first frame's its stream's arrival; the first to arrive among equal
+    ones): a stream that is late before one that is not. The thread runs COMPUTE_NICE below the
+    event loop's priority, where the system allows it (see there), and the process's GIL switch
+    interval is SWITCH_SECONDS, so that sending on time comes before computing ahead."""
 
     def __init__(self) -> None:
         self._heap: list = []
@@ -237,20 +245,25 @@ class PacedCompute:
         self._cv = threading.Condition()
         self._thread: threading.Thread | None = None
 
-    def submit(self, deadline: float, fn: Callable[[], Any], first: bool = False
-               ) -> asyncio.Future:
-        """Queue ``fn`` (``first``: a stream's first frame) under ``deadline``."""
+    def submit(self, deadline: float, fn: Callable[[], Any]) -> asyncio.Future:
+        """Queue ``fn`` under ``deadline``."""
         loop = asyncio.get_running_loop()
         future = loop.create_future()
         with self._cv:
-            heapq.heappush(self._heap, (not first, deadline, next(self._seq), fn, future,
-                                        loop))
+            heapq.heappush(self._heap, (deadline, next(self._seq), fn, future, loop))
             if self._thread is None:
                 self._thread = threading.Thread(target=self._work, name="paced-compute",
                                                 daemon=True)
                 self._thread.start()
             self._cv.notify()
         return future
+
+    def due(self, now: float) -> bool:
+        """Whether a job waits whose deadline is ``now`` or earlier."""
+        try:
+            return self._heap[0][0] <= now
+        except IndexError:  # none waits (or the other thread took the last)
+            return False
 
     def _work(self) -> None:
         # The event loop gives up the GIL in every socket write and compression, and then
@@ -292,15 +305,15 @@ async def _ahead(frames: Iterator[Frame], delay: float,
                  computed: Callable[[list[Frame]], None], on_loop: bool = True,
                  first_cost: Callable[[float], None] | None = None
                  ) -> AsyncIterator[list[Frame] | None]:
-    """A paced stream's frames on its schedule (one per ``delay`` seconds from the first,
-    which goes out as soon as it is computed; a frame late for it goes with the others
-    already due, in one chunk), computed in deadline order on the loop (``on_loop``, while its
-    frames take at most HEAVY_SECONDS each) or by ``paced_compute``: jobs of at most
-    LEAD_SECONDS of the schedule and one slice of work (the first: the first frame alone,
-    before the others'), up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each
-    chunk as it is made (the recording), ``first_cost`` the seconds a frame of the first
-    job took. ``None`` comes instead of a frame while nothing was
-    sent for KEEPALIVE_SECONDS. An error (a limit reached) comes after the frames made before it."""
+    """A paced stream's frames on its schedule (one per ``delay`` seconds from the first, which goes
+    out as soon as it is computed; a frame late for it goes with the others already due, in one
+    chunk), computed in deadline order on the loop (``on_loop``, while its frames take at most
+    HEAVY_SECONDS each) or by ``paced_compute``: jobs of at most LEAD_SECONDS of the schedule (only
+    the frames due, while another stream's are) and one slice of work (the first: the first frame
+    alone), up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each chunk as it is made
+    (the recording), ``first_cost`` the seconds a frame of the first job took. ``None`` comes
+    instead of a frame while nothing was sent for KEEPALIVE_SECONDS. An error (a limit reached)
+    comes after the frames made before it."""
     take = _taker(frames)
     loop = asyncio.get_running_loop()
     buffer: deque[Frame] = deque()
@@ -323,6 +336,8 @@ async def _ahead(frames: Iterator[Frame], delay: float,
         """When the schedule needs the next frame to compute (the first: on arrival)."""
         return (arrived if start is None else start) + (sent + len(buffer)) * delay
 
+    on = loop_compute()
+
     def submit() -> None:
         nonlocal job
         first = not (sent or buffer)
@@ -330,10 +345,16 @@ async def _ahead(frames: Iterator[Frame], delay: float,
 
         def work() -> tuple[list[Frame], BaseException | None, float]:
             t0 = time.perf_counter()
-            chunk, error = take(limit, seconds)
+            n = limit
+            if not first and (on.due(t0) or paced_compute.due(t0)):
+                # another stream's frame is due (a first frame: on its arrival): only this
+                # one's frames due by now (one at least), nothing ahead of its schedule
+                due = 1 if start is None else int((t0 - start) / delay) + 1 - sent - len(buffer)
+                n = max(1, min(limit, due))
+            chunk, error = take(n, seconds)
             return chunk, error, (time.perf_counter() - t0) / max(1, len(chunk))
 
-        job = (loop_compute() if here else paced_compute).submit(deadline(), work, first)
+        job = (loop_compute() if here else paced_compute).submit(deadline(), work)
         job.add_done_callback(finished)
 
     def finished(future: asyncio.Future) -> None:

@@ -166,10 +166,10 @@ def test_a_late_paced_stream_sends_the_frames_already_due_together_never_early(m
 
 
 @pytest.mark.parametrize("where", ["thread", "loop"])
-def test_paced_compute_runs_first_frames_first_then_the_earliest_deadline(where):
-    # New streams' first frames (due on their arrival, 1.0 and 2.0), in the order they came,
-    # before any started stream's job: a late one's (due at 0.5) and frames a playing
-    # stream computes ahead of its schedule (due at 5.0), in deadline order.
+def test_paced_compute_runs_the_earliest_deadline_first(where):
+    # A late stream's job (due at 0.5), new streams' first frames (due on their arrival, 1.0
+    # and 2.0) and frames a playing stream computes ahead of its schedule (due at 5.0): in
+    # deadline order, the first to come among equal ones.
     import asyncio
     import threading
 
@@ -183,14 +183,58 @@ def test_paced_compute_runs_first_frames_first_then_the_earliest_deadline(where)
         # before the loop runs its first slice anyway
         first = compute.submit(0.0, gate.wait if where == "thread" else gate.is_set)
         ahead = compute.submit(5.0, lambda: order.append("ahead"))
-        new = compute.submit(1.0, lambda: order.append("new"), first=True)
+        new = compute.submit(1.0, lambda: order.append("new"))
         late = compute.submit(0.5, lambda: order.append("late"))
-        newer = compute.submit(2.0, lambda: order.append("newer"), first=True)
+        newer = compute.submit(2.0, lambda: order.append("newer"))
+        again = compute.submit(1.0, lambda: order.append("new again"))
         gate.set()
-        await asyncio.gather(first, ahead, new, late, newer)
+        await asyncio.gather(first, ahead, new, late, newer, again)
 
     asyncio.run(scenario())
-    assert order == ["new", "newer", "late", "ahead"]
+    assert order == ["late", "new", "new again", "newer", "ahead"]
+
+
+def test_a_late_stream_computes_only_its_due_frames_while_another_job_is_due():
+    # A stream (frames at no cost, 10 ms apart: a job computes up to LEAD_SECONDS = 50 frames
+    # of its schedule) held up 50 ms on arrival; as its first frame is made another job comes,
+    # due already: the stream's next job (due earlier still) computes only the frame due,
+    # not 50 ahead; once the other has run, its jobs compute ahead again.
+    import asyncio
+    import time
+
+    from app.scheduling import LEAD_SECONDS, _ahead, loop_compute
+
+    delay, lead = 0.01, int(LEAD_SECONDS / 0.01)
+    events: list = []
+    waiting: list = []
+
+    def computed(chunk):
+        events.append(len(chunk))
+        if len(events) == 1:
+            waiting.append(loop_compute().submit(time.perf_counter() - 0.001,
+                                                 lambda: events.append("other")))
+
+    def frames():
+        for i in range(1, 400):
+            yield i, b"{}"
+
+    async def scenario():
+        stream = _ahead(frames(), delay, computed)
+        first = asyncio.ensure_future(stream.__anext__())  # queues the stream's first job
+        await asyncio.sleep(0)
+        hold = loop_compute().submit(0.0, lambda: time.sleep(0.05))
+        await first
+        async for _ in stream:
+            if lead in events:
+                break
+        await asyncio.gather(hold, *waiting)
+        await stream.aclose()
+
+    asyncio.run(scenario())
+    # its first frame; the other job ran (in the same slice, after the stream's next job: a
+    # job's chunk is noted when the loop hands it on); that job's chunk, the frame due
+    assert events[:3] == [1, "other", 1]
+    assert lead in events  # nothing else due: a whole job ahead
 
 
 def test_the_loop_computes_in_slices_and_hands_on_errors():
