@@ -48,7 +48,7 @@ from rl_core.core.protocol import first_alone
 from rl_core.core.snapshot import Snapshot, WindowSums, readonly
 from rl_core.modelfree.params import DEFAULT_MAX_STEPS, epsilon_at
 from rl_core.modelfree.snapshots import Snapshots, greedy_tables, td_errors, visits_table
-from rl_core.modelfree.table import Table, constant_alpha
+from rl_core.modelfree.table import Table, constant_alpha, initial_q
 
 BLOCK = Sampler.BLOCK
 AHEAD = 64  # episodes run 0 may finish before the slowest run finishes them
@@ -179,7 +179,7 @@ class Learners:
     def __init__(self, mdp: TabularMDP, p: SimpleNamespace, runs: int, draws: Draws,
                  estimates: int = 0, alphas: np.ndarray | None = None):
         self.p, self.draws = p, draws
-        one = np.array(Table(mdp, p.q0, None).q, dtype=np.float64)
+        one = initial_q(mdp, p.q0)
         self.q = np.repeat(one[None], runs, axis=0)
         self.estimates = [self.q.copy() for _ in range(estimates)]
         # each run's constant alpha (a study's runs at several values side by side)

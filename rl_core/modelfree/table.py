@@ -20,17 +20,19 @@ def constant_alpha(p: SimpleNamespace) -> float | None:
     return p.alpha if getattr(p, "alpha_schedule", None) == "constant" else None
 
 
+def initial_q(mdp: TabularMDP, q0: float) -> np.ndarray:
+    """Q's first values, (S, A): q0, but 0 in absorbing states whatever q0 is (they are never
+    bootstrapped from) and -inf for an action a state does not allow (no max ever picks it)."""
+    return np.where(mdp.allowed, np.where(mdp.absorbing[:, None], 0.0, float(q0)), -np.inf)
+
+
 class Table:
     """Q(s, a) and V(s) starting at ``q0`` (absorbing states at 0), n(s, a), step sizes."""
 
     def __init__(self, mdp: TabularMDP, q0: float, alpha: float | None):
-        inert = mdp.absorbing.tolist()
         allowed = mdp.allowed.tolist()
-        # Absorbing states keep value 0 whatever q0 is: they are never bootstrapped from. An
-        # action a state does not allow is worth -inf, so no max ever picks it.
-        self.q = [[(0.0 if inert[s] else q0) if ok else -np.inf for ok in allowed[s]]
-                  for s in range(mdp.n_states)]
-        self.v = [0.0 if inert[s] else q0 for s in range(mdp.n_states)]  # V(s), prediction
+        self.q = initial_q(mdp, q0).tolist()
+        self.v = np.where(mdp.absorbing, 0.0, float(q0)).tolist()  # V(s), prediction
         self.actions = [[a for a, ok in enumerate(row) if ok] for row in allowed]
         self.n = [[0] * mdp.n_actions for _ in range(mdp.n_states)]
         self.returns = [0.0] * mdp.n_states  # sum of the returns seen from s (MC prediction)
