@@ -26,22 +26,24 @@ def _moves(mdp: TabularMDP, pi: np.ndarray | None) -> tuple[np.ndarray, np.ndarr
 
 
 def _closure(n: int, src: np.ndarray, dst: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-    """The states reachable from ``seeds`` along the edges src -> dst (seeds included),
-    breadth first, a whole frontier at a time."""
+    """The states reachable from ``seeds`` (indices or a mask) along the edges src -> dst
+    (seeds included): a depth-first search over Python lists. (A numpy frontier at a time
+    costs ten calls a step of the search's depth: a maze's long corridors took 0.6 ms, most
+    of a sweep's roll-out.)"""
     order = np.argsort(src, kind="stable")
-    targets = dst[order]
-    first = np.searchsorted(src[order], np.arange(n + 1))
+    targets = dst[order].tolist()
+    first = np.searchsorted(src[order], np.arange(n + 1)).tolist()
     seen = np.zeros(n, dtype=bool)
     seen[seeds] = True
-    frontier = np.flatnonzero(seen)
-    while frontier.size:
-        lo, counts = first[frontier], first[frontier + 1] - first[frontier]
-        # the edges of every frontier state, one index each: lo, lo + 1, ..., per state
-        edges = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())
-        nxt = targets[edges]
-        frontier = np.unique(nxt[~seen[nxt]])
-        seen[frontier] = True
-    return seen
+    mark = seen.tolist()
+    todo = np.flatnonzero(seen).tolist()
+    while todo:
+        s = todo.pop()
+        for t in targets[first[s]:first[s + 1]]:
+            if not mark[t]:
+                mark[t] = True
+                todo.append(t)
+    return np.array(mark, dtype=bool)
 
 
 def ends(mdp: TabularMDP, pi: np.ndarray | None = None) -> np.ndarray:
