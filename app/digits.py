@@ -322,14 +322,14 @@ def frame_tables(tables: list[np.ndarray], olds: list[np.ndarray | None], precis
     where nothing changed, (1, rows' text) for ``[s,[..]],...`` of its changed rows, (2,
     text) for all of it, (3, rows) for the changed rows of a 1-D table, left to the caller;
     None where a number cannot be written so (the caller's numpy path does)."""
-    shapes = tuple(t.shape for t in tables)
+    shapes = tuple([t.shape for t in tables])
     layout = _LAYOUTS.get(shapes)
     if layout is None:
         layout = _layout(shapes)
     rows, cols, rowed, size, lines, fresh = layout
-    new = np.concatenate([t.ravel() for t in tables]) if len(tables) > 1 else tables[0].ravel()
-    if all(o is not None and o.shape == t.shape for o, t in zip(olds, tables, strict=True)):
-        old = np.concatenate([o.ravel() for o in olds]) if len(olds) > 1 else olds[0].ravel()
+    new = np.concatenate(tables, axis=None) if len(tables) > 1 else tables[0].ravel()
+    if shapes == tuple([None if o is None else o.shape for o in olds]):
+        old = np.concatenate(olds, axis=None) if len(olds) > 1 else olds[0].ravel()
     else:  # the client has nothing of some: those go whole
         fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
                                                                              strict=True)])

@@ -43,13 +43,18 @@ _string = json.encoder.encode_basestring_ascii  # what ``dumps`` writes for a st
 
 
 def _scalar(x: Any) -> str:
-    """What ``dumps`` writes for ``x``: a str or an int written here (a frame has a few, and
-    ``dumps`` costs more in its call than in them), anything else by ``dumps``."""
+    """What ``dumps`` writes for ``x``: a finite float, a str, an int or None written here (a
+    frame has a few, and ``dumps`` costs more in its call than in them), anything else by
+    ``dumps``."""
     kind = type(x)
+    if kind is float:
+        return float.__repr__(x) if math.isfinite(x) else dumps(x)  # (dumps refuses NaN)
     if kind is str:
         return _string(x)
     if kind is int:
         return int.__repr__(x)
+    if x is None:
+        return "null"
     return dumps(x)
 
 
@@ -406,10 +411,12 @@ class FrameEncoder:
             self._whole(members, whole)
         if members:
             parts += [members[t] for t in self.order if t in members]
+        if snap.metrics:  # written here, as ``dumps`` writes it (its call costs more)
+            parts.append('"m":{' + ",".join(
+                _string(k) + ":" + _scalar(self.significant(v) if k in SIGNIFICANT
+                                           else self.num(v))
+                for k, v in snap.metrics.items()) + "}")
         tail: dict[str, Any] = {}
-        if snap.metrics:
-            tail["m"] = {k: self.significant(v) if k in SIGNIFICANT else self.num(v)
-                         for k, v in snap.metrics.items()}
         if snap.arms is not None:
             tail["arms"] = self.obj(dict(snap.arms))
         if snap.status:
