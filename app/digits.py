@@ -3,8 +3,9 @@ installed: the same bytes as ``app.encoder._tables_bytes`` writes with numpy, an
 as ``app.encoder.int_rows_json`` writes for the visits (those stay the reference and the path
 without numba, or until :func:`warm` has loaded these), at a fraction of their cost.
 ``frame_tables`` writes all of a frame's float tables in one call, each as unchanged, its
-changed rows or whole: a grid world episode's four tables 69-81 us (numpy) -> 26 us, its
-visits 42 -> 14 us. tests/app/test_encoder.py holds them to the same bytes.
+changed rows or whole: a grid world episode's four tables 69-81 us (numpy) -> 26 us;
+``counts_frame`` its visits the same way, 42 -> 9 us. tests/app/test_encoder.py holds them
+to the same bytes.
 
 A number rounded to p decimals is k / 10**p for a whole k = rint(x 10**p) (p = 0: rint(x) 10,
 written with one decimal), written as k's sign, its integer part and its q = max(p, 1)
@@ -225,6 +226,66 @@ def int_rows_json(a: np.ndarray, index: list[int] | None = None) -> str:
 
 
 @numba.njit(cache=True, nogil=True)
+def write_counts(old, new, fresh, buf, moved):  # pragma: no cover (compiled)
+    """A frame's int table ``new`` (2-D) against the client's ``old`` (unless ``fresh``):
+    (0, 0) where no row changed; (1, length) for ``[[s,[..]],...]`` of the changed rows when
+    they are at most max(8, 3/5 of the rows) (they are written into ``buf``); else (2,
+    length) for the whole table's rows."""
+    n, m = new.shape
+    count = 0
+    if not fresh:
+        for r in range(n):
+            for c in range(m):
+                if old[r, c] != new[r, c]:
+                    moved[count] = r
+                    count += 1
+                    break
+        if count == 0:
+            return 0, 0
+    indexed = not fresh and count <= max(8, n * 3 // 5)
+    rows = count if indexed else n
+    buf[0] = 91  # [
+    pos = 1
+    for i in range(rows):
+        r = moved[i] if indexed else i
+        buf[pos] = 91
+        pos += 1
+        if indexed:
+            pos = _int(buf, pos, r)
+            buf[pos], buf[pos + 1] = 44, 91  # ,[
+            pos += 2
+        for c in range(m):
+            pos = _int(buf, pos, new[r, c])
+            if c < m - 1:
+                buf[pos] = 44
+                pos += 1
+        buf[pos] = 93  # ]
+        pos += 1
+        if indexed:
+            buf[pos] = 93
+            pos += 1
+        if i < rows - 1:
+            buf[pos] = 44
+            pos += 1
+    buf[pos] = 93
+    return (1 if indexed else 2), pos + 1
+
+
+def counts_frame(old: np.ndarray | None, new: np.ndarray) -> tuple[int, str]:
+    """``app.encoder.Counts.whole``'s choice and text for the 2-D int table ``new`` against
+    what the client has (``old``: None, or an array of another shape, for nothing): (0, "")
+    unchanged, (1, text) of ``[[s,[..]],...]`` for its changed rows, (2, text) for all of it;
+    from one compiled loop."""
+    new = np.ascontiguousarray(new, dtype=np.int64)
+    fresh = old is None or old.shape != new.shape
+    old = new if fresh else np.ascontiguousarray(old, dtype=np.int64)
+    n, m = new.shape
+    buf = np.empty(n * (21 * m + 26) + 2, dtype=np.uint8)
+    mode, used = write_counts(old, new, fresh, buf, np.empty(n, dtype=np.int64))
+    return mode, buf[:used].tobytes().decode()
+
+
+@numba.njit(cache=True, nogil=True)
 def _changed(old, new, out):  # pragma: no cover (compiled)
     """The rows where the 2-D ``old`` and ``new`` differ (NaN differs from itself, as numpy's
     ``!=`` says) into ``out``; how many."""
@@ -281,6 +342,12 @@ def warm() -> None:
     frame_tables([alone], [alone], 4)
     int_rows_json(np.array([[1, -2]]), [3])
     int_rows_json(np.array([[1, 2]]))
+    counts = np.array([[1, -2]])
+    seen = counts.copy()
+    seen.setflags(write=False)  # a snapshot's own (read-only) array
+    for old, new in ((None, counts), (counts, counts), (seen, counts), (counts, seen),
+                     (seen, seen), (None, seen)):
+        counts_frame(old, new)
     for dtype in (np.float64, np.int64):  # a frame's tables: a snapshot's (read-only) or not
         a, b = np.zeros((2, 2), dtype=dtype), np.ones((2, 2), dtype=dtype)
         ro = b.copy()

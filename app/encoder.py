@@ -300,6 +300,11 @@ class Counts(Table):
 
     def whole(self, out: dict, a: np.ndarray) -> None:
         old, self.a = self.a, a
+        if a.ndim == 2 and a.size and digits is not None and digits.ready():
+            mode, text = digits.counts_frame(old, a)  # the same, from one compiled loop
+            if mode:
+                out[self] = f'"{"d" if mode == 1 else ""}{self.name}":' + text
+            return
         if old is not None and old.shape == a.shape and a.ndim == 2:
             moved = _changed_rows(old, a)
             if not moved:

@@ -342,3 +342,40 @@ def test_the_compiled_frame_tables_are_the_numpy_path_s(monkeypatch):
             assert members[0] == members[1], (trial, precision)
             modes.update(text.split(":")[0][1] == "d" for text in members[0].values())
     assert modes == {True, False}  # both changed rows and whole tables were written
+
+
+def test_the_compiled_counts_are_the_template_path_s(monkeypatch):
+    """The visits against what the client has (nothing, another shape, no row changed, a few,
+    about the 3/5 threshold, all; negative and large counts): the one compiled call
+    (digits.counts_frame) writes the member the template path writes, or none, and leaves
+    the client with the new table."""
+    from app import encoder
+
+    if encoder.digits is None:
+        pytest.skip("numba is not installed")
+    encoder.digits.warm()
+    rng = np.random.default_rng(23)
+    kinds = set()
+    for trial in range(400):
+        n, m = int(rng.integers(1, 60)), int(rng.integers(1, 6))
+        new = rng.integers(-5, 10 ** int(rng.integers(1, 12)), (n, m))
+        old = new.copy()
+        changed = rng.random(n) < rng.choice([0.0, 0.05, 0.5, 0.6, 0.65, 1.0])
+        old[changed, int(rng.integers(0, m))] += 1
+        before = [None, old[:-1], old, old.astype(np.int32)][trial % 4]
+        if trial % 7 == 0:
+            new.setflags(write=False)  # a snapshot's own array
+        members = []
+        for compiled in (True, False):
+            counts = encoder.Counts("visits")
+            counts.a = before
+            out: dict = {}
+            with monkeypatch.context() as mp:
+                if not compiled:
+                    mp.setattr(encoder, "digits", None)
+                counts.whole(out, new)
+            assert counts.a is new
+            members.append(out.get(counts))
+        assert members[0] == members[1], trial
+        kinds.add(None if members[0] is None else members[0][1])
+    assert kinds == {None, "d", "v"}  # unchanged, changed rows and whole tables all met
