@@ -392,10 +392,18 @@ def _book_order(alg: Algorithm) -> tuple:
     return (numbers or [99], alg.name)
 
 
+_IN_ORDER: list = [None, {}]  # the registry it was sorted from (names and objects), its order
+
+
 def algorithms() -> dict[str, Algorithm]:
-    """Every algorithm, in the book's order (section numbers)."""
+    """Every algorithm, in the book's order (section numbers); sorted again only when the
+    registry changed (every run's request asks which algorithms fit its environment)."""
     load()
-    return dict(sorted(ALGORITHMS.items(), key=lambda kv: _book_order(kv[1])))
+    key = tuple((name, id(a)) for name, a in ALGORITHMS.items())
+    if _IN_ORDER[0] != key:
+        _IN_ORDER[1] = dict(sorted(ALGORITHMS.items(), key=lambda kv: _book_order(kv[1])))
+        _IN_ORDER[0] = key
+    return dict(_IN_ORDER[1])
 
 
 def algorithms_for(env: Environment) -> list[Algorithm]:

@@ -59,6 +59,24 @@ def test_the_algorithms_are_listed_in_the_books_section_order_then_the_rest():
         "thompson"]  # beyond the book
 
 
+def test_the_algorithms_order_follows_the_registry_as_it_changes():
+    # kept between calls, sorted again when an algorithm comes or goes (or is replaced)
+    first = protocol.algorithms()
+    first.pop("td0")  # a copy: the caller's to change
+    assert "td0" in protocol.algorithms()
+    td0 = protocol.algorithms()["td0"]
+    extra = protocol.Algorithm(**{**vars(td0), "name": "zz_test", "book": "S&B 1.1"})
+    try:
+        protocol.register(extra)
+        assert list(protocol.algorithms())[0] == "zz_test"
+        protocol.ALGORITHMS["zz_test"] = protocol.Algorithm(
+            **{**vars(td0), "name": "zz_test", "book": ""})
+        assert list(protocol.algorithms())[-1] == "zz_test"  # no section: last
+    finally:
+        protocol.ALGORITHMS.pop("zz_test", None)
+    assert "zz_test" not in protocol.algorithms()
+
+
 def test_load_imports_every_environment_and_algorithm_module(monkeypatch):
     before = (dict(protocol.ENVIRONMENTS), dict(protocol.ALGORITHMS))
     monkeypatch.setattr(protocol, "_loaded", False)
