@@ -37,6 +37,7 @@ import collections
 import functools
 import importlib.util
 import threading
+import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -105,6 +106,37 @@ class Draws:
         return buf[rows, pos]
 
 
+_WORLDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _world_tables(mdp: TabularMDP) -> tuple:
+    """What ``World`` reads of ``mdp`` to step it, made once per model (every run of a class
+    on one world shares them; nothing writes them)."""
+    found = _WORLDS.get(mdp)
+    if found is not None:
+        return found
+    keep = mdp.prob > 0
+    n_out = keep.sum(axis=2).reshape(-1)
+    order = np.argsort(~keep, axis=2, kind="stable")  # each row's outcomes first
+    cum = np.take_along_axis(np.cumsum(mdp.prob, axis=2), order, 2).reshape(len(n_out), -1)
+    # Sampler bisects the cumulative sums of all outcomes but the last: the others never
+    # count (+inf), so the number of those <= u is the outcome's index.
+    cum[np.arange(cum.shape[1])[None, :] >= n_out[:, None] - 1] = np.inf
+    sd = None if mdp.reward_sd is None else mdp.reward_sd.reshape(-1)
+    start = np.flatnonzero(mdp.start > 0)
+    # indicators: per watched state, its names and wanted actions
+    watched: dict[int, list] = {}
+    for name, (s, a) in mdp.indicators.items():
+        watched.setdefault(s, []).append((name, a))
+    found = _WORLDS[mdp] = (
+        cum, order.reshape(len(n_out), -1), mdp.next_state.reshape(len(n_out), -1),
+        mdp.reward.reshape(len(n_out), -1).astype(np.float64),
+        mdp.terminated.reshape(len(n_out), -1), n_out > 1,
+        sd if sd is not None and sd.any() else None, start, np.cumsum(mdp.start[start])[:-1],
+        watched)
+    return found
+
+
 class World:
     """The environment's start and step for many runs at once, drawing as ``Sampler`` does:
     no draw where a row has one outcome (or the start one state), else the outcome whose
@@ -113,26 +145,8 @@ class World:
 
     def __init__(self, mdp: TabularMDP, draws: Draws, runs: int):
         self.draws, self.n_actions = draws, mdp.n_actions
-        keep = mdp.prob > 0
-        n_out = keep.sum(axis=2).reshape(-1)
-        order = np.argsort(~keep, axis=2, kind="stable")  # each row's outcomes first
-        cum = np.take_along_axis(np.cumsum(mdp.prob, axis=2), order, 2).reshape(len(n_out), -1)
-        # Sampler bisects the cumulative sums of all outcomes but the last: the others never
-        # count (+inf), so the number of those <= u is the outcome's index.
-        cum[np.arange(cum.shape[1])[None, :] >= n_out[:, None] - 1] = np.inf
-        self.cum, self.order = cum, order.reshape(len(n_out), -1)
-        self.next_state = mdp.next_state.reshape(len(n_out), -1)
-        self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)
-        self.terminated = mdp.terminated.reshape(len(n_out), -1)
-        self.stochastic = n_out > 1
-        sd = None if mdp.reward_sd is None else mdp.reward_sd.reshape(-1)
-        self.sd = sd if sd is not None and sd.any() else None
-        start = np.flatnonzero(mdp.start > 0)
-        self.starts, self.start_cum = start, np.cumsum(mdp.start[start])[:-1]
-        # indicators: per watched state, its names and wanted actions; per run, seen or not
-        self.watched = {}
-        for name, (s, a) in mdp.indicators.items():
-            self.watched.setdefault(s, []).append((name, a))
+        (self.cum, self.order, self.next_state, self.reward, self.terminated, self.stochastic,
+         self.sd, self.starts, self.start_cum, self.watched) = _world_tables(mdp)
         self.seen = {s: np.zeros(runs, dtype=bool) for s in self.watched}
         self.marks = {name: np.zeros(runs) for name in mdp.indicators}
 
