@@ -183,30 +183,39 @@ def _int(buf, pos, value):  # pragma: no cover (compiled)
     return pos + digits
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _int_row(buf, pos, a, r, label, indexed):  # pragma: no cover (compiled)
+    """Row ``r`` of the int table ``a`` as JSON (with ``indexed``: ``[label,[..]]``) into
+    ``buf`` at ``pos``; the position after."""
+    buf[pos] = 91  # [
+    pos += 1
+    if indexed:
+        pos = _int(buf, pos, label)
+        buf[pos], buf[pos + 1] = 44, 91  # ,[
+        pos += 2
+    m = a.shape[1]
+    for c in range(m):
+        pos = _int(buf, pos, a[r, c])
+        if c < m - 1:
+            buf[pos] = 44
+            pos += 1
+    buf[pos] = 93  # ]
+    pos += 1
+    if indexed:
+        buf[pos] = 93
+        pos += 1
+    return pos
+
+
 @numba.njit(cache=True, nogil=True)
 def write_int_rows(a, index, indexed, buf):  # pragma: no cover (compiled)
     """The JSON of the rows of the int table ``a`` (with ``indexed``: ``[[index[i],
     a[i]], ...]``) into ``buf``; its length."""
-    n, m = a.shape
+    n = a.shape[0]
     buf[0] = 91  # [
     pos = 1
     for r in range(n):
-        buf[pos] = 91
-        pos += 1
-        if indexed:
-            pos = _int(buf, pos, index[r])
-            buf[pos], buf[pos + 1] = 44, 91  # ,[
-            pos += 2
-        for c in range(m):
-            pos = _int(buf, pos, a[r, c])
-            if c < m - 1:
-                buf[pos] = 44
-                pos += 1
-        buf[pos] = 93  # ]
-        pos += 1
-        if indexed:
-            buf[pos] = 93
-            pos += 1
+        pos = _int_row(buf, pos, a, r, index[r] if indexed else 0, indexed)
         if r < n - 1:
             buf[pos] = 44
             pos += 1
@@ -231,39 +240,17 @@ def write_counts(old, new, fresh, buf, moved):  # pragma: no cover (compiled)
     (0, 0) where no row changed; (1, length) for ``[[s,[..]],...]`` of the changed rows when
     they are at most max(8, 3/5 of the rows) (they are written into ``buf``); else (2,
     length) for the whole table's rows."""
-    n, m = new.shape
-    count = 0
-    if not fresh:
-        for r in range(n):
-            for c in range(m):
-                if old[r, c] != new[r, c]:
-                    moved[count] = r
-                    count += 1
-                    break
-        if count == 0:
-            return 0, 0
+    n = new.shape[0]
+    count = 0 if fresh else _changed(old, new, moved)
+    if not fresh and count == 0:
+        return 0, 0
     indexed = not fresh and count <= max(8, n * 3 // 5)
     rows = count if indexed else n
     buf[0] = 91  # [
     pos = 1
     for i in range(rows):
         r = moved[i] if indexed else i
-        buf[pos] = 91
-        pos += 1
-        if indexed:
-            pos = _int(buf, pos, r)
-            buf[pos], buf[pos + 1] = 44, 91  # ,[
-            pos += 2
-        for c in range(m):
-            pos = _int(buf, pos, new[r, c])
-            if c < m - 1:
-                buf[pos] = 44
-                pos += 1
-        buf[pos] = 93  # ]
-        pos += 1
-        if indexed:
-            buf[pos] = 93
-            pos += 1
+        pos = _int_row(buf, pos, new, r, r, indexed)
         if i < rows - 1:
             buf[pos] = 44
             pos += 1
