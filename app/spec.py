@@ -151,10 +151,9 @@ def parse(raw: Mapping[str, Any], settings: Settings, *, allow_unknown: tuple = 
         raise SpecError("algorithm", f"{algorithm} does not apply to {env}; choose from "
                         f"{', '.join(fits(env))}", algorithm)
     model, params = _model(env, algorithm, settings)
-    known = all_param_names()
     for key in given:
         if key not in params:
-            if key in known:
+            if key in all_param_names():  # (made only for a key that does not apply)
                 raise SpecError(key, f"{key} does not apply to {algorithm} on {env}",
                                 _shown(given[key]))
             raise SpecError(key, f"unknown parameter {key!r}", _shown(given[key]))
