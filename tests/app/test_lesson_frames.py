@@ -13,7 +13,9 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import os
 import pathlib
+import subprocess
 import sys
 
 import pytest
@@ -74,6 +76,21 @@ def test_every_lesson_run_is_recorded():
 @pytest.mark.parametrize("name,spec", RUNS, ids=[name for name, _ in RUNS])
 def test_a_lesson_run_streams_the_recorded_frames(name, spec, recorded):
     assert digest(spec) == recorded[name]
+
+
+@pytest.mark.parametrize("kernels", ["Prescott", "Haswell"])
+def test_the_lesson_frames_are_the_same_with_other_linear_algebra_kernels(kernels, recorded):
+    # OpenBLAS picks its kernels by the CPU (this one's AVX-512, another's AVX2, an old one's
+    # SSE), and they round differently: a frame computed through them (batch TD's solve was
+    # LAPACK's lstsq) differed in its last bits from machine to machine, and with it which
+    # rows a frame lists as changed. Every lesson run, its kernels forced to another CPU's.
+    script = ("import json; from tests.app.test_lesson_frames import RUNS, digest; "
+              "print(json.dumps({name: digest(spec) for name, spec in RUNS}))")
+    root = pathlib.Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True,
+                         text=True, timeout=600,
+                         env={**os.environ, "OPENBLAS_CORETYPE": kernels}, check=True)
+    assert json.loads(out.stdout.splitlines()[-1]) == recorded
 
 
 if __name__ == "__main__":
