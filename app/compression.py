@@ -20,6 +20,11 @@ LEVEL = 6
 # class's streams are hundreds of compressors on one worker). Whole bodies keep LEVEL.
 STREAM_LEVEL = 2
 STREAM_MEM_LEVEL = 5
+# And a 16 kB window, not 32 kB: a worker's hundreds of compressors each touch their window
+# and hash tables at every frame, and the smaller state stays in the caches (150 cliff streams
+# side by side: a frame's compression 101-104 -> 70-85 us, the same bytes; a frame is 4 kB, so
+# a match reaches the four before it either way).
+STREAM_WBITS = 16 + 14  # gzip's header, 2**14 bytes of window
 
 
 def accepts_gzip(accept_encoding: str) -> bool:
@@ -93,7 +98,7 @@ class Gzip:
                     await send({**head, "headers": [*headers, (b"content-length",
                                                                str(len(body)).encode())]})
                     return await send(message)
-                compressor = (zlib.compressobj(self.stream_level, zlib.DEFLATED, 31,
+                compressor = (zlib.compressobj(self.stream_level, zlib.DEFLATED, STREAM_WBITS,
                                                STREAM_MEM_LEVEL) if more else
                               zlib.compressobj(self.level, zlib.DEFLATED, 31))
                 headers.append((b"content-encoding", b"gzip"))

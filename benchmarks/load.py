@@ -150,7 +150,7 @@ def in_process(students: int = 20) -> None:
     without the serving, and its ratio to the reference (what a regression moves)."""
     sys.path.insert(0, ROOT)
     from app import encoder
-    from app.compression import STREAM_LEVEL, STREAM_MEM_LEVEL
+    from app.compression import STREAM_LEVEL, STREAM_MEM_LEVEL, STREAM_WBITS
     from app.formats import sse_frames
     from app.runner import Run
     from app.settings import Settings
@@ -167,7 +167,7 @@ def in_process(students: int = 20) -> None:
         for i in range(students):
             query = dict(part.split("=") for part in QUERY.format(delay=DELAY_MS,
                                                                    seed=1000 + i).split("&"))
-            gzip = zlib.compressobj(STREAM_LEVEL, zlib.DEFLATED, 31, STREAM_MEM_LEVEL)
+            gzip = zlib.compressobj(STREAM_LEVEL, zlib.DEFLATED, STREAM_WBITS, STREAM_MEM_LEVEL)
             for frame in Run(parse(query, settings), settings).frames():
                 gzip.compress(sse_frames([frame]))
                 gzip.flush(zlib.Z_SYNC_FLUSH)
