@@ -35,7 +35,7 @@ KEEPALIVE = format_sse_event(comment="keep-alive")
 
 async def sse_events(run: Run, after: int) -> AsyncIterator[bytes]:
     """``meta``, ``frame``s (one computed chunk per write), ``done`` or ``error``."""
-    yield sse_event("meta", run.meta(), retry=RETRY_MS)
+    yield format_sse_event(event="meta", data_str=run.meta_json(), retry=RETRY_MS)
     try:
         frames = Frames(run, after)
         async for chunk in frames.chunks():

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from app.catalog import ALGORITHMS, ENVIRONMENTS
-from app.encoder import FrameEncoder
+from app.encoder import FrameEncoder, dumps
 from app.settings import Settings
 from app.spec import RunSpec
 from app.titles import run_title
@@ -167,6 +167,22 @@ class RunTimeout(RuntimeError):
         log.info("a run stopped at its limit %s: %s", setting, message)
 
 
+_DESCRIBED: OrderedDict[int, tuple[dict, str]] = OrderedDict()  # id -> (description, JSON)
+
+
+def _described(env: dict) -> str:
+    """The JSON of a kept environment description (``Problems.describe``'s), made once: the
+    description itself is held beside it, so its id stands for it. Bounded: the last 64."""
+    found = _DESCRIBED.get(id(env))
+    if found is not None and found[0] is env:
+        return found[1]
+    text = dumps(env)
+    _DESCRIBED[id(env)] = (env, text)
+    while len(_DESCRIBED) > 64:
+        _DESCRIBED.popitem(last=False)
+    return text
+
+
 class Run:
     """One run: its description, its frames (for streams) and its result (for /result).
 
@@ -197,13 +213,21 @@ class Run:
         return run_title(self.spec, detail=True)
 
     def meta(self) -> dict:
-        a = self.alg
         return {"spec": self.spec.normalised(), "query": self.spec.query(), "env": self.env,
-                "title": self.title(),
-                "algorithm": {"name": a.name, "title": a.title, "book": a.book,
-                              "prediction": a.prediction, "plans": a.plans,
-                              "curves": [c.describe() for c in self.curve_list],
-                              "counters": dict(a.counters)}}
+                "title": self.title(), "algorithm": self._algorithm_meta()}
+
+    def _algorithm_meta(self) -> dict:
+        a = self.alg
+        return {"name": a.name, "title": a.title, "book": a.book, "prediction": a.prediction,
+                "plans": a.plans, "curves": [c.describe() for c in self.curve_list],
+                "counters": dict(a.counters)}
+
+    def meta_json(self) -> str:
+        """``dumps(self.meta())``: the environment's description, most of it and the same for
+        every run of the problem (its problem's, kept), written once per description."""
+        return (f'{{"spec":{dumps(self.spec.normalised())},"query":{dumps(self.spec.query())},'
+                f'"env":{_described(self.env)},"title":{dumps(self.title())},'
+                f'"algorithm":{dumps(self._algorithm_meta())}}}')
 
     @property
     def curves(self) -> dict[str, list]:

@@ -387,3 +387,27 @@ def test_a_kind_of_run_computes_its_first_job_on_the_loop_once_it_showed_light_f
         costs.note((i,), 0.0)
     assert len(costs._each) == FirstCosts.MOST and costs.light((FirstCosts.MOST + 4,))
     assert not costs.light((0,))  # the oldest kinds forgotten first
+
+
+def test_a_streams_meta_is_the_json_of_its_runs_meta_with_the_description_written_once():
+    # the environment's description (most of the meta event) is written once per kept
+    # description, and the event's data stays exactly dumps(run.meta()), run after run
+    from starlette.datastructures import QueryParams
+
+    from app import runner
+    from app.encoder import dumps
+    from app.lessons import LESSONS
+    from app.runner import Run
+    from app.settings import Settings
+    from app.spec import parse, single_values
+
+    settings = Settings()
+    urls = [link.url for lesson in LESSONS for link in lesson.links if link.page == "lab"]
+    for url in urls + urls[:3]:
+        run = Run(parse(single_values(QueryParams(url.split("?", 1)[1])), settings), settings)
+        assert run.meta_json() == dumps(run.meta()), url
+        assert runner._DESCRIBED[id(run.env)][0] is run.env
+    many = [{"name": f"world {i}"} for i in range(70)]  # more descriptions than it keeps
+    assert [runner._described(d) for d in many] == [dumps(d) for d in many]
+    assert len(runner._DESCRIBED) == 64 and id(many[0]) not in runner._DESCRIBED
+    assert runner._DESCRIBED[id(many[-1])][0] is many[-1]
