@@ -303,9 +303,9 @@ def test_a_paced_stream_computes_on_the_loop_until_its_frames_are_heavy(resumed)
 
 def test_a_class_starting_at_once_sees_every_first_frame_before_any_stream_runs_ahead():
     # 40 paced streams (40 frames each, 2 ms to compute a frame, 50 ms apart) start
-    # together. Each one's first frame goes out before any stream has computed more than
-    # one job (LEAD_SECONDS) ahead of its schedule; before, each computed its whole run
-    # first, so the last student waited for everyone's.
+    # together. Each one's first frame goes out before any stream computes a frame ahead of
+    # its schedule (first frames are due: others compute only what is due); once each
+    # computed its whole run first, so the last student waited for everyone's.
     import asyncio
     import time
 
@@ -348,7 +348,9 @@ def test_a_class_starting_at_once_sees_every_first_frame_before_any_stream_runs_
     t0, got = asyncio.run(scenario())
     assert got == [length] * n
     assert max(starts) - t0 < 1.0  # 40 first jobs of a few ms (4.8 s when each ran whole)
-    assert max(most_ahead) <= lead + 1
+    # while first frames waited, no stream computed a frame before it was due (one: the race
+    # of the last first frame's sending with another stream's job)
+    assert max(most_ahead) <= 1 < lead
 
 
 def test_a_kind_of_run_computes_its_first_job_on_the_loop_once_it_showed_light_frames():
