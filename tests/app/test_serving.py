@@ -61,3 +61,31 @@ def test_a_stream_longer_than_the_header_deadline_is_not_cut(server):
              "max_sweeps": 15, "delay_ms": 100}
     r = httpx.get(f"http://127.0.0.1:{server}/api/runs/stream", params=query, timeout=10)
     assert r.elapsed.total_seconds() > 1 and "event: done" in r.text
+
+
+def test_settle_freezes_what_is_alive_once_the_warm_up_threads_are_done():
+    # the warm-up's objects (modules, kernels, catalogue) leave the collector's generations
+    # for good, so that a full collection under a class walks only the runs' own objects;
+    # and only after the threads that load the kernels have finished (theirs too)
+    import gc
+    import threading
+    import time
+
+    from app.main import settle
+
+    loaded: list = []
+
+    def loading():
+        time.sleep(0.05)
+        loaded.append(object())  # made by a warm-up thread, late
+
+    thread = threading.Thread(target=loading)
+    thread.start()
+    gc.unfreeze()
+    try:
+        settle([thread])
+        assert not thread.is_alive()
+        assert gc.get_freeze_count() > 1000
+        assert not any(o is loaded for o in gc.get_objects())  # frozen with the rest
+    finally:
+        gc.unfreeze()
