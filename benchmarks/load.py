@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import os
 import re
 import statistics
@@ -102,10 +103,18 @@ async def student(port: int, path: str, out: dict) -> None:
 
 async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dict:
     results = [{} for _ in range(n)]
-    own0, t0 = time.process_time(), time.perf_counter()
-    await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
-        delay=delay_ms, seed=1000 + (0 if same else i)), results[i]) for i in range(n)))
-    wall, own = time.perf_counter() - t0, time.process_time() - own0
+    # This client's own garbage collector stays out of the class: a full collection of its
+    # heap (numpy's, asyncio's) held it 105-110 ms once a class, a pause every stream's frames
+    # would have shown as the server's lag.
+    gc.collect()
+    gc.disable()
+    try:
+        own0, t0 = time.process_time(), time.perf_counter()
+        await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
+            delay=delay_ms, seed=1000 + (0 if same else i)), results[i]) for i in range(n)))
+        wall, own = time.perf_counter() - t0, time.process_time() - own0
+    finally:
+        gc.enable()
     lags, firsts, refused = [], [], 0
     assert all(r.get("gzip") for r in results if r.get("status") == 200), "not gzipped"
     for r in results:
