@@ -1285,24 +1285,101 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
     return missing
 
 
-# A mutant is stopped (and counted killed, as mutmut counts a timeout) after 6 times (its
-# tests' seconds unmutated + 1 s) of wall time: mutmut's default 15 let each mutant that loops
-# for ever in the lockstep engine take 46 s; at 6 the slowest survivor seen (1.8 times that sum
-# at load 5 on 2 cores) still has more than three times the time it took.
+# mutmut stops a mutant (counted killed, as mutmut counts a timeout) after 6 times (its tests'
+# seconds unmutated + 1 s) of wall time: the backstop. The plugin below stops a mutant sooner,
+# at the first of its tests that runs over PER_TEST times that test's seconds unmutated plus
+# SLACK (numba's compiling does not count: a dtype mutant makes the kernel compile anew, the
+# same numbers 12 to 16 s later, and must not pass for a kill): a mutant that loops for ever
+# paid the whole backstop, up to 82 s in lockstep._advance. The plugin also runs each mutant's
+# tests cheapest file first and fastest test first within a file (the stats run's seconds, as
+# mutmut measured them): mutmut runs them with -x in the order of a Python set, so a killed
+# mutant often paid slow tests before the one that kills it in milliseconds. A file's tests
+# stay together, since a module fixture (car rental's exact policy iteration) would be built
+# again each time its file came back.
 # mutmut forks each mutant's pytest from one fork server that has collected the tests; numba
 # loads the compiled kernels (compiled.py) in each process on their first call, about 1 s, so
-# the server loads them once (lockstep.warm) and every mutant inherits them.
+# every run loads them before its first test (lockstep.warm): the server once, and every
+# mutant inherits them; the stats run too, so that no test's seconds include the loading.
+PER_TEST, SLACK = 4.0, 5.0
 WARM = Path("mutation_warm_kernels.py")
-WARM_PLUGIN = '''"""A pytest plugin that benchmarks/mutation.py writes into its copy: at a
---collect-only run (mutmut's fork server warming up) load the compiled kernels, which the
-mutants' runs inherit."""
+WARM_PLUGIN = f'''"""A pytest plugin that benchmarks/mutation.py writes into its copy (its
+comments above WARM): load the compiled kernels before the first test; in a mutant's run, order its
+tests cheapest first and stop a test that runs over {PER_TEST} times its seconds unmutated plus
+{SLACK} s (exit 36, mutmut's timeout)."""
+
+import json
+import os
+import signal
+from collections import defaultdict
+
+import pytest
+
+PER_TEST, SLACK = {PER_TEST!r}, {SLACK!r}
+_durations = None
 
 
+def _mutant():
+    return "__mutmut_" in os.environ.get("MUTANT_UNDER_TEST", "")
+
+
+def durations():
+    """The stats run's seconds of each test (mutants_dir/mutmut-stats.json; cwd is there)."""
+    global _durations
+    if _durations is None:
+        try:
+            with open("mutmut-stats.json", encoding="utf-8") as f:
+                _durations = json.load(f)["duration_by_test"]
+        except (OSError, ValueError, KeyError):
+            _durations = {{}}
+    return _durations
+
+
+@pytest.hookimpl(tryfirst=True)  # before mutmut's stats collector forgets the calls made so far
 def pytest_collection_finish(session):
-    if session.config.option.collectonly:
-        from rl_core.modelfree.lockstep import warm
+    from rl_core.modelfree.lockstep import warm
 
-        warm()
+    warm()  # a second call in one process costs microseconds
+    if session.config.option.collectonly:
+        durations()  # the fork server reads them once; the mutants inherit them
+
+
+def pytest_collection_modifyitems(session, config, items):
+    if not _mutant():
+        return
+    seconds, cost = durations(), defaultdict(float)
+    for item in items:
+        cost[item.nodeid.split("::")[0]] += seconds.get(item.nodeid, 0.0)
+    items.sort(key=lambda item: (cost[item.nodeid.split("::")[0]], item.nodeid.split("::")[0],
+                                 seconds.get(item.nodeid, 0.0)))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    if not _mutant():
+        yield
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+
+    limit = PER_TEST * durations().get(item.nodeid, 0.0) + SLACK
+    compiled = []
+
+    def expired(signum, frame):
+        if global_compiler_lock.is_locked():  # numba compiling: look again in a second
+            compiled.append(True)
+            signal.setitimer(signal.ITIMER_REAL, 1.0)
+        elif compiled:  # it compiled: the test's own time starts again
+            compiled.clear()
+            signal.setitimer(signal.ITIMER_REAL, limit)
+        else:
+            os._exit(36)
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, limit)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 '''
 
 

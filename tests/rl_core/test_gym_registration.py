@@ -95,6 +95,21 @@ def test_p_leaves_out_the_padding_and_a_missing_key_names_itself():
     assert e.value.args == (7,)
 
 
+def test_an_env_builds_its_model_once_and_keeps_it():
+    """Without the cache every step would build the model anew (a grid's, a car rental's):
+    the same numbers, hundreds of times slower."""
+    built = []
+
+    class Counted(Unnamed):
+        def _make_mdp(self):
+            built.append(1)
+            return super()._make_mdp()
+
+    env = Counted()
+    first = env.to_mdp()
+    assert env.to_mdp() is first and env._mdp is first and len(built) == 1
+
+
 def test_the_model_is_built_once_and_the_mask_is_int8():
     env = gym.make("rl_core/Gambler-v0", goal=4).unwrapped
     assert env.to_mdp() is env.to_mdp()
