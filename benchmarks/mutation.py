@@ -74,6 +74,7 @@ again without running anything.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import re
@@ -424,8 +425,26 @@ EQUIVALENT: list[Equivalent] = [
                "if np.array_equal(pi, None):"],
               "the equiprobable policy drawn from its cumulative 1/n's instead of int(u n): "
               "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
-    Equivalent(MF + "snapshots.py", "Snapshots.emit", "self.whole_next = False",
-               "self.whole_next = None", "read as a truth value: None is False"),
+    *[Equivalent(MF + "snapshots.py", f, "self.whole_next = False", "self.whole_next = None",
+                 "read as a truth value: None is False") for f in ("Snapshots.emit",
+                                                                   "Snapshots.episode_end")],
+    # of_next is read by td_update alone, and every TD box names its own; the default is that
+    # of the Monte Carlo boxes and the lockstep engine, which make no TD update's snapshot
+    Equivalent(MF + "learner.py", "Learner.__init__", 'evaluating: np.ndarray | None = None, '
+               'of_next: str = "", td: bool = False):', 'evaluating: np.ndarray | None = None, '
+               'of_next: str = "XXXX", td: bool = False):', "the default of_next is never "
+               "read: td_update reads it, and every TD box gives its own"),
+    *variants(MF + "snapshots.py", "Snapshots.__init__", 'of_next: str = "", td: bool = False):',
+              ['of_next: str = "XXXX", td: bool = False):'], "the default of_next is never "
+              "read: td_update reads it, and the learner gives its own (the lockstep engine's "
+              "Snapshots make only episode snapshots)"),
+    Equivalent(MF + "snapshots.py", "Snapshots.__init__", 'of_next: str = "", td: bool = False):',
+               'of_next: str = "", td: bool = True):', "td is read by emit and overlays; the "
+               "learner gives its own, and the Snapshots made with the default (the lockstep "
+               "engine's) make only episode snapshots from the fields they are given"),
+    Equivalent(MF + "snapshots.py", "Snapshots.emit", "if self.td and terms:",
+               "if self.td or terms:", "emit has terms only from td_update, a TD method's "
+               "(td true), and none from the Monte Carlo methods (td false): and, or agree"),
     Equivalent(LOCKSTEP, "World.reset", "seen[rows] = False", "seen[rows] = None",
                "None stored in a bool array is False"),
     *[Equivalent(LOCKSTEP, f, before, before.replace(" <= ", " < ", 1), _DRAW)
@@ -817,6 +836,19 @@ KILLED = ("killed", "timeout", "segfault")  # segfault: the CPU limit's SIGKILL,
 NOT_RUN = ("skipped", "not checked", "check was interrupted by user")
 
 
+def function_of(key: str) -> str:
+    """The function a mutant's key names: ``Class.method`` for a method."""
+    m = re.search(r"\.x[_ǁ](.*)__mutmut_\d+$", key)
+    return m.group(1).strip("ǁ").replace("ǁ", ".") if m else key
+
+
+def changed_lines(diff: str) -> tuple[str, str]:
+    """A mutant's changed line before and after (stripped; several lines joined by " / ")."""
+    body = [x for x in diff.splitlines() if not x.startswith(("---", "+++", "@@"))]
+    return (" / ".join(x[1:].strip() for x in body if x.startswith("-")),
+            " / ".join(x[1:].strip() for x in body if x.startswith("+")))
+
+
 class Mutant(NamedTuple):
     file: str
     key: str
@@ -825,13 +857,10 @@ class Mutant(NamedTuple):
 
     @property
     def function(self) -> str:
-        m = re.search(r"\.x[_ǁ](.*)__mutmut_\d+$", self.key)
-        return m.group(1).strip("ǁ").replace("ǁ", ".") if m else self.key
+        return function_of(self.key)
 
     def lines(self) -> tuple[str, str]:
-        body = [x for x in self.diff.splitlines() if not x.startswith(("---", "+++", "@@"))]
-        return (" / ".join(x[1:].strip() for x in body if x.startswith("-")),
-                " / ".join(x[1:].strip() for x in body if x.startswith("+")))
+        return changed_lines(self.diff)
 
     def describe(self) -> str:
         before, after = self.lines()
@@ -1262,8 +1291,15 @@ def toml_list(items: list[str]) -> str:
     return "[" + ", ".join(json.dumps(x) for x in items) + "]"
 
 
-def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list[str]:
-    """The copy's ``[tool.mutmut]`` table for one group; returns the test files it lacks."""
+def module_of(path: str) -> str:
+    """The module a file of the copy is imported as (a package's __init__.py: the package)."""
+    return path.removesuffix(".py").removesuffix("/__init__").replace("/", ".")
+
+
+def configure(repo: Path, name: str, files: list[str], tests: list[str],
+              run_equivalent: bool = False) -> list[str]:
+    """The copy's ``[tool.mutmut]`` table for one group and the plugin's data (EQUIVALENT_DATA);
+    returns the test files it lacks."""
     mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
     missing = [t for t in tests if not (repo / t.split("::")[0]).exists()]
     tests = [t for t in tests if t not in missing]
@@ -1279,9 +1315,17 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
                          "timeout_multiplier = 6.0\n"
                          'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", '
                          f'"{WARM.stem}"]\n'
-                         f'also_copy = ["app", "templates", "static", "{WARM.name}"]\n',
+                         f'also_copy = ["app", "templates", "static", "{WARM.name}", '
+                         f'"{EQUIVALENT_DATA.name}"]\n',
                          encoding="utf-8")
     (repo / WARM.name).write_text(WARM_PLUGIN, encoding="utf-8")
+    listed: dict[str, list[list[str]]] = defaultdict(list)
+    for e in EQUIVALENT:
+        if e.file in files:
+            listed[f"{e.file}\t{e.function}"].append([e.before, e.after])
+    (repo / EQUIVALENT_DATA.name).write_text(json.dumps({
+        "repo": str(repo.resolve()), "run": run_equivalent, "listed": listed,
+        "modules": {module_of(f): f for f in files}}), encoding="utf-8")
     return missing
 
 
@@ -1295,22 +1339,39 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
 # mutmut measured them): mutmut runs them with -x in the order of a Python set, so a killed
 # mutant often paid slow tests before the one that kills it in milliseconds. A file's tests
 # stay together, since a module fixture (car rental's exact policy iteration) would be built
-# again each time its file came back.
-# mutmut forks each mutant's pytest from one fork server that has collected the tests; numba
-# loads the compiled kernels (compiled.py) in each process on their first call, about 1 s, so
-# every run loads them before its first test (lockstep.warm): the server once, and every
-# mutant inherits them; the stats run too, so that no test's seconds include the loading.
-PER_TEST, SLACK = 4.0, 5.0
+# again each time its file came back. Before them all come the tests that killed the same
+# function's mutants so far (mutation-killers/, the latest first): mutmut runs a function's
+# mutants one after another, and the test that kills one often kills the next.
+# mutmut (its process_isolation "fork") runs the stats and the clean tests in its own process
+# and forks each mutant's pytest from it. numba loads the compiled kernels (compiled.py) in a
+# process on their first call, about 1 s, so the runs that are no mutant's load them before
+# their first test (lockstep.warm): no test's seconds include the loading, and every mutant
+# inherits them. A mutant's run does not call warm, which would run the mutated code outside
+# any test: a crash there passed for a kill (pytest's exit 3), 215 of control_blocks.py's 439
+# mutants, and a loop there ran to mutmut's backstop.
+# A mutant that EQUIVALENT lists (its file, function and line before and after) is not run
+# unless --run-equivalent is given: the plugin, in the mutant's own process, reads its diff and
+# exits with mutmut's "skipped" (34) before collecting a test. A survivor pays every selected
+# test that reaches its function, the listed ones alone several seconds each in the model-free
+# files (and a numba compilation for a dtype of compiled.py), and no test can kill a mutant that
+# no input tells from the code: the table counts them as equivalent as before. The score cannot
+# rise by it (a listed mutant is out of the denominator whether it runs or not); what only
+# --run-equivalent checks is that no test kills a listed mutant (such an entry is a mistake).
+PER_TEST, SLACK = 4.0, 2.0
 WARM = Path("mutation_warm_kernels.py")
+EQUIVALENT_DATA = Path("mutation_equivalent.json")
 WARM_PLUGIN = f'''"""A pytest plugin that benchmarks/mutation.py writes into its copy (its
-comments above WARM): load the compiled kernels before the first test; in a mutant's run, order its
-tests cheapest first and stop a test that runs over {PER_TEST} times its seconds unmutated plus
-{SLACK} s (exit 36, mutmut's timeout)."""
+comments above WARM): load the compiled kernels before the first test; in a mutant's run, leave
+out a mutant that EQUIVALENT lists (exit 34, mutmut's skipped), order its tests cheapest first and
+stop a test that runs over {PER_TEST} times its seconds unmutated plus {SLACK} s (exit 36,
+mutmut's timeout)."""
 
 import json
 import os
-import signal
+import re
+import threading
 from collections import defaultdict
+from pathlib import Path
 
 import pytest
 
@@ -1334,23 +1395,86 @@ def durations():
     return _durations
 
 
+{inspect.getsource(function_of)}
+
+{inspect.getsource(changed_lines)}
+
+def listed_equivalent(key):
+    """Whether EQUIVALENT lists this mutant ({EQUIVALENT_DATA.name}, beside this file)."""
+    with open(Path(__file__).with_name("{EQUIVALENT_DATA.name}"), encoding="utf-8") as f:
+        data = json.load(f)
+    file = data["modules"].get(re.sub(r"\\.x[_ǁ].*$", "", key))
+    listed = data["listed"].get(f"{{file}}\\t{{function_of(key)}}")
+    if data["run"] or not listed:
+        return False
+    from difflib import unified_diff
+
+    from mutmut.mutation.data import MutantLineSpans
+    from mutmut.mutation.diff_apply import generated_function_names
+    from mutmut.utils.file_utils import change_cwd
+
+    # the diff mutmut shows (get_diff_for_mutant), from the two functions' lines as they are
+    # in the mutated file, without parsing them (a tenth of the time)
+    names = generated_function_names(key)
+    with change_cwd(data["repo"]):  # mutmut's paths are the copy's
+        sources = MutantLineSpans.load(file).read_function_sources(list(names))
+    orig, mutant = (text.replace(name, "f").split("\\n")
+                    for text, name in zip(sources, names, strict=True))
+    diff = "\\n".join(unified_diff(orig, mutant, lineterm=""))
+    return list(changed_lines(diff)) in listed
+
+
+def pytest_configure(config):
+    if not _mutant():
+        return
+    try:
+        listed = listed_equivalent(os.environ["MUTANT_UNDER_TEST"])
+    except Exception:  # noqa: BLE001 - an error here would pass for a kill (exit 3): run it
+        listed = False
+    if listed:
+        os._exit(34)
+
+
 @pytest.hookimpl(tryfirst=True)  # before mutmut's stats collector forgets the calls made so far
 def pytest_collection_finish(session):
+    if _mutant():  # the kernels are loaded: a mutant's run inherits them (warm would run the
+        return  # mutated code outside any test: a crash or a loop there is no test's kill)
     from rl_core.modelfree.lockstep import warm
 
-    warm()  # a second call in one process costs microseconds
+    warm()
     if session.config.option.collectonly:
         durations()  # the fork server reads them once; the mutants inherit them
+
+
+def killers():
+    """The file of the tests that killed this mutant's function's mutants so far."""
+    function = re.sub(r"__mutmut_\\d+$", "", os.environ["MUTANT_UNDER_TEST"])
+    return Path("mutation-killers", function)
 
 
 def pytest_collection_modifyitems(session, config, items):
     if not _mutant():
         return
+    try:
+        killed = killers().read_text(encoding="utf-8").split("\\n")
+    except OSError:
+        killed = []
+    first = {{nodeid: -i for i, nodeid in enumerate(killed)}}  # the latest first
     seconds, cost = durations(), defaultdict(float)
     for item in items:
         cost[item.nodeid.split("::")[0]] += seconds.get(item.nodeid, 0.0)
-    items.sort(key=lambda item: (cost[item.nodeid.split("::")[0]], item.nodeid.split("::")[0],
-                                 seconds.get(item.nodeid, 0.0)))
+    items.sort(key=lambda item: (first.get(item.nodeid, 1), cost[item.nodeid.split("::")[0]],
+                                 item.nodeid.split("::")[0], seconds.get(item.nodeid, 0.0)))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    if report.failed and _mutant():  # this test killed it: the function's next mutants run it
+        path = killers()  # first (mutmut runs a function's mutants one after another)
+        path.parent.mkdir(exist_ok=True)
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(item.nodeid + "\\n")
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -1361,25 +1485,29 @@ def pytest_runtest_call(item):
     from numba.core.compiler_lock import global_compiler_lock
 
     limit = PER_TEST * durations().get(item.nodeid, 0.0) + SLACK
-    compiled = []
+    done = threading.Event()
 
-    def expired(signum, frame):
-        if global_compiler_lock.is_locked():  # numba compiling: look again in a second
-            compiled.append(True)
-            signal.setitimer(signal.ITIMER_REAL, 1.0)
-        elif compiled:  # it compiled: the test's own time starts again
-            compiled.clear()
-            signal.setitimer(signal.ITIMER_REAL, limit)
-        else:
-            os._exit(36)
+    def compiling():  # numba's lock held (by the test's thread: this one never takes it)
+        if global_compiler_lock._lock.acquire(blocking=False):
+            global_compiler_lock._lock.release()
+            return False
+        return True
 
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, limit)
+    def watch():  # a thread: it stops a loop in a kernel (nogil) as well as one in Python
+        wait, compiled = limit, False
+        while not done.wait(wait):
+            if compiling():  # look again in a second
+                wait, compiled = 1.0, True
+            elif compiled:  # it compiled: the test's own time starts again
+                wait, compiled = limit, False
+            else:
+                os._exit(36)
+
+    threading.Thread(target=watch, daemon=True).start()
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        done.set()
 '''
 
 
@@ -1387,8 +1515,8 @@ ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
 
 
 def run_group(repo: Path, name: str, files: list[str], tests: list[str],
-              max_children: int) -> None:
-    missing = configure(repo, name, files, tests)
+              max_children: int, run_equivalent: bool) -> None:
+    missing = configure(repo, name, files, tests, run_equivalent)
     start, load = time.monotonic(), os.getloadavg()[0]
     print(f"{name}: {len(files)} files, pytest {' '.join(t for t in tests if t not in missing)}"
           " (and DESELECT)"
@@ -1419,6 +1547,8 @@ def main() -> None:
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
     ap.add_argument("--report", action="store_true",
                     help="with --keep: print the table of the runs kept there, run nothing")
+    ap.add_argument("--run-equivalent", action="store_true",
+                    help="run the mutants EQUIVALENT lists too (to check that none is killed)")
     args = ap.parse_args()
     if args.report and not args.keep:
         ap.error("--report reads a directory given by --keep")
@@ -1433,12 +1563,19 @@ def main() -> None:
     if not args.report:
         if repo.exists():
             shutil.rmtree(repo)
+        # numba's cache (rl_core's __pycache__/*.nbi, *.nbc) comes along: copied with their
+        # mtimes, the kernels' sources are the same to numba, and mutmut copies the cache into
+        # each group's mutants directory, so a group that does not mutate compiled.py loads
+        # the kernels (0.5 s) where it would compile them (7 s at the start of each group)
         shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-            ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
+            ".git", "mutants*", "*.pyc", "*.egg-info", ".pytest_cache", ".hypothesis",
             ".ruff_cache", "build", "dist"))
+        subprocess.run([sys.executable, "-c", "from rl_core.modelfree.lockstep import warm; "
+                        "warm()"], cwd=repo, env=ENV, check=True)  # a fresh checkout's cache
         start = time.monotonic()
         for name in sorted(groups):
-            run_group(repo, name, groups[name], SELECTION[name], args.max_children)
+            run_group(repo, name, groups[name], SELECTION[name], args.max_children,
+                      args.run_equivalent)
         print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
               f"--max-children {args.max_children}")
     mutants = [m for name in sorted(groups)
@@ -1463,17 +1600,19 @@ def table(files: list[str], mutants: list[Mutant], show: bool = False) -> None:
     for f in files:
         c: Counter = Counter()
         for m in by_file[f]:
-            if m.status in NOT_RUN:
+            eq = (m.file, m.function, *m.lines())
+            listed = m.status == "skipped" and eq in equivalent  # the plugin left it out
+            if m.status in NOT_RUN and not listed:
                 c["unchecked"] += 1
                 continue
             c["mutants"] += 1
             if m.status in KILLED:
                 c["killed"] += 1
                 continue
-            eq = (m.file, m.function, *m.lines())
             if eq in equivalent:
                 used.add(eq)
                 c["equivalent"] += 1
+                c["equivalent not run"] += listed
             elif m.status == "no tests":
                 c["no test"] += 1
                 survivors.append(m)
@@ -1483,6 +1622,9 @@ def table(files: list[str], mutants: list[Mutant], show: bool = False) -> None:
         total += c
         report(f, c)
     report("TOTAL", total)
+    if total["equivalent not run"]:
+        print(f"({total['equivalent not run']} of the {total['equivalent']} equivalent mutants "
+              "not run, as EQUIVALENT lists them: --run-equivalent runs them)")
 
     stale = [e for k, e in equivalent.items() if e.file in by_file and k not in used]
     if stale:

@@ -7,6 +7,7 @@ import numpy as np
 from rl_core.core.protocol import ALGORITHMS, load, options
 from rl_core.envs.blackjack import blackjack
 from rl_core.envs.maximization_bias import maximization_bias
+from rl_core.envs.randomwalk import random_walk
 from rl_core.modelfree import Learner
 from rl_core.modelfree.episodes import Indicators
 
@@ -50,3 +51,22 @@ def test_an_environments_indicators_reach_the_episode_curves_through_the_learner
     for snap in (s for s in snaps if s.kind == "episode"):
         assert set(mdp.indicators) <= set(snap.metrics)
         assert all(snap.metrics[k] in (0.0, 1.0) for k in mdp.indicators)
+
+
+def test_an_episode_end_given_v_shows_that_v_with_the_evaluated_policy():
+    """episode_end's ``v``: a prediction run that keeps V elsewhere gives it, built when read.
+    Kills: the learner's own table shown instead of the V given, V or pi under another name,
+    the overlays left out."""
+    mdp = random_walk(5)
+    pi = mdp.policy("random")
+    agent = Learner(mdp, options(ALGORITHMS["td0"].params, runs=1), np.random.default_rng(0),
+                    evaluating=pi, td=True)
+    kept = np.linspace(0.1, 0.9, mdp.n_states)  # not the table's v0
+    read = []
+    snap = agent.episode_end(1, 1.0, 3, True, v=lambda: read.append(1) or kept)
+    assert not read  # built when read
+    assert np.array_equal(snap.v, kept) and read == [1]
+    assert snap.pi is pi
+    assert snap.visits.shape == (mdp.n_states, mdp.n_actions) and snap.visits.sum() == 0
+    assert snap.td_error.shape == (mdp.n_states,)
+    assert snap.step == 3 and snap.metrics["episode_length"] == 3

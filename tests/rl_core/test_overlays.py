@@ -73,7 +73,8 @@ STEPPED = [("td0", random_walk(5), {"episodes": 30}),
 @pytest.mark.parametrize("name, mdp, given", STEPPED)
 def test_visits_sum_to_the_steps_and_are_the_trajectories_counted(name, mdp, given):
     """Kills: a step not counted (or twice), an action counted in another's column, counts
-    carried from another episode, a run shown by episodes that counts otherwise."""
+    carried from another episode, a run shown by episodes that counts otherwise, a step's row
+    of visits that is not its state's whole row."""
     stepped = run(name, mdp, granularity="step", **given)
     shown = episodes_of(run(name, mdp, blocks=True, **given))  # the fast path where there is one
     trajectories = taken(stepped)
@@ -87,10 +88,14 @@ def test_visits_sum_to_the_steps_and_are_the_trajectories_counted(name, mdp, giv
     # step by step, each step adds one to the action it took, and the first has them whole
     first = next(s for s in stepped if s.kind == "step")
     assert first.visits is not None and first.visits.sum() == 1
-    for snap in stepped[1:]:
+    n = np.zeros((mdp.n_states, mdp.n_actions), dtype=np.int64)
+    for snap in stepped:
         if snap.kind == "step" and "g" not in snap.terms:
             s, a = snap.terms["s"], snap.terms["a"]
-            assert snap.visits_rows[s][a] >= 1 and list(snap.visits_rows) == [s]
+            n[s, a] += 1
+            if snap is not first:  # the row of S_t as it is after this step, all of it
+                assert list(snap.visits_rows) == [s]
+                assert snap.visits_rows[s] == tuple(n[s])
 
 
 @pytest.mark.parametrize("make, given", [
