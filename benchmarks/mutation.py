@@ -4,6 +4,7 @@ Run:   pip install mutmut            (3.x; tested with 3.10.0)
        python benchmarks/mutation.py --max-children 2        # every file of rl_core
        python benchmarks/mutation.py --files rl_core/modelfree rl_core/algorithms/sarsa.py
        python benchmarks/mutation.py --files rl_core/modelfree/lockstep.py --show
+       python benchmarks/mutation.py --files rl_core/modelfree --run-equivalent
 
 It copies the repository into a temporary directory, and for each group of files (the files
 whose longest matching key in ``SELECTION`` is the same) adds a ``[tool.mutmut]`` table to the
@@ -22,8 +23,12 @@ terms' names are mutated and counted like any other line, and the tests check th
 learner reads. An equivalent mutant (no input can tell it from the code) is listed in
 ``EQUIVALENT`` by its file, its function and its line before and after (not by its number, which
 changes when the code changes), with the reason; the listed ones are subtracted from the
-denominator of the score. An entry that matches no surviving mutant any more (the line changed,
-or a test now kills it) is printed as stale, to be mended or removed. The kinds met so far:
+denominator of the score. A listed mutant is not run at all (no test can kill it, and a
+survivor pays every selected test that reaches its function: seconds each in the model-free
+files, and a numba compilation for a dtype of compiled.py's), so the score is the same as if it
+ran; --run-equivalent runs them too. An entry that matches no mutant any more (the line
+changed) or, with --run-equivalent, a killed one, is printed as stale, to be mended or
+removed. The kinds met so far:
 
 - a line the code never reads the effect of: a snapshot field episode_snapshot does not read,
   an epsilon column of episode 0, the A that off-policy methods choose anew, arms read only
@@ -48,8 +53,10 @@ kernel is a new numba compilation (13.7 s cold for the two kernels lockstep.warm
 3 here), so their few hundred mutants would take hours; the kernels are pinned number for number
 by tests/rl_core/test_lockstep.py, which compares each compiled run with the numpy engine's and
 the box's. What the kernels cost the run is their loading: numba loads them from its cache in
-each process (about 1 s), so the copy gets a pytest plugin (``WARM`` below) that loads them in
-mutmut's fork server once, and every mutant's process inherits them.
+each process (about 1 s; compiling them takes 7 s, so the copy takes rl_core's numba cache
+along), so the copy gets a pytest plugin (``WARM`` below) that loads them in mutmut's own
+process, before the stats and the clean tests, and every mutant's process, forked from it,
+inherits them.
 
 Time, measured on 2 cores shared with another mutation run and the lead's test suite (load
 average 3 to 6), --max-children 1, mutmut 3.10: rl_core/modelfree is 4542 mutants; 2066 took
@@ -82,8 +89,10 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import Counter, defaultdict
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import NamedTuple
 
@@ -208,7 +217,15 @@ _ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {}):"
 _DRAW = "a draw equal to the threshold has probability 2**-53 at most"
 _WARM = ("warm's result is the kernels loaded and its own seconds: another tiny run loads "
          "the same kernels")
-_W1 = "for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):"
+_ORDER = 'order = np.argsort(~keep, axis=2, kind="stable")  # each row\'s outcomes first'
+_CUM = ("cum = np.take_along_axis(np.cumsum(mdp.prob, axis=2), order, 2).reshape(len(n_out), "
+        "-1)")
+_INF = "cum[np.arange(cum.shape[1])[None, :] >= n_out[:, None] - 1] = np.inf"
+_ACTIONS = 'self.actions = np.argsort(~mdp.allowed, axis=1, kind="stable")'
+_INFER = "numpy infers the size given as any negative number, -2 as -1"
+_LAST_AXIS = "the axis named is the last one, numpy's default"
+_KIND = "numpy reads the sort's kind in any case"
+_W1 = "for snap in alg.run(world, options(alg.params, runs=2, episodes=1), 0):"
 _W2 = "for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):"
 EQUIVALENT: list[Equivalent] = [
     Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
@@ -304,6 +321,8 @@ EQUIVALENT: list[Equivalent] = [
     # run (other sizes, seed, world) loads the same kernels, only in other seconds.
     *variants(LOCKSTEP, "warm", 'world = rl_core.make_gridworld("cliff")',
               ['world = rl_core.make_gridworld(None)'], _WARM),
+    Equivalent(LOCKSTEP, "warm", "return 0.0", "return 1.0",
+               "numba is installed where the kernels are tested: COMPILED is True"),
     *variants(LOCKSTEP, "warm", _W1, [_W1.replace(*x) for x in (
         (", episodes=1", ", "), ("runs=2", "runs=3"), ("episodes=1", "episodes=2"),
         ("), 0)", "), 1)"))], _WARM),
@@ -313,6 +332,69 @@ EQUIVALENT: list[Equivalent] = [
         ("max_steps=5", "max_steps=6"), ("), 0)", "), 1)"))], _WARM),
     Equivalent(LOCKSTEP, "td_prediction", "break", "return",
                "nothing follows the loop: the generator ends either way"),
+    Equivalent(LOCKSTEP, "_advance", "break", "return",
+               "nothing follows the loop: the generator ends either way"),
+    # World and Learners: numpy's own defaults and spellings
+    *[Equivalent(LOCKSTEP, "World.__init__", before, before.replace(old, new, 1), why)
+      for before, old, new, why in (
+          ("n_out = keep.sum(axis=2).reshape(-1)", "-1", "-2", _INFER),
+          (_ORDER, "~keep, axis=2,", "~keep,", _LAST_AXIS),
+          (_ORDER, 'kind="stable")', ')', None),
+          (_ORDER, 'axis=2, kind="stable")', "axis=2, )", None),
+          (_ORDER, '"stable"', '"STABLE"', _KIND),
+          (_CUM, "order, 2)", "order, )", _LAST_AXIS),
+          (_CUM, "-1)", "-2)", _INFER),
+          ("self.cum, self.order = cum, order.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("self.next_state = mdp.next_state.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)", "-1", "-2",
+           _INFER),
+          ("self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)",
+           "astype(np.float64)", "astype(None)", "astype(None) is float64"),
+          ("self.terminated = mdp.terminated.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("sd = None if mdp.reward_sd is None else mdp.reward_sd.reshape(-1)", "-1", "-2",
+           _INFER),
+          ("self.sd = sd if sd is not None and sd.any() else None",
+           "sd if sd is not None and sd.any() else", "sd if (sd is not None and sd.any()) or "
+           "True else", "an sd of zeros draws no normal (step adds noise only where sd != 0, "
+           "and so does the kernel): the same steps as no sd"),
+          (_INF, "= np.inf", "= None", "a padding slot's cumulative sum NaN (None in a float "
+           "array) is never <= u, as +inf is not"),
+          (_INF, ">= n_out", "> n_out", "the last outcome's cumulative sum is 1 up to "
+           "round-off, never <= u < 1 but for a sum rounded below 1 and a draw within an ulp "
+           "of 1 (probability 2**-53 at most)"),
+      ) if why is not None],
+    *[Equivalent(LOCKSTEP, "Learners.__init__", _ACTIONS, _ACTIONS.replace(old, new), why)
+      for old, new, why in (("~mdp.allowed, axis=1,", "~mdp.allowed,", _LAST_AXIS),
+                            ('"stable"', '"STABLE"', _KIND))],
+    Equivalent(LOCKSTEP, "Learners.__init__", "estimates: int = 0, alphas: np.ndarray | None "
+               "= None):", "estimates: int = 1, alphas: np.ndarray | None = None):",
+               "the engine passes its update's estimates; a learner made with the default "
+               "makes no double Q-learning update: one more table that nothing reads"),
+    *variants(LOCKSTEP, "Learners.__init__", "self.n = None if self.alphas is not None else "
+              "np.zeros(self.q.shape, dtype=np.int64)", [
+                  "self.n = None if self.alphas is not None else np.zeros(self.q.shape, "
+                  "dtype=None)", "self.n = None if self.alphas is not None else "
+                  "np.zeros(self.q.shape, )"], "visit counts in float64: whole numbers, "
+              "exact to 2**53, so 1/n is the same step size"),
+    Equivalent(LOCKSTEP, "_shown", "if overlays and overlays[0] is not None:  # as the box's "
+               "Snapshots.overlays gives them", "if overlays and overlays[1] is not None:  # "
+               "as the box's Snapshots.overlays gives them", "overlays are empty (the numpy "
+               "engine) or the kernel's visits and TD errors, both arrays: neither is None"),
+
+    # _compiled's chunks: how many episodes one kernel call advances the runs; each run draws
+    # from its own stream, block by block as the kernel asks, so the numbers and the episodes
+    # yielded are the same for any chunks
+    *[Equivalent(LOCKSTEP, "_compiled", before, after, "the chunks' sizes choose only how "
+                 "many episodes a kernel call advances: each run draws from its own stream, "
+                 "so the numbers and the episodes yielded are the same")
+      for before, after in (("shown, size = 0, 1", "shown, size = 0, 2"),
+                            ("size = min(2 * size, CHUNK)", "size = min(3 * size, CHUNK)"))],
+    Equivalent(LOCKSTEP, "_compiled", "first = 1 if keep else 0  # with ``keep``, run 0 is "
+               "through already", "first = 1 if (keep) and False else 0  # with ``keep``, run "
+               "0 is through already", "run 0 is through episode until already: the kernel "
+               "advances it no further (its episode is past until)"),
+    Equivalent(LOCKSTEP, "_compiled", "if first < n:", "if first <= n:",
+               "lanes.run(n, n, until) advances no run"),
     *variants(LOCKSTEP, "td_prediction", "strict=True), strict=True):", [
         "strict=True), strict=None):", "strict=True), ):", "strict=None), strict=True):",
         "), strict=True):", "strict=False), strict=True):", "strict=True), strict=False):"],
@@ -403,11 +485,14 @@ EQUIVALENT: list[Equivalent] = [
                "at, changed = np.asarray(where, ), np.asarray(values)"],
               "the journal's pairs are an int64 array or Python ints: int64 either way"),
     *variants(MF + "control_blocks.py", "compiled_exploring_starts",
-              "return ExploringStarts(agent) if lockstep.COMPILED else None",
-              ["return ExploringStarts(agent) if (lockstep.COMPILED) and False else None",
-               "return ExploringStarts(agent) if (lockstep.COMPILED) or True else None"],
+              "return ExploringStarts(agent) if lockstep.compiled_ready() else None",
+              ["return ExploringStarts(agent) if (lockstep.compiled_ready()) and False else "
+               "None", "return ExploringStarts(agent) if (lockstep.compiled_ready()) or True "
+               "else None"],
               "the Python blocks and the compiled ones make the same numbers by design (the "
-              "tests compare both with the box); with numba installed COMPILED is True"),
+              "tests compare both with the box); with numba installed and no kernel loading "
+              "in another thread compiled_ready() is True, and while one loads the kernel "
+              "would wait for it rather than differ"),
     *[Equivalent(MF + "compiled.py", "Lanes.__init__", before, after, why)
       for before, after, why in (
           ("self.world = (*world_arrays(world), _c(world.starts, i64),",
@@ -415,6 +500,10 @@ EQUIVALENT: list[Equivalent] = [
            "the start states are an int64 array already: a copy keeps its dtype"),
           ("_c(world.start_cum, np.float64))", "_c(world.start_cum, None))",
            "the start distribution's sums are float64 already: a copy keeps its dtype"),
+          *[("self.visits = np.zeros(states * self.q.shape[2], dtype=i64)  # run 0's overlays",
+             f"self.visits = np.zeros(states * self.q.shape[2], {a})  # run 0's overlays",
+             "run 0's visits counted in float64: whole numbers (exact to 2**53), which the "
+             "snapshots make int64 (visits_table)") for a in ("dtype=None", "")],
           *[(f"self.w_{x} = np.array([where[x][{i}] for x in names], dtype=i64)",
              f"self.w_{x} = np.array([where[x][{i}] for x in names], {a})",
              "the watched states' and actions' numbers are Python ints (int64); with nothing "
@@ -1330,18 +1419,23 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str],
 
 
 # mutmut stops a mutant (counted killed, as mutmut counts a timeout) after 6 times (its tests'
-# seconds unmutated + 1 s) of wall time: the backstop. The plugin below stops a mutant sooner,
-# at the first of its tests that runs over PER_TEST times that test's seconds unmutated plus
-# SLACK (numba's compiling does not count: a dtype mutant makes the kernel compile anew, the
-# same numbers 12 to 16 s later, and must not pass for a kill): a mutant that loops for ever
-# paid the whole backstop, up to 82 s in lockstep._advance. The plugin also runs each mutant's
-# tests cheapest file first and fastest test first within a file (the stats run's seconds, as
-# mutmut measured them): mutmut runs them with -x in the order of a Python set, so a killed
-# mutant often paid slow tests before the one that kills it in milliseconds. A file's tests
-# stay together, since a module fixture (car rental's exact policy iteration) would be built
-# again each time its file came back. Before them all come the tests that killed the same
-# function's mutants so far (mutation-killers/, the latest first): mutmut runs a function's
-# mutants one after another, and the test that kills one often kills the next.
+# seconds unmutated + 1 s) of wall time: the backstop, which also stops a loop outside a test's
+# call (in a fixture). The plugin below stops a mutant sooner, at the first of its tests that
+# runs over PER_TEST times that test's seconds unmutated plus SLACK (numba's compiling does not
+# count: a dtype mutant makes the kernel compile anew, the same numbers seconds later, and must
+# not pass for a kill): a mutant that loops for ever paid the whole backstop, up to 82 s in
+# lockstep._advance. Its watch is a thread, which can stop a loop inside a kernel (nogil); a
+# signal's handler waited for the kernel to return, so such a loop ran to the backstop. The
+# seconds are the stats run's, which records every call of the mutated files' functions and is
+# slower than a mutant's run; the slowest survivor seen took 1.8 times its tests' seconds (load
+# 5 on 2 cores), and 4 times plus 2 s is 200 times a test of 10 ms. The plugin also runs each
+# mutant's tests cheapest file first and fastest test first within a file (the stats run's
+# seconds, as mutmut measured them): mutmut runs them with -x in the order of a Python set,
+# so a killed mutant often paid slow tests before the one that kills it in milliseconds. A
+# file's tests stay together, since a module fixture (car rental's exact policy iteration)
+# would be built again each time its file came back. Before them all come the tests that
+# killed the same function's mutants so far (mutation-killers/, the latest first): mutmut runs
+# a function's mutants one after another, and the test that kills one often kills the next.
 # mutmut (its process_isolation "fork") runs the stats and the clean tests in its own process
 # and forks each mutant's pytest from it. numba loads the compiled kernels (compiled.py) in a
 # process on their first call, about 1 s, so the runs that are no mutant's load them before
@@ -1514,20 +1608,82 @@ def pytest_runtest_call(item):
 ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
 
 
-def run_group(repo: Path, name: str, files: list[str], tests: list[str],
-              max_children: int, run_equivalent: bool) -> None:
-    missing = configure(repo, name, files, tests, run_equivalent)
+class Run(NamedTuple):
+    """One mutmut run: a group's files or a share of them, in a copy of its own."""
+    name: str
+    key: str  # the group's key of SELECTION
+    files: list[str]
+
+    @property
+    def dir(self) -> str:
+        return "repo-" + re.sub(r"\W+", "-", self.name).strip("-")
+
+
+# A group's seconds per byte of its files, as measured, where it is not about 1: a model-free
+# mutant's tests run episodes and the kernels (0.56 s a mutant in compiled.py and
+# control_blocks.py, 0.23 s in snapshots.py and learner.py, with one child at load 2 to 3)
+WEIGHT = {"rl_core/modelfree/": 2.0}
+
+
+def plan(groups: dict[str, list[str]], jobs: int) -> list[Run]:
+    """The runs, the largest first (by their files' bytes, times WEIGHT): with jobs > 1, a
+    group larger than a 3 * jobs-th of the whole is split into shares (each file whole), so
+    that the runs side by side end about together."""
+    size = {f: (ROOT / f).stat().st_size * WEIGHT.get(key, 1.0)
+            for key, files in groups.items() for f in files}
+    most = sum(size.values()) / (3 * jobs) if jobs > 1 else float("inf")
+    runs = []
+    for key, files in sorted(groups.items()):
+        shares: list[list[str]] = [[]]
+        for f in sorted(files, key=lambda f: -size[f]):
+            if shares[-1] and sum(size[x] for x in shares[-1]) + size[f] > most:
+                shares.append([])
+            shares[-1].append(f)
+        runs += [Run(key if len(shares) == 1 else f"{key}{i}", key, sorted(share))
+                 for i, share in enumerate(shares, 1)]
+    return sorted(runs, key=lambda r: -sum(size[f] for f in r.files))
+
+
+def copy_repo(repo: Path) -> None:
+    if repo.exists():
+        shutil.rmtree(repo)
+    # numba's cache (rl_core's __pycache__/*.nbi, *.nbc) comes along: copied with their
+    # mtimes, the kernels' sources are the same to numba, and mutmut copies the cache into the
+    # mutants directory, so a run that does not mutate compiled.py loads the kernels (0.5 s)
+    # where it would compile them (7 s)
+    shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
+        ".git", "mutants*", "*.pyc", "*.egg-info", ".pytest_cache", ".hypothesis",
+        ".ruff_cache", "build", "dist"))
+    subprocess.run([sys.executable, "-c", "from rl_core.modelfree.lockstep import warm; "
+                    "warm()"], cwd=repo, env=ENV, check=True)  # a fresh checkout's cache
+
+
+PRINT = threading.Lock()
+
+
+def say(text: str) -> None:
+    with PRINT:
+        print(text, flush=True)
+
+
+def run_group(work: Path, run: Run, max_children: int, run_equivalent: bool,
+              t0: float) -> None:
+    repo = work / run.dir
+    copy_repo(repo)
+    tests = SELECTION[run.key]
+    missing = configure(repo, run.name, run.files, tests, run_equivalent)
     start, load = time.monotonic(), os.getloadavg()[0]
-    print(f"{name}: {len(files)} files, pytest {' '.join(t for t in tests if t not in missing)}"
-          " (and DESELECT)"
-          + (f"; not in this checkout: {' '.join(missing)}" if missing else ""), flush=True)
+    say(f"{run.name}: {len(run.files)} files, pytest "
+        f"{' '.join(t for t in tests if t not in missing)} (and DESELECT)"
+        + (f"; not in this checkout: {' '.join(missing)}" if missing else "")
+        + f"; starts at {start - t0:.0f} s")
     done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                            str(max_children)], cwd=repo, env=ENV, check=False,
                           stdout=subprocess.DEVNULL)
-    if done.returncode:
-        print(f"  mutmut run exited with {done.returncode}", flush=True)
-    print(f"  {time.monotonic() - start:.0f} s (load average {load:.1f} at the start, "
-          f"{os.getloadavg()[0]:.1f} at the end)", flush=True)
+    say((f"  {run.name}: mutmut run exited with {done.returncode}\n" if done.returncode
+         else "") + f"  {run.name}: {time.monotonic() - start:.0f} s, {start - t0:.0f} to "
+        f"{time.monotonic() - t0:.0f} s (load average {load:.1f} at the start, "
+        f"{os.getloadavg()[0]:.1f} at the end)")
 
 
 def collect(repo: Path, name: str, files: list[str], tests: list[str]) -> list[Mutant]:
@@ -1542,7 +1698,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--files", nargs="+", default=["rl_core"],
                     help="files or folders to mutate (default: every file of rl_core)")
-    ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2,
+                    help="mutants tested at a time, in all")
+    ap.add_argument("--jobs", type=int, help="mutmut runs side by side (default: "
+                    "--max-children), the children shared between them")
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
     ap.add_argument("--report", action="store_true",
@@ -1559,27 +1718,25 @@ def main() -> None:
         groups[selection_key(f)].append(f)
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="rlc-mutation-"))
-    repo = work / "repo"
-    if not args.report:
-        if repo.exists():
-            shutil.rmtree(repo)
-        # numba's cache (rl_core's __pycache__/*.nbi, *.nbc) comes along: copied with their
-        # mtimes, the kernels' sources are the same to numba, and mutmut copies the cache into
-        # each group's mutants directory, so a group that does not mutate compiled.py loads
-        # the kernels (0.5 s) where it would compile them (7 s at the start of each group)
-        shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-            ".git", "mutants*", "*.pyc", "*.egg-info", ".pytest_cache", ".hypothesis",
-            ".ruff_cache", "build", "dist"))
-        subprocess.run([sys.executable, "-c", "from rl_core.modelfree.lockstep import warm; "
-                        "warm()"], cwd=repo, env=ENV, check=True)  # a fresh checkout's cache
-        start = time.monotonic()
-        for name in sorted(groups):
-            run_group(repo, name, groups[name], SELECTION[name], args.max_children,
-                      args.run_equivalent)
-        print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
-              f"--max-children {args.max_children}")
-    mutants = [m for name in sorted(groups)
-               for m in collect(repo, name, groups[name], SELECTION[name])]
+    if args.report:
+        runs = [Run(*x) for x in json.loads((work / "runs.json").read_text(encoding="utf-8"))]
+        runs = [r for r in runs if set(r.files) <= set(files)]
+    else:
+        jobs = max(1, args.jobs or args.max_children)
+        runs = plan(groups, jobs)
+        work.mkdir(parents=True, exist_ok=True)
+        (work / "runs.json").write_text(json.dumps(runs), encoding="utf-8")
+        side = min(jobs, len(runs))
+        children = max(1, args.max_children // side)
+        t0 = time.monotonic()
+        with ThreadPoolExecutor(side) as pool:
+            for done in [pool.submit(run_group, work, r, children, args.run_equivalent, t0)
+                         for r in runs]:
+                done.result()
+        say(f"all runs: {time.monotonic() - t0:.0f} s on {os.cpu_count()} cores, "
+            f"{side} mutmut runs side by side, --max-children {children} each")
+    mutants = [m for r in runs for m in collect(work / r.dir, r.name, r.files,
+                                                SELECTION[r.key])]
 
     table(files, mutants, args.show)
     if not args.keep:

@@ -37,6 +37,21 @@ def test_lockstep_is_the_box_over_a_few_episodes(name, make, given, runs):
     same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
 
 
+@pytest.mark.parametrize("name, make, given", [c for c in CASES if "max_steps" in c[2]])
+def test_the_numpy_engine_cuts_episodes_at_max_steps_as_the_box_does(monkeypatch, name, make,
+                                                                    given):
+    """The numpy steps (the engine where no kernel serves: numba missing or loading) over
+    episodes cut at max_steps. Kills: a step budget off by one, an episode of max_steps + 1."""
+    monkeypatch.setattr(engine, "COMPILED", False)
+    mdp = make()
+    box, update = box_and_update(name)
+    p = options(ALGORITHMS[name].params, runs=2, **{**given, **SHORT})
+    expected = list(repeated(lambda gen: box(mdp, p, gen), 2, 11))
+    assert max(s.metrics["episode_length"] for s in expected if s.kind == "episode") \
+        == given["max_steps"]  # the cut is reached
+    same_run(list(engine.lockstep(mdp, p, 11, update)), expected)
+
+
 @pytest.mark.parametrize("name, sweep, values", [
     ("sarsa", "alpha", [0.2, 0.5, 0.9]), ("expected_sarsa", "epsilon", [0.0, 0.3])])
 def test_a_short_study_side_by_side_is_each_value_s_own_run(monkeypatch, name, sweep, values):

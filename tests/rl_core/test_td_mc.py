@@ -308,6 +308,14 @@ def test_epsilon_schedules_decay_to_the_floor():
                  epsilon_decay=1.0)
     assert mf.epsilon_at(exp, 2) == pytest.approx(0.5 * 0.99)
     assert mf.epsilon_at(exp, 10_000) == 0.05
+    # a linear decay over one episode (decay x episodes = 1) is at the floor from episode 2;
+    # a floor above the start holds from episode 1 and stays there after the decay's end
+    short = params(sarsa, epsilon=0.5, epsilon_schedule="linear", epsilon_min=0.05,
+                   epsilon_decay=0.01, episodes=100)
+    assert mf.epsilon_at(short, 1) == 0.5 and mf.epsilon_at(short, 2) == 0.05
+    up = params(sarsa, epsilon=0.1, epsilon_schedule="linear", epsilon_min=0.3,
+                epsilon_decay=0.5, episodes=10)
+    assert [mf.epsilon_at(up, e) for e in (1, 6, 10)] == [0.3, 0.3, 0.3]
     # The episodes report the epsilon they used.
     eps = episodes(sarsa, rl_core.make_gridworld("sb-4x4"),
                    params(sarsa, epsilon=0.5, epsilon_schedule="linear", epsilon_min=0.05,
