@@ -6,10 +6,13 @@ Run:   pip install mutmut            (3.x; tested with 3.10.0)
        python benchmarks/mutation.py --files rl_core/modelfree/lockstep.py --show
        python benchmarks/mutation.py --files rl_core/modelfree --run-equivalent
 
-It copies the repository into a temporary directory, and for each group of files (the files
-whose longest matching key in ``SELECTION`` is the same) adds a ``[tool.mutmut]`` table to the
-copy's pyproject.toml (so nothing changes how ``pytest`` runs here) and runs ``mutmut run`` with
-that group's tests, in a mutants directory of its own. It prints, per file: the mutants, those
+The files are grouped (the files whose longest matching key in ``SELECTION`` is the same), and
+a group larger than a sixth of the whole is split into shares (``plan``); for each such run it
+copies the repository into a directory of its own, adds a ``[tool.mutmut]`` table to the copy's
+pyproject.toml (so nothing changes how ``pytest`` runs here) and runs ``mutmut run`` with that
+group's tests. --max-children N tests N mutants at a time in all: N runs side by side (--jobs),
+so that one run's stats and clean tests (45 s of one core for the model-free tests) overlap
+another's mutants, each with N / jobs children. It prints, per file: the mutants, those
 killed (a timeout counts as killed, as in mutmut's own score), those that survived, those no test
 of the selection reaches, the equivalent ones (``EQUIVALENT`` below), and the share killed of the
 non-equivalent mutants; then each survivor as ``function: line -> mutated line`` (``--show``
@@ -659,12 +662,17 @@ EQUIVALENT: list[Equivalent] = [
               "pi is a read-only float array already: a copy of it or not, the same numbers"),
     *strict(MF + "batch.py", "Batch.td_values",
             "for s, value in zip(seen.tolist(), x.tolist(), strict=True):"),
-    *variants(MF + "batch.py", "Batch.td_values", "vv = np.asarray(v, dtype=np.float64)",
-              ["vv = np.asarray(v, dtype=None)", "vv = np.asarray(v, )"],
-              "V is a list of Python floats: float64 either way"),
-    *variants(MF + "batch.py", "Batch.td_values", "x = np.linalg.lstsq(a, r, rcond=None)[0]",
-              ["x = np.linalg.lstsq(a, r, )[0]"],
-              "rcond=None is numpy's default (numpy >= 2.0)"),
+    Equivalent(MF + "batch.py", "solve", "return np.linalg.lstsq(a, b, rcond=None)[0]  # not "
+               "reached by finished episodes", "return np.linalg.lstsq(a, b, )[0]  # not "
+               "reached by finished episodes", "rcond=None is numpy's default (numpy >= 2.0)"),
+    Equivalent(MF + "batch.py", "solve", "if abs(a[p, k]) < 1e-12:", "if abs(a[p, k]) <= "
+               "1e-12:", "the tie at the threshold, a pivot of exactly the float 1e-12: the "
+               "threshold tells a singular system (a pivot 0 up to round-off) from the others, "
+               "and no batch of episodes makes a pivot of 1e-12"),
+    Equivalent(MF + "batch.py", "solve", "for k in range(n - 1, -1, -1):",
+               "for k in range(n - 1, -2, -1):", "k = -1 is row n - 1 again: b[n - 1] has not "
+               "changed since, so x[n - 1] is the same, and the rows of b it then changes are "
+               "read no more"),
     *variants(MF + "runs.py", "mean_and_se", "x = np.asarray(values, dtype=np.float64)",
               ["x = np.asarray(values, dtype=None)", "x = np.asarray(values, )"],
               "numbers as int64 or float64: numpy's mean and std are float64 alike"),
@@ -796,9 +804,6 @@ EQUIVALENT: list[Equivalent] = [
               ["cum_b = np.minimum(cum_b, 2.0)"], "sums above 1 come from round-off only"),
     *variants(MF + "importance.py", "Sampling.__init__", "cum_p = np.minimum(cum_p, 1.0)",
               ["cum_p = np.minimum(cum_p, 2.0)"], "sums above 1 come from round-off only"),
-    *variants(MF + "runs.py", "repeat", "if p.runs >= LOCKSTEP_RUNS:",
-              ["if p.runs > LOCKSTEP_RUNS:"],
-              "the lockstep engine and the box give the same numbers (speed only)"),
     *variants(MF + "runs.py", "repeat", "def repeat(algorithm: Callable[..., "
               "Iterator[Snapshot]], blocks: bool = False,", ["def repeat(algorithm: "
               "Callable[..., Iterator[Snapshot]], blocks: bool = True,"],
@@ -1644,18 +1649,18 @@ def plan(groups: dict[str, list[str]], jobs: int) -> list[Run]:
     return sorted(runs, key=lambda r: -sum(size[f] for f in r.files))
 
 
-def copy_repo(repo: Path) -> None:
+def copy_repo(source: Path, repo: Path) -> None:
+    """A copy of ``source`` (ROOT, or the copy of it that every run of one call copies, so that
+    an edit made meanwhile reaches none of them)."""
     if repo.exists():
         shutil.rmtree(repo)
     # numba's cache (rl_core's __pycache__/*.nbi, *.nbc) comes along: copied with their
     # mtimes, the kernels' sources are the same to numba, and mutmut copies the cache into the
     # mutants directory, so a run that does not mutate compiled.py loads the kernels (0.5 s)
     # where it would compile them (7 s)
-    shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
+    shutil.copytree(source, repo, ignore=shutil.ignore_patterns(
         ".git", "mutants*", "*.pyc", "*.egg-info", ".pytest_cache", ".hypothesis",
         ".ruff_cache", "build", "dist"))
-    subprocess.run([sys.executable, "-c", "from rl_core.modelfree.lockstep import warm; "
-                    "warm()"], cwd=repo, env=ENV, check=True)  # a fresh checkout's cache
 
 
 PRINT = threading.Lock()
@@ -1669,7 +1674,7 @@ def say(text: str) -> None:
 def run_group(work: Path, run: Run, max_children: int, run_equivalent: bool,
               t0: float) -> None:
     repo = work / run.dir
-    copy_repo(repo)
+    copy_repo(work / "source", repo)
     tests = SELECTION[run.key]
     missing = configure(repo, run.name, run.files, tests, run_equivalent)
     start, load = time.monotonic(), os.getloadavg()[0]
@@ -1726,6 +1731,9 @@ def main() -> None:
         runs = plan(groups, jobs)
         work.mkdir(parents=True, exist_ok=True)
         (work / "runs.json").write_text(json.dumps(runs), encoding="utf-8")
+        copy_repo(ROOT, work / "source")
+        subprocess.run([sys.executable, "-c", "from rl_core.modelfree.lockstep import warm; "
+                        "warm()"], cwd=work / "source", env=ENV, check=True)  # numba's cache
         side = min(jobs, len(runs))
         children = max(1, args.max_children // side)
         t0 = time.monotonic()

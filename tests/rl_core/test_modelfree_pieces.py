@@ -683,6 +683,9 @@ def test_batch_solve_is_exact_elimination_with_row_swaps_and_least_squares_when_
     b1 = np.array([1.0, 1.0])
     assert solve(a1, b1).tolist() == [1.0, -1.0]
     assert a1.tolist() == [[2.0, 1.0], [4.0, 3.0]] and b1.tolist() == [1.0, 1.0]
+    # integers (counts) are solved in floats, neither truncated nor refused
+    assert solve(a1.astype(np.int64), b1).tolist() == [1.0, -1.0]
+    assert solve(a1, b1.astype(np.int64)).tolist() == [1.0, -1.0]
 
 
 def _det(m):

@@ -65,6 +65,7 @@ STEPPED = [("td0", random_walk(5), {"episodes": 30}),
            ("double_q_learning", cliff(), {"episodes": 20}),
            ("mc_prediction", random_walk(5), {"episodes": 40}),
            ("mc_prediction", random_walk(5), {"episodes": 40, "batch": True}),
+           ("mc_prediction", blackjack(), {"episodes": 30, "policy": "stick_20"}),  # 2 actions
            ("mc_control", rl_core.make_gridworld("sb-4x4"), {"episodes": 30, "max_steps": 200}),
            ("mc_control_es", rl_core.make_gridworld("sb-4x4"), {"episodes": 30,
                                                                  "max_steps": 200})]
