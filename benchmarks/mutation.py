@@ -61,21 +61,21 @@ along), so the copy gets a pytest plugin (``WARM`` below) that loads them in mut
 process, before the stats and the clean tests, and every mutant's process, forked from it,
 inherits them.
 
-Time, measured on 2 cores shared with another mutation run and the lead's test suite (load
-average 3 to 6), --max-children 1, mutmut 3.10: rl_core/modelfree is 4542 mutants; 2066 took
-23.5 min (batch, blocks, explain, importance complete: 1312 mutants), then 2422 of the other
-files 56 min (compiled, control_blocks, mc complete; lockstep 1043 of 1378), 1.2 s of wall a
-mutant, 1.0 s of it its tests. Per mutant: 0.17 s (explain.py) to 0.6 s (blocks.py) for the
-pure-Python files, 1.0 to 1.2 s in lockstep.py and control_blocks.py, 3.3 s in compiled.py,
-where a dtype mutant makes numba compile the kernel anew (12 to 16 s each; they survive, listed
-as equivalent). A mutant's cost is the selected tests that reach its function, up to the first
-that fails: a survivor pays them all (8.5 s for one of Table's), so survivors, slow tests
-reached by many functions and loops (stopped by the timeout below) make a run slow. The whole
-core with --max-children 2 on an idle machine was not measured; from these numbers (a child
-with a core of its own is about twice as fast as here) rl_core/modelfree alone would take
-about 20 minutes, algorithms, bandits and dp (about 4000 mutants at 0.2 to 0.5 s) about 8, so
-the whole core is likely over 30 minutes: the numba recompilations (about 80 mutants of
-compiled.py and control_blocks.py) and lockstep's loops are the largest single costs.
+Time (mutmut 3.10, this machine's 2 cores, shared with the lead's work): WHOLE
+
+One run at a time with one child, at load 1 to 3 (the other core often busy), after the
+changes of issue 24's last pass (a listed equivalent not run, no lockstep.warm in a mutant's
+run, the watch a thread, 2 s of slack, the killers first): learner.py + snapshots.py 235 s
+before, 121 s after (the mutants' own seconds 172 -> 86); compiled.py + control_blocks.py
+(752 mutants) 7.9 min; lockstep.py + episodes, params, policies, table (1734) 10.6 min;
+blocks, importance, batch, explain, mc, runs (1816) 7.1 min; api.py (375) 72 s;
+core/rollout.py (346) 72 s. A mutant's process takes 0.15 s (api.py) to 0.36 s
+(control_blocks.py), 0.84 s in compiled.py, where a dtype mutant makes numba compile a kernel
+before a test kills it. Its cost is the selected tests that reach its function up to the
+first that fails: a survivor pays them all (3.4 s each in lockstep.py), a timeout its test's
+4 times plus 2 s (2.8 s each, 22 of them in lockstep.py). The 45 s or so before a run's first
+mutant (copy, mutants made, the stats run, the clean tests) is one core's; two runs side by
+side fill the other.
 
 --keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
 again without running anything.

@@ -102,6 +102,8 @@ def test_a_name_close_to_none_gets_no_hint_and_a_whole_number_is_an_int():
     assert str(e.value) == ("'zzz' is not a parameter of gridworld (its parameters: preset, "
                             "map, slip, step_reward, wind, goal_reward, hole_reward, "
                             "cliff_reward, penalty_reward, bump_reward, rewards, seed)")
+    # the value given is the error's input, as a validation error shows it
+    assert e.value.value == 1 and e.value.detail()[0]["input"] == 1
     import numpy as np
 
     got = api.settle((Param("n", "int", 1, ""), Param("x", "float", 0.5, "")),
