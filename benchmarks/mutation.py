@@ -61,7 +61,16 @@ along), so the copy gets a pytest plugin (``WARM`` below) that loads them in mut
 process, before the stats and the clean tests, and every mutant's process, forked from it,
 inherits them.
 
-Time (mutmut 3.10, this machine's 2 cores, shared with the lead's work): WHOLE
+Time (mutmut 3.10, this machine's 2 cores, shared with the lead's work, load 2.1 to 2.5):
+``python benchmarks/mutation.py --max-children 2`` took 33 min (1955 s from the first run's
+start to the last one's end; 32:58 by /usr/bin/time), 14092 mutants (505 equivalent, 504 of
+them not run), 14 runs two side by side with one child each. Per group, the seconds of its
+runs, each on one core: modelfree 1719 (its four shares 564, 581, 476 and 98), envs 711 (675
+and 36), algorithms 452, dp 285, bandits 195, core 190, core/mdp.py 188, core/rollout.py 68,
+api.py 66, __init__.py 9 (no function, so no mutant: mutmut exits with 1 at once). The last
+pass's run of the whole core took about an hour. Every file is at 90 % or more of its
+non-equivalent mutants killed (the lowest: algorithms/policy_evaluation.py 90.1 %,
+algorithms/thompson.py 90.5 %, dp/__init__.py 92.4 %), 98.8 % over the core.
 
 One run at a time with one child, at load 1 to 3 (the other core often busy), after the
 changes of issue 24's last pass (a listed equivalent not run, no lockstep.warm in a mutant's
@@ -77,7 +86,7 @@ first that fails: a survivor pays them all (3.4 s each in lockstep.py), a timeou
 mutant (copy, mutants made, the stats run, the clean tests) is one core's; two runs side by
 side fill the other.
 
---keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
+--keep DIR keeps the copies and their mutants directories; --report --keep DIR prints their table
 again without running anything.
 """
 
