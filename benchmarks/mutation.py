@@ -4,11 +4,15 @@ Run:   pip install mutmut            (3.x; tested with 3.10.0)
        python benchmarks/mutation.py --max-children 2        # every file of rl_core
        python benchmarks/mutation.py --files rl_core/modelfree rl_core/algorithms/sarsa.py
        python benchmarks/mutation.py --files rl_core/modelfree/lockstep.py --show
+       python benchmarks/mutation.py --files rl_core/modelfree --run-equivalent
 
-It copies the repository into a temporary directory, and for each group of files (the files
-whose longest matching key in ``SELECTION`` is the same) adds a ``[tool.mutmut]`` table to the
-copy's pyproject.toml (so nothing changes how ``pytest`` runs here) and runs ``mutmut run`` with
-that group's tests, in a mutants directory of its own. It prints, per file: the mutants, those
+The files are grouped (the files whose longest matching key in ``SELECTION`` is the same), and
+a group larger than a sixth of the whole is split into shares (``plan``); for each such run it
+copies the repository into a directory of its own, adds a ``[tool.mutmut]`` table to the copy's
+pyproject.toml (so nothing changes how ``pytest`` runs here) and runs ``mutmut run`` with that
+group's tests. --max-children N tests N mutants at a time in all: N runs side by side (--jobs),
+so that one run's stats and clean tests (45 s of one core for the model-free tests) overlap
+another's mutants, each with N / jobs children. It prints, per file: the mutants, those
 killed (a timeout counts as killed, as in mutmut's own score), those that survived, those no test
 of the selection reaches, the equivalent ones (``EQUIVALENT`` below), and the share killed of the
 non-equivalent mutants; then each survivor as ``function: line -> mutated line`` (``--show``
@@ -22,8 +26,12 @@ terms' names are mutated and counted like any other line, and the tests check th
 learner reads. An equivalent mutant (no input can tell it from the code) is listed in
 ``EQUIVALENT`` by its file, its function and its line before and after (not by its number, which
 changes when the code changes), with the reason; the listed ones are subtracted from the
-denominator of the score. An entry that matches no surviving mutant any more (the line changed,
-or a test now kills it) is printed as stale, to be mended or removed. The kinds met so far:
+denominator of the score. A listed mutant is not run at all (no test can kill it, and a
+survivor pays every selected test that reaches its function: seconds each in the model-free
+files, and a numba compilation for a dtype of compiled.py's), so the score is the same as if it
+ran; --run-equivalent runs them too. An entry that matches no mutant any more (the line
+changed) or, with --run-equivalent, a killed one, is printed as stale, to be mended or
+removed. The kinds met so far:
 
 - a line the code never reads the effect of: a snapshot field episode_snapshot does not read,
   an epsilon column of episode 0, the A that off-policy methods choose anew, arms read only
@@ -48,32 +56,44 @@ kernel is a new numba compilation (13.7 s cold for the two kernels lockstep.warm
 3 here), so their few hundred mutants would take hours; the kernels are pinned number for number
 by tests/rl_core/test_lockstep.py, which compares each compiled run with the numpy engine's and
 the box's. What the kernels cost the run is their loading: numba loads them from its cache in
-each process (about 1 s), so the copy gets a pytest plugin (``WARM`` below) that loads them in
-mutmut's fork server once, and every mutant's process inherits them.
+each process (about 1 s; compiling them takes 7 s, so the copy takes rl_core's numba cache
+along), so the copy gets a pytest plugin (``WARM`` below) that loads them in mutmut's own
+process, before the stats and the clean tests, and every mutant's process, forked from it,
+inherits them.
 
-Time, measured on 2 cores shared with another mutation run and the lead's test suite (load
-average 3 to 6), --max-children 1, mutmut 3.10: rl_core/modelfree is 4542 mutants; 2066 took
-23.5 min (batch, blocks, explain, importance complete: 1312 mutants), then 2422 of the other
-files 56 min (compiled, control_blocks, mc complete; lockstep 1043 of 1378), 1.2 s of wall a
-mutant, 1.0 s of it its tests. Per mutant: 0.17 s (explain.py) to 0.6 s (blocks.py) for the
-pure-Python files, 1.0 to 1.2 s in lockstep.py and control_blocks.py, 3.3 s in compiled.py,
-where a dtype mutant makes numba compile the kernel anew (12 to 16 s each; they survive, listed
-as equivalent). A mutant's cost is the selected tests that reach its function, up to the first
-that fails: a survivor pays them all (8.5 s for one of Table's), so survivors, slow tests
-reached by many functions and loops (stopped by the timeout below) make a run slow. The whole
-core with --max-children 2 on an idle machine was not measured; from these numbers (a child
-with a core of its own is about twice as fast as here) rl_core/modelfree alone would take
-about 20 minutes, algorithms, bandits and dp (about 4000 mutants at 0.2 to 0.5 s) about 8, so
-the whole core is likely over 30 minutes: the numba recompilations (about 80 mutants of
-compiled.py and control_blocks.py) and lockstep's loops are the largest single costs.
+Time (mutmut 3.10, this machine's 2 cores, shared with the lead's work, load 2.1 to 2.5):
+``python benchmarks/mutation.py --max-children 2`` took 33 min (1955 s from the first run's
+start to the last one's end; 32:58 by /usr/bin/time), 14092 mutants (505 equivalent, 504 of
+them not run), 14 runs two side by side with one child each. Per group, the seconds of its
+runs, each on one core: modelfree 1719 (its four shares 564, 581, 476 and 98), envs 711 (675
+and 36), algorithms 452, dp 285, bandits 195, core 190, core/mdp.py 188, core/rollout.py 68,
+api.py 66, __init__.py 9 (no function, so no mutant: mutmut exits with 1 at once). The last
+pass's run of the whole core took about an hour. Every file is at 90 % or more of its
+non-equivalent mutants killed (the lowest: algorithms/policy_evaluation.py 90.1 %,
+algorithms/thompson.py 90.5 %, dp/__init__.py 92.4 %), 98.8 % over the core.
 
---keep DIR keeps the copy and its mutants directories; --report --keep DIR prints their table
+One run at a time with one child, at load 1 to 3 (the other core often busy), after the
+changes of issue 24's last pass (a listed equivalent not run, no lockstep.warm in a mutant's
+run, the watch a thread, 2 s of slack, the killers first): learner.py + snapshots.py 235 s
+before, 121 s after (the mutants' own seconds 172 -> 86); compiled.py + control_blocks.py
+(752 mutants) 7.9 min; lockstep.py + episodes, params, policies, table (1734) 10.6 min;
+blocks, importance, batch, explain, mc, runs (1816) 7.1 min; api.py (375) 72 s;
+core/rollout.py (346) 72 s. A mutant's process takes 0.15 s (api.py) to 0.36 s
+(control_blocks.py), 0.84 s in compiled.py, where a dtype mutant makes numba compile a kernel
+before a test kills it. Its cost is the selected tests that reach its function up to the
+first that fails: a survivor pays them all (3.4 s each in lockstep.py), a timeout its test's
+4 times plus 2 s (2.8 s each, 22 of them in lockstep.py). The 45 s or so before a run's first
+mutant (copy, mutants made, the stats run, the clean tests) is one core's; two runs side by
+side fill the other.
+
+--keep DIR keeps the copies and their mutants directories; --report --keep DIR prints their table
 again without running anything.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import re
@@ -81,8 +101,10 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import Counter, defaultdict
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import NamedTuple
 
@@ -207,7 +229,15 @@ _ADVANCE = "for episode, columns, _ in _advance(mdp, lanes, seed, update, {}):"
 _DRAW = "a draw equal to the threshold has probability 2**-53 at most"
 _WARM = ("warm's result is the kernels loaded and its own seconds: another tiny run loads "
          "the same kernels")
-_W1 = "for _ in alg.run(world, options(alg.params, runs=2, episodes=1), 0):"
+_ORDER = 'order = np.argsort(~keep, axis=2, kind="stable")  # each row\'s outcomes first'
+_CUM = ("cum = np.take_along_axis(np.cumsum(mdp.prob, axis=2), order, 2).reshape(len(n_out), "
+        "-1)")
+_INF = "cum[np.arange(cum.shape[1])[None, :] >= n_out[:, None] - 1] = np.inf"
+_ACTIONS = 'self.actions = np.argsort(~mdp.allowed, axis=1, kind="stable")'
+_INFER = "numpy infers the size given as any negative number, -2 as -1"
+_LAST_AXIS = "the axis named is the last one, numpy's default"
+_KIND = "numpy reads the sort's kind in any case"
+_W1 = "for snap in alg.run(world, options(alg.params, runs=2, episodes=1), 0):"
 _W2 = "for _ in alg.blocks(world, options(alg.params, runs=1, episodes=2, max_steps=5), 0):"
 EQUIVALENT: list[Equivalent] = [
     Equivalent(LOCKSTEP, "lockstep", _SNAPS, _SNAPS.replace("(mdp, T", "(None, T"),
@@ -303,6 +333,8 @@ EQUIVALENT: list[Equivalent] = [
     # run (other sizes, seed, world) loads the same kernels, only in other seconds.
     *variants(LOCKSTEP, "warm", 'world = rl_core.make_gridworld("cliff")',
               ['world = rl_core.make_gridworld(None)'], _WARM),
+    Equivalent(LOCKSTEP, "warm", "return 0.0", "return 1.0",
+               "numba is installed where the kernels are tested: COMPILED is True"),
     *variants(LOCKSTEP, "warm", _W1, [_W1.replace(*x) for x in (
         (", episodes=1", ", "), ("runs=2", "runs=3"), ("episodes=1", "episodes=2"),
         ("), 0)", "), 1)"))], _WARM),
@@ -312,6 +344,69 @@ EQUIVALENT: list[Equivalent] = [
         ("max_steps=5", "max_steps=6"), ("), 0)", "), 1)"))], _WARM),
     Equivalent(LOCKSTEP, "td_prediction", "break", "return",
                "nothing follows the loop: the generator ends either way"),
+    Equivalent(LOCKSTEP, "_advance", "break", "return",
+               "nothing follows the loop: the generator ends either way"),
+    # World and Learners: numpy's own defaults and spellings
+    *[Equivalent(LOCKSTEP, "World.__init__", before, before.replace(old, new, 1), why)
+      for before, old, new, why in (
+          ("n_out = keep.sum(axis=2).reshape(-1)", "-1", "-2", _INFER),
+          (_ORDER, "~keep, axis=2,", "~keep,", _LAST_AXIS),
+          (_ORDER, 'kind="stable")', ')', None),
+          (_ORDER, 'axis=2, kind="stable")', "axis=2, )", None),
+          (_ORDER, '"stable"', '"STABLE"', _KIND),
+          (_CUM, "order, 2)", "order, )", _LAST_AXIS),
+          (_CUM, "-1)", "-2)", _INFER),
+          ("self.cum, self.order = cum, order.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("self.next_state = mdp.next_state.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)", "-1", "-2",
+           _INFER),
+          ("self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)",
+           "astype(np.float64)", "astype(None)", "astype(None) is float64"),
+          ("self.terminated = mdp.terminated.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("sd = None if mdp.reward_sd is None else mdp.reward_sd.reshape(-1)", "-1", "-2",
+           _INFER),
+          ("self.sd = sd if sd is not None and sd.any() else None",
+           "sd if sd is not None and sd.any() else", "sd if (sd is not None and sd.any()) or "
+           "True else", "an sd of zeros draws no normal (step adds noise only where sd != 0, "
+           "and so does the kernel): the same steps as no sd"),
+          (_INF, "= np.inf", "= None", "a padding slot's cumulative sum NaN (None in a float "
+           "array) is never <= u, as +inf is not"),
+          (_INF, ">= n_out", "> n_out", "the last outcome's cumulative sum is 1 up to "
+           "round-off, never <= u < 1 but for a sum rounded below 1 and a draw within an ulp "
+           "of 1 (probability 2**-53 at most)"),
+      ) if why is not None],
+    *[Equivalent(LOCKSTEP, "Learners.__init__", _ACTIONS, _ACTIONS.replace(old, new), why)
+      for old, new, why in (("~mdp.allowed, axis=1,", "~mdp.allowed,", _LAST_AXIS),
+                            ('"stable"', '"STABLE"', _KIND))],
+    Equivalent(LOCKSTEP, "Learners.__init__", "estimates: int = 0, alphas: np.ndarray | None "
+               "= None):", "estimates: int = 1, alphas: np.ndarray | None = None):",
+               "the engine passes its update's estimates; a learner made with the default "
+               "makes no double Q-learning update: one more table that nothing reads"),
+    *variants(LOCKSTEP, "Learners.__init__", "self.n = None if self.alphas is not None else "
+              "np.zeros(self.q.shape, dtype=np.int64)", [
+                  "self.n = None if self.alphas is not None else np.zeros(self.q.shape, "
+                  "dtype=None)", "self.n = None if self.alphas is not None else "
+                  "np.zeros(self.q.shape, )"], "visit counts in float64: whole numbers, "
+              "exact to 2**53, so 1/n is the same step size"),
+    Equivalent(LOCKSTEP, "_shown", "if overlays and overlays[0] is not None:  # as the box's "
+               "Snapshots.overlays gives them", "if overlays and overlays[1] is not None:  # "
+               "as the box's Snapshots.overlays gives them", "overlays are empty (the numpy "
+               "engine) or the kernel's visits and TD errors, both arrays: neither is None"),
+
+    # _compiled's chunks: how many episodes one kernel call advances the runs; each run draws
+    # from its own stream, block by block as the kernel asks, so the numbers and the episodes
+    # yielded are the same for any chunks
+    *[Equivalent(LOCKSTEP, "_compiled", before, after, "the chunks' sizes choose only how "
+                 "many episodes a kernel call advances: each run draws from its own stream, "
+                 "so the numbers and the episodes yielded are the same")
+      for before, after in (("shown, size = 0, 1", "shown, size = 0, 2"),
+                            ("size = min(2 * size, CHUNK)", "size = min(3 * size, CHUNK)"))],
+    Equivalent(LOCKSTEP, "_compiled", "first = 1 if keep else 0  # with ``keep``, run 0 is "
+               "through already", "first = 1 if (keep) and False else 0  # with ``keep``, run "
+               "0 is through already", "run 0 is through episode until already: the kernel "
+               "advances it no further (its episode is past until)"),
+    Equivalent(LOCKSTEP, "_compiled", "if first < n:", "if first <= n:",
+               "lanes.run(n, n, until) advances no run"),
     *variants(LOCKSTEP, "td_prediction", "strict=True), strict=True):", [
         "strict=True), strict=None):", "strict=True), ):", "strict=None), strict=True):",
         "), strict=True):", "strict=False), strict=True):", "strict=True), strict=False):"],
@@ -402,11 +497,14 @@ EQUIVALENT: list[Equivalent] = [
                "at, changed = np.asarray(where, ), np.asarray(values)"],
               "the journal's pairs are an int64 array or Python ints: int64 either way"),
     *variants(MF + "control_blocks.py", "compiled_exploring_starts",
-              "return ExploringStarts(agent) if lockstep.COMPILED else None",
-              ["return ExploringStarts(agent) if (lockstep.COMPILED) and False else None",
-               "return ExploringStarts(agent) if (lockstep.COMPILED) or True else None"],
+              "return ExploringStarts(agent) if lockstep.compiled_ready() else None",
+              ["return ExploringStarts(agent) if (lockstep.compiled_ready()) and False else "
+               "None", "return ExploringStarts(agent) if (lockstep.compiled_ready()) or True "
+               "else None"],
               "the Python blocks and the compiled ones make the same numbers by design (the "
-              "tests compare both with the box); with numba installed COMPILED is True"),
+              "tests compare both with the box); with numba installed and no kernel loading "
+              "in another thread compiled_ready() is True, and while one loads the kernel "
+              "would wait for it rather than differ"),
     *[Equivalent(MF + "compiled.py", "Lanes.__init__", before, after, why)
       for before, after, why in (
           ("self.world = (*world_arrays(world), _c(world.starts, i64),",
@@ -414,6 +512,10 @@ EQUIVALENT: list[Equivalent] = [
            "the start states are an int64 array already: a copy keeps its dtype"),
           ("_c(world.start_cum, np.float64))", "_c(world.start_cum, None))",
            "the start distribution's sums are float64 already: a copy keeps its dtype"),
+          *[("self.visits = np.zeros(states * self.q.shape[2], dtype=i64)  # run 0's overlays",
+             f"self.visits = np.zeros(states * self.q.shape[2], {a})  # run 0's overlays",
+             "run 0's visits counted in float64: whole numbers (exact to 2**53), which the "
+             "snapshots make int64 (visits_table)") for a in ("dtype=None", "")],
           *[(f"self.w_{x} = np.array([where[x][{i}] for x in names], dtype=i64)",
              f"self.w_{x} = np.array([where[x][{i}] for x in names], {a})",
              "the watched states' and actions' numbers are Python ints (int64); with nothing "
@@ -424,8 +526,26 @@ EQUIVALENT: list[Equivalent] = [
                "if np.array_equal(pi, None):"],
               "the equiprobable policy drawn from its cumulative 1/n's instead of int(u n): "
               "the same action but for a u within an ulp of k/n (probability 2**-53 a draw)"),
-    Equivalent(MF + "snapshots.py", "Snapshots.emit", "self.whole_next = False",
-               "self.whole_next = None", "read as a truth value: None is False"),
+    *[Equivalent(MF + "snapshots.py", f, "self.whole_next = False", "self.whole_next = None",
+                 "read as a truth value: None is False") for f in ("Snapshots.emit",
+                                                                   "Snapshots.episode_end")],
+    # of_next is read by td_update alone, and every TD box names its own; the default is that
+    # of the Monte Carlo boxes and the lockstep engine, which make no TD update's snapshot
+    Equivalent(MF + "learner.py", "Learner.__init__", 'evaluating: np.ndarray | None = None, '
+               'of_next: str = "", td: bool = False):', 'evaluating: np.ndarray | None = None, '
+               'of_next: str = "XXXX", td: bool = False):', "the default of_next is never "
+               "read: td_update reads it, and every TD box gives its own"),
+    *variants(MF + "snapshots.py", "Snapshots.__init__", 'of_next: str = "", td: bool = False):',
+              ['of_next: str = "XXXX", td: bool = False):'], "the default of_next is never "
+              "read: td_update reads it, and the learner gives its own (the lockstep engine's "
+              "Snapshots make only episode snapshots)"),
+    Equivalent(MF + "snapshots.py", "Snapshots.__init__", 'of_next: str = "", td: bool = False):',
+               'of_next: str = "", td: bool = True):', "td is read by emit and overlays; the "
+               "learner gives its own, and the Snapshots made with the default (the lockstep "
+               "engine's) make only episode snapshots from the fields they are given"),
+    Equivalent(MF + "snapshots.py", "Snapshots.emit", "if self.td and terms:",
+               "if self.td or terms:", "emit has terms only from td_update, a TD method's "
+               "(td true), and none from the Monte Carlo methods (td false): and, or agree"),
     Equivalent(LOCKSTEP, "World.reset", "seen[rows] = False", "seen[rows] = None",
                "None stored in a bool array is False"),
     *[Equivalent(LOCKSTEP, f, before, before.replace(" <= ", " < ", 1), _DRAW)
@@ -551,12 +671,17 @@ EQUIVALENT: list[Equivalent] = [
               "pi is a read-only float array already: a copy of it or not, the same numbers"),
     *strict(MF + "batch.py", "Batch.td_values",
             "for s, value in zip(seen.tolist(), x.tolist(), strict=True):"),
-    *variants(MF + "batch.py", "Batch.td_values", "vv = np.asarray(v, dtype=np.float64)",
-              ["vv = np.asarray(v, dtype=None)", "vv = np.asarray(v, )"],
-              "V is a list of Python floats: float64 either way"),
-    *variants(MF + "batch.py", "Batch.td_values", "x = np.linalg.lstsq(a, r, rcond=None)[0]",
-              ["x = np.linalg.lstsq(a, r, )[0]"],
-              "rcond=None is numpy's default (numpy >= 2.0)"),
+    Equivalent(MF + "batch.py", "solve", "return np.linalg.lstsq(a, b, rcond=None)[0]  # not "
+               "reached by finished episodes", "return np.linalg.lstsq(a, b, )[0]  # not "
+               "reached by finished episodes", "rcond=None is numpy's default (numpy >= 2.0)"),
+    Equivalent(MF + "batch.py", "solve", "if abs(a[p, k]) < 1e-12:", "if abs(a[p, k]) <= "
+               "1e-12:", "the tie at the threshold, a pivot of exactly the float 1e-12: the "
+               "threshold tells a singular system (a pivot 0 up to round-off) from the others, "
+               "and no batch of episodes makes a pivot of 1e-12"),
+    Equivalent(MF + "batch.py", "solve", "for k in range(n - 1, -1, -1):",
+               "for k in range(n - 1, -2, -1):", "k = -1 is row n - 1 again: b[n - 1] has not "
+               "changed since, so x[n - 1] is the same, and the rows of b it then changes are "
+               "read no more"),
     *variants(MF + "runs.py", "mean_and_se", "x = np.asarray(values, dtype=np.float64)",
               ["x = np.asarray(values, dtype=None)", "x = np.asarray(values, )"],
               "numbers as int64 or float64: numpy's mean and std are float64 alike"),
@@ -688,9 +813,6 @@ EQUIVALENT: list[Equivalent] = [
               ["cum_b = np.minimum(cum_b, 2.0)"], "sums above 1 come from round-off only"),
     *variants(MF + "importance.py", "Sampling.__init__", "cum_p = np.minimum(cum_p, 1.0)",
               ["cum_p = np.minimum(cum_p, 2.0)"], "sums above 1 come from round-off only"),
-    *variants(MF + "runs.py", "repeat", "if p.runs >= LOCKSTEP_RUNS:",
-              ["if p.runs > LOCKSTEP_RUNS:"],
-              "the lockstep engine and the box give the same numbers (speed only)"),
     *variants(MF + "runs.py", "repeat", "def repeat(algorithm: Callable[..., "
               "Iterator[Snapshot]], blocks: bool = False,", ["def repeat(algorithm: "
               "Callable[..., Iterator[Snapshot]], blocks: bool = True,"],
@@ -817,6 +939,19 @@ KILLED = ("killed", "timeout", "segfault")  # segfault: the CPU limit's SIGKILL,
 NOT_RUN = ("skipped", "not checked", "check was interrupted by user")
 
 
+def function_of(key: str) -> str:
+    """The function a mutant's key names: ``Class.method`` for a method."""
+    m = re.search(r"\.x[_ǁ](.*)__mutmut_\d+$", key)
+    return m.group(1).strip("ǁ").replace("ǁ", ".") if m else key
+
+
+def changed_lines(diff: str) -> tuple[str, str]:
+    """A mutant's changed line before and after (stripped; several lines joined by " / ")."""
+    body = [x for x in diff.splitlines() if not x.startswith(("---", "+++", "@@"))]
+    return (" / ".join(x[1:].strip() for x in body if x.startswith("-")),
+            " / ".join(x[1:].strip() for x in body if x.startswith("+")))
+
+
 class Mutant(NamedTuple):
     file: str
     key: str
@@ -825,13 +960,10 @@ class Mutant(NamedTuple):
 
     @property
     def function(self) -> str:
-        m = re.search(r"\.x[_ǁ](.*)__mutmut_\d+$", self.key)
-        return m.group(1).strip("ǁ").replace("ǁ", ".") if m else self.key
+        return function_of(self.key)
 
     def lines(self) -> tuple[str, str]:
-        body = [x for x in self.diff.splitlines() if not x.startswith(("---", "+++", "@@"))]
-        return (" / ".join(x[1:].strip() for x in body if x.startswith("-")),
-                " / ".join(x[1:].strip() for x in body if x.startswith("+")))
+        return changed_lines(self.diff)
 
     def describe(self) -> str:
         before, after = self.lines()
@@ -1262,8 +1394,15 @@ def toml_list(items: list[str]) -> str:
     return "[" + ", ".join(json.dumps(x) for x in items) + "]"
 
 
-def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list[str]:
-    """The copy's ``[tool.mutmut]`` table for one group; returns the test files it lacks."""
+def module_of(path: str) -> str:
+    """The module a file of the copy is imported as (a package's __init__.py: the package)."""
+    return path.removesuffix(".py").removesuffix("/__init__").replace("/", ".")
+
+
+def configure(repo: Path, name: str, files: list[str], tests: list[str],
+              run_equivalent: bool = False) -> list[str]:
+    """The copy's ``[tool.mutmut]`` table for one group and the plugin's data (EQUIVALENT_DATA);
+    returns the test files it lacks."""
     mutants_dir = "mutants-" + re.sub(r"\W+", "-", name).strip("-")
     missing = [t for t in tests if not (repo / t.split("::")[0]).exists()]
     tests = [t for t in tests if t not in missing]
@@ -1279,50 +1418,286 @@ def configure(repo: Path, name: str, files: list[str], tests: list[str]) -> list
                          "timeout_multiplier = 6.0\n"
                          'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", '
                          f'"{WARM.stem}"]\n'
-                         f'also_copy = ["app", "templates", "static", "{WARM.name}"]\n',
+                         f'also_copy = ["app", "templates", "static", "{WARM.name}", '
+                         f'"{EQUIVALENT_DATA.name}"]\n',
                          encoding="utf-8")
     (repo / WARM.name).write_text(WARM_PLUGIN, encoding="utf-8")
+    listed: dict[str, list[list[str]]] = defaultdict(list)
+    for e in EQUIVALENT:
+        if e.file in files:
+            listed[f"{e.file}\t{e.function}"].append([e.before, e.after])
+    (repo / EQUIVALENT_DATA.name).write_text(json.dumps({
+        "repo": str(repo.resolve()), "run": run_equivalent, "listed": listed,
+        "modules": {module_of(f): f for f in files}}), encoding="utf-8")
     return missing
 
 
-# A mutant is stopped (and counted killed, as mutmut counts a timeout) after 6 times (its
-# tests' seconds unmutated + 1 s) of wall time: mutmut's default 15 let each mutant that loops
-# for ever in the lockstep engine take 46 s; at 6 the slowest survivor seen (1.8 times that sum
-# at load 5 on 2 cores) still has more than three times the time it took.
-# mutmut forks each mutant's pytest from one fork server that has collected the tests; numba
-# loads the compiled kernels (compiled.py) in each process on their first call, about 1 s, so
-# the server loads them once (lockstep.warm) and every mutant inherits them.
+# mutmut stops a mutant (counted killed, as mutmut counts a timeout) after 6 times (its tests'
+# seconds unmutated + 1 s) of wall time: the backstop, which also stops a loop outside a test's
+# call (in a fixture). The plugin below stops a mutant sooner, at the first of its tests that
+# runs over PER_TEST times that test's seconds unmutated plus SLACK (numba's compiling does not
+# count: a dtype mutant makes the kernel compile anew, the same numbers seconds later, and must
+# not pass for a kill): a mutant that loops for ever paid the whole backstop, up to 82 s in
+# lockstep._advance. Its watch is a thread, which can stop a loop inside a kernel (nogil); a
+# signal's handler waited for the kernel to return, so such a loop ran to the backstop. The
+# seconds are the stats run's, which records every call of the mutated files' functions and is
+# slower than a mutant's run; the slowest survivor seen took 1.8 times its tests' seconds (load
+# 5 on 2 cores), and 4 times plus 2 s is 200 times a test of 10 ms. The plugin also runs each
+# mutant's tests cheapest file first and fastest test first within a file (the stats run's
+# seconds, as mutmut measured them): mutmut runs them with -x in the order of a Python set,
+# so a killed mutant often paid slow tests before the one that kills it in milliseconds. A
+# file's tests stay together, since a module fixture (car rental's exact policy iteration)
+# would be built again each time its file came back. Before them all come the tests that
+# killed the same function's mutants so far (mutation-killers/, the latest first): mutmut runs
+# a function's mutants one after another, and the test that kills one often kills the next.
+# mutmut (its process_isolation "fork") runs the stats and the clean tests in its own process
+# and forks each mutant's pytest from it. numba loads the compiled kernels (compiled.py) in a
+# process on their first call, about 1 s, so the runs that are no mutant's load them before
+# their first test (lockstep.warm): no test's seconds include the loading, and every mutant
+# inherits them. A mutant's run does not call warm, which would run the mutated code outside
+# any test: a crash there passed for a kill (pytest's exit 3), 215 of control_blocks.py's 439
+# mutants, and a loop there ran to mutmut's backstop.
+# A mutant that EQUIVALENT lists (its file, function and line before and after) is not run
+# unless --run-equivalent is given: the plugin, in the mutant's own process, reads its diff and
+# exits with mutmut's "skipped" (34) before collecting a test. A survivor pays every selected
+# test that reaches its function, the listed ones alone several seconds each in the model-free
+# files (and a numba compilation for a dtype of compiled.py), and no test can kill a mutant that
+# no input tells from the code: the table counts them as equivalent as before. The score cannot
+# rise by it (a listed mutant is out of the denominator whether it runs or not); what only
+# --run-equivalent checks is that no test kills a listed mutant (such an entry is a mistake).
+PER_TEST, SLACK = 4.0, 2.0
 WARM = Path("mutation_warm_kernels.py")
-WARM_PLUGIN = '''"""A pytest plugin that benchmarks/mutation.py writes into its copy: at a
---collect-only run (mutmut's fork server warming up) load the compiled kernels, which the
-mutants' runs inherit."""
+EQUIVALENT_DATA = Path("mutation_equivalent.json")
+WARM_PLUGIN = f'''"""A pytest plugin that benchmarks/mutation.py writes into its copy (its
+comments above WARM): load the compiled kernels before the first test; in a mutant's run, leave
+out a mutant that EQUIVALENT lists (exit 34, mutmut's skipped), order its tests cheapest first and
+stop a test that runs over {PER_TEST} times its seconds unmutated plus {SLACK} s (exit 36,
+mutmut's timeout)."""
+
+import json
+import os
+import re
+import threading
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+PER_TEST, SLACK = {PER_TEST!r}, {SLACK!r}
+_durations = None
 
 
+def _mutant():
+    return "__mutmut_" in os.environ.get("MUTANT_UNDER_TEST", "")
+
+
+def durations():
+    """The stats run's seconds of each test (mutants_dir/mutmut-stats.json; cwd is there)."""
+    global _durations
+    if _durations is None:
+        try:
+            with open("mutmut-stats.json", encoding="utf-8") as f:
+                _durations = json.load(f)["duration_by_test"]
+        except (OSError, ValueError, KeyError):
+            _durations = {{}}
+    return _durations
+
+
+{inspect.getsource(function_of)}
+
+{inspect.getsource(changed_lines)}
+
+def listed_equivalent(key):
+    """Whether EQUIVALENT lists this mutant ({EQUIVALENT_DATA.name}, beside this file)."""
+    with open(Path(__file__).with_name("{EQUIVALENT_DATA.name}"), encoding="utf-8") as f:
+        data = json.load(f)
+    file = data["modules"].get(re.sub(r"\\.x[_ǁ].*$", "", key))
+    listed = data["listed"].get(f"{{file}}\\t{{function_of(key)}}")
+    if data["run"] or not listed:
+        return False
+    from difflib import unified_diff
+
+    from mutmut.mutation.data import MutantLineSpans
+    from mutmut.mutation.diff_apply import generated_function_names
+    from mutmut.utils.file_utils import change_cwd
+
+    # the diff mutmut shows (get_diff_for_mutant), from the two functions' lines as they are
+    # in the mutated file, without parsing them (a tenth of the time)
+    names = generated_function_names(key)
+    with change_cwd(data["repo"]):  # mutmut's paths are the copy's
+        sources = MutantLineSpans.load(file).read_function_sources(list(names))
+    orig, mutant = (text.replace(name, "f").split("\\n")
+                    for text, name in zip(sources, names, strict=True))
+    diff = "\\n".join(unified_diff(orig, mutant, lineterm=""))
+    return list(changed_lines(diff)) in listed
+
+
+def pytest_configure(config):
+    if not _mutant():
+        return
+    try:
+        listed = listed_equivalent(os.environ["MUTANT_UNDER_TEST"])
+    except Exception:  # noqa: BLE001 - an error here would pass for a kill (exit 3): run it
+        listed = False
+    if listed:
+        os._exit(34)
+
+
+@pytest.hookimpl(tryfirst=True)  # before mutmut's stats collector forgets the calls made so far
 def pytest_collection_finish(session):
-    if session.config.option.collectonly:
-        from rl_core.modelfree.lockstep import warm
+    if _mutant():  # the kernels are loaded: a mutant's run inherits them (warm would run the
+        return  # mutated code outside any test: a crash or a loop there is no test's kill)
+    from rl_core.modelfree.lockstep import warm
 
-        warm()
+    warm()
+    if session.config.option.collectonly:
+        durations()  # the fork server reads them once; the mutants inherit them
+
+
+def killers():
+    """The file of the tests that killed this mutant's function's mutants so far."""
+    function = re.sub(r"__mutmut_\\d+$", "", os.environ["MUTANT_UNDER_TEST"])
+    return Path("mutation-killers", function)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    if not _mutant():
+        return
+    try:
+        killed = killers().read_text(encoding="utf-8").split("\\n")
+    except OSError:
+        killed = []
+    first = {{nodeid: -i for i, nodeid in enumerate(killed)}}  # the latest first
+    seconds, cost = durations(), defaultdict(float)
+    for item in items:
+        cost[item.nodeid.split("::")[0]] += seconds.get(item.nodeid, 0.0)
+    items.sort(key=lambda item: (first.get(item.nodeid, 1), cost[item.nodeid.split("::")[0]],
+                                 item.nodeid.split("::")[0], seconds.get(item.nodeid, 0.0)))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    if report.failed and _mutant():  # this test killed it: the function's next mutants run it
+        path = killers()  # first (mutmut runs a function's mutants one after another)
+        path.parent.mkdir(exist_ok=True)
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(item.nodeid + "\\n")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    if not _mutant():
+        yield
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+
+    limit = PER_TEST * durations().get(item.nodeid, 0.0) + SLACK
+    done = threading.Event()
+
+    def compiling():  # numba's lock held (by the test's thread: this one never takes it)
+        if global_compiler_lock._lock.acquire(blocking=False):
+            global_compiler_lock._lock.release()
+            return False
+        return True
+
+    def watch():  # a thread: it stops a loop in a kernel (nogil) as well as one in Python
+        wait, compiled = limit, False
+        while not done.wait(wait):
+            if compiling():  # look again in a second
+                wait, compiled = 1.0, True
+            elif compiled:  # it compiled: the test's own time starts again
+                wait, compiled = limit, False
+            else:
+                os._exit(36)
+
+    threading.Thread(target=watch, daemon=True).start()
+    try:
+        yield
+    finally:
+        done.set()
 '''
 
 
 ENV = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
 
 
-def run_group(repo: Path, name: str, files: list[str], tests: list[str],
-              max_children: int) -> None:
-    missing = configure(repo, name, files, tests)
+class Run(NamedTuple):
+    """One mutmut run: a group's files or a share of them, in a copy of its own."""
+    name: str
+    key: str  # the group's key of SELECTION
+    files: list[str]
+
+    @property
+    def dir(self) -> str:
+        return "repo-" + re.sub(r"\W+", "-", self.name).strip("-")
+
+
+# A group's seconds per byte of its files, as measured, where it is not about 1: a model-free
+# mutant's tests run episodes and the kernels (0.56 s a mutant in compiled.py and
+# control_blocks.py, 0.23 s in snapshots.py and learner.py, with one child at load 2 to 3)
+WEIGHT = {"rl_core/modelfree/": 2.0}
+
+
+def plan(groups: dict[str, list[str]], jobs: int) -> list[Run]:
+    """The runs, the largest first (by their files' bytes, times WEIGHT): with jobs > 1, a
+    group larger than a 3 * jobs-th of the whole is split into shares (each file whole), so
+    that the runs side by side end about together."""
+    size = {f: (ROOT / f).stat().st_size * WEIGHT.get(key, 1.0)
+            for key, files in groups.items() for f in files}
+    most = sum(size.values()) / (3 * jobs) if jobs > 1 else float("inf")
+    runs = []
+    for key, files in sorted(groups.items()):
+        shares: list[list[str]] = [[]]
+        for f in sorted(files, key=lambda f: -size[f]):
+            if shares[-1] and sum(size[x] for x in shares[-1]) + size[f] > most:
+                shares.append([])
+            shares[-1].append(f)
+        runs += [Run(key if len(shares) == 1 else f"{key}{i}", key, sorted(share))
+                 for i, share in enumerate(shares, 1)]
+    return sorted(runs, key=lambda r: -sum(size[f] for f in r.files))
+
+
+def copy_repo(source: Path, repo: Path) -> None:
+    """A copy of ``source`` (ROOT, or the copy of it that every run of one call copies, so that
+    an edit made meanwhile reaches none of them)."""
+    if repo.exists():
+        shutil.rmtree(repo)
+    # numba's cache (rl_core's __pycache__/*.nbi, *.nbc) comes along: copied with their
+    # mtimes, the kernels' sources are the same to numba, and mutmut copies the cache into the
+    # mutants directory, so a run that does not mutate compiled.py loads the kernels (0.5 s)
+    # where it would compile them (7 s)
+    shutil.copytree(source, repo, ignore=shutil.ignore_patterns(
+        ".git", "mutants*", "*.pyc", "*.egg-info", ".pytest_cache", ".hypothesis",
+        ".ruff_cache", "build", "dist"))
+
+
+PRINT = threading.Lock()
+
+
+def say(text: str) -> None:
+    with PRINT:
+        print(text, flush=True)
+
+
+def run_group(work: Path, run: Run, max_children: int, run_equivalent: bool,
+              t0: float) -> None:
+    repo = work / run.dir
+    copy_repo(work / "source", repo)
+    tests = SELECTION[run.key]
+    missing = configure(repo, run.name, run.files, tests, run_equivalent)
     start, load = time.monotonic(), os.getloadavg()[0]
-    print(f"{name}: {len(files)} files, pytest {' '.join(t for t in tests if t not in missing)}"
-          " (and DESELECT)"
-          + (f"; not in this checkout: {' '.join(missing)}" if missing else ""), flush=True)
+    say(f"{run.name}: {len(run.files)} files, pytest "
+        f"{' '.join(t for t in tests if t not in missing)} (and DESELECT)"
+        + (f"; not in this checkout: {' '.join(missing)}" if missing else "")
+        + f"; starts at {start - t0:.0f} s")
     done = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                            str(max_children)], cwd=repo, env=ENV, check=False,
                           stdout=subprocess.DEVNULL)
-    if done.returncode:
-        print(f"  mutmut run exited with {done.returncode}", flush=True)
-    print(f"  {time.monotonic() - start:.0f} s (load average {load:.1f} at the start, "
-          f"{os.getloadavg()[0]:.1f} at the end)", flush=True)
+    say((f"  {run.name}: mutmut run exited with {done.returncode}\n" if done.returncode
+         else "") + f"  {run.name}: {time.monotonic() - start:.0f} s, {start - t0:.0f} to "
+        f"{time.monotonic() - t0:.0f} s (load average {load:.1f} at the start, "
+        f"{os.getloadavg()[0]:.1f} at the end)")
 
 
 def collect(repo: Path, name: str, files: list[str], tests: list[str]) -> list[Mutant]:
@@ -1337,11 +1712,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--files", nargs="+", default=["rl_core"],
                     help="files or folders to mutate (default: every file of rl_core)")
-    ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--max-children", type=int, default=os.cpu_count() or 2,
+                    help="mutants tested at a time, in all")
+    ap.add_argument("--jobs", type=int, help="mutmut runs side by side (default: "
+                    "--max-children), the children shared between them")
     ap.add_argument("--show", action="store_true", help="print each surviving mutant's diff")
     ap.add_argument("--keep", type=Path, help="work in this directory and keep it")
     ap.add_argument("--report", action="store_true",
                     help="with --keep: print the table of the runs kept there, run nothing")
+    ap.add_argument("--run-equivalent", action="store_true",
+                    help="run the mutants EQUIVALENT lists too (to check that none is killed)")
     args = ap.parse_args()
     if args.report and not args.keep:
         ap.error("--report reads a directory given by --keep")
@@ -1352,20 +1732,28 @@ def main() -> None:
         groups[selection_key(f)].append(f)
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="rlc-mutation-"))
-    repo = work / "repo"
-    if not args.report:
-        if repo.exists():
-            shutil.rmtree(repo)
-        shutil.copytree(ROOT, repo, ignore=shutil.ignore_patterns(
-            ".git", "mutants*", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
-            ".ruff_cache", "build", "dist"))
-        start = time.monotonic()
-        for name in sorted(groups):
-            run_group(repo, name, groups[name], SELECTION[name], args.max_children)
-        print(f"all groups: {time.monotonic() - start:.0f} s on {os.cpu_count()} cores, "
-              f"--max-children {args.max_children}")
-    mutants = [m for name in sorted(groups)
-               for m in collect(repo, name, groups[name], SELECTION[name])]
+    if args.report:
+        runs = [Run(*x) for x in json.loads((work / "runs.json").read_text(encoding="utf-8"))]
+        runs = [r for r in runs if set(r.files) <= set(files)]
+    else:
+        jobs = max(1, args.jobs or args.max_children)
+        runs = plan(groups, jobs)
+        work.mkdir(parents=True, exist_ok=True)
+        (work / "runs.json").write_text(json.dumps(runs), encoding="utf-8")
+        copy_repo(ROOT, work / "source")
+        subprocess.run([sys.executable, "-c", "from rl_core.modelfree.lockstep import warm; "
+                        "warm()"], cwd=work / "source", env=ENV, check=True)  # numba's cache
+        side = min(jobs, len(runs))
+        children = max(1, args.max_children // side)
+        t0 = time.monotonic()
+        with ThreadPoolExecutor(side) as pool:
+            for done in [pool.submit(run_group, work, r, children, args.run_equivalent, t0)
+                         for r in runs]:
+                done.result()
+        say(f"all runs: {time.monotonic() - t0:.0f} s on {os.cpu_count()} cores, "
+            f"{side} mutmut runs side by side, --max-children {children} each")
+    mutants = [m for r in runs for m in collect(work / r.dir, r.name, r.files,
+                                                SELECTION[r.key])]
 
     table(files, mutants, args.show)
     if not args.keep:
@@ -1386,17 +1774,19 @@ def table(files: list[str], mutants: list[Mutant], show: bool = False) -> None:
     for f in files:
         c: Counter = Counter()
         for m in by_file[f]:
-            if m.status in NOT_RUN:
+            eq = (m.file, m.function, *m.lines())
+            listed = m.status == "skipped" and eq in equivalent  # the plugin left it out
+            if m.status in NOT_RUN and not listed:
                 c["unchecked"] += 1
                 continue
             c["mutants"] += 1
             if m.status in KILLED:
                 c["killed"] += 1
                 continue
-            eq = (m.file, m.function, *m.lines())
             if eq in equivalent:
                 used.add(eq)
                 c["equivalent"] += 1
+                c["equivalent not run"] += listed
             elif m.status == "no tests":
                 c["no test"] += 1
                 survivors.append(m)
@@ -1406,6 +1796,9 @@ def table(files: list[str], mutants: list[Mutant], show: bool = False) -> None:
         total += c
         report(f, c)
     report("TOTAL", total)
+    if total["equivalent not run"]:
+        print(f"({total['equivalent not run']} of the {total['equivalent']} equivalent mutants "
+              "not run, as EQUIVALENT lists them: --run-equivalent runs them)")
 
     stale = [e for k, e in equivalent.items() if e.file in by_file and k not in used]
     if stale:
