@@ -21,7 +21,7 @@ LEVEL = 6
 STREAM_LEVEL = 2
 STREAM_MEM_LEVEL = 5
 # And a 16 kB window, not 32 kB: a worker's hundreds of compressors each touch their window
-# and hash tables at every frame, and the smaller state stays in the caches (150 cliff streams
+# and hash tables at every frame, and the smaller state stays in the caches (150 paced streams
 # side by side: a frame's compression 101-104 -> 70-85 us, the same bytes; a frame is 4 kB, so
 # a match reaches the four before it either way).
 STREAM_WBITS = 16 + 14  # gzip's header, 2**14 bytes of window
