@@ -234,6 +234,9 @@ _CUM = ("cum = np.take_along_axis(np.cumsum(mdp.prob, axis=2), order, 2).reshape
         "-1)")
 _INF = "cum[np.arange(cum.shape[1])[None, :] >= n_out[:, None] - 1] = np.inf"
 _ACTIONS = 'self.actions = np.argsort(~mdp.allowed, axis=1, kind="stable")'
+_SHAPED = "cum, order.reshape(len(n_out), -1), mdp.next_state.reshape(len(n_out), -1),"
+_SD = ("sd if sd is not None and sd.any() else None, start, "
+       "np.cumsum(mdp.start[start])[:-1],")
 _INFER = "numpy infers the size given as any negative number, -2 as -1"
 _LAST_AXIS = "the axis named is the last one, numpy's default"
 _KIND = "numpy reads the sort's kind in any case"
@@ -346,8 +349,10 @@ EQUIVALENT: list[Equivalent] = [
                "nothing follows the loop: the generator ends either way"),
     Equivalent(LOCKSTEP, "_advance", "break", "return",
                "nothing follows the loop: the generator ends either way"),
-    # World and Learners: numpy's own defaults and spellings
-    *[Equivalent(LOCKSTEP, "World.__init__", before, before.replace(old, new, 1), why)
+    # World's tables (_world_tables) and Learners: numpy's own defaults and spellings
+    Equivalent(LOCKSTEP, "_world_tables", "found = _WORLDS.get(mdp)", "found = None",
+               "the kept tables only save their making: made again they are the same"),
+    *[Equivalent(LOCKSTEP, "_world_tables", before, before.replace(old, new, 1), why)
       for before, old, new, why in (
           ("n_out = keep.sum(axis=2).reshape(-1)", "-1", "-2", _INFER),
           (_ORDER, "~keep, axis=2,", "~keep,", _LAST_AXIS),
@@ -356,19 +361,18 @@ EQUIVALENT: list[Equivalent] = [
           (_ORDER, '"stable"', '"STABLE"', _KIND),
           (_CUM, "order, 2)", "order, )", _LAST_AXIS),
           (_CUM, "-1)", "-2)", _INFER),
-          ("self.cum, self.order = cum, order.reshape(len(n_out), -1)", "-1", "-2", _INFER),
-          ("self.next_state = mdp.next_state.reshape(len(n_out), -1)", "-1", "-2", _INFER),
-          ("self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)", "-1", "-2",
+          (_SHAPED, "order.reshape(len(n_out), -1)", "order.reshape(len(n_out), -2)", _INFER),
+          (_SHAPED, "next_state.reshape(len(n_out), -1)", "next_state.reshape(len(n_out), -2)",
            _INFER),
-          ("self.reward = mdp.reward.reshape(len(n_out), -1).astype(np.float64)",
+          ("mdp.reward.reshape(len(n_out), -1).astype(np.float64),", "-1", "-2", _INFER),
+          ("mdp.reward.reshape(len(n_out), -1).astype(np.float64),",
            "astype(np.float64)", "astype(None)", "astype(None) is float64"),
-          ("self.terminated = mdp.terminated.reshape(len(n_out), -1)", "-1", "-2", _INFER),
+          ("mdp.terminated.reshape(len(n_out), -1), n_out > 1,", "-1", "-2", _INFER),
           ("sd = None if mdp.reward_sd is None else mdp.reward_sd.reshape(-1)", "-1", "-2",
            _INFER),
-          ("self.sd = sd if sd is not None and sd.any() else None",
-           "sd if sd is not None and sd.any() else", "sd if (sd is not None and sd.any()) or "
-           "True else", "an sd of zeros draws no normal (step adds noise only where sd != 0, "
-           "and so does the kernel): the same steps as no sd"),
+          (_SD, "sd if sd is not None and sd.any() else", "sd if (sd is not None and sd.any()) "
+           "or True else", "an sd of zeros draws no normal (step adds noise only where sd != "
+           "0, and so does the kernel): the same steps as no sd"),
           (_INF, "= np.inf", "= None", "a padding slot's cumulative sum NaN (None in a float "
            "array) is never <= u, as +inf is not"),
           (_INF, ">= n_out", "> n_out", "the last outcome's cumulative sum is 1 up to "
@@ -1233,9 +1237,16 @@ EQUIVALENT += [
               ['order = np.argsort(src, kind=None)', 'order = np.argsort(src, )',
                'order = np.argsort(src, kind="STABLE")'], "the order of a state's edges "
               "among themselves changes no set of states reached"),
-    Equivalent(ROLLOUT, "_closure", "first = np.searchsorted(src[order], np.arange(n + 1))",
-               "first = np.searchsorted(src[order], np.arange(n + 2))", "first is read at "
-               "frontier states and the next, at most n: an extra last entry is never read"),
+    Equivalent(ROLLOUT, "_closure",
+               "first = np.searchsorted(src[order], np.arange(n + 1)).tolist()",
+               "first = np.searchsorted(src[order], np.arange(n + 2)).tolist()", "first is read "
+               "at a state and the next, at most n: an extra last entry is never read"),
+    *variants(ROLLOUT, "_closure", "seen = np.zeros(n, dtype=bool)",
+              ["seen = np.zeros(n, dtype=None)", "seen = np.zeros(n, )"], "seen in float64 "
+              "holds 0.0 and 1.0, read as truths (mark) and made bool on return"),
+    *variants(ROLLOUT, "_closure", "return np.array(mark, dtype=bool)",
+              ["return np.array(mark, dtype=None)", "return np.array(mark, )"], "mark is a "
+              "list of bools (seen's as a list, and True): numpy makes it bool anyway"),
     *variants(ROLLOUT, "_visits_stepped", "return x, moving, t + 1",
               ["return x, moving, t - 1", "return x, moving, t + 2"], "the steps are read "
               "only when the chain was cut, which returns from the last line instead"),
@@ -1273,6 +1284,11 @@ EQUIVALENT += [
                "k, v in self.sums.items()} if self.count else {}", "return {k: v / self.count "
                "for k, v in self.sums.items()} if (self.count) or True else {}", "add counts a "
                "moment before it sums one: while count is 0, sums is empty"),
+    *variants(PROTOCOL, "algorithms", "if _IN_ORDER[0] != key:", ["if _IN_ORDER[1] != key:"],
+              "the registry sorted again at every call (the kept key never matches): the same "
+              "order, only slower"),
+    Equivalent(PROTOCOL, "algorithms", "_IN_ORDER[0] = key", "_IN_ORDER[0] = None",
+               "the registry sorted again at every call: the same order, only slower"),
     Equivalent(PROTOCOL, "per_run_window", "text = PER_RUN_WINDOW.check(getattr(p, "
                "PER_RUN_WINDOW.name, PER_RUN_WINDOW.default))", "text = PER_RUN_WINDOW.check("
                "getattr(p, PER_RUN_WINDOW.name, None))", "PER_RUN_WINDOW's default is None"),
