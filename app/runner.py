@@ -65,7 +65,8 @@ class Problems:
     def __init__(self) -> None:
         self._items: OrderedDict[tuple, Any] = OrderedDict()
         self._reads: dict[str, list[tuple[str, ...]]] = {}  # env -> names its builds read
-        self._described: dict[int, tuple[Any, dict]] = {}  # id -> (problem, description)
+        # id -> [problem, its description, the description's JSON once asked for]
+        self._described: dict[int, list] = {}
         self._lock = threading.Lock()
 
     def build(self, environment: Any, values: Mapping[str, Any], settings: Settings) -> Any:
@@ -113,10 +114,22 @@ class Problems:
         described = problem.describe()
         with self._lock:
             if any(p is problem for p in self._items.values()):  # kept: describe it once
-                self._described[id(problem)] = (problem, described)
+                self._described[id(problem)] = [problem, described, None]
                 while len(self._described) > self.MOST:
                     self._described.pop(next(iter(self._described)))
         return described
+
+    def described_json(self, problem: Any) -> str:
+        """``dumps(self.describe(problem))``, written once for a problem kept here (most of
+        every stream's meta event)."""
+        described = self.describe(problem)
+        with self._lock:
+            found = self._described.get(id(problem))
+        if found is None or found[0] is not problem:
+            return dumps(described)
+        if found[2] is None:
+            found[2] = dumps(described)
+        return found[2]
 
     def _keepable(self, problem: Any) -> bool:
         params = getattr(type(problem), "__dataclass_params__", None)
@@ -167,22 +180,6 @@ class RunTimeout(RuntimeError):
         log.info("a run stopped at its limit %s: %s", setting, message)
 
 
-_DESCRIBED: OrderedDict[int, tuple[dict, str]] = OrderedDict()  # id -> (description, JSON)
-
-
-def _described(env: dict) -> str:
-    """The JSON of a kept environment description (``Problems.describe``'s), made once: the
-    description itself is held beside it, so its id stands for it. Bounded: the last 64."""
-    found = _DESCRIBED.get(id(env))
-    if found is not None and found[0] is env:
-        return found[1]
-    text = dumps(env)
-    _DESCRIBED[id(env)] = (env, text)
-    while len(_DESCRIBED) > 64:
-        _DESCRIBED.popitem(last=False)
-    return text
-
-
 class Run:
     """One run: its description, its frames (for streams) and its result (for /result).
 
@@ -226,7 +223,7 @@ class Run:
         """``dumps(self.meta())``: the environment's description, most of it and the same for
         every run of the problem (its problem's, kept), written once per description."""
         return (f'{{"spec":{dumps(self.spec.normalised())},"query":{dumps(self.spec.query())},'
-                f'"env":{_described(self.env)},"title":{dumps(self.title())},'
+                f'"env":{problems.described_json(self.problem)},"title":{dumps(self.title())},'
                 f'"algorithm":{dumps(self._algorithm_meta())}}}')
 
     @property

@@ -137,7 +137,20 @@ async def computed_chunks(frames: Iterator[Frame]) -> AsyncIterator[list[Frame] 
             task.cancel()  # the thread finishes its chunk (<= CHUNK_SECONDS) and stops
 
 
-class LoopCompute:
+class _Queue:
+    """A heap of jobs, (deadline, order, ...) each: what both compute queues share."""
+
+    _heap: list
+
+    def due(self, now: float) -> bool:
+        """Whether a job waits whose deadline is ``now`` or earlier."""
+        try:
+            return self._heap[0][0] <= now
+        except IndexError:  # none waits (or the other thread took the last)
+            return False
+
+
+class LoopCompute(_Queue):
     """Paced streams' jobs (chunks) on the event loop's own thread, the earliest deadline first (the
     first to come among equal ones), as :class:`PacedCompute` orders them; at most SLICE_SECONDS of
     jobs at a time (one job at least), then the loop does what else it has to (sends, reads, new
@@ -157,13 +170,6 @@ class LoopCompute:
             self._scheduled = True
             loop.call_soon(self._slice)
         return future
-
-    def due(self, now: float) -> bool:
-        """Whether a job waits whose deadline is ``now`` or earlier."""
-        try:
-            return self._heap[0][0] <= now
-        except IndexError:  # none waits (or the other thread took the last)
-            return False
 
     def _slice(self) -> None:
         heap, t0 = self._heap, time.perf_counter()
@@ -231,7 +237,7 @@ def loop_compute() -> LoopCompute:
     return found
 
 
-class PacedCompute:
+class PacedCompute(_Queue):
     """The worker's thread for the frames of paced streams too heavy for the loop (or resumed). Jobs
     (chunks) run one at a time, the earliest deadline first (the time its stream's schedule needs
     the job's first frame, a first frame's its stream's arrival; the first to arrive among equal
@@ -257,13 +263,6 @@ class PacedCompute:
                 self._thread.start()
             self._cv.notify()
         return future
-
-    def due(self, now: float) -> bool:
-        """Whether a job waits whose deadline is ``now`` or earlier."""
-        try:
-            return self._heap[0][0] <= now
-        except IndexError:  # none waits (or the other thread took the last)
-            return False
 
     def _work(self) -> None:
         # The event loop gives up the GIL in every socket write and compression, and then

@@ -393,7 +393,7 @@ def test_a_kind_of_run_computes_its_first_job_on_the_loop_once_it_showed_light_f
 
 def test_a_streams_meta_is_the_json_of_its_runs_meta_with_the_description_written_once():
     # the environment's description (most of the meta event) is written once per kept
-    # description, and the event's data stays exactly dumps(run.meta()), run after run
+    # problem, and the event's data stays exactly dumps(run.meta()), run after run
     from starlette.datastructures import QueryParams
 
     from app import runner
@@ -405,11 +405,12 @@ def test_a_streams_meta_is_the_json_of_its_runs_meta_with_the_description_writte
 
     settings = Settings()
     urls = [link.url for lesson in LESSONS for link in lesson.links if link.page == "lab"]
+    written = 0
     for url in urls + urls[:3]:
         run = Run(parse(single_values(QueryParams(url.split("?", 1)[1])), settings), settings)
         assert run.meta_json() == dumps(run.meta()), url
-        assert runner._DESCRIBED[id(run.env)][0] is run.env
-    many = [{"name": f"world {i}"} for i in range(70)]  # more descriptions than it keeps
-    assert [runner._described(d) for d in many] == [dumps(d) for d in many]
-    assert len(runner._DESCRIBED) == 64 and id(many[0]) not in runner._DESCRIBED
-    assert runner._DESCRIBED[id(many[-1])][0] is many[-1]
+        kept = runner.problems._described.get(id(run.problem))
+        assert kept is None or (kept[0] is run.problem and kept[2] == dumps(run.env))
+        written += kept is not None
+    assert written  # kept problems' descriptions were written once and kept
+    assert len(runner.problems._described) <= runner.problems.MOST
