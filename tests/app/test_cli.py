@@ -33,7 +33,13 @@ def sockets_of(pid):
     import os
 
     fds = f"/proc/{pid}/fd"
-    return sum(os.readlink(f"{fds}/{fd}").startswith("socket:") for fd in os.listdir(fds))
+    count = 0
+    for fd in os.listdir(fds):
+        try:
+            count += os.readlink(f"{fds}/{fd}").startswith("socket:")
+        except FileNotFoundError:  # closed between the listing and the look (a worker starting)
+            pass
+    return count
 
 
 def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
