@@ -14,17 +14,28 @@ COMPRESSIBLE = ("text/", "application/json", "application/x-ndjson", "applicatio
 MIN_SIZE = 256  # a whole body shorter than this goes as it is: gzip's 18 bytes outweigh it
 LEVEL = 6
 # A body sent in messages (a stream) is compressed as it goes, one compressor per stream for
-# its whole life, at a level that costs about half the CPU of level 5 (and a third of LEVEL's)
-# for a fifth more bytes at most: on a class's server the CPU runs out long before a
-# classroom's network does. The memLevel holds about half the memory for the same bytes (a
-# class's streams are hundreds of compressors on one worker). Whole bodies keep LEVEL.
-STREAM_LEVEL = 2
-STREAM_MEM_LEVEL = 5
-# And a 16 kB window, not 32 kB: a worker's hundreds of compressors each touch their window
-# and hash tables at every frame, and the smaller state stays in the caches (150 paced streams
-# side by side: a frame's compression 101-104 -> 70-85 us, the same bytes; a frame is 4 kB, so
-# a match reaches the four before it either way).
-STREAM_WBITS = 16 + 14  # gzip's header, 2**14 bytes of window
+# its whole life, sync-flushed after every message. On a class's server the CPU runs out long
+# before a classroom's network does, and the streams' compression was a fifth of a paced
+# student's server CPU with zlib: so a stream is compressed by ISA-L's deflate (the ``isal``
+# package, Intel's library: the same gzip format, any browser's inflate reads it) at its level
+# 1. 150 paced streams' compressors side by side, a 3.7 kB frame each in turn: zlib at
+# its level 2 (16 kB window, memLevel 5, its cheapest settings for these frames) 51-55 us a
+# frame, ISA-L 18-19 us, for the same bytes (938 against 933 a frame). Where ``isal`` cannot be
+# imported (a platform without its wheel), zlib with those settings. Whole bodies keep zlib at
+# LEVEL (a page or a result is compressed once, and ISA-L stops at level 3).
+try:
+    from isal import isal_zlib as _isal
+except ImportError:  # pragma: no cover (isal is a dependency; a platform without its wheel)
+    _isal = None
+STREAM_LEVEL = 1  # ISA-L's (0-3)
+ZLIB_STREAM = (2, zlib.DEFLATED, 16 + 14, 5)  # the fallback: level, method, wbits, memLevel
+
+
+def stream_compressor():
+    """A compressor for a stream's messages (gzip, flushed with Z_SYNC_FLUSH after each)."""
+    if _isal is not None:
+        return _isal.compressobj(STREAM_LEVEL, _isal.DEFLATED, 16 + 15)
+    return zlib.compressobj(*ZLIB_STREAM)
 
 
 def accepts_gzip(accept_encoding: str) -> bool:
@@ -56,10 +67,9 @@ class Gzip:
     so disconnects still reach the app and stop its run). Responses that already carry a
     ``Content-Encoding`` (the pre-gzipped static files) pass through untouched."""
 
-    def __init__(self, app, level: int = LEVEL, min_size: int = MIN_SIZE,
-                 stream_level: int = STREAM_LEVEL) -> None:
+    def __init__(self, app, level: int = LEVEL, min_size: int = MIN_SIZE) -> None:
         self.app = app
-        self.level, self.stream_level = level, stream_level
+        self.level = level
         self.min_size = min_size
 
     async def __call__(self, scope, receive, send) -> None:
@@ -98,8 +108,7 @@ class Gzip:
                     await send({**head, "headers": [*headers, (b"content-length",
                                                                str(len(body)).encode())]})
                     return await send(message)
-                compressor = (zlib.compressobj(self.stream_level, zlib.DEFLATED, STREAM_WBITS,
-                                               STREAM_MEM_LEVEL) if more else
+                compressor = (stream_compressor() if more else
                               zlib.compressobj(self.level, zlib.DEFLATED, 31))
                 headers.append((b"content-encoding", b"gzip"))
                 if not more:  # the whole body at once: its length is known

@@ -23,7 +23,6 @@ import argparse
 import asyncio
 import gc
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -40,7 +39,6 @@ MAX_CLIENTS = 1000
 READ_TIMEOUT = 60.0
 DELAY_MS = 50
 QUERY = "env=gridworld&preset=cliff&algorithm=sarsa&episodes=60&delay_ms={delay}&seed={seed}"
-FRAME = re.compile(rb"event: frame\n")
 
 
 REQUEST = ("GET {path} HTTP/1.1\r\nHost: {host}\r\nAccept-Encoding: gzip, deflate, br\r\n"
@@ -59,46 +57,87 @@ class Body:
 
     def feed(self, data: bytes) -> bytes:
         if self.chunked:
-            self.raw += data
-            out = []
+            raw, out, at = self.raw + data if self.raw else data, [], 0
             while True:
-                line_end = self.raw.find(b"\r\n")
+                line_end = raw.find(b"\r\n", at)
                 if line_end < 0:
                     break
-                size = int(self.raw[:line_end].split(b";")[0], 16)
-                if len(self.raw) < line_end + 2 + size + 2:
+                size = int(raw[at:line_end].split(b";")[0], 16)
+                if len(raw) < line_end + 2 + size + 2:
                     break
-                out.append(self.raw[line_end + 2:line_end + 2 + size])
-                self.raw = self.raw[line_end + 2 + size + 2:]
-            data = b"".join(out)
+                out.append(raw[line_end + 2:line_end + 2 + size])
+                at = line_end + 2 + size + 2
+            self.raw = raw[at:]
+            data = out[0] if len(out) == 1 else b"".join(out)
         return self.gzip.decompress(data) if self.gzip else data
 
 
-async def student(port: int, path: str, out: dict) -> None:
-    """One student's stream, read to its end; arrival times of frames into ``out``."""
-    t0 = time.perf_counter()
-    reader, writer = await asyncio.open_connection(HOST, port)
-    try:
-        writer.write(REQUEST.format(path=path, host=HOST).encode())
-        head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), READ_TIMEOUT)
-        status = int(head.split(b" ", 2)[1])
-        out["status"] = status
-        out["gzip"] = b"content-encoding: gzip" in head.lower()
-        body = Body(head)
-        arrivals, tail = [], b""
-        while status == 200:
-            data = await asyncio.wait_for(reader.read(1 << 16), READ_TIMEOUT)
-            if not data:
-                break
-            now = time.perf_counter()
-            buf = tail + body.feed(data)
-            arrivals += [now] * len(FRAME.findall(buf))
-            tail = buf[-16:] if not buf.endswith(b"\n\n") else b""
-            if b"event: done" in buf or b"event: error" in buf:
-                break
-        out["arrivals"], out["t0"] = arrivals, t0
-    finally:
-        writer.close()
+class Student(asyncio.Protocol):
+    """One student's stream, read to its end: the arrival time of each frame (when its bytes
+    came off the socket), the status, whether it came gzipped. A protocol rather than a
+    StreamReader with a timeout around every read: this client shares the server's two
+    cores, and its own cost per frame (a read's task, its timer) is CPU the server does not
+    get; a browser on a student's laptop costs the server nothing. READ_TIMEOUT bounds the
+    quiet between two reads (one watch for the whole class, in ``one_class``)."""
+
+    def __init__(self, path: str, out: dict, done: asyncio.Future):
+        self.path, self.out, self.done = path, out, done
+        self.head, self.body, self.arrivals, self.tail = b"", None, [], b""
+        self.status = 0
+        self.last = time.perf_counter()
+        out["arrivals"] = self.arrivals
+
+    def connection_made(self, transport) -> None:
+        self.transport = transport
+        transport.write(REQUEST.format(path=self.path, host=HOST).encode())
+
+    def data_received(self, data: bytes) -> None:
+        self.last = now = time.perf_counter()
+        if self.body is None:
+            self.head += data
+            end = self.head.find(b"\r\n\r\n")
+            if end < 0:
+                return
+            head, data = self.head[:end + 4], self.head[end + 4:]
+            self.status = self.out["status"] = int(head.split(b" ", 2)[1])
+            self.out["gzip"] = b"content-encoding: gzip" in head.lower()
+            self.body = Body(head)
+            if self.status != 200:
+                return self.transport.close()
+        buf = self.tail + self.body.feed(data) if self.tail else self.body.feed(data)
+        n = buf.count(b"event: frame\n")
+        if n:
+            self.arrivals += [now] * n
+        # (a marker split between two reads: its start kept, too short to count twice)
+        self.tail = buf[-12:] if not buf.endswith(b"\n\n") else b""
+        if b"event: done" in buf or b"event: error" in buf:
+            self.transport.close()
+
+    def connection_lost(self, exc) -> None:
+        if not self.done.done():
+            self.done.set_result(None)
+
+
+async def student(port: int, path: str, out: dict) -> Student:
+    """Connect one student (its stream then runs on the loop; ``done`` says when it ended)."""
+    loop = asyncio.get_running_loop()
+    done = loop.create_future()
+    out["t0"] = time.perf_counter()
+    _, proto = await loop.create_connection(lambda: Student(path, out, done), HOST, port)
+    return proto
+
+
+async def watch(students: list[Student]) -> None:
+    """Until every stream has ended; a stream quiet for READ_TIMEOUT is closed."""
+    while True:
+        left = [s for s in students if not s.done.done()]
+        if not left:
+            return
+        now = time.perf_counter()
+        for s in left:
+            if now - s.last > READ_TIMEOUT:
+                s.transport.close()
+        await asyncio.wait([s.done for s in left], timeout=1.0)
 
 
 async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dict:
@@ -110,8 +149,9 @@ async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dic
     gc.disable()
     try:
         own0, t0 = time.process_time(), time.perf_counter()
-        await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
+        students = await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
             delay=delay_ms, seed=1000 + (0 if same else i)), results[i]) for i in range(n)))
+        await watch(students)
         wall, own = time.perf_counter() - t0, time.process_time() - own0
     finally:
         gc.enable()
@@ -159,7 +199,7 @@ def in_process(students: int = 20) -> None:
     without the serving, and its ratio to the reference (what a regression moves)."""
     sys.path.insert(0, ROOT)
     from app import encoder
-    from app.compression import STREAM_LEVEL, STREAM_MEM_LEVEL, STREAM_WBITS
+    from app.compression import stream_compressor
     from app.formats import sse_frames
     from app.runner import Run
     from app.settings import Settings
@@ -176,7 +216,7 @@ def in_process(students: int = 20) -> None:
         for i in range(students):
             query = dict(part.split("=") for part in QUERY.format(delay=DELAY_MS,
                                                                    seed=1000 + i).split("&"))
-            gzip = zlib.compressobj(STREAM_LEVEL, zlib.DEFLATED, STREAM_WBITS, STREAM_MEM_LEVEL)
+            gzip = stream_compressor()
             for frame in Run(parse(query, settings), settings).frames():
                 gzip.compress(sse_frames([frame]))
                 gzip.flush(zlib.Z_SYNC_FLUSH)

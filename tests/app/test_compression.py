@@ -91,9 +91,19 @@ def test_tiny_bodies_go_as_they_are(client):
     assert len(body) < 256 and "content-encoding" not in headers
 
 
-def test_each_body_message_is_flushed_decodable_on_its_own():
+@pytest.mark.parametrize("library", ["isal", "zlib"])
+def test_each_body_message_is_flushed_decodable_on_its_own(library, monkeypatch):
     """What the app sends as one message reaches the client whole before the app sends more:
-    the middleware may not sit on a frame until the next one comes."""
+    the middleware may not sit on a frame until the next one comes. With ISA-L's deflate (the
+    streams' compressor) and with zlib (where isal cannot be imported), read by zlib's
+    inflate as a browser's."""
+    from app import compression
+
+    if library == "zlib":
+        monkeypatch.setattr(compression, "_isal", None)
+    else:
+        assert compression._isal is not None  # a dependency: installed with the app
+        assert type(compression.stream_compressor()).__module__.startswith("isal")
     parts = [b"event: meta\ndata: {}\n\n"] + [
         f"id: {i}\nevent: frame\ndata: {{\"V\": [{i}]}}\n\n".encode() for i in range(1, 6)]
     wire: list[bytes] = []
