@@ -14,6 +14,10 @@ its client stopped. Bytes on their way (within the client's window) are not boun
 a fast, distant client is not slowed. The connection's socket is put in each request's scope
 (``extensions["rl_classroom.socket"]``), for the stall watch to ask the kernel whether the
 client has acknowledged anything lately.
+
+A chunked response's body messages, but its last, are written as their chunk directly
+(:class:`ChunkedCycle`): h11 would make an event of each, run its state machine (a body part
+changes no state) and write the same bytes, 17 us of a paced frame's 58 us of sending.
 """
 
 from __future__ import annotations
@@ -23,12 +27,32 @@ import socket
 from contextlib import suppress
 
 import h11
-from uvicorn.protocols.http.h11_impl import H11Protocol
+from h11._writers import ChunkedWriter
+from uvicorn.protocols.http.h11_impl import H11Protocol, RequestResponseCycle
 
 HEADER_SECONDS = 10.0
 NOTSENT_BYTES = 64 * 1024
 SOCKET = "rl_classroom.socket"  # the scope's extension holding the connection's socket
 TCP_NOTSENT_LOWAT = getattr(socket, "TCP_NOTSENT_LOWAT", 25)  # Linux's number (3.12 and later)
+
+
+class ChunkedCycle(RequestResponseCycle):
+    """uvicorn's request-response cycle, with a response body's parts (``more_body``) of a
+    chunked response written as ``size CRLF data CRLF``, exactly what h11 writes for them
+    (and nothing for an empty part, as h11: a zero-size chunk would end the body). The
+    start, the last part and anything else go through h11 as before."""
+
+    async def send(self, message) -> None:
+        if (message.get("more_body") and self.response_started and not self.response_complete
+                and not self.disconnected and not self.flow.write_paused
+                and message["type"] == "http.response.body" and self.scope["method"] != "HEAD"
+                and type(getattr(self.conn, "_writer", None)) is ChunkedWriter
+                and self.conn.our_state is h11.SEND_BODY):
+            body = message.get("body", b"")
+            if body:
+                self.transport.write(b"%x\r\n%b\r\n" % (len(body), body))
+            return
+        await super().send(message)
 
 
 class HeaderTimeoutH11Protocol(H11Protocol):
@@ -62,6 +86,8 @@ class HeaderTimeoutH11Protocol(H11Protocol):
         if self.conn.their_state is not h11.IDLE:
             self._cancel_header_timer()  # the headers are in
         if self.cycle is not None:  # (its task is made, and starts once this returns)
+            if type(self.cycle) is RequestResponseCycle:  # the same object, a faster send
+                self.cycle.__class__ = ChunkedCycle
             extensions = self.cycle.scope.setdefault("extensions", {})
             extensions.setdefault(SOCKET, self.transport.get_extra_info("socket"))
 

@@ -63,6 +63,50 @@ def test_a_stream_longer_than_the_header_deadline_is_not_cut(server):
     assert r.elapsed.total_seconds() > 1 and "event: done" in r.text
 
 
+def read_chunked(sock: socket.socket) -> tuple[bytes, bytes]:
+    """One response off ``sock``: its head and its body, the chunked coding checked strictly
+    (each size line, each chunk's CRLF, the last chunk and the empty trailer)."""
+    data = b""
+    while b"\r\n\r\n" not in data:
+        data += sock.recv(65536)
+    head, rest = data.split(b"\r\n\r\n", 1)
+    assert b"transfer-encoding: chunked" in head.lower()
+    body = b""
+    while True:
+        while b"\r\n" not in rest:
+            rest += sock.recv(65536)
+        line, rest = rest.split(b"\r\n", 1)
+        size = int(line, 16)
+        while len(rest) < size + 2:
+            rest += sock.recv(65536)
+        assert rest[size:size + 2] == b"\r\n"
+        body, rest = body + rest[:size], rest[size + 2:]
+        if size == 0:
+            assert rest == b""  # nothing after the trailer's end
+            return head, body
+
+
+def test_a_stream_s_chunks_written_directly_are_what_h11_writes_and_the_connection_goes_on(
+        server):
+    # The body's parts skip h11 (serving.ChunkedCycle): the same chunked coding, the same
+    # frames as the in-process app streams, and h11's state still right for the next request
+    # on the same connection.
+    from fastapi.testclient import TestClient
+
+    path = "/api/runs/stream?env=gridworld&preset=sb-4x4&algorithm=sarsa&episodes=30&seed=4"
+    with TestClient(app) as client:
+        expected = client.get(path, headers={"Accept-Encoding": "identity"}).content
+    with socket.create_connection(("127.0.0.1", server)) as sock:
+        sock.settimeout(10)
+        for _ in range(2):
+            sock.sendall(f"GET {path} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+            head, body = read_chunked(sock)
+            assert head.startswith(b"HTTP/1.1 200")
+            assert body.count(b"event: frame") == 30
+            # the run's own timing aside ("seconds" in the done event), byte for byte
+            assert body.rsplit(b"event: done", 1)[0] == expected.rsplit(b"event: done", 1)[0]
+
+
 def test_settle_freezes_what_is_alive_once_the_warm_up_threads_are_done():
     # the warm-up's objects (modules, kernels, catalogue) leave the collector's generations
     # for good, so that a full collection under a class walks only the runs' own objects;
