@@ -45,14 +45,24 @@ REQUEST = ("GET {path} HTTP/1.1\r\nHost: {host}\r\nAccept-Encoding: gzip, deflat
            "Connection: close\r\n\r\n")
 
 
+def inflater():
+    """A gzip decompressor: ISA-L's where it is installed (the server's dependency), the same
+    bytes out for a third less of this client's CPU (it shares the server's cores; a
+    student's browser does not), else zlib's."""
+    try:
+        from isal import isal_zlib
+    except ImportError:
+        return zlib.decompressobj(16 + zlib.MAX_WBITS)
+    return isal_zlib.decompressobj(16 + zlib.MAX_WBITS)
+
+
 class Body:
     """A response body as it arrives: chunked transfer coding removed, gzip decompressed."""
 
     def __init__(self, head: bytes):
         lower = head.lower()
         self.chunked = b"transfer-encoding: chunked" in lower
-        self.gzip = zlib.decompressobj(16 + zlib.MAX_WBITS) if (
-            b"content-encoding: gzip" in lower) else None
+        self.gzip = inflater() if b"content-encoding: gzip" in lower else None
         self.raw = b""
 
     def feed(self, data: bytes) -> bytes:
