@@ -376,38 +376,69 @@ def frame_tables(tables: list[np.ndarray], olds: list[np.ndarray | None], precis
     where nothing changed, (1, rows' text) for ``[s,[..]],...`` of its changed rows, (2,
     text) for all of it, (3, rows) for the changed rows of a 1-D table, left to the caller;
     None where a number cannot be written so (the caller's numpy path does)."""
-    shapes = tuple([t.shape for t in tables])
-    layout = _LAYOUTS.get(shapes)
-    if layout is None:
-        layout = _layout(shapes)
-    rows, cols, rowed, size, lines, fresh = layout
-    new = np.concatenate(tables, axis=None) if len(tables) > 1 else tables[0].ravel()
-    if shapes == tuple([None if o is None else o.shape for o in olds]):
-        old = np.concatenate(olds, axis=None) if len(olds) > 1 else olds[0].ravel()
-    else:  # the client has nothing of some: those go whole
-        fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
-                                                                             strict=True)])
-        old = np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
-            olds, tables, fresh.tolist(), strict=True)])
-    q = max(precision, 1)
-    # a changed row's index as well as its numbers: at most 21 + 4 more bytes a row
-    buf = np.empty(size * (8 + q) + 27 * lines + 8, dtype=np.uint8)
-    modes, ends = np.empty((2, len(tables)), dtype=np.int64)
-    moved = np.empty(lines, dtype=np.int64)
-    used = write_frame(np.ascontiguousarray(new, dtype=np.float64),
-                       np.ascontiguousarray(old, dtype=np.float64), fresh, rows, cols, rowed,
-                       10.0 ** precision, precision, q, float(heads * 10 ** q), buf, modes,
-                       ends, moved)
-    if used < 0:
-        return None
-    data, out, start, first = buf[:used].tobytes(), [], 0, 0
-    for mode, end, n in zip(modes.tolist(), ends.tolist(), rows.tolist(), strict=True):
-        if mode == 3:
-            out.append((3, moved[first:first + end].tolist()))
-        elif mode == 0:
-            out.append((0, b""))
-        else:
-            out.append((mode, data[start:end]))
-            start = end
-        first += n
-    return out
+    return FrameTables()(tables, olds, precision, heads)
+
+
+class FrameTables:
+    """:func:`frame_tables` for one encoder (one stream, one call at a time), the same
+    results, with what a call makes kept for its next: the scratch arrays of its layout, and
+    the flat copy of the tables it wrote. That copy is what the client has at the next call
+    when that call's ``olds`` are those very arrays and read-only (nothing wrote into them:
+    a Table copies a read-only array before it writes rows), so they are not laid end to end
+    again."""
+
+    def __init__(self) -> None:
+        self._scratch: tuple | None = None  # (layout, precision, buf, modes_ends, moved)
+        self._sent: tuple | None = None  # (the tables last written, their flat copy)
+
+    def __call__(self, tables: list[np.ndarray], olds: list[np.ndarray | None],
+                 precision: int, heads: int = 10_000
+                 ) -> list[tuple[int, bytes | list[int]]] | None:
+        shapes = tuple([t.shape for t in tables])
+        layout = _LAYOUTS.get(shapes)
+        if layout is None:
+            layout = _layout(shapes)
+        rows, cols, rowed, size, lines, fresh = layout
+        new = np.concatenate(tables, axis=None) if len(tables) > 1 else tables[0].ravel()
+        sent = self._sent
+        if shapes == tuple([None if o is None else o.shape for o in olds]):
+            if (sent is not None and len(sent[0]) == len(olds)
+                    and all(o is t for o, t in zip(olds, sent[0], strict=True))):
+                old = sent[1]  # what the client has, laid end to end at the last call
+            else:
+                old = np.concatenate(olds, axis=None) if len(olds) > 1 else olds[0].ravel()
+        else:  # the client has nothing of some: those go whole
+            fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
+                                                                                 strict=True)])
+            old = np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
+                olds, tables, fresh.tolist(), strict=True)])
+        q = max(precision, 1)
+        scratch = self._scratch
+        if scratch is None or scratch[0] is not layout or scratch[1] != precision:
+            # a changed row's index as well as its numbers: at most 21 + 4 more bytes a row
+            scratch = self._scratch = (layout, precision,
+                                       np.empty(size * (8 + q) + 27 * lines + 8, np.uint8),
+                                       np.empty((2, len(tables)), dtype=np.int64),
+                                       np.empty(lines, dtype=np.int64))
+        _, _, buf, (modes, ends), moved = scratch
+        new = np.ascontiguousarray(new, dtype=np.float64)
+        used = write_frame(new, np.ascontiguousarray(old, dtype=np.float64), fresh, rows,
+                           cols, rowed, 10.0 ** precision, precision, q,
+                           float(heads * 10 ** q), buf, modes, ends, moved)
+        # Kept for the next call only if nothing can write into these tables meanwhile
+        # (``new`` is this call's own copy, or a table's read-only array itself).
+        self._sent = ((tuple(tables), new) if all(not t.flags.writeable for t in tables)
+                      else None)
+        if used < 0:
+            return None
+        data, out, start, first = buf[:used].tobytes(), [], 0, 0
+        for mode, end, n in zip(modes.tolist(), ends.tolist(), rows.tolist(), strict=True):
+            if mode == 3:
+                out.append((3, moved[first:first + end].tolist()))
+            elif mode == 0:
+                out.append((0, b""))
+            else:
+                out.append((mode, data[start:end]))
+                start = end
+            first += n
+        return out

@@ -337,6 +337,7 @@ class FrameEncoder:
             t for t, _, _ in self.overlays]
         self.overlay_fields = frozenset(("_visits", "visits_rows", "_td_error",
                                          "td_error_rows", "_greedy"))
+        self._frame_tables = None  # digits.FrameTables, once a frame has whole tables
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -453,11 +454,13 @@ class FrameEncoder:
     def _whole(self, out: dict, whole: list[tuple[Table, np.ndarray]]) -> None:
         """The members of the whole tables ``whole``: nothing for a table the client has
         already, its changed rows when few changed, else all of it; those all written at
-        once (one compiled call, digits.frame_tables, where it is loaded; else
+        once (one compiled call, digits.FrameTables, where it is loaded; else
         _tables_bytes)."""
         if digits is not None and self.precision <= FAST_DECIMALS and digits.ready():
-            made = digits.frame_tables([a for _, a in whole], [t.a for t, _ in whole],
-                                       self.precision, HEADS)
+            if self._frame_tables is None:
+                self._frame_tables = digits.FrameTables()
+            made = self._frame_tables([a for _, a in whole], [t.a for t, _ in whole],
+                                      self.precision, HEADS)
             if made is not None:
                 for (t, a), (mode, text) in zip(whole, made, strict=True):
                     t.a = a

@@ -297,6 +297,60 @@ def test_the_compiled_changed_rows_are_numpy_s(monkeypatch):
             assert got == encoder._changed_rows(old, new), trial
 
 
+def _like(a: np.ndarray) -> np.ndarray:
+    """A copy of ``a``, read-only if ``a`` is."""
+    b = a.copy()
+    b.setflags(write=a.flags.writeable)
+    return b
+
+
+def test_one_encoder_s_frames_in_a_row_are_the_numpy_path_s(monkeypatch):
+    """A stream's whole tables frame after frame through one encoder, which keeps what it
+    wrote (digits.FrameTables) for the next: read-only tables (kept), writable ones (not),
+    a table's shape changing, rows written in between (into a copy of a read-only table,
+    or in place) and the same arrays sent again: every frame's members are the numpy path's."""
+    from app import encoder
+
+    if encoder.digits is None:
+        pytest.skip("numba is not installed")
+    encoder.digits.warm()
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        shapes = [(int(rng.integers(1, 40)),), (int(rng.integers(1, 40)), 4)]
+        frames, current = [], [np.round(rng.standard_normal(s), 2) for s in shapes]
+        for _ in range(12):
+            current = [a.copy() for a in current]
+            for a in current:  # some rows change
+                a[rng.random(a.shape[0]) < rng.choice([0.05, 0.3, 1.0])] += 0.5
+            if rng.random() < 0.1:  # a table of another shape
+                current[0] = np.round(rng.standard_normal(int(rng.integers(1, 40))), 2)
+            if rng.random() < 0.7:
+                for a in current:
+                    a.setflags(write=False)
+            arrays = current if rng.random() < 0.9 or not frames else frames[-1][0]
+            rows = ({int(rng.integers(0, arrays[0].shape[0])): float(rng.integers(9))}
+                    if rng.random() < 0.3 else None)
+            frames.append((arrays, rows))
+        members = []
+        for compiled in (True, False):
+            enc = FrameEncoder(4)
+            tables = [encoder.Table("V"), encoder.Table("Q")]
+            written = []
+            with monkeypatch.context() as m:
+                if not compiled:
+                    m.setattr(encoder, "digits", None)
+                copies: dict[int, np.ndarray] = {}  # each pass its own arrays (rows write
+                for arrays, rows in frames:          # into writable ones), the same ones alike
+                    arrays = [copies.setdefault(id(a), _like(a)) for a in arrays]
+                    out: dict = {}
+                    enc._whole(out, list(zip(tables, arrays, strict=True)))
+                    if rows:  # a partial update after it: into the client's copy of V
+                        tables[0].rows(out, rows, enc)
+                    written.append({t.name: text for t, text in out.items()})
+            members.append(written)
+        assert members[0] == members[1], trial
+
+
 def test_the_compiled_frame_tables_are_the_numpy_path_s(monkeypatch):
     """A frame's whole tables against what the client has (nothing, another shape, few rows
     changed, most, none; NaN, inf, -0.0, halves, 1e15 among them) at every precision: the
