@@ -42,6 +42,9 @@ dumps = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
 _string = json.encoder.encode_basestring_ascii  # what ``dumps`` writes for a str
 
 
+_KEYS: dict[str, str] = {}  # a metric's name -> its JSON string and the colon after it
+
+
 def _scalar(x: Any) -> str:
     """What ``dumps`` writes for ``x``: a finite float, a str, an int or None written here (a
     frame has a few, and ``dumps`` costs more in its call than in them), anything else by
@@ -418,10 +421,17 @@ class FrameEncoder:
         if members:
             parts += [members[t] for t in self.order if t in members]
         if snap.metrics:  # written here, as ``dumps`` writes it (its call costs more)
-            parts.append('"m":{' + ",".join(
-                _string(k) + ":" + _scalar(self.significant(v) if k in SIGNIFICANT
-                                           else self.num(v))
-                for k, v in snap.metrics.items()) + "}")
+            keys, num = _KEYS, self.num
+            items = []
+            for k, v in snap.metrics.items():
+                key = keys.get(k)
+                if key is None:
+                    key = _string(k) + ":"
+                    if len(keys) < 1024:  # (the algorithms' metrics' names: a few dozen)
+                        keys[k] = key
+                items.append(key + _scalar(self.significant(v) if k in SIGNIFICANT
+                                           else num(v)))
+            parts.append('"m":{' + ",".join(items) + "}")
         tail: dict[str, Any] = {}
         if snap.arms is not None:
             tail["arms"] = self.obj(dict(snap.arms))

@@ -517,8 +517,6 @@ def _episode_of_runs(snaps: Snapshots, episode: int, columns: dict[str, np.ndarr
                      sums: WindowSums | None, runs: int) -> Snapshot:
     """Run 0's snapshot of episode ``episode`` (its ``fields``, ``length`` steps, ``total``
     in all), the metrics' ``columns`` averaged over the runs, as ``repeated`` makes it."""
-    from rl_core.modelfree.runs import mean_and_se
-
     lists = {name: col.astype(np.int64).tolist() if name == "episode_length" else col.tolist()
              for name, col in columns.items()}
     mine = {name: values[0] for name, values in lists.items()}
@@ -530,6 +528,8 @@ def _episode_of_runs(snaps: Snapshots, episode: int, columns: dict[str, np.ndarr
             snap = snap.replace(results={**snap.results, "per_run": sums.means()})
     if runs == 1:
         return snap
+    from rl_core.modelfree.runs import mean_and_se  # (runs imports this module)
+
     metrics = {}
     for key, values in lists.items():
         metrics[key], metrics[f"{key}_se"] = mean_and_se(values)

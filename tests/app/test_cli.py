@@ -79,12 +79,14 @@ def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
         query = {"env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "episodes": 20}
         done = [httpx.get(f"http://127.0.0.1:{port}/api/runs/stream", params=query,
                           timeout=30).text.rsplit("data: ", 1)[1] for _ in range(8)]
-        assert sum('"recorded":true' in d for d in done) == 7  # computed once, on one worker
-        (shared,) = set(glob.glob("/tmp/rl-classroom-recordings-*")) - before
+        # computed once, on one worker
+        assert sum('"recorded":true' in d for d in done) == 7, done
+        made = set(glob.glob("/tmp/rl-classroom-recordings-*")) - before
+        assert len(made) == 1, (made, before)
+        (shared,) = made
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in the terminal: the whole group
         assert proc.wait(timeout=15) == 0
-        assert not any(os.path.exists(f"/proc/{w}") and
-                       "zombie" not in open(f"/proc/{w}/status").read() for w in workers)
+        assert not any(alive(w) for w in workers)
         assert not os.path.exists(shared)  # the recordings directory is removed
 
 
