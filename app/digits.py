@@ -327,6 +327,10 @@ def warm() -> None:
     for olds in ([None, None], [np.array([[1.5, 0.0]]), np.array([3.0])]):
         frame_tables([np.array([[1.5, -0.25]]), np.array([3.0])], olds, 4)
     frame_tables([alone], [alone], 4)
+    frame_tables([alone], [None], 4)  # the first frame of a run of one table (V)
+    writable = alone.copy()
+    for new, old in ((writable, alone), (writable, writable)):  # (and read-only ones)
+        frame_tables([new], [old], 4)
     int_rows_json(np.array([[1, -2]]), [3])
     int_rows_json(np.array([[1, 2]]))
     counts = np.array([[1, -2]])
