@@ -1,6 +1,7 @@
 """The ASGI app: assembles routers, the middleware (app.middleware) and a warm-up."""
 
 import gc
+import logging
 import threading
 from contextlib import asynccontextmanager
 
@@ -48,9 +49,37 @@ def settle(warming: list[threading.Thread]) -> None:
     gc.freeze()
 
 
+async def first_request(asgi) -> None:
+    """A request for a stream asked of ``asgi`` in process, with a parameter out of its range
+    (answered 422: no run, no recording, no slot, nothing in /healthz's counts): FastAPI
+    sets a route up on its first request (its dependencies' analysis, the middleware stack)
+    and the first student's stream waited for that, 62 ms to its first frame against 2 ms
+    for the next one's (8 ms after this)."""
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1",
+             "method": "GET", "scheme": "http", "path": "/api/runs/stream",
+             "raw_path": b"/api/runs/stream", "root_path": "", "query_string": b"delay_ms=-1",
+             "headers": [(b"host", b"localhost"), (b"accept-encoding", b"gzip")],
+             "client": ("127.0.0.1", 0), "server": ("127.0.0.1", 0), "state": {}}
+    ended = anyio.Event()
+
+    async def receive() -> dict:
+        await ended.wait()  # (the response is whole before this is asked again)
+        return {"type": "http.disconnect"}
+
+    async def send(message: dict) -> None:
+        if message["type"] == "http.response.body" and not message.get("more_body"):
+            ended.set()
+
+    await asgi(scope, receive, send)
+
+
 @asynccontextmanager
 async def lifespan(_app: FastAPI):
     await anyio.to_thread.run_sync(warm_up)  # also starts the worker threads
+    try:
+        await first_request(_app)
+    except Exception:  # pragma: no cover (a broken route shows on its first request anyway)
+        logging.getLogger("rl_classroom").exception("the warm-up request failed")
     yield
     classes.shutdown()  # the class stores' watches and writer threads
 

@@ -107,6 +107,36 @@ def test_a_stream_s_chunks_written_directly_are_what_h11_writes_and_the_connecti
             assert body.rsplit(b"event: done", 1)[0] == expected.rsplit(b"event: done", 1)[0]
 
 
+def test_the_warm_up_request_is_answered_and_leaves_no_trace():
+    # At start-up the app asks itself for a stream with a parameter out of range
+    # (app.main.first_request), which sets FastAPI's route up: a 422 naming it, answered to
+    # its end, and nothing run, recorded or held.
+    import asyncio
+    import json
+
+    from app import deps
+    from app.main import first_request
+    from app.recordings import recordings
+
+    messages = []
+
+    class Recorder:
+        async def __call__(self, scope, receive, send):
+            async def keep(message):
+                messages.append(message)
+                await send(message)
+            await app(scope, receive, keep)
+
+    before = (recordings.hits, recordings.nbytes, deps.slots.active)  # (others' tests may
+    # leave a stream of theirs open)
+    asyncio.run(first_request(Recorder()))
+    assert messages[0]["status"] == 422
+    body = json.loads(b"".join(m.get("body", b"") for m in messages[1:]))
+    assert body["detail"][0]["loc"][-1] == "delay_ms"
+    assert not messages[-1].get("more_body")
+    assert (recordings.hits, recordings.nbytes, deps.slots.active) == before
+
+
 def test_settle_freezes_what_is_alive_once_the_warm_up_threads_are_done():
     # the warm-up's objects (modules, kernels, catalogue) leave the collector's generations
     # for good, so that a full collection under a class walks only the runs' own objects;
