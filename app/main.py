@@ -17,12 +17,19 @@ from app.settings import Settings
 from app.spec import parse
 from rl_core.modelfree import lockstep
 
+# How long a worker waits at its start for the compiled kernels to load (from numba's cache:
+# half a second) before it serves: a request in that half second ran at half speed beside the
+# loading and the collection after it (the first stream of benchmarks/stream.py's one client,
+# 70 ms after the server answered: 42 us a frame of server CPU against 19). A first install
+# compiles them (minutes): the worker serves after this long, runs meanwhile take the box.
+WARM_WAIT_SECONDS = 3.0
 
-def warm_up() -> None:
+
+def warm_up() -> threading.Thread:
     """One tiny run through every layer (spec, environment, algorithm, frames, result), so
     that the first student's request does not pay for first-use imports and set-up; the
     compiled kernel of runs in lockstep is loaded beside (a first install compiles it).
-    Once all that is loaded, :func:`settle`."""
+    Once all that is loaded, :func:`settle` (its thread, returned)."""
     warming = [lockstep.warm_in_background()]  # runs meanwhile take the box or numpy: the same
     if encoder.digits is not None:  # frames meanwhile get their digits from numpy: the same
         warming.append(threading.Thread(target=encoder.digits.warm, name="warm-digits",
@@ -33,7 +40,9 @@ def warm_up() -> None:
         pass
     dumps(run.summary())
     run.result()
-    threading.Thread(target=settle, args=(warming,), name="settle", daemon=True).start()
+    settling = threading.Thread(target=settle, args=(warming,), name="settle", daemon=True)
+    settling.start()
+    return settling
 
 
 def settle(warming: list[threading.Thread]) -> None:
@@ -75,7 +84,8 @@ async def first_request(asgi) -> None:
 
 @asynccontextmanager
 async def lifespan(_app: FastAPI):
-    await anyio.to_thread.run_sync(warm_up)  # also starts the worker threads
+    settling = await anyio.to_thread.run_sync(warm_up)  # also starts the worker threads
+    await anyio.to_thread.run_sync(settling.join, WARM_WAIT_SECONDS)
     try:
         await first_request(_app)
     except Exception:  # pragma: no cover (a broken route shows on its first request anyway)

@@ -89,6 +89,17 @@ def in_process() -> None:
           f"(per reference {frames / best * ref:,.0f}); reference {ref * 1e3:.1f} ms; {load()}")
 
 
+async def warm_client(base: str) -> None:
+    """This process's own first request (httpx's first use: 20-25 ms before its first byte),
+    made before anything is measured, of /healthz (which the server answered already while
+    it was waited for): the first measured client is then the server's first stream, not
+    this client's first request."""
+    async with httpx.AsyncClient(timeout=60) as client:
+        async with client.stream("GET", base + "/healthz") as r:
+            async for _ in r.aiter_bytes():
+                pass
+
+
 async def one_client(base: str, pid: int) -> None:
     """One unpaced client reading the stream as fast as it comes (counting frames in the
     bytes, not parsing lines: the client must not be what is measured), asking for gzip as a
@@ -247,7 +258,8 @@ def main() -> None:
     with Server(RLC_CACHE_MB="0") as server:
         print(f"plain reference (json of a small frame x 20,000): {reference() * 1e3:.1f} ms; "
               f"{load()}")
-        for _ in range(3):
+        asyncio.run(warm_client(server.base))
+        for _ in range(3):  # the first: the server's first stream since it started
             asyncio.run(one_client(server.base, server.proc.pid))
         if one:
             return
