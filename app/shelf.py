@@ -19,6 +19,7 @@ import hashlib
 import os
 import struct
 import tempfile
+import threading
 from contextlib import suppress
 from typing import Any
 
@@ -59,10 +60,21 @@ class Shelf:
     """Recordings in files of one directory that the workers share (see the module's text).
     Used from worker threads (reads and writes) and the event loop (locks: no waiting)."""
 
+    # The directory is looked over (every file's size and age; the least recently used go
+    # while it holds more than the budget) once this worker has written an eighth of the
+    # budget since it last looked: looking after every write cost a class its streams' ends
+    # (300 paced students with recordings on: every stream's end wrote its frames and its
+    # result, and each write listed and stat-ed the up to 300 files there, a fifth of a
+    # worker's CPU). So the directory holds at most an eighth of the budget (and a file)
+    # more a worker, until the worker's next look.
+    LOOK_SHARE = 8
+
     def __init__(self, root: str) -> None:
         self.root = root
         self.locks = os.path.join(root, "locks")
         os.makedirs(self.locks, exist_ok=True)
+        self._since = 0  # bytes this worker wrote since it last looked over the directory
+        self._count = threading.Lock()  # (writes come from worker threads)
 
     @staticmethod
     def name(settings: Settings, key: tuple) -> str:
@@ -97,7 +109,13 @@ class Shelf:
             with suppress(OSError):
                 os.unlink(part)
             return
-        self._trim(budget)
+        with self._count:
+            self._since += len(data)
+            look = self._since >= budget // self.LOOK_SHARE
+            if look:
+                self._since = 0
+        if look:
+            self._trim(budget)
 
     def _trim(self, budget: int) -> None:
         entries = []

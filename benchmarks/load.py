@@ -1,7 +1,7 @@
 """A class of paced students against a real server on 127.0.0.1 (started and stopped here).
 
 Run:  python benchmarks/load.py [--clients 300] [--workers 2] [--max-streams N] [--repeat 3]
-      [--same]
+      [--same] [--recordings]
       python benchmarks/load.py --lesson   (30 students opening one lesson, from recordings)
 
 The server is the real command, ``python -m app.cli --workers N`` (what a teacher runs). Each
@@ -150,7 +150,8 @@ async def watch(students: list[Student]) -> None:
         await asyncio.wait([s.done for s in left], timeout=1.0)
 
 
-async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dict:
+async def one_class(port: int, n: int, delay_ms: int, same: bool = False,
+                    seeds: int = 1000) -> dict:
     results = [{} for _ in range(n)]
     # This client's own garbage collector stays out of the class: a full collection of its
     # heap (numpy's, asyncio's) held it 105-110 ms once a class, a pause every stream's frames
@@ -160,7 +161,7 @@ async def one_class(port: int, n: int, delay_ms: int, same: bool = False) -> dic
     try:
         own0, t0 = time.process_time(), time.perf_counter()
         students = await asyncio.gather(*(student(port, "/api/runs/stream?" + QUERY.format(
-            delay=delay_ms, seed=1000 + (0 if same else i)), results[i]) for i in range(n)))
+            delay=delay_ms, seed=seeds + (0 if same else i)), results[i]) for i in range(n)))
         await watch(students)
         wall, own = time.perf_counter() - t0, time.process_time() - own0
     finally:
@@ -237,9 +238,11 @@ def in_process(students: int = 20) -> None:
 
 def paced(args: argparse.Namespace) -> None:
     in_process()
-    # Distinct seeds: nothing to replay anyway. --same: one run for all, replayed from the
-    # recording (what is left is the cost of serving frames).
-    env = {} if args.same else {"RLC_CACHE_MB": "0"}
+    # Distinct seeds: nothing to replay anyway, so recordings off, unless --recordings (the
+    # server's default: every stream's end records its frames and its result, shared between
+    # the workers in files; each repeat then has seeds of its own). --same: one run for all,
+    # replayed from the recording (what is left is the cost of serving frames).
+    env = {} if args.same or args.recordings else {"RLC_CACHE_MB": "0"}
     load_before = load()
     if args.max_streams:
         env["RLC_MAX_STREAMS"] = str(args.max_streams)
@@ -250,7 +253,8 @@ def paced(args: argparse.Namespace) -> None:
         for i in range(args.repeat):
             ref, now = reference(), load()
             cpu0, each0 = server_cpu(server.proc.pid), worker_cpu(server.proc.pid)
-            row = asyncio.run(one_class(port, args.clients, DELAY_MS, args.same))
+            row = asyncio.run(one_class(port, args.clients, DELAY_MS, args.same,
+                                        seeds=1000 if args.same else 100_000 * (i + 1)))
             row["cpu"] = server_cpu(server.proc.pid) - cpu0
             row["ref"] = ref * 1e3
             shares.append([round(b - a, 1) for a, b in zip(each0, worker_cpu(server.proc.pid),
@@ -264,7 +268,8 @@ def paced(args: argparse.Namespace) -> None:
                   f"reference {row['ref']:.1f} ms; {now}", flush=True)
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
     student = 1000 * med["cpu"] / args.clients
-    print(f"{args.clients} clients{' (one run: replayed)' if args.same else ''}, "
+    print(f"{args.clients} clients{' (one run: replayed)' if args.same else ''}"
+          f"{' (recordings on)' if args.recordings else ''}, "
           f"{args.workers} worker(s), RLC_MAX_STREAMS={args.max_streams or 'default'}: p99 lag "
           f"{med['p99']:.0f} ms (p50 {med['p50']:.0f} ms, median of {args.repeat}; target 100), "
           f"first frame p99 {med['first_p99']:.0f} ms (target 1000; median {med['first']:.0f} "
@@ -327,6 +332,8 @@ def main() -> None:
     p.add_argument("--max-streams", type=int, default=0)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--lesson", action="store_true")
+    p.add_argument("--recordings", action="store_true", help="the server's recordings on, "
+                   "as it starts by default (RLC_CACHE_MB unset)")
     p.add_argument("--same", action="store_true", help="every student the same run (replayed "
                    "from the recording): the cost of serving alone")
     args = p.parse_args()

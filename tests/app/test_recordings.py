@@ -321,6 +321,35 @@ def test_the_shared_directory_keeps_to_the_budget_least_recently_used_first(tmp_
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".part-")]
 
 
+def test_the_shared_directory_is_looked_over_once_an_eighth_of_its_budget_is_written(
+        tmp_path):
+    # Listing the directory after every write cost a class's stream ends a fifth of a
+    # worker: it is looked over once this worker wrote an eighth of the budget since, and
+    # another worker's files count when it looks.
+    import os
+
+    from app.shelf import Shelf
+
+    s = Settings(cache_mb=8, recordings_dir=str(tmp_path))
+    shelf, other = Shelf(str(tmp_path)), Shelf(str(tmp_path))
+    looks = []
+    trim = shelf._trim
+    shelf._trim = lambda budget: (looks.append(1), trim(budget))
+    for i in range(10):  # 10 x 99 kB (and each file's header): under an eighth of 8 MB
+        shelf.write(s, ("a", i), bytes(99_000))
+    assert looks == []
+    shelf.write(s, ("a", 10), bytes(100_000))  # an eighth of the budget written: a look
+    assert len(looks) == 1
+    for i in range(80):  # another worker fills the directory to 8 MB and over
+        other.write(s, ("b", i), bytes(100_000))
+    for i in range(11, 30):
+        shelf.write(s, ("a", i), bytes(100_000))
+        total = sum(e.stat().st_size for e in os.scandir(tmp_path) if e.is_file())
+        assert total <= 8_000_000 * 9 // 8 + 100_000 * 4  # a share over, per worker, at most
+    assert len(looks) == 2  # after its 11th and its 21st file of about 100 kB
+    assert shelf.nbytes() <= 8_000_000 * 9 // 8 + 100_000
+
+
 def _damages(data: bytes, other: bytes) -> dict[str, bytes]:
     """Ways a shared file goes wrong: cut short, overwritten, or another run's file."""
     import gzip as gz
