@@ -405,18 +405,21 @@ class Lanes:
         states = self.q.shape[1]
         self.visits = np.zeros(states * self.q.shape[2], dtype=i64)  # run 0's overlays
         self.td_error = np.zeros(states)
+        # The kernel's arguments after ``lo, hi, until``, gathered once (none is rebound: the
+        # kernel writes into them; an episode's call is one run's whole episode, and the
+        # gathering was a fifth of its call's cost)
+        self.args = (self.gamma, self.limit, *self.world, self.w_state, self.w_action, self.q,
+                     self.q1, self.q2, self.counts, self.alphas, self.actions, self.n_allowed,
+                     self.eps_of, self.ubuf, self.upos, self.uend, self.zbuf, self.zpos,
+                     self.zend, self.s, self.a, self.t, self.g, self.episode, self.fresh,
+                     self.seen, self.marks, self.out_return, self.out_length,
+                     self.out_epsilon, self.out_marks, self.out_terminated, self.visits,
+                     self.td_error)
 
     def run(self, lo: int, hi: int, until: int) -> None:
-        target = TARGETS[self.update.target]
+        target, on_policy, args = TARGETS[self.update.target], self.update.on_policy, self.args
         while True:
-            status, run = td_kernel(
-                target, self.update.on_policy, lo, hi, until, self.gamma, self.limit,
-                *self.world, self.w_state, self.w_action, self.q, self.q1, self.q2,
-                self.counts, self.alphas, self.actions, self.n_allowed, self.eps_of,
-                self.ubuf, self.upos, self.uend, self.zbuf, self.zpos, self.zend,
-                self.s, self.a, self.t, self.g, self.episode, self.fresh, self.seen,
-                self.marks, self.out_return, self.out_length, self.out_epsilon,
-                self.out_marks, self.out_terminated, self.visits, self.td_error)
+            status, run = td_kernel(target, on_policy, lo, hi, until, *args)
             if status == 0:
                 return
             rng = self.rngs[run]
