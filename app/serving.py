@@ -27,8 +27,12 @@ import socket
 from contextlib import suppress
 
 import h11
-from h11._writers import ChunkedWriter
 from uvicorn.protocols.http.h11_impl import H11Protocol, RequestResponseCycle
+
+try:  # h11's own (private) writer of chunked bodies: where it is, the fast path applies
+    from h11._writers import ChunkedWriter
+except ImportError:  # pragma: no cover (another h11: every message goes through h11)
+    ChunkedWriter = None
 
 HEADER_SECONDS = 10.0
 NOTSENT_BYTES = 64 * 1024
