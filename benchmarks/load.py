@@ -85,17 +85,19 @@ class Body:
 class Student(asyncio.Protocol):
     """One student's stream, read to its end: the arrival time of each frame (when its bytes
     came off the socket), the status, whether it came gzipped. A protocol rather than a
-    StreamReader with a timeout around every read: this client shares the server's two
-    cores, and its own cost per frame (a read's task, its timer) is CPU the server does not
-    get; a browser on a student's laptop costs the server nothing. READ_TIMEOUT bounds the
-    quiet between two reads (one watch for the whole class, in ``one_class``)."""
+    StreamReader with a timeout around every read, and the bytes kept with their arrival
+    times during the class, un-chunked, decompressed and counted after it (``arrivals``):
+    this client shares the server's two cores, and its own work per frame is CPU the server
+    does not get; a browser on a student's laptop costs the server nothing. READ_TIMEOUT
+    bounds the quiet between two reads (one watch for the whole class, in ``one_class``);
+    the server closes the connection at the stream's end (the request says
+    ``Connection: close``)."""
 
     def __init__(self, path: str, out: dict, done: asyncio.Future):
         self.path, self.out, self.done = path, out, done
-        self.head, self.body, self.arrivals, self.tail = b"", None, [], b""
+        self.head, self.body, self.reads = b"", None, []
         self.status = 0
         self.last = time.perf_counter()
-        out["arrivals"] = self.arrivals
 
     def connection_made(self, transport) -> None:
         self.transport = transport
@@ -111,21 +113,29 @@ class Student(asyncio.Protocol):
             head, data = self.head[:end + 4], self.head[end + 4:]
             self.status = self.out["status"] = int(head.split(b" ", 2)[1])
             self.out["gzip"] = b"content-encoding: gzip" in head.lower()
-            self.body = Body(head)
+            self.body = head
             if self.status != 200:
                 return self.transport.close()
-        buf = self.tail + self.body.feed(data) if self.tail else self.body.feed(data)
-        n = buf.count(b"event: frame\n")
-        if n:
-            self.arrivals += [now] * n
-        # (a marker split between two reads: its start kept, too short to count twice)
-        self.tail = buf[-12:] if not buf.endswith(b"\n\n") else b""
-        if b"event: done" in buf or b"event: error" in buf:
-            self.transport.close()
+        self.reads.append((now, data))
 
     def connection_lost(self, exc) -> None:
         if not self.done.done():
             self.done.set_result(None)
+
+    def arrivals(self) -> list[float]:
+        """Each frame's arrival: the time of the read that completed its bytes."""
+        out: list[float] = []
+        if self.body is None or self.status != 200:
+            return out
+        body, tail = Body(self.body), b""
+        for now, data in self.reads:
+            buf = tail + body.feed(data) if tail else body.feed(data)
+            out += [now] * buf.count(b"event: frame\n")
+            # (a marker split between two reads: its start kept, too short to count twice)
+            tail = buf[-12:] if not buf.endswith(b"\n\n") else b""
+            if b"event: done" in buf or b"event: error" in buf:
+                break
+        return out
 
 
 async def student(port: int, path: str, out: dict) -> Student:
@@ -166,6 +176,8 @@ async def one_class(port: int, n: int, delay_ms: int, same: bool = False,
         wall, own = time.perf_counter() - t0, time.process_time() - own0
     finally:
         gc.enable()
+    for s, r in zip(students, results, strict=True):
+        r["arrivals"] = s.arrivals()
     lags, firsts, refused = [], [], 0
     assert all(r.get("gzip") for r in results if r.get("status") == 200), "not gzipped"
     for r in results:
