@@ -33,9 +33,15 @@ def sse_frames(chunk: list[Frame]) -> bytes:
 KEEPALIVE = format_sse_event(comment="keep-alive")
 
 
+def meta_event(run: Run) -> bytes:
+    """The stream's first event: the run's meta (its JSON written once per problem) and the
+    retry hint."""
+    return format_sse_event(event="meta", data_str=run.meta_json(), retry=RETRY_MS)
+
+
 async def sse_events(run: Run, after: int) -> AsyncIterator[bytes]:
     """``meta``, ``frame``s (one computed chunk per write), ``done`` or ``error``."""
-    yield format_sse_event(event="meta", data_str=run.meta_json(), retry=RETRY_MS)
+    yield meta_event(run)
     try:
         frames = Frames(run, after)
         async for chunk in frames.chunks():
@@ -71,7 +77,7 @@ async def replayed_gzipped(run: Run, after: int, accept_encoding: str) -> Respon
         return None
 
     def body() -> bytes:
-        return b"".join([sse_event("meta", run.meta(), retry=RETRY_MS),
+        return b"".join([meta_event(run),
                          sse_frames(recording.chunk(0, len(recording))),
                          sse_event("done", {**recording.summary, "recorded": True})])
     packed = await recordings.gzipped(run.settings, ("sse.gz", query), body)

@@ -47,11 +47,11 @@ class ChunkedCycle(RequestResponseCycle):
     start, the last part and anything else go through h11 as before."""
 
     async def send(self, message) -> None:
-        if (message.get("more_body") and self.response_started and not self.response_complete
+        # (h11 sends a body only between the response's start and its end: SEND_BODY)
+        if (message.get("more_body") and self.conn.our_state is h11.SEND_BODY
                 and not self.disconnected and not self.flow.write_paused
                 and message["type"] == "http.response.body" and self.scope["method"] != "HEAD"
-                and type(getattr(self.conn, "_writer", None)) is ChunkedWriter
-                and self.conn.our_state is h11.SEND_BODY):
+                and type(getattr(self.conn, "_writer", None)) is ChunkedWriter):
             body = message.get("body", b"")
             if body:
                 self.transport.write(b"%x\r\n%b\r\n" % (len(body), body))

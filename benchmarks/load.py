@@ -95,7 +95,7 @@ class Student(asyncio.Protocol):
 
     def __init__(self, path: str, out: dict, done: asyncio.Future):
         self.path, self.out, self.done = path, out, done
-        self.head, self.body, self.reads = b"", None, []
+        self.head, self.response_head, self.reads = b"", None, []
         self.status = 0
         self.last = time.perf_counter()
 
@@ -105,7 +105,7 @@ class Student(asyncio.Protocol):
 
     def data_received(self, data: bytes) -> None:
         self.last = now = time.perf_counter()
-        if self.body is None:
+        if self.response_head is None:
             self.head += data
             end = self.head.find(b"\r\n\r\n")
             if end < 0:
@@ -113,7 +113,7 @@ class Student(asyncio.Protocol):
             head, data = self.head[:end + 4], self.head[end + 4:]
             self.status = self.out["status"] = int(head.split(b" ", 2)[1])
             self.out["gzip"] = b"content-encoding: gzip" in head.lower()
-            self.body = head
+            self.response_head = head
             if self.status != 200:
                 return self.transport.close()
         self.reads.append((now, data))
@@ -125,9 +125,9 @@ class Student(asyncio.Protocol):
     def arrivals(self) -> list[float]:
         """Each frame's arrival: the time of the read that completed its bytes."""
         out: list[float] = []
-        if self.body is None or self.status != 200:
+        if self.response_head is None or self.status != 200:
             return out
-        body, tail = Body(self.body), b""
+        body, tail = Body(self.response_head), b""
         for now, data in self.reads:
             buf = tail + body.feed(data) if tail else body.feed(data)
             out += [now] * buf.count(b"event: frame\n")
