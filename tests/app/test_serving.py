@@ -127,14 +127,15 @@ def test_the_warm_up_request_is_answered_and_leaves_no_trace():
                 await send(message)
             await app(scope, receive, keep)
 
-    before = (recordings.hits, recordings.nbytes, deps.slots.active)  # (others' tests may
-    # leave a stream of theirs open)
+    before, active = (recordings.hits, recordings.nbytes), deps.slots.active
     asyncio.run(first_request(Recorder()))
     assert messages[0]["status"] == 422
     body = json.loads(b"".join(m.get("body", b"") for m in messages[1:]))
     assert body["detail"][0]["loc"][-1] == "delay_ms"
     assert not messages[-1].get("more_body")
-    assert (recordings.hits, recordings.nbytes, deps.slots.active) == before
+    assert (recordings.hits, recordings.nbytes) == before
+    # none held (another test's stream may still hold one, or have let it go meanwhile)
+    assert deps.slots.active <= active
 
 
 def test_settle_freezes_what_is_alive_once_the_warm_up_threads_are_done():
