@@ -102,7 +102,8 @@ app = FastAPI(title="RL Classroom", version="0.1.0", docs_url=None, redoc_url=No
 
 
 middleware.install(app)
-app.add_middleware(Gzip)  # outermost: it compresses what the others answer
+app.add_middleware(Gzip)  # it compresses what the others answer
+app.add_middleware(middleware.TakeTurns)  # outermost: requests begin in turns
 app.include_router(health.router)
 app.include_router(api.router)
 app.include_router(studies.router)

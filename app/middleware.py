@@ -19,6 +19,20 @@ HEADERS = {"Content-Security-Policy": CSP, "X-Content-Type-Options": "nosniff",
            "Referrer-Policy": "same-origin"}
 
 
+class TakeTurns:
+    """Pure ASGI middleware: each HTTP request begins in its turn (app.scheduling.Turns)."""
+
+    def __init__(self, app) -> None:
+        self.app = app
+
+    async def __call__(self, scope, receive, send) -> None:
+        if scope["type"] == "http":
+            from app.scheduling import turns
+
+            await turns().take()
+        await self.app(scope, receive, send)
+
+
 class SecurityHeaders:
     """Pure ASGI middleware (it leaves streaming and disconnects untouched)."""
 

@@ -29,6 +29,10 @@ too: a stream that has started is never put behind all the late arrivals' first 
 LEAD_SECONDS of a schedule computed while others wait would put the last arrivals' first
 frames seconds behind).
 
+Requests begin in turns too (:class:`Turns`), one a pass of the loop: a class's arriving
+requests go between the frames due, not all before them, and a job whose deadline is later
+than a waiting request's arrival waits for that request to begin.
+
 Memory a stream holds is bounded: a chunk is at most CHUNK_BYTES of JSON (and one computed
 ahead); a paced stream holds at most AHEAD_BYTES computed ahead; the server's transport
 buffers at most its high-water mark (64 KiB) before a send waits; a recording in progress is
@@ -173,8 +177,11 @@ class LoopCompute(_Queue):
 
     def _slice(self) -> None:
         heap, t0 = self._heap, time.perf_counter()
+        waiting = turns()
         try:
             while heap:
+                if waiting.waits(heap[0][0]):
+                    break  # a request that came before this job's deadline begins first
                 *_, fn, future = heapq.heappop(heap)
                 if future.cancelled():  # its stream ended while it waited
                     continue
@@ -234,6 +241,71 @@ def loop_compute() -> LoopCompute:
     found = _loop_computes.get(loop)
     if found is None:
         found = _loop_computes[loop] = LoopCompute()
+    return found
+
+
+class Turns:
+    """Requests begin in turns, one a pass of the event loop, in the order they came.
+
+    A request's start (routing, validation, the run built, the response begun: about a
+    millisecond) runs on the loop until its first wait. A class arriving together brings
+    its requests in a few passes of the loop, and each pass then began a hundred of them in
+    a row while the frames due meanwhile waited: 300 students replaying one recorded run on
+    two workers, the streams that had begun sent their second to fourth frames together,
+    0.12-0.17 s late (p99 lag 45-61 ms; taking turns, 10-11 ms). Taking turns, a request
+    that finds others waiting (or one begun in this pass already) waits for the next pass,
+    so what came due meanwhile (a frame's send, a first frame's computing: LoopCompute's
+    jobs of an earlier deadline) goes between two; requests begin in the order they came.
+    A middleware takes the turn (app.middleware.TakeTurns). One per event loop:
+    :func:`turns`."""
+
+    def __init__(self) -> None:
+        # (arrival, its turn) of each request waiting, the first perhaps given its turn and
+        # about to begin (it leaves when it begins)
+        self._waiting: deque[tuple[float, asyncio.Future]] = deque()
+        self._passing = False  # a request began in this pass (the next pass is scheduled)
+
+    async def take(self) -> None:
+        """Wait for this request's turn."""
+        loop = asyncio.get_running_loop()
+        if not self._passing and not self._waiting:
+            self._begin(loop)
+            return
+        entry = (time.perf_counter(), loop.create_future())
+        self._waiting.append(entry)
+        try:
+            await entry[1]
+        except BaseException:  # its request is gone (cancelled), perhaps with its turn
+            self._waiting.remove(entry)
+            if not self._passing:
+                self._begin(loop)  # the next one's turn, in the next pass
+            raise
+        self._waiting.popleft()  # (this one: the first, given its turn)
+        self._begin(loop)
+
+    def waits(self, deadline: float) -> bool:
+        """Whether a request that came before ``deadline`` waits to begin."""
+        return bool(self._waiting) and self._waiting[0][0] < deadline
+
+    def _begin(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._passing = True
+        loop.call_soon(self._next)  # (in the loop's next pass: what is due goes first)
+
+    def _next(self) -> None:
+        self._passing = False
+        if self._waiting and not self._waiting[0][1].done():
+            self._waiting[0][1].set_result(None)  # it begins in the next pass
+
+
+_turns: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def turns() -> Turns:
+    """The running event loop's Turns."""
+    loop = asyncio.get_running_loop()
+    found = _turns.get(loop)
+    if found is None:
+        found = _turns[loop] = Turns()
     return found
 
 
@@ -335,7 +407,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
         """When the schedule needs the next frame to compute (the first: on arrival)."""
         return (arrived if start is None else start) + (sent + len(buffer)) * delay
 
-    on = loop_compute()
+    on, waiting = loop_compute(), turns()
 
     def submit() -> None:
         nonlocal job
@@ -345,7 +417,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
         def work() -> tuple[list[Frame], BaseException | None, float]:
             t0 = time.perf_counter()
             n = limit
-            if not first and (on.due(t0) or paced_compute.due(t0)):
+            if not first and (on.due(t0) or paced_compute.due(t0) or waiting.waits(t0)):
                 # another stream's frame is due (a first frame: on its arrival): only this
                 # one's frames due by now (one at least), nothing ahead of its schedule
                 due = 1 if start is None else int((t0 - start) / delay) + 1 - sent - len(buffer)

@@ -414,3 +414,73 @@ def test_a_streams_meta_is_the_json_of_its_runs_meta_with_the_description_writte
         written += kept is not None
     assert written  # kept problems' descriptions were written once and kept
     assert len(runner.problems._described) <= runner.problems.MOST
+
+
+def test_requests_begin_one_a_pass_of_the_loop_in_the_order_they_came():
+    # Five requests arriving in one pass begin in five passes, in order, and a callback
+    # queued meanwhile (a frame due) runs before the second begins; alone, a request begins
+    # at once.
+    import asyncio
+
+    from app.scheduling import turns
+
+    events: list = []
+
+    async def request(i):
+        await turns().take()
+        events.append(("begin", i, passes[0]))
+
+    passes, counting = [0], [True]
+
+    def count():  # once a pass of the loop, while the scenario runs
+        passes[0] += 1
+        if counting[0]:
+            asyncio.get_running_loop().call_soon(count)
+
+    async def scenario():
+        loop = asyncio.get_running_loop()
+        loop.call_soon(count)
+        await turns().take()  # alone: at once
+        events.append(("alone", passes[0]))
+        await asyncio.sleep(0.01)  # (its pass over)
+        tasks = [asyncio.ensure_future(request(i)) for i in range(5)]
+        loop.call_soon(lambda: events.append(("due", passes[0])))
+        await asyncio.gather(*tasks)
+        counting[0] = False
+
+    asyncio.run(scenario())
+    assert events[0] == ("alone", 0)
+    begun = [e for e in events if e[0] == "begin"]
+    assert [i for _, i, _ in begun] == [0, 1, 2, 3, 4]
+    at = [p for *_, p in begun]
+    assert all(b > a for a, b in zip(at, at[1:], strict=False))  # one a pass
+    assert events.index(("due", events[2][1])) < events.index(begun[1])
+
+
+def test_a_request_waiting_for_its_turn_begins_before_a_later_job_is_computed():
+    # On the loop: a job whose deadline is after a waiting request's arrival is computed
+    # once that request has begun; one of an earlier deadline goes first.
+    import asyncio
+    import time
+
+    from app.scheduling import loop_compute, turns
+
+    order: list[str] = []
+
+    async def request(name):
+        await turns().take()
+        order.append(name)
+
+    async def scenario():
+        await turns().take()  # this pass's turn is taken: the next requests wait
+        early = loop_compute().submit(time.perf_counter() - 1.0, lambda: order.append("early"))
+        first = asyncio.ensure_future(request("request 1"))
+        second = asyncio.ensure_future(request("request 2"))
+        await asyncio.sleep(0)  # (both wait now)
+        late = loop_compute().submit(time.perf_counter() + 1.0, lambda: order.append("late"))
+        await asyncio.gather(early, first, second, late)
+
+    asyncio.run(scenario())
+    assert order.index("early") < order.index("request 2")
+    assert order.index("late") > order.index("request 2")
+    assert order.index("request 1") < order.index("request 2")
