@@ -15,6 +15,10 @@ a fast, distant client is not slowed. The connection's socket is put in each req
 (``extensions["rl_classroom.socket"]``), for the stall watch to ask the kernel whether the
 client has acknowledged anything lately.
 
+With several workers, the command accepts the connections and hands each to the worker that
+holds the fewest (:class:`HandedServer` serves them; each worker counts the ones it has closed
+in ``closed``, shared with the command).
+
 A chunked response's body messages, but its last, are written as their chunk directly
 (:class:`ChunkedCycle`): h11 would make an event of each, run its state machine (a body part
 changes no state) and write the same bytes, 17 us of a paced frame's 58 us of sending.
@@ -27,6 +31,7 @@ import socket
 from contextlib import suppress
 
 import h11
+import uvicorn
 from uvicorn.protocols.http.h11_impl import H11Protocol, RequestResponseCycle
 
 try:  # h11's own (private) writer of chunked bodies: where it is, the fast path applies
@@ -37,6 +42,9 @@ except ImportError:  # pragma: no cover (another h11: every message goes through
 HEADER_SECONDS = 10.0
 NOTSENT_BYTES = 64 * 1024
 SOCKET = "rl_classroom.socket"  # the scope's extension holding the connection's socket
+# A worker's count of the connections it has closed, shared with the command that hands them
+# out: (the shared array, this worker's index in it); None with one worker.
+closed: tuple | None = None
 TCP_NOTSENT_LOWAT = getattr(socket, "TCP_NOTSENT_LOWAT", 25)  # Linux's number (3.12 and later)
 
 
@@ -103,3 +111,65 @@ class HeaderTimeoutH11Protocol(H11Protocol):
     def connection_lost(self, exc: Exception | None) -> None:
         self._cancel_header_timer()
         super().connection_lost(exc)
+        count_closed()
+
+
+def count_closed() -> None:
+    """One more of this worker's connections closed (for the command's choice of worker)."""
+    if closed is not None:
+        counts, index = closed
+        counts[index] += 1  # (this worker alone writes its count)
+
+
+class HandedServer(uvicorn.Server):
+    """uvicorn's server on the connections the command accepted and hands to this worker over
+    ``channel`` (a Unix datagram socket: each message carries a connection's descriptor), in
+    place of a listening socket of its own. The command hands each new connection to the
+    worker that has the fewest open, so a class arriving together is split evenly whatever
+    its addresses and ports (the kernel's spread over one listening socket per worker, by a
+    hash of each connection's addresses, gave 165 and 135 of 300 students; the busier
+    worker's students saw the lag). A worker that is starting finds the connections handed
+    to it meanwhile waiting in its channel."""
+
+    def __init__(self, config: uvicorn.Config, channel: socket.socket):
+        super().__init__(config)
+        self.channel = channel
+        self._connecting: set[asyncio.Task] = set()  # (held: the loop keeps tasks weakly)
+
+    async def startup(self, sockets: list[socket.socket] | None = None) -> None:
+        await super().startup(sockets=[])
+        config, loop = self.config, asyncio.get_running_loop()
+
+        def protocol() -> asyncio.Protocol:  # what uvicorn's own listener makes
+            return config.http_protocol_class(config=config, server_state=self.server_state,
+                                              app_state=self.lifespan.state)
+
+        self._protocol = protocol
+        self.channel.setblocking(False)
+        loop.add_reader(self.channel.fileno(), self._take, loop)
+
+    def _take(self, loop: asyncio.AbstractEventLoop) -> None:
+        while True:
+            try:
+                _, fds, _, _ = socket.recv_fds(self.channel, 16, 1)  # (one a message)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:  # the command's end is gone: it is stopping us too
+                loop.remove_reader(self.channel.fileno())
+                return
+            for fd in fds:
+                task = loop.create_task(self._connect(loop, socket.socket(fileno=fd)))
+                self._connecting.add(task)
+                task.add_done_callback(self._connecting.discard)
+
+    async def _connect(self, loop: asyncio.AbstractEventLoop, sock: socket.socket) -> None:
+        try:
+            await loop.connect_accepted_socket(self._protocol, sock)
+        except OSError:  # closed by its client meanwhile
+            sock.close()
+            count_closed()
+
+    async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
+        with suppress(ValueError, OSError):  # (stop taking connections first)
+            asyncio.get_running_loop().remove_reader(self.channel.fileno())
+        await super().shutdown(sockets=sockets)

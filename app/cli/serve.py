@@ -155,18 +155,17 @@ def serve(argv: list[str]) -> int:
 
 
 def listening_socket(host: str, port: int) -> socket.socket:
-    """A socket listening on ``host:port`` that others may bind too (SO_REUSEPORT): one per
-    worker, and the kernel spreads new connections over them evenly."""
+    """A socket listening on ``host:port``, for the command to accept the workers' connections
+    on."""
     address_family, kind, proto, _, address = socket.getaddrinfo(
         host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
     sock = socket.socket(address_family, kind, proto)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
     if address_family == socket.AF_INET6:
         sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 0)
     sock.bind(address)
     sock.listen(2048)
-    sock.set_inheritable(True)
+    sock.setblocking(False)
     return sock
 
 
@@ -194,18 +193,21 @@ def end_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="rl-parent-watch", daemon=True).start()
 
 
-def run_worker(sock: socket.socket, host: str, port: int, parent: int) -> None:
-    """One worker process: uvicorn serving on its own listening socket, while ``parent``
-    lives."""
+def run_worker(channel: socket.socket, index: int, closed, host: str, port: int,
+               parent: int) -> None:
+    """One worker process: uvicorn serving the connections ``parent`` (the command) hands it
+    over ``channel``, while ``parent`` lives, counting those it has closed in
+    ``closed[index]``."""
     end_with_parent(parent)
     import uvicorn
 
-    from app.serving import HeaderTimeoutH11Protocol
+    from app import serving
 
+    serving.closed = (closed, index)
     config = uvicorn.Config("app.main:app", host=host, port=port,
-                            http=HeaderTimeoutH11Protocol, log_level="info",
+                            http=serving.HeaderTimeoutH11Protocol, log_level="info",
                             timeout_graceful_shutdown=GRACE_SECONDS)
-    uvicorn.Server(config).run(sockets=[sock])
+    serving.HandedServer(config, channel).run()
 
 
 RECORDINGS_PREFIX = "rl-classroom-recordings-"  # then the command's PID: its owner
@@ -242,20 +244,29 @@ STARTING_SECONDS = 10.0  # a worker that dies sooner than this after starting is
 
 
 def serve_workers(host: str, port: int, workers: int) -> int:
-    """``workers`` processes, each accepting on its own socket bound to the same port, so a
-    class arriving at once is split evenly between them (one socket shared by all would hand
-    most connections to whichever worker is awake). The workers share their recordings of
-    finished runs through a temporary directory, removed at the end. A worker that dies is
-    started again (on the same socket: connections meanwhile wait in its queue); Ctrl-C (or
-    SIGTERM) stops them all."""
+    """``workers`` processes serving the connections this command accepts: each new one goes
+    to the worker with the fewest open (:func:`hand_over`), so a class arriving at once is
+    split evenly between them (the kernel's spread over a listening socket per worker, by a
+    hash of each connection's addresses, is uneven: 165 and 135 of 300; and one socket shared
+    by all hands most connections to whichever worker is awake). The workers share their
+    recordings of finished runs through a temporary directory, removed at the end. A worker
+    that dies is started again (connections handed to it meanwhile wait in its channel);
+    Ctrl-C (or SIGTERM) stops them all."""
     import multiprocessing
+    import selectors
 
     spawn = multiprocessing.get_context("spawn")  # the workers import this same code afresh
     shared = None
     if not os.environ.get("RLC_RECORDINGS_DIR"):
         shared = tempfile.mkdtemp(prefix=f"{RECORDINGS_PREFIX}{os.getpid()}-")
         os.environ["RLC_RECORDINGS_DIR"] = shared  # inherited by the workers
-    sockets = [listening_socket(host, port) for _ in range(workers)]
+    listener = listening_socket(host, port)
+    # Each worker's channel (this end, the worker's end) and its count of closed connections.
+    channels = [socket.socketpair(socket.AF_UNIX, socket.SOCK_DGRAM) for _ in range(workers)]
+    for mine, _ in channels:
+        mine.setblocking(False)
+    closed = spawn.RawArray("q", workers)
+    given = [0] * workers  # connections handed to each worker
     stopping: list[int] = []
     failed = 0
 
@@ -264,16 +275,20 @@ def serve_workers(host: str, port: int, workers: int) -> int:
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
 
-    def start(sock: socket.socket):
-        proc = spawn.Process(target=run_worker, args=(sock, host, port, os.getpid()),
-                             name="rl-worker")
+    def start(i: int):
+        proc = spawn.Process(target=run_worker, name="rl-worker", args=(
+            channels[i][1], i, closed, host, port, os.getpid()))
         proc.start()
         proc.started = time.monotonic()
+        given[i] = closed[i]  # (a worker that died took its connections with it)
         return proc
-    procs = [start(sock) for sock in sockets]
+    procs = [start(i) for i in range(workers)]
+    selector = selectors.DefaultSelector()
+    selector.register(listener, selectors.EVENT_READ)
     try:
         while not stopping:
-            time.sleep(0.2)
+            if selector.select(timeout=0.2):
+                hand_over(listener, [mine for mine, _ in channels], given, closed)
             for i, proc in enumerate(procs):
                 if proc.is_alive() or stopping:
                     continue
@@ -285,8 +300,10 @@ def serve_workers(host: str, port: int, workers: int) -> int:
                     break
                 print(f"rl-classroom: worker {proc.pid} stopped (exit code {proc.exitcode}); "
                       "starting another", file=sys.stderr, flush=True)
-                procs[i] = start(sockets[i])
+                procs[i] = start(i)
     finally:
+        selector.close()
+        listener.close()  # no more connections: the workers finish theirs
         for proc in procs:  # (a Ctrl-C in the terminal reached them too: this is the same)
             if proc.is_alive():
                 proc.terminate()
@@ -296,9 +313,36 @@ def serve_workers(host: str, port: int, workers: int) -> int:
             if proc.is_alive():
                 proc.kill()
                 proc.join()
-        for sock in sockets:
-            sock.close()
+        for pair in channels:
+            for end in pair:
+                end.close()
         if shared:
             shutil.rmtree(shared, ignore_errors=True)
             del os.environ["RLC_RECORDINGS_DIR"]
     return failed
+
+
+def hand_over(listener: socket.socket, channels: list[socket.socket], given: list[int],
+              closed) -> int:
+    """Accept the connections waiting on ``listener`` and hand each to the worker with the
+    fewest open (``given[i] - closed[i]``; those tied in turn, so one client's requests one
+    after another go to each worker), over its channel, or the next fewest if that one's
+    channel is full (a worker starting or stuck). How many were handed."""
+    handed = 0
+    while True:
+        try:
+            conn, _ = listener.accept()
+        except (BlockingIOError, InterruptedError):
+            return handed
+        except OSError:  # out of descriptors, say: the rest wait in the queue
+            return handed
+        with conn:  # (the worker has its own descriptor once it is sent)
+            n, turn = len(channels), sum(given)
+            for i in sorted(range(n), key=lambda i: (given[i] - closed[i], (i - turn) % n)):
+                try:
+                    socket.send_fds(channels[i], [b"c"], [conn.fileno()])
+                except OSError:  # full (or its worker is being restarted)
+                    continue
+                given[i] += 1
+                handed += 1
+                break

@@ -65,8 +65,8 @@ def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
             if idle[0] == idle[1] >= 3:
                 break
             time.sleep(0.1)
-        # Forty students connect at once: each worker accepts its share (one socket each,
-        # the kernel spreads connections; 20 +- 3 each), not whichever is awake all of them.
+        # Forty students connect at once: the command hands each to the worker with the
+        # fewest open, 20 each (not whichever is awake all of them, nor a hash's 24 and 16).
         held = [socket.create_connection(("127.0.0.1", port)) for _ in range(40)]
         for _ in range(300):  # until both have taken theirs (one may still be starting)
             taken = [sockets_of(w) - n for w, n in zip(workers, idle, strict=True)]
@@ -75,7 +75,8 @@ def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
             time.sleep(0.1)
         for s in held:
             s.close()
-        assert sum(taken) == 40 and min(taken) >= 8, taken
+        assert sum(taken) == 40 and max(taken) - min(taken) <= 2, taken  # (+-1: the start's
+        # readiness check may be open on one still)
         query = {"env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "episodes": 20}
         done = [httpx.get(f"http://127.0.0.1:{port}/api/runs/stream", params=query,
                           timeout=30).text.rsplit("data: ", 1)[1] for _ in range(8)]
@@ -88,6 +89,62 @@ def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
         assert proc.wait(timeout=15) == 0
         assert not any(alive(w) for w in workers)
         assert not os.path.exists(shared)  # the recordings directory is removed
+
+
+def test_a_connection_goes_to_the_worker_with_the_fewest_open():
+    # Worker 0 holds 3 open (5 handed, 2 closed), worker 1 none: the next three go to 1, then
+    # one each in turn (ties too); a channel that cannot take one (its worker gone) passes
+    # it on.
+    import socket
+
+    from app.cli.serve import hand_over
+
+    listener = socket.create_server(("127.0.0.1", 0))
+    listener.setblocking(False)
+    channels = [socket.socketpair(socket.AF_UNIX, socket.SOCK_DGRAM) for _ in range(2)]
+    for mine, _ in channels:
+        mine.setblocking(False)
+    given, closed = [5, 0], [2, 0]
+    clients = []
+
+    def connect(n):
+        for _ in range(n):
+            clients.append(socket.create_connection(listener.getsockname()))
+        import time
+        time.sleep(0.05)  # (in the listener's queue)
+        return hand_over(listener, [mine for mine, _ in channels], given, closed)
+
+    def taken(i):
+        theirs = channels[i][1]
+        theirs.setblocking(False)
+        n = 0
+        while True:
+            try:
+                _, fds, _, _ = socket.recv_fds(theirs, 16, 1)
+            except BlockingIOError:
+                return n
+            for fd in fds:
+                socket.socket(fileno=fd).close()
+            n += len(fds)
+
+    try:
+        assert connect(5) == 5
+        assert given == [6, 4] and (taken(0), taken(1)) == (1, 4)
+        channels[1][1].close()  # worker 1's end is gone
+        assert connect(2) == 2
+        assert given == [8, 4] and taken(0) == 2
+        closed[:] = [8, 4]  # all closed: one each in turn
+        channels[1] = socket.socketpair(socket.AF_UNIX, socket.SOCK_DGRAM)
+        channels[1][0].setblocking(False)
+        assert connect(4) == 4
+        assert given == [10, 6] and (taken(0), taken(1)) == (2, 2)
+    finally:
+        for c in clients:
+            c.close()
+        listener.close()
+        for mine, theirs in channels:
+            mine.close()
+            theirs.close()
 
 
 def alive(pid):

@@ -412,7 +412,7 @@ def test_a_damaged_shared_file_is_computed_again_by_every_worker(tmp_path):
                 data = f.read()
             with open(path, "wb") as f:
                 f.write(damage(data))
-            for i in range(40):  # on both workers (the kernel spreads new connections)
+            for i in range(40):  # on both workers (handed to each in turn)
                 r = httpx.get(url, params=query, timeout=30)
                 assert r.status_code == 200 and r.content == truth.content
                 with open(path, "rb") as f:
