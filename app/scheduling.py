@@ -425,7 +425,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
             chunk, error = take(n, seconds)
             return chunk, error, (time.perf_counter() - t0) / max(1, len(chunk))
 
-        job = (loop_compute() if here else paced_compute).submit(deadline(), work)
+        job = (on if here else paced_compute).submit(deadline(), work)
         job.add_done_callback(finished)
 
     def finished(future: asyncio.Future) -> None:
@@ -450,14 +450,19 @@ async def _ahead(frames: Iterator[Frame], delay: float,
         if room():
             submit()
         if waiter is not None and not waiter.done():
-            waiter.set_result(None)
+            waiter.set_result(True)
 
     async def wake() -> bool:
         """Wait for the next chunk; False after KEEPALIVE_SECONDS without one."""
         nonlocal waiter
+        # (in a busy class, a paced stream's every frame: its own timer, 2-3 us more than
+        # the future alone, where asyncio.wait's set, callbacks and timer took 11 us)
         waiter = loop.create_future()
-        ready = (await asyncio.wait({waiter}, timeout=KEEPALIVE_SECONDS))[0]
-        return bool(ready)
+        timer = loop.call_later(KEEPALIVE_SECONDS, _settle, waiter, True, False)
+        try:
+            return await waiter
+        finally:
+            timer.cancel()
 
     try:
         submit()

@@ -484,3 +484,27 @@ def test_a_request_waiting_for_its_turn_begins_before_a_later_job_is_computed():
     assert order.index("early") < order.index("request 2")
     assert order.index("late") > order.index("request 2")
     assert order.index("request 1") < order.index("request 2")
+
+
+def test_a_paced_stream_waiting_for_a_slow_frame_keeps_the_connection_alive(monkeypatch):
+    # Frames of 50 ms (computed off the loop) and a keep-alive every 10 ms: the stream gives
+    # ``None`` (a keep-alive comment) while it waits, then every frame, in order.
+    import asyncio
+    import time
+
+    from app import scheduling
+
+    monkeypatch.setattr(scheduling, "KEEPALIVE_SECONDS", 0.01)
+
+    def frames():
+        for i in range(1, 4):
+            time.sleep(0.05)
+            yield i, b"{}"
+
+    async def scenario():
+        return [c async for c in scheduling._ahead(frames(), 0.001, lambda c: None,
+                                                     on_loop=False)]
+
+    got = asyncio.run(scenario())
+    assert got.count(None) >= 3
+    assert [fid for chunk in got if chunk for fid, _ in chunk] == [1, 2, 3]
