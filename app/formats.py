@@ -26,7 +26,11 @@ def sse_event(event: str, data: Any, **fields: Any) -> bytes:
 
 def sse_frames(chunk: list[Frame]) -> bytes:
     # The SSE frame event written directly: compact JSON holds no line break, so it is one
-    # data line, exactly what format_sse_event makes of it.
+    # data line, exactly what format_sse_event makes of it. (A paced stream's chunk is one
+    # frame: written without the join.)
+    if len(chunk) == 1:
+        fid, js = chunk[0]
+        return b"event: frame\ndata: %s\nid: %d\n\n" % (js, fid)
     return b"".join(b"event: frame\ndata: %s\nid: %d\n\n" % (js, fid) for fid, js in chunk)
 
 

@@ -485,6 +485,15 @@ def _compiled(lanes, names: tuple[str, ...], episodes: int, keep: bool
         shown = until
 
 
+@functools.cache
+def _kernel_tables() -> Callable:
+    """compiled.greedy_tables (imported when a kernel's Q first needs it: it imports numba;
+    then at hand, not imported again at every frame)."""
+    from rl_core.modelfree.compiled import greedy_tables
+
+    return greedy_tables
+
+
 def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float] | np.ndarray,
            length: int, terminated: bool, total: int, columns: dict[str, np.ndarray],
            sums: WindowSums | None, runs: int, overlays: list | tuple = ()) -> Snapshot:
@@ -496,9 +505,7 @@ def _shown(snaps: Snapshots, mdp: TabularMDP, episode: int, flat: list[float] | 
     def tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not made:  # the kernel's Q comes as an array: its compiled greedy_tables, the same
             if isinstance(flat, np.ndarray):
-                from rl_core.modelfree.compiled import greedy_tables as compiled_tables
-
-                made.append(compiled_tables(flat, mdp.n_actions))
+                made.append(_kernel_tables()(flat, mdp.n_actions))
             else:
                 made.append(greedy_tables(flat, mdp))
         return made[0]

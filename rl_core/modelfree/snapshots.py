@@ -142,8 +142,10 @@ def greedy_tables(flat: list[float] | np.ndarray, mdp: TabularMDP
 
 
 def visits_table(counts: list[int] | np.ndarray, n_actions: int) -> np.ndarray:
-    """The visits N(s, a), flat in ``counts``, as a read-only (S, A) array of counts."""
-    n = np.array(counts, dtype=np.int64).reshape(-1, n_actions)
+    """The visits N(s, a), flat in ``counts`` (a list, or an array that is the caller's own
+    copy: an int64 one becomes the table, read-only), as a read-only (S, A) array of
+    counts."""
+    n = np.asarray(counts, dtype=np.int64).reshape(-1, n_actions)
     n.setflags(write=False)
     return n
 
