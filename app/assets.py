@@ -139,10 +139,16 @@ class Assets:
         return self.urls[name]
 
     def find(self, versioned: str) -> Asset | None:
-        if not self.by_url:
+        """The asset a versioned name names, whether or not this process has made its URL
+        yet: with several workers, one renders a page and another serves the files it links
+        (a worker that had made some other URLs knew only those, and answered 404 for the
+        page's script: the lab page stayed at "Connecting...")."""
+        found = self.by_url.get(versioned)
+        if found is None and len(self.urls) < len(self.by_name):
             for name in self.by_name:
                 self.url(name)
-        return self.by_url.get(versioned)
+            found = self.by_url.get(versioned)
+        return found
 
 
 assets = Assets()

@@ -89,3 +89,19 @@ def test_scripts_are_modules_that_share_no_global_and_none_is_over_400_lines():
         for tag in re.findall(r"<script\b[^>]*>", path.read_text()):
             # our own code is a module; only vendored files (htmx, Plotly) load as scripts
             assert 'type="module"' in tag or "vendor/" in tag or "plotly.js" in tag, (path, tag)
+
+
+def test_a_worker_serves_every_versioned_file_whatever_urls_it_made_before():
+    # Another worker rendered the page: this one has made the URL of one file (its own
+    # page, say) and is asked for all the others by their versioned names.
+    from app.assets import Assets
+
+    reference = Assets()
+    names = sorted(reference.by_name)
+    urls = [reference.url(n) for n in names]
+    fresh = Assets()
+    fresh.url(names[0])
+    for name, url in zip(names, urls, strict=True):
+        found = fresh.find(url.removeprefix("/static/"))
+        assert found is not None and found.path == reference.by_name[name].path, name
+    assert fresh.find("js/lab.000000000000.js") is None
