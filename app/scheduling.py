@@ -235,13 +235,18 @@ class FirstCosts:
 first_costs = FirstCosts()
 
 
+def _of_loop(table: weakref.WeakKeyDictionary, make: Callable[[], Any]) -> Any:
+    """The running event loop's own object in ``table`` (made by ``make`` the first time)."""
+    loop = asyncio.get_running_loop()
+    found = table.get(loop)
+    if found is None:
+        found = table[loop] = make()
+    return found
+
+
 def loop_compute() -> LoopCompute:
     """The running event loop's LoopCompute."""
-    loop = asyncio.get_running_loop()
-    found = _loop_computes.get(loop)
-    if found is None:
-        found = _loop_computes[loop] = LoopCompute()
-    return found
+    return _of_loop(_loop_computes, LoopCompute)
 
 
 class Turns:
@@ -302,11 +307,7 @@ _turns: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 def turns() -> Turns:
     """The running event loop's Turns."""
-    loop = asyncio.get_running_loop()
-    found = _turns.get(loop)
-    if found is None:
-        found = _turns[loop] = Turns()
-    return found
+    return _of_loop(_turns, Turns)
 
 
 class PacedCompute(_Queue):
