@@ -508,3 +508,36 @@ def test_a_paced_stream_waiting_for_a_slow_frame_keeps_the_connection_alive(monk
     got = asyncio.run(scenario())
     assert got.count(None) >= 3
     assert [fid for chunk in got if chunk for fid, _ in chunk] == [1, 2, 3]
+
+
+@pytest.mark.parametrize("when", ["waiting", "given its turn"])
+def test_a_request_gone_before_its_turn_holds_no_one_up(when):
+    # Three requests wait; one is cancelled (its client gone) while it waits (the second),
+    # or once given its turn but before it began (the first): the other two still begin,
+    # in order.
+    import asyncio
+
+    from app.scheduling import turns
+
+    begun: list[str] = []
+
+    async def request(name):
+        await turns().take()
+        begun.append(name)
+
+    async def scenario():
+        tasks = {n: asyncio.ensure_future(request(n)) for n in ("a", "b", "c")}
+        await turns().take()  # (at once) this pass's turn: the three wait, in order
+        await asyncio.sleep(0)
+        assert [len(turns()._waiting), begun] == [3, []]
+        gone = "b" if when == "waiting" else "a"
+        if when == "given its turn":
+            assert turns()._waiting[0][1].done()  # given its turn, not yet begun
+        tasks[gone].cancel()
+        rest = [t for n, t in tasks.items() if n != gone]
+        await asyncio.wait_for(asyncio.gather(*rest), 5)
+        assert tasks[gone].cancelled() and not turns()._waiting
+        return gone
+
+    gone = asyncio.run(scenario())
+    assert begun == [n for n in ("a", "b", "c") if n != gone]
