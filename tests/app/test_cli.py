@@ -28,17 +28,31 @@ def test_run_help_lists_the_algorithms_options(capsys):
     assert "--alpha" in capsys.readouterr().out
 
 
-def sockets_of(pid):
-    """How many sockets the process ``pid`` has open."""
+def connections_of(pid, port, peers):
+    """How many of the TCP connections to ``port`` from the local ports ``peers`` the process
+    ``pid`` holds (its descriptors whose socket the kernel's tables list with those ends)."""
     import os
 
-    fds = f"/proc/{pid}/fd"
-    count = 0
-    for fd in os.listdir(fds):
+    inodes = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         try:
-            count += os.readlink(f"{fds}/{fd}").startswith("socket:")
-        except FileNotFoundError:  # closed between the listing and the look (a worker starting)
-            pass
+            with open(table) as f:
+                rows = f.read().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            fields = row.split()
+            local, remote, inode = fields[1], fields[2], fields[9]
+            if (int(local.rsplit(":", 1)[1], 16) == port
+                    and int(remote.rsplit(":", 1)[1], 16) in peers):
+                inodes.add(inode)
+    count = 0
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except FileNotFoundError:  # closed between the listing and the look
+            continue
+        count += link.startswith("socket:[") and link[8:-1] in inodes
     return count
 
 
@@ -60,23 +74,19 @@ def test_workers_split_a_class_evenly_share_recordings_and_stop_together():
                              capture_output=True, text=True).stdout
         workers = [int(p) for p in out.split()]
         assert len(workers) == 2
-        for _ in range(300):  # until both are up: the same sockets (listener, loop's pipe)
-            idle = [sockets_of(w) for w in workers]
-            if idle[0] == idle[1] >= 3:
-                break
-            time.sleep(0.1)
         # Forty students connect at once: the command hands each to the worker with the
         # fewest open, 20 each (not whichever is awake all of them, nor a hash's 24 and 16).
         held = [socket.create_connection(("127.0.0.1", port)) for _ in range(40)]
+        peers = {s.getsockname()[1] for s in held}
         for _ in range(300):  # until both have taken theirs (one may still be starting)
-            taken = [sockets_of(w) - n for w, n in zip(workers, idle, strict=True)]
+            taken = [connections_of(w, port, peers) for w in workers]
             if sum(taken) >= 40:
                 break
             time.sleep(0.1)
         for s in held:
             s.close()
-        assert sum(taken) == 40 and max(taken) - min(taken) <= 2, taken  # (+-1: the start's
-        # readiness check may be open on one still)
+        # (+-1: the start's readiness check may be open on one still)
+        assert sum(taken) == 40 and max(taken) - min(taken) <= 2, taken
         query = {"env": "gridworld", "preset": "cliff", "algorithm": "sarsa", "episodes": 20}
         done = [httpx.get(f"http://127.0.0.1:{port}/api/runs/stream", params=query,
                           timeout=30).text.rsplit("data: ", 1)[1] for _ in range(8)]
