@@ -9,6 +9,8 @@ from fastapi.responses import PlainTextResponse, RedirectResponse, Response
 from starlette.exceptions import HTTPException
 from starlette.routing import Match
 
+from app.scheduling import turns
+
 # 'unsafe-inline' for styles only: Plotly sets style attributes and injects its own <style>
 # rules at run time. Scripts stay 'self' (no inline scripts or handlers anywhere); images allow
 # data: and blob: for Plotly's "download as PNG" button.
@@ -27,8 +29,6 @@ class TakeTurns:
 
     async def __call__(self, scope, receive, send) -> None:
         if scope["type"] == "http":
-            from app.scheduling import turns
-
             await turns().take()
         await self.app(scope, receive, send)
 
