@@ -15,6 +15,7 @@ decimals without their trailing zeros (one kept): the text ``repr`` gives the ro
 from __future__ import annotations
 
 import math
+import operator
 import threading
 
 import numba
@@ -339,6 +340,10 @@ def warm() -> None:
     for old, new in ((None, counts), (counts, counts), (seen, counts), (counts, seen),
                      (seen, seen), (None, seen)):
         counts_frame(old, new)
+    members = FrameMembers()  # (its arrays are all its own: one signature)
+    for olds in ([None, None], [np.array([[1.5, 0.0]]), np.array([3.0])]):
+        members([np.array([[1.5, -0.25]]), np.array([3.0])], olds, ("Q", "V", "visits"),
+                counts, seen, 1, 4)
     for dtype in (np.float64, np.int64):  # a frame's tables: a snapshot's (read-only) or not
         a, b = np.zeros((2, 2), dtype=dtype), np.ones((2, 2), dtype=dtype)
         ro = b.copy()
@@ -446,3 +451,157 @@ class FrameTables:
                 start = end
             first += n
         return out
+
+
+@numba.njit(cache=True, nogil=True)
+def write_members(new, old, fresh, layout, scales, counts_at, names, name_ends, cnew, cold,
+                  cfresh, buf, ints):  # pragma: no cover (compiled: tests call FrameMembers)
+    """A frame's members for its whole tables, as ``app.encoder.FrameEncoder.encode`` writes
+    them, comma-separated in order: the float tables (``new`` against the client's ``old``,
+    ``layout`` their rows, columns and 2-D-ness, as write_frame takes them) with the int table
+    ``cnew`` (the visits, against ``cold`` unless ``cfresh``) before float table ``counts_at``
+    (-1: none), each ``"name":[..]``, ``"dname":[..]`` of its changed rows, or nothing where
+    none changed (names: ``names`` up to each of ``name_ends``, the int table's last). The
+    length written into ``buf`` (``ints`` is scratch), -1 if a number cannot be written so
+    (see _number), -2 if a 1-D table's few changed rows are to go as ``dname`` (Python rounds
+    those: FrameEncoder._numbers)."""
+    t_count = layout.shape[1]
+    rows, cols, rowed = layout[0], layout[1], layout[2] != 0
+    lines = 0
+    for t in range(t_count):
+        lines += rows[t]
+    modes, ends = ints[:t_count], ints[t_count:2 * t_count]
+    moved, cmoved = ints[2 * t_count:2 * t_count + lines], ints[2 * t_count + lines:]
+    half = buf.shape[0] // 2  # the tables' text first in the upper half, then moved down
+    scale, limit = scales[0], scales[1]
+    precision = np.int64(scales[2])
+    q = max(precision, 1)
+    used = write_frame(new, old, fresh, rows, cols, rowed, scale, precision, q, limit,
+                       buf[half:], modes, ends, moved)
+    if used < 0:
+        return -1
+    for t in range(t_count):
+        if modes[t] == 3:
+            return -2
+    cmode, clen = 0, 0
+    if counts_at >= 0:
+        cmode, clen = write_counts(cold, cnew, cfresh, buf[half + used:], cmoved)
+    pos, start = 0, 0
+    for k in range(t_count + 1):
+        if k == counts_at and cmode:
+            if pos:
+                buf[pos] = 44
+                pos += 1
+            pos = _name(buf, pos, names, name_ends, t_count, cmode == 1)
+            for j in range(clen):
+                buf[pos + j] = buf[half + used + j]
+            pos += clen
+        if k == t_count:
+            break
+        if modes[k] == 0:
+            continue
+        if pos:
+            buf[pos] = 44
+            pos += 1
+        pos = _name(buf, pos, names, name_ends, k, modes[k] == 1)
+        buf[pos] = 91  # [
+        pos += 1
+        for j in range(start, ends[k]):
+            buf[pos] = buf[half + j]
+            pos += 1
+        buf[pos] = 93  # ]
+        pos += 1
+        start = ends[k]
+    return pos
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _name(buf, pos, names, name_ends, k, changed):  # pragma: no cover (compiled)
+    """``"name":`` (``"dname":`` if ``changed``) of member ``k`` into ``buf`` at ``pos``."""
+    buf[pos] = 34  # "
+    pos += 1
+    if changed:
+        buf[pos] = 100  # d
+        pos += 1
+    for j in range(name_ends[k - 1] if k else 0, name_ends[k]):
+        buf[pos] = names[j]
+        pos += 1
+    buf[pos], buf[pos + 1] = 34, 58  # ":
+    return pos + 2
+
+
+class FrameMembers:
+    """The members of a frame's whole tables (its float tables and, among them, the visits)
+    for one encoder (one stream, one call at a time), written by one compiled call
+    (write_members): the text ``app.encoder.FrameEncoder`` makes of them with FrameTables and
+    counts_frame, for a paced stream's frames at a fraction of the calls. As FrameTables it
+    keeps its scratch and the flat copy of the float tables it wrote, for the next call."""
+
+    def __init__(self) -> None:
+        self._plan: tuple | None = None  # (key, layout, names, ends, scales, buf, ints)
+        self._sent: tuple | None = None  # (the tables last written, their flat copy, shapes)
+
+    def __call__(self, tables: list[np.ndarray], olds: list[np.ndarray | None],
+                 names: tuple[str, ...], counts: np.ndarray | None,
+                 counts_old: np.ndarray | None, counts_at: int, precision: int,
+                 heads: int = 10_000) -> bytes | None:
+        """The members' text (empty if none changed), or None where write_members cannot
+        write it (then FrameEncoder's own path does). ``names``: the float tables' then the
+        visits'; ``counts_at``: where the visits go among the float tables (-1: none)."""
+        shapes = tuple([t.shape for t in tables])
+        key = (shapes, names, precision, counts_at, None if counts is None else counts.shape)
+        plan = self._plan
+        if plan is None or plan[0] != key:
+            plan = self._plan = self._new_plan(key, precision, heads)
+        _, layout, name_bytes, name_ends, scales, buf, ints, fresh_none = plan
+        # Every array write_members takes is its own, C-ordered and writable: one compiled
+        # signature (read-only ones, a snapshot's, would each make another).
+        new = np.concatenate(tables, axis=None, dtype=np.float64)
+        sent = self._sent
+        if (sent is not None and sent[2] == shapes
+                and all(map(operator.is_, olds, sent[0]))):
+            old, fresh = sent[1], fresh_none  # what the client has: the last call's copy
+        elif all(o is not None and o.shape == t.shape for o, t in zip(olds, tables,
+                                                                       strict=True)):
+            old, fresh = np.concatenate(olds, axis=None, dtype=np.float64), fresh_none
+        else:  # the client has nothing of some: those go whole
+            fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
+                                                                                 strict=True)])
+            old = np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
+                olds, tables, fresh.tolist(), strict=True)], dtype=np.float64)
+        if counts is None:
+            cnew = cold = _NO_COUNTS
+            cfresh = True
+        else:
+            cnew = np.array(counts, dtype=np.int64)
+            cfresh = counts_old is None or counts_old.shape != cnew.shape
+            cold = cnew if cfresh else np.array(counts_old, dtype=np.int64)
+        used = write_members(new, old, fresh, layout, scales, counts_at, name_bytes,
+                             name_ends, cnew, cold, cfresh, buf, ints)
+        # Kept for the next call only if nothing can write into these tables meanwhile (a
+        # snapshot's read-only arrays; ``new`` is this call's own copy of them).
+        self._sent = ((tuple(tables), new, shapes) if used >= 0 and not any(
+            t.flags.writeable for t in tables) else None)
+        return buf[:used].tobytes() if used >= 0 else None
+
+    @staticmethod
+    def _new_plan(key: tuple, precision: int, heads: int) -> tuple:
+        shapes, names, _, counts_at, counts_shape = key
+        rows, cols, rowed, size, lines, fresh_none = _LAYOUTS.get(shapes) or _layout(shapes)
+        layout = np.array([rows, cols, rowed.astype(np.int64)], dtype=np.int64)
+        encoded = [n.encode() for n in names]
+        name_bytes = np.frombuffer(b"".join(encoded), dtype=np.uint8)
+        name_ends = np.cumsum([len(n) for n in encoded]).astype(np.int64)
+        q = max(precision, 1)
+        scales = np.array([10.0 ** precision, float(heads * 10 ** q), precision])
+        n, m = counts_shape if counts_shape is not None else (0, 0)
+        # the members' names and brackets, the rows' indices, then the tables' text (twice:
+        # written in the upper half, moved down)
+        text = size * (8 + q) + 27 * lines + 8 + n * (21 * m + 26) + 2
+        room = text + sum(len(e) + 6 for e in encoded) + 8
+        buf = np.empty(2 * room, dtype=np.uint8)
+        ints = np.empty(2 * len(shapes) + lines + n, dtype=np.int64)
+        return key, layout, name_bytes, name_ends, scales, buf, ints, fresh_none
+
+
+_NO_COUNTS = np.zeros((0, 0), dtype=np.int64)

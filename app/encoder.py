@@ -74,6 +74,7 @@ def _ints(xs: Any) -> str:
 # the shortest-repr search for each float.
 FAST_DECIMALS = 4
 HEADS = 10_000
+FAST_MISSES = 3  # a stream's frames _fast_members could not write before it stops trying
 _HEAD = np.array([s for i in range(HEADS) for s in (str(i), f"-{i}")], dtype=object)
 _FRAC: dict[int, np.ndarray] = {}
 
@@ -341,6 +342,12 @@ class FrameEncoder:
         self.overlay_fields = frozenset(("_visits", "visits_rows", "_td_error",
                                          "td_error_rows", "_greedy"))
         self._frame_tables = None  # digits.FrameTables, once a frame has whole tables
+        self._frame_members = None  # digits.FrameMembers, once a frame goes by _fast_members
+        # Whether _fast_members may write a frame's tables: where the compiled writer is
+        # loaded, until it has failed FAST_MISSES frames of this stream (tables it leaves
+        # to the path of _members: a frame then costs both).
+        self._fast = digits is not None and precision <= FAST_DECIMALS
+        self._misses = 0
 
     def num(self, x: Any) -> Any:
         if x is None or isinstance(x, bool | int | str):
@@ -394,10 +401,42 @@ class FrameEncoder:
             parts.append('"updated":' + _ints(snap.updated))
         if snap.terms is not None:
             parts.append('"tr":' + dumps(self.obj(dict(snap.terms))))
+        overlay = not self.overlay_fields.isdisjoint(d)
+        fast = self._fast_members(snap, overlay) if self._fast else None
+        if fast is not None:
+            if fast:
+                parts.append(fast)
+        else:
+            self._members(snap, overlay, parts)
+        if snap.metrics:  # written here, as ``dumps`` writes it (its call costs more)
+            keys, num = _KEYS, self.num
+            items = []
+            for k, v in snap.metrics.items():
+                key = keys.get(k)
+                if key is None:
+                    key = _string(k) + ":"
+                    if len(keys) < 1024:  # (the algorithms' metrics' names: a few dozen)
+                        keys[k] = key
+                items.append(key + _scalar(self.significant(v) if k in SIGNIFICANT
+                                           else num(v)))
+            parts.append('"m":{' + ",".join(items) + "}")
+        tail: dict[str, Any] = {}
+        if snap.arms is not None:
+            tail["arms"] = self.obj(dict(snap.arms))
+        if snap.status:
+            tail["status"] = snap.status
+        if snap.results:  # the run's extra result fields, for a view that draws them
+            tail["results"] = self.obj(dict(snap.results))
+        text = ",".join(parts)
+        return (text + ("," + dumps(tail)[1:] if tail else "}")).encode()
+
+    def _members(self, snap: Snapshot, overlay: bool, parts: list[str]) -> None:
+        """The members of the snapshot's tables (V, pi, Q, the overlays'), in order, onto
+        ``parts``: each whole, its changed rows, or nothing where the client has it."""
         members: dict[Table, str] = {}
         whole: list[tuple[Table, np.ndarray]] = []
         tables = self.tables
-        if not self.overlay_fields.isdisjoint(snap.__dict__):  # it has an overlay
+        if overlay:
             counts = snap.visits
             if counts is not None:
                 self.visits.whole(members, np.asarray(counts))
@@ -420,27 +459,56 @@ class FrameEncoder:
             self._whole(members, whole)
         if members:
             parts += [members[t] for t in self.order if t in members]
-        if snap.metrics:  # written here, as ``dumps`` writes it (its call costs more)
-            keys, num = _KEYS, self.num
-            items = []
-            for k, v in snap.metrics.items():
-                key = keys.get(k)
-                if key is None:
-                    key = _string(k) + ":"
-                    if len(keys) < 1024:  # (the algorithms' metrics' names: a few dozen)
-                        keys[k] = key
-                items.append(key + _scalar(self.significant(v) if k in SIGNIFICANT
-                                           else num(v)))
-            parts.append('"m":{' + ",".join(items) + "}")
-        tail: dict[str, Any] = {}
-        if snap.arms is not None:
-            tail["arms"] = self.obj(dict(snap.arms))
-        if snap.status:
-            tail["status"] = snap.status
-        if snap.results:  # the run's extra result fields, for a view that draws them
-            tail["results"] = self.obj(dict(snap.results))
-        text = ",".join(parts)
-        return (text + ("," + dumps(tail)[1:] if tail else "}")).encode()
+
+    def _fast_members(self, snap: Snapshot, overlay: bool) -> str | None:
+        """What ``_members`` writes (comma-separated), from one compiled call
+        (digits.FrameMembers) where every table the snapshot has is whole (a float table
+        of 1 or 2 dimensions, the visits 2-D) and none is 1-D with few changed rows (those
+        ``_numbers`` rounds as Python does); else None, having changed nothing."""
+        if not digits.ready():
+            return None
+        picked: list[Table] = []
+        arrays: list[np.ndarray] = []
+        counts, counts_at = None, -1
+        if overlay:
+            counts = snap.visits
+            if counts is not None:
+                counts = np.asarray(counts)
+                if counts.ndim != 2 or not counts.size:
+                    return None
+            elif snap.visits_rows:
+                return None
+        for i, (table, attr, rows) in enumerate(self.tables + self.overlays if overlay
+                                                else self.tables):
+            if i == 3 and counts is not None:  # the visits go after V, pi and Q
+                counts_at = len(picked)
+            a = getattr(snap, attr)
+            if a is None:
+                if rows and getattr(snap, rows):
+                    return None
+                continue
+            a = np.asarray(a, dtype=np.float64)
+            if a.ndim not in (1, 2) or not a.size:
+                return None
+            picked.append(table)
+            arrays.append(a)
+        if not picked:
+            return None
+        if self._frame_members is None:
+            self._frame_members = digits.FrameMembers()
+        names = tuple([t.name for t in picked]) + (self.visits.name,)
+        text = self._frame_members(arrays, [t.a for t in picked], names, counts,
+                                   self.visits.a if counts is not None else None, counts_at,
+                                   self.precision, HEADS)
+        if text is None:
+            self._misses += 1
+            self._fast = self._misses < FAST_MISSES
+            return None
+        for t, a in zip(picked, arrays, strict=True):
+            t.a = a
+        if counts is not None:
+            self.visits.a = counts
+        return text.decode()
 
     def _rows_of_v(self, d: dict, fid: int) -> bytes:
         """``encode`` of a snapshot that only changes rows of V (a state's backup, made by

@@ -433,3 +433,73 @@ def test_the_compiled_counts_are_the_template_path_s(monkeypatch):
         assert members[0] == members[1], trial
         kinds.add(None if members[0] is None else members[0][1])
     assert kinds == {None, "d", "v"}  # unchanged, changed rows and whole tables all met
+
+
+def test_a_frame_s_members_from_one_compiled_call_are_the_encoder_s_own(monkeypatch):
+    """Frame after frame of whole tables (V, pi, Q, the visits, the TD errors and the greedy
+    choice, any of them missing), with few, many, all or no rows changing, a table's shape
+    changing, read-only arrays or writable ones, the same arrays again, NaN, inf and huge
+    numbers, partial updates between (rows of V or the visits): every frame through
+    digits.FrameMembers (FrameEncoder._fast_members) is the bytes of the encoder's own path
+    (FrameTables and counts_frame), and many go by the compiled call."""
+    from app import encoder
+
+    if encoder.digits is None:
+        pytest.skip("numba is not installed")
+    encoder.digits.warm()
+    calls = []
+    real = encoder.digits.FrameMembers.__call__
+
+    def counted(self, *args, **kwargs):
+        text = real(self, *args, **kwargs)
+        calls.append(text is not None)
+        return text
+
+    monkeypatch.setattr(encoder.digits.FrameMembers, "__call__", counted)
+    for trial in range(120):
+        frames, precision = [], trial % 5
+        for fast in (True, False):  # each pass its own arrays (rows write into writable ones)
+            enc = FrameEncoder(precision)
+            enc._fast = fast
+            frames.append([enc.encode(snap, i) for i, snap in enumerate(_frames(trial), 1)])
+        assert frames[0] == frames[1], trial
+    assert sum(calls) > 0.4 * len(calls)  # many frames went through the compiled call
+    assert not all(calls)  # and some fell back (a 1-D table's few rows, a NaN)
+
+
+def _frames(seed: int) -> list:
+    """Snapshots of random whole tables frame after frame (see the test below)."""
+    from rl_core.core.snapshot import Snapshot
+
+    rng = np.random.default_rng(seed)
+    names = ("v", "pi", "q", "td_error", "greedy")
+    n = int(rng.integers(1, 50))
+    shapes = {"v": (n,), "pi": (n, 4), "q": (n, 4), "td_error": (n, 4), "greedy": (n,)}
+    present = {k for k in names if rng.random() < 0.7}
+    with_visits = rng.random() < 0.7
+    current = {k: np.round(rng.standard_normal(shapes[k]), 3) for k in names}
+    visits = rng.integers(0, 50, (n, 4))
+    snaps = []
+    for _ in range(10):
+        if rng.random() < 0.15:  # a partial update between whole frames
+            s = int(rng.integers(0, min(n, current["v"].shape[0])))
+            snaps.append(Snapshot("step", 1, "x", v_rows={s: float(rng.integers(9))},
+                                  visits_rows={s: [1, 2, 3, 4]} if with_visits else {}))
+            continue
+        fraction = rng.choice([0.0, 0.05, 0.2, 0.3, 1.0])
+        for k in names:
+            a = current[k] = current[k].copy()
+            a[rng.random(a.shape[0]) < fraction] += 0.25
+            if rng.random() < 0.05:
+                a.reshape(-1)[0] = rng.choice([np.nan, np.inf, 1e15, -0.0])
+        if rng.random() < 0.05:  # another shape
+            current["v"] = np.round(rng.standard_normal(int(rng.integers(1, 50))), 3)
+        visits = visits + (rng.random((n, 4)) < fraction)
+        fields = {k: current[k] for k in present}
+        if with_visits:
+            fields["visits"] = visits
+        if rng.random() < 0.7:
+            for a in fields.values():
+                a.setflags(write=False)
+        snaps.append(Snapshot("episode", 1, "x", metrics={"r": 1.0}, **fields))
+    return snaps
