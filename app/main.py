@@ -45,17 +45,29 @@ def warm_up() -> threading.Thread:
     return settling
 
 
+YOUNG_OBJECTS = 10_000  # the collector's first threshold (settle)
+
+
 def settle(warming: list[threading.Thread]) -> None:
     """After the warm-up's threads: the objects alive then (the modules, numpy's, numba's and
     the kernels', the catalogue: 176,000 that the collector tracks) out of its way for good
     (``gc.freeze``). A full collection walks every object it tracks, with the interpreter
     held: under a class of 150 paced students on one worker it came once, 139 ms in which
     every stream of the worker stalled; frozen, it walks only what came since (the runs' and
-    requests' own objects): 27 ms."""
+    requests' own objects): 27 ms.
+
+    And the youngest generation is collected after YOUNG_OBJECTS more objects than died,
+    not Python's 700: the streams hold their frames a while (each frame's snapshot, its chunk
+    in the stream's buffer, its recording), and at 700 a worker with 150 paced students made
+    116 young collections a class, each walking what the streams held then and promoting it,
+    then 11 of the middle generation and a full one (100 ms in all, gc callbacks). Measured
+    A/B in one server (300 paced students on two workers, the two thresholds alternated by
+    class, five classes each, twice): 18.0 -> 17.0 and 20.0 -> 18.8 ms of CPU a student."""
     for thread in warming:
         thread.join()
     gc.collect()
     gc.freeze()
+    gc.set_threshold(YOUNG_OBJECTS, *gc.get_threshold()[1:])
 
 
 async def first_request(asgi) -> None:

@@ -146,7 +146,7 @@ def test_settle_freezes_what_is_alive_once_the_warm_up_threads_are_done():
     import threading
     import time
 
-    from app.main import settle
+    from app.main import YOUNG_OBJECTS, settle
 
     loaded: list = []
 
@@ -157,10 +157,14 @@ def test_settle_freezes_what_is_alive_once_the_warm_up_threads_are_done():
     thread = threading.Thread(target=loading)
     thread.start()
     gc.unfreeze()
+    thresholds = gc.get_threshold()
     try:
         settle([thread])
         assert not thread.is_alive()
         assert gc.get_freeze_count() > 1000
         assert not any(o is loaded for o in gc.get_objects())  # frozen with the rest
+        # and the young generation collected less often (a paced class's frames live a while)
+        assert gc.get_threshold() == (YOUNG_OBJECTS, *thresholds[1:])
     finally:
         gc.unfreeze()
+        gc.set_threshold(*thresholds)
