@@ -538,7 +538,7 @@ class FrameMembers:
     keeps its scratch and the flat copy of the float tables it wrote, for the next call."""
 
     def __init__(self) -> None:
-        self._plan: tuple | None = None  # (key, layout, names, ends, scales, buf, ints)
+        self._plan: tuple | None = None  # (key, layout, names, ends, scales, buf, ints, fresh)
         self._sent: tuple | None = None  # (the tables last written, their flat copy, shapes)
 
     def __call__(self, tables: list[np.ndarray], olds: list[np.ndarray | None],
