@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import zlib
 
+from app.serving import WRITE
+
 COMPRESSIBLE = ("text/", "application/json", "application/x-ndjson", "application/problem+json")
 MIN_SIZE = 256  # a whole body shorter than this goes as it is: gzip's 18 bytes outweigh it
 LEVEL = 6
@@ -60,6 +62,25 @@ def _with_vary(headers: list[tuple[bytes, bytes]]) -> list[tuple[bytes, bytes]]:
                 return headers
             return [*headers[:i], (name, value + b", Accept-Encoding"), *headers[i + 1:]]
     return [*headers, (b"vary", b"Accept-Encoding")]
+
+
+class CompressedWriter:
+    """The server's BodyWriter (app.serving) for a compressed stream: each part goes through
+    the stream's compressor (sync-flushed, as Gzip does it), in order with the parts Gzip
+    compresses."""
+
+    __slots__ = ("writer", "compressor")
+
+    def __init__(self, writer, compressor) -> None:
+        self.writer, self.compressor = writer, compressor
+
+    def ready(self) -> bool:
+        return self.writer.ready()
+
+    def write(self, body: bytes) -> None:
+        if body:
+            self.writer.write(self.compressor.compress(body)
+                              + self.compressor.flush(zlib.Z_SYNC_FLUSH))
 
 
 class Gzip:
@@ -117,6 +138,9 @@ class Gzip:
                                                                str(len(data)).encode())]})
                     return await send({"type": kind, "body": data, "more_body": False})
                 await send({**head, "headers": headers})
+                writer = scope.get("extensions", {}).get(WRITE)
+                if writer is not None:  # a body part written at once: compressed here first
+                    scope["extensions"][WRITE] = CompressedWriter(writer, compressor)
             if more and not body:
                 return await send(message)
             data = compressor.compress(body) + compressor.flush(

@@ -14,7 +14,7 @@ from app.compression import accepts_gzip
 from app.encoder import dumps
 from app.recordings import GZIP_HEADERS, recordings
 from app.runner import Run, RunTimeout
-from app.scheduling import Frame, Frames
+from app.scheduling import Frame, Frames, Outlet
 from app.stalls import RunStream
 
 RETRY_MS = 3000
@@ -43,12 +43,14 @@ def meta_event(run: Run) -> bytes:
     return format_sse_event(event="meta", data_str=run.meta_json(), retry=RETRY_MS)
 
 
-async def sse_events(run: Run, after: int) -> AsyncIterator[bytes]:
-    """``meta``, ``frame``s (one computed chunk per write), ``done`` or ``error``."""
+async def sse_events(run: Run, after: int, outlet: Outlet | None = None
+                     ) -> AsyncIterator[bytes]:
+    """``meta``, ``frame``s (one computed chunk per write; a paced stream's through
+    ``outlet`` where it takes them), ``done`` or ``error``."""
     yield meta_event(run)
     try:
         frames = Frames(run, after)
-        async for chunk in frames.chunks():
+        async for chunk in frames.chunks(outlet):
             yield KEEPALIVE if chunk is None else sse_frames(chunk)
         yield sse_event("done", frames.summary())
     except RunTimeout as e:
@@ -90,9 +92,11 @@ async def replayed_gzipped(run: Run, after: int, accept_encoding: str) -> Respon
 
 
 def event_stream(run: Run, after: int) -> RunStream:
-    return RunStream(sse_events(run, after), stall_seconds=run.settings.stall_seconds,
+    outlet = Outlet(sse_frames)
+    return RunStream(sse_events(run, after, outlet), stall_seconds=run.settings.stall_seconds,
                      media_type="text/event-stream",
-                     headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+                     headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+                     outlet=outlet)
 
 
 def ndjson_stream(run: Run) -> RunStream:

@@ -61,6 +61,7 @@ import anyio
 from app.recording import Recording
 from app.recordings import record_result, recordings
 from app.runner import Run, RunTimeout
+from app.serving import WRITE
 
 CHUNK_SECONDS = 0.02  # compute at most this long off the loop before handing frames over
 CHUNK_FRAMES = 512
@@ -373,10 +374,34 @@ def _settle(future: asyncio.Future, ok: bool, result: Any) -> None:
 paced_compute = PacedCompute()
 
 
+class Outlet:
+    """Where a paced stream's frames go once due, without coming back up its generators: the
+    response's body writer (``extensions[app.serving.WRITE]``, the server's or Gzip's, bound
+    by the response, app.stalls.RunStream) takes each chunk at once as ``render`` writes it,
+    while the server would write it so itself (``write`` says whether it did). A paced frame
+    otherwise went up three generators, the response's loop and seven ASGI senders (the
+    app's, the middleware's, the server's), none of which changes a body part; where the
+    writer is not there (another server, a test client) or not ready (the client's socket
+    full, the response not begun), the chunk goes that way, in order with the others."""
+
+    __slots__ = ("render", "scope")
+
+    def __init__(self, render: Callable[[list[Frame]], bytes]):
+        self.render = render
+        self.scope: dict | None = None  # the response's, once it is sent
+
+    def write(self, chunk: list[Frame]) -> bool:
+        writer = self.scope.get("extensions", {}).get(WRITE) if self.scope else None
+        if writer is None or not writer.ready():
+            return False
+        writer.write(self.render(chunk))
+        return True
+
+
 async def _ahead(frames: Iterator[Frame], delay: float,
                  computed: Callable[[list[Frame]], None], on_loop: bool = True,
-                 first_cost: Callable[[float], None] | None = None
-                 ) -> AsyncIterator[list[Frame] | None]:
+                 first_cost: Callable[[float], None] | None = None,
+                 outlet: Outlet | None = None) -> AsyncIterator[list[Frame] | None]:
     """A paced stream's frames on its schedule (one per ``delay`` seconds from the first, which goes
     out as soon as it is computed; a frame late for it goes with the others already due, in one
     chunk), computed in deadline order on the loop (``on_loop``, while its frames take at most
@@ -385,7 +410,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
     alone), up to AHEAD_BYTES and AHEAD_SECONDS ahead. ``computed`` sees each chunk as it is made
     (the recording), ``first_cost`` the seconds a frame of the first job took. ``None`` comes
     instead of a frame while nothing was sent for KEEPALIVE_SECONDS. An error (a limit reached)
-    comes after the frames made before it."""
+    comes after the frames made before it. Chunks that ``outlet`` takes are not yielded."""
     take = _taker(frames)
     loop = asyncio.get_running_loop()
     buffer: deque[Frame] = deque()
@@ -491,7 +516,8 @@ async def _ahead(frames: Iterator[Frame], delay: float,
             sent += len(due)
             if job is None and room():
                 submit()
-            yield due
+            if outlet is None or not outlet.write(due):
+                yield due
         if failed is not None:
             raise failed
     finally:
@@ -512,7 +538,9 @@ class Frames:
         self.query = run.spec.query()
         self.recording: Recording | None = recordings.get(run.settings, ("frames", self.query))
 
-    async def chunks(self) -> AsyncIterator[list[Frame] | None]:
+    async def chunks(self, outlet: Outlet | None = None) -> AsyncIterator[list[Frame] | None]:
+        """The chunks (``None``: a keep-alive), those of a paced stream that ``outlet`` takes
+        written there instead."""
         run = self.run
         delay = run.spec["delay_ms"] / 1000
         # A paced run computes at its pace: nobody waits for it, and it waits for nobody
@@ -521,7 +549,7 @@ class Frames:
             self.recording = await recordings.find(run.settings, ("frames", self.query),
                                                    ("frames",), wait=not delay)
         if self.recording is not None:
-            async for chunk in paced(self._replay(), delay):
+            async for chunk in paced(self._replay(), delay, outlet):
                 yield chunk
             return
         kept: list[bytes] | None = [] if self.after == 0 else None
@@ -551,7 +579,7 @@ class Frames:
                     async for chunk in _ahead(
                             run.frames(self.after), delay, record,
                             on_loop=not self.after and first_costs.light(kind),
-                            first_cost=partial(first_costs.note, kind)):
+                            first_cost=partial(first_costs.note, kind), outlet=outlet):
                         yield chunk
                 else:
                     async for chunk in computed_chunks(run.frames(self.after)):
@@ -578,10 +606,11 @@ class Frames:
         return self.run.summary()
 
 
-async def paced(chunks: AsyncIterator[list[Frame] | None], delay: float
-                ) -> AsyncIterator[list[Frame] | None]:
+async def paced(chunks: AsyncIterator[list[Frame] | None], delay: float,
+                outlet: Outlet | None = None) -> AsyncIterator[list[Frame] | None]:
     """Chunks as they come, or one frame per ``delay`` seconds on a fixed schedule (waiting
-    for the schedule, not for a fixed pause, so slow frames do not add up to drift)."""
+    for the schedule, not for a fixed pause, so slow frames do not add up to drift); those
+    ``outlet`` takes are not yielded."""
     if not delay:
         async for chunk in chunks:
             yield chunk
@@ -599,4 +628,5 @@ async def paced(chunks: AsyncIterator[list[Frame] | None], delay: float
             if wait > 0:
                 await asyncio.sleep(wait)
             n += 1
-            yield [frame]
+            if outlet is None or not outlet.write([frame]):
+                yield [frame]

@@ -42,10 +42,31 @@ except ImportError:  # pragma: no cover (another h11: every message goes through
 HEADER_SECONDS = 10.0
 NOTSENT_BYTES = 64 * 1024
 SOCKET = "rl_classroom.socket"  # the scope's extension holding the connection's socket
+WRITE = "rl_classroom.write"  # the scope's extension writing a body part at once (BodyWriter)
 # A worker's count of the connections it has closed, shared with the command that hands them
 # out: (the shared array, this worker's index in it); None with one worker.
 closed: tuple | None = None
 TCP_NOTSENT_LOWAT = getattr(socket, "TCP_NOTSENT_LOWAT", 25)  # Linux's number (3.12 and later)
+
+
+class BodyWriter:
+    """The scope's ``extensions[WRITE]``: a chunked response's next body part written at once
+    by its producer (``write``), where ``ready`` says the server would write it so itself:
+    the response begun and not ended, its connection open and not paused, no HEAD. A paced
+    stream's frames go this way (app.scheduling.Outlet), rather than each through the app's
+    ASGI senders, the middleware's and this cycle's ``send``, which they leave unchanged."""
+
+    __slots__ = ("cycle",)
+
+    def __init__(self, cycle: ChunkedCycle):
+        self.cycle = cycle
+
+    def ready(self) -> bool:
+        return self.cycle.writes_now()
+
+    def write(self, body: bytes) -> None:
+        if body:  # (a zero-size chunk would end the body)
+            self.cycle.transport.write(b"%x\r\n%b\r\n" % (len(body), body))
 
 
 class ChunkedCycle(RequestResponseCycle):
@@ -54,12 +75,16 @@ class ChunkedCycle(RequestResponseCycle):
     (and nothing for an empty part, as h11: a zero-size chunk would end the body). The
     start, the last part and anything else go through h11 as before."""
 
+    def writes_now(self) -> bool:
+        """Whether a body part (not the last) is written as its chunk directly: h11 sends a
+        body only between the response's start and its end (SEND_BODY), chunked."""
+        return (self.conn.our_state is h11.SEND_BODY and not self.disconnected
+                and not self.flow.write_paused and self.scope["method"] != "HEAD"
+                and type(getattr(self.conn, "_writer", None)) is ChunkedWriter)
+
     async def send(self, message) -> None:
-        # (h11 sends a body only between the response's start and its end: SEND_BODY)
-        if (message.get("more_body") and self.conn.our_state is h11.SEND_BODY
-                and not self.disconnected and not self.flow.write_paused
-                and message["type"] == "http.response.body" and self.scope["method"] != "HEAD"
-                and type(getattr(self.conn, "_writer", None)) is ChunkedWriter):
+        if (message.get("more_body") and message["type"] == "http.response.body"
+                and self.writes_now()):
             body = message.get("body", b"")
             if body:
                 self.transport.write(b"%x\r\n%b\r\n" % (len(body), body))
@@ -102,6 +127,8 @@ class HeaderTimeoutH11Protocol(H11Protocol):
                 self.cycle.__class__ = ChunkedCycle
             extensions = self.cycle.scope.setdefault("extensions", {})
             extensions.setdefault(SOCKET, self.transport.get_extra_info("socket"))
+            if type(self.cycle) is ChunkedCycle:
+                extensions.setdefault(WRITE, BodyWriter(self.cycle))
 
     def on_response_complete(self) -> None:
         super().on_response_complete()

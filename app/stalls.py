@@ -63,12 +63,15 @@ class RunStream(StreamingResponse):
     """
 
     def __init__(self, content: AsyncIterator[bytes], *, stall_seconds: float,
-                 media_type: str, headers: dict[str, str] | None = None):
+                 media_type: str, headers: dict[str, str] | None = None, outlet=None):
         super().__init__(content, media_type=media_type, headers=headers)
         self.stall_seconds = stall_seconds
+        self.outlet = outlet  # app.scheduling.Outlet: its frames written at once, in this scope
 
     async def __call__(self, scope, receive, send) -> None:
         self.socket = scope.get("extensions", {}).get(SOCKET)
+        if self.outlet is not None:
+            self.outlet.scope = scope
         await super().__call__(scope, receive, send)
 
     async def stream_response(self, send) -> None:

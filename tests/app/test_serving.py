@@ -107,6 +107,50 @@ def test_a_stream_s_chunks_written_directly_are_what_h11_writes_and_the_connecti
             assert body.rsplit(b"event: done", 1)[0] == expected.rsplit(b"event: done", 1)[0]
 
 
+@pytest.mark.parametrize("encoding", ["identity", "gzip"])
+def test_a_paced_stream_s_frames_written_at_once_are_the_stream_s_own(server, monkeypatch,
+                                                                      encoding):
+    # A paced stream's frames go to the server's body writer at once (app.scheduling.Outlet,
+    # serving.BodyWriter, compression.CompressedWriter where it is gzipped), not up the
+    # generators and the ASGI senders: the same bytes as the stream the app sends its own
+    # way (a test client has no such writer), computed and then replayed from its
+    # recording, in strict chunked coding, and the connection goes on to its next request.
+    import zlib
+
+    from fastapi.testclient import TestClient
+
+    from app import scheduling
+
+    taken = []
+    real = scheduling.Outlet.write
+
+    def write(self, chunk):
+        done = real(self, chunk)
+        taken.append(done)
+        return done
+
+    monkeypatch.setattr(scheduling.Outlet, "write", write)
+    path = ("/api/runs/stream?env=gridworld&preset=cliff&algorithm=sarsa&episodes=12"
+            f"&delay_ms=5&seed={11 if encoding == 'gzip' else 12}")
+    with TestClient(app) as client:
+        expected = client.get(path, headers={"Accept-Encoding": "identity"}).content
+    assert not any(taken)  # (no writer there: every chunk went the stream's own way)
+    taken.clear()
+    with socket.create_connection(("127.0.0.1", server)) as sock:
+        sock.settimeout(10)
+        for _ in range(2):  # computed, then replayed
+            sock.sendall(f"GET {path} HTTP/1.1\r\nHost: x\r\n"
+                         f"Accept-Encoding: {encoding}\r\n\r\n".encode())
+            head, body = read_chunked(sock)
+            assert head.startswith(b"HTTP/1.1 200")
+            if encoding == "gzip":
+                assert b"content-encoding: gzip" in head.lower()
+                body = zlib.decompressobj(16 + zlib.MAX_WBITS).decompress(body)
+            assert body.count(b"event: frame") == 12
+            assert body.rsplit(b"event: done", 1)[0] == expected.rsplit(b"event: done", 1)[0]
+    assert taken.count(True) >= 20  # most of both streams' frames went at once
+
+
 def test_the_warm_up_request_is_answered_and_leaves_no_trace():
     # At start-up the app asks itself for a stream with a parameter out of range
     # (app.main.first_request), which sets FastAPI's route up: a 422 naming it, answered to
