@@ -424,6 +424,11 @@ async def _ahead(frames: Iterator[Frame], delay: float,
     closed = False
     here = on_loop  # computed on the event loop (LoopCompute), else by paced_compute
     lead = max(1, min(CHUNK_FRAMES, int(LEAD_SECONDS / delay)))  # frames a job computes
+    # With an outlet, the generator waits (parked, in ``wake``) while ``emit`` writes the
+    # frames at their times from loop callbacks: a paced frame then wakes no task and climbs
+    # no generator. ``direct`` is False while a chunk the outlet would not take goes up.
+    parked, direct = False, outlet is not None
+    emitter: asyncio.TimerHandle | asyncio.Handle | None = None
 
     def room() -> bool:
         return (not done and failed is None and held < AHEAD_BYTES
@@ -454,6 +459,62 @@ async def _ahead(frames: Iterator[Frame], delay: float,
         job = (on if here else paced_compute).submit(deadline(), work)
         job.add_done_callback(finished)
 
+    def due(now: float) -> int:
+        """How many of the frames held are due by ``now`` (the first is)."""
+        n = 1
+        while n < len(buffer) and start + (sent + n) * delay <= now:
+            n += 1
+        return n
+
+    def went(chunk: list[Frame]) -> None:
+        """``chunk`` (the first frames held) is sent: the next job, if there is room."""
+        nonlocal held, sent
+        held -= sum(len(js) for _, js in chunk)
+        sent += len(chunk)
+        if job is None and room():
+            submit()
+
+    def rouse() -> None:
+        if waiter is not None and not waiter.done():
+            waiter.set_result(True)
+
+    def arm() -> None:
+        """``emit`` at the next frame's time (now, for the first)."""
+        nonlocal emitter
+        wait = 0.0 if start is None else start + sent * delay - time.perf_counter()
+        emitter = loop.call_later(wait, emit) if wait > 0 else loop.call_soon(emit)
+
+    def emit() -> None:
+        """(While the generator is parked) the frames due, to the outlet; then the next
+        one's time armed, or the generator roused: at the end, or for a chunk the outlet
+        would not take (it goes up, in its turn)."""
+        nonlocal emitter, start, direct
+        emitter = None
+        if closed or not parked:
+            return
+        if not buffer:
+            if done or failed is not None:
+                rouse()
+            return
+        now = time.perf_counter()
+        if start is None:
+            start = now
+        if start + sent * delay > now:
+            arm()
+            return
+        chunk = [buffer[i] for i in range(due(now))]
+        if not outlet.write(chunk):
+            direct = False
+            rouse()
+            return
+        for _ in chunk:
+            buffer.popleft()
+        went(chunk)
+        if buffer:
+            arm()
+        elif done or failed is not None:
+            rouse()
+
     def finished(future: asyncio.Future) -> None:
         nonlocal job, held, done, failed, waiter, here
         job = None
@@ -475,20 +536,32 @@ async def _ahead(frames: Iterator[Frame], delay: float,
         failed = failed or error
         if room():
             submit()
-        if waiter is not None and not waiter.done():
-            waiter.set_result(True)
+        if not (parked and direct):
+            rouse()
+        elif buffer:
+            if emitter is None:
+                arm()
+        elif done or failed is not None:
+            rouse()
 
     async def wake() -> bool:
-        """Wait for the next chunk; False after KEEPALIVE_SECONDS without one."""
-        nonlocal waiter
-        # (in a busy class, a paced stream's every frame: its own timer, 2-3 us more than
-        # the future alone, where asyncio.wait's set, callbacks and timer took 11 us)
-        waiter = loop.create_future()
-        timer = loop.call_later(KEEPALIVE_SECONDS, _settle, waiter, True, False)
-        try:
-            return await waiter
-        finally:
-            timer.cancel()
+        """Wait for the next chunk (parked: while ``emit`` sends what is due); False after
+        KEEPALIVE_SECONDS in which nothing came or went."""
+        nonlocal waiter, parked
+        while True:
+            # (its own timer, 2-3 us more than the future alone, where asyncio.wait's set,
+            # callbacks and timer took 11 us)
+            mark = sent
+            waiter = loop.create_future()
+            timer = loop.call_later(KEEPALIVE_SECONDS, _settle, waiter, True, False)
+            parked = True
+            try:
+                woke = await waiter
+            finally:
+                parked = False
+                timer.cancel()
+            if woke or sent == mark:
+                return woke
 
     try:
         submit()
@@ -501,6 +574,12 @@ async def _ahead(frames: Iterator[Frame], delay: float,
                 if not await wake():  # late: it shows as lag
                     yield None
                 continue
+            if direct:
+                if emitter is None:
+                    arm()
+                if not await wake():
+                    yield None
+                continue
             if start is None:
                 start = time.perf_counter()
             wait = start + sent * delay - time.perf_counter()
@@ -508,22 +587,19 @@ async def _ahead(frames: Iterator[Frame], delay: float,
                 await asyncio.sleep(wait)
             # The frame due now, and with it any others already due (a late stream catches
             # up in one write, not one send per frame, so a busy loop does less, not more).
-            due = [buffer.popleft()]
-            now = time.perf_counter()
-            while buffer and start + (sent + len(due)) * delay <= now:
-                due.append(buffer.popleft())
-            held -= sum(len(js) for _, js in due)
-            sent += len(due)
-            if job is None and room():
-                submit()
-            if outlet is None or not outlet.write(due):
-                yield due
+            chunk = [buffer.popleft() for _ in range(due(time.perf_counter()))]
+            went(chunk)
+            if outlet is None or not outlet.write(chunk):
+                yield chunk
+            direct = outlet is not None  # (the outlet's turn again)
         if failed is not None:
             raise failed
     finally:
         closed = True
         if job is not None:
             job.cancel()  # not yet started: skipped; started: finishes its chunk, unheard
+        if emitter is not None:
+            emitter.cancel()
 
 
 class Frames:

@@ -541,3 +541,115 @@ def test_a_request_gone_before_its_turn_holds_no_one_up(when):
 
     gone = asyncio.run(scenario())
     assert begun == [n for n in ("a", "b", "c") if n != gone]
+
+
+class TakingOutlet:
+    """An outlet (app.scheduling.Outlet's part) that takes every chunk but those ``refuse``
+    names (by their first frame's id), noting each with when it came."""
+
+    def __init__(self, refuse=()):
+        self.refuse, self.took = set(refuse), []
+
+    def write(self, chunk) -> bool:
+        if chunk[0][0] in self.refuse:
+            return False
+        self.took.append((time.perf_counter(), [fid for fid, _ in chunk]))
+        return True
+
+
+def _through(outlet, frames, delay, **kwargs):
+    """``_ahead``'s yields and the outlet's chunks for ``frames``, and when it began."""
+    from app import scheduling
+
+    async def scenario():
+        return [c async for c in scheduling._ahead(frames, delay, lambda c: None,
+                                                     outlet=outlet, **kwargs)]
+
+    t0 = time.perf_counter()
+    return asyncio.run(scenario()), t0
+
+
+def test_a_paced_stream_s_frames_go_to_its_outlet_on_their_schedule_not_up_the_generator():
+    # With an outlet that takes them, the frames go there from the loop's callbacks while
+    # the generator waits: all of them, in order, none yielded, each no earlier than its
+    # time on the schedule (one per delay from the first, which goes as soon as it is made).
+    outlet = TakingOutlet()
+    got, t0 = _through(outlet, ((i, b"{}") for i in range(1, 9)), 0.02)
+    assert got == []
+    assert [fid for _, ids in outlet.took for fid in ids] == list(range(1, 9))
+    first = outlet.took[0][0]
+    assert first - t0 < 0.5
+    sent = 0
+    for when, ids in outlet.took:
+        assert when >= first + sent * 0.02 - 0.002  # never ahead of its time
+        sent += len(ids)
+
+
+def test_chunks_the_outlet_will_not_take_go_up_the_generator_in_their_turn():
+    # (its client's socket full, say): those frames are yielded, the others still go to
+    # the outlet, and every frame goes once, in order.
+    outlet = TakingOutlet(refuse={3, 4, 7})
+    got, _ = _through(outlet, ((i, b"{}") for i in range(1, 10)), 0.01)
+    yielded = [[fid for fid, _ in chunk] for chunk in got]
+    assert {fid for ids in yielded for fid in ids} >= {3, 4, 7}
+    taken = [fid for _, ids in outlet.took for fid in ids]
+    assert sorted(taken + [f for ids in yielded for f in ids]) == list(range(1, 10))
+    assert taken == sorted(taken)
+
+
+def test_a_parked_stream_keeps_its_connection_alive_only_while_nothing_goes(monkeypatch):
+    # Keep-alives while the generator is parked: none while frames go to the outlet more
+    # often than KEEPALIVE_SECONDS, and some while a slow frame is computed (off the loop).
+    from app import scheduling
+
+    monkeypatch.setattr(scheduling, "KEEPALIVE_SECONDS", 0.03)
+    outlet = TakingOutlet()
+    got, _ = _through(outlet, ((i, b"{}") for i in range(1, 21)), 0.005)
+    assert got == [] and len([1 for _, ids in outlet.took for _ in ids]) == 20
+
+    def slow():
+        for i in range(1, 4):
+            time.sleep(0.1)
+            yield i, b"{}"
+
+    outlet = TakingOutlet()
+    got, _ = _through(outlet, slow(), 0.001, on_loop=False)
+    assert got.count(None) >= 3 and all(c is None for c in got)
+    assert [fid for _, ids in outlet.took for fid in ids] == [1, 2, 3]
+
+
+def test_a_limit_reached_after_frames_comes_after_them_through_the_outlet():
+    from app.runner import RunTimeout
+
+    def frames():
+        yield from ((i, b"{}") for i in range(1, 4))
+        raise RunTimeout("the most the server gives one run", "RLC_MAX_SECONDS")
+
+    outlet = TakingOutlet()
+    with pytest.raises(RunTimeout):
+        _through(outlet, frames(), 0.005)
+    assert [fid for _, ids in outlet.took for fid in ids] == [1, 2, 3]
+
+
+def test_a_stream_closed_while_parked_sends_nothing_more():
+    # Its client gone: the generator is closed while its frames wait for their times; no
+    # callback writes one afterwards.
+    from app import scheduling
+
+    outlet = TakingOutlet()
+
+    async def scenario():
+        ahead = scheduling._ahead(((i, b"{}") for i in range(1, 50)), 0.02, lambda c: None,
+                                  outlet=outlet)
+        task = asyncio.ensure_future(ahead.__anext__())
+        await asyncio.sleep(0.07)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        await ahead.aclose()
+        count = len(outlet.took)
+        await asyncio.sleep(0.1)
+        return count
+
+    count = asyncio.run(scenario())
+    assert 2 <= count <= 6 and len(outlet.took) == count
