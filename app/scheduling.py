@@ -390,6 +390,10 @@ class Outlet:
         self.render = render
         self.scope: dict | None = None  # the response's, once it is sent
 
+    def present(self) -> bool:
+        """Whether the response has a writer at all (not ready, perhaps, for now)."""
+        return bool(self.scope) and WRITE in self.scope.get("extensions", {})
+
     def write(self, chunk: list[Frame]) -> bool:
         writer = self.scope.get("extensions", {}).get(WRITE) if self.scope else None
         if writer is None or not writer.ready():
@@ -427,7 +431,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
     # With an outlet, the generator waits (parked, in ``wake``) while ``emit`` writes the
     # frames at their times from loop callbacks: a paced frame then wakes no task and climbs
     # no generator. ``direct`` is False while a chunk the outlet would not take goes up.
-    parked, direct = False, outlet is not None
+    parked, direct = False, outlet is not None and outlet.present()
     emitter: asyncio.TimerHandle | asyncio.Handle | None = None
 
     def room() -> bool:
@@ -591,7 +595,7 @@ async def _ahead(frames: Iterator[Frame], delay: float,
             went(chunk)
             if outlet is None or not outlet.write(chunk):
                 yield chunk
-            direct = outlet is not None  # (the outlet's turn again)
+            direct = outlet is not None and outlet.present()  # (the outlet's turn again)
         if failed is not None:
             raise failed
     finally:

@@ -550,6 +550,9 @@ class TakingOutlet:
     def __init__(self, refuse=()):
         self.refuse, self.took = set(refuse), []
 
+    def present(self) -> bool:
+        return True
+
     def write(self, chunk) -> bool:
         if chunk[0][0] in self.refuse:
             return False
