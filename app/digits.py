@@ -388,6 +388,23 @@ def frame_tables(tables: list[np.ndarray], olds: list[np.ndarray | None], precis
     return FrameTables()(tables, olds, precision, heads)
 
 
+def _had(tables: list[np.ndarray], olds: list[np.ndarray | None], shapes: tuple,
+         sent: tuple | None, none: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the client has of ``tables`` (``olds``), laid end to end in their layout, and
+    which of them it has nothing of (None, or another shape: those go whole; ``none`` where
+    it has something of each). Where ``olds`` are the very tables a writer's last call wrote
+    (``sent``: those and its flat copy of them), that copy."""
+    if shapes == tuple([None if o is None else o.shape for o in olds]):
+        if (sent is not None and len(sent[0]) == len(olds)
+                and all(map(operator.is_, olds, sent[0]))):
+            return sent[1], none  # what the client has, laid end to end at the last call
+        return (np.concatenate(olds, axis=None) if len(olds) > 1 else olds[0].ravel()), none
+    fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
+                                                                         strict=True)])
+    return np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
+        olds, tables, fresh.tolist(), strict=True)]), fresh
+
+
 class FrameTables:
     """:func:`frame_tables` for one encoder (one stream, one call at a time), the same
     results, with what a call makes kept for its next: the scratch arrays of its layout, and
@@ -409,18 +426,7 @@ class FrameTables:
             layout = _layout(shapes)
         rows, cols, rowed, size, lines, fresh = layout
         new = np.concatenate(tables, axis=None) if len(tables) > 1 else tables[0].ravel()
-        sent = self._sent
-        if shapes == tuple([None if o is None else o.shape for o in olds]):
-            if (sent is not None and len(sent[0]) == len(olds)
-                    and all(o is t for o, t in zip(olds, sent[0], strict=True))):
-                old = sent[1]  # what the client has, laid end to end at the last call
-            else:
-                old = np.concatenate(olds, axis=None) if len(olds) > 1 else olds[0].ravel()
-        else:  # the client has nothing of some: those go whole
-            fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
-                                                                                 strict=True)])
-            old = np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
-                olds, tables, fresh.tolist(), strict=True)])
+        old, fresh = _had(tables, olds, shapes, self._sent, fresh)
         q = max(precision, 1)
         scratch = self._scratch
         if scratch is None or scratch[0] is not layout or scratch[1] != precision:
@@ -539,7 +545,7 @@ class FrameMembers:
 
     def __init__(self) -> None:
         self._plan: tuple | None = None  # (key, layout, names, ends, scales, buf, ints, fresh)
-        self._sent: tuple | None = None  # (the tables last written, their flat copy, shapes)
+        self._sent: tuple | None = None  # (the tables last written, their flat copy)
 
     def __call__(self, tables: list[np.ndarray], olds: list[np.ndarray | None],
                  names: tuple[str, ...], counts: np.ndarray | None,
@@ -557,18 +563,8 @@ class FrameMembers:
         # Every array write_members takes is its own, C-ordered and writable: one compiled
         # signature (read-only ones, a snapshot's, would each make another).
         new = np.concatenate(tables, axis=None, dtype=np.float64)
-        sent = self._sent
-        if (sent is not None and sent[2] == shapes
-                and all(map(operator.is_, olds, sent[0]))):
-            old, fresh = sent[1], fresh_none  # what the client has: the last call's copy
-        elif all(o is not None and o.shape == t.shape for o, t in zip(olds, tables,
-                                                                       strict=True)):
-            old, fresh = np.concatenate(olds, axis=None, dtype=np.float64), fresh_none
-        else:  # the client has nothing of some: those go whole
-            fresh = np.array([o is None or o.shape != t.shape for o, t in zip(olds, tables,
-                                                                                 strict=True)])
-            old = np.concatenate([t.ravel() if f else o.ravel() for o, t, f in zip(
-                olds, tables, fresh.tolist(), strict=True)], dtype=np.float64)
+        old, fresh = _had(tables, olds, shapes, self._sent, fresh_none)
+        old = np.require(old, np.float64, ["C", "W"])  # (a table's own view: copied)
         if counts is None:
             cnew = cold = _NO_COUNTS
             cfresh = True
@@ -580,7 +576,7 @@ class FrameMembers:
                              name_ends, cnew, cold, cfresh, buf, ints)
         # Kept for the next call only if nothing can write into these tables meanwhile (a
         # snapshot's read-only arrays; ``new`` is this call's own copy of them).
-        self._sent = ((tuple(tables), new, shapes) if used >= 0 and not any(
+        self._sent = ((tuple(tables), new) if used >= 0 and not any(
             t.flags.writeable for t in tables) else None)
         return buf[:used].tobytes() if used >= 0 else None
 

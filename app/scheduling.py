@@ -695,6 +695,8 @@ async def paced(chunks: AsyncIterator[list[Frame] | None], delay: float,
         async for chunk in chunks:
             yield chunk
         return
+    if outlet is not None and not outlet.present():
+        outlet = None  # (no writer at all: every frame goes up)
     start: float | None = None  # the schedule starts with the first frame
     n = 0
     async for chunk in chunks:

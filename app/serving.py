@@ -65,8 +65,7 @@ class BodyWriter:
         return self.cycle.writes_now()
 
     def write(self, body: bytes) -> None:
-        if body:  # (a zero-size chunk would end the body)
-            self.cycle.transport.write(b"%x\r\n%b\r\n" % (len(body), body))
+        self.cycle.write_chunk(body)
 
 
 class ChunkedCycle(RequestResponseCycle):
@@ -82,13 +81,15 @@ class ChunkedCycle(RequestResponseCycle):
                 and not self.flow.write_paused and self.scope["method"] != "HEAD"
                 and type(getattr(self.conn, "_writer", None)) is ChunkedWriter)
 
+    def write_chunk(self, body: bytes) -> None:
+        """``body`` as its chunk (nothing if it is empty: a zero-size chunk ends the body)."""
+        if body:
+            self.transport.write(b"%x\r\n%b\r\n" % (len(body), body))
+
     async def send(self, message) -> None:
         if (message.get("more_body") and message["type"] == "http.response.body"
                 and self.writes_now()):
-            body = message.get("body", b"")
-            if body:
-                self.transport.write(b"%x\r\n%b\r\n" % (len(body), body))
-            return
+            return self.write_chunk(message.get("body", b""))
         await super().send(message)
 
 
