@@ -564,7 +564,8 @@ class FrameMembers:
         # signature (read-only ones, a snapshot's, would each make another).
         new = np.concatenate(tables, axis=None, dtype=np.float64)
         old, fresh = _had(tables, olds, shapes, self._sent, fresh_none)
-        old = np.require(old, np.float64, ["C", "W"])  # (a table's own view: copied)
+        if not (old.flags.writeable and old.flags.c_contiguous and old.dtype == np.float64):
+            old = np.array(old, dtype=np.float64)  # (a table's own view: copied)
         if counts is None:
             cnew = cold = _NO_COUNTS
             cfresh = True
